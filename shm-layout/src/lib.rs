@@ -1,0 +1,2 @@
+//! Shared-memory message layouts of hfc-swarm.
+pub const LAYOUT_VERSION: u32 = 1;

@@ -1,0 +1,1 @@
+//! MADDPG (placeholder, being written).
