@@ -1,7 +1,17 @@
 //! hfc-swarm: Hybrid Formation Control (HFC) multi-robot hunting with MADDPG path planning.
 //!
-//! The library holds every concept of the paper as a pure state machine; the binaries in
-//! `src/bin/` (and the iceoryx2 transport in [`ipc`]) wrap them without changing them.
+//! The library holds every concept of the paper as a pure state machine — [`world`], [`hfc`],
+//! [`strategy`], [`planner`], [`robot`] — driven in one process by [`sim`] and across
+//! processes by [`ipc`]; the binaries in `src/bin/` are thin wrappers.
 
+pub mod cli;
+pub mod config;
+pub mod hfc;
 pub mod ipc;
 pub mod maddpg;
+pub mod planner;
+pub mod robot;
+pub mod seeding;
+pub mod sim;
+pub mod strategy;
+pub mod world;

@@ -1,0 +1,58 @@
+//! Command-line arguments shared by the binaries, turned into a validated [`Config`] in one
+//! place: the config file (if any) first, then each flag given on the command line.
+
+use crate::config::{Config, ConfigError, PlannerKind, ScenarioKind, StrategyKind};
+use std::path::PathBuf;
+
+/// Exit code for bad input (configuration, arguments, files): the launcher does not restart
+/// a process that exits with it.
+pub const EXIT_BAD_INPUT: i32 = 2;
+/// Exit code for any other failure.
+pub const EXIT_FAILURE: i32 = 1;
+
+/// The flags that choose a hunt.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct HuntArgs {
+    /// The run's seed: every random choice flows from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// TOML config file (`swarm config --print-default` shows every key).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Start positions: random, or the paper's Table 1 on a seeded random map.
+    #[arg(long, value_enum)]
+    pub scenario: Option<ScenarioKind>,
+    /// Strategy computing each robot's desired position [default: hfc].
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyKind>,
+    /// Planner driving each robot toward it [default: straight].
+    #[arg(long, value_enum)]
+    pub planner: Option<PlannerKind>,
+    /// Number of hunters, 1..=64 [default: 4].
+    #[arg(long)]
+    pub hunters: Option<usize>,
+}
+
+impl HuntArgs {
+    /// The config file (or the default) with the flags applied, validated.
+    pub fn load_config(&self) -> Result<Config, ConfigError> {
+        let mut cfg = match &self.config {
+            Some(path) => Config::from_file(path)?,
+            None => Config::default(),
+        };
+        if let Some(s) = self.scenario {
+            cfg.scenario = s;
+        }
+        if let Some(s) = self.strategy {
+            cfg.strategy = s;
+        }
+        if let Some(p) = self.planner {
+            cfg.planner = p;
+        }
+        if let Some(h) = self.hunters {
+            cfg.hunters = h;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}

@@ -1,0 +1,82 @@
+//! Planners: drive a robot from its pose toward its desired position Dp, tick by tick, at
+//! bounded speed, without touching obstacles or other robots — local observation in,
+//! velocity out, through the one [`Planner`] trait.
+//!
+//! A planner sees what a real robot would: its own pose and velocity, Dp, the static map it
+//! was given, and the other robots' bodies as published at this tick (the snapshot). It never
+//! sees the target. The world still resolves contacts: a commanded move that would penetrate
+//! stops at contact and counts as a collision.
+
+pub mod apf;
+pub mod straight;
+
+use crate::config::{Config, PlannerKind};
+use crate::world::map::Map;
+use glam::Vec2;
+
+/// What a planner knows at one tick.
+#[derive(Debug, Clone, Copy)]
+pub struct PlannerInput<'a> {
+    /// The robot's accepted pose.
+    pub pose: Vec2,
+    /// The velocity it commanded at the previous tick.
+    pub velocity: Vec2,
+    /// Its desired position for this iteration.
+    pub dp: Vec2,
+    /// Every robot's body centre at this tick (its own included; lost robots' bodies too).
+    pub bodies: &'a [Vec2],
+    /// The static map.
+    pub map: &'a Map,
+    /// Robot body radius.
+    pub radius: f32,
+    /// Speed limit, m/s.
+    pub max_speed: f32,
+    /// Tick length, s.
+    pub dt: f32,
+    /// Whether this is the first tick toward a new Dp.
+    pub new_goal: bool,
+}
+
+/// Turns a local observation into a velocity command, once per tick.
+pub trait Planner: Send {
+    /// The velocity to command this tick (m/s; the world clamps it to the speed limit).
+    fn velocity(&mut self, input: &PlannerInput<'_>) -> Vec2;
+}
+
+/// A fresh planner of the configured kind, for one robot.
+pub fn make_planner(cfg: &Config) -> Box<dyn Planner> {
+    match cfg.planner {
+        PlannerKind::Straight => Box::new(straight::Straight),
+        PlannerKind::Apf => Box::new(apf::Apf::new(&cfg.apf)),
+    }
+}
+
+/// The displacement that moves along `want` as far as it is free, then slides the rest along
+/// the surface it met (one slide), using the bodies as the planner sees them.
+pub fn slide_move(input: &PlannerInput<'_>, want: Vec2) -> Vec2 {
+    let first = input
+        .map
+        .sweep_disc(input.pose, want, input.radius, input.bodies);
+    if first.contact.is_none() {
+        return want;
+    }
+    let done = first.end - input.pose;
+    let rest = want - done;
+    let n = first.normal;
+    let into = rest.dot(n);
+    let tangent = if into < 0.0 { rest - n * into } else { rest };
+    let second = input
+        .map
+        .sweep_disc(first.end, tangent, input.radius, input.bodies);
+    let total = second.end - input.pose;
+    // The world moves along one straight segment: make sure that segment is free too.
+    let check = input
+        .map
+        .sweep_disc(input.pose, total, input.radius, input.bodies);
+    check.end - input.pose
+}
+
+/// The straight step toward Dp that a tick allows.
+pub fn step_toward(input: &PlannerInput<'_>, goal: Vec2) -> Vec2 {
+    (goal - input.pose).clamp_length_max(input.max_speed * input.dt)
+}

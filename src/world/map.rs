@@ -1,0 +1,420 @@
+//! The static map: a W×H rectangle with disc and box obstacles (parry2d shapes).
+//!
+//! Every geometric question the simulation asks of the map is answered here: is a disc of a
+//! given radius free at a point, where does a moving disc first touch something, where is the
+//! closest accessible point, what does a range sensor read. Obstacles are immutable once the
+//! map is built; walls (the world's edges) behave like obstacles.
+//!
+//! Invariant: a position accepted by [`Map::sweep_disc`] keeps at least [`CONTACT_GAP`] between
+//! the disc and every obstacle, wall and listed robot, so no body ever penetrates another.
+
+use glam::Vec2;
+use parry2d::math::Pose;
+use parry2d::query::{self, PointQuery, Ray, RayCast, ShapeCastOptions};
+use parry2d::shape::{Ball, Cuboid};
+use serde::{Deserialize, Serialize};
+
+/// The gap a move keeps to whatever it stops against, in metres.
+pub const CONTACT_GAP: f32 = 1e-4;
+/// How far before the exact contact a stopped move ends, in metres.
+const CONTACT_SKIN: f32 = 1e-3;
+
+/// The shape of a static obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ObstacleShape {
+    /// A disc of the given radius.
+    Disc { radius: f32 },
+    /// An axis-aligned box with the given half extents.
+    Box { half_extents: [f32; 2] },
+}
+
+/// A static obstacle: a shape at a position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Obstacle {
+    pub center: Vec2,
+    pub shape: ObstacleShape,
+}
+
+/// What a moving body first touched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Contact {
+    /// A static obstacle or a wall.
+    Obstacle,
+    /// Another robot.
+    Robot,
+}
+
+/// The end of a swept move.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sweep {
+    /// Where the disc ends (the full move, or just short of the first contact).
+    pub end: Vec2,
+    /// What the full move would have touched first, if anything.
+    pub contact: Option<Contact>,
+    /// Outward surface normal at the contact (zero when there was none).
+    pub normal: Vec2,
+}
+
+impl Obstacle {
+    fn pose(&self) -> Pose {
+        Pose::from_translation(self.center)
+    }
+
+    /// Half extents of the obstacle's bounding box.
+    pub fn half_size(&self) -> Vec2 {
+        match self.shape {
+            ObstacleShape::Disc { radius } => Vec2::splat(radius),
+            ObstacleShape::Box { half_extents } => Vec2::from(half_extents),
+        }
+    }
+
+    /// Distance from `p` to the obstacle's surface; 0 when `p` is inside.
+    pub fn distance_to_point(&self, p: Vec2) -> f32 {
+        match self.shape {
+            ObstacleShape::Disc { radius } => {
+                Ball::new(radius).distance_to_point(&self.pose(), p, true)
+            }
+            ObstacleShape::Box { half_extents } => {
+                Cuboid::new(Vec2::from(half_extents)).distance_to_point(&self.pose(), p, true)
+            }
+        }
+    }
+
+    /// The closest boundary point to `p` and whether `p` was inside (parry2d projection).
+    pub fn project(&self, p: Vec2) -> (Vec2, bool) {
+        let proj = match self.shape {
+            ObstacleShape::Disc { radius } => {
+                Ball::new(radius).project_point(&self.pose(), p, false)
+            }
+            ObstacleShape::Box { half_extents } => {
+                Cuboid::new(Vec2::from(half_extents)).project_point(&self.pose(), p, false)
+            }
+        };
+        (proj.point, proj.is_inside)
+    }
+
+    /// Outward normal of the surface nearest to `p`.
+    pub fn outward_normal(&self, p: Vec2) -> Vec2 {
+        let (q, inside) = self.project(p);
+        let d = if inside { q - p } else { p - q };
+        let n = d.normalize_or_zero();
+        if n != Vec2::ZERO {
+            return n;
+        }
+        // `p` on the surface exactly, or at a disc's centre: use the direction from the centre.
+        let c = (p - self.center).normalize_or_zero();
+        if c != Vec2::ZERO { c } else { Vec2::X }
+    }
+
+    /// Time of impact in [0, 1] of a disc of `radius` moving from `from` by `delta`.
+    fn cast_disc(&self, from: Vec2, delta: Vec2, radius: f32) -> Option<f32> {
+        let ball = Ball::new(radius);
+        let opts = ShapeCastOptions::with_max_time_of_impact(1.0);
+        let hit = match self.shape {
+            ObstacleShape::Disc { radius: r } => query::cast_shapes(
+                &Pose::from_translation(from),
+                delta,
+                &ball,
+                &self.pose(),
+                Vec2::ZERO,
+                &Ball::new(r),
+                opts,
+            ),
+            ObstacleShape::Box { half_extents } => query::cast_shapes(
+                &Pose::from_translation(from),
+                delta,
+                &ball,
+                &self.pose(),
+                Vec2::ZERO,
+                &Cuboid::new(Vec2::from(half_extents)),
+                opts,
+            ),
+        };
+        match hit {
+            Ok(Some(h)) => Some(h.time_of_impact),
+            // Ball–ball and ball–cuboid are always supported; treat the impossible as a hit now.
+            Err(_) => Some(0.0),
+            Ok(None) => None,
+        }
+    }
+
+    /// Distance along a ray from `origin` in unit direction `dir` to the obstacle, up to `max`.
+    fn ray_distance(&self, origin: Vec2, dir: Vec2, max: f32) -> Option<f32> {
+        let ray = Ray::new(origin, dir);
+        match self.shape {
+            ObstacleShape::Disc { radius } => {
+                Ball::new(radius).cast_ray(&self.pose(), &ray, max, true)
+            }
+            ObstacleShape::Box { half_extents } => {
+                Cuboid::new(Vec2::from(half_extents)).cast_ray(&self.pose(), &ray, max, true)
+            }
+        }
+    }
+
+    fn overlaps_aabb(&self, lo: Vec2, hi: Vec2) -> bool {
+        let h = self.half_size();
+        let (olo, ohi) = (self.center - h, self.center + h);
+        olo.x <= hi.x && ohi.x >= lo.x && olo.y <= hi.y && ohi.y >= lo.y
+    }
+}
+
+/// The world's rectangle and its static obstacles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Map {
+    pub width: f32,
+    pub height: f32,
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Map {
+    /// Smallest distance from `p` to any obstacle surface (infinite with no obstacles).
+    pub fn obstacle_distance(&self, p: Vec2) -> f32 {
+        self.obstacles
+            .iter()
+            .map(|o| o.distance_to_point(p))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// Whether a disc of `radius` centred at `p` lies inside the world and keeps at least
+    /// `gap` from every obstacle and wall.
+    pub fn is_free(&self, p: Vec2, radius: f32, gap: f32) -> bool {
+        let m = radius + gap;
+        p.is_finite()
+            && p.x >= m
+            && p.y >= m
+            && p.x <= self.width - m
+            && p.y <= self.height - m
+            && self.obstacles.iter().all(|o| o.distance_to_point(p) >= m)
+    }
+
+    /// Whether `p` is an accessible desired position: a disc of `clearance` fits there.
+    pub fn is_accessible(&self, p: Vec2, clearance: f32) -> bool {
+        self.is_free(p, clearance, 0.0)
+    }
+
+    /// Sweep a disc of `radius` from `from` by `delta` against walls, obstacles and the robot
+    /// discs `robots` (centres, each of `radius`). The disc stops just short of the first
+    /// contact; the returned end always keeps [`CONTACT_GAP`] to everything.
+    ///
+    /// `from` must itself be free (it is, for every pose this module ever returned).
+    pub fn sweep_disc(&self, from: Vec2, delta: Vec2, radius: f32, robots: &[Vec2]) -> Sweep {
+        let len = delta.length();
+        if !delta.is_finite() || len <= f32::EPSILON {
+            return Sweep {
+                end: from,
+                contact: None,
+                normal: Vec2::ZERO,
+            };
+        }
+        let mut t_hit = 1.0f32;
+        let mut contact = None;
+        let mut normal = Vec2::ZERO;
+        let mut consider = |t: f32, kind: Contact, n: Vec2| {
+            if contact.is_none() || t < t_hit {
+                t_hit = t;
+                contact = Some(kind);
+                normal = n;
+            }
+        };
+        // Walls: the centre stays within [radius, W − radius] × [radius, H − radius].
+        let lo = Vec2::splat(radius + CONTACT_GAP);
+        let hi = Vec2::new(self.width, self.height) - lo;
+        for axis in 0..2 {
+            let (p, d) = (from[axis], delta[axis]);
+            if d > 0.0 && p + d > hi[axis] {
+                let mut n = Vec2::ZERO;
+                n[axis] = -1.0;
+                consider(((hi[axis] - p) / d).max(0.0), Contact::Obstacle, n);
+            } else if d < 0.0 && p + d < lo[axis] {
+                let mut n = Vec2::ZERO;
+                n[axis] = 1.0;
+                consider(((lo[axis] - p) / d).max(0.0), Contact::Obstacle, n);
+            }
+        }
+        let end = from + delta;
+        let slo = from.min(end) - Vec2::splat(radius + CONTACT_SKIN);
+        let shi = from.max(end) + Vec2::splat(radius + CONTACT_SKIN);
+        for o in &self.obstacles {
+            if !o.overlaps_aabb(slo, shi) {
+                continue;
+            }
+            if let Some(t) = o.cast_disc(from, delta, radius) {
+                let at = from + delta * t;
+                consider(t, Contact::Obstacle, o.outward_normal(at));
+            }
+        }
+        for &r in robots {
+            if (r - from).length_squared() < 1e-12 {
+                continue; // the mover itself
+            }
+            if let Some(t) = disc_disc_toi(from, delta, r, 2.0 * radius) {
+                let at = from + delta * t;
+                consider(t, Contact::Robot, (at - r).normalize_or_zero());
+            }
+        }
+        let mut t = if contact.is_some() {
+            (t_hit - CONTACT_SKIN / len).max(0.0)
+        } else {
+            1.0
+        };
+        // Guard against rounding: back off until the end keeps the gap (the start does).
+        let mut end = from + delta * t;
+        let mut tries = 0;
+        while !self.keeps_gap(end, radius, robots, from) && tries < 40 {
+            t *= 0.5;
+            end = from + delta * t;
+            tries += 1;
+        }
+        if tries == 40 {
+            end = from;
+        }
+        if contact.is_none() && t < 1.0 {
+            contact = Some(Contact::Obstacle);
+        }
+        Sweep {
+            end,
+            contact,
+            normal,
+        }
+    }
+
+    /// Whether a disc at `p` keeps the contact gap to walls, obstacles and robots other than
+    /// the one standing at `me`.
+    pub fn keeps_gap(&self, p: Vec2, radius: f32, robots: &[Vec2], me: Vec2) -> bool {
+        self.is_free(p, radius, CONTACT_GAP * 0.5)
+            && robots.iter().all(|&r| {
+                (r - me).length_squared() < 1e-12
+                    || (p - r).length() >= 2.0 * radius + CONTACT_GAP * 0.5
+            })
+    }
+
+    /// The reading of a range sensor at `origin` along unit `dir`: the distance to the
+    /// nearest wall, obstacle or robot disc (each of `robot_radius`), capped at `max`.
+    pub fn ray_distance(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        max: f32,
+        robots: &[Vec2],
+        robot_radius: f32,
+    ) -> f32 {
+        let mut best = max;
+        for axis in 0..2 {
+            let bound = if dir[axis] > 0.0 {
+                Some((self.dims()[axis] - origin[axis]) / dir[axis])
+            } else if dir[axis] < 0.0 {
+                Some(-origin[axis] / dir[axis])
+            } else {
+                None
+            };
+            if let Some(t) = bound {
+                best = best.min(t.max(0.0));
+            }
+        }
+        for o in &self.obstacles {
+            if let Some(t) = o.ray_distance(origin, dir, best) {
+                best = best.min(t);
+            }
+        }
+        let ball = Ball::new(robot_radius);
+        let ray = Ray::new(origin, dir);
+        for &r in robots {
+            if (r - origin).length_squared() < 1e-12 {
+                continue;
+            }
+            if let Some(t) = ball.cast_ray(&Pose::from_translation(r), &ray, best, true) {
+                best = best.min(t);
+            }
+        }
+        best
+    }
+
+    /// (W, H) as a vector.
+    pub fn dims(&self) -> Vec2 {
+        Vec2::new(self.width, self.height)
+    }
+}
+
+/// Time of impact in [0, 1] of a point moving from `p` by `d` against a disc of radius `rr`
+/// at `c` (two robot discs of radius r are a point against a disc of 2r).
+fn disc_disc_toi(p: Vec2, d: Vec2, c: Vec2, rr: f32) -> Option<f32> {
+    let m = p - c;
+    let a = d.dot(d);
+    let b = m.dot(d);
+    let cc = m.dot(m) - rr * rr;
+    if cc <= 0.0 {
+        // Already touching: a hit only when moving inward.
+        return if b < 0.0 { Some(0.0) } else { None };
+    }
+    if b >= 0.0 || a <= 0.0 {
+        return None;
+    }
+    let disc = b * b - a * cc;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = (-b - disc.sqrt()) / a;
+    (t <= 1.0).then_some(t.max(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map() -> Map {
+        Map {
+            width: 10.0,
+            height: 10.0,
+            obstacles: vec![
+                Obstacle {
+                    center: Vec2::new(5.0, 5.0),
+                    shape: ObstacleShape::Disc { radius: 1.0 },
+                },
+                Obstacle {
+                    center: Vec2::new(2.0, 8.0),
+                    shape: ObstacleShape::Box {
+                        half_extents: [1.0, 0.5],
+                    },
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn sweep_stops_short_of_a_disc_and_a_box() {
+        let m = map();
+        let s = m.sweep_disc(Vec2::new(1.0, 5.0), Vec2::new(6.0, 0.0), 0.25, &[]);
+        assert_eq!(s.contact, Some(Contact::Obstacle));
+        assert!((s.end.x - 3.75).abs() < 0.01, "{:?}", s.end);
+        assert!(m.is_free(s.end, 0.25, 0.0));
+        let s = m.sweep_disc(Vec2::new(2.0, 5.0), Vec2::new(0.0, 4.0), 0.25, &[]);
+        assert_eq!(s.contact, Some(Contact::Obstacle));
+        assert!((s.end.y - 7.25).abs() < 0.01, "{:?}", s.end);
+        assert!(s.normal.y < -0.9);
+    }
+
+    #[test]
+    fn sweep_stops_at_walls_and_robots() {
+        let m = map();
+        let s = m.sweep_disc(Vec2::new(9.0, 1.0), Vec2::new(2.0, 0.0), 0.25, &[]);
+        assert!(s.end.x <= 9.75 && s.end.x > 9.7);
+        let s = m.sweep_disc(
+            Vec2::new(7.0, 1.0),
+            Vec2::new(2.0, 0.0),
+            0.25,
+            &[Vec2::new(7.0, 1.0), Vec2::new(8.5, 1.0)],
+        );
+        assert_eq!(s.contact, Some(Contact::Robot));
+        assert!((s.end.x - 8.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn ray_reads_walls_and_obstacles() {
+        let m = map();
+        let d = m.ray_distance(Vec2::new(1.0, 5.0), Vec2::X, 20.0, &[], 0.25);
+        assert!((d - 3.0).abs() < 1e-4);
+        let d = m.ray_distance(Vec2::new(1.0, 5.0), -Vec2::X, 20.0, &[], 0.25);
+        assert!((d - 1.0).abs() < 1e-4);
+    }
+}
