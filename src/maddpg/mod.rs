@@ -1,1 +1,54 @@
-//! MADDPG (placeholder, being written).
+//! MADDPG (Lowe et al. 2017; paper §3.2): the learner that trains the hunters' path planners.
+//!
+//! Pure and CPU-only: per agent an actor μ_i(o_i) → 2-D tanh-bounded action and a centralized
+//! critic Q_i(x, a_1..a_N), target copies with soft updates, our own Adam (so its state can be
+//! checkpointed), a ring replay buffer, atomic checkpoints and a shippable actor policy file
+//! with an allocation-free batch-1 forward pass for the robot processes.
+//!
+//! Guarantees: every random number comes from ChaCha generators seeded by the caller's `u64`
+//! (init on stream 0, replay sampling on stream 1); parameters are always matched and iterated
+//! by name in sorted order; so a run of N + M updates equals N updates, a checkpoint with the
+//! replay buffer, a resume and M updates, bit for bit. No I/O happens outside `checkpoint` and
+//! `policy_file`, and every file is replaced atomically.
+//!
+//! Files: `config` (hyperparameters), `layout` (agents and observation sizes), `network`
+//! (trainable MLP), `adam`, `replay`, `update` (the learner and its update), `policy` (batch-1
+//! actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing helpers).
+
+mod adam;
+mod atomic_file;
+mod bench;
+mod checkpoint;
+mod config;
+mod error;
+mod layout;
+mod network;
+mod policy;
+mod policy_file;
+mod replay;
+mod rng_state;
+mod update;
+
+#[cfg(test)]
+mod training_tests;
+
+pub use adam::{Adam, AdamParams, Moments, StepInfo};
+pub use bench::{
+    ActLatency, UpdateTiming, bench_act, bench_act_candle, bench_update,
+    tune_allocator_for_training,
+};
+pub use checkpoint::{
+    CHECKPOINT_FORMAT_VERSION, LoadedCheckpoint, list_checkpoints, load_checkpoint, load_latest,
+    save_checkpoint,
+};
+pub use config::{MAX_ACTOR_WIDTH, MaddpgConfig, Minibatch};
+pub use error::{MaddpgError, Result};
+pub use layout::{ACTION_DIM, AgentLayout};
+pub use network::{Forward, Mlp, OutputActivation};
+pub use policy::{Actor, HostLayer};
+pub use policy_file::{
+    POLICY_FORMAT_VERSION, PolicyMeta, load_policy, policy_sidecar_path, save_policy,
+};
+pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
+pub use rng_state::{MaddpgRng, RngState, seeded_rng};
+pub use update::{AgentNets, Maddpg, UpdateStats, td_target};

@@ -1,0 +1,223 @@
+//! Timing helpers for the benchmark binary: one full MADDPG update, and batch-1 actor
+//! inference through the hand-written forward and through candle.
+//!
+//! These functions only measure; they change no global state except
+//! [`tune_allocator_for_training`], which a trainer process calls once at start. Thread count of
+//! candle's matmuls follows `RAYON_NUM_THREADS` (set it to 1 for the fastest batch-1 and
+//! small-batch work on this 2-core machine; see DEPENDENCIES.md).
+
+use std::time::Instant;
+
+use candle_core::{Device, Tensor};
+use rand::Rng;
+
+use super::config::MaddpgConfig;
+use super::error::Result;
+use super::layout::{ACTION_DIM, AgentLayout};
+use super::network::Mlp;
+use super::policy::Actor;
+use super::replay::{ReplayBuffer, Transition};
+use super::rng_state::seeded_rng;
+use super::update::Maddpg;
+
+/// What one update benchmark measured, in milliseconds per full update (all agents' critic
+/// and actor steps and the soft updates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpdateTiming {
+    /// Median.
+    pub median_ms: f64,
+    /// Fastest.
+    pub min_ms: f64,
+    /// Slowest.
+    pub max_ms: f64,
+    /// Every sample, in run order.
+    pub samples_ms: Vec<f64>,
+}
+
+/// Latency percentiles of one batch-1 actor call, in nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActLatency {
+    /// Median.
+    pub p50_ns: f64,
+    /// 99th percentile.
+    pub p99_ns: f64,
+    /// Slowest.
+    pub max_ns: f64,
+}
+
+/// Raises glibc's mmap and trim thresholds so the large, short-lived buffers candle allocates
+/// per op are reused from the heap instead of being mapped and page-faulted every time
+/// (DEPENDENCIES.md measured 1.6–3× on training). No-op off glibc. Returns whether it applied.
+pub fn tune_allocator_for_training() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        const LIMIT: libc::c_int = 256 << 20;
+        // SAFETY: mallopt only changes allocator tuning parameters; it is safe to call at any
+        // time from any thread.
+        let a = unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, LIMIT) };
+        let b = unsafe { libc::mallopt(libc::M_TRIM_THRESHOLD, LIMIT) };
+        a == 1 && b == 1
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}
+
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let k = ((sorted.len() as f64 - 1.0) * q).round() as usize;
+    sorted[k.min(sorted.len() - 1)]
+}
+
+/// A replay buffer of `rows` random transitions for `layout` (values in [−1, 1]).
+pub(crate) fn random_replay(layout: &AgentLayout, rows: usize, seed: u64) -> Result<ReplayBuffer> {
+    let mut buf = ReplayBuffer::new(layout.clone(), rows.max(1), seed)?;
+    let mut rng = seeded_rng(seed, 7);
+    let (d, n) = (layout.joint_obs_dim(), layout.n_agents());
+    let mut draw =
+        |k: usize| -> Vec<f32> { (0..k).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect() };
+    for k in 0..rows {
+        let (obs, actions, rewards, next_obs) = (draw(d), draw(n * ACTION_DIM), draw(n), draw(d));
+        let done: Vec<bool> = (0..n).map(|_| k % 25 == 24).collect();
+        buf.push(&Transition {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+            next_obs: &next_obs,
+            done: &done,
+        })?;
+    }
+    Ok(buf)
+}
+
+/// Times `iters` full updates (after `warmup` untimed ones) of `n_agents` agents observing
+/// `obs_dim` values each, with `config` (its batch size and widths set the work).
+pub fn bench_update(
+    config: &MaddpgConfig,
+    n_agents: usize,
+    obs_dim: usize,
+    warmup: usize,
+    iters: usize,
+) -> Result<UpdateTiming> {
+    let layout = AgentLayout::uniform(n_agents, obs_dim)?;
+    let mut cfg = config.clone();
+    let rows = 4 * cfg.batch_size;
+    cfg.buffer_capacity = cfg.buffer_capacity.max(rows);
+    cfg.learning_starts = cfg.batch_size;
+    let mut learner = Maddpg::new(cfg, layout.clone(), 1)?;
+    let mut replay = random_replay(&layout, rows, 2)?;
+    for _ in 0..warmup {
+        learner.update(&mut replay)?;
+    }
+    let mut samples_ms = Vec::with_capacity(iters);
+    for _ in 0..iters {
+        let t0 = Instant::now();
+        learner.update(&mut replay)?;
+        samples_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let mut sorted = samples_ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    Ok(UpdateTiming {
+        median_ms: median(&sorted),
+        min_ms: sorted.first().copied().unwrap_or(0.0),
+        max_ms: sorted.last().copied().unwrap_or(0.0),
+        samples_ms,
+    })
+}
+
+fn latency(mut ns: Vec<f64>) -> ActLatency {
+    ns.sort_by(f64::total_cmp);
+    ActLatency {
+        p50_ns: percentile(&ns, 0.5),
+        p99_ns: percentile(&ns, 0.99),
+        max_ns: ns.last().copied().unwrap_or(0.0),
+    }
+}
+
+/// Latency of `iters` calls of the hand-written batch-1 forward on `obs`.
+pub fn bench_act(actor: &Actor, obs: &[f32], iters: usize) -> Result<ActLatency> {
+    let mut ns = Vec::with_capacity(iters);
+    let mut sink = 0.0f32;
+    for _ in 0..iters {
+        let t0 = Instant::now();
+        let a = actor.act(std::hint::black_box(obs))?;
+        ns.push(t0.elapsed().as_nanos() as f64);
+        sink += a[0];
+    }
+    std::hint::black_box(sink);
+    Ok(latency(ns))
+}
+
+/// Latency of `iters` batch-1 forwards through candle (tensor from the slice, forward, copy
+/// the action out), for comparison with [`bench_act`].
+pub fn bench_act_candle(net: &Mlp, obs: &[f32], iters: usize) -> Result<ActLatency> {
+    let dev = Device::Cpu;
+    let mut ns = Vec::with_capacity(iters);
+    let mut sink = 0.0f32;
+    for _ in 0..iters {
+        let t0 = Instant::now();
+        let x = Tensor::from_slice(std::hint::black_box(obs), (1, obs.len()), &dev)?;
+        let a = net
+            .forward_detached(&x)?
+            .out
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        ns.push(t0.elapsed().as_nanos() as f64);
+        sink += a[0];
+    }
+    std::hint::black_box(sink);
+    Ok(latency(ns))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Prints update and inference timings; run with
+    /// `RAYON_NUM_THREADS=1 cargo test --release --lib maddpg::bench -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_benchmarks() {
+        let tuned = tune_allocator_for_training();
+        let mut cfg = MaddpgConfig {
+            critic_hidden: vec![128, 128],
+            ..MaddpgConfig::default()
+        };
+        for mb in [
+            super::super::config::Minibatch::PerAgent,
+            super::super::config::Minibatch::Shared,
+        ] {
+            cfg.minibatch = mb;
+            let t = bench_update(&cfg, 4, 24, 3, 15).unwrap();
+            println!(
+                "update 4 agents obs 24 batch 1024 actor 64-64 critic 128-128 {mb:?} (malloc tuned: {tuned}): median {:.2} ms min {:.2} max {:.2}",
+                t.median_ms, t.min_ms, t.max_ms
+            );
+        }
+        let mut learner = Maddpg::new(cfg, AgentLayout::uniform(4, 24).unwrap(), 3).unwrap();
+        let mut replay = random_replay(learner.layout(), 2048, 4).unwrap();
+        learner.update(&mut replay).unwrap();
+        let actor = learner.actor(0).unwrap();
+        let obs: Vec<f32> = (0..24).map(|k| (k as f32 * 0.7).sin()).collect();
+        let ours = bench_act(&actor, &obs, 200_000).unwrap();
+        let theirs = bench_act_candle(learner.actor_net(0).unwrap(), &obs, 20_000).unwrap();
+        println!(
+            "act batch-1 obs 24 64-64: hand-written p50 {:.0} ns p99 {:.0} ns; candle p50 {:.0} ns p99 {:.0} ns",
+            ours.p50_ns, ours.p99_ns, theirs.p50_ns, theirs.p99_ns
+        );
+    }
+}

@@ -1,0 +1,245 @@
+//! The actor policy file: one actor's weights for shipping to a robot process.
+//!
+//! `NAME.safetensors` holds `l{k}.weight` `[in, out]` and `l{k}.bias` `[out]`; `NAME.json`
+//! (same stem) records the format version, the observation-layout version, the agent index,
+//! the layer widths, the training step and the weights file's length and checksum. Both are
+//! written atomically, weights first. Loading verifies versions, checksum, every tensor's
+//! presence and shape, and rejects unknown tensors; errors name the file.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use super::atomic_file::{fnv1a64, read_file, write_atomic, write_bytes_atomic};
+use super::checkpoint::{reject_leftovers, take_f32};
+use super::error::{MaddpgError, Result};
+use super::policy::{Actor, HostLayer};
+
+/// Version of the policy file format this build writes and reads.
+pub const POLICY_FORMAT_VERSION: u32 = 1;
+const POLICY_KIND: &str = "maddpg_actor_policy";
+
+/// What a policy sidecar says about its actor.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyMeta {
+    /// Index of the agent this actor was trained as.
+    pub agent: usize,
+    /// Environment step of the learner the weights were taken from.
+    pub step: u64,
+    /// Observation-layout version the actor expects.
+    pub layout_version: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PolicySidecar {
+    format_version: u32,
+    kind: String,
+    meta: PolicyMeta,
+    /// Layer widths, input first, ending with the action width.
+    sizes: Vec<usize>,
+    weights_file: String,
+    weights_len: u64,
+    weights_fnv1a64: String,
+}
+
+/// Sidecar path of a policy weights path (`.json` beside `.safetensors`).
+pub fn policy_sidecar_path(weights_path: &Path) -> PathBuf {
+    weights_path.with_extension("json")
+}
+
+/// Saves `actor` to `weights_path` (conventionally `*.safetensors`) and its sidecar.
+pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Result<()> {
+    let dev = Device::Cpu;
+    let mut tensors = HashMap::new();
+    let mut sizes = vec![actor.obs_dim()];
+    for (k, l) in actor.layers().iter().enumerate() {
+        sizes.push(l.fan_out);
+        tensors.insert(
+            format!("l{k}.weight"),
+            Tensor::from_slice(&l.weight, (l.fan_in, l.fan_out), &dev)?,
+        );
+        tensors.insert(
+            format!("l{k}.bias"),
+            Tensor::from_slice(&l.bias, l.fan_out, &dev)?,
+        );
+    }
+    let mut digest = (0u64, String::new());
+    write_atomic(weights_path, |tmp| {
+        candle_core::safetensors::save(&tensors, tmp)?;
+        let bytes = read_file(tmp)?;
+        digest = (bytes.len() as u64, fnv1a64(&bytes));
+        Ok(())
+    })?;
+    let file_name = weights_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| MaddpgError::corrupt(weights_path, "no file name"))?;
+    let sidecar = PolicySidecar {
+        format_version: POLICY_FORMAT_VERSION,
+        kind: POLICY_KIND.into(),
+        meta: meta.clone(),
+        sizes,
+        weights_file: file_name,
+        weights_len: digest.0,
+        weights_fnv1a64: digest.1,
+    };
+    let sc_path = policy_sidecar_path(weights_path);
+    let json = serde_json::to_vec_pretty(&sidecar).map_err(|source| MaddpgError::Json {
+        path: sc_path.clone(),
+        source,
+    })?;
+    write_bytes_atomic(&sc_path, &json)
+}
+
+/// Loads the policy at `weights_path`; it must have been saved for observation-layout
+/// version `layout_version`.
+pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, PolicyMeta)> {
+    let sc_path = policy_sidecar_path(weights_path);
+    let json = read_file(&sc_path)?;
+    let sc: PolicySidecar = serde_json::from_slice(&json).map_err(|source| MaddpgError::Json {
+        path: sc_path.clone(),
+        source,
+    })?;
+    if sc.format_version != POLICY_FORMAT_VERSION || sc.kind != POLICY_KIND {
+        return Err(MaddpgError::FormatVersion {
+            path: sc_path,
+            expected: POLICY_FORMAT_VERSION,
+            found: sc.format_version,
+        });
+    }
+    if sc.meta.layout_version != layout_version {
+        return Err(MaddpgError::LayoutVersion {
+            path: sc_path,
+            expected: layout_version,
+            found: sc.meta.layout_version,
+        });
+    }
+    let bytes = read_file(weights_path)?;
+    if bytes.len() as u64 != sc.weights_len {
+        return Err(MaddpgError::corrupt(
+            weights_path,
+            format!(
+                "{} bytes, sidecar says {} (truncated?)",
+                bytes.len(),
+                sc.weights_len
+            ),
+        ));
+    }
+    if fnv1a64(&bytes) != sc.weights_fnv1a64 {
+        return Err(MaddpgError::corrupt(weights_path, "checksum mismatch"));
+    }
+    let mut tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+        .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
+    if sc.sizes.len() < 2 {
+        return Err(MaddpgError::corrupt(&sc_path, "fewer than two layer sizes"));
+    }
+    let mut layers = Vec::with_capacity(sc.sizes.len() - 1);
+    for (k, w) in sc.sizes.windows(2).enumerate() {
+        let (fan_in, fan_out) = (w[0], w[1]);
+        let weight = take_f32(
+            &mut tensors,
+            &format!("l{k}.weight"),
+            &[fan_in, fan_out],
+            weights_path,
+        )?;
+        let bias = take_f32(
+            &mut tensors,
+            &format!("l{k}.bias"),
+            &[fan_out],
+            weights_path,
+        )?;
+        layers.push(HostLayer {
+            fan_in,
+            fan_out,
+            weight,
+            bias,
+        });
+    }
+    reject_leftovers(&tensors, weights_path)?;
+    let actor = Actor::from_layers(layers)
+        .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
+    Ok((actor, sc.meta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::maddpg::atomic_file::fnv1a64;
+    use crate::maddpg::network::{Mlp, OutputActivation};
+    use crate::maddpg::rng_state::seeded_rng;
+
+    fn actor() -> Actor {
+        let net = Mlp::new(
+            "a",
+            &[5, 8, 8, 2],
+            OutputActivation::Tanh,
+            &mut seeded_rng(8, 0),
+            &Device::Cpu,
+        )
+        .unwrap();
+        Actor::from_mlp(&net).unwrap()
+    }
+
+    const META: PolicyMeta = PolicyMeta {
+        agent: 1,
+        step: 77,
+        layout_version: 2,
+    };
+
+    #[test]
+    fn round_trip_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("hunter1.safetensors");
+        let a = actor();
+        save_policy(&path, &a, &META).unwrap();
+        let (b, meta) = load_policy(&path, 2).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(meta, META);
+        let obs = [0.1, -0.4, 0.9, 0.0, 2.0];
+        assert_eq!(a.act(&obs).unwrap(), b.act(&obs).unwrap());
+        assert!(matches!(
+            load_policy(&path, 3),
+            Err(MaddpgError::LayoutVersion { .. })
+        ));
+    }
+
+    #[test]
+    fn damaged_or_incomplete_files_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.safetensors");
+        save_policy(&path, &actor(), &META).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+
+        std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
+        let err = load_policy(&path, 2).unwrap_err();
+        assert!(
+            matches!(err, MaddpgError::Corrupt { .. }) && err.to_string().contains("p.safetensors"),
+            "{err}"
+        );
+
+        // A consistent file that lacks one tensor: rewrite it and fix the sidecar's checksum.
+        let mut tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).unwrap();
+        tensors.remove("l1.bias");
+        candle_core::safetensors::save(&tensors, &path).unwrap();
+        let new = std::fs::read(&path).unwrap();
+        let sc = policy_sidecar_path(&path);
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&sc).unwrap()).unwrap();
+        v["weights_len"] = serde_json::json!(new.len());
+        v["weights_fnv1a64"] = serde_json::json!(fnv1a64(&new));
+        std::fs::write(&sc, serde_json::to_vec(&v).unwrap()).unwrap();
+        match load_policy(&path, 2) {
+            Err(MaddpgError::MissingTensor { name, path: p }) => {
+                assert_eq!(name, "l1.bias");
+                assert_eq!(p, path);
+            }
+            other => panic!("expected MissingTensor, got {other:?}"),
+        }
+        std::fs::remove_file(&sc).unwrap();
+        assert!(matches!(load_policy(&path, 2), Err(MaddpgError::Io { .. })));
+    }
+}
