@@ -326,7 +326,8 @@ impl Default for CaptureConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct HfcConfig {
     /// λ, the antagonism proportion factor: the antagonist count N_A is an integer in
-    /// [(N−1)/(λ+1), (N−1)/λ]. Range [1, max(1, N/2)]. Default 2 (N_A = 1 for N = 4).
+    /// [(N−1)/(λ+1), (N−1)/λ]. Range [1, 32] (the paper's N/2 bound is not enforced, so a
+    /// config serves any swarm size). Default 2 (N_A = 1 for N = 4).
     pub lambda: f32,
     /// Explicit antagonist count overriding λ. Range 0..=N−1. Default none (use λ).
     pub antagonists: Option<usize>,
@@ -611,8 +612,9 @@ impl Config {
         check_count("capture.min_hunters", c.min_hunters, 1, self.hunters)?;
         check_range("capture.radius", c.radius, 0.0, 100.0, true)?;
         let h = &self.hfc;
-        let lam_hi = (self.hunters as f32 / 2.0).max(1.0);
-        check_range("hfc.lambda", h.lambda, 1.0, lam_hi, false)?;
+        // The paper bounds λ by N/2; that bound is not enforced so one config serves every
+        // swarm size (the interval of N_A still applies, see `antagonist_count`).
+        check_range("hfc.lambda", h.lambda, 1.0, (MAX_HUNTERS / 2) as f32, false)?;
         if let Some(a) = h.antagonists {
             check_count("hfc.antagonists", a, 0, self.hunters - 1)?;
         }
@@ -768,7 +770,7 @@ radius = 1.5
 require_hull = true
 
 [hfc]
-# λ, antagonism proportion factor: N_A in [(N-1)/(λ+1), (N-1)/λ], λ in [1, max(1, N/2)].
+# λ, antagonism proportion factor: N_A in [(N-1)/(λ+1), (N-1)/λ], λ in [1, 32].
 lambda = 2.0
 # Optional explicit antagonist count overriding λ, 0..=N-1.
 # antagonists = 1

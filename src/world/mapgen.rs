@@ -38,11 +38,20 @@ struct MapFile {
 }
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+enum MapFileKind {
+    Disc,
+    Box,
+}
+
+/// One `[[obstacle]]`: `kind = "disc"` with `radius`, or `kind = "box"` with `half_extents`.
+#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MapFileObstacle {
+    kind: MapFileKind,
     center: [f32; 2],
-    #[serde(flatten)]
-    shape: ObstacleShape,
+    radius: Option<f32>,
+    half_extents: Option<[f32; 2]>,
 }
 
 /// Load obstacles from a TOML map file and check each against the world.
@@ -69,7 +78,17 @@ pub fn load_map_file(path: &Path, cfg: &Config) -> Result<Map, WorldError> {
                 o.center
             )));
         }
-        let ok = match o.shape {
+        let shape = match (o.kind, o.radius, o.half_extents) {
+            (MapFileKind::Disc, Some(radius), None) => ObstacleShape::Disc { radius },
+            (MapFileKind::Box, None, Some(half_extents)) => ObstacleShape::Box { half_extents },
+            (MapFileKind::Disc, _, _) => {
+                return Err(bad("a disc needs `radius` (and no `half_extents`)".into()));
+            }
+            (MapFileKind::Box, _, _) => {
+                return Err(bad("a box needs `half_extents` (and no `radius`)".into()));
+            }
+        };
+        let ok = match shape {
             ObstacleShape::Disc { radius } => radius.is_finite() && radius > 0.0,
             ObstacleShape::Box { half_extents } => {
                 half_extents.iter().all(|v| v.is_finite() && *v > 0.0)
@@ -78,10 +97,7 @@ pub fn load_map_file(path: &Path, cfg: &Config) -> Result<Map, WorldError> {
         if !ok {
             return Err(bad("degenerate shape: sizes must be finite and > 0".into()));
         }
-        obstacles.push(Obstacle {
-            center: c,
-            shape: o.shape,
-        });
+        obstacles.push(Obstacle { center: c, shape });
     }
     let map = Map {
         width: w,
