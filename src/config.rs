@@ -167,6 +167,7 @@ pub struct Config {
     pub ring: RingConfig,
     pub trilaterate: TrilaterateConfig,
     pub apf: ApfConfig,
+    pub swarm: SwarmConfig,
 }
 
 impl Default for Config {
@@ -184,6 +185,7 @@ impl Default for Config {
             ring: RingConfig::default(),
             trilaterate: TrilaterateConfig::default(),
             apf: ApfConfig::default(),
+            swarm: SwarmConfig::default(),
         }
     }
 }
@@ -447,6 +449,66 @@ impl Default for ApfConfig {
     }
 }
 
+/// The multi-process swarm: lock-step deadlines, the lost rule, and supervision.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SwarmConfig {
+    /// Soft deadline of a tick, ms: after it, the world checks whether each silent robot's
+    /// process still runs; a dead, stopped or zombie robot misses the tick at once, a running
+    /// one is waited for (a slow tick on a busy machine is not a fault). Range 1..=60000.
+    /// Default 50.
+    pub deadline_ms: u64,
+    /// Hard deadline for a robot whose process runs but does not answer, ms. Range
+    /// deadline_ms..=600000. Default 5000.
+    pub stall_timeout_ms: u64,
+    /// Missed deadlines in a row after which a robot is marked lost (its body stays as an
+    /// obstacle, it takes no role). Range 1..=1000. Default 3.
+    pub lost_after: u32,
+    /// Restart intensity: a child restarted more than `max_restarts` times within
+    /// `restart_window_s` seconds is left down and reported. Range 0..=1000. Default 5.
+    pub max_restarts: u32,
+    /// The restart intensity window, seconds. Range (0, 86400]. Default 30.
+    pub restart_window_s: f64,
+    /// First restart backoff, ms; doubles with each restart inside the window. Range
+    /// 0..=60000. Default 100.
+    pub backoff_initial_ms: u64,
+    /// Largest restart backoff, ms. Range backoff_initial_ms..=600000. Default 2000.
+    pub backoff_max_ms: u64,
+    /// Grace period between SIGTERM and SIGKILL at shutdown, ms. Range 0..=60000. Default 2000.
+    pub grace_ms: u64,
+}
+
+impl Default for SwarmConfig {
+    fn default() -> Self {
+        SwarmConfig {
+            deadline_ms: 50,
+            stall_timeout_ms: 5000,
+            lost_after: 3,
+            max_restarts: 5,
+            restart_window_s: 30.0,
+            backoff_initial_ms: 100,
+            backoff_max_ms: 2000,
+            grace_ms: 2000,
+        }
+    }
+}
+
+impl SwarmConfig {
+    /// The backoff before restart number `k` (0-based) inside one window.
+    pub fn backoff_ms(&self, k: u32) -> u64 {
+        let shift = k.min(30);
+        self.backoff_initial_ms
+            .saturating_mul(1u64 << shift)
+            .min(self.backoff_max_ms)
+    }
+
+    /// The shortest time in which `max_restarts + 1` restarts can happen (the sum of their
+    /// backoffs), ms: the intensity limit can trigger only if this fits in the window.
+    pub fn fastest_storm_ms(&self) -> u64 {
+        (0..=self.max_restarts).map(|k| self.backoff_ms(k)).sum()
+    }
+}
+
 fn check_finite(key: &str, v: f32) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
@@ -665,6 +727,50 @@ impl Config {
         check_range("apf.repulsion", a.repulsion, 0.0, 1000.0, false)?;
         check_range("apf.influence", a.influence, 0.0, 10.0, true)?;
         check_count("apf.stall_ticks", a.stall_ticks as usize, 1, 1000)?;
+        let sw = &self.swarm;
+        check_count("swarm.deadline_ms", sw.deadline_ms as usize, 1, 60_000)?;
+        check_count(
+            "swarm.stall_timeout_ms",
+            sw.stall_timeout_ms as usize,
+            sw.deadline_ms as usize,
+            600_000,
+        )?;
+        check_count("swarm.lost_after", sw.lost_after as usize, 1, 1000)?;
+        check_count("swarm.max_restarts", sw.max_restarts as usize, 0, 1000)?;
+        if !(sw.restart_window_s.is_finite()
+            && sw.restart_window_s > 0.0
+            && sw.restart_window_s <= 86_400.0)
+        {
+            return Err(invalid(
+                "swarm.restart_window_s",
+                sw.restart_window_s,
+                "allowed range is (0, 86400]",
+            ));
+        }
+        check_count(
+            "swarm.backoff_initial_ms",
+            sw.backoff_initial_ms as usize,
+            0,
+            60_000,
+        )?;
+        check_count(
+            "swarm.backoff_max_ms",
+            sw.backoff_max_ms as usize,
+            sw.backoff_initial_ms as usize,
+            600_000,
+        )?;
+        check_count("swarm.grace_ms", sw.grace_ms as usize, 0, 60_000)?;
+        let storm = sw.fastest_storm_ms() as f64;
+        if storm >= sw.restart_window_s * 1000.0 {
+            return Err(invalid(
+                "swarm.restart_window_s",
+                sw.restart_window_s,
+                format!(
+                    "the window can never trigger: {} restarts take at least {storm} ms of backoff",
+                    sw.max_restarts + 1
+                ),
+            ));
+        }
         // A world must leave room for the hunters: their bodies may cover at most half of it.
         let area = w.width * w.height;
         let bodies = self.hunters as f32 * std::f32::consts::PI * (w.robot_radius * 2.0).powi(2);
@@ -818,6 +924,25 @@ repulsion = 1.5
 influence = 0.6
 # Ticks without progress before the local-minimum escape (boundary following), 1..=1000.
 stall_ticks = 3
+
+[swarm]
+# Soft tick deadline, ms: then a silent robot whose process is dead or stopped misses the
+# tick; a running one is waited for. 1..=60000.
+deadline_ms = 50
+# Hard deadline for a running robot that does not answer, ms, deadline_ms..=600000.
+stall_timeout_ms = 5000
+# Missed deadlines in a row before a robot is marked lost, 1..=1000.
+lost_after = 3
+# Restart intensity: more than max_restarts restarts within restart_window_s leaves a child down.
+max_restarts = 5
+# Restart intensity window, seconds, (0, 86400].
+restart_window_s = 30.0
+# First restart backoff, ms (doubles per restart in the window), 0..=60000.
+backoff_initial_ms = 100
+# Largest restart backoff, ms, backoff_initial_ms..=600000.
+backoff_max_ms = 2000
+# Grace period between SIGTERM and SIGKILL at shutdown, ms, 0..=60000.
+grace_ms = 2000
 "#;
 
 #[cfg(test)]
