@@ -1,1 +1,65 @@
-//! iceoryx2 transport (placeholder, being written).
+//! iceoryx2 transport of hfc-swarm: nodes, typed topics, waiting with deadlines, and the
+//! swarm's namespace. It knows the message layouts of [`shm_layout`] but nothing of the
+//! algorithm.
+//!
+//! Guarantees:
+//! - **Isolation.** Every resource of a swarm carries the prefix `hfc.<swarm-id>.` and every
+//!   service name `hfc/<swarm-id>/v<LAYOUT_VERSION>/…`: two swarms on one machine never see
+//!   each other, and binaries of different message layouts never connect (a type mismatch on a
+//!   shared name is [`IpcError::IncompatibleLayout`]).
+//! - **No blocking backpressure.** A full subscriber buffer drops its oldest sample; a sender
+//!   never waits for a receiver, dead or alive.
+//! - **Bounded waits.** Every receive takes a deadline; nothing here waits forever.
+//! - **Clean exit.** Dropping a process's ports and its [`SwarmNode`] removes everything it
+//!   created; a process that died without dropping is cleaned up through iceoryx2's dead-node
+//!   detection (on node creation, [`SwarmNode::cleanup_dead_nodes`],
+//!   [`SwarmScope::remove_dead_nodes`]), never by deleting files.
+//!
+//! Wait strategy: [`WaitStrategy::default`] is the fastest measured for one world fanning a
+//! tick out to four robot processes and waiting for all answers on a 2-core machine
+//! ([`bench_fanout`], driven by the ignored test `ipc::bench::tests::fanout_wait_strategies`).
+
+mod bench;
+mod error;
+mod node;
+mod scope;
+mod topic;
+mod wait;
+
+#[cfg(test)]
+mod tests;
+
+pub use bench::{
+    BENCH_CHILD_ENV, FanoutBenchOptions, FanoutReport, LatencySummary, bench_fanout,
+    echo_robot_spec, run_echo_robot, run_echo_robot_from_spec,
+};
+pub use error::IpcError;
+pub use node::SwarmNode;
+pub use scope::{
+    CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, quiet_iceoryx2_logs,
+    swarm_prefix,
+};
+pub use topic::{
+    SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos, TopicSubscriber,
+};
+pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy};
+
+pub use iceoryx2::prelude::SignalHandlingMode;
+
+/// Now on `CLOCK_MONOTONIC`, in nanoseconds: the clock of
+/// [`Header::timestamp_ns`](shm_layout::Header::timestamp_ns), comparable between the
+/// processes of one host.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC exists on every Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    (ts.tv_sec as u64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as u64)
+}

@@ -1,0 +1,113 @@
+//! The one iceoryx2 node of a process, and the ports it hands out.
+
+use std::time::Duration;
+
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::prelude::{NodeBuilder, NodeName, SignalHandlingMode, ipc};
+use shm_layout::Service;
+
+use super::IpcError;
+use super::scope::{CLEANUP_WAIT, CleanupReport, SwarmScope};
+
+/// A process's node in a swarm. Every port of the process is created through it; dropping
+/// the node and all its ports removes everything the process created in shared memory.
+///
+/// Not `Send`-safe to share ports across threads (iceoryx2's `ipc::Service` ports are
+/// single-threaded): use one node per thread.
+#[derive(Debug)]
+pub struct SwarmNode {
+    scope: SwarmScope,
+    node: iceoryx2::node::Node<ipc::Service>,
+    startup_cleanup: CleanupReport,
+}
+
+impl SwarmNode {
+    /// Creates the node `name` (e.g. `world`, `robot-3`) in `scope`. iceoryx2 removes the
+    /// stale resources of the swarm's dead nodes while creating it; the count is in
+    /// [`SwarmNode::startup_cleanup`]. SIGINT/SIGTERM are caught by iceoryx2 and reported by
+    /// [`SwarmNode::termination_requested`] and as [`IpcError::Interrupted`] from a blocking
+    /// wait, so that the process can drop its ports and leave nothing behind.
+    pub fn create(scope: &SwarmScope, name: &str) -> Result<Self, IpcError> {
+        Self::create_with_signal_handling(
+            scope,
+            name,
+            SignalHandlingMode::HandleTerminationRequests,
+        )
+    }
+
+    /// As [`SwarmNode::create`], choosing whether iceoryx2 installs SIGINT/SIGTERM handlers
+    /// (`Disabled` when the binary installs its own, e.g. with `ctrlc`).
+    pub fn create_with_signal_handling(
+        scope: &SwarmScope,
+        name: &str,
+        signals: SignalHandlingMode,
+    ) -> Result<Self, IpcError> {
+        let node_name = NodeName::new(name).map_err(|e| IpcError::Iceoryx2Name {
+            what: "node name",
+            value: name.to_string(),
+            reason: format!("{e:?}"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(scope.config())
+            .signal_handling_mode(signals)
+            .create::<ipc::Service>()
+            .map_err(|source: NodeCreationFailure| IpcError::NodeCreate {
+                swarm_id: scope.swarm_id().to_string(),
+                node: name.to_string(),
+                source,
+            })?;
+        // Node creation has already tried once (config default) without waiting; this pass
+        // waits briefly for nodes another thread or process was cleaning at that moment.
+        let state = node.blocking_cleanup_dead_nodes(CLEANUP_WAIT);
+        Ok(Self {
+            scope: scope.clone(),
+            node,
+            startup_cleanup: CleanupReport {
+                cleaned: state.cleanups,
+                skipped: 0,
+                failed: state.failed_cleanups,
+            },
+        })
+    }
+
+    /// The scope the node lives in.
+    pub fn scope(&self) -> &SwarmScope {
+        &self.scope
+    }
+
+    /// iceoryx2's unique id of this node (as in [`NodeInfo::id`](super::NodeInfo::id)).
+    pub fn id(&self) -> String {
+        self.node.id().to_string()
+    }
+
+    /// Dead nodes still found (and cleaned or skipped) right after this node was created.
+    pub fn startup_cleanup(&self) -> CleanupReport {
+        self.startup_cleanup
+    }
+
+    /// Removes the stale resources of the swarm's dead nodes now (e.g. the world after a
+    /// robot's deadline misses, to free its ports and detect the death).
+    pub fn cleanup_dead_nodes(&self) -> CleanupReport {
+        let state = self.node.blocking_cleanup_dead_nodes(CLEANUP_WAIT);
+        CleanupReport {
+            cleaned: state.cleanups,
+            skipped: 0,
+            failed: state.failed_cleanups,
+        }
+    }
+
+    /// True once SIGINT or SIGTERM was received (with iceoryx2's signal handling enabled).
+    pub fn termination_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
+    /// The service name of `service` in this node's swarm.
+    pub fn service_name(&self, service: Service) -> Result<String, IpcError> {
+        self.scope.service_name(service)
+    }
+
+    pub(crate) fn inner(&self) -> &iceoryx2::node::Node<ipc::Service> {
+        &self.node
+    }
+}

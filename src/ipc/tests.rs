@@ -1,0 +1,594 @@
+//! Transport tests over real iceoryx2 shared memory. Each test has its own swarm id (pid,
+//! counter, test name) and its own iceoryx2 root directory, every wait is bounded, and no
+//! test asserts a duration.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::ZeroCopySend;
+use proptest::prelude::*;
+use shm_layout::header::SENDER_WORLD;
+use shm_layout::{
+    Header, MAX_ROBOTS, MapInfo, Obstacle, PolicyWeights, RobotState, Service, WorldTick,
+    service_name,
+};
+
+use super::*;
+
+/// A swarm of one test: unique id, private root directory (removed on drop).
+pub(crate) struct TestSwarm {
+    pub(crate) scope: SwarmScope,
+    _root: tempfile::TempDir,
+}
+
+impl TestSwarm {
+    pub(crate) fn new(test: &str) -> Self {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let mut id = format!("t{}-{n}-{test}", std::process::id());
+        id.truncate(shm_layout::services::MAX_SWARM_ID_LEN);
+        let root = tempfile::tempdir().expect("temp dir");
+        let scope = SwarmScope::with_root(&id, root.path()).expect("scope");
+        Self { scope, _root: root }
+    }
+
+    /// Nothing of the swarm is left: no node, no service, no file with its prefix in
+    /// `/dev/shm` or under its root directory.
+    pub(crate) fn assert_empty(&self) {
+        let nodes = self.scope.list_nodes().expect("list nodes");
+        assert!(nodes.is_empty(), "nodes left: {nodes:?}");
+        let services = self.scope.list_services().expect("list services");
+        assert!(services.is_empty(), "services left: {services:?}");
+        self.scope.release_namespace().expect("release namespace");
+        let files = files_with_prefix(Path::new("/dev/shm"), self.scope.prefix())
+            .into_iter()
+            .chain(files_with_prefix(
+                &self.scope.root_path(),
+                self.scope.prefix(),
+            ))
+            .collect::<Vec<_>>();
+        assert!(files.is_empty(), "files left: {files:?}");
+    }
+}
+
+/// Files (recursively) under `dir` whose name starts with `prefix`. Read-only.
+fn files_with_prefix(dir: &Path, prefix: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return found;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            found.extend(files_with_prefix(&path, prefix));
+        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+            found.push(path.display().to_string());
+        }
+    }
+    found
+}
+
+fn soon() -> Instant {
+    Instant::now() + Duration::from_secs(5)
+}
+
+fn tick(n: u64) -> WorldTick {
+    WorldTick {
+        header: Header::new(SENDER_WORLD, 0, n, monotonic_ns()),
+        tick: n,
+        robot_count: 1,
+        ..WorldTick::default()
+    }
+}
+
+#[test]
+fn a_sample_travels_and_wakes_a_blocked_receiver() {
+    let swarm = TestSwarm::new("travel");
+    {
+        let world = SwarmNode::create(&swarm.scope, "world").expect("node");
+        let robot = SwarmNode::create(&swarm.scope, "robot-0").expect("node");
+        let ticks = world
+            .publisher::<WorldTick>(Service::WorldTick)
+            .expect("pub");
+        let sub = robot
+            .subscriber::<WorldTick>(Service::WorldTick)
+            .expect("sub");
+        for strategy in [
+            WaitStrategy::Spin,
+            WaitStrategy::Block,
+            WaitStrategy::SpinThenBlock {
+                spin: Duration::from_micros(10),
+            },
+        ] {
+            let n = ticks.send(&tick(7)).expect("send");
+            assert_eq!(n, 1);
+            let got = sub
+                .receive_latest_until(soon(), strategy)
+                .expect("receive")
+                .expect("a tick before the deadline");
+            assert_eq!(got.tick, 7);
+            assert_eq!(got.header.layout_version, shm_layout::LAYOUT_VERSION);
+        }
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn receive_gives_up_at_the_deadline_with_every_strategy() {
+    let swarm = TestSwarm::new("deadline");
+    {
+        let node = SwarmNode::create(&swarm.scope, "lonely").expect("node");
+        let sub = node
+            .subscriber::<RobotState>(Service::RobotState)
+            .expect("sub");
+        for strategy in [
+            WaitStrategy::Spin,
+            WaitStrategy::Block,
+            WaitStrategy::SpinThenBlock {
+                spin: Duration::from_micros(100),
+            },
+        ] {
+            let deadline = Instant::now() + Duration::from_millis(20);
+            let outcome = sub
+                .receive_until(deadline, strategy, |_| Flow::Continue)
+                .expect("receive");
+            assert_eq!(outcome, WaitOutcome::DeadlineReached);
+            assert!(Instant::now() >= deadline);
+        }
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn clean_drop_leaves_nothing_of_the_swarm() {
+    let swarm = TestSwarm::new("clean-drop");
+    {
+        let node = SwarmNode::create(&swarm.scope, "world").expect("node");
+        let ticks = node
+            .publisher::<WorldTick>(Service::WorldTick)
+            .expect("pub");
+        let tick_sub = node
+            .subscriber::<WorldTick>(Service::WorldTick)
+            .expect("sub");
+        let states = node
+            .publisher::<RobotState>(Service::RobotState)
+            .expect("pub");
+        let map = node
+            .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+            .expect("map pub");
+        let map_sub = node
+            .slice_subscriber::<Obstacle, MapInfo>(Service::Map)
+            .expect("map sub");
+        let weights = node
+            .slice_publisher::<f32, PolicyWeights>(Service::PolicyWeights { robot_id: 3 })
+            .expect("weights pub");
+        ticks.send(&tick(1)).expect("send");
+        states.send(&RobotState::default()).expect("send");
+        map.send(&MapInfo::default(), &[Obstacle::default(); 3])
+            .expect("send map");
+        weights
+            .send(&PolicyWeights::default(), &vec![0.5f32; 20_000])
+            .expect("send weights longer than the initial slice");
+        assert_eq!(
+            tick_sub
+                .receive_latest_until(soon(), WaitStrategy::Block)
+                .expect("receive")
+                .map(|t| t.tick),
+            Some(1)
+        );
+        let (_, obstacles) = map_sub
+            .receive_latest_until(soon(), WaitStrategy::Block)
+            .expect("receive")
+            .expect("map");
+        assert_eq!(obstacles.len(), 3);
+
+        let nodes = swarm.scope.list_nodes().expect("nodes");
+        assert_eq!(nodes.len(), 1, "{nodes:?}");
+        assert_eq!(nodes[0].liveness, NodeLiveness::Alive);
+        assert_eq!(nodes[0].name, "world");
+        assert_eq!(nodes[0].pid, Some(std::process::id() as i32));
+        let services = swarm.scope.list_services().expect("services");
+        // Four topics, each a publish-subscribe and an event service.
+        assert_eq!(services.len(), 8, "{services:?}");
+        let prefix = format!(
+            "hfc/{}/v{}/",
+            swarm.scope.swarm_id(),
+            shm_layout::LAYOUT_VERSION
+        );
+        assert!(
+            services.iter().all(|s| s.name.starts_with(&prefix)),
+            "{services:?}"
+        );
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn two_swarms_in_parallel_do_not_see_each_other() {
+    let a = TestSwarm::new("pair-a");
+    let b = TestSwarm::new("pair-b");
+    {
+        let node_a = SwarmNode::create(&a.scope, "world").expect("node a");
+        let node_b = SwarmNode::create(&b.scope, "world").expect("node b");
+        let pub_a = node_a
+            .publisher::<WorldTick>(Service::WorldTick)
+            .expect("pub");
+        let pub_b = node_b
+            .publisher::<WorldTick>(Service::WorldTick)
+            .expect("pub");
+        let sub_a = node_a
+            .subscriber::<WorldTick>(Service::WorldTick)
+            .expect("sub");
+        let sub_b = node_b
+            .subscriber::<WorldTick>(Service::WorldTick)
+            .expect("sub");
+        assert_eq!(
+            pub_a.send(&tick(1)).expect("send"),
+            1,
+            "only swarm a's subscriber"
+        );
+        assert_eq!(
+            pub_b.send(&tick(2)).expect("send"),
+            1,
+            "only swarm b's subscriber"
+        );
+        let mut seen_a = Vec::new();
+        sub_a
+            .drain(|t| {
+                seen_a.push(t.tick);
+                Flow::Continue
+            })
+            .expect("drain");
+        let mut seen_b = Vec::new();
+        sub_b
+            .drain(|t| {
+                seen_b.push(t.tick);
+                Flow::Continue
+            })
+            .expect("drain");
+        assert_eq!(seen_a, [1]);
+        assert_eq!(seen_b, [2]);
+
+        let nodes_a = a.scope.list_nodes().expect("nodes");
+        assert_eq!(
+            nodes_a.iter().map(|n| n.id.clone()).collect::<Vec<_>>(),
+            [node_a.id()]
+        );
+        let nodes_b = b.scope.list_nodes().expect("nodes");
+        assert_eq!(
+            nodes_b.iter().map(|n| n.id.clone()).collect::<Vec<_>>(),
+            [node_b.id()]
+        );
+        for (swarm, other) in [(&a, &b), (&b, &a)] {
+            let services = swarm.scope.list_services().expect("services");
+            assert_eq!(services.len(), 2, "{services:?}");
+            let own = format!("hfc/{}/", swarm.scope.swarm_id());
+            let foreign = format!("hfc/{}/", other.scope.swarm_id());
+            assert!(services.iter().all(|s| s.name.starts_with(&own)));
+            assert!(!services.iter().any(|s| s.name.starts_with(&foreign)));
+        }
+    }
+    a.assert_empty();
+    b.assert_empty();
+}
+
+/// The same struct as [`RobotState`] but pinned to another layout version.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("hfc.RobotState.v2")]
+struct RobotStateOfLayout2 {
+    inner: [u8; 80],
+    _align: [u64; 0],
+}
+
+#[test]
+fn a_publisher_of_one_layout_version_cannot_be_subscribed_with_another() {
+    let swarm = TestSwarm::new("layout");
+    {
+        let node = SwarmNode::create(&swarm.scope, "robot-0").expect("node");
+        let _states = node
+            .publisher::<RobotState>(Service::RobotState)
+            .expect("pub");
+        let err = node
+            .subscriber::<RobotStateOfLayout2>(Service::RobotState)
+            .expect_err("another layout must not connect");
+        assert!(
+            matches!(&err, IpcError::IncompatibleLayout { type_name, .. } if type_name == "hfc.RobotState.v2"),
+            "{err}"
+        );
+        assert!(
+            err.to_string().contains("another message layout version"),
+            "{err}"
+        );
+        // A wrong message type on a service is refused the same way.
+        let err = node
+            .subscriber::<WorldTick>(Service::RobotState)
+            .expect_err("wrong type must not connect");
+        assert!(matches!(err, IpcError::IncompatibleLayout { .. }), "{err}");
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn disagreeing_capacities_are_a_clear_error() {
+    let swarm = TestSwarm::new("capacity");
+    {
+        let node = SwarmNode::create(&swarm.scope, "world").expect("node");
+        let small = TopicQos {
+            max_subscribers: 2,
+            ..TopicQos::for_service(Service::WorldTick)
+        };
+        let _ticks = node
+            .publisher_with_qos::<WorldTick>(Service::WorldTick, small)
+            .expect("pub");
+        let err = node
+            .subscriber::<WorldTick>(Service::WorldTick)
+            .expect_err("the table asks for more subscribers");
+        assert!(matches!(err, IpcError::CapacityMismatch { .. }), "{err}");
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn bad_swarm_ids_are_refused() {
+    for bad in ["", "a/b", "a.b", "ä", &"x".repeat(65)] {
+        let err = SwarmScope::new(bad).expect_err("bad id");
+        assert!(matches!(err, IpcError::InvalidName(_)), "{bad:?}: {err}");
+    }
+    let err = SwarmScope::with_root("ok", Path::new("relative/dir")).expect_err("relative");
+    assert!(matches!(err, IpcError::InvalidRoot { .. }), "{err}");
+}
+
+#[test]
+fn the_map_reaches_a_late_joiner_through_history() {
+    let swarm = TestSwarm::new("late-map");
+    {
+        let world = SwarmNode::create(&swarm.scope, "world").expect("node");
+        let map = world
+            .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+            .expect("pub");
+        let info = MapInfo {
+            width: 20.0,
+            height: 10.0,
+            obstacle_count: 2,
+            ..MapInfo::default()
+        };
+        let obstacles = [
+            Obstacle {
+                kind: shm_layout::world_to_robot::OBSTACLE_DISC,
+                center: [1.0, 2.0],
+                size: [0.5, 0.0],
+                ..Obstacle::default()
+            },
+            Obstacle {
+                kind: shm_layout::world_to_robot::OBSTACLE_BOX,
+                center: [5.0, 5.0],
+                size: [1.0, 2.0],
+                ..Obstacle::default()
+            },
+        ];
+        assert_eq!(map.send(&info, &obstacles).expect("send"), 0, "nobody yet");
+
+        let robot = SwarmNode::create(&swarm.scope, "robot-0").expect("node");
+        let sub = robot
+            .slice_subscriber::<Obstacle, MapInfo>(Service::Map)
+            .expect("sub");
+        // The world keeps its loop going; history reaches the newcomer on the next update.
+        map.update_connections().expect("update");
+        let (got_info, got) = sub
+            .receive_latest_until(soon(), WaitStrategy::Block)
+            .expect("receive")
+            .expect("history delivered");
+        assert_eq!(got_info, info);
+        assert_eq!(got, obstacles);
+    }
+    swarm.assert_empty();
+}
+
+#[test]
+fn sixty_four_robots_fit_the_capacity_table() {
+    let swarm = TestSwarm::new("sixty-four");
+    {
+        let world = SwarmNode::create(&swarm.scope, "world").expect("node");
+        let ticks = world
+            .publisher::<WorldTick>(Service::WorldTick)
+            .expect("pub");
+        let states = world
+            .subscriber::<RobotState>(Service::RobotState)
+            .expect("sub");
+        let robots: Vec<_> = (0..MAX_ROBOTS as u32)
+            .map(|id| {
+                let node = SwarmNode::create(&swarm.scope, &format!("robot-{id}")).expect("node");
+                let sub = node
+                    .subscriber::<WorldTick>(Service::WorldTick)
+                    .expect("sub");
+                let publ = node
+                    .publisher::<RobotState>(Service::RobotState)
+                    .expect("pub");
+                (id, node, sub, publ)
+            })
+            .collect();
+        assert_eq!(ticks.send(&tick(1)).expect("send"), MAX_ROBOTS);
+        for (id, _, sub, publ) in &robots {
+            let t = sub
+                .receive_latest_until(soon(), WaitStrategy::Spin)
+                .expect("receive")
+                .expect("tick");
+            publ.send(&RobotState {
+                header: Header::new(*id, 0, 0, monotonic_ns()),
+                tick: t.tick,
+                ..RobotState::default()
+            })
+            .expect("send");
+        }
+        let mut answered = std::collections::BTreeSet::new();
+        let outcome = states
+            .receive_until(soon(), WaitStrategy::default(), |s| {
+                answered.insert(s.header.robot_id);
+                if answered.len() == MAX_ROBOTS {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                }
+            })
+            .expect("receive");
+        assert_eq!(outcome, WaitOutcome::Done);
+    }
+    swarm.assert_empty();
+}
+
+const DOOMED_CHILD_ENV: &str = "HFC_IPC_TEST_DOOMED_CHILD";
+
+/// Child half of the dead-node tests: creates a node with a publisher, sends, marks itself
+/// ready, then waits (bounded) to be killed. A no-op unless started by [`kill_a_child_with_open_ports`].
+#[test]
+fn doomed_child() {
+    let Ok(spec) = std::env::var(DOOMED_CHILD_ENV) else {
+        return;
+    };
+    let [id, root, ready]: [&str; 3] = spec
+        .split('\t')
+        .collect::<Vec<_>>()
+        .try_into()
+        .expect("spec");
+    let scope = SwarmScope::with_root(id, Path::new(root)).expect("scope");
+    let node = SwarmNode::create(&scope, "doomed").expect("node");
+    let states = node
+        .publisher::<RobotState>(Service::RobotState)
+        .expect("pub");
+    states.send(&RobotState::default()).expect("send");
+    std::fs::write(ready, b"ready").expect("ready marker");
+    std::thread::sleep(Duration::from_secs(30));
+}
+
+/// Starts the doomed child, waits until it has all its ports, SIGKILLs and reaps it.
+/// Returns its pid.
+fn kill_a_child_with_open_ports(swarm: &TestSwarm) -> i32 {
+    let marker_dir = tempfile::tempdir().expect("temp dir");
+    let ready = marker_dir.path().join("ready");
+    let spec = format!(
+        "{}\t{}\t{}",
+        swarm.scope.swarm_id(),
+        swarm.scope.root_path().display(),
+        ready.display()
+    );
+    let mut child = Command::new(std::env::current_exe().expect("test binary"))
+        .args([
+            "--exact",
+            "ipc::tests::doomed_child",
+            "--test-threads=1",
+            "--quiet",
+        ])
+        .env(DOOMED_CHILD_ENV, spec)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("spawn child");
+    let pid = child.id() as i32;
+    let give_up = Instant::now() + Duration::from_secs(20);
+    while !ready.exists() {
+        if Instant::now() > give_up || child.try_wait().ok().flatten().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the child never became ready");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("kill");
+    // Reap at once: an unreaped (zombie) child still counts as alive.
+    child.wait().expect("reap");
+    pid
+}
+
+#[test]
+fn a_killed_process_is_listed_dead_and_removed_without_a_node() {
+    let swarm = TestSwarm::new("dead-ctl");
+    let pid = kill_a_child_with_open_ports(&swarm);
+    let nodes = swarm.scope.list_nodes().expect("nodes");
+    assert_eq!(nodes.len(), 1, "{nodes:?}");
+    assert_eq!(nodes[0].liveness, NodeLiveness::Dead);
+    assert_eq!(nodes[0].pid, Some(pid));
+    assert_eq!(nodes[0].name, "doomed");
+    let report = swarm.scope.remove_dead_nodes().expect("cleanup");
+    assert_eq!(
+        report,
+        CleanupReport {
+            cleaned: 1,
+            skipped: 0,
+            failed: 0
+        }
+    );
+    swarm.assert_empty();
+}
+
+#[test]
+fn a_new_node_cleans_up_the_dead_nodes_of_its_swarm() {
+    let swarm = TestSwarm::new("dead-start");
+    kill_a_child_with_open_ports(&swarm);
+    {
+        let node = SwarmNode::create(&swarm.scope, "restarted").expect("node");
+        // iceoryx2 lets one thread per process clean at a time; another test's thread may
+        // have been cleaning just then, in which case this node's start-up pass skipped.
+        let give_up = Instant::now() + Duration::from_secs(5);
+        while swarm.scope.list_nodes().expect("nodes").len() > 1 && Instant::now() < give_up {
+            node.cleanup_dead_nodes();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let nodes = swarm.scope.list_nodes().expect("nodes");
+        assert_eq!(
+            nodes
+                .iter()
+                .map(|n| (n.id.clone(), n.liveness))
+                .collect::<Vec<_>>(),
+            [(node.id(), NodeLiveness::Alive)]
+        );
+        // The dead publisher's service went with it; a restarted robot opens it afresh.
+        let states = node
+            .publisher::<RobotState>(Service::RobotState)
+            .expect("pub");
+        states.send(&RobotState::default()).expect("send");
+    }
+    swarm.assert_empty();
+}
+
+fn valid_swarm_id() -> impl Strategy<Value = String> {
+    "[A-Za-z0-9_-]{1,64}"
+}
+
+fn any_service() -> impl Strategy<Value = Service> {
+    prop_oneof![
+        proptest::sample::select(Service::SWARM_WIDE.to_vec()),
+        (0..MAX_ROBOTS as u32).prop_map(|robot_id| Service::PolicyWeights { robot_id }),
+    ]
+}
+
+proptest! {
+    #[test]
+    fn service_names_of_two_swarm_ids_never_collide(
+        a in valid_swarm_id(),
+        b in valid_swarm_id(),
+        sa in any_service(),
+        sb in any_service(),
+    ) {
+        prop_assume!(a != b);
+        prop_assert_ne!(service_name(&a, sa).unwrap(), service_name(&b, sb).unwrap());
+    }
+
+    #[test]
+    fn no_swarm_prefix_is_a_prefix_of_another(a in valid_swarm_id(), b in valid_swarm_id()) {
+        prop_assume!(a != b);
+        let (pa, pb) = (swarm_prefix(&a).unwrap(), swarm_prefix(&b).unwrap());
+        prop_assert!(!pa.starts_with(&pb) && !pb.starts_with(&pa));
+    }
+
+    #[test]
+    fn swarm_ids_outside_the_alphabet_are_refused(id in ".{0,80}") {
+        let valid = !id.is_empty()
+            && id.len() <= 64
+            && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        prop_assert_eq!(SwarmScope::new(&id).is_ok(), valid);
+    }
+}

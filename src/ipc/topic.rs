@@ -1,0 +1,708 @@
+//! Typed publish-subscribe topics, each paired with an event service of the same name.
+//!
+//! Capacities are explicit and sized for [`MAX_ROBOTS`] robots ([`TopicQos::for_service`]):
+//! iceoryx2's defaults (2 publishers, 8 subscribers, 20 nodes, buffer 2) would refuse the
+//! fifth robot. The service-level numbers must be identical in every process of a swarm (the
+//! creator fixes them; an opener asking for more gets [`IpcError::CapacityMismatch`]), which
+//! is why they come from one table. Overflow is always the non-blocking kind: a full
+//! subscriber buffer loses its oldest sample, and a sender never waits for a receiver (a dead
+//! receiver must never stall the world).
+
+use std::fmt::Debug;
+use std::time::Instant;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::{AllocationStrategy, BackpressureStrategy, ServiceName, ZeroCopySend, ipc};
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use shm_layout::{MAX_ROBOTS, Service};
+
+use super::IpcError;
+use super::node::SwarmNode;
+use super::wait::{Flow, WaitOutcome, WaitStrategy, wait_loop};
+
+/// Processes beyond the robots that may attach to a topic: world, trainer, recorder,
+/// launcher, control clients, and a restarted process overlapping its not-yet-cleaned
+/// predecessor.
+pub const SPARE_PORTS: usize = 8;
+
+/// Capacities of a topic. The `max_*`, `subscriber_max_buffer`, `history` and
+/// `subscriber_max_borrowed` fields are properties of the service and must be the same in
+/// every process; `subscriber_buffer`, `publisher_max_loans` and `initial_max_slice_len` are
+/// per port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicQos {
+    /// Publishers the service admits.
+    pub max_publishers: usize,
+    /// Subscribers the service admits.
+    pub max_subscribers: usize,
+    /// Nodes (processes) that may open the service at once.
+    pub max_nodes: usize,
+    /// Largest buffer a subscriber may ask for.
+    pub subscriber_max_buffer: usize,
+    /// Samples a subscriber may hold at once.
+    pub subscriber_max_borrowed: usize,
+    /// Newest samples a publisher keeps for subscribers that connect later (0 = none).
+    pub history: usize,
+    /// Buffer this process's subscriber asks for (per connected publisher).
+    pub subscriber_buffer: usize,
+    /// Samples this process's publisher may have loaned at once.
+    pub publisher_max_loans: usize,
+    /// Initial slice capacity of a slice publisher, in elements; it grows (power of two) when
+    /// a longer slice is sent.
+    pub initial_max_slice_len: usize,
+}
+
+impl TopicQos {
+    /// The capacity table of the swarm's services.
+    pub const fn for_service(service: Service) -> Self {
+        const R: usize = MAX_ROBOTS;
+        const S: usize = SPARE_PORTS;
+        // (publishers, subscribers, max buffer, history, this subscriber's buffer, slice len)
+        let (publishers, subscribers, max_buffer, history, buffer, slice) = match service {
+            // One world (plus a restarting one); every robot twice (restart overlap) + others.
+            // History 1: a (re)started robot gets the current tick at once.
+            Service::WorldTick => (2, 2 * R + S, 8, 1, 4, 0),
+            // Every robot publishes; world, peers and recorder subscribe.
+            Service::RobotState => (2 * R, 2 * R + S, 8, 0, 4, 0),
+            // Published once; history keeps it for late joiners.
+            Service::Map => (2, 2 * R + S, 2, 1, 2, 256),
+            // Trainer and recorder want every tick.
+            Service::TargetState => (2, S, 64, 1, 16, 0),
+            Service::OracleTarget => (2, 2 * R + S, 4, 1, 2, 0),
+            // The trainer must not lose transitions between its polls.
+            Service::Transition => (2 * R, S, 64, 0, 64, 0),
+            // Newest weights in history: a restarted robot gets them at once.
+            Service::PolicyWeights { .. } => (2, 4, 2, 1, 2, 16 * 1024),
+            Service::ControlRequest => (S, 4, 8, 0, 8, 0),
+            Service::ControlReply => (2, S, 8, 0, 8, 0),
+        };
+        Self {
+            max_publishers: publishers,
+            max_subscribers: subscribers,
+            max_nodes: publishers + subscribers,
+            subscriber_max_buffer: max_buffer,
+            subscriber_max_borrowed: 2,
+            history,
+            subscriber_buffer: buffer,
+            publisher_max_loans: 2,
+            initial_max_slice_len: slice,
+        }
+    }
+}
+
+/// Retries of an open-or-create that met a service being removed or created right now.
+const TRANSIENT_RETRIES: usize = 200;
+const TRANSIENT_PAUSE: std::time::Duration = std::time::Duration::from_millis(5);
+
+enum OpenFailure {
+    Transient(String),
+    Final(IpcError),
+}
+
+fn classify_pubsub(
+    e: PublishSubscribeOpenOrCreateError,
+    service: &str,
+    type_name: &str,
+) -> OpenFailure {
+    use PublishSubscribeCreateError as C;
+    use PublishSubscribeOpenError as O;
+    use PublishSubscribeOpenOrCreateError as E;
+    match e {
+        E::PublishSubscribeOpenError(O::IncompatibleTypes) => {
+            OpenFailure::Final(IpcError::IncompatibleLayout {
+                service: service.to_string(),
+                type_name: type_name.to_string(),
+            })
+        }
+        E::PublishSubscribeOpenError(
+            O::DoesNotSupportRequestedMinBufferSize
+            | O::DoesNotSupportRequestedMinHistorySize
+            | O::DoesNotSupportRequestedMinSubscriberBorrowedSamples
+            | O::DoesNotSupportRequestedAmountOfPublishers
+            | O::DoesNotSupportRequestedAmountOfSubscribers
+            | O::DoesNotSupportRequestedAmountOfNodes
+            | O::IncompatibleOverflowBehavior,
+        ) => OpenFailure::Final(IpcError::CapacityMismatch {
+            service: service.to_string(),
+            reason: format!("{e:?}"),
+        }),
+        E::SystemInFlux
+        | E::PublishSubscribeOpenError(O::IsMarkedForDestruction | O::DoesNotExist)
+        | E::PublishSubscribeCreateError(C::IsBeingCreatedByAnotherInstance | C::AlreadyExists) => {
+            OpenFailure::Transient(format!("{e:?}"))
+        }
+        other => OpenFailure::Final(IpcError::OpenService {
+            service: service.to_string(),
+            pattern: "publish-subscribe",
+            reason: format!("{other:?}"),
+        }),
+    }
+}
+
+fn classify_event(e: EventOpenOrCreateError, service: &str) -> OpenFailure {
+    use EventCreateError as C;
+    use EventOpenError as O;
+    use EventOpenOrCreateError as E;
+    match e {
+        E::EventOpenError(
+            O::DoesNotSupportRequestedAmountOfNotifiers
+            | O::DoesNotSupportRequestedAmountOfListeners
+            | O::DoesNotSupportRequestedAmountOfNodes
+            | O::DoesNotSupportRequestedMaxEventId,
+        ) => OpenFailure::Final(IpcError::CapacityMismatch {
+            service: service.to_string(),
+            reason: format!("{e:?}"),
+        }),
+        E::SystemInFlux
+        | E::EventOpenError(O::IsMarkedForDestruction | O::DoesNotExist)
+        | E::EventCreateError(C::IsBeingCreatedByAnotherInstance | C::AlreadyExists) => {
+            OpenFailure::Transient(format!("{e:?}"))
+        }
+        other => OpenFailure::Final(IpcError::OpenService {
+            service: service.to_string(),
+            pattern: "event",
+            reason: format!("{other:?}"),
+        }),
+    }
+}
+
+/// Runs `attempt` until it succeeds, fails for good, or the transient retries run out.
+fn with_retries<T>(
+    service: &str,
+    pattern: &'static str,
+    mut attempt: impl FnMut() -> Result<T, OpenFailure>,
+) -> Result<T, IpcError> {
+    let mut last = String::new();
+    for _ in 0..TRANSIENT_RETRIES {
+        match attempt() {
+            Ok(v) => return Ok(v),
+            Err(OpenFailure::Final(e)) => return Err(e),
+            Err(OpenFailure::Transient(reason)) => {
+                last = reason;
+                std::thread::sleep(TRANSIENT_PAUSE);
+            }
+        }
+    }
+    Err(IpcError::OpenService {
+        service: service.to_string(),
+        pattern,
+        reason: format!("still {last} after {TRANSIENT_RETRIES} attempts"),
+    })
+}
+
+fn open_event(
+    node: &SwarmNode,
+    name: &ServiceName,
+    qos: &TopicQos,
+) -> Result<EventFactory<ipc::Service>, IpcError> {
+    with_retries(name.as_str(), "event", || {
+        node.inner()
+            .service_builder(name)
+            .event()
+            .max_notifiers(qos.max_publishers)
+            .max_listeners(qos.max_subscribers)
+            .max_nodes(qos.max_nodes)
+            .open_or_create()
+            .map_err(|e| classify_event(e, name.as_str()))
+    })
+}
+
+fn port_error(service: &str, port: &'static str, e: impl Debug) -> IpcError {
+    IpcError::CreatePort {
+        service: service.to_string(),
+        port,
+        reason: format!("{e:?}"),
+    }
+}
+
+/// Type name as iceoryx2 compares it, for error messages.
+fn type_name_of<T: ZeroCopySend + ?Sized>() -> String {
+    // SAFETY: reading a type name has no precondition; the trait is unsafe to implement only.
+    unsafe { <T as ZeroCopySend>::type_name() }.to_string()
+}
+
+/// Applies the service-level QoS shared by fixed-size and slice topics.
+macro_rules! pubsub_builder {
+    ($node:expr, $name:expr, $qos:expr, $payload:ty, $header:ty) => {
+        $node
+            .inner()
+            .service_builder($name)
+            .publish_subscribe::<$payload>()
+            .user_header::<$header>()
+            .max_publishers($qos.max_publishers)
+            .max_subscribers($qos.max_subscribers)
+            .max_nodes($qos.max_nodes)
+            .subscriber_max_buffer_size($qos.subscriber_max_buffer)
+            .subscriber_max_borrowed_samples($qos.subscriber_max_borrowed)
+            .history_size($qos.history)
+            .enable_safe_overflow(true)
+    };
+}
+
+/// Sends fixed-size `T` samples on one topic and wakes its receivers.
+#[derive(Debug)]
+pub struct TopicPublisher<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Debug + Copy + ZeroCopySend + 'static> TopicPublisher<T> {
+    /// Copies `value` into shared memory, delivers it to every subscriber and notifies their
+    /// listeners. Returns the number of subscribers it reached. Never blocks.
+    pub fn send(&self, value: &T) -> Result<usize, IpcError> {
+        let reached = self
+            .publisher
+            .send_copy(*value)
+            .map_err(|source| IpcError::Send {
+                service: self.name.clone(),
+                source,
+            })?;
+        self.notify()?;
+        Ok(reached)
+    }
+
+    /// Lets `fill` write the sample in place in shared memory (no copy of a large message),
+    /// starting from `T::default()`, then sends and notifies as [`TopicPublisher::send`].
+    pub fn send_with(&self, fill: impl FnOnce(&mut T)) -> Result<usize, IpcError>
+    where
+        T: Default,
+    {
+        let mut sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|source| IpcError::Loan {
+                service: self.name.clone(),
+                source,
+            })?
+            .write_payload(T::default());
+        fill(sample.payload_mut());
+        let reached = sample.send().map_err(|source| IpcError::Send {
+            service: self.name.clone(),
+            source,
+        })?;
+        self.notify()?;
+        Ok(reached)
+    }
+
+    /// Connects subscribers that appeared since the last send and delivers the history to
+    /// them (a publisher that sends rarely, e.g. the map, calls this periodically).
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| IpcError::Send {
+                service: self.name.clone(),
+                source: iceoryx2::port::SendError::ConnectionError(e),
+            })?;
+        self.notify()
+    }
+
+    /// The service name.
+    pub fn service_name(&self) -> &str {
+        &self.name
+    }
+
+    fn notify(&self) -> Result<(), IpcError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|source| IpcError::Notify {
+                service: self.name.clone(),
+                source,
+            })
+    }
+}
+
+/// Receives fixed-size `T` samples of one topic.
+#[derive(Debug)]
+pub struct TopicSubscriber<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
+    /// Takes the oldest queued sample, if any. Never blocks.
+    pub fn try_receive(&self) -> Result<Option<T>, IpcError> {
+        Ok(self.take()?.map(|s| *s.payload()))
+    }
+
+    /// Hands every queued sample, oldest first, to `on_sample` until it says
+    /// [`Flow::Stop`]; returns how many it was given. Never blocks.
+    pub fn drain(&self, mut on_sample: impl FnMut(&T) -> Flow) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(sample) = self.take()? {
+            n += 1;
+            if on_sample(sample.payload()) == Flow::Stop {
+                break;
+            }
+        }
+        Ok(n)
+    }
+
+    /// Hands samples, oldest first, to `on_sample` as they arrive, waiting between them with
+    /// `strategy`, until `on_sample` returns [`Flow::Stop`] ([`WaitOutcome::Done`]) or
+    /// `deadline` passes ([`WaitOutcome::DeadlineReached`]). The world's "wait for every live
+    /// robot's state of tick t" is one call.
+    pub fn receive_until(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        mut on_sample: impl FnMut(&T) -> Flow,
+    ) -> Result<WaitOutcome, IpcError> {
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                if on_sample(sample.payload()) == Flow::Stop {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        })
+    }
+
+    /// Waits until at least one sample is queued, then drains the queue and returns the
+    /// newest; `None` if `deadline` passed first. A robot waiting for "the current tick" uses
+    /// this, so that a backlog never makes it answer an old tick.
+    pub fn receive_latest_until(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+    ) -> Result<Option<T>, IpcError> {
+        let mut latest = None;
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                latest = Some(*sample.payload());
+            }
+            Ok(latest.is_some())
+        })?;
+        Ok(latest)
+    }
+
+    /// The service name.
+    pub fn service_name(&self) -> &str {
+        &self.name
+    }
+
+    fn take(&self) -> Result<Option<iceoryx2::sample::Sample<ipc::Service, T, ()>>, IpcError> {
+        self.subscriber
+            .receive()
+            .map_err(|source| IpcError::Receive {
+                service: self.name.clone(),
+                source,
+            })
+    }
+}
+
+/// Sends variable-length `[T]` samples with a `H` user header (the map's obstacles, policy
+/// weights) and wakes the receivers.
+#[derive(Debug)]
+pub struct SlicePublisher<T, H>
+where
+    T: Debug + ZeroCopySend + 'static,
+    H: Debug + ZeroCopySend + 'static,
+{
+    name: String,
+    publisher: Publisher<ipc::Service, [T], H>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T, H> SlicePublisher<T, H>
+where
+    T: Debug + Copy + ZeroCopySend + 'static,
+    H: Debug + Copy + Default + ZeroCopySend + 'static,
+{
+    /// Sends `header` and a copy of `items` as one sample, then notifies. Returns the number
+    /// of subscribers reached.
+    pub fn send(&self, header: &H, items: &[T]) -> Result<usize, IpcError> {
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(items.len())
+            .map_err(|source| IpcError::Loan {
+                service: self.name.clone(),
+                source,
+            })?;
+        *sample.user_header_mut() = *header;
+        let sample = sample.write_from_slice(items);
+        let reached = sample.send().map_err(|source| IpcError::Send {
+            service: self.name.clone(),
+            source,
+        })?;
+        self.notifier.notify().map_err(|source| IpcError::Notify {
+            service: self.name.clone(),
+            source,
+        })?;
+        Ok(reached)
+    }
+
+    /// Connects new subscribers and delivers the history (the map) to them.
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| IpcError::Send {
+                service: self.name.clone(),
+                source: iceoryx2::port::SendError::ConnectionError(e),
+            })?;
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|source| IpcError::Notify {
+                service: self.name.clone(),
+                source,
+            })
+    }
+
+    /// The service name.
+    pub fn service_name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Receives variable-length `[T]` samples with a `H` user header.
+#[derive(Debug)]
+pub struct SliceSubscriber<T, H>
+where
+    T: Debug + ZeroCopySend + 'static,
+    H: Debug + ZeroCopySend + 'static,
+{
+    name: String,
+    subscriber: Subscriber<ipc::Service, [T], H>,
+    listener: Listener<ipc::Service>,
+}
+
+impl<T, H> SliceSubscriber<T, H>
+where
+    T: Debug + Copy + ZeroCopySend + 'static,
+    H: Debug + Copy + ZeroCopySend + 'static,
+{
+    /// Hands every queued sample to `on_sample` (header, items) until it says
+    /// [`Flow::Stop`]. Never blocks.
+    pub fn drain(&self, mut on_sample: impl FnMut(&H, &[T]) -> Flow) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(sample) = self.take()? {
+            n += 1;
+            if on_sample(sample.user_header(), sample.payload()) == Flow::Stop {
+                break;
+            }
+        }
+        Ok(n)
+    }
+
+    /// Waits until at least one sample is queued (or `deadline`), drains the queue and returns
+    /// a copy of the newest.
+    pub fn receive_latest_until(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+    ) -> Result<Option<(H, Vec<T>)>, IpcError> {
+        let mut latest = None;
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                latest = Some((*sample.user_header(), sample.payload().to_vec()));
+            }
+            Ok(latest.is_some())
+        })?;
+        Ok(latest)
+    }
+
+    /// The service name.
+    pub fn service_name(&self) -> &str {
+        &self.name
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn take(&self) -> Result<Option<iceoryx2::sample::Sample<ipc::Service, [T], H>>, IpcError> {
+        self.subscriber
+            .receive()
+            .map_err(|source| IpcError::Receive {
+                service: self.name.clone(),
+                source,
+            })
+    }
+}
+
+impl SwarmNode {
+    /// A publisher of fixed-size `T` on `service`, with the swarm's capacity table.
+    pub fn publisher<T>(&self, service: Service) -> Result<TopicPublisher<T>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+    {
+        self.publisher_with_qos(service, TopicQos::for_service(service))
+    }
+
+    /// A publisher with explicit capacities (service-level fields must match every other
+    /// process of the swarm).
+    pub fn publisher_with_qos<T>(
+        &self,
+        service: Service,
+        qos: TopicQos,
+    ) -> Result<TopicPublisher<T>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+    {
+        let name = self.scope().iceoryx_service_name(service)?;
+        let type_name = type_name_of::<T>();
+        let factory = with_retries(name.as_str(), "publish-subscribe", || {
+            pubsub_builder!(self, &name, qos, T, ())
+                .open_or_create()
+                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+        })?;
+        let events = open_event(self, &name, &qos)?;
+        let publisher = factory
+            .publisher_builder()
+            .max_loaned_samples(qos.publisher_max_loans)
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .create()
+            .map_err(|e| port_error(name.as_str(), "publisher", e))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error(name.as_str(), "notifier", e))?;
+        Ok(TopicPublisher {
+            name: name.as_str().to_string(),
+            publisher,
+            notifier,
+        })
+    }
+
+    /// A subscriber of fixed-size `T` on `service`, with the swarm's capacity table.
+    pub fn subscriber<T>(&self, service: Service) -> Result<TopicSubscriber<T>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+    {
+        self.subscriber_with_qos(service, TopicQos::for_service(service))
+    }
+
+    /// A subscriber with explicit capacities (e.g. a larger `subscriber_buffer` for a
+    /// recorder, up to `subscriber_max_buffer`).
+    pub fn subscriber_with_qos<T>(
+        &self,
+        service: Service,
+        qos: TopicQos,
+    ) -> Result<TopicSubscriber<T>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+    {
+        let name = self.scope().iceoryx_service_name(service)?;
+        let type_name = type_name_of::<T>();
+        let factory = with_retries(name.as_str(), "publish-subscribe", || {
+            pubsub_builder!(self, &name, qos, T, ())
+                .open_or_create()
+                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+        })?;
+        let events = open_event(self, &name, &qos)?;
+        let subscriber = factory
+            .subscriber_builder()
+            .buffer_size(qos.subscriber_buffer)
+            .create()
+            .map_err(|e| port_error(name.as_str(), "subscriber", e))?;
+        let listener = events
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error(name.as_str(), "listener", e))?;
+        Ok(TopicSubscriber {
+            name: name.as_str().to_string(),
+            subscriber,
+            listener,
+        })
+    }
+
+    /// A publisher of `[T]` slices with user header `H` on `service` (the map, weights).
+    pub fn slice_publisher<T, H>(&self, service: Service) -> Result<SlicePublisher<T, H>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+        H: Debug + Copy + Default + ZeroCopySend + 'static,
+    {
+        self.slice_publisher_with_qos(service, TopicQos::for_service(service))
+    }
+
+    /// A slice publisher with explicit capacities.
+    pub fn slice_publisher_with_qos<T, H>(
+        &self,
+        service: Service,
+        qos: TopicQos,
+    ) -> Result<SlicePublisher<T, H>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+        H: Debug + Copy + Default + ZeroCopySend + 'static,
+    {
+        let name = self.scope().iceoryx_service_name(service)?;
+        let type_name = format!("[{}] + {}", type_name_of::<T>(), type_name_of::<H>());
+        let factory = with_retries(name.as_str(), "publish-subscribe", || {
+            pubsub_builder!(self, &name, qos, [T], H)
+                .open_or_create()
+                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+        })?;
+        let events = open_event(self, &name, &qos)?;
+        let publisher = factory
+            .publisher_builder()
+            .max_loaned_samples(qos.publisher_max_loans)
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .initial_max_slice_len(qos.initial_max_slice_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| port_error(name.as_str(), "publisher", e))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error(name.as_str(), "notifier", e))?;
+        Ok(SlicePublisher {
+            name: name.as_str().to_string(),
+            publisher,
+            notifier,
+        })
+    }
+
+    /// A subscriber of `[T]` slices with user header `H` on `service`.
+    pub fn slice_subscriber<T, H>(
+        &self,
+        service: Service,
+    ) -> Result<SliceSubscriber<T, H>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+        H: Debug + Copy + ZeroCopySend + 'static,
+    {
+        self.slice_subscriber_with_qos(service, TopicQos::for_service(service))
+    }
+
+    /// A slice subscriber with explicit capacities.
+    pub fn slice_subscriber_with_qos<T, H>(
+        &self,
+        service: Service,
+        qos: TopicQos,
+    ) -> Result<SliceSubscriber<T, H>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+        H: Debug + Copy + ZeroCopySend + 'static,
+    {
+        let name = self.scope().iceoryx_service_name(service)?;
+        let type_name = format!("[{}] + {}", type_name_of::<T>(), type_name_of::<H>());
+        let factory = with_retries(name.as_str(), "publish-subscribe", || {
+            pubsub_builder!(self, &name, qos, [T], H)
+                .open_or_create()
+                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+        })?;
+        let events = open_event(self, &name, &qos)?;
+        let subscriber = factory
+            .subscriber_builder()
+            .buffer_size(qos.subscriber_buffer)
+            .create()
+            .map_err(|e| port_error(name.as_str(), "subscriber", e))?;
+        let listener = events
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error(name.as_str(), "listener", e))?;
+        Ok(SliceSubscriber {
+            name: name.as_str().to_string(),
+            subscriber,
+            listener,
+        })
+    }
+}
