@@ -56,8 +56,8 @@ pub struct RobotState {
     pub dp: [f32; 2],
     /// Echo of the fitness the world sensed for this robot in the tick it answers.
     pub fitness: f32,
-    /// Always 0.
-    pub _pad1: u32,
+    /// The sender's process id: lets the world tell a slow robot from a dead or stopped one.
+    pub pid: u32,
 }
 
 const _: () = assert!(size_of::<RobotState>() == 80);
@@ -80,6 +80,6 @@ mod tests {
         assert_eq!(offset_of!(RobotState, velocity), 56);
         assert_eq!(offset_of!(RobotState, dp), 64);
         assert_eq!(offset_of!(RobotState, fitness), 72);
-        assert_eq!(offset_of!(RobotState, _pad1), 76);
+        assert_eq!(offset_of!(RobotState, pid), 76);
     }
 }
