@@ -56,3 +56,22 @@ impl HuntArgs {
         Ok(cfg)
     }
 }
+
+/// The flags that name a swarm.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SwarmArgs {
+    /// The swarm's id: its services and shared memory are named after it, so swarms with
+    /// different ids never see each other. [A-Za-z0-9_-], at most 64 characters.
+    #[arg(long, default_value = "default")]
+    pub swarm_id: String,
+    /// How processes wait for messages: spin, block, or spin-then-block:<µs>.
+    #[arg(long, default_value_t = crate::ipc::WaitStrategy::default())]
+    pub wait: crate::ipc::WaitStrategy,
+}
+
+impl SwarmArgs {
+    /// The iceoryx2 scope of the swarm (fails on a bad swarm id).
+    pub fn scope(&self) -> Result<crate::ipc::SwarmScope, crate::ipc::IpcError> {
+        crate::ipc::SwarmScope::new(&self.swarm_id)
+    }
+}

@@ -17,4 +17,5 @@ pub mod robot;
 pub mod seeding;
 pub mod sim;
 pub mod strategy;
+pub mod swarm;
 pub mod world;

@@ -84,6 +84,8 @@ struct SlotState {
     command: Option<Vec2>,
     joining: Option<u32>,
     pid: Option<u32>,
+    /// Given up on for this tick (deadline missed).
+    skipped: bool,
 }
 
 /// Admission of robot states to ticks.
@@ -141,6 +143,7 @@ impl Admission {
         let mut out = Vec::new();
         for (i, s) in self.slots.iter_mut().enumerate() {
             s.command = None;
+            s.skipped = false;
             if let Some(g) = s.joining.take() {
                 if g != s.generation {
                     s.last_sequence = None;
@@ -219,7 +222,10 @@ impl Admission {
     /// Alive slots that have no admitted state for this tick yet.
     pub fn waiting(&self) -> Vec<usize> {
         (0..self.slots.len())
-            .filter(|&i| self.slots[i].alive && self.slots[i].command.is_none())
+            .filter(|&i| {
+                let s = &self.slots[i];
+                s.alive && s.command.is_none() && !s.skipped
+            })
             .collect()
     }
 
@@ -244,6 +250,13 @@ impl Admission {
             return true;
         }
         false
+    }
+
+    /// Stop waiting for slot `slot` this tick (it missed its deadline).
+    pub fn skip(&mut self, slot: usize) {
+        if let Some(s) = self.slots.get_mut(slot) {
+            s.skipped = true;
+        }
     }
 
     /// Mark a slot lost at once (its process is known dead).

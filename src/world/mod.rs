@@ -97,6 +97,11 @@ pub struct HuntSummary {
 pub struct OracleTarget(Vec2);
 
 impl OracleTarget {
+    /// Wrap a target position received over the oracle service, for the reference strategy.
+    pub fn for_reference_strategy(position: Vec2) -> OracleTarget {
+        OracleTarget(position)
+    }
+
     /// The true target position. Only the `greedy-oracle` reference strategy may call this.
     pub fn reveal(&self) -> Vec2 {
         self.0

@@ -1,0 +1,256 @@
+//! The world process: owns the [`World`], publishes each tick, waits for every live robot's
+//! state for that tick (deadline and lost rule through [`Admission`]), steps, and repeats.
+//!
+//! Invariants: the target is published only on the target (trainer, recorder) and oracle
+//! services, never in a world tick; a snapshot is written atomically at the start of every
+//! iteration, so a restarted world resumes at the iteration it had reached; a robot that is
+//! slow but running is waited for (up to `stall_timeout_ms`), a dead, zombie or stopped one
+//! misses the deadline at once.
+
+use super::convert::{obstacles_to_shm, tick_to_shm};
+use super::{LatencyStats, SwarmError, WorldResult, process_running};
+use crate::config::{Config, StrategyKind};
+use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::lockstep::{Admission, RobotReport};
+use crate::persist;
+use crate::world::{World, WorldSnapshot};
+use glam::Vec2;
+use shm_layout::header::SENDER_WORLD;
+use shm_layout::{Header, LAYOUT_VERSION, MapInfo, Service};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Snapshot file kind tag.
+pub const SNAPSHOT_KIND: &str = "snapshot";
+/// Result file kind tag.
+pub const RESULT_KIND: &str = "result";
+
+/// How to run a world process.
+#[derive(Debug, Clone)]
+pub struct WorldOptions {
+    pub scope: SwarmScope,
+    pub cfg: Config,
+    pub seed: u64,
+    /// Where the per-iteration snapshot lives (None: no snapshots).
+    pub snapshot: Option<PathBuf>,
+    /// Resume from the snapshot if one exists.
+    pub resume: bool,
+    /// Where the result is written at the end (None: not written).
+    pub result: Option<PathBuf>,
+    /// Pace ticks to this rate (None: as fast as the robots answer).
+    pub rate_hz: Option<f64>,
+    /// How to wait for robot states.
+    pub wait: WaitStrategy,
+    /// How long to wait at most for a robot that never spoke yet (start-up), ms.
+    pub startup_timeout_ms: u64,
+}
+
+/// A snapshot and the registrations it had, in one file.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct SnapshotFile {
+    seed: u64,
+    world: WorldSnapshot,
+}
+
+/// Run the world until the hunt ends or a termination request; returns the result (also
+/// written to `opts.result`).
+pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
+    let cfg = &opts.cfg;
+    let mut world = match (&opts.snapshot, opts.resume) {
+        (Some(path), true) if path.exists() => {
+            let snap: SnapshotFile = persist::read_json(path, SNAPSHOT_KIND)?;
+            World::restore(cfg, opts.seed, &snap.world)?
+        }
+        _ => World::new(cfg, opts.seed)?,
+    };
+    let node = SwarmNode::create(&opts.scope, "world")?;
+    let tick_pub = node.publisher::<shm_layout::WorldTick>(Service::WorldTick)?;
+    let map_pub = node.slice_publisher::<shm_layout::Obstacle, MapInfo>(Service::Map)?;
+    let target_pub = node.publisher::<shm_layout::TargetState>(Service::TargetState)?;
+    let oracle_pub = if cfg.strategy == StrategyKind::GreedyOracle {
+        Some(node.publisher::<shm_layout::OracleTarget>(Service::OracleTarget)?)
+    } else {
+        None
+    };
+    let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+
+    let obstacles = obstacles_to_shm(world.map());
+    let info = MapInfo {
+        header: Header::new(SENDER_WORLD, 0, 0, monotonic_ns()),
+        width: world.map().width,
+        height: world.map().height,
+        obstacle_count: obstacles.len() as u32,
+        _pad: 0,
+    };
+    map_pub.send(&info, &obstacles)?;
+
+    let n = cfg.hunters;
+    let mut admission = Admission::new(
+        n,
+        LAYOUT_VERSION,
+        Vec2::new(cfg.world.width, cfg.world.height),
+        cfg.world.max_speed,
+        cfg.swarm.lost_after,
+    );
+    let snap = world.snapshot();
+    admission.restore(&snap.generations, &snap.alive);
+
+    let mut seq = 0u64;
+    let mut latencies: Vec<f64> = Vec::new();
+    let started = Instant::now();
+    let first_tick = world.observe().tick;
+    let mut next_due = Instant::now();
+    let mut stopped = false;
+    loop {
+        if node.termination_requested() {
+            stopped = true;
+            break;
+        }
+        let regs = admission.begin_tick(world.observe().tick);
+        for r in regs {
+            world.set_generation(r.slot, r.generation);
+        }
+        for (i, alive) in admission.alive().into_iter().enumerate() {
+            world.set_alive(i, alive);
+        }
+        let tick = world.observe();
+        if tick.tick_in_iteration == 0
+            && let Some(path) = &opts.snapshot
+        {
+            let file = SnapshotFile {
+                seed: opts.seed,
+                world: world.snapshot(),
+            };
+            persist::write_json(path, SNAPSHOT_KIND, &file)?;
+        }
+        if let Some(hz) = opts.rate_hz {
+            let now = Instant::now();
+            if next_due > now {
+                std::thread::sleep(next_due - now);
+            }
+            next_due = Instant::now().max(next_due) + Duration::from_secs_f64(1.0 / hz);
+        }
+        seq += 1;
+        let header = Header::new(SENDER_WORLD, 0, seq, monotonic_ns());
+        let target = world.target_position().to_array();
+        target_pub.send(&shm_layout::TargetState {
+            header,
+            tick: tick.tick,
+            iteration: tick.iteration,
+            _pad: 0,
+            position: target,
+        })?;
+        if let Some(p) = &oracle_pub {
+            p.send(&shm_layout::OracleTarget {
+                header,
+                tick: tick.tick,
+                iteration: tick.iteration,
+                _pad: 0,
+                position: target,
+            })?;
+        }
+        let sent_at = Instant::now();
+        tick_pub.send_with(|m| {
+            m.header = header;
+            tick_to_shm(&tick, m);
+        })?;
+        if tick.done {
+            break;
+        }
+        wait_for_states(opts, &node, &states, &mut admission, sent_at)?;
+        latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
+        world.step(&admission.commands());
+    }
+    // Let late joiners and robots see the final tick, then report.
+    let _ = tick_pub.update_connections();
+    let elapsed = started.elapsed().as_secs_f64();
+    let ticks = world.observe().tick.saturating_sub(first_tick);
+    let result = WorldResult {
+        summary: world.summary(),
+        dropped_stale: admission.dropped_stale(),
+        deadline_misses: admission.deadline_misses(),
+        drops: admission
+            .drops()
+            .iter()
+            .map(|(k, v)| (format!("{k:?}"), *v))
+            .collect(),
+        finished: world.is_done() && !stopped,
+        tick_latency_us: LatencyStats::of(&mut latencies),
+        ticks_per_s: if elapsed > 0.0 {
+            ticks as f64 / elapsed
+        } else {
+            0.0
+        },
+    };
+    if let Some(path) = &opts.result {
+        persist::write_json(path, RESULT_KIND, &result)?;
+    }
+    Ok(result)
+}
+
+/// Wait until every live robot's state for this tick is admitted, or its deadline passed.
+fn wait_for_states(
+    opts: &WorldOptions,
+    node: &SwarmNode,
+    states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
+    admission: &mut Admission,
+    sent_at: Instant,
+) -> Result<(), SwarmError> {
+    let sw = &opts.cfg.swarm;
+    let soft = Duration::from_millis(sw.deadline_ms);
+    let hard = Duration::from_millis(sw.stall_timeout_ms);
+    let startup = Duration::from_millis(opts.startup_timeout_ms);
+    loop {
+        if admission.waiting().is_empty() {
+            return Ok(());
+        }
+        let until = Instant::now() + soft.min(Duration::from_millis(20));
+        states.receive_until(until, opts.wait, |s| {
+            admission.offer(s.header.robot_id as usize, &report_of(s));
+            if admission.waiting().is_empty() {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        })?;
+        if node.termination_requested() {
+            return Ok(());
+        }
+        let waited = sent_at.elapsed();
+        if waited < soft {
+            continue;
+        }
+        for slot in admission.waiting() {
+            let give_up = match admission.pid(slot) {
+                // Never spoke: a (re)starting process gets the start-up allowance.
+                None => waited >= startup,
+                Some(pid) => !process_running(pid) || waited >= hard,
+            };
+            if give_up {
+                admission.miss(slot);
+                // A missed tick is not waited for again.
+                admission.skip(slot);
+            }
+        }
+        if admission.waiting().is_empty() {
+            // Free the ports of robots that died, so their restarts can connect.
+            node.cleanup_dead_nodes();
+            return Ok(());
+        }
+    }
+}
+
+/// The transport-independent view of a robot state.
+pub fn report_of(s: &shm_layout::RobotState) -> RobotReport {
+    RobotReport {
+        layout_version: s.header.layout_version,
+        robot_id: s.header.robot_id,
+        generation: s.header.generation,
+        sequence: s.header.sequence,
+        tick: s.tick,
+        pose: Vec2::from(s.pose),
+        velocity: Vec2::from(s.velocity),
+        fitness: s.fitness,
+        pid: s.pid,
+    }
+}
