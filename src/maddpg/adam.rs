@@ -107,18 +107,27 @@ impl Adam {
         Ok(())
     }
 
-    /// One clipped Adam step on `vars` (sorted `(name, var)`) with gradients from `grads`.
-    /// Every parameter must have a gradient.
-    pub fn step(&mut self, vars: &[(String, Var)], grads: &GradStore) -> Result<StepInfo> {
-        let mut host_grads = Vec::with_capacity(vars.len());
+    /// One clipped Adam step on `vars` (sorted `(name, var)`) with `grads`, which must name
+    /// the same parameters in the same order with the same lengths; nothing changes on error.
+    pub fn step(
+        &mut self,
+        vars: &[(String, Var)],
+        grads: &[(String, Vec<f32>)],
+    ) -> Result<StepInfo> {
+        if vars.len() != grads.len() {
+            return Err(MaddpgError::InvalidLayout(format!(
+                "{} gradients for {} parameters",
+                grads.len(),
+                vars.len()
+            )));
+        }
         let mut sq_sum = 0.0f64;
-        for (name, var) in vars {
-            let g = grads
-                .get(var.as_tensor())
-                .ok_or_else(|| MaddpgError::MissingGradient(name.clone()))?;
-            let g = g.flatten_all()?.to_vec1::<f32>()?;
+        for ((name, var), (g_name, g)) in vars.iter().zip(grads) {
+            let ok_state = self.moments.get(name).is_some_and(|m| m.m.len() == g.len());
+            if name != g_name || var.as_tensor().elem_count() != g.len() || !ok_state {
+                return Err(MaddpgError::MissingGradient(name.clone()));
+            }
             sq_sum += g.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>();
-            host_grads.push(g);
         }
         let grad_norm = sq_sum.sqrt();
         let scale = if grad_norm > self.params.clip {
@@ -136,18 +145,13 @@ impl Adam {
         let (b1, b2) = (p.beta1 as f32, p.beta2 as f32);
         let (inv_bias2_sqrt, eps) = ((1.0 / bias2_sqrt) as f32, p.eps as f32);
 
-        for ((name, var), g) in vars.iter().zip(host_grads) {
+        for ((name, var), (_, g)) in vars.iter().zip(grads) {
             let mom = self
                 .moments
                 .get_mut(name)
                 .ok_or_else(|| MaddpgError::MissingGradient(name.clone()))?;
             let mut values = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            if mom.m.len() != values.len() || g.len() != values.len() {
-                return Err(MaddpgError::InvalidLayout(format!(
-                    "optimizer state of `{name}` has the wrong length"
-                )));
-            }
-            for (((x, &gi), m), v) in values.iter_mut().zip(&g).zip(&mut mom.m).zip(&mut mom.v) {
+            for (((x, &gi), m), v) in values.iter_mut().zip(g).zip(&mut mom.m).zip(&mut mom.v) {
                 let gi = gi * scale;
                 *m = b1 * *m + (1.0 - b1) * gi;
                 *v = b2 * *v + (1.0 - b2) * gi * gi;
@@ -162,6 +166,22 @@ impl Adam {
         }
         Ok(StepInfo { grad_norm })
     }
+}
+
+/// Gradients of `vars` out of a candle autodiff [`GradStore`], in the order Adam takes them.
+/// Every parameter must have a gradient.
+pub fn grads_from_store(
+    vars: &[(String, Var)],
+    store: &GradStore,
+) -> Result<Vec<(String, Vec<f32>)>> {
+    vars.iter()
+        .map(|(name, var)| {
+            let g = store
+                .get(var.as_tensor())
+                .ok_or_else(|| MaddpgError::MissingGradient(name.clone()))?;
+            Ok((name.clone(), g.flatten_all()?.to_vec1::<f32>()?))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -194,7 +214,9 @@ mod tests {
             .unwrap()
             .backward()
             .unwrap();
-        let info = opt.step(&vars, &grads).unwrap();
+        let info = opt
+            .step(&vars, &grads_from_store(&vars, &grads).unwrap())
+            .unwrap();
         assert!((info.grad_norm - (4.0f64 + 16.0).sqrt()).abs() < 1e-6);
         let v = x.as_tensor().to_vec1::<f32>().unwrap();
         // Adam's first step is lr·sign(g) (up to ε).
@@ -213,7 +235,8 @@ mod tests {
         let mut opt = Adam::new(params(0.5), &vars);
         // loss = sum(x): gradient (1, 1)... use 0.5·sum(x²): gradient (3, 4), norm 5.
         let loss = (x.as_tensor().sqr().unwrap().sum_all().unwrap() * 0.5).unwrap();
-        let info = opt.step(&vars, &loss.backward().unwrap()).unwrap();
+        let grads = grads_from_store(&vars, &loss.backward().unwrap()).unwrap();
+        let info = opt.step(&vars, &grads).unwrap();
         assert!((info.grad_norm - 5.0).abs() < 1e-6);
         let m = &opt.moments()["x"].m;
         // Clipped gradient is (0.3, 0.4); m = 0.1·g.
@@ -231,8 +254,10 @@ mod tests {
         let vars = vec![("x".to_string(), x.clone()), ("y".to_string(), y)];
         let mut opt = Adam::new(params(1.0), &vars);
         let grads = x.as_tensor().sum_all().unwrap().backward().unwrap();
-        assert!(
-            matches!(opt.step(&vars, &grads), Err(MaddpgError::MissingGradient(n)) if n == "y")
-        );
+        let missing = grads_from_store(&vars, &grads);
+        assert!(matches!(missing, Err(MaddpgError::MissingGradient(n)) if n == "y"));
+        let only_x = grads_from_store(&vars[..1], &grads).unwrap();
+        assert!(opt.step(&vars, &only_x).is_err());
+        assert_eq!(opt.step_count(), 0);
     }
 }

@@ -32,6 +32,9 @@ pub struct UpdateTiming {
     pub max_ms: f64,
     /// Every sample, in run order.
     pub samples_ms: Vec<f64>,
+    /// Median CPU time of the calling thread per update: robust to other processes' load,
+    /// but blind to work on other threads (use with `RAYON_NUM_THREADS=1`).
+    pub median_thread_cpu_ms: f64,
 }
 
 /// Latency percentiles of one batch-1 actor call, in nanoseconds.
@@ -61,6 +64,27 @@ pub fn tune_allocator_for_training() -> bool {
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {
         false
+    }
+}
+
+/// CPU time consumed by the calling thread, in milliseconds (0 where unsupported).
+pub fn thread_cpu_ms() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes one timespec through a valid pointer.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        if rc == 0 {
+            return ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6;
+        }
+        0.0
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        0.0
     }
 }
 
@@ -124,18 +148,22 @@ pub fn bench_update(
         learner.update(&mut replay)?;
     }
     let mut samples_ms = Vec::with_capacity(iters);
+    let mut cpu_ms = Vec::with_capacity(iters);
     for _ in 0..iters {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), thread_cpu_ms());
         learner.update(&mut replay)?;
         samples_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        cpu_ms.push(thread_cpu_ms() - c0);
     }
     let mut sorted = samples_ms.clone();
     sorted.sort_by(f64::total_cmp);
+    cpu_ms.sort_by(f64::total_cmp);
     Ok(UpdateTiming {
         median_ms: median(&sorted),
         min_ms: sorted.first().copied().unwrap_or(0.0),
         max_ms: sorted.last().copied().unwrap_or(0.0),
         samples_ms,
+        median_thread_cpu_ms: median(&cpu_ms),
     })
 }
 
@@ -204,8 +232,8 @@ mod tests {
             cfg.minibatch = mb;
             let t = bench_update(&cfg, 4, 24, 3, 15).unwrap();
             println!(
-                "update 4 agents obs 24 batch 1024 actor 64-64 critic 128-128 {mb:?} (malloc tuned: {tuned}): median {:.2} ms min {:.2} max {:.2}",
-                t.median_ms, t.min_ms, t.max_ms
+                "update 4 agents obs 24 batch 1024 actor 64-64 critic 128-128 {mb:?} (malloc tuned: {tuned}): median {:.2} ms min {:.2} max {:.2}; thread CPU median {:.2} ms",
+                t.median_ms, t.min_ms, t.max_ms, t.median_thread_cpu_ms
             );
         }
         let mut learner = Maddpg::new(cfg, AgentLayout::uniform(4, 24).unwrap(), 3).unwrap();

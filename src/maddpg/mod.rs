@@ -12,11 +12,18 @@
 //! `policy_file`, and every file is replaced atomically.
 //!
 //! Files: `config` (hyperparameters), `layout` (agents and observation sizes), `network`
-//! (trainable MLP), `adam`, `replay`, `update` (the learner and its update), `policy` (batch-1
-//! actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing helpers).
+//! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
+//! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
+//! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing
+//! helpers); tests: `autodiff_check` (hand-written gradients against candle's autodiff),
+//! `training_tests` (learning and bit-exact resume).
 
 mod adam;
+mod agent_step;
 mod atomic_file;
+#[cfg(test)]
+mod autodiff_check;
+mod backprop;
 mod bench;
 mod checkpoint;
 mod config;
@@ -32,9 +39,10 @@ mod update;
 #[cfg(test)]
 mod training_tests;
 
-pub use adam::{Adam, AdamParams, Moments, StepInfo};
+pub use adam::{Adam, AdamParams, Moments, StepInfo, grads_from_store};
+pub use agent_step::td_target;
 pub use bench::{
-    ActLatency, UpdateTiming, bench_act, bench_act_candle, bench_update,
+    ActLatency, UpdateTiming, bench_act, bench_act_candle, bench_update, thread_cpu_ms,
     tune_allocator_for_training,
 };
 pub use checkpoint::{
@@ -51,4 +59,4 @@ pub use policy_file::{
 };
 pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
-pub use update::{AgentNets, Maddpg, UpdateStats, td_target};
+pub use update::{AgentNets, Maddpg, UpdateStats};

@@ -144,6 +144,11 @@ impl Mlp {
         Ok(Forward { pre: h, out })
     }
 
+    /// Weight `[in, out]` and bias `[out]` of layer `k` (panics if `k` is not a layer).
+    pub fn layer(&self, k: usize) -> (&Var, &Var) {
+        (&self.layers[k].weight, &self.layers[k].bias)
+    }
+
     /// `(name, var)` of every parameter, sorted by name.
     pub fn named_vars(&self) -> Vec<(String, Var)> {
         let mut v = Vec::with_capacity(2 * self.layers.len());

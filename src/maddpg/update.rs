@@ -14,12 +14,15 @@
 //! then soft-updates every target network, θ' ← θ' + τ(θ − θ'), after all agents stepped, as
 //! the paper's algorithm does. Within one update agent i's steps read no parameter that agent
 //! j ≠ i changes, so agent order changes nothing but the order of minibatch draws.
+//! The gradients are formed by the hand-written passes of `agent_step`/`backprop` (faster than
+//! candle's autodiff at these sizes); `autodiff_check` tests them against candle's autodiff.
 //! Everything random comes from seeded generators; the learner holds no hidden state besides
 //! parameters, Adam state and the update counter, all of which a checkpoint stores.
 
 use candle_core::{D, Device, Tensor, Var};
 
 use super::adam::{Adam, AdamParams};
+use super::agent_step::{actor_loss_grad, critic_loss_grad, target_actions};
 use super::config::{MaddpgConfig, Minibatch};
 use super::error::{MaddpgError, Result};
 use super::layout::{ACTION_DIM, AgentLayout};
@@ -79,37 +82,6 @@ pub struct UpdateStats {
     pub actor_grad_norm: Vec<f64>,
 }
 
-/// A minibatch as tensors: `x [B, D]`, `a [B, 2N]`, `r [B, N]`, `x' [B, D]`, `done [B, N]`.
-pub(crate) struct BatchTensors {
-    pub x: Tensor,
-    pub a: Tensor,
-    pub r: Tensor,
-    pub xn: Tensor,
-    pub done: Tensor,
-}
-
-impl BatchTensors {
-    pub(crate) fn from_batch(b: &Batch, layout: &AgentLayout, dev: &Device) -> Result<Self> {
-        let (d, n) = (layout.joint_obs_dim(), layout.n_agents());
-        Ok(Self {
-            x: Tensor::from_slice(&b.obs, (b.len, d), dev)?,
-            a: Tensor::from_slice(&b.actions, (b.len, n * ACTION_DIM), dev)?,
-            r: Tensor::from_slice(&b.rewards, (b.len, n), dev)?,
-            xn: Tensor::from_slice(&b.next_obs, (b.len, d), dev)?,
-            done: Tensor::from_slice(&b.done, (b.len, n), dev)?,
-        })
-    }
-}
-
-/// TD target y = r + γ·(1 − done)·q_next (eq. 12), detached. All inputs `[B, 1]` (or the same
-/// shape); `done` is 1.0 where the episode ended, which removes the bootstrapped term.
-pub fn td_target(r: &Tensor, done: &Tensor, q_next: &Tensor, gamma: f64) -> Result<Tensor> {
-    // The (1 − done) mask: without it, values leak across episode ends.
-    let not_done = done.affine(-1.0, 1.0)?;
-    let boot = (not_done * q_next.detach())?.affine(gamma, 0.0)?;
-    Ok((r + boot)?.detach())
-}
-
 /// The MADDPG learner for N agents.
 #[derive(Debug, Clone)]
 pub struct Maddpg {
@@ -118,7 +90,6 @@ pub struct Maddpg {
     seed: u64,
     agents: Vec<AgentNets>,
     updates: u64,
-    device: Device,
     scratch: Vec<Batch>,
 }
 
@@ -183,7 +154,6 @@ impl Maddpg {
             seed,
             agents,
             updates: 0,
-            device,
             scratch: Vec::new(),
         })
     }
@@ -244,75 +214,6 @@ impl Maddpg {
         Ok(&self.agents[i].actor)
     }
 
-    /// Agent i's observation columns of a joint observation tensor `[B, D]`.
-    fn agent_obs(&self, x: &Tensor, i: usize) -> Result<Tensor> {
-        let (off, d) = (self.layout.obs_offset(i), self.layout.obs_dim(i));
-        Ok(x.narrow(1, off, d)?.contiguous()?)
-    }
-
-    /// Joint target action μ'_1(o'_1)..μ'_N(o'_N) on `x'`, `[B, 2N]`, detached.
-    pub(crate) fn target_actions(&self, xn: &Tensor) -> Result<Tensor> {
-        let mut parts = Vec::with_capacity(self.agents.len());
-        for (j, ag) in self.agents.iter().enumerate() {
-            parts.push(
-                ag.target_actor
-                    .forward_detached(&self.agent_obs(xn, j)?)?
-                    .out,
-            );
-        }
-        Ok(Tensor::cat(&parts, 1)?.detach())
-    }
-
-    /// Critic i's loss mean((y − Q_i(x, a))²) given the joint target action on x'.
-    pub(crate) fn critic_loss(
-        &self,
-        i: usize,
-        b: &BatchTensors,
-        next_act: &Tensor,
-    ) -> Result<Tensor> {
-        let ag = &self.agents[i];
-        let q_next = ag
-            .target_critic
-            .forward_detached(&Tensor::cat(&[&b.xn, next_act], 1)?)?
-            .out;
-        let y = td_target(
-            &b.r.narrow(1, i, 1)?,
-            &b.done.narrow(1, i, 1)?,
-            &q_next,
-            self.config.gamma,
-        )?;
-        let q = ag.critic.forward(&Tensor::cat(&[&b.x, &b.a], 1)?)?.out;
-        Ok((q - y)?.sqr()?.mean_all()?)
-    }
-
-    /// Actor i's loss −mean(Q_i(x, a with a_i = μ_i(o_i))) + reg·mean(pre²), critic detached.
-    pub(crate) fn actor_loss(&self, i: usize, b: &BatchTensors) -> Result<Tensor> {
-        let ag = &self.agents[i];
-        let n = self.agents.len();
-        let f = ag.actor.forward(&self.agent_obs(&b.x, i)?)?;
-        let mut parts: Vec<Tensor> = Vec::with_capacity(4);
-        parts.push(b.x.clone());
-        if i > 0 {
-            parts.push(b.a.narrow(1, 0, ACTION_DIM * i)?);
-        }
-        parts.push(f.out.clone());
-        if i + 1 < n {
-            parts.push(b.a.narrow(1, ACTION_DIM * (i + 1), ACTION_DIM * (n - i - 1))?);
-        }
-        let q = ag.critic.forward_detached(&Tensor::cat(&parts, 1)?)?.out;
-        let pg = q.mean_all()?.neg()?;
-        if self.config.actor_reg > 0.0 {
-            let reg = f
-                .pre
-                .sqr()?
-                .mean_all()?
-                .affine(self.config.actor_reg, 0.0)?;
-            Ok((pg + reg)?)
-        } else {
-            Ok(pg)
-        }
-    }
-
     /// One MADDPG update of every agent from minibatches of `replay` (see the module doc).
     pub fn update(&mut self, replay: &mut ReplayBuffer) -> Result<UpdateStats> {
         if replay.layout() != &self.layout {
@@ -343,31 +244,42 @@ impl Maddpg {
             replay.sample_into(self.config.batch_size, b)?;
         }
         let mut stats = UpdateStats::default();
-        let mut tensors: Option<(BatchTensors, Tensor)> = None;
+        let mut shared_next_act: Option<Vec<f32>> = None;
         for i in 0..self.agents.len() {
-            let k = i.min(scratch.len() - 1);
-            if tensors.is_none() || scratch.len() > 1 {
-                let bt = BatchTensors::from_batch(&scratch[k], &self.layout, &self.device)?;
-                let next_act = self.target_actions(&bt.xn)?;
-                tensors = Some((bt, next_act));
-            }
-            let Some((bt, next_act)) = tensors.as_ref() else {
-                continue;
+            let batch = &scratch[i.min(scratch.len() - 1)];
+            // Target actions of a shared minibatch are the same for every agent: compute once.
+            let next_act = match (&shared_next_act, scratch.len()) {
+                (Some(a), 1) => a.clone(),
+                _ => target_actions(&self.agents, &self.layout, &batch.next_obs, batch.len)?,
             };
-
-            let lc = self.critic_loss(i, bt, next_act)?;
-            let grads = lc.backward()?;
+            let (loss, grads) = critic_loss_grad(
+                &self.agents[i],
+                i,
+                &self.layout,
+                batch,
+                &next_act,
+                self.config.gamma,
+            )?;
             let ag = &mut self.agents[i];
             let info = ag.critic_opt.step(&ag.critic_vars, &grads)?;
-            stats.critic_loss.push(lc.to_scalar::<f32>()?);
+            stats.critic_loss.push(loss);
             stats.critic_grad_norm.push(info.grad_norm);
 
-            let la = self.actor_loss(i, bt)?;
-            let grads = la.backward()?;
+            // The actor step sees critic i as just updated (as the reference implementation).
+            let (loss, grads) = actor_loss_grad(
+                &self.agents[i],
+                i,
+                &self.layout,
+                batch,
+                self.config.actor_reg,
+            )?;
             let ag = &mut self.agents[i];
             let info = ag.actor_opt.step(&ag.actor_vars, &grads)?;
-            stats.actor_loss.push(la.to_scalar::<f32>()?);
+            stats.actor_loss.push(loss);
             stats.actor_grad_norm.push(info.grad_norm);
+            if scratch.len() == 1 {
+                shared_next_act = Some(next_act);
+            }
         }
         let tau = self.config.tau;
         for ag in &self.agents {
@@ -410,73 +322,6 @@ mod tests {
         let layout = AgentLayout::new(vec![3, 4, 2]).unwrap();
         let replay = random_replay(&layout, 64, 5).unwrap();
         (Maddpg::new(cfg, layout, 11).unwrap(), replay)
-    }
-
-    fn batch(m: &Maddpg, replay: &mut ReplayBuffer) -> BatchTensors {
-        let mut b = Batch::default();
-        replay.sample_into(16, &mut b).unwrap();
-        BatchTensors::from_batch(&b, m.layout(), &Device::Cpu).unwrap()
-    }
-
-    /// Asserts that `grads` holds a non-zero gradient for exactly the parameters under `owner`.
-    fn assert_grads_only_under(m: &Maddpg, grads: &candle_core::backprop::GradStore, owner: &str) {
-        let mut reached = 0;
-        for (name, var) in m.all_vars() {
-            let g = grads.get(var.as_tensor());
-            if name.starts_with(owner) {
-                let g = g.unwrap_or_else(|| panic!("no gradient for {name}"));
-                let norm = g
-                    .sqr()
-                    .unwrap()
-                    .sum_all()
-                    .unwrap()
-                    .to_scalar::<f32>()
-                    .unwrap();
-                assert!(
-                    norm > 0.0 || name.contains("bias"),
-                    "zero gradient for {name}"
-                );
-                reached += 1;
-            } else {
-                assert!(g.is_none(), "gradient leaked to {name} (owner {owner})");
-            }
-        }
-        assert_eq!(reached, 6, "{owner}");
-    }
-
-    #[test]
-    fn critic_loss_gradient_reaches_only_that_critic() {
-        let (m, mut replay) = small(Minibatch::PerAgent);
-        for i in 0..3 {
-            let bt = batch(&m, &mut replay);
-            let next = m.target_actions(&bt.xn).unwrap();
-            let grads = m.critic_loss(i, &bt, &next).unwrap().backward().unwrap();
-            assert_grads_only_under(&m, &grads, &format!("agent{i}.critic."));
-        }
-    }
-
-    #[test]
-    fn actor_loss_gradient_reaches_only_that_actor() {
-        let (m, mut replay) = small(Minibatch::PerAgent);
-        for i in 0..3 {
-            let bt = batch(&m, &mut replay);
-            let grads = m.actor_loss(i, &bt).unwrap().backward().unwrap();
-            assert_grads_only_under(&m, &grads, &format!("agent{i}.actor."));
-        }
-    }
-
-    #[test]
-    fn td_target_masks_done() {
-        let dev = Device::Cpu;
-        let r = Tensor::new(&[[1.0f32], [2.0]], &dev).unwrap();
-        let done = Tensor::new(&[[1.0f32], [0.0]], &dev).unwrap();
-        let q = Tensor::new(&[[10.0f32], [10.0]], &dev).unwrap();
-        let y = td_target(&r, &done, &q, 0.5)
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>();
-        assert_eq!(y.unwrap(), vec![1.0, 7.0]);
     }
 
     #[test]
