@@ -11,7 +11,7 @@
 //! is > 0); gradients come back in the network's sorted parameter order. Results agree with
 //! candle's autodiff to rounding (tested in `autodiff_check`).
 
-use candle_core::{Device, Tensor};
+use candle_core::{Device, Storage, Tensor};
 
 use super::error::Result;
 use super::network::Mlp;
@@ -36,17 +36,30 @@ pub(crate) fn transpose(src: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     dst
 }
 
-/// `a [m, k] · b [k, n]` on host data through candle's gemm.
-pub(crate) fn matmul(a: &[f32], m: usize, k: usize, b: &Tensor) -> Result<Vec<f32>> {
-    let at = Tensor::from_slice(a, (m, k), &Device::Cpu)?;
-    Ok(at.matmul(b)?.flatten_all()?.to_vec1::<f32>()?)
+/// Calls `f` with a tensor's values in row-major order: without a copy for a contiguous CPU
+/// tensor (every matmul result and every tensor made by `from_vec` is one), copying otherwise.
+pub(crate) fn with_host<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
+    {
+        let (storage, layout) = t.storage_and_layout();
+        if let (Storage::Cpu(cpu), Some((start, end))) = (&*storage, layout.contiguous_offsets()) {
+            let all = cpu.as_slice::<f32>()?;
+            return Ok(f(&all[start..end]));
+        }
+    }
+    let v = t.flatten_all()?.to_vec1::<f32>()?;
+    Ok(f(&v))
+}
+
+/// A host matrix handed to candle without a copy.
+fn tensor(data: Vec<f32>, rows: usize, cols: usize) -> Result<Tensor> {
+    Ok(Tensor::from_vec(data, (rows, cols), &Device::Cpu)?)
 }
 
 /// What a forward pass keeps for the backward pass.
 pub(crate) struct Tape {
     batch: usize,
     /// Input of each layer, `[batch, fan_in]` (layer 0: the network input; later: ReLU output).
-    inputs: Vec<Vec<f32>>,
+    inputs: Vec<Tensor>,
 }
 
 /// Gradient of one layer: `weight [in, out]`, `bias [out]`.
@@ -74,26 +87,38 @@ pub(crate) fn forward(
     let sizes = net.sizes();
     let n_layers = sizes.len() - 1;
     let mut inputs = Vec::with_capacity(if keep { n_layers } else { 0 });
-    let mut h = x;
+    let mut h = tensor(x, batch, sizes[0])?;
     for k in 0..n_layers {
-        let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
+        let fan_out = sizes[k + 1];
         let (w, b) = net.layer(k);
-        let mut z = matmul(&h, batch, fan_in, &w.as_detached_tensor())?;
-        let bias = b.as_tensor().to_vec1::<f32>()?;
+        let z = h.matmul(&w.as_detached_tensor())?;
         let hidden = k + 1 < n_layers;
-        for row in z.chunks_exact_mut(fan_out) {
-            for (v, &bb) in row.iter_mut().zip(&bias) {
-                let s = *v + bb;
-                *v = if hidden { s.max(0.0) } else { s };
-            }
-        }
+        // Bias and ReLU fused into the one copy out of candle's buffer.
+        let next = with_host(b.as_tensor(), |bias| {
+            with_host(&z, |zs| {
+                let mut out = Vec::with_capacity(zs.len());
+                for row in zs.chunks_exact(fan_out) {
+                    out.extend(row.iter().zip(bias).map(|(&v, &bb)| {
+                        let s = v + bb;
+                        if hidden { s.max(0.0) } else { s }
+                    }));
+                }
+                out
+            })
+        })??;
         if keep {
             inputs.push(h);
         }
-        h = z;
+        if !hidden {
+            let tape = keep.then_some(Tape { batch, inputs });
+            return Ok((next, tape));
+        }
+        h = tensor(next, batch, fan_out)?;
     }
-    let tape = keep.then_some(Tape { batch, inputs });
-    Ok((h, tape))
+    Err(crate::maddpg::error::MaddpgError::InvalidLayout(format!(
+        "network `{}` has no layers",
+        net.prefix()
+    )))
 }
 
 /// Backward pass from `grad_out` (gradient w.r.t. the last pre-activation, `[batch, out]`).
@@ -109,7 +134,6 @@ pub(crate) fn backward(
     let sizes = net.sizes();
     let n_layers = sizes.len() - 1;
     let batch = tape.batch;
-    let dev = Device::Cpu;
     let mut layer_grads: Vec<LayerGrad> = Vec::with_capacity(n_layers);
     let mut input = None;
     let mut g = grad_out;
@@ -117,42 +141,56 @@ pub(crate) fn backward(
         let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
         let (w, _) = net.layer(k);
         let h = &tape.inputs[k];
+        let mut bias = vec![0.0f32; fan_out];
         if params {
-            // dW = hᵀ·g with hᵀ made contiguous on the host (candle's strided product is 2× slower).
-            let ht = transpose(h, batch, fan_in);
-            let gt = Tensor::from_slice(&g, (batch, fan_out), &dev)?;
-            let weight = matmul(&ht, fan_in, batch, &gt)?;
-            let mut bias = vec![0.0f32; fan_out];
             for row in g.chunks_exact(fan_out) {
                 for (s, &v) in bias.iter_mut().zip(row) {
                     *s += v;
                 }
             }
+        }
+        let gt = tensor(g, batch, fan_out)?;
+        if params {
+            // dW = hᵀ·g with hᵀ made contiguous on the host (candle's strided product is 2× slower).
+            let ht = tensor(
+                with_host(h, |hs| transpose(hs, batch, fan_in))?,
+                fan_in,
+                batch,
+            )?;
+            let weight = ht.matmul(&gt)?.flatten_all()?.to_vec1::<f32>()?;
             layer_grads.push(LayerGrad { weight, bias });
         }
-        if k == 0 && input_cols.is_none() {
-            break;
-        }
-        let w_host = w.as_tensor().flatten_all()?.to_vec1::<f32>()?;
         if k > 0 {
             // dh = g·Wᵀ, then through the ReLU that produced h.
-            let wt =
-                Tensor::from_vec(transpose(&w_host, fan_in, fan_out), (fan_out, fan_in), &dev)?;
-            let mut dh = matmul(&g, batch, fan_out, &wt)?;
+            let wt = tensor(
+                with_host(w.as_tensor(), |ws| transpose(ws, fan_in, fan_out))?,
+                fan_out,
+                fan_in,
+            )?;
+            let dh = gt.matmul(&wt)?;
             // A select, not a conditional store, so the loop vectorises.
-            for (d, &hv) in dh.iter_mut().zip(h) {
-                *d = if hv > 0.0 { *d } else { 0.0 };
-            }
-            g = dh;
+            g = with_host(&dh, |ds| {
+                with_host(h, |hs| {
+                    ds.iter()
+                        .zip(hs)
+                        .map(|(&d, &hv)| if hv > 0.0 { d } else { 0.0 })
+                        .collect::<Vec<f32>>()
+                })
+            })??;
         } else if let Some(cols) = input_cols.clone() {
             // Only the requested input columns: g·W[cols, :]ᵀ.
-            let w_rows = &w_host[cols.start * fan_out..cols.end * fan_out];
-            let wt = Tensor::from_vec(
-                transpose(w_rows, cols.len(), fan_out),
-                (fan_out, cols.len()),
-                &dev,
-            )?;
-            input = Some(matmul(&g, batch, fan_out, &wt)?);
+            let wt = with_host(w.as_tensor(), |ws| {
+                transpose(
+                    &ws[cols.start * fan_out..cols.end * fan_out],
+                    cols.len(),
+                    fan_out,
+                )
+            })?;
+            let wt = tensor(wt, fan_out, cols.len())?;
+            input = Some(gt.matmul(&wt)?.flatten_all()?.to_vec1::<f32>()?);
+            break;
+        } else {
+            break;
         }
     }
     layer_grads.reverse();

@@ -220,7 +220,8 @@ mod tests {
     #[test]
     #[ignore]
     fn print_benchmarks() {
-        let tuned = tune_allocator_for_training();
+        let tuned = std::env::var_os("MADDPG_BENCH_NO_MALLOC_TUNE").is_none()
+            && tune_allocator_for_training();
         let mut cfg = MaddpgConfig {
             critic_hidden: vec![128, 128],
             ..MaddpgConfig::default()
@@ -243,6 +244,28 @@ mod tests {
         let obs: Vec<f32> = (0..24).map(|k| (k as f32 * 0.7).sin()).collect();
         let ours = bench_act(&actor, &obs, 200_000).unwrap();
         let theirs = bench_act_candle(learner.actor_net(0).unwrap(), &obs, 20_000).unwrap();
+        // Stacking the 4 critics: one batched product [4, B, 128]·[4, 128, 128] against four
+        // separate [B, 128]·[128, 128] products (the hidden layer, the bulk of critic work).
+        let dev = Device::Cpu;
+        let hs = Tensor::ones((4, 1024, 128), candle_core::DType::F32, &dev).unwrap();
+        let ws = Tensor::ones((4, 128, 128), candle_core::DType::F32, &dev).unwrap();
+        let (h1, w1) = (hs.get(0).unwrap(), ws.get(0).unwrap());
+        let time = |f: &dyn Fn()| {
+            let mut v: Vec<f64> = (0..30)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            median(&v)
+        };
+        let stacked = time(&|| drop(hs.matmul(&ws).unwrap()));
+        let separate = time(&|| (0..4).for_each(|_| drop(h1.matmul(&w1).unwrap())));
+        println!(
+            "critic hidden layer x4: stacked batched matmul {stacked:.3} ms, 4 separate {separate:.3} ms"
+        );
         println!(
             "act batch-1 obs 24 64-64: hand-written p50 {:.0} ns p99 {:.0} ns; candle p50 {:.0} ns p99 {:.0} ns",
             ours.p50_ns, ours.p99_ns, theirs.p50_ns, theirs.p99_ns
