@@ -36,6 +36,9 @@ struct Args {
     /// How long to wait for robots that never spoke yet, ms.
     #[arg(long, default_value_t = 30_000)]
     startup_timeout_ms: u64,
+    /// This start's generation (the launcher counts starts).
+    #[arg(long, default_value_t = 0)]
+    generation: u32,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         rate_hz: args.rate,
         wait: args.swarm.wait,
         startup_timeout_ms: args.startup_timeout_ms,
+        generation: args.generation,
     };
     match run_world(&opts) {
         Ok(result) => {

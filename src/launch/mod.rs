@@ -2,3 +2,4 @@
 //! table, wrapped by `swarm-launch`.
 
 pub mod restart;
+pub mod supervisor;

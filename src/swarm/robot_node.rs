@@ -62,6 +62,13 @@ fn check_not_running(scope: &SwarmScope, id: usize) -> Result<(), SwarmError> {
 
 /// Run robot `opts.id` until the hunt ends or a termination request.
 pub fn run_robot(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
+    match robot_loop(opts) {
+        Err(SwarmError::Ipc(crate::ipc::IpcError::Interrupted { .. })) => Ok(RobotExit::Terminated),
+        other => other,
+    }
+}
+
+fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let cfg = &opts.cfg;
     if opts.id >= cfg.hunters {
         return Err(SwarmError::BadRobotId {
@@ -88,7 +95,7 @@ pub fn run_robot(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let mut robot = Robot::new(cfg, opts.seed, opts.id, opts.generation);
     let pid = std::process::id();
     let mut seq = 0u64;
-    let mut last_answered: Option<u64> = None;
+    let mut last_answered: Option<(u32, u64)> = None;
     let mut oracle: Option<shm_layout::OracleTarget> = None;
     loop {
         if node.termination_requested() {
@@ -102,7 +109,9 @@ pub fn run_robot(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         if t.done != 0 {
             return Ok(RobotExit::HuntOver);
         }
-        if last_answered == Some(t.tick) {
+        // A restarted world replays ticks under a new generation: answer those again.
+        let key = (t.header.generation, t.tick);
+        if last_answered == Some(key) {
             continue;
         }
         let tick = tick_from_shm(&t);
@@ -124,7 +133,7 @@ pub fn run_robot(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             // Not (yet) registered: announce this incarnation, act on nothing.
             state.flags = flags::ANNOUNCE;
             state_pub.send(&state)?;
-            last_answered = Some(t.tick);
+            last_answered = Some(key);
             continue;
         }
         let oracle_target = match &oracle_sub {
@@ -143,7 +152,7 @@ pub fn run_robot(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         state.dp = cmd.dp.to_array();
         state.flags = flags::DP_VALID;
         state_pub.send(&state)?;
-        last_answered = Some(t.tick);
+        last_answered = Some(key);
     }
 }
 

@@ -10,7 +10,7 @@
 use super::convert::{obstacles_to_shm, tick_to_shm};
 use super::{LatencyStats, SwarmError, WorldResult, process_running};
 use crate::config::{Config, StrategyKind};
-use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::lockstep::{Admission, RobotReport};
 use crate::persist;
 use crate::world::{World, WorldSnapshot};
@@ -43,6 +43,9 @@ pub struct WorldOptions {
     pub wait: WaitStrategy,
     /// How long to wait at most for a robot that never spoke yet (start-up), ms.
     pub startup_timeout_ms: u64,
+    /// This start's generation (carried in every world tick's header, so robots tell a
+    /// restarted world's ticks from the old one's).
+    pub generation: u32,
 }
 
 /// A snapshot and the registrations it had, in one file.
@@ -131,7 +134,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             next_due = Instant::now().max(next_due) + Duration::from_secs_f64(1.0 / hz);
         }
         seq += 1;
-        let header = Header::new(SENDER_WORLD, 0, seq, monotonic_ns());
+        let header = Header::new(SENDER_WORLD, opts.generation, seq, monotonic_ns());
         let target = world.target_position().to_array();
         target_pub.send(&shm_layout::TargetState {
             header,
@@ -157,7 +160,19 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         if tick.done {
             break;
         }
-        wait_for_states(opts, &node, &states, &mut admission, sent_at)?;
+        let connect = || {
+            // Late joiners (a robot started after this tick was sent, or restarted) get the
+            // history: the map and the current tick.
+            let _ = map_pub.update_connections();
+            let _ = tick_pub.update_connections();
+        };
+        match wait_for_states(opts, &node, &states, &mut admission, sent_at, &connect) {
+            Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
+                stopped = true;
+                break;
+            }
+            other => other?,
+        }
         latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
         world.step(&admission.commands());
     }
@@ -195,6 +210,7 @@ fn wait_for_states(
     states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
     admission: &mut Admission,
     sent_at: Instant,
+    connect: &dyn Fn(),
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -216,6 +232,7 @@ fn wait_for_states(
         if node.termination_requested() {
             return Ok(());
         }
+        connect();
         let waited = sent_at.elapsed();
         if waited < soft {
             continue;

@@ -1,0 +1,168 @@
+//! `swarm-launch --hunters N`: starts a whole hunt on this machine — the world process and
+//! one process per robot, over iceoryx2 shared memory — supervises it (reaps, restarts with
+//! backoff, answers `swarm-ctl`), and prints the hunt's summary at the end.
+//!
+//! Exit codes: 0 the hunt ended (captured or not) or `swarm-ctl stop`; 130 Ctrl-C (the summary
+//! of the hunt so far is still printed); 2 bad input (configuration, flags, swarm id in use);
+//! 1 any other failure (e.g. the world kept crashing).
+
+use clap::Parser;
+use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
+use hfc_swarm::launch::supervisor::{
+    LaunchError, LaunchOptions, LaunchOutcome, Supervisor, default_run_dir, sibling_bin_dir,
+    stderr_is_terminal,
+};
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Parser)]
+#[command(
+    name = "swarm-launch",
+    version,
+    about = "Start and supervise a whole hunt: a world process and one process per robot"
+)]
+struct Args {
+    #[command(flatten)]
+    swarm: SwarmArgs,
+    #[command(flatten)]
+    hunt: HuntArgs,
+    /// Print exactly one JSON object (the `swarm sim` keys plus restarts, dropped_stale,
+    /// deadline_misses) instead of the readable summary.
+    #[arg(long)]
+    json: bool,
+    /// Pace the lock-step to this many ticks per second (default: as fast as possible).
+    #[arg(long, value_name = "HZ")]
+    rate: Option<f64>,
+    /// Directory for the run's config, snapshot and result files (default: a fresh temp dir,
+    /// removed at the end).
+    #[arg(long, value_name = "DIR")]
+    run_dir: Option<PathBuf>,
+    /// Never show the live status line (it is shown only when stderr is a terminal).
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let cfg = match args.hunt.load_config() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("swarm-launch: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
+    if let Some(r) = args.rate
+        && !(r.is_finite() && r > 0.0)
+    {
+        eprintln!("swarm-launch: --rate must be a positive number of ticks per second");
+        return ExitCode::from(EXIT_BAD_INPUT as u8);
+    }
+    let scope = match args.swarm.scope() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("swarm-launch: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+            eprintln!("swarm-launch: cannot install the Ctrl-C handler: {e}");
+            return ExitCode::from(EXIT_FAILURE as u8);
+        }
+    }
+    let temp_run_dir = args.run_dir.is_none();
+    let run_dir = args
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&args.swarm.swarm_id));
+    let opts = LaunchOptions {
+        scope,
+        cfg,
+        seed: args.hunt.seed,
+        wait: args.swarm.wait,
+        run_dir: run_dir.clone(),
+        bin_dir: sibling_bin_dir(),
+        rate_hz: args.rate,
+        status_line: !args.quiet && !args.json && stderr_is_terminal(),
+    };
+    let outcome = Supervisor::new(opts).and_then(|s| s.run(interrupt));
+    if temp_run_dir {
+        let _ = std::fs::remove_dir_all(&run_dir);
+    }
+    match outcome {
+        Ok(o) => {
+            report(&o, args.json);
+            if o.interrupted {
+                ExitCode::from(130)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("swarm-launch: {e}");
+            let code = match e {
+                LaunchError::AlreadyRunning { .. } | LaunchError::Ipc(_) => EXIT_BAD_INPUT,
+                _ => EXIT_FAILURE,
+            };
+            ExitCode::from(code as u8)
+        }
+    }
+}
+
+fn report(o: &LaunchOutcome, as_json: bool) {
+    let Some(r) = &o.result else {
+        eprintln!("swarm-launch: the world wrote no result");
+        return;
+    };
+    if as_json {
+        let mut v = serde_json::to_value(&r.summary).unwrap_or_else(|_| json!({}));
+        if let Some(m) = v.as_object_mut() {
+            m.insert("restarts".into(), json!(o.restarts));
+            m.insert("world_restarts".into(), json!(o.world_restarts));
+            m.insert("dropped_stale".into(), json!(r.dropped_stale));
+            m.insert("deadline_misses".into(), json!(r.deadline_misses));
+            m.insert("drops".into(), json!(r.drops));
+            m.insert("given_up".into(), json!(o.given_up));
+            m.insert("finished".into(), json!(r.finished));
+            m.insert("ticks_per_s".into(), json!(r.ticks_per_s));
+            m.insert("tick_latency_us".into(), json!(r.tick_latency_us));
+        }
+        println!("{v}");
+        return;
+    }
+    let s = &r.summary;
+    println!(
+        "swarm hunt seed {} · {} hunters · scenario {} · strategy {} · planner {}",
+        s.seed, s.hunters, s.scenario, s.strategy, s.planner
+    );
+    match (s.capture_iteration, s.capture_position) {
+        (Some(i), Some(p)) => println!("captured at iteration {i} at ({:.4}, {:.4})", p[0], p[1]),
+        _ if r.finished => println!("not captured within {} iterations", s.iterations),
+        _ => println!("stopped at iteration {} (hunt not finished)", s.iterations),
+    }
+    println!(
+        "collisions: {} obstacle, {} robot · ticks {} · {:.0} ticks/s · tick round trip p50 {:.1} µs p99 {:.1} µs",
+        s.collisions.obstacle,
+        s.collisions.robot,
+        s.ticks,
+        r.ticks_per_s,
+        r.tick_latency_us.p50,
+        r.tick_latency_us.p99
+    );
+    println!(
+        "restarts per robot {:?} · world restarts {} · stale messages dropped {} · deadline misses {}",
+        o.restarts, o.world_restarts, r.dropped_stale, r.deadline_misses
+    );
+    if !o.given_up.is_empty() {
+        println!(
+            "given up (restart intensity exceeded): robots {:?}",
+            o.given_up
+        );
+    }
+    println!("trajectory hash: {}", s.trajectory_hash);
+}

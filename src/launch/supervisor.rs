@@ -1,0 +1,624 @@
+//! The supervisor behind `swarm-launch`: starts the world and the robots, reaps every child
+//! the moment it exits (a zombie looks alive to iceoryx2), cleans a dead child's shared
+//! memory through iceoryx2's dead-node cleanup, restarts it by the [`restart`] policy with a
+//! new generation, answers `swarm-ctl`, and shuts everything down (SIGTERM, then SIGKILL after
+//! the grace period) on Ctrl-C, `swarm-ctl stop`, or the end of the hunt.
+//!
+//! Invariants: children live in their own process group and die with the launcher
+//! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
+//! the swarm is left in shared memory.
+//!
+//! [`restart`]: super::restart
+
+use super::restart::{ExitKind, RestartDecision, RestartTracker};
+use crate::config::Config;
+use crate::ipc::{
+    Flow, IpcError, NodeLiveness, SignalHandlingMode, SwarmNode, SwarmScope, WaitStrategy,
+};
+use crate::persist;
+use crate::swarm::WorldResult;
+use crate::swarm::world_node::RESULT_KIND;
+use shm_layout::control::{
+    PROCESS_ROBOT, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP,
+};
+use shm_layout::header::SENDER_LAUNCHER;
+use shm_layout::{ControlReply, ControlRequest, Header, MAX_PROCESSES, ProcessStatus, Service};
+use std::io::{IsTerminal, Write};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Why a launch failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// A process of this swarm id is already running.
+    #[error(
+        "swarm {swarm_id:?} is already running ({what}, pid {pid}); pick another --swarm-id or stop it with `swarm-ctl --swarm-id {swarm_id} stop`"
+    )]
+    AlreadyRunning {
+        swarm_id: String,
+        what: String,
+        pid: i32,
+    },
+    /// A child could not be started at all.
+    #[error("cannot start {what} ({path}): {source}")]
+    Spawn {
+        what: String,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The run directory could not be prepared.
+    #[error("run directory {path}: {message}")]
+    RunDir { path: PathBuf, message: String },
+    /// The world was restarted too often and left down: the hunt cannot go on.
+    #[error("the world process kept crashing and was given up after {restarts} restarts")]
+    WorldGivenUp { restarts: u32 },
+}
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    pub scope: SwarmScope,
+    pub cfg: Config,
+    pub seed: u64,
+    pub wait: WaitStrategy,
+    /// Directory for the config, snapshot and result files (created if missing).
+    pub run_dir: PathBuf,
+    /// Where `swarm-world` and `swarm-robot` are.
+    pub bin_dir: PathBuf,
+    /// Tick pacing for the world.
+    pub rate_hz: Option<f64>,
+    /// Show a live status line on stderr.
+    pub status_line: bool,
+}
+
+/// How a launch ended.
+#[derive(Debug, Clone)]
+pub struct LaunchOutcome {
+    /// The world's result (None if it never wrote one).
+    pub result: Option<WorldResult>,
+    /// Restarts per robot id.
+    pub restarts: Vec<u32>,
+    /// Restarts of the world.
+    pub world_restarts: u32,
+    /// Robots given up on (restart intensity exceeded).
+    pub given_up: Vec<usize>,
+    /// Ctrl-C (or SIGTERM) ended the run.
+    pub interrupted: bool,
+    /// `swarm-ctl stop` ended the run.
+    pub stopped: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    World,
+    Robot(usize),
+}
+
+#[derive(Debug)]
+struct ChildProc {
+    pid: Option<i32>,
+    generation: u32,
+    tracker: RestartTracker,
+    restart_at: Option<Instant>,
+    /// Exited for good (finished, or given up).
+    down: bool,
+    finished: bool,
+    /// A restart was asked for by `swarm-ctl restart`: restart at once when it exits.
+    restart_now: bool,
+    /// Restarts asked for by `swarm-ctl restart` (not counted against the intensity).
+    manual_restarts: u32,
+    last_tick: u64,
+}
+
+impl ChildProc {
+    fn restarts(&self) -> u32 {
+        self.tracker.total() + self.manual_restarts
+    }
+}
+
+impl ChildProc {
+    fn new() -> ChildProc {
+        ChildProc {
+            pid: None,
+            generation: 0,
+            tracker: RestartTracker::default(),
+            restart_at: None,
+            down: false,
+            finished: false,
+            restart_now: false,
+            manual_restarts: 0,
+            last_tick: 0,
+        }
+    }
+}
+
+/// A running launch.
+pub struct Supervisor {
+    opts: LaunchOptions,
+    config_path: PathBuf,
+    snapshot_path: PathBuf,
+    result_path: PathBuf,
+    world: ChildProc,
+    robots: Vec<ChildProc>,
+    started: Instant,
+}
+
+fn send_signal(pid: i32, sig: i32) {
+    // SAFETY: kill(2) with a pid we spawned and have not yet reaped.
+    unsafe {
+        libc::kill(pid, sig);
+    }
+}
+
+/// Reap one exited child, if any: (pid, exit code or None when killed by a signal).
+fn reap_one() -> Option<(i32, Option<i32>)> {
+    let mut status = 0;
+    // SAFETY: plain waitpid on any child, non-blocking.
+    let pid = unsafe { libc::waitpid(-1, &mut status, libc::WNOHANG) };
+    if pid <= 0 {
+        return None;
+    }
+    let code = if libc::WIFEXITED(status) {
+        Some(libc::WEXITSTATUS(status))
+    } else {
+        None
+    };
+    Some((pid, code))
+}
+
+impl Supervisor {
+    /// Prepare the run directory and refuse when the swarm id is in use.
+    pub fn new(opts: LaunchOptions) -> Result<Supervisor, LaunchError> {
+        for n in opts.scope.list_nodes()? {
+            if n.liveness == NodeLiveness::Alive {
+                return Err(LaunchError::AlreadyRunning {
+                    swarm_id: opts.scope.swarm_id().to_string(),
+                    what: if n.name.is_empty() {
+                        "a process".into()
+                    } else {
+                        n.name.clone()
+                    },
+                    pid: n.pid.unwrap_or(-1),
+                });
+            }
+        }
+        let dir = &opts.run_dir;
+        std::fs::create_dir_all(dir).map_err(|e| LaunchError::RunDir {
+            path: dir.clone(),
+            message: e.to_string(),
+        })?;
+        let config_path = dir.join("config.toml");
+        let text = toml::to_string(&opts.cfg).map_err(|e| LaunchError::RunDir {
+            path: config_path.clone(),
+            message: format!("cannot encode the config: {e}"),
+        })?;
+        persist::atomic_write(&config_path, text.as_bytes()).map_err(|e| LaunchError::RunDir {
+            path: config_path.clone(),
+            message: e.to_string(),
+        })?;
+        let snapshot_path = dir.join("world.snapshot");
+        let result_path = dir.join("world.result");
+        for stale in [&snapshot_path, &result_path] {
+            let _ = std::fs::remove_file(stale);
+        }
+        let n = opts.cfg.hunters;
+        Ok(Supervisor {
+            opts,
+            config_path,
+            snapshot_path,
+            result_path,
+            world: ChildProc::new(),
+            robots: (0..n).map(|_| ChildProc::new()).collect(),
+            started: Instant::now(),
+        })
+    }
+
+    fn binary(&self, name: &str) -> PathBuf {
+        self.opts.bin_dir.join(name)
+    }
+
+    fn spawn(&mut self, kind: Kind) -> Result<(), LaunchError> {
+        let (name, path) = match kind {
+            Kind::World => ("swarm-world".to_string(), self.binary("swarm-world")),
+            Kind::Robot(i) => (format!("swarm-robot {i}"), self.binary("swarm-robot")),
+        };
+        let child = match kind {
+            Kind::World => &self.world,
+            Kind::Robot(i) => &self.robots[i],
+        };
+        let mut cmd = Command::new(&path);
+        cmd.arg("--swarm-id")
+            .arg(self.opts.scope.swarm_id())
+            .arg("--wait")
+            .arg(self.opts.wait.to_string())
+            .arg("--config")
+            .arg(&self.config_path)
+            .arg("--seed")
+            .arg(self.opts.seed.to_string())
+            .arg("--generation")
+            .arg(child.generation.to_string())
+            .stdin(Stdio::null())
+            .stdout(Stdio::null());
+        match kind {
+            Kind::World => {
+                cmd.arg("--snapshot")
+                    .arg(&self.snapshot_path)
+                    .arg("--result")
+                    .arg(&self.result_path);
+                if child.generation > 0 {
+                    cmd.arg("--resume");
+                }
+                if let Some(hz) = self.opts.rate_hz {
+                    cmd.arg("--rate").arg(hz.to_string());
+                }
+            }
+            Kind::Robot(i) => {
+                cmd.arg("--id").arg(i.to_string());
+            }
+        }
+        // SAFETY: only async-signal-safe calls between fork and exec.
+        unsafe {
+            cmd.pre_exec(|| {
+                // Own process group: a terminal's Ctrl-C reaches the launcher only, which
+                // then stops the children in order. Die with the launcher.
+                libc::setpgid(0, 0);
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                Ok(())
+            });
+        }
+        let spawned = cmd.spawn().map_err(|source| LaunchError::Spawn {
+            what: name,
+            path: path.clone(),
+            source,
+        })?;
+        let pid = spawned.id() as i32;
+        // The std handle is dropped without waiting: children are reaped by `reap_one`.
+        drop(spawned);
+        let child = match kind {
+            Kind::World => &mut self.world,
+            Kind::Robot(i) => &mut self.robots[i],
+        };
+        child.pid = Some(pid);
+        child.restart_at = None;
+        Ok(())
+    }
+
+    fn child_by_pid(&mut self, pid: i32) -> Option<&mut ChildProc> {
+        if self.world.pid == Some(pid) {
+            return Some(&mut self.world);
+        }
+        self.robots.iter_mut().find(|c| c.pid == Some(pid))
+    }
+
+    fn on_exit(&mut self, pid: i32, code: Option<i32>, shutting_down: bool) {
+        let now = self.started.elapsed().as_secs_f64();
+        let cfg = self.opts.cfg.swarm.clone();
+        let Some(child) = self.child_by_pid(pid) else {
+            return;
+        };
+        child.pid = None;
+        if shutting_down {
+            child.down = true;
+            return;
+        }
+        let kind = ExitKind::from_code(code);
+        if child.restart_now {
+            child.restart_now = false;
+            child.manual_restarts += 1;
+            child.generation += 1;
+            child.restart_at = Some(Instant::now());
+            return;
+        }
+        match child.tracker.on_exit(now, kind, &cfg) {
+            RestartDecision::RestartAfter(ms) => {
+                child.generation += 1;
+                child.restart_at = Some(Instant::now() + Duration::from_millis(ms));
+            }
+            RestartDecision::GiveUp => child.down = true,
+            RestartDecision::Finished => {
+                child.down = true;
+                child.finished = true;
+            }
+        }
+    }
+
+    fn status_entries(&self, world_alive: &[bool]) -> Vec<ProcessStatus> {
+        let mut out = Vec::with_capacity(self.robots.len() + 1);
+        let entry = |kind: u8, id: u32, c: &ChildProc, alive: bool| ProcessStatus {
+            kind,
+            alive: alive as u8,
+            id,
+            pid: c.pid.unwrap_or(0) as u32,
+            generation: c.generation,
+            restarts: c.restarts(),
+            last_tick: c.last_tick,
+            ..ProcessStatus::default()
+        };
+        out.push(entry(
+            PROCESS_WORLD,
+            0,
+            &self.world,
+            self.world.pid.is_some(),
+        ));
+        for (i, r) in self.robots.iter().enumerate() {
+            let in_world = world_alive.get(i).copied().unwrap_or(true);
+            out.push(entry(
+                PROCESS_ROBOT,
+                i as u32,
+                r,
+                r.pid.is_some() && in_world,
+            ));
+        }
+        out
+    }
+
+    /// Run the swarm to the end of the hunt, a stop request, or `interrupt`.
+    pub fn run(mut self, interrupt: Arc<AtomicBool>) -> Result<LaunchOutcome, LaunchError> {
+        let node = SwarmNode::create_with_signal_handling(
+            &self.opts.scope,
+            "launcher",
+            SignalHandlingMode::Disabled,
+        )?;
+        let requests = node.subscriber::<ControlRequest>(Service::ControlRequest)?;
+        let replies = node.publisher::<ControlReply>(Service::ControlReply)?;
+        let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
+        let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+
+        self.spawn(Kind::World)?;
+        for i in 0..self.robots.len() {
+            self.spawn(Kind::Robot(i))?;
+        }
+        let mut world_alive: Vec<bool> = vec![true; self.robots.len()];
+        let mut roles: Vec<u8> = vec![shm_layout::robot_to_world::role::NONE; self.robots.len()];
+        let mut iteration = 0u32;
+        let mut stopped = false;
+        let mut last_status = Instant::now();
+        let mut reply_seq = 0u64;
+        let outcome_err: Option<LaunchError>;
+        loop {
+            if interrupt.load(Ordering::SeqCst) {
+                outcome_err = None;
+                break;
+            }
+            let mut reaped = false;
+            while let Some((pid, code)) = reap_one() {
+                self.on_exit(pid, code, false);
+                reaped = true;
+            }
+            if reaped {
+                // A child died: free its shared memory so its successor can connect.
+                node.cleanup_dead_nodes();
+            }
+            if self.world.finished {
+                outcome_err = None;
+                break;
+            }
+            if self.world.down {
+                outcome_err = Some(LaunchError::WorldGivenUp {
+                    restarts: self.world.tracker.total(),
+                });
+                break;
+            }
+            let now = Instant::now();
+            if self.world.pid.is_none() && self.world.restart_at.is_some_and(|t| t <= now) {
+                self.spawn(Kind::World)?;
+            }
+            for i in 0..self.robots.len() {
+                let r = &self.robots[i];
+                if r.pid.is_none() && !r.down && r.restart_at.is_some_and(|t| t <= now) {
+                    self.spawn(Kind::Robot(i))?;
+                }
+            }
+            // Observe the hunt for status and `swarm-ctl status`.
+            ticks.drain(|t| {
+                iteration = t.iteration;
+                self.world.last_tick = t.tick;
+                let n = (t.robot_count as usize).min(world_alive.len());
+                for (a, s) in world_alive.iter_mut().zip(&t.slots[..n]) {
+                    *a = s.alive != 0;
+                }
+                Flow::Continue
+            })?;
+            states.drain(|s| {
+                let id = s.header.robot_id as usize;
+                if let Some(r) = self.robots.get_mut(id)
+                    && s.header.generation == r.generation
+                {
+                    r.last_tick = r.last_tick.max(s.tick);
+                    roles[id] = s.role;
+                }
+                Flow::Continue
+            })?;
+            // Control requests.
+            let mut pending: Vec<ControlRequest> = Vec::new();
+            requests.receive_until(
+                Instant::now() + Duration::from_millis(5),
+                WaitStrategy::Block,
+                |r| {
+                    pending.push(*r);
+                    Flow::Continue
+                },
+            )?;
+            for req in pending {
+                let accepted = self.handle_request(&req, &mut stopped);
+                reply_seq += 1;
+                let entries = self.status_entries(&world_alive);
+                replies.send_with(|m| {
+                    m.header =
+                        Header::new(SENDER_LAUNCHER, 0, reply_seq, crate::ipc::monotonic_ns());
+                    m.request_sequence = req.header.sequence;
+                    m.kind = req.kind;
+                    m.accepted = accepted as u8;
+                    m.entry_count = entries.len().min(MAX_PROCESSES) as u32;
+                    for (dst, src) in m.entries.iter_mut().zip(&entries) {
+                        *dst = *src;
+                    }
+                })?;
+            }
+            if stopped {
+                outcome_err = None;
+                break;
+            }
+            if self.opts.status_line && last_status.elapsed() >= Duration::from_millis(250) {
+                last_status = Instant::now();
+                self.print_status(iteration, &roles, &world_alive);
+            }
+        }
+        if self.opts.status_line {
+            eprint!("\r\x1b[2K");
+        }
+        self.shutdown(&node);
+        let result = persist::read_json::<WorldResult>(&self.result_path, RESULT_KIND).ok();
+        drop((requests, replies, ticks, states));
+        drop(node);
+        // Nothing of the swarm may stay behind: dead nodes, then the node counter segment.
+        let _ = self.opts.scope.remove_dead_nodes();
+        let _ = self.opts.scope.release_namespace();
+        if let Some(e) = outcome_err {
+            return Err(e);
+        }
+        Ok(LaunchOutcome {
+            result,
+            restarts: self.robots.iter().map(ChildProc::restarts).collect(),
+            world_restarts: self.world.restarts(),
+            given_up: self
+                .robots
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.down && !r.finished)
+                .map(|(i, _)| i)
+                .collect(),
+            interrupted: interrupt.load(Ordering::SeqCst),
+            stopped,
+        })
+    }
+
+    fn handle_request(&mut self, req: &ControlRequest, stopped: &mut bool) -> bool {
+        match req.kind {
+            REQUEST_STATUS => true,
+            REQUEST_STOP => {
+                *stopped = true;
+                true
+            }
+            REQUEST_KILL | REQUEST_RESTART => {
+                let Some(r) = self.robots.get_mut(req.robot_id as usize) else {
+                    return false;
+                };
+                let Some(pid) = r.pid else {
+                    return false;
+                };
+                if req.kind == REQUEST_RESTART {
+                    r.restart_now = true;
+                }
+                send_signal(pid, libc::SIGKILL);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    fn print_status(&self, iteration: u32, roles: &[u8], world_alive: &[bool]) {
+        let role_str: String = roles
+            .iter()
+            .zip(&self.robots)
+            .zip(world_alive)
+            .map(|((r, c), alive)| {
+                if c.pid.is_none() || !alive {
+                    '·'
+                } else {
+                    match *r {
+                        0 => 'L',
+                        1 => 'F',
+                        2 => 'A',
+                        _ => '-',
+                    }
+                }
+            })
+            .collect();
+        let alive = self
+            .robots
+            .iter()
+            .zip(world_alive)
+            .filter(|(c, a)| c.pid.is_some() && **a)
+            .count();
+        let restarts: u32 =
+            self.robots.iter().map(ChildProc::restarts).sum::<u32>() + self.world.restarts();
+        let mut err = std::io::stderr();
+        let _ = write!(
+            err,
+            "\r\x1b[2Kiteration {iteration} · tick {} · roles {role_str} · alive {alive}/{} · restarts {restarts}",
+            self.world.last_tick,
+            self.robots.len()
+        );
+        let _ = err.flush();
+    }
+
+    /// SIGTERM every child, wait the grace period reaping them, SIGKILL the rest.
+    fn shutdown(&mut self, node: &SwarmNode) {
+        let mut pids: Vec<i32> = Vec::new();
+        // Robots first: they stop acting; then the world writes its result.
+        for r in &self.robots {
+            if let Some(p) = r.pid {
+                pids.push(p);
+            }
+        }
+        if let Some(p) = self.world.pid {
+            pids.push(p);
+        }
+        for p in &pids {
+            send_signal(*p, libc::SIGTERM);
+        }
+        let grace = Duration::from_millis(self.opts.cfg.swarm.grace_ms);
+        let start = Instant::now();
+        while self.any_running() && start.elapsed() < grace {
+            while let Some((pid, code)) = reap_one() {
+                self.on_exit(pid, code, true);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let left: Vec<i32> = self
+            .robots
+            .iter()
+            .chain(std::iter::once(&self.world))
+            .filter_map(|c| c.pid)
+            .collect();
+        for p in &left {
+            send_signal(*p, libc::SIGKILL);
+        }
+        while self.any_running() {
+            match reap_one() {
+                Some((pid, code)) => self.on_exit(pid, code, true),
+                None => std::thread::sleep(Duration::from_millis(2)),
+            }
+        }
+        node.cleanup_dead_nodes();
+    }
+
+    fn any_running(&self) -> bool {
+        self.world.pid.is_some() || self.robots.iter().any(|r| r.pid.is_some())
+    }
+}
+
+/// Whether stderr is a terminal (the status line is shown only there).
+pub fn stderr_is_terminal() -> bool {
+    std::io::stderr().is_terminal()
+}
+
+/// A fresh run directory under the system's temp dir for `swarm_id`.
+pub fn default_run_dir(swarm_id: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("hfc-swarm-{swarm_id}-{}", std::process::id()))
+}
+
+/// The directory holding the running executable (where its sibling binaries are).
+pub fn sibling_bin_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
