@@ -22,14 +22,15 @@ pub enum OutputActivation {
 }
 
 /// One dense layer: weight `[in, out]`, bias `[out]`.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 struct Dense {
     weight: Var,
     bias: Var,
 }
 
 /// A multilayer perceptron whose parameters are candle `Var`s named under one prefix.
-#[derive(Debug, Clone)]
+/// Not `Clone`: a clone would share the `Var` storage; [`Mlp::duplicate`] makes a deep copy.
+#[derive(Debug)]
 pub struct Mlp {
     prefix: String,
     sizes: Vec<usize>,

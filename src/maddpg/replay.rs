@@ -92,15 +92,29 @@ impl ReplayBuffer {
             });
         }
         let (d, n) = (layout.joint_obs_dim(), layout.n_agents());
+        // Reserve address space for every array up front (pages are touched only when rows are
+        // written); a capacity that cannot be reserved is a config error, not an abort.
+        let reserve = |width: usize| -> Result<Vec<f32>> {
+            let mut v = Vec::new();
+            capacity
+                .checked_mul(width)
+                .ok_or(())
+                .and_then(|len| v.try_reserve_exact(len).map_err(|_| ()))
+                .map_err(|()| MaddpgError::InvalidConfig {
+                    key: "buffer_capacity",
+                    reason: format!("cannot reserve {capacity} rows of {width} values"),
+                })?;
+            Ok(v)
+        };
         Ok(Self {
             capacity,
             len: 0,
             cursor: 0,
-            obs: Vec::with_capacity(capacity * d),
-            actions: Vec::with_capacity(capacity * n * ACTION_DIM),
-            rewards: Vec::with_capacity(capacity * n),
-            next_obs: Vec::with_capacity(capacity * d),
-            done: Vec::with_capacity(capacity * n),
+            obs: reserve(d)?,
+            actions: reserve(n * ACTION_DIM)?,
+            rewards: reserve(n)?,
+            next_obs: reserve(d)?,
+            done: reserve(n)?,
             rng: seeded_rng(seed, REPLAY_STREAM),
             layout,
         })
@@ -299,6 +313,14 @@ mod tests {
         };
         assert!(matches!(buf.push(&t), Err(MaddpgError::InputLength { .. })));
         assert!(buf.is_empty());
+        let huge = ReplayBuffer::new(AgentLayout::uniform(1, 3).unwrap(), usize::MAX / 2, 0);
+        assert!(matches!(
+            huge,
+            Err(MaddpgError::InvalidConfig {
+                key: "buffer_capacity",
+                ..
+            })
+        ));
         assert!(matches!(
             buf.sample_into(2, &mut Batch::default()),
             Err(MaddpgError::EmptyReplay)

@@ -3,13 +3,14 @@
 //!
 //! One [`Maddpg::update`] does, for every agent i, in agent order:
 //! 1. draw a minibatch (its own, or one shared by all agents — `MaddpgConfig::minibatch`);
-//! 2. TD target y = r_i + γ·(1 − done_i)·Q'_i(x', μ'_1(o'_1)..μ'_N(o'_N)) — computed on
-//!    detached target weights, so no gradient ever reaches a target network or flows through y
-//!    (paper eq. 12); the (1 − done) mask stops bootstrapping past the end of an episode;
-//! 3. critic loss mean((y − Q_i(x, a))²) (eq. 11); its gradient is applied to critic i only;
-//! 4. actor loss −mean(Q_i(x, a_1..μ_i(o_i)..a_N)) + `actor_reg`·mean(pre-tanh²) (eq. 13), with
-//!    critic i's (just updated) weights detached and the other agents' actions taken from the
-//!    batch, so its gradient reaches actor i only;
+//! 2. TD target y = r_i + γ·(1 − done_i)·Q'_i(x', μ'_1(o'_1)..μ'_N(o'_N)) (eq. 12) — the
+//!    target networks are only run forward, so no gradient reaches them or flows through y;
+//!    the (1 − done) mask stops bootstrapping past the end of an episode;
+//! 3. critic loss mean((y − Q_i(x, a))²) (eq. 11); its gradient is formed for, and applied
+//!    to, critic i only (clipped Adam step);
+//! 4. actor loss −mean(Q_i(x, a_1..μ_i(o_i)..a_N)) + `actor_reg`·mean(pre-tanh²) (eq. 13) on
+//!    critic i as just updated, the other agents' actions taken from the batch; the gradient
+//!    flows through critic i without changing it and is applied to actor i only;
 //!
 //! then soft-updates every target network, θ' ← θ' + τ(θ − θ'), after all agents stepped, as
 //! the paper's algorithm does. Within one update agent i's steps read no parameter that agent
@@ -35,7 +36,7 @@ use super::rng_state::seeded_rng;
 const INIT_STREAM: u64 = 0;
 
 /// Networks and optimizers of one agent.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct AgentNets {
     pub(crate) actor: Mlp,
     pub(crate) critic: Mlp,
@@ -83,7 +84,7 @@ pub struct UpdateStats {
 }
 
 /// The MADDPG learner for N agents.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Maddpg {
     config: MaddpgConfig,
     layout: AgentLayout,
