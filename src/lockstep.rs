@@ -83,6 +83,7 @@ struct SlotState {
     last_sequence: Option<u64>,
     command: Option<Vec2>,
     joining: Option<u32>,
+    joining_pid: Option<u32>,
     pid: Option<u32>,
     /// Given up on for this tick (deadline missed).
     skipped: bool,
@@ -151,6 +152,9 @@ impl Admission {
                 s.generation = g;
                 s.alive = true;
                 s.misses = 0;
+                if let Some(pid) = s.joining_pid.take() {
+                    s.pid = Some(pid);
+                }
                 out.push(Registration {
                     slot: i,
                     generation: g,
@@ -193,7 +197,9 @@ impl Admission {
         }
         if r.generation > s.generation {
             s.joining = Some(s.joining.map_or(r.generation, |g| g.max(r.generation)));
-            s.pid = Some(r.pid);
+            s.joining_pid = Some(r.pid);
+            // The registered incarnation is superseded: do not wait for it any more.
+            s.skipped = true;
             return Verdict::Joining;
         }
         if let Some(last) = s.last_sequence
@@ -328,6 +334,10 @@ mod tests {
         // Robot 1 restarted as generation 1: it joins at the next tick, not this one.
         assert_eq!(a.offer(1, &report(1, 1, 1, 0)), Verdict::Joining);
         assert_eq!(a.commands()[1], None);
+        assert!(
+            a.waiting().is_empty(),
+            "the superseded incarnation is not waited for"
+        );
         let regs = a.begin_tick(1);
         assert_eq!(
             regs,

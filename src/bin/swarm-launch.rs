@@ -120,19 +120,28 @@ fn report(o: &LaunchOutcome, as_json: bool) {
         return;
     };
     if as_json {
-        let mut v = serde_json::to_value(&r.summary).unwrap_or_else(|_| json!({}));
-        if let Some(m) = v.as_object_mut() {
-            m.insert("restarts".into(), json!(o.restarts));
-            m.insert("world_restarts".into(), json!(o.world_restarts));
-            m.insert("dropped_stale".into(), json!(r.dropped_stale));
-            m.insert("deadline_misses".into(), json!(r.deadline_misses));
-            m.insert("drops".into(), json!(r.drops));
-            m.insert("given_up".into(), json!(o.given_up));
-            m.insert("finished".into(), json!(r.finished));
-            m.insert("ticks_per_s".into(), json!(r.ticks_per_s));
-            m.insert("tick_latency_us".into(), json!(r.tick_latency_us));
+        // The summary is printed exactly as `swarm sim --json` prints it (same float text),
+        // followed by the swarm's own keys.
+        let extras = json!({
+            "restarts": o.restarts,
+            "world_restarts": o.world_restarts,
+            "dropped_stale": r.dropped_stale,
+            "deadline_misses": r.deadline_misses,
+            "drops": r.drops,
+            "given_up": o.given_up,
+            "finished": r.finished,
+            "ticks_per_s": r.ticks_per_s,
+            "tick_latency_us": r.tick_latency_us,
+        });
+        match (
+            serde_json::to_string(&r.summary),
+            serde_json::to_string(&extras),
+        ) {
+            (Ok(a), Ok(b)) if a.ends_with('}') && b.starts_with('{') => {
+                println!("{},{}", &a[..a.len() - 1], &b[1..]);
+            }
+            _ => eprintln!("swarm-launch: cannot encode the summary"),
         }
-        println!("{v}");
         return;
     }
     let s = &r.summary;

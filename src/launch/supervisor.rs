@@ -380,6 +380,8 @@ impl Supervisor {
         let mut stopped = false;
         let mut last_status = Instant::now();
         let mut reply_seq = 0u64;
+        // Clients resend a request until answered: act on each sequence number once.
+        let mut handled: std::collections::VecDeque<u64> = std::collections::VecDeque::new();
         let outcome_err: Option<LaunchError>;
         loop {
             if interrupt.load(Ordering::SeqCst) {
@@ -446,7 +448,16 @@ impl Supervisor {
                 },
             )?;
             for req in pending {
-                let accepted = self.handle_request(&req, &mut stopped);
+                let seq = req.header.sequence;
+                let accepted = if handled.contains(&seq) {
+                    true
+                } else {
+                    handled.push_back(seq);
+                    if handled.len() > 64 {
+                        handled.pop_front();
+                    }
+                    self.handle_request(&req, &mut stopped)
+                };
                 reply_seq += 1;
                 let entries = self.status_entries(&world_alive);
                 replies.send_with(|m| {

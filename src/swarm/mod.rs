@@ -85,6 +85,36 @@ impl LatencyStats {
     }
 }
 
+/// A sticky view of iceoryx2's termination request (SIGINT/SIGTERM): iceoryx2 reports a
+/// request once, so every check of a process goes through one of these.
+pub struct Termination<'a> {
+    node: &'a crate::ipc::SwarmNode,
+    seen: std::cell::Cell<bool>,
+}
+
+impl<'a> Termination<'a> {
+    /// Watch `node`'s termination requests.
+    pub fn new(node: &'a crate::ipc::SwarmNode) -> Self {
+        Termination {
+            node,
+            seen: std::cell::Cell::new(false),
+        }
+    }
+
+    /// Whether a termination was ever requested.
+    pub fn requested(&self) -> bool {
+        if !self.seen.get() && self.node.termination_requested() {
+            self.seen.set(true);
+        }
+        self.seen.get()
+    }
+
+    /// Record a termination seen elsewhere (an interrupted wait).
+    pub fn set(&self) {
+        self.seen.set(true);
+    }
+}
+
 /// Whether process `pid` runs (R, S, D, I states), as opposed to dead, zombie or stopped.
 pub fn process_running(pid: u32) -> bool {
     let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {

@@ -7,8 +7,8 @@
 //! A (re)started robot takes its pose from the world tick and announces its generation; until
 //! the world has registered that generation it acts on nothing.
 
-use super::SwarmError;
 use super::convert::{map_from_shm, tick_from_shm};
+use super::{SwarmError, Termination};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::robot::Robot;
@@ -88,7 +88,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         None
     };
 
-    let map = wait_for_map(opts, &node, &map_sub)?;
+    let term = Termination::new(&node);
+    let map = wait_for_map(opts, &term, &map_sub)?;
     let Some(map) = map else {
         return Ok(RobotExit::Terminated);
     };
@@ -98,7 +99,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let mut last_answered: Option<(u32, u64)> = None;
     let mut oracle: Option<shm_layout::OracleTarget> = None;
     loop {
-        if node.termination_requested() {
+        if term.requested() {
             return Ok(RobotExit::Terminated);
         }
         let Some(t) =
@@ -138,7 +139,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         }
         let oracle_target = match &oracle_sub {
             Some(sub) => {
-                let found = wait_for_oracle(&node, sub, &mut oracle, t.tick, opts.wait)?;
+                let found = wait_for_oracle(&term, sub, &mut oracle, t.tick, opts.wait)?;
                 if !found {
                     continue;
                 }
@@ -158,12 +159,12 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
 
 fn wait_for_map(
     opts: &RobotOptions,
-    node: &SwarmNode,
+    term: &Termination<'_>,
     sub: &crate::ipc::SliceSubscriber<shm_layout::Obstacle, shm_layout::MapInfo>,
 ) -> Result<Option<Map>, SwarmError> {
     let give_up = Instant::now() + Duration::from_millis(opts.map_timeout_ms);
     while Instant::now() < give_up {
-        if node.termination_requested() {
+        if term.requested() {
             return Ok(None);
         }
         let until = (Instant::now() + Duration::from_millis(100)).min(give_up);
@@ -187,7 +188,7 @@ fn wait_for_map(
 
 /// Wait (briefly) until the oracle message of `tick` is at hand; false on termination.
 fn wait_for_oracle(
-    node: &SwarmNode,
+    term: &Termination<'_>,
     sub: &crate::ipc::TopicSubscriber<shm_layout::OracleTarget>,
     latest: &mut Option<shm_layout::OracleTarget>,
     tick: u64,
@@ -197,7 +198,7 @@ fn wait_for_oracle(
         if latest.is_some_and(|o| o.tick == tick) {
             return Ok(true);
         }
-        if node.termination_requested() {
+        if term.requested() {
             return Ok(false);
         }
         sub.receive_until(Instant::now() + Duration::from_millis(50), wait, |o| {

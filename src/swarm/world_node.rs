@@ -8,7 +8,7 @@
 //! misses the deadline at once.
 
 use super::convert::{obstacles_to_shm, tick_to_shm};
-use super::{LatencyStats, SwarmError, WorldResult, process_running};
+use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::lockstep::{Admission, RobotReport};
@@ -76,6 +76,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         None
     };
     let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+    let term = Termination::new(&node);
 
     let obstacles = obstacles_to_shm(world.map());
     let info = MapInfo {
@@ -105,7 +106,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let mut next_due = Instant::now();
     let mut stopped = false;
     loop {
-        if node.termination_requested() {
+        if term.requested() {
             stopped = true;
             break;
         }
@@ -166,7 +167,15 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             let _ = map_pub.update_connections();
             let _ = tick_pub.update_connections();
         };
-        match wait_for_states(opts, &node, &states, &mut admission, sent_at, &connect) {
+        match wait_for_states(
+            opts,
+            &node,
+            &term,
+            &states,
+            &mut admission,
+            sent_at,
+            &connect,
+        ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
                 break;
@@ -207,6 +216,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
 fn wait_for_states(
     opts: &WorldOptions,
     node: &SwarmNode,
+    term: &Termination<'_>,
     states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
     admission: &mut Admission,
     sent_at: Instant,
@@ -229,7 +239,7 @@ fn wait_for_states(
                 Flow::Continue
             }
         })?;
-        if node.termination_requested() {
+        if term.requested() {
             return Ok(());
         }
         connect();

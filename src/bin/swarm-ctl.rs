@@ -1,0 +1,173 @@
+//! `swarm-ctl --swarm-id ID status | kill K | restart K | stop`: control a running swarm from
+//! another terminal, through its launcher.
+//!
+//! Exit codes: 0 done, 2 bad input (bad swarm id, unknown robot), 1 no launcher answered.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
+use hfc_swarm::ipc::{Flow, SwarmNode, WaitStrategy, monotonic_ns};
+use serde_json::json;
+use shm_layout::control::{
+    PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
+    REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
+};
+use shm_layout::header::SENDER_CONTROL;
+use shm_layout::{ControlReply, ControlRequest, Header, Service};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(
+    name = "swarm-ctl",
+    version,
+    about = "Control a running hfc-swarm through its launcher"
+)]
+struct Args {
+    #[command(flatten)]
+    swarm: SwarmArgs,
+    /// How long to wait for the launcher's answer, ms.
+    #[arg(long, default_value_t = 5000)]
+    timeout_ms: u64,
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// List every process: kind, id, pid, generation, restarts, last tick, alive.
+    Status {
+        /// Print `{"processes": [...]}` as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// SIGKILL robot K (the launcher restarts it as after any crash).
+    Kill { id: u32 },
+    /// Restart robot K now (a new generation, not counted against the restart intensity).
+    Restart { id: u32 },
+    /// Stop the whole swarm gracefully; the launcher prints the hunt's summary.
+    Stop,
+}
+
+fn kind_name(k: u8) -> &'static str {
+    match k {
+        PROCESS_WORLD => "world",
+        PROCESS_ROBOT => "robot",
+        PROCESS_TRAINER => "trainer",
+        PROCESS_RECORDER => "recorder",
+        PROCESS_LAUNCHER => "launcher",
+        _ => "unknown",
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("swarm-ctl: {e:#}");
+            ExitCode::from(EXIT_FAILURE as u8)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<u8> {
+    let scope = match args.swarm.scope() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("swarm-ctl: {e}");
+            return Ok(EXIT_BAD_INPUT as u8);
+        }
+    };
+    let node = SwarmNode::create(&scope, &format!("ctl-{}", std::process::id()))?;
+    let replies = node.subscriber::<ControlReply>(Service::ControlReply)?;
+    let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
+    let (kind, robot_id) = match args.command {
+        Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
+        Cmd::Kill { id } => (REQUEST_KILL, id),
+        Cmd::Restart { id } => (REQUEST_RESTART, id),
+        Cmd::Stop => (REQUEST_STOP, TARGET_ALL),
+    };
+    let seq = monotonic_ns() ^ ((std::process::id() as u64) << 40);
+    let req = ControlRequest {
+        header: Header::new(SENDER_CONTROL, 0, seq, monotonic_ns()),
+        kind,
+        _pad: [0; 3],
+        robot_id,
+    };
+    let give_up = Instant::now() + Duration::from_millis(args.timeout_ms);
+    let mut reply: Option<ControlReply> = None;
+    while reply.is_none() && Instant::now() < give_up {
+        // Resent until answered: the launcher acts on a sequence number once.
+        requests.send(&req)?;
+        let until = (Instant::now() + Duration::from_millis(200)).min(give_up);
+        replies.receive_until(until, WaitStrategy::Block, |r| {
+            if r.request_sequence == seq {
+                reply = Some(*r);
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        })?;
+    }
+    let reply = reply.with_context(|| {
+        format!(
+            "no swarm-launch of swarm {:?} answered within {} ms (is it running?)",
+            args.swarm.swarm_id, args.timeout_ms
+        )
+    })?;
+    let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
+    match args.command {
+        Cmd::Status { json } => {
+            if json {
+                let procs: Vec<_> = entries
+                    .iter()
+                    .map(|e| {
+                        json!({
+                            "kind": kind_name(e.kind),
+                            "id": e.id,
+                            "pid": e.pid,
+                            "generation": e.generation,
+                            "restarts": e.restarts,
+                            "last_tick": e.last_tick,
+                            "alive": e.alive != 0,
+                        })
+                    })
+                    .collect();
+                println!("{}", json!({ "processes": procs }));
+            } else {
+                println!(
+                    "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
+                    "kind", "id", "pid", "gen", "restarts", "last_tick", "alive"
+                );
+                for e in entries {
+                    println!(
+                        "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
+                        kind_name(e.kind),
+                        e.id,
+                        e.pid,
+                        e.generation,
+                        e.restarts,
+                        e.last_tick,
+                        if e.alive != 0 { "yes" } else { "no" }
+                    );
+                }
+            }
+        }
+        Cmd::Kill { id } | Cmd::Restart { id } => {
+            if reply.accepted == 0 {
+                eprintln!(
+                    "swarm-ctl: robot {id} is not running in swarm {:?}",
+                    args.swarm.swarm_id
+                );
+                return Ok(EXIT_BAD_INPUT as u8);
+            }
+        }
+        Cmd::Stop => {
+            if reply.accepted == 0 {
+                bail!("the launcher refused to stop");
+            }
+        }
+    }
+    Ok(0)
+}
