@@ -182,6 +182,16 @@ pub enum IpcError {
         nodes: usize,
     },
 
+    /// [`SwarmScope::release_namespace`](crate::ipc::SwarmScope::release_namespace) could
+    /// not remove the swarm's node-id counter segment (permissions).
+    #[error("cannot release the iceoryx2 namespace of swarm {swarm_id:?}: {reason}")]
+    ReleaseNamespace {
+        /// Swarm id.
+        swarm_id: String,
+        /// iceoryx2's error.
+        reason: String,
+    },
+
     /// A wait strategy's text form is not `spin`, `block` or `spin-then-block:<µs>`.
     #[error(
         "invalid wait strategy {text:?}: expected spin, block or spin-then-block:<microseconds>"

@@ -12,8 +12,9 @@ use super::scope::{CLEANUP_WAIT, CleanupReport, SwarmScope};
 /// A process's node in a swarm. Every port of the process is created through it; dropping
 /// the node and all its ports removes everything the process created in shared memory.
 ///
-/// Not `Send`-safe to share ports across threads (iceoryx2's `ipc::Service` ports are
-/// single-threaded): use one node per thread.
+/// The ports it hands out are not `Send` (iceoryx2's `ipc::Service` ports are
+/// single-threaded): a process with several threads talking over iceoryx2 uses one node per
+/// thread.
 #[derive(Debug)]
 pub struct SwarmNode {
     scope: SwarmScope,

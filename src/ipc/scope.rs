@@ -200,9 +200,8 @@ impl SwarmScope {
         // SAFETY: no node of this prefix exists (checked just above), which is the documented
         // precondition of removing the global management segment.
         unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config) }
-            .map_err(|e| IpcError::OpenService {
-                service: format!("{}<node counter>", self.prefix()),
-                pattern: "global management segment",
+            .map_err(|e| IpcError::ReleaseNamespace {
+                swarm_id: self.swarm_id.clone(),
                 reason: format!("{e:?}"),
             })
     }
