@@ -225,6 +225,11 @@ impl Admission {
         Verdict::Accepted
     }
 
+    /// The current tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
     /// Alive slots that have no admitted state for this tick yet.
     pub fn waiting(&self) -> Vec<usize> {
         (0..self.slots.len())

@@ -11,7 +11,12 @@ use hfc_swarm::world::map::{Map, Obstacle, ObstacleShape};
 use hfc_swarm::world::mapgen::random_map;
 use proptest::prelude::*;
 
-fn config(planner: PlannerKind, strategy: StrategyKind, hunters: usize, obstacles: usize) -> Config {
+fn config(
+    planner: PlannerKind,
+    strategy: StrategyKind,
+    hunters: usize,
+    obstacles: usize,
+) -> Config {
     let mut cfg = Config::default();
     cfg.planner = planner;
     cfg.strategy = strategy;
@@ -116,7 +121,11 @@ fn correction_escapes_overlapping_obstacles() {
             },
         ],
     };
-    for p in [Vec2::new(11.0, 10.0), Vec2::new(10.0, 10.0), Vec2::new(12.0, 10.0)] {
+    for p in [
+        Vec2::new(11.0, 10.0),
+        Vec2::new(10.0, 10.0),
+        Vec2::new(12.0, 10.0),
+    ] {
         let q = correct_desired_position(&map, p, 0.3);
         assert!(map.is_accessible(q, 0.3), "{p:?} -> {q:?}");
     }

@@ -13,9 +13,17 @@ fn swarm(args: &[&str]) -> Output {
 
 fn json(args: &[&str]) -> serde_json::Value {
     let out = swarm(args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).expect("utf8");
-    assert_eq!(text.trim().lines().count(), 1, "exactly one JSON line: {text}");
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "exactly one JSON line: {text}"
+    );
     serde_json::from_str(&text).expect("valid JSON")
 }
 
@@ -53,16 +61,36 @@ fn different_seeds_give_different_trajectories() {
     let mut hashes = std::collections::BTreeSet::new();
     for seed in 0..6 {
         let v = json(&["sim", "--seed", &seed.to_string(), "--json"]);
-        hashes.insert(v["trajectory_hash"].as_str().unwrap_or_default().to_string());
+        hashes.insert(
+            v["trajectory_hash"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string(),
+        );
     }
     assert_eq!(hashes.len(), 6);
 }
 
 #[test]
 fn every_strategy_and_planner_runs_and_is_reproducible() {
-    for strategy in ["hfc", "hfc-ring", "hfc-trilaterate", "greedy-oracle", "random"] {
+    for strategy in [
+        "hfc",
+        "hfc-ring",
+        "hfc-trilaterate",
+        "greedy-oracle",
+        "random",
+    ] {
         for planner in ["straight", "apf"] {
-            let args = ["sim", "--seed", "3", "--strategy", strategy, "--planner", planner, "--json"];
+            let args = [
+                "sim",
+                "--seed",
+                "3",
+                "--strategy",
+                strategy,
+                "--planner",
+                planner,
+                "--json",
+            ];
             let a = json(&args);
             assert_eq!(a["strategy"], strategy);
             assert_eq!(a["planner"], planner);
@@ -88,9 +116,21 @@ fn eval_json_reports_statistics() {
     let rate = v["capture_rate"].as_f64().unwrap_or(-1.0);
     assert!((0.0..=1.0).contains(&rate));
     // Same seeds in one thread or two: the same statistics.
-    let one = json(&["eval", "--episodes", "20", "--seed", "0", "--threads", "1", "--json"]);
+    let one = json(&[
+        "eval",
+        "--episodes",
+        "20",
+        "--seed",
+        "0",
+        "--threads",
+        "1",
+        "--json",
+    ]);
     assert_eq!(one["capture_rate"], v["capture_rate"]);
-    assert_eq!(one["capture_iteration_median"], v["capture_iteration_median"]);
+    assert_eq!(
+        one["capture_iteration_median"],
+        v["capture_iteration_median"]
+    );
     assert_eq!(one["collisions_per_hunt"], v["collisions_per_hunt"]);
 }
 
@@ -103,7 +143,11 @@ fn printed_default_config_checks_and_runs() {
     std::fs::write(&path, &out.stdout).expect("write");
     let p = path.to_str().expect("utf8 path");
     let check = swarm(&["config", "--check", p]);
-    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
     let a = json(&["sim", "--seed", "9", "--config", p, "--json"]);
     let b = json(&["sim", "--seed", "9", "--json"]);
     assert_eq!(a, b, "the printed default is the default");
@@ -114,10 +158,23 @@ fn refused(toml: &str, needle: &str) {
     let dir = tempfile::tempdir().expect("tempdir");
     let path: PathBuf = dir.path().join("bad.toml");
     std::fs::write(&path, toml).expect("write");
-    let out = swarm(&["sim", "--seed", "0", "--config", path.to_str().expect("utf8")]);
+    let out = swarm(&[
+        "sim",
+        "--seed",
+        "0",
+        "--config",
+        path.to_str().expect("utf8"),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{toml:?} should exit 2; stderr: {err}");
-    assert!(err.contains(needle), "{toml:?}: stderr {err:?} should name {needle:?}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{toml:?} should exit 2; stderr: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{toml:?}: stderr {err:?} should name {needle:?}"
+    );
     assert!(!err.contains("panicked"), "{err}");
 }
 
@@ -144,7 +201,10 @@ fn out_of_range_values_are_refused_with_the_range() {
     refused("[hfc]\nstep_factor = 1.5\n", "hfc.step_factor");
     refused("[world]\ntick_dt = -0.1\n", "world.tick_dt");
     refused("[capture]\nmin_hunters = 9\n", "capture.min_hunters");
-    refused("[world]\nobstacle_size = [2.0, 1.0]\n", "world.obstacle_size");
+    refused(
+        "[world]\nobstacle_size = [2.0, 1.0]\n",
+        "world.obstacle_size",
+    );
     refused("hunters = 0\n", "hunters");
     refused("hunters = 65\n", "hunters");
 }
@@ -168,7 +228,10 @@ fn start_inside_an_obstacle_is_refused() {
         map.to_str().expect("utf8")
     );
     refused(&cfg, "target's start");
-    refused("[world]\nstarts = [[25.0, 5.0], [1.0, 1.0], [2.0, 1.0], [3.0, 1.0]]\n", "world.starts[0]");
+    refused(
+        "[world]\nstarts = [[25.0, 5.0], [1.0, 1.0], [2.0, 1.0], [3.0, 1.0]]\n",
+        "world.starts[0]",
+    );
 }
 
 #[test]
@@ -186,8 +249,14 @@ fn impossible_worlds_are_refused() {
         "regions",
     );
     // Obstacles too large for the world, and more robots than fit.
-    refused("[world]\nobstacle_size = [5.0, 10.0]\n", "world.obstacle_size[1]");
-    refused("hunters = 64\n[world]\nwidth = 3.0\nheight = 3.0\nobstacle_size = [0.1, 0.2]\n", "hunters");
+    refused(
+        "[world]\nobstacle_size = [5.0, 10.0]\n",
+        "world.obstacle_size[1]",
+    );
+    refused(
+        "hunters = 64\n[world]\nwidth = 3.0\nheight = 3.0\nobstacle_size = [0.1, 0.2]\n",
+        "hunters",
+    );
     // A degenerate obstacle in a map file.
     std::fs::write(
         &map,

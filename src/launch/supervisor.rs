@@ -439,14 +439,20 @@ impl Supervisor {
             })?;
             // Control requests.
             let mut pending: Vec<ControlRequest> = Vec::new();
-            requests.receive_until(
+            match requests.receive_until(
                 Instant::now() + Duration::from_millis(5),
                 WaitStrategy::Block,
                 |r| {
                     pending.push(*r);
                     Flow::Continue
                 },
-            )?;
+            ) {
+                // A signal (Ctrl-C, a child's SIGCHLD) woke the wait: the loop handles it.
+                Err(IpcError::Interrupted { .. }) => {}
+                other => {
+                    other?;
+                }
+            }
             for req in pending {
                 let seq = req.header.sequence;
                 let accepted = if handled.contains(&seq) {

@@ -166,6 +166,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             // history: the map and the current tick.
             let _ = map_pub.update_connections();
             let _ = tick_pub.update_connections();
+            if let Some(p) = &oracle_pub {
+                let _ = p.update_connections();
+            }
         };
         match wait_for_states(
             opts,
@@ -248,12 +251,18 @@ fn wait_for_states(
             continue;
         }
         for slot in admission.waiting() {
-            let give_up = match admission.pid(slot) {
+            let reason = match admission.pid(slot) {
                 // Never spoke: a (re)starting process gets the start-up allowance.
-                None => waited >= startup,
-                Some(pid) => !process_running(pid) || waited >= hard,
+                None => (waited >= startup).then_some("never answered"),
+                Some(pid) if !process_running(pid) => Some("its process is not running"),
+                Some(_) => (waited >= hard).then_some("it stalled past stall_timeout_ms"),
             };
-            if give_up {
+            if let Some(reason) = reason {
+                eprintln!(
+                    "swarm-world: robot {slot} missed tick {} after {} ms: {reason}",
+                    admission.tick(),
+                    waited.as_millis()
+                );
                 admission.miss(slot);
                 // A missed tick is not waited for again.
                 admission.skip(slot);

@@ -1,0 +1,150 @@
+//! Helpers for the integration tests that run the real binaries: a unique swarm id per test,
+//! bounded waits, and a check that nothing of a swarm is left in shared memory.
+#![allow(dead_code)]
+
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// A swarm id no other test (or test run) uses.
+pub fn unique_id(test: &str) -> String {
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(20)
+        .collect();
+    format!("t{}-{n}-{short}", std::process::id())
+}
+
+pub fn bin(name: &str) -> &'static str {
+    match name {
+        "swarm" => env!("CARGO_BIN_EXE_swarm"),
+        "swarm-launch" => env!("CARGO_BIN_EXE_swarm-launch"),
+        "swarm-ctl" => env!("CARGO_BIN_EXE_swarm-ctl"),
+        "swarm-world" => env!("CARGO_BIN_EXE_swarm-world"),
+        "swarm-robot" => env!("CARGO_BIN_EXE_swarm-robot"),
+        other => panic!("unknown binary {other}"),
+    }
+}
+
+/// Run a command to completion (bounded by `timeout`; killed past it).
+pub fn run(name: &str, args: &[&str], timeout: Duration) -> Output {
+    let child = Command::new(bin(name))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    wait_output(child, timeout)
+}
+
+/// Start a command in the background with piped output.
+pub fn spawn(name: &str, args: &[&str]) -> Child {
+    Command::new(bin(name))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn")
+}
+
+/// Wait for `child` at most `timeout`, then kill it; returns its output.
+pub fn wait_output(mut child: Child, timeout: Duration) -> Output {
+    let start = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) if start.elapsed() > timeout => {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("output");
+                panic!(
+                    "timed out after {timeout:?}; stderr: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            _ => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
+    child.wait_with_output().expect("output")
+}
+
+/// The one JSON object a command printed.
+pub fn json_of(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() || out.status.code() == Some(130),
+        "status {:?}; stderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("bad JSON {text:?}: {e}"))
+}
+
+/// `swarm-ctl --swarm-id ID status --json`, retried until the launcher answers.
+pub fn status(id: &str) -> serde_json::Value {
+    let out = run(
+        "swarm-ctl",
+        &["--swarm-id", id, "status", "--json"],
+        Duration::from_secs(30),
+    );
+    json_of(&out)
+}
+
+/// The process entry of `kind`/`id` in a status.
+pub fn entry(status: &serde_json::Value, kind: &str, id: u64) -> serde_json::Value {
+    status["processes"]
+        .as_array()
+        .and_then(|ps| {
+            ps.iter()
+                .find(|p| p["kind"] == kind && p["id"] == id)
+                .cloned()
+        })
+        .unwrap_or_else(|| panic!("no {kind} {id} in {status}"))
+}
+
+/// Poll `cond` every 20 ms until it holds or `timeout` passes.
+pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// Files of swarm `id` left in /dev/shm or under iceoryx2's directory.
+pub fn leftovers(id: &str) -> Vec<String> {
+    let prefix = format!("hfc.{id}.");
+    let mut out = Vec::new();
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        if let Ok(rd) = std::fs::read_dir(dir) {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(&prefix) {
+                    out.push(format!("{dir}/{name}"));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// SIGKILL / SIGINT a pid.
+pub fn signal(pid: i64, sig: i32) {
+    // SAFETY: kill(2) on a pid this test observed.
+    unsafe {
+        libc::kill(pid as i32, sig);
+    }
+}
