@@ -132,6 +132,7 @@ fn report(o: &LaunchOutcome, as_json: bool) {
             "finished": r.finished,
             "ticks_per_s": r.ticks_per_s,
             "tick_latency_us": r.tick_latency_us,
+            "recovery_ms": o.recovery_ms,
         });
         match (
             serde_json::to_string(&r.summary),

@@ -92,6 +92,9 @@ pub struct LaunchOutcome {
     pub interrupted: bool,
     /// `swarm-ctl stop` ended the run.
     pub stopped: bool,
+    /// Per robot restart: ms from the launcher reaping the dead robot to the first state its
+    /// successor published as a registered member (the world accepts it for that tick).
+    pub recovery_ms: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,6 +116,8 @@ struct ChildProc {
     restart_now: bool,
     /// Restarts asked for by `swarm-ctl restart` (not counted against the intensity).
     manual_restarts: u32,
+    /// When the last incarnation was found dead (until its successor's first acted state).
+    died_at: Option<Instant>,
     last_tick: u64,
 }
 
@@ -133,6 +138,7 @@ impl ChildProc {
             finished: false,
             restart_now: false,
             manual_restarts: 0,
+            died_at: None,
             last_tick: 0,
         }
     }
@@ -147,6 +153,7 @@ pub struct Supervisor {
     world: ChildProc,
     robots: Vec<ChildProc>,
     started: Instant,
+    recovery_ms: Vec<f64>,
 }
 
 fn send_signal(pid: i32, sig: i32) {
@@ -216,6 +223,7 @@ impl Supervisor {
             world: ChildProc::new(),
             robots: (0..n).map(|_| ChildProc::new()).collect(),
             started: Instant::now(),
+            recovery_ms: Vec::new(),
         })
     }
 
@@ -303,6 +311,7 @@ impl Supervisor {
             return;
         };
         child.pid = None;
+        child.died_at = Some(Instant::now());
         if shutting_down {
             child.down = true;
             return;
@@ -427,6 +436,7 @@ impl Supervisor {
                 }
                 Flow::Continue
             })?;
+            let mut recoveries: Vec<f64> = Vec::new();
             states.drain(|s| {
                 let id = s.header.robot_id as usize;
                 if let Some(r) = self.robots.get_mut(id)
@@ -434,9 +444,14 @@ impl Supervisor {
                 {
                     r.last_tick = r.last_tick.max(s.tick);
                     roles[id] = s.role;
+                    let acted = s.flags & shm_layout::robot_to_world::flags::DP_VALID != 0;
+                    if acted && let Some(t) = r.died_at.take() {
+                        recoveries.push(t.elapsed().as_secs_f64() * 1e3);
+                    }
                 }
                 Flow::Continue
             })?;
+            self.recovery_ms.extend(recoveries);
             // Control requests.
             let mut pending: Vec<ControlRequest> = Vec::new();
             match requests.receive_until(
@@ -513,6 +528,7 @@ impl Supervisor {
                 .collect(),
             interrupted: interrupt.load(Ordering::SeqCst),
             stopped,
+            recovery_ms: self.recovery_ms.clone(),
         })
     }
 

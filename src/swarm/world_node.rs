@@ -101,8 +101,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
 
     let mut seq = 0u64;
     let mut latencies: Vec<f64> = Vec::new();
-    let started = Instant::now();
-    let first_tick = world.observe().tick;
+    // Throughput and latency are measured from the end of the first tick: the first one
+    // waits for every process to start and connect.
+    let mut started: Option<(Instant, u64)> = None;
     let mut next_due = Instant::now();
     let mut stopped = false;
     loop {
@@ -185,13 +186,21 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             }
             other => other?,
         }
-        latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
+        match started {
+            None => started = Some((Instant::now(), tick.tick + 1)),
+            Some(_) => latencies.push(sent_at.elapsed().as_secs_f64() * 1e6),
+        }
         world.step(&admission.commands());
     }
     // Let late joiners and robots see the final tick, then report.
     let _ = tick_pub.update_connections();
-    let elapsed = started.elapsed().as_secs_f64();
-    let ticks = world.observe().tick.saturating_sub(first_tick);
+    let (elapsed, ticks) = match started {
+        Some((t0, tick0)) => (
+            t0.elapsed().as_secs_f64(),
+            world.observe().tick.saturating_sub(tick0),
+        ),
+        None => (0.0, 0),
+    };
     let result = WorldResult {
         summary: world.summary(),
         dropped_stale: admission.dropped_stale(),
