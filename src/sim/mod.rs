@@ -1,12 +1,14 @@
 //! The hunt in one process: the lock-step loop of ARCHITECTURE.md with function calls
 //! instead of messages. Every robot decides from the same tick's snapshot; the world then
-//! applies all commands in slot order. Also [`eval`]: many seeded hunts over the cores.
+//! applies all commands in slot order. Also [`eval`]: many seeded hunts over the cores, and
+//! [`compare`]: every strategy × planner on the same seeds.
 
+pub mod compare;
 pub mod eval;
 
 use crate::config::{Config, ConfigError};
 use crate::robot::{Robot, RobotCommand};
-use crate::world::{HuntSummary, World, WorldError};
+use crate::world::{HuntSummary, World, WorldError, WorldTick};
 
 /// Why a hunt could not run.
 #[derive(Debug, thiserror::Error)]
@@ -15,6 +17,15 @@ pub enum SimError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     World(#[from] WorldError),
+}
+
+/// One tick as [`Hunt::step_observed`] shows it: the world before the moves, the tick the
+/// robots acted on, and their commands.
+#[derive(Clone, Copy)]
+pub struct TickView<'a> {
+    pub world: &'a World,
+    pub tick: &'a WorldTick,
+    pub commands: &'a [RobotCommand],
 }
 
 /// A hunt in progress: the world and every robot's brain.
@@ -51,6 +62,12 @@ impl Hunt {
 
     /// Run one tick; returns false once the hunt is over.
     pub fn step(&mut self) -> bool {
+        self.step_observed(&mut |_| {})
+    }
+
+    /// Run one tick like [`Hunt::step`], and show `observe` the tick the robots acted on with
+    /// their commands, before the world applies them (the recorder's hook; it changes nothing).
+    pub fn step_observed(&mut self, observe: &mut dyn FnMut(TickView<'_>)) -> bool {
         if self.world.is_done() {
             return false;
         }
@@ -66,6 +83,11 @@ impl Hunt {
                 r.act(&tick, map, o)
             })
             .collect();
+        observe(TickView {
+            world: &self.world,
+            tick: &tick,
+            commands: &self.last,
+        });
         let cmds: Vec<_> = self.last.iter().map(|c| Some(c.velocity)).collect();
         self.world.step(&cmds);
         !self.world.is_done()

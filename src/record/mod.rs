@@ -1,0 +1,109 @@
+//! Recordings of hunts in MCAP, the container of rosbag2 and Foxglove, so that a run opens in
+//! the tools robotics people already use.
+//!
+//! A recording holds one channel per stream ([`schema::Channel`]): the map and start positions
+//! once, then per tick the world tick (accepted poses, fitness, alive, generation, leader), the
+//! robots' decisions (role, Dp, velocity), the target, Foxglove's `foxglove.SceneUpdate` (a
+//! flat scene), the events (hunt started, robot lost / restarted, world restarted, capture,
+//! hunt ended) and the summary so far at every iteration start. Every message is JSON with a
+//! JSON Schema; chunks are zstd-compressed; the MCAP metadata record `hfc-swarm` carries the
+//! seed, the full config (TOML), the shared-memory layout version and the format version.
+//!
+//! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
+//! encoding), the final file name appears only when the file is complete ([`writer`]), and
+//! [`read`] reads a cut-short or damaged file up to its last intact chunk with a warning,
+//! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
+//! still produces the recorded trajectory.
+
+pub mod messages;
+pub mod reader;
+pub mod replay;
+pub mod scene;
+pub mod schema;
+pub mod writer;
+
+pub use messages::{EventKind, EventMsg};
+pub use reader::{Frame, Recording, read, read_bytes};
+pub use writer::{RecordOptions, RecordStats, Recorder, decisions_of, partial_path};
+
+use std::path::{Path, PathBuf};
+
+/// Version of the recording format (channels, schemas, metadata keys).
+pub const FORMAT_VERSION: u32 = 1;
+/// Name of the MCAP metadata record that describes the run.
+pub const METADATA_NAME: &str = "hfc-swarm";
+
+/// Why a recording could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file system refused (create, write, rename, read).
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The MCAP writer refused a record.
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    /// A message or the config could not be encoded.
+    #[error("cannot encode a recording message: {0}")]
+    Encode(String),
+    /// The file does not start with the MCAP magic.
+    #[error("{path}: not an MCAP file")]
+    NotMcap { path: PathBuf },
+    /// The file is MCAP but its run description is missing or unreadable.
+    #[error("{path}: not a readable hfc-swarm recording: {reason}")]
+    BadMetadata { path: PathBuf, reason: String },
+    /// The hunt to record could not be set up (config, map).
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+    /// The recorded run cannot be re-run here.
+    #[error("cannot re-run the recording: {0}")]
+    Replay(String),
+}
+
+impl RecordError {
+    fn io(path: &Path, source: std::io::Error) -> RecordError {
+        RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    fn mcap(path: &Path, source: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// Whether the error is the input's fault (a file that is not a readable recording).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            RecordError::NotMcap { .. }
+                | RecordError::BadMetadata { .. }
+                | RecordError::Replay(_)
+                | RecordError::Sim(_)
+        ) || matches!(self, RecordError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
+}
+
+/// Run one hunt in this process and record it to `path`.
+pub fn record_hunt(
+    cfg: &crate::config::Config,
+    seed: u64,
+    path: &Path,
+    opts: RecordOptions,
+) -> Result<(crate::world::HuntSummary, RecordStats), RecordError> {
+    let mut hunt = crate::sim::Hunt::new(cfg, seed)?;
+    let mut rec = Recorder::create(path, hunt.world(), opts)?;
+    while hunt.step_observed(&mut |v| {
+        rec.tick(v.world, v.tick, decisions_of(v.tick, v.commands));
+    }) {}
+    let stats = rec.finish(hunt.world())?;
+    Ok((hunt.world().summary(), stats))
+}

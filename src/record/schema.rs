@@ -1,0 +1,288 @@
+//! The channels of a recording and the JSON Schema of each, so that standard MCAP tools
+//! (Foxglove, `mcap cat`, the Python `mcap` reader) can decode every message.
+//!
+//! Every channel has `message_encoding = "json"` and a schema of encoding `jsonschema`; the
+//! schema names are versioned with the recording format (`hfc.WorldTick.v1`, …). The schema
+//! texts are built here from one description, next to the types in [`super::messages`].
+
+use serde_json::{Value, json};
+
+/// A recording channel: topic, schema name and schema.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    Map,
+    Scenario,
+    WorldTick,
+    RobotState,
+    Target,
+    Events,
+    Summary,
+    /// Foxglove's well-known `foxglove.SceneUpdate`, for the 3-D panel (drawn flat).
+    Scene,
+}
+
+impl Channel {
+    /// Every channel, in the order they are registered.
+    pub const ALL: [Channel; 8] = [
+        Channel::Map,
+        Channel::Scenario,
+        Channel::WorldTick,
+        Channel::RobotState,
+        Channel::Target,
+        Channel::Events,
+        Channel::Summary,
+        Channel::Scene,
+    ];
+
+    /// The MCAP topic.
+    pub fn topic(self) -> &'static str {
+        match self {
+            Channel::Map => "/hfc/map",
+            Channel::Scenario => "/hfc/scenario",
+            Channel::WorldTick => "/hfc/world_tick",
+            Channel::RobotState => "/hfc/robot_state",
+            Channel::Target => "/hfc/target",
+            Channel::Events => "/hfc/events",
+            Channel::Summary => "/hfc/summary",
+            Channel::Scene => "/scene",
+        }
+    }
+
+    /// The schema name.
+    pub fn schema_name(self) -> &'static str {
+        match self {
+            Channel::Map => "hfc.Map.v1",
+            Channel::Scenario => "hfc.Scenario.v1",
+            Channel::WorldTick => "hfc.WorldTick.v1",
+            Channel::RobotState => "hfc.RobotStates.v1",
+            Channel::Target => "hfc.Target.v1",
+            Channel::Events => "hfc.Event.v1",
+            Channel::Summary => "hfc.Summary.v1",
+            Channel::Scene => "foxglove.SceneUpdate",
+        }
+    }
+
+    /// The channel of a topic.
+    pub fn from_topic(topic: &str) -> Option<Channel> {
+        Channel::ALL.into_iter().find(|c| c.topic() == topic)
+    }
+
+    /// The JSON Schema (draft 2020-12) of the channel's messages.
+    pub fn schema(self) -> Value {
+        let mut s = match self {
+            Channel::Map => object(
+                "The static world: its size, body radii and obstacles",
+                &[
+                    ("width", number("World width, m")),
+                    ("height", number("World height, m")),
+                    ("robot_radius", number("Robot body radius, m")),
+                    ("target_radius", number("Target body radius, m")),
+                    ("capture_radius", number("Capture radius, m")),
+                    ("obstacles", array(obstacle(), "Static obstacles")),
+                ],
+            ),
+            Channel::Scenario => object(
+                "Start positions, before the target's first move",
+                &[
+                    ("hunters", array(vec2("Start position"), "Per robot slot")),
+                    ("target", vec2("Target start")),
+                ],
+            ),
+            Channel::WorldTick => object(
+                "What the world published at a tick",
+                &[
+                    ("tick", integer("Global tick, from 0")),
+                    ("iteration", integer("HFC iteration, from 1")),
+                    ("tick_in_iteration", integer("Tick within the iteration")),
+                    ("captured", boolean("The target is captured")),
+                    ("done", boolean("The hunt is over")),
+                    ("leader", nullable(integer("Leader slot"))),
+                    ("slots", array(slot(), "Per robot slot")),
+                ],
+            ),
+            Channel::RobotState => object(
+                "Every robot's decision for a tick",
+                &[
+                    ("tick", integer("Tick answered")),
+                    ("iteration", integer("Its iteration")),
+                    ("robots", array(decision(), "Per robot that answered")),
+                ],
+            ),
+            Channel::Target => object(
+                "The target at a tick",
+                &[
+                    ("tick", integer("Tick")),
+                    ("iteration", integer("Iteration")),
+                    ("position", vec2("Target position")),
+                ],
+            ),
+            Channel::Events => object(
+                "Something that happened",
+                &[
+                    ("tick", integer("Tick")),
+                    ("iteration", integer("Iteration")),
+                    (
+                        "kind",
+                        json!({"type": "string", "enum": [
+                            "hunt-started", "robot-lost", "robot-restarted",
+                            "world-restarted", "capture", "hunt-ended"]}),
+                    ),
+                    ("robot", nullable(integer("Robot slot"))),
+                    ("generation", nullable(integer("Generation"))),
+                    ("detail", json!({"type": "string"})),
+                ],
+            ),
+            Channel::Summary => object(
+                "The hunt's summary as of a tick",
+                &[
+                    ("tick", integer("Tick")),
+                    ("final", boolean("The hunt is over")),
+                    ("summary", summary()),
+                ],
+            ),
+            Channel::Scene => super::scene::schema(),
+        };
+        if let Some(o) = s.as_object_mut() {
+            o.insert(
+                "$schema".into(),
+                json!("https://json-schema.org/draft/2020-12/schema"),
+            );
+            o.insert("title".into(), json!(self.schema_name()));
+        }
+        s
+    }
+}
+
+fn object(description: &str, props: &[(&str, Value)]) -> Value {
+    let required: Vec<&str> = props.iter().map(|(k, _)| *k).collect();
+    let properties: serde_json::Map<String, Value> = props
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    json!({"type": "object", "description": description, "properties": properties,
+           "required": required})
+}
+
+fn number(description: &str) -> Value {
+    json!({"type": "number", "description": description})
+}
+
+fn integer(description: &str) -> Value {
+    json!({"type": "integer", "minimum": 0, "description": description})
+}
+
+fn boolean(description: &str) -> Value {
+    json!({"type": "boolean", "description": description})
+}
+
+fn nullable(v: Value) -> Value {
+    json!({"anyOf": [v, {"type": "null"}]})
+}
+
+fn array(items: Value, description: &str) -> Value {
+    json!({"type": "array", "items": items, "description": description})
+}
+
+fn vec2(description: &str) -> Value {
+    json!({"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2,
+           "description": format!("{description}: [x, y], m")})
+}
+
+fn obstacle() -> Value {
+    object(
+        "A static obstacle",
+        &[
+            ("center", vec2("Centre")),
+            (
+                "shape",
+                json!({"oneOf": [
+                    {"type": "object", "properties": {
+                        "kind": {"const": "disc"}, "radius": {"type": "number"}},
+                     "required": ["kind", "radius"]},
+                    {"type": "object", "properties": {
+                        "kind": {"const": "box"},
+                        "half_extents": {"type": "array", "items": {"type": "number"},
+                                         "minItems": 2, "maxItems": 2}},
+                     "required": ["kind", "half_extents"]}
+                ]}),
+            ),
+        ],
+    )
+}
+
+fn slot() -> Value {
+    object(
+        "A robot slot",
+        &[
+            ("pose", vec2("Accepted pose")),
+            ("fitness", number("Sensed fitness φ")),
+            ("alive", boolean("Takes part")),
+            ("generation", integer("Accepted generation")),
+        ],
+    )
+}
+
+fn decision() -> Value {
+    object(
+        "A robot's decision",
+        &[
+            ("id", integer("Robot slot")),
+            ("generation", integer("Process generation")),
+            (
+                "role",
+                json!({"type": "string", "enum": ["leader", "follower", "antagonist", "none"]}),
+            ),
+            ("dp", nullable(vec2("Desired position Dp"))),
+            ("velocity", vec2("Commanded velocity (m/s)")),
+        ],
+    )
+}
+
+fn summary() -> Value {
+    object(
+        "The keys of `swarm sim --json`",
+        &[
+            ("seed", integer("Run seed")),
+            ("hunters", integer("Robots")),
+            ("scenario", json!({"type": "string"})),
+            ("strategy", json!({"type": "string"})),
+            ("planner", json!({"type": "string"})),
+            ("captured", boolean("Captured")),
+            ("capture_iteration", nullable(integer("Capture iteration"))),
+            ("iterations", integer("Iterations run")),
+            ("ticks", integer("Ticks run")),
+            (
+                "collisions",
+                object(
+                    "Moves stopped at contact",
+                    &[
+                        ("obstacle", integer("With obstacles and walls")),
+                        ("robot", integer("With robots")),
+                    ],
+                ),
+            ),
+            ("path_length", array(number("m"), "Per robot")),
+            ("capture_position", nullable(vec2("Where"))),
+            ("trajectory_hash", json!({"type": "string"})),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_channel_has_a_distinct_topic_and_an_object_schema() {
+        let mut topics: Vec<_> = Channel::ALL.iter().map(|c| c.topic()).collect();
+        topics.sort();
+        topics.dedup();
+        assert_eq!(topics.len(), Channel::ALL.len());
+        for c in Channel::ALL {
+            let s = c.schema();
+            assert_eq!(s["type"], "object", "{c:?}");
+            assert_eq!(s["title"], c.schema_name());
+            assert_eq!(Channel::from_topic(c.topic()), Some(c));
+        }
+    }
+}

@@ -1,0 +1,490 @@
+//! The recorder: the hunt hands it each tick by value, a writer thread encodes (JSON), chunks
+//! and compresses (zstd) them into MCAP, so the hunt's own thread only copies a few hundred
+//! bytes per tick and never waits for the disk.
+//!
+//! Invariants: the recording is streamed to `FILE.partial` and renamed to `FILE` only after
+//! its footer is written and synced, so a file under the final name is always complete; a
+//! process killed mid-hunt leaves `FILE.partial`, whose intact chunks [`super::read`] still
+//! reads. The first records are the metadata (seed, full config, layout version) and the map,
+//! so even a recording cut short after one chunk says what run it was. Message times are
+//! simulated time (tick × tick_dt), so the same seed writes the same bytes.
+
+use super::messages::{
+    DecisionMsg, EventKind, EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SlotMsg, SummaryMsg,
+    TargetMsg, WorldTickMsg,
+};
+use super::schema::Channel;
+use super::{FORMAT_VERSION, METADATA_NAME, RecordError, scene};
+use crate::hfc::Role;
+use crate::robot::RobotCommand;
+use crate::seeding::{Owner, owner_rng};
+use crate::world::{World, WorldTick, mapgen};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+/// How a recording is written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordOptions {
+    /// Also write Foxglove `foxglove.SceneUpdate` messages on `/scene` (one per tick).
+    pub scene: bool,
+    /// Target uncompressed chunk size, bytes: a kill loses at most the chunk being filled.
+    pub chunk_size: u64,
+    /// zstd level (1 fastest … 19 smallest; 0 the library default).
+    pub compression_level: u32,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        RecordOptions {
+            scene: true,
+            chunk_size: 256 * 1024,
+            compression_level: 3,
+        }
+    }
+}
+
+/// What finishing a recording wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct RecordStats {
+    /// Messages written.
+    pub messages: u64,
+    /// Ticks recorded.
+    pub ticks: u64,
+    /// Size of the finished file, bytes.
+    pub bytes: u64,
+}
+
+struct TickItem {
+    world: WorldTickMsg,
+    robots: RobotStatesMsg,
+    target: TargetMsg,
+}
+
+enum Item {
+    Tick(Box<TickItem>),
+    Event(EventMsg),
+    Summary(Box<SummaryMsg>),
+}
+
+/// The path a recording is streamed to until it is complete.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// The MCAP metadata record of a run: `seed`, `config` (TOML), `layout_version`,
+/// `format_version`, `hfc_swarm_version`, and the run's names for people.
+pub fn metadata_of(world: &World) -> Result<BTreeMap<String, String>, RecordError> {
+    let cfg = world.config();
+    let toml = toml::to_string(cfg).map_err(|e| RecordError::Encode(e.to_string()))?;
+    let mut m = BTreeMap::new();
+    m.insert("seed".into(), world.seed().to_string());
+    m.insert("config".into(), toml);
+    m.insert(
+        "layout_version".into(),
+        shm_layout::LAYOUT_VERSION.to_string(),
+    );
+    m.insert("format_version".into(), FORMAT_VERSION.to_string());
+    m.insert(
+        "hfc_swarm_version".into(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    );
+    m.insert("hunters".into(), cfg.hunters.to_string());
+    m.insert("strategy".into(), cfg.strategy.name().into());
+    m.insert("planner".into(), cfg.planner.name().into());
+    m.insert("scenario".into(), cfg.scenario.name().into());
+    Ok(m)
+}
+
+/// The map message of a world.
+pub fn map_of(world: &World) -> MapMsg {
+    let cfg = world.config();
+    MapMsg {
+        width: world.map().width,
+        height: world.map().height,
+        robot_radius: cfg.world.robot_radius,
+        target_radius: cfg.target.radius,
+        capture_radius: cfg.capture.radius,
+        obstacles: world.map().obstacles.clone(),
+    }
+}
+
+/// The start positions of a world's run (re-derived from the seed: the world itself has
+/// already moved the target once when it is built).
+pub fn scenario_of(world: &World) -> Result<ScenarioMsg, RecordError> {
+    let seed = world.seed();
+    let layout = mapgen::build_layout(
+        world.config(),
+        &mut owner_rng(seed, Owner::Map),
+        &mut owner_rng(seed, Owner::Scenario),
+    )
+    .map_err(|e| RecordError::Encode(format!("cannot re-derive the start positions: {e}")))?;
+    Ok(ScenarioMsg {
+        hunters: layout.hunters,
+        target: layout.target,
+    })
+}
+
+/// The robots' decisions of a tick of the in-process loop.
+pub fn decisions_of(tick: &WorldTick, commands: &[RobotCommand]) -> Vec<DecisionMsg> {
+    commands
+        .iter()
+        .enumerate()
+        .map(|(id, c)| DecisionMsg {
+            id,
+            generation: tick.slots.get(id).map_or(0, |s| s.generation),
+            role: c.role,
+            dp: Some(c.dp),
+            velocity: c.velocity,
+        })
+        .collect()
+}
+
+/// A recording being written.
+pub struct Recorder {
+    tx: Option<mpsc::Sender<Item>>,
+    handle: Option<JoinHandle<Result<(u64, u64), RecordError>>>,
+    path: PathBuf,
+    partial: PathBuf,
+    ticks: u64,
+}
+
+impl Recorder {
+    /// Start recording `world` (just built, or restored) to `path`.
+    pub fn create(
+        path: &Path,
+        world: &World,
+        opts: RecordOptions,
+    ) -> Result<Recorder, RecordError> {
+        let metadata = metadata_of(world)?;
+        let map = map_of(world);
+        let scenario = scenario_of(world)?;
+        Recorder::create_with(
+            path,
+            metadata,
+            map,
+            scenario,
+            world.config().world.tick_dt,
+            opts,
+        )
+    }
+
+    /// Start a recording from its parts (tests and tools; [`Recorder::create`] for a hunt).
+    pub fn create_with(
+        path: &Path,
+        metadata: BTreeMap<String, String>,
+        map: MapMsg,
+        scenario: ScenarioMsg,
+        tick_dt: f32,
+        opts: RecordOptions,
+    ) -> Result<Recorder, RecordError> {
+        let partial = partial_path(path);
+        let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
+        let mut sink = McapSink::open(BufWriter::new(file), &opts, &partial)?;
+        sink.start(&metadata, &map, &scenario)?;
+        let (tx, rx) = mpsc::channel::<Item>();
+        let tick_ns = (tick_dt as f64 * 1e9).max(1.0);
+        let handle = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || sink.run(rx, map, tick_ns, opts.scene))
+            .map_err(|e| RecordError::io(path, e))?;
+        Ok(Recorder {
+            tx: Some(tx),
+            handle: Some(handle),
+            path: path.to_path_buf(),
+            partial,
+            ticks: 0,
+        })
+    }
+
+    /// The file the recording ends up in.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn send(&self, item: Item) {
+        // A writer that failed has dropped its receiver; the error comes back from finish().
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(item);
+        }
+    }
+
+    /// Record tick `tick` of `world` (as the robots saw it) with the robots' decisions for it.
+    /// At an iteration's first tick the summary so far is recorded too.
+    pub fn tick(&mut self, world: &World, tick: &WorldTick, decisions: Vec<DecisionMsg>) {
+        if tick.tick_in_iteration == 0 || self.ticks == 0 {
+            self.send(Item::Summary(Box::new(SummaryMsg {
+                tick: tick.tick,
+                is_final: false,
+                summary: world.summary(),
+            })));
+        }
+        if self.ticks == 0 {
+            self.event(EventMsg {
+                tick: tick.tick,
+                iteration: tick.iteration,
+                kind: EventKind::HuntStarted,
+                robot: None,
+                generation: None,
+                detail: format!("seed {}", world.seed()),
+            });
+        }
+        self.ticks += 1;
+        let leader = decisions
+            .iter()
+            .find(|d| d.role == Role::Leader)
+            .map(|d| d.id);
+        let item = TickItem {
+            world: WorldTickMsg {
+                tick: tick.tick,
+                iteration: tick.iteration,
+                tick_in_iteration: tick.tick_in_iteration,
+                captured: tick.captured,
+                done: tick.done,
+                leader,
+                slots: tick
+                    .slots
+                    .iter()
+                    .map(|s| SlotMsg {
+                        pose: s.pose,
+                        fitness: s.fitness,
+                        alive: s.alive,
+                        generation: s.generation,
+                    })
+                    .collect(),
+            },
+            robots: RobotStatesMsg {
+                tick: tick.tick,
+                iteration: tick.iteration,
+                robots: decisions,
+            },
+            target: TargetMsg {
+                tick: tick.tick,
+                iteration: tick.iteration,
+                position: world.target_position(),
+            },
+        };
+        self.send(Item::Tick(Box::new(item)));
+    }
+
+    /// Record an event.
+    pub fn event(&self, event: EventMsg) {
+        self.send(Item::Event(event));
+    }
+
+    /// Record the final tick, the capture and end events and the final summary; close the
+    /// file and move it to its final name. Returns what was written.
+    pub fn finish(mut self, world: &World) -> Result<RecordStats, RecordError> {
+        let last = world.observe();
+        self.tick(world, &last, Vec::new());
+        let s = world.summary();
+        if let (Some(i), Some(p)) = (s.capture_iteration, s.capture_position) {
+            self.event(EventMsg {
+                tick: last.tick,
+                iteration: i,
+                kind: EventKind::Capture,
+                robot: None,
+                generation: None,
+                detail: format!("captured at iteration {i} at ({:.4}, {:.4})", p[0], p[1]),
+            });
+        }
+        if world.is_done() {
+            self.event(EventMsg {
+                tick: last.tick,
+                iteration: last.iteration,
+                kind: EventKind::HuntEnded,
+                robot: None,
+                generation: None,
+                detail: if s.captured {
+                    "captured".into()
+                } else {
+                    "iteration limit".into()
+                },
+            });
+        }
+        self.send(Item::Summary(Box::new(SummaryMsg {
+            tick: last.tick,
+            is_final: world.is_done(),
+            summary: s,
+        })));
+        let (messages, _) = self.close()?;
+        let bytes = std::fs::metadata(&self.path)
+            .map(|m| m.len())
+            .unwrap_or_default();
+        Ok(RecordStats {
+            messages,
+            ticks: self.ticks,
+            bytes,
+        })
+    }
+
+    fn close(&mut self) -> Result<(u64, u64), RecordError> {
+        self.tx.take();
+        let res = match self.handle.take() {
+            Some(h) => h
+                .join()
+                .unwrap_or_else(|_| Err(RecordError::Encode("the writer thread panicked".into()))),
+            None => Err(RecordError::Encode(
+                "the recording was already closed".into(),
+            )),
+        }?;
+        std::fs::rename(&self.partial, &self.path).map_err(|e| RecordError::io(&self.path, e))?;
+        let dir = self
+            .path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if let Ok(d) = File::open(dir) {
+            // Make the rename durable where the file system supports it.
+            let _ = d.sync_all();
+        }
+        Ok(res)
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        // Not finished (an error path): let the writer end the file; it stays `.partial`.
+        self.tx.take();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// The MCAP side: channel ids and the writer.
+struct McapSink {
+    w: mcap::Writer<BufWriter<File>>,
+    ids: BTreeMap<&'static str, u16>,
+    seq: u32,
+    messages: u64,
+    path: PathBuf,
+}
+
+impl McapSink {
+    fn open(
+        inner: BufWriter<File>,
+        opts: &RecordOptions,
+        path: &Path,
+    ) -> Result<Self, RecordError> {
+        let wo = mcap::WriteOptions::new()
+            .profile("")
+            .library(format!("hfc-swarm {}", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(opts.compression_level)
+            .compression_threads(0)
+            .chunk_size(Some(opts.chunk_size));
+        let mut w = wo.create(inner).map_err(|e| RecordError::mcap(path, e))?;
+        let mut ids = BTreeMap::new();
+        for c in Channel::ALL {
+            if c == Channel::Scene && !opts.scene {
+                continue;
+            }
+            let schema =
+                serde_json::to_vec(&c.schema()).map_err(|e| RecordError::Encode(e.to_string()))?;
+            let sid = w
+                .add_schema(c.schema_name(), "jsonschema", &schema)
+                .map_err(|e| RecordError::mcap(path, e))?;
+            let cid = w
+                .add_channel(sid, c.topic(), "json", &BTreeMap::new())
+                .map_err(|e| RecordError::mcap(path, e))?;
+            ids.insert(c.topic(), cid);
+        }
+        Ok(McapSink {
+            w,
+            ids,
+            seq: 0,
+            messages: 0,
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn start(
+        &mut self,
+        metadata: &BTreeMap<String, String>,
+        map: &MapMsg,
+        scenario: &ScenarioMsg,
+    ) -> Result<(), RecordError> {
+        self.w
+            .write_metadata(&mcap::records::Metadata {
+                name: METADATA_NAME.into(),
+                metadata: metadata.clone(),
+            })
+            .map_err(|e| RecordError::mcap(&self.path, e))?;
+        self.put(Channel::Map, 0, map)?;
+        self.put(Channel::Scenario, 0, scenario)?;
+        if self.ids.contains_key(Channel::Scene.topic()) {
+            self.put(Channel::Scene, 0, &scene::map_update(map, 0))?;
+        }
+        Ok(())
+    }
+
+    fn put<T: serde::Serialize>(
+        &mut self,
+        c: Channel,
+        ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let Some(&channel_id) = self.ids.get(c.topic()) else {
+            return Ok(());
+        };
+        let data = serde_json::to_vec(msg).map_err(|e| RecordError::Encode(e.to_string()))?;
+        self.seq = self.seq.wrapping_add(1);
+        self.w
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id,
+                    sequence: self.seq,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                &data,
+            )
+            .map_err(|e| RecordError::mcap(&self.path, e))?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    fn run(
+        mut self,
+        rx: mpsc::Receiver<Item>,
+        map: MapMsg,
+        tick_ns: f64,
+        scene: bool,
+    ) -> Result<(u64, u64), RecordError> {
+        let ns_of = |tick: u64| (tick as f64 * tick_ns).round() as u64;
+        let mut ticks = 0u64;
+        for item in rx {
+            match item {
+                Item::Tick(t) => {
+                    let ns = ns_of(t.world.tick);
+                    self.put(Channel::WorldTick, ns, &t.world)?;
+                    self.put(Channel::RobotState, ns, &t.robots)?;
+                    self.put(Channel::Target, ns, &t.target)?;
+                    if scene {
+                        let s = scene::tick_update(&map, &t.world, &t.robots.robots, &t.target, ns);
+                        self.put(Channel::Scene, ns, &s)?;
+                    }
+                    ticks += 1;
+                }
+                Item::Event(e) => self.put(Channel::Events, ns_of(e.tick), &e)?,
+                Item::Summary(s) => self.put(Channel::Summary, ns_of(s.tick), &*s)?,
+            }
+        }
+        self.w
+            .finish()
+            .map_err(|e| RecordError::mcap(&self.path, e))?;
+        let mut inner = self.w.into_inner();
+        inner.flush().map_err(|e| RecordError::io(&self.path, e))?;
+        inner
+            .get_ref()
+            .sync_all()
+            .map_err(|e| RecordError::io(&self.path, e))?;
+        Ok((self.messages, ticks))
+    }
+}
