@@ -4,6 +4,7 @@
 //! [`strategy`], [`planner`], [`robot`] — driven in one process by [`sim`] and across
 //! processes by [`ipc`]; the binaries in `src/bin/` are thin wrappers.
 
+pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod hfc;

@@ -1,13 +1,16 @@
-//! `swarm`: the in-process tool — one hunt (`sim`), many seeded hunts (`eval`), and the
-//! configuration (`config`).
+//! `swarm`: the in-process tool — one hunt (`sim`), many seeded hunts (`eval`), the
+//! configuration (`config`), and the benchmarks (`bench ipc|payload|swarm|sim|report`, see
+//! `BENCHMARKS.md`).
 //!
 //! Exit codes: 0 success (whether or not the target was caught), 2 bad input (configuration,
 //! arguments, files), 1 any other failure.
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use hfc_swarm::bench::{self, BenchError};
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs};
-use hfc_swarm::config::{Config, DEFAULT_CONFIG_TOML};
+use hfc_swarm::config::{Config, DEFAULT_CONFIG_TOML, PlannerKind};
+use hfc_swarm::maddpg::{TrainError, TrainRun, planner_eval, train};
 use hfc_swarm::sim::{SimError, eval, run_hunt};
 use hfc_swarm::world::HuntSummary;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -35,8 +38,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run N seeded hunts (seeds S..S+N) in parallel and report capture statistics.
+    /// Run N seeded hunts (seeds S..S+N) in parallel and report capture statistics;
+    /// `swarm eval planner` scores the planners on reaching Dp instead.
     Eval {
+        /// `planner`: score maddpg, apf and straight (or only --planner) on N episodes of one
+        /// iteration each from real hunts: success reaching Dp, contacts per episode, path
+        /// length over the shortest collision-free path.
+        #[arg(value_enum)]
+        mode: Option<EvalMode>,
         #[command(flatten)]
         hunt: HuntArgs,
         /// Number of hunts.
@@ -46,6 +55,46 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
         /// Print one JSON object instead of the readable report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure latency and throughput against the alternatives (see BENCHMARKS.md).
+    Bench {
+        #[command(subcommand)]
+        bench: BenchCommand,
+    },
+    /// Train the MADDPG planner over many environments at once (checkpoints in OUT;
+    /// --resume continues exactly) and write the policy file.
+    Train {
+        /// The run's seed [default: 0; with --resume: the checkpoint's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// TOML config file; its [train] table sets the training [default: the defaults;
+        /// with --resume: the checkpoint's].
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Environments played at once (overrides train.envs).
+        #[arg(long)]
+        envs: Option<usize>,
+        /// Train until this many MADDPG updates are done in total.
+        #[arg(long, default_value_t = 3000)]
+        updates: u64,
+        /// Checkpoint directory [default: runs/train-seed<SEED>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// The policy file to write [default: OUT/planner.safetensors].
+        #[arg(long, value_name = "FILE")]
+        policy_out: Option<PathBuf>,
+        /// Continue the newest loadable checkpoint in OUT.
+        #[arg(long)]
+        resume: bool,
+        /// Threads playing the environments [default: the number of cores].
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Seconds between progress lines (on stderr).
+        #[arg(long, default_value_t = 5.0)]
+        progress_every: f64,
+        /// Print the final report as one JSON object.
         #[arg(long)]
         json: bool,
     },
@@ -60,8 +109,137 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// World → N robot processes → world rounds over iceoryx2, iceoryx2 busy-poll, Unix
+    /// sockets and TCP loopback: round-trip and one-way latency percentiles, rounds/s.
+    Ipc {
+        /// Swarm sizes N, comma-separated, each 1..=64.
+        #[arg(long, default_value = "1,4,16,64")]
+        hunters: String,
+        /// Transports, comma-separated: iceoryx2, iceoryx2-poll, uds, tcp.
+        #[arg(long, default_value = "iceoryx2,iceoryx2-poll,uds,tcp")]
+        transports: String,
+        /// Measured rounds per transport and N.
+        #[arg(long, default_value_t = bench::ipc::DEFAULT_ROUNDS)]
+        rounds: usize,
+        /// Measured rounds for N above 16 (at most --rounds).
+        #[arg(long, default_value_t = bench::ipc::DEFAULT_ROUNDS_LARGE)]
+        rounds_large: usize,
+        /// Unmeasured rounds first [default: a tenth of the rounds, 10..=2000].
+        #[arg(long)]
+        warmup: Option<usize>,
+        /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
+        #[arg(long)]
+        swarm_id: Option<String>,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// One-way latency against payload size, 64 B … 4 MiB: iceoryx2 zero-copy slices vs sockets.
+    Payload {
+        /// Payload sizes in bytes, comma-separated [default: 64, 256, … 4 MiB in steps of 4].
+        #[arg(long)]
+        sizes: Option<String>,
+        /// Measured messages per size and transport.
+        #[arg(long, default_value_t = bench::payload::DEFAULT_MESSAGES)]
+        messages: usize,
+        /// Transports, comma-separated: iceoryx2, iceoryx2-poll, uds, tcp.
+        #[arg(long, default_value = "iceoryx2,uds")]
+        transports: String,
+        /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
+        #[arg(long)]
+        swarm_id: Option<String>,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The real lock-step swarm (swarm-launch) against the in-process loop on the same hunt:
+    /// ticks/s and a per-tick breakdown.
+    Swarm {
+        /// Swarm sizes N, comma-separated, each 1..=64.
+        #[arg(long, default_value = "4,16,64")]
+        hunters: String,
+        /// HFC iterations per hunt (10 ticks each; capture is switched off).
+        #[arg(long, default_value_t = 100)]
+        iterations: u32,
+        /// The hunt's seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Multi-process runs per N (median reported).
+        #[arg(long, default_value_t = 3)]
+        swarm_repeats: usize,
+        /// In-process runs per N (median reported).
+        #[arg(long, default_value_t = 5)]
+        sim_repeats: usize,
+        /// How the processes wait: spin, block, or spin-then-block:<µs>.
+        #[arg(long, default_value_t = hfc_swarm::ipc::WaitStrategy::default())]
+        wait: hfc_swarm::ipc::WaitStrategy,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// In-process environment steps per second (4 hunters, 1 target, 4 obstacles), one
+    /// environment on one core and vectorized over every core.
+    Sim {
+        /// Env steps per measurement.
+        #[arg(long, default_value_t = 200_000)]
+        steps: u64,
+        /// Environment counts of the vectorized runs, comma-separated.
+        #[arg(long, default_value = "2,16,256")]
+        envs: String,
+        /// Threads of the vectorized runs [default: the number of cores].
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Steps per episode before a reset.
+        #[arg(long, default_value_t = 100)]
+        episode_steps: u32,
+        /// Runs per measurement (median reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+        /// Action sources, comma-separated strategies (hfc, random, ...).
+        #[arg(long, default_value = "hfc,random")]
+        strategies: String,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Merge the JSON of several runs (DIR/run*/*.json) into median tables and plots.
+    Report {
+        /// Directory holding run1/, run2/, ... with ipc.json, payload.json, swarm.json,
+        /// sim.json, peers.json.
+        #[arg(long, value_name = "DIR")]
+        dir: PathBuf,
+        /// Where tables.md and the PNG plots go [default: DIR].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+    /// (internal) The far side of a benchmark, started by the benchmark itself.
+    #[command(hide = true)]
+    Child {
+        /// The child's JSON spec.
+        spec: String,
+    },
+}
+
+/// What `swarm eval` evaluates besides whole hunts.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum EvalMode {
+    /// The planners alone: reaching Dp within one iteration.
+    Planner,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Train { .. }) {
+        // Training runs candle's matrix products: one thread each is fastest here (measured,
+        // see README), and the environments already use every core. Set before any thread.
+        if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+            // SAFETY: still single-threaded; nothing reads the environment concurrently.
+            unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+        }
+        hfc_swarm::maddpg::tune_allocator_for_training();
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -69,7 +247,11 @@ fn main() -> ExitCode {
             let bad_input = e
                 .downcast_ref::<SimError>()
                 .is_some_and(|s| matches!(s, SimError::Config(_) | SimError::World(_)))
-                || e.downcast_ref::<hfc_swarm::config::ConfigError>().is_some();
+                || e.downcast_ref::<hfc_swarm::config::ConfigError>().is_some()
+                || e.downcast_ref::<TrainError>()
+                    .is_some_and(TrainError::is_bad_input)
+                || e.downcast_ref::<BenchError>()
+                    .is_some_and(BenchError::is_bad_input);
             ExitCode::from(if bad_input {
                 EXIT_BAD_INPUT
             } else {
@@ -91,6 +273,117 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Eval {
+            mode: Some(EvalMode::Planner),
+            hunt,
+            episodes,
+            threads,
+            json,
+        } => {
+            let cfg = hunt.load_config()?;
+            let threads = threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let kinds = match hunt.planner {
+                Some(p) => vec![p],
+                None => vec![PlannerKind::Maddpg, PlannerKind::Apf, PlannerKind::Straight],
+            };
+            let report =
+                planner_eval::evaluate_planners(&cfg, hunt.seed, episodes, threads, &kinds)?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print_planner_report(&report);
+            }
+        }
+        Command::Train {
+            seed,
+            config,
+            envs,
+            updates,
+            out,
+            policy_out,
+            resume,
+            threads,
+            progress_every,
+            json,
+        } => {
+            let cfg = match (&config, envs) {
+                (None, None) if resume => None,
+                _ => {
+                    let mut cfg = match &config {
+                        Some(path) => Config::from_file(path)?,
+                        None => Config::default(),
+                    };
+                    if let Some(e) = envs {
+                        cfg.train.envs = e;
+                    }
+                    // The planner key plays no part in training: check the rest.
+                    let mut check = cfg.clone();
+                    check.planner = PlannerKind::Straight;
+                    check.validate()?;
+                    Some(cfg)
+                }
+            };
+            let threads = threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let out = out
+                .unwrap_or_else(|| PathBuf::from(format!("runs/train-seed{}", seed.unwrap_or(0))));
+            let run = TrainRun {
+                cfg,
+                seed,
+                updates,
+                out,
+                policy_out,
+                resume,
+                threads,
+                source: std::env::args().collect::<Vec<_>>().join(" "),
+                progress_every_s: progress_every,
+            };
+            let report = train::run(&run, &mut |p| {
+                eprintln!(
+                    "round {} · {} transitions · {} updates · return {:.3} · success {:.1} % · contacts {:.3}/trip · critic loss {} · {:.1} updates/s · {:.0} transitions/s · noise {:.3}",
+                    p.round,
+                    p.env_steps,
+                    p.updates,
+                    p.mean_return,
+                    100.0 * p.success_rate,
+                    p.contacts_per_trip,
+                    p.critic_loss.map_or("-".into(), |l| format!("{l:.4}")),
+                    p.updates_per_s,
+                    p.env_steps_per_s,
+                    p.noise
+                )
+            })?;
+            for s in &report.skipped {
+                eprintln!("skipped an unloadable checkpoint: {s}");
+            }
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                println!(
+                    "trained seed {}: {} updates, {} transitions, {} rounds in {:.1} s ({:.1} s training)",
+                    report.seed,
+                    report.updates,
+                    report.env_steps,
+                    report.rounds,
+                    report.wall_time_s,
+                    report.train_time_s
+                );
+                println!("checkpoint {}", report.checkpoint.display());
+                let scores: Vec<String> = report
+                    .agent_scores
+                    .iter()
+                    .map(|(s, c)| format!("{:.1} % / {c:.2}", 100.0 * s))
+                    .collect();
+                println!(
+                    "policy {} (agent {}; success / contacts per episode by agent: {})",
+                    report.policy.display(),
+                    report.agent,
+                    scores.join(", ")
+                );
+            }
+        }
+        Command::Eval {
+            mode: None,
             hunt,
             episodes,
             threads,
@@ -112,6 +405,7 @@ fn run(cli: Cli) -> Result<()> {
                 print_report(&report);
             }
         }
+        Command::Bench { bench } => run_bench(bench)?,
         Command::Config {
             print_default,
             check,
@@ -131,6 +425,173 @@ fn run(cli: Cli) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Prints `report` as one JSON object, or `table` for people.
+fn emit<T: serde::Serialize>(json: bool, report: &T, table: impl FnOnce() -> String) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(report)?);
+    } else {
+        print!("{}", table());
+    }
+    Ok(())
+}
+
+fn run_bench(cmd: BenchCommand) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let spawner = bench::self_spawner(exe, vec!["bench".into(), "child".into()]);
+    match cmd {
+        BenchCommand::Ipc {
+            hunters,
+            transports,
+            rounds,
+            rounds_large,
+            warmup,
+            swarm_id,
+            json,
+        } => {
+            let mut opts =
+                bench::ipc::IpcBenchOptions::new(bench::parse_list("--hunters", &hunters)?);
+            opts.transports = bench::parse_list("--transports", &transports)?;
+            opts.rounds = rounds;
+            opts.rounds_large = rounds_large;
+            opts.warmup = warmup;
+            if let Some(id) = swarm_id {
+                hfc_swarm::ipc::swarm_prefix(&id)
+                    .map_err(|e| BenchError::BadInput(e.to_string()))?;
+                opts.swarm_id = id;
+            }
+            if !json {
+                println!("{}", bench::MachineInfo::current());
+                println!(
+                    "{} rounds per transport and N (N > {}: {}), warm-up first; robots answer at once",
+                    opts.rounds,
+                    bench::ipc::LARGE_SWARM,
+                    opts.rounds_for(u32::MAX)
+                );
+            }
+            if !json {
+                eprint!("{}", bench::ipc::table_header());
+            }
+            // Progress on stderr, as each measurement ends; the final table has the ratios.
+            let report = bench::ipc::run(&opts, &spawner, &mut |r| {
+                if !json {
+                    eprint!("{}", bench::ipc::table_row(r));
+                }
+            })?;
+            emit(json, &report, || bench::ipc::table(&report.results))?;
+        }
+        BenchCommand::Payload {
+            sizes,
+            messages,
+            transports,
+            swarm_id,
+            json,
+        } => {
+            let mut opts = bench::payload::PayloadBenchOptions::default();
+            if let Some(s) = sizes {
+                opts.sizes = bench::parse_list("--sizes", &s)?;
+            }
+            opts.messages = messages;
+            opts.transports = bench::parse_list("--transports", &transports)?;
+            if let Some(id) = swarm_id {
+                hfc_swarm::ipc::swarm_prefix(&id)
+                    .map_err(|e| BenchError::BadInput(e.to_string()))?;
+                opts.swarm_id = id;
+            }
+            if !json {
+                println!("{}", bench::MachineInfo::current());
+            }
+            let report = bench::payload::run(&opts, &spawner, &mut |_| {})?;
+            emit(json, &report, || bench::payload::table(&report.results))?;
+        }
+        BenchCommand::Swarm {
+            hunters,
+            iterations,
+            seed,
+            swarm_repeats,
+            sim_repeats,
+            wait,
+            json,
+        } => {
+            let mut opts =
+                bench::swarm::SwarmBenchOptions::new(bench::parse_list("--hunters", &hunters)?);
+            opts.iterations = iterations;
+            opts.seed = seed;
+            opts.swarm_repeats = swarm_repeats;
+            opts.sim_repeats = sim_repeats;
+            opts.wait = wait;
+            if !json {
+                println!("{}", bench::MachineInfo::current());
+            }
+            let report = bench::swarm::run(&opts, &mut |_| {})?;
+            emit(json, &report, || bench::swarm::table(&report.results))?;
+        }
+        BenchCommand::Sim {
+            steps,
+            envs,
+            threads,
+            episode_steps,
+            repeats,
+            strategies,
+            json,
+        } => {
+            let mut opts = bench::sim::SimBenchOptions {
+                steps,
+                envs: bench::parse_list("--envs", &envs)?,
+                episode_steps,
+                repeats,
+                ..Default::default()
+            };
+            if let Some(t) = threads {
+                opts.threads = t;
+            }
+            opts.strategies = strategies
+                .split(',')
+                .map(|s| {
+                    <hfc_swarm::config::StrategyKind as clap::ValueEnum>::from_str(s.trim(), false)
+                        .map_err(|_| {
+                            BenchError::BadInput(format!("--strategies: unknown strategy {s:?}"))
+                        })
+                })
+                .collect::<Result<_, _>>()?;
+            if !json {
+                println!("{}", bench::MachineInfo::current());
+            }
+            let report = bench::sim::run(&opts, &mut |_| {})?;
+            emit(json, &report, || bench::sim::table(&report.results))?;
+        }
+        BenchCommand::Report { dir, out } => {
+            let out = out.unwrap_or_else(|| dir.clone());
+            let written = bench::report::write_report(&dir, &out)?;
+            for path in written {
+                println!("{}", path.display());
+            }
+        }
+        BenchCommand::Child { spec } => bench::run_child(&spec)?,
+    }
+    Ok(())
+}
+
+fn print_planner_report(r: &planner_eval::PlannerEvalReport) {
+    println!(
+        "{} episodes per planner (one iteration each, situations from {} hunts, seed {})",
+        r.episodes, r.hunts, r.seed
+    );
+    println!(
+        "{:<10} {:>10} {:>18} {:>11}",
+        "planner", "success", "contacts/episode", "path ratio"
+    );
+    for p in &r.planners {
+        println!(
+            "{:<10} {:>9.1} % {:>18.3} {:>11}",
+            p.planner,
+            100.0 * p.success_rate,
+            p.contacts_per_episode,
+            p.path_ratio.map_or("-".into(), |x| format!("{x:.3}"))
+        );
+    }
+    println!("wall time {:.2} s", r.wall_time_s);
 }
 
 fn print_summary(s: &HuntSummary) {

@@ -24,7 +24,7 @@ mod error;
 mod node;
 mod scope;
 mod topic;
-mod wait;
+pub(crate) mod wait;
 
 #[cfg(test)]
 mod tests;
