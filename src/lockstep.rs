@@ -87,6 +87,8 @@ struct SlotState {
     pid: Option<u32>,
     /// Given up on for this tick (deadline missed).
     skipped: bool,
+    /// Sequence numbers skipped by this incarnation (messages lost in transport).
+    gaps: u64,
 }
 
 /// Admission of robot states to ticks.
@@ -148,6 +150,7 @@ impl Admission {
             if let Some(g) = s.joining.take() {
                 if g != s.generation {
                     s.last_sequence = None;
+                    s.gaps = 0;
                 }
                 s.generation = g;
                 s.alive = true;
@@ -206,6 +209,11 @@ impl Admission {
             && r.sequence <= last
         {
             return Verdict::Dropped(RepeatedSequence);
+        }
+        if let Some(last) = s.last_sequence
+            && r.sequence > last + 1
+        {
+            s.gaps += r.sequence - last - 1;
         }
         if r.tick != tick {
             s.last_sequence = Some(r.sequence);
@@ -304,6 +312,11 @@ impl Admission {
     /// Every drop, by reason.
     pub fn drops(&self) -> &BTreeMap<DropReason, u64> {
         &self.drops
+    }
+
+    /// Per slot: sequence numbers its current incarnation skipped.
+    pub fn sequence_gaps(&self) -> Vec<u64> {
+        self.slots.iter().map(|s| s.gaps).collect()
     }
 
     /// Deadlines missed so far (all slots).
@@ -410,5 +423,32 @@ mod tests {
         assert_eq!(a.begin_tick(3).len(), 1);
         assert_eq!(a.alive(), vec![true]);
         assert_eq!(a.deadline_misses(), 2);
+    }
+
+    proptest::proptest! {
+        /// Random bit patterns never admit a non-finite, out-of-world or too-fast state.
+        #[test]
+        fn random_bits_never_admit_a_bad_state(words in proptest::collection::vec(proptest::prelude::any::<u32>(), 9)) {
+            let f = |w: u32| f32::from_bits(w);
+            let r = RobotReport {
+                layout_version: if words[0] % 2 == 0 { 1 } else { words[0] },
+                robot_id: words[1] % 4,
+                generation: words[2] % 2,
+                sequence: words[3] as u64,
+                tick: (words[4] % 2) as u64,
+                pose: Vec2::new(f(words[5]), f(words[6])),
+                velocity: Vec2::new(f(words[7]), f(words[8])),
+                fitness: f(words[8].rotate_left(7)),
+                pid: 1,
+            };
+            let mut a = Admission::new(4, 1, Vec2::splat(20.0), 4.0, 3);
+            a.begin_tick(0);
+            if a.offer(r.robot_id as usize, &r) == Verdict::Accepted {
+                let cmd = a.commands()[r.robot_id as usize].expect("command");
+                proptest::prop_assert!(cmd.is_finite() && cmd.length() <= 4.0 * 1.0001);
+                proptest::prop_assert!(r.pose.is_finite());
+                proptest::prop_assert!(r.pose.x >= 0.0 && r.pose.x <= 20.0 && r.pose.y >= 0.0 && r.pose.y <= 20.0);
+            }
+        }
     }
 }

@@ -132,7 +132,7 @@ fn slow_hunt(id: &str, seed: &str) -> std::process::Child {
             "--seed",
             seed,
             "--rate",
-            "150",
+            "50",
         ],
     )
 }
@@ -187,7 +187,23 @@ fn a_killed_world_resumes_at_the_iteration_it_had_reached() {
 #[test]
 fn swarm_ctl_kill_restart_status_and_stop() {
     let id = unique_id("ctl");
-    let child = slow_hunt(&id, "3");
+    // A hunt that cannot end by capture while the test works on it.
+    let (_dir, cfg) = config_file("[capture]\nradius = 0.001\n[world]\nmax_iterations = 1000\n");
+    let child = spawn(
+        "swarm-launch",
+        &[
+            "--swarm-id",
+            &id,
+            "--json",
+            "--quiet",
+            "--seed",
+            "3",
+            "--rate",
+            "50",
+            "--config",
+            &cfg,
+        ],
+    );
     assert!(wait_until(LONG, || status(&id)["processes"]
         .as_array()
         .is_some_and(|p| p.len() == 5)));

@@ -1,5 +1,6 @@
-//! `swarm-ctl --swarm-id ID status | kill K | restart K | stop`: control a running swarm from
-//! another terminal, through its launcher.
+//! `swarm-ctl --swarm-id ID status | kill K | restart K | stop | cleanup`: control a running
+//! swarm from another terminal, through its launcher (`cleanup` works on a swarm that no longer
+//! runs).
 //!
 //! Exit codes: 0 done, 2 bad input (bad swarm id, unknown robot), 1 no launcher answered.
 
@@ -47,6 +48,9 @@ enum Cmd {
     Restart { id: u32 },
     /// Stop the whole swarm gracefully; the launcher prints the hunt's summary.
     Stop,
+    /// Remove what dead processes of a swarm that no longer runs left in shared memory
+    /// (iceoryx2's dead-node cleanup, then the swarm's node counter).
+    Cleanup,
 }
 
 fn kind_name(k: u8) -> &'static str {
@@ -79,6 +83,32 @@ fn run(args: &Args) -> Result<u8> {
             return Ok(EXIT_BAD_INPUT as u8);
         }
     };
+    if let Cmd::Cleanup = args.command {
+        let report = scope.remove_dead_nodes()?;
+        let alive = scope
+            .list_nodes()?
+            .into_iter()
+            .filter(|n| n.liveness == hfc_swarm::ipc::NodeLiveness::Alive)
+            .count();
+        if alive > 0 {
+            eprintln!(
+                "swarm-ctl: swarm {:?} still has {alive} live processes; removed {} dead ones",
+                args.swarm.swarm_id, report.cleaned
+            );
+            return Ok(EXIT_BAD_INPUT as u8);
+        }
+        let released = scope.release_namespace()?;
+        println!(
+            "removed {} dead processes' resources{}",
+            report.cleaned,
+            if released {
+                " and the swarm's node counter"
+            } else {
+                ""
+            }
+        );
+        return Ok(0);
+    }
     let node = SwarmNode::create(&scope, &format!("ctl-{}", std::process::id()))?;
     let replies = node.subscriber::<ControlReply>(Service::ControlReply)?;
     let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
@@ -86,7 +116,7 @@ fn run(args: &Args) -> Result<u8> {
         Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
         Cmd::Kill { id } => (REQUEST_KILL, id),
         Cmd::Restart { id } => (REQUEST_RESTART, id),
-        Cmd::Stop => (REQUEST_STOP, TARGET_ALL),
+        Cmd::Stop | Cmd::Cleanup => (REQUEST_STOP, TARGET_ALL),
     };
     let seq = monotonic_ns() ^ ((std::process::id() as u64) << 40);
     let req = ControlRequest {
@@ -163,7 +193,7 @@ fn run(args: &Args) -> Result<u8> {
                 return Ok(EXIT_BAD_INPUT as u8);
             }
         }
-        Cmd::Stop => {
+        Cmd::Stop | Cmd::Cleanup => {
             if reply.accepted == 0 {
                 bail!("the launcher refused to stop");
             }

@@ -133,6 +133,7 @@ fn report(o: &LaunchOutcome, as_json: bool) {
             "ticks_per_s": r.ticks_per_s,
             "tick_latency_us": r.tick_latency_us,
             "recovery_ms": o.recovery_ms,
+            "sequence_gaps": r.sequence_gaps,
         });
         match (
             serde_json::to_string(&r.summary),

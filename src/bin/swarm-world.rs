@@ -92,7 +92,9 @@ fn main() -> ExitCode {
             eprintln!("swarm-world: {e}");
             let bad = matches!(
                 e,
-                hfc_swarm::swarm::SwarmError::World(_) | hfc_swarm::swarm::SwarmError::Sim(_)
+                hfc_swarm::swarm::SwarmError::World(_)
+                    | hfc_swarm::swarm::SwarmError::Sim(_)
+                    | hfc_swarm::swarm::SwarmError::Persist(_)
             );
             ExitCode::from(if bad { EXIT_BAD_INPUT } else { EXIT_FAILURE } as u8)
         }

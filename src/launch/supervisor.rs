@@ -182,6 +182,14 @@ fn reap_one() -> Option<(i32, Option<i32>)> {
 impl Supervisor {
     /// Prepare the run directory and refuse when the swarm id is in use.
     pub fn new(opts: LaunchOptions) -> Result<Supervisor, LaunchError> {
+        // Remove what dead processes of an earlier run of this swarm id left behind.
+        for _ in 0..25 {
+            let report = opts.scope.remove_dead_nodes()?;
+            if report.skipped == 0 && report.failed == 0 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         for n in opts.scope.list_nodes()? {
             if n.liveness == NodeLiveness::Alive {
                 return Err(LaunchError::AlreadyRunning {
@@ -211,7 +219,8 @@ impl Supervisor {
         })?;
         let snapshot_path = dir.join("world.snapshot");
         let result_path = dir.join("world.result");
-        for stale in [&snapshot_path, &result_path] {
+        let previous = crate::swarm::world_node::previous(&snapshot_path);
+        for stale in [&snapshot_path, &previous, &result_path] {
             let _ = std::fs::remove_file(stale);
         }
         let n = opts.cfg.hunters;
@@ -506,12 +515,23 @@ impl Supervisor {
             eprint!("\r\x1b[2K");
         }
         self.shutdown(&node);
-        let result = persist::read_json::<WorldResult>(&self.result_path, RESULT_KIND).ok();
+        let result = persist::read_json::<WorldResult>(&self.result_path, RESULT_KIND)
+            .ok()
+            .or_else(|| self.result_from_snapshot());
         drop((requests, replies, ticks, states));
         drop(node);
         // Nothing of the swarm may stay behind: dead nodes, then the node counter segment.
-        let _ = self.opts.scope.remove_dead_nodes();
-        let _ = self.opts.scope.release_namespace();
+        // A node whose process died while creating it can need a few passes (iceoryx2 lets
+        // one cleaner per process work at a time), so retry for a bounded while.
+        let scope = &self.opts.scope;
+        for _ in 0..50 {
+            let _ = scope.remove_dead_nodes();
+            if scope.list_nodes().map(|n| n.is_empty()).unwrap_or(true) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = scope.release_namespace();
         if let Some(e) = outcome_err {
             return Err(e);
         }
@@ -529,6 +549,30 @@ impl Supervisor {
             interrupted: interrupt.load(Ordering::SeqCst),
             stopped,
             recovery_ms: self.recovery_ms.clone(),
+        })
+    }
+
+    /// The hunt so far from the world's newest snapshot, when the world could not write its
+    /// result (it was killed at the end of the grace period, or crashed during the stop).
+    fn result_from_snapshot(&self) -> Option<WorldResult> {
+        #[derive(serde::Deserialize)]
+        struct SnapshotFile {
+            world: crate::world::WorldSnapshot,
+        }
+        let snap: SnapshotFile =
+            persist::read_json(&self.snapshot_path, crate::swarm::world_node::SNAPSHOT_KIND)
+                .ok()?;
+        let world =
+            crate::world::World::restore(&self.opts.cfg, self.opts.seed, &snap.world).ok()?;
+        Some(WorldResult {
+            summary: world.summary(),
+            dropped_stale: 0,
+            deadline_misses: 0,
+            sequence_gaps: vec![0; self.robots.len()],
+            drops: Default::default(),
+            finished: false,
+            tick_latency_us: Default::default(),
+            ticks_per_s: 0.0,
         })
     }
 
@@ -592,29 +636,20 @@ impl Supervisor {
         let _ = err.flush();
     }
 
-    /// SIGTERM every child, wait the grace period reaping them, SIGKILL the rest.
+    /// SIGTERM the world first (it writes the hunt's result), then the robots; each group
+    /// gets the grace period; whatever still runs then is SIGKILLed. Everything is reaped.
     fn shutdown(&mut self, node: &SwarmNode) {
-        let mut pids: Vec<i32> = Vec::new();
-        // Robots first: they stop acting; then the world writes its result.
+        let grace = Duration::from_millis(self.opts.cfg.swarm.grace_ms);
+        if let Some(p) = self.world.pid {
+            send_signal(p, libc::SIGTERM);
+            self.reap_for(grace, |s| s.world.pid.is_none());
+        }
         for r in &self.robots {
             if let Some(p) = r.pid {
-                pids.push(p);
+                send_signal(p, libc::SIGTERM);
             }
         }
-        if let Some(p) = self.world.pid {
-            pids.push(p);
-        }
-        for p in &pids {
-            send_signal(*p, libc::SIGTERM);
-        }
-        let grace = Duration::from_millis(self.opts.cfg.swarm.grace_ms);
-        let start = Instant::now();
-        while self.any_running() && start.elapsed() < grace {
-            while let Some((pid, code)) = reap_one() {
-                self.on_exit(pid, code, true);
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        self.reap_for(grace, |s| !s.any_running());
         let left: Vec<i32> = self
             .robots
             .iter()
@@ -631,6 +666,17 @@ impl Supervisor {
             }
         }
         node.cleanup_dead_nodes();
+    }
+
+    /// Reap exits for at most `limit`, until `done` holds.
+    fn reap_for(&mut self, limit: Duration, done: impl Fn(&Self) -> bool) {
+        let start = Instant::now();
+        while !done(self) && start.elapsed() < limit {
+            while let Some((pid, code)) = reap_one() {
+                self.on_exit(pid, code, true);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
     }
 
     fn any_running(&self) -> bool {

@@ -6,6 +6,7 @@
 //! in-process run exactly.
 
 pub mod convert;
+pub mod fault;
 pub mod robot_node;
 pub mod world_node;
 
@@ -49,6 +50,8 @@ pub struct WorldResult {
     pub summary: HuntSummary,
     pub dropped_stale: u64,
     pub deadline_misses: u64,
+    /// Per robot slot: sequence numbers its current incarnation skipped (lost messages).
+    pub sequence_gaps: Vec<u64>,
     /// Every dropped robot message, by reason.
     pub drops: BTreeMap<String, u64>,
     /// Whether the hunt ran to its end (capture or iteration limit).

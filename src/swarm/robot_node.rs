@@ -8,6 +8,7 @@
 //! the world has registered that generation it acts on nothing.
 
 use super::convert::{map_from_shm, tick_from_shm};
+use super::fault::Faults;
 use super::{SwarmError, Termination};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
@@ -77,7 +78,21 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         });
     }
     check_not_running(&opts.scope, opts.id)?;
-    let node = SwarmNode::create(&opts.scope, &format!("robot-{}", opts.id))?;
+    let faults = Faults::for_robot(opts.id, opts.generation);
+    let node = if faults.ignore_sigterm {
+        // Fault fixture: a robot that ignores SIGTERM (the launcher must SIGKILL it).
+        // SAFETY: setting a signal disposition to SIG_IGN.
+        unsafe {
+            libc::signal(libc::SIGTERM, libc::SIG_IGN);
+        }
+        SwarmNode::create_with_signal_handling(
+            &opts.scope,
+            &format!("robot-{}", opts.id),
+            crate::ipc::SignalHandlingMode::Disabled,
+        )?
+    } else {
+        SwarmNode::create(&opts.scope, &format!("robot-{}", opts.id))?
+    };
     let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
     let map_sub =
         node.slice_subscriber::<shm_layout::Obstacle, shm_layout::MapInfo>(Service::Map)?;
@@ -98,6 +113,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let mut seq = 0u64;
     let mut last_answered: Option<(u32, u64)> = None;
     let mut oracle: Option<shm_layout::OracleTarget> = None;
+    let mut acted: u64 = 0;
+    let mut first_seq: u64 = 0;
     loop {
         if term.requested() {
             return Ok(RobotExit::Terminated);
@@ -120,6 +137,9 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             continue;
         };
         seq += 1;
+        if first_seq == 0 {
+            first_seq = seq;
+        }
         let mut state = shm_layout::RobotState {
             header: Header::new(opts.id as u32, opts.generation, seq, monotonic_ns()),
             tick: t.tick,
@@ -148,8 +168,27 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             None => None,
         };
         let cmd = robot.act(&tick, &map, oracle_target);
+        acted += 1;
+        if faults.crash_after.is_some_and(|n| acted > n) {
+            std::process::exit(1);
+        }
+        if faults.hang_after.is_some_and(|n| acted == n + 1) {
+            // SAFETY: raise(3) on ourselves; SIGCONT resumes right here.
+            unsafe {
+                libc::raise(libc::SIGSTOP);
+            }
+        }
         state.role = cmd.role.code();
         state.velocity = cmd.velocity.to_array();
+        if faults.nan_after.is_some_and(|n| acted > n) {
+            state.velocity = [f32::NAN, 0.0];
+        }
+        if faults.replay_sequence && acted > 1 {
+            state.header.sequence = first_seq;
+        }
+        if faults.old_generation && acted > 1 {
+            state.header.generation = opts.generation.saturating_sub(1);
+        }
         state.dp = cmd.dp.to_array();
         state.flags = flags::DP_VALID;
         state_pub.send(&state)?;

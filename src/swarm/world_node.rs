@@ -8,6 +8,7 @@
 //! misses the deadline at once.
 
 use super::convert::{obstacles_to_shm, tick_to_shm};
+use super::fault::Faults;
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
@@ -60,8 +61,8 @@ struct SnapshotFile {
 pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let cfg = &opts.cfg;
     let mut world = match (&opts.snapshot, opts.resume) {
-        (Some(path), true) if path.exists() => {
-            let snap: SnapshotFile = persist::read_json(path, SNAPSHOT_KIND)?;
+        (Some(path), true) if path.exists() || previous(path).exists() => {
+            let snap = load_snapshot(path, opts.seed)?;
             World::restore(cfg, opts.seed, &snap.world)?
         }
         _ => World::new(cfg, opts.seed)?,
@@ -77,6 +78,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     };
     let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
     let term = Termination::new(&node);
+    let faults = Faults::for_world(opts.generation);
 
     let obstacles = obstacles_to_shm(world.map());
     let info = MapInfo {
@@ -126,6 +128,13 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 seed: opts.seed,
                 world: world.snapshot(),
             };
+            if faults.crash_in_snapshot == Some(tick.iteration) {
+                crash_mid_write(path, &file);
+            }
+            // Keep the last good snapshot as `.prev` until the new one is complete.
+            if path.exists() {
+                let _ = std::fs::rename(path, previous(path));
+            }
             persist::write_json(path, SNAPSHOT_KIND, &file)?;
         }
         if let Some(hz) = opts.rate_hz {
@@ -205,6 +214,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         summary: world.summary(),
         dropped_stale: admission.dropped_stale(),
         deadline_misses: admission.deadline_misses(),
+        sequence_gaps: admission.sequence_gaps(),
         drops: admission
             .drops()
             .iter()
@@ -222,6 +232,55 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         persist::write_json(path, RESULT_KIND, &result)?;
     }
     Ok(result)
+}
+
+/// The previous snapshot's path (`<snapshot>.prev`).
+pub fn previous(path: &std::path::Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".prev");
+    PathBuf::from(p)
+}
+
+/// The newest complete snapshot: `path`, else its `.prev`. A snapshot of another seed, or two
+/// unreadable files, is an error naming the files — never a silent fresh start.
+fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<SnapshotFile, SwarmError> {
+    let mut errors = Vec::new();
+    for p in [path.to_path_buf(), previous(path)] {
+        if !p.exists() {
+            continue;
+        }
+        match persist::read_json::<SnapshotFile>(&p, SNAPSHOT_KIND) {
+            Ok(s) if s.seed == seed => {
+                if !errors.is_empty() {
+                    eprintln!(
+                        "swarm-world: {}; resuming from the previous snapshot {}",
+                        errors.join("; "),
+                        p.display()
+                    );
+                }
+                return Ok(s);
+            }
+            Ok(s) => errors.push(format!(
+                "{}: snapshot of seed {}, not {seed}",
+                p.display(),
+                s.seed
+            )),
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    Err(SwarmError::Persist(persist::PersistError::Corrupt {
+        path: path.to_path_buf(),
+        reason: format!("no usable snapshot: {}", errors.join("; ")),
+    }))
+}
+
+/// Fault fixture: die like a process killed in the middle of writing its snapshot (half the
+/// bytes in the temp file, no rename).
+fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
+    let bytes = serde_json::to_vec(file).unwrap_or_default();
+    let tmp = path.with_extension("partial");
+    let _ = std::fs::write(&tmp, &bytes[..bytes.len() / 2]);
+    std::process::abort();
 }
 
 /// Wait until every live robot's state for this tick is admitted, or its deadline passed.

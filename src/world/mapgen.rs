@@ -60,7 +60,12 @@ pub fn load_map_file(path: &Path, cfg: &Config) -> Result<Map, WorldError> {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let file: MapFile = toml::from_str(&text).map_err(|e| WorldError::MapFile {
+    parse_map(&text, path, cfg)
+}
+
+/// Parse a map file's text (`path` only names it in errors) and check it against the world.
+pub fn parse_map(text: &str, path: &Path, cfg: &Config) -> Result<Map, WorldError> {
+    let file: MapFile = toml::from_str(text).map_err(|e| WorldError::MapFile {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;

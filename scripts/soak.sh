@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Soak test (not run in CI): 64 hunters for DURATION seconds (default 600) with a random robot
+# SIGKILLed every second. Reports the world's worst tick stall, deadline misses, the RSS of every
+# process at the start and at the end, and the swarm's shared-memory file count over time.
+#
+#   scripts/soak.sh [DURATION_S] [HUNTERS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DURATION=${1:-600}
+HUNTERS=${2:-64}
+cargo build --release --quiet --bins
+BIN=target/release
+ID="soak-$$"
+CFG=$(mktemp -d)
+trap 'rm -rf "$CFG"' EXIT
+# A hunt that does not end early: a capture radius nobody reaches, enough iterations.
+printf '[capture]\nradius = 0.001\n[world]\nmax_iterations = 100000\n' > "$CFG/soak.toml"
+
+rss_total() { # sum of VmRSS (kB) of the swarm's processes
+  local sum=0
+  for pid in $("$BIN/swarm-ctl" --swarm-id "$ID" status --json | python3 -c 'import json,sys; print(" ".join(str(p["pid"]) for p in json.load(sys.stdin)["processes"] if p["pid"]))'); do
+    local kb; kb=$(awk '/VmRSS/ {print $2}' "/proc/$pid/status" 2>/dev/null || echo 0)
+    sum=$((sum + ${kb:-0}))
+  done
+  echo "$sum"
+}
+shm_count() { ls /dev/shm | grep -c "^hfc\.$ID\." || true; }
+
+"$BIN/swarm-launch" --swarm-id "$ID" --hunters "$HUNTERS" --seed 1 --config "$CFG/soak.toml" --json --quiet > "$CFG/result.json" &
+LAUNCH=$!
+sleep 5
+RSS0=$(rss_total); SHM0=$(shm_count)
+echo "start: rss ${RSS0} kB, shm files ${SHM0}" >&2
+KILLS=0; SHM_MAX=$SHM0
+END=$((SECONDS + DURATION))
+while (( SECONDS < END )); do
+  victim=$((RANDOM % HUNTERS))
+  pid=$("$BIN/swarm-ctl" --swarm-id "$ID" status --json | python3 -c "import json,sys; ps=json.load(sys.stdin)['processes']; print(next((p['pid'] for p in ps if p['kind']=='robot' and p['id']==$victim and p['pid']), 0))")
+  if [[ "$pid" != 0 ]]; then kill -9 "$pid" 2>/dev/null && KILLS=$((KILLS + 1)); fi
+  c=$(shm_count); (( c > SHM_MAX )) && SHM_MAX=$c
+  sleep 1
+done
+RSS1=$(rss_total); SHM1=$(shm_count)
+"$BIN/swarm-ctl" --swarm-id "$ID" stop > /dev/null
+wait "$LAUNCH" || true
+LEFT=$(shm_count)
+python3 - "$CFG/result.json" <<PY
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(json.dumps({
+  "duration_s": $DURATION, "hunters": $HUNTERS, "kills": $KILLS,
+  "ticks": r["ticks"], "ticks_per_s": r["ticks_per_s"],
+  "worst_tick_us": r["tick_latency_us"]["max"], "tick_p99_us": r["tick_latency_us"]["p99"],
+  "deadline_misses": r["deadline_misses"], "restarts": sum(r["restarts"]),
+  "given_up": r["given_up"], "dropped_stale": r["dropped_stale"],
+  "rss_start_kb": $RSS0, "rss_end_kb": $RSS1,
+  "shm_files_start": $SHM0, "shm_files_max": $SHM_MAX, "shm_files_end_running": $SHM1,
+  "shm_files_after_stop": $LEFT,
+  "recovery_ms_median": sorted(r["recovery_ms"])[len(r["recovery_ms"])//2] if r["recovery_ms"] else None,
+}, indent=1))
+PY
