@@ -19,6 +19,8 @@ pub enum ChildSpec {
     /// tick's receive time ([`super::ipc`]).
     FanoutRobot {
         transport: Transport,
+        /// iceoryx2 wait strategy (`WaitStrategy` text; empty for the socket transports).
+        wait: String,
         robot_id: u32,
         /// iceoryx2 swarm id (iceoryx2 transports).
         swarm_id: String,
@@ -70,10 +72,18 @@ pub fn run_child(spec_json: &str) -> Result<(), BenchError> {
     match spec {
         ChildSpec::FanoutRobot {
             transport,
+            wait,
             robot_id,
             swarm_id,
             address,
-        } => super::ipc::run_robot(transport, robot_id, &swarm_id, &address),
+        } => {
+            let wait = if wait.is_empty() {
+                None
+            } else {
+                Some(wait.parse::<crate::ipc::WaitStrategy>()?)
+            };
+            super::ipc::run_robot(transport, wait, robot_id, &swarm_id, &address)
+        }
         ChildSpec::PayloadReceiver {
             transport,
             swarm_id,
@@ -164,6 +174,7 @@ mod tests {
     fn specs_travel_as_json() {
         let spec = ChildSpec::FanoutRobot {
             transport: Transport::Tcp,
+            wait: String::new(),
             robot_id: 3,
             swarm_id: "b".into(),
             address: "127.0.0.1:9".into(),

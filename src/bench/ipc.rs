@@ -55,6 +55,9 @@ pub struct IpcBenchOptions {
     pub round_timeout: Duration,
     /// iceoryx2 swarm id of the benchmark's services (a fresh one per invocation).
     pub swarm_id: String,
+    /// Wait strategy of the `iceoryx2` transport (world and robots); default the swarm's
+    /// ([`crate::ipc::WaitStrategy::default`]). `iceoryx2-poll` always spins.
+    pub iceoryx2_wait: crate::ipc::WaitStrategy,
 }
 
 impl IpcBenchOptions {
@@ -68,6 +71,15 @@ impl IpcBenchOptions {
             warmup: None,
             round_timeout: Duration::from_secs(2),
             swarm_id: super::unique_swarm_id("ipc"),
+            iceoryx2_wait: crate::ipc::WaitStrategy::default(),
+        }
+    }
+
+    /// The wait strategy `transport` runs with (`None` for the sockets).
+    pub fn wait_of(&self, transport: Transport) -> Option<crate::ipc::WaitStrategy> {
+        match transport {
+            Transport::Iceoryx2 => Some(self.iceoryx2_wait),
+            other => other.wait_strategy(),
         }
     }
 
@@ -165,7 +177,7 @@ pub fn run(
         }
         Ok::<(), BenchError>(())
     })();
-    if opts.transports.iter().any(|t| t.wait_strategy().is_some()) {
+    if opts.transports.iter().any(|t| opts.wait_of(*t).is_some()) {
         // Every node is gone (ports dropped, children reaped): free the namespace.
         let scope = SwarmScope::new(&opts.swarm_id)?;
         let _ = scope.remove_dead_nodes();
@@ -233,7 +245,8 @@ fn measure(
     let mut children = Children::new(Duration::from_secs(10));
     let mut samples = Samples::new(rounds, n);
     let mut tick = 0u64;
-    let elapsed = match transport.wait_strategy() {
+    let wait = opts.wait_of(transport);
+    let elapsed = match wait {
         Some(strategy) => {
             let scope = SwarmScope::new(&opts.swarm_id)?;
             let node = SwarmNode::create(&scope, "bench-world")?;
@@ -249,6 +262,7 @@ fn measure(
                     spawner,
                     &ChildSpec::FanoutRobot {
                         transport,
+                        wait: strategy.to_string(),
                         robot_id,
                         swarm_id: opts.swarm_id.clone(),
                         address: String::new(),
@@ -269,6 +283,7 @@ fn measure(
                     spawner,
                     &ChildSpec::FanoutRobot {
                         transport,
+                        wait: String::new(),
                         robot_id,
                         swarm_id: opts.swarm_id.clone(),
                         address: address.clone(),
@@ -300,7 +315,7 @@ fn measure(
         },
         warmup_rounds: warmup,
         timeouts: samples.timeouts,
-        wait: transport.wait_description(),
+        wait: wait.map_or_else(|| "blocking read".to_string(), |w| w.to_string()),
         ratio_to_iceoryx2: None,
     })
 }
@@ -520,6 +535,7 @@ impl FanoutWorld for SocketWorld {
 /// until a `done` tick or [`CHILD_IDLE`] of silence.
 pub(crate) fn run_robot(
     transport: Transport,
+    wait: Option<crate::ipc::WaitStrategy>,
     robot_id: u32,
     swarm_id: &str,
     address: &str,
@@ -532,7 +548,7 @@ pub(crate) fn run_robot(
         pid,
         ..RobotState::default()
     };
-    match transport.wait_strategy() {
+    match wait.or(transport.wait_strategy()) {
         Some(strategy) => {
             let scope = SwarmScope::new(swarm_id)?;
             let node = SwarmNode::create(&scope, &format!("bench-robot-{robot_id}"))?;

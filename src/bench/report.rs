@@ -31,7 +31,7 @@ pub struct Runs {
 /// Reads `dir/run*/<kind>.json` (runs in name order).
 pub fn read_runs(dir: &Path) -> Result<Runs, BenchError> {
     let mut run_dirs: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| BenchError::Report(format!("{}: {e}", dir.display())))?
+        .map_err(|e| BenchError::BadInput(format!("{}: {e}", dir.display())))?
         .flatten()
         .map(|e| e.path())
         .filter(|p| {
@@ -68,10 +68,10 @@ fn read_json<T: DeserializeOwned>(path: &Path) -> Result<Option<T>, BenchError> 
         return Ok(None);
     }
     let text = std::fs::read_to_string(path)
-        .map_err(|e| BenchError::Report(format!("{}: {e}", path.display())))?;
+        .map_err(|e| BenchError::BadInput(format!("{}: {e}", path.display())))?;
     serde_json::from_str(&text)
         .map(Some)
-        .map_err(|e| BenchError::Report(format!("{}: {e}", path.display())))
+        .map_err(|e| BenchError::BadInput(format!("{}: {e}", path.display())))
 }
 
 fn median_percentiles(ps: &[Percentiles]) -> Percentiles {
@@ -487,7 +487,7 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, BenchError> 
         && runs.swarm.is_empty()
         && runs.sim.is_empty()
     {
-        return Err(BenchError::Report(format!(
+        return Err(BenchError::BadInput(format!(
             "no results under {} (expected run*/ipc.json, payload.json, swarm.json, sim.json)",
             dir.display()
         )));

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Reproduces every figure of BENCHMARKS.md on this machine: builds the release binaries, runs
+# each benchmark REPEAT times (runs interleaved, so drifting load hits every benchmark alike)
+# into OUT/run<i>/*.json, measures the MPE2/VMAS peers (scripts/bench_peers.py, installed in a
+# local virtualenv; skipped peers are listed as such), records the machine, and renders the
+# median tables and plots with scripts/plot_bench.
+#
+# Knobs (environment): OUT (default benchmarks/results), REPEAT (3), PLOTS (benchmarks),
+# IPC_ROUNDS (100000; N > 16 uses IPC_ROUNDS_LARGE, 10000), PAYLOAD_MESSAGES (2000),
+# SWARM_ITERATIONS (100), SIM_STEPS (200000), PEERS (1; 0 skips the Python peers).
+# QUICK=1 runs everything with tiny counts (a minute; for checking the pipeline, not figures).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+OUT=${OUT:-benchmarks/results}
+PLOTS=${PLOTS:-benchmarks}
+REPEAT=${REPEAT:-3}
+IPC_ROUNDS=${IPC_ROUNDS:-100000}
+IPC_ROUNDS_LARGE=${IPC_ROUNDS_LARGE:-10000}
+PAYLOAD_MESSAGES=${PAYLOAD_MESSAGES:-2000}
+SWARM_ITERATIONS=${SWARM_ITERATIONS:-100}
+SIM_STEPS=${SIM_STEPS:-200000}
+PEERS=${PEERS:-1}
+PEER_ARGS=()
+if [[ "${QUICK:-0}" == 1 ]]; then
+  REPEAT=1 IPC_ROUNDS=200 IPC_ROUNDS_LARGE=50 PAYLOAD_MESSAGES=50 SWARM_ITERATIONS=5 SIM_STEPS=5000
+  PEER_ARGS=(--repeats 1 --mpe-steps 200 --vmas-steps 10 --vmas-envs 1,16)
+fi
+
+cargo build --release --bins
+SWARM=target/release/swarm
+mkdir -p "$OUT"
+
+# What the tables' "machine" line is backed by.
+{
+  echo "# date";   date -u +%Y-%m-%dT%H:%M:%SZ
+  echo "# nproc";  nproc
+  echo "# uname";  uname -srvm
+  echo "# lscpu";  lscpu
+  echo "# rustc";  rustc --version
+  echo "# commit"; git rev-parse HEAD 2>/dev/null || true
+} > "$OUT/machine.txt"
+
+# Runs a benchmark into a file atomically (a failed run leaves no half-written JSON).
+into() {
+  local file=$1; shift
+  echo "+ $* > $file" >&2
+  "$@" > "$file.tmp"
+  mv "$file.tmp" "$file"
+}
+
+for i in $(seq 1 "$REPEAT"); do
+  d="$OUT/run$i"
+  mkdir -p "$d"
+  echo "== run $i of $REPEAT (load: $(cut -d' ' -f1-3 /proc/loadavg))" >&2
+  into "$d/ipc.json" "$SWARM" bench ipc --hunters 1,4,16,64 \
+    --rounds "$IPC_ROUNDS" --rounds-large "$IPC_ROUNDS_LARGE" --json
+  into "$d/payload.json" "$SWARM" bench payload --messages "$PAYLOAD_MESSAGES" --json
+  into "$d/swarm.json" "$SWARM" bench swarm --hunters 4,16,64 \
+    --iterations "$SWARM_ITERATIONS" --json
+  into "$d/sim.json" "$SWARM" bench sim --steps "$SIM_STEPS" --json
+  if [[ "$PEERS" == 1 ]]; then
+    into "$d/peers.json" python3 scripts/bench_peers.py ${PEER_ARGS[@]+"${PEER_ARGS[@]}"}
+  fi
+done
+
+scripts/plot_bench "$OUT" "$PLOTS"
+echo "tables: $PLOTS/tables.md; plots: $PLOTS/latency_vs_hunters.png, $PLOTS/latency_vs_payload.png" >&2
