@@ -92,16 +92,19 @@ pub enum PlannerKind {
     Straight,
     /// Artificial potential field with a local-minimum escape.
     Apf,
+    /// The learned MADDPG actor (`maddpg.policy`, trained by `swarm train`).
+    Maddpg,
 }
 
 impl PlannerKind {
     /// Every planner, in the order tables list them.
-    pub const ALL: [PlannerKind; 2] = [PlannerKind::Straight, PlannerKind::Apf];
+    pub const ALL: [PlannerKind; 3] = [PlannerKind::Straight, PlannerKind::Apf, PlannerKind::Maddpg];
     /// The name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
             PlannerKind::Straight => "straight",
             PlannerKind::Apf => "apf",
+            PlannerKind::Maddpg => "maddpg",
         }
     }
 }
@@ -168,6 +171,8 @@ pub struct Config {
     pub trilaterate: TrilaterateConfig,
     pub apf: ApfConfig,
     pub swarm: SwarmConfig,
+    pub maddpg: MaddpgPlannerConfig,
+    pub train: crate::maddpg::TrainConfig,
 }
 
 impl Default for Config {
@@ -186,6 +191,8 @@ impl Default for Config {
             trilaterate: TrilaterateConfig::default(),
             apf: ApfConfig::default(),
             swarm: SwarmConfig::default(),
+            maddpg: MaddpgPlannerConfig::default(),
+            train: crate::maddpg::TrainConfig::default(),
         }
     }
 }
@@ -447,6 +454,16 @@ impl Default for ApfConfig {
             stall_ticks: 3,
         }
     }
+}
+
+/// The learned planner (`planner = "maddpg"`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaddpgPlannerConfig {
+    /// The policy's weights file (`.safetensors`, its `.json` sidecar beside it), as given
+    /// (a relative path is relative to the working directory). Default none: the policy
+    /// shipped in this source tree, `policies/planner.safetensors`.
+    pub policy: Option<PathBuf>,
 }
 
 /// The multi-process swarm: lock-step deadlines, the lost rule, and supervision.
@@ -771,6 +788,18 @@ impl Config {
                 ),
             ));
         }
+        self.train.validate()?;
+        if self.planner == PlannerKind::Maddpg {
+            // A policy file is input too: refuse a missing or damaged one here, before any
+            // hunt starts (loaded once per process, then shared by every robot).
+            crate::planner::maddpg::shared_policy(self).map_err(|e| {
+                invalid(
+                    "maddpg.policy",
+                    crate::planner::maddpg::policy_path(self).display(),
+                    e.to_string(),
+                )
+            })?;
+        }
         // A world must leave room for the hunters: their bodies may cover at most half of it.
         let area = w.width * w.height;
         let bodies = self.hunters as f32 * std::f32::consts::PI * (w.robot_radius * 2.0).powi(2);
@@ -814,7 +843,7 @@ pub const DEFAULT_CONFIG_TOML: &str = r#"# hfc-swarm configuration: every key wi
 hunters = 4
 # Strategy for desired positions: hfc | hfc-ring | hfc-trilaterate | greedy-oracle | random.
 strategy = "hfc"
-# Planner toward the desired position: straight | apf.
+# Planner toward the desired position: straight | apf | maddpg.
 planner = "straight"
 # Start positions: random | paper (Table 1 on a seeded random map).
 scenario = "random"
@@ -943,6 +972,90 @@ backoff_initial_ms = 100
 backoff_max_ms = 2000
 # Grace period between SIGTERM and SIGKILL at shutdown, ms, 0..=60000.
 grace_ms = 2000
+
+[maddpg]
+# The learned planner's policy file (.safetensors with its .json sidecar beside it); relative
+# paths are relative to the working directory. Unset: the shipped policies/planner.safetensors.
+# policy = "policies/planner.safetensors"
+
+[train]
+# `swarm train`: environments played at once, one episode (one iteration) each per round, 1..=4096.
+envs = 32
+# Hunts (configured strategy, straight planner) whose iteration starts make the scenario pool, 1..=100000.
+hunts = 200
+# Probability that a robot's Dp is replaced by a random accessible point within reach, [0, 1].
+random_dp_fraction = 0.3
+# Exploration noise (std of Gaussian noise per action component) at the start, [0, 2].
+noise_start = 0.5
+# Exploration noise after noise_decay_steps transitions, [0, 2].
+noise_end = 0.05
+# Transitions over which the noise decays linearly, >= 1.
+noise_decay_steps = 400000
+# Rounds between checkpoints (one is always written at the end), >= 1.
+checkpoint_every = 1000
+# Checkpoints kept, 1..=100.
+keep_checkpoints = 2
+# Episodes each agent's actor plays when the shipped one is picked, 1..=100000.
+select_episodes = 100
+
+[train.observation]
+# Range readings in the ring around the robot, 1..=64.
+rays = 16
+# Largest free distance a ray reports, metres, (0, 100].
+ray_range = 3.0
+# Nearest other robots observed, 0..=16.
+neighbours = 3
+# Robots farther than this count as absent, metres, (0, 100].
+neighbour_range = 4.0
+# Dp relative to the robot is clipped to this length, metres, (0, 100].
+goal_clip = 5.0
+
+[train.reward]
+# Reward per metre of progress toward Dp, [0, 100].
+progress = 1.0
+# Penalty for a move that stopped at a contact, [0, 100].
+contact = 0.5
+# Penalty per tick before arrival, [0, 10].
+time = 0.01
+# Bonus on the tick the robot first arrives, [0, 100].
+arrival = 1.0
+# Distance to Dp that counts as arrived, metres, (0, 10].
+arrive_radius = 0.1
+
+[train.learner]
+# MADDPG hyperparameters; defaults are the reference implementation's (Lowe et al. 2017).
+# Adam learning rate of every actor, (0, 1].
+actor_lr = 0.01
+# Adam learning rate of every critic, (0, 1].
+critic_lr = 0.01
+# Adam first-moment decay, [0, 1).
+adam_beta1 = 0.9
+# Adam second-moment decay, [0, 1).
+adam_beta2 = 0.999
+# Adam epsilon, (0, 1).
+adam_eps = 1e-8
+# Discount factor γ of the TD target, [0, 1].
+gamma = 0.95
+# Soft-update rate τ of the target networks, (0, 1].
+tau = 0.01
+# Transitions per minibatch, >= 1.
+batch_size = 1024
+# Hidden layer widths of every actor (ReLU), each 1..=256.
+actor_hidden = [64, 64]
+# Hidden layer widths of every critic (ReLU), each >= 1.
+critic_hidden = [64, 64]
+# Largest global gradient L2 norm per network, > 0.
+grad_clip = 0.5
+# Weight of the actor's pre-tanh action regulariser, >= 0.
+actor_reg = 0.001
+# Replay buffer capacity in transitions, >= batch_size.
+buffer_capacity = 1000000
+# Transitions collected before the first update, batch_size..=buffer_capacity.
+learning_starts = 25600
+# Transitions between updates, >= 1.
+update_every = 100
+# per_agent (each agent draws its own minibatch, as the paper) | shared.
+minibatch = "per_agent"
 "#;
 
 #[cfg(test)]

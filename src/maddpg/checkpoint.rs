@@ -5,7 +5,8 @@
 //! and `adam.v.<param>`; replay arrays as `replay.<field>` `[len, width]`) and
 //! `maddpg-SSSSSSSSSSSSSSSS.json`, the sidecar (format version, step, update count, seed,
 //! observation-layout version, agent layout, config, Adam step counts, replay cursor and RNG
-//! position, and the weights file's length and FNV-1a checksum). Both are written atomically,
+//! position, the caller's own state as free JSON (`extra`, e.g. a trainer's environment
+//! generators), and the weights file's length and FNV-1a checksum). Both are written atomically,
 //! weights first: the sidecar is the commit mark, so a checkpoint without a complete pair does
 //! not exist. Loading checks the format and layout versions, the checksum (a truncated file is
 //! rejected), that every expected tensor is present with its exact shape and that no unknown
@@ -61,6 +62,9 @@ struct CheckpointSidecar {
     /// Adam step counts per agent: `[actor, critic]`.
     adam_steps: Vec<[u64; 2]>,
     replay: Option<ReplaySidecar>,
+    /// The caller's state, stored and returned as is.
+    #[serde(default)]
+    extra: serde_json::Value,
 }
 
 /// A learner (and replay buffer, if one was saved) read back from disk.
@@ -76,6 +80,8 @@ pub struct LoadedCheckpoint {
     pub path: PathBuf,
     /// Newer checkpoints that were rejected, with the reason (filled by [`load_latest`]).
     pub skipped: Vec<String>,
+    /// The caller's state saved with [`save_checkpoint_with`] (`Null` otherwise).
+    pub extra: serde_json::Value,
 }
 
 fn sidecar_name(step: u64) -> String {
@@ -116,6 +122,28 @@ pub fn save_checkpoint(
     step: u64,
     layout_version: u32,
     keep: usize,
+) -> Result<PathBuf> {
+    save_checkpoint_with(
+        dir,
+        learner,
+        replay,
+        step,
+        layout_version,
+        keep,
+        &serde_json::Value::Null,
+    )
+}
+
+/// [`save_checkpoint`] that also stores `extra`, the caller's own state (returned by the
+/// loaders in [`LoadedCheckpoint::extra`]).
+pub fn save_checkpoint_with(
+    dir: &Path,
+    learner: &Maddpg,
+    replay: Option<&ReplayBuffer>,
+    step: u64,
+    layout_version: u32,
+    keep: usize,
+    extra: &serde_json::Value,
 ) -> Result<PathBuf> {
     if keep == 0 {
         return Err(MaddpgError::InvalidConfig {
@@ -197,6 +225,7 @@ pub fn save_checkpoint(
         weights_fnv1a64: digest.1,
         adam_steps,
         replay: replay_meta,
+        extra: extra.clone(),
     };
     let sidecar_path = dir.join(sidecar_name(step));
     let json = serde_json::to_vec_pretty(&sidecar).map_err(|source| MaddpgError::Json {
@@ -398,6 +427,7 @@ pub fn load_checkpoint(sidecar_path: &Path, layout_version: u32) -> Result<Loade
         step: sc.step,
         path: sidecar_path.to_path_buf(),
         skipped: Vec::new(),
+        extra: sc.extra,
     })
 }
 
@@ -465,9 +495,13 @@ mod tests {
             assert_eq!(a.optimizers(), b.optimizers());
         }
         assert_eq!(loaded.replay.unwrap().contents(), replay.contents());
-        // Without the replay buffer.
-        let path = save_checkpoint(dir.path(), &m, None, 43, 3, 2).unwrap();
-        assert!(load_checkpoint(&path, 3).unwrap().replay.is_none());
+        assert_eq!(loaded.extra, serde_json::Value::Null);
+        // Without the replay buffer, with the caller's state.
+        let extra = serde_json::json!({"round": 7, "envs": ["a", "b"]});
+        let path = save_checkpoint_with(dir.path(), &m, None, 43, 3, 2, &extra).unwrap();
+        let loaded = load_checkpoint(&path, 3).unwrap();
+        assert!(loaded.replay.is_none());
+        assert_eq!(loaded.extra, extra);
     }
 
     #[test]

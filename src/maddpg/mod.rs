@@ -15,8 +15,11 @@
 //! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
 //! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
 //! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing
-//! helpers); tests: `autodiff_check` (hand-written gradients against candle's autodiff),
-//! `training_tests` (learning and bit-exact resume).
+//! helpers); the hunters' planning task on top of it: `task` (observation, action, reward —
+//! the task is documented there), `env` (episodes and the scenario pool from real hunts),
+//! `train` (`swarm train`: many environments, checkpoints, exact resume, the shipped policy),
+//! `planner_eval` (`swarm eval planner`); tests: `autodiff_check` (hand-written gradients
+//! against candle's autodiff), `training_tests` (learning and bit-exact resume).
 
 mod adam;
 mod agent_step;
@@ -27,13 +30,17 @@ mod backprop;
 mod bench;
 mod checkpoint;
 mod config;
+pub mod env;
 mod error;
 mod layout;
 mod network;
+pub mod planner_eval;
 mod policy;
 mod policy_file;
 mod replay;
 mod rng_state;
+pub mod task;
+pub mod train;
 mod update;
 
 #[cfg(test)]
@@ -47,7 +54,7 @@ pub use bench::{
 };
 pub use checkpoint::{
     CHECKPOINT_FORMAT_VERSION, LoadedCheckpoint, list_checkpoints, load_checkpoint, load_latest,
-    save_checkpoint,
+    save_checkpoint, save_checkpoint_with,
 };
 pub use config::{MAX_ACTOR_WIDTH, MaddpgConfig, Minibatch};
 pub use error::{MaddpgError, Result};
@@ -59,4 +66,6 @@ pub use policy_file::{
 };
 pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
+pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
+pub use train::{Progress, TrainConfig, TrainError, TrainReport, TrainRun, Trainer};
 pub use update::{AgentNets, Maddpg, UpdateStats};

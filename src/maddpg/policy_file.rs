@@ -2,7 +2,8 @@
 //!
 //! `NAME.safetensors` holds `l{k}.weight` `[in, out]` and `l{k}.bias` `[out]`; `NAME.json`
 //! (same stem) records the format version, the observation-layout version, the agent index,
-//! the layer widths, the training step and the weights file's length and checksum. Both are
+//! the layer widths, the training step, the observation spec the actor was trained on, where
+//! it came from (the training command) and the weights file's length and checksum. Both are
 //! written atomically, weights first. Loading verifies versions, checksum, every tensor's
 //! presence and shape, and rejects unknown tensors; errors name the file.
 
@@ -16,13 +17,14 @@ use super::atomic_file::{fnv1a64, read_file, write_atomic, write_bytes_atomic};
 use super::checkpoint::{reject_leftovers, take_f32};
 use super::error::{MaddpgError, Result};
 use super::policy::{Actor, HostLayer};
+use super::task::ObservationSpec;
 
 /// Version of the policy file format this build writes and reads.
 pub const POLICY_FORMAT_VERSION: u32 = 1;
 const POLICY_KIND: &str = "maddpg_actor_policy";
 
 /// What a policy sidecar says about its actor.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PolicyMeta {
     /// Index of the agent this actor was trained as.
@@ -31,6 +33,13 @@ pub struct PolicyMeta {
     pub step: u64,
     /// Observation-layout version the actor expects.
     pub layout_version: u32,
+    /// The observation parameters the actor was trained with (the planner builds its
+    /// observations from these).
+    #[serde(default)]
+    pub observation: Option<ObservationSpec>,
+    /// How the policy was produced (e.g. the `swarm train` command line and seed).
+    #[serde(default)]
+    pub source: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -188,6 +197,8 @@ mod tests {
         agent: 1,
         step: 77,
         layout_version: 2,
+        observation: None,
+        source: None,
     };
 
     #[test]

@@ -8,6 +8,7 @@
 //! stops at contact and counts as a collision.
 
 pub mod apf;
+pub mod maddpg;
 pub mod straight;
 
 use crate::config::{Config, PlannerKind};
@@ -48,6 +49,7 @@ pub fn make_planner(cfg: &Config) -> Box<dyn Planner> {
     match cfg.planner {
         PlannerKind::Straight => Box::new(straight::Straight),
         PlannerKind::Apf => Box::new(apf::Apf::new(&cfg.apf)),
+        PlannerKind::Maddpg => Box::new(maddpg::MaddpgPlanner::from_config(cfg)),
     }
 }
 

@@ -1,0 +1,398 @@
+//! The planning task MADDPG learns: a robot drives from its pose to its desired position Dp
+//! within one HFC iteration, without touching obstacles, walls or other robots.
+//!
+//! **Observation** (layout version [`OBS_LAYOUT_VERSION`], in this order, every value scaled
+//! to about [−1, 1]):
+//! 1. `3` — Dp relative to the robot: its unit direction (x, y; zero at Dp) and its distance
+//!    clipped to `goal_clip` and divided by it;
+//! 2. `2` — the robot's own velocity (its command of the previous tick) / `max_speed`;
+//! 3. `rays` — a ring of range readings: ray k points at angle 2πk/rays from +x and reads the
+//!    free distance from the body's surface to the nearest wall, obstacle or other robot
+//!    (`Map::ray_distance`, parry2d ray casts), divided by `ray_range` and clipped to [0, 1];
+//! 4. `5 × neighbours` — the nearest `neighbours` other robots by centre distance (ties by
+//!    slot): `[present, dx, dy, vx, vy]` with `present` = 1 when the robot is within
+//!    `neighbour_range`, its position relative to ours / `neighbour_range` and its velocity as
+//!    observed between the last two ticks / `max_speed`; absent or farther robots give zeros.
+//!
+//! **Action**: the actor's 2-D tanh output a ∈ [−1, 1]² is the velocity a·max_speed, its
+//! length clamped to `max_speed` and to what reaches Dp this tick (no overshoot), then passed
+//! through the same contact-free slide as the baseline planners (`planner::slide_move`: move
+//! as far as free, slide the rest along the surface met) — [`command_velocity`].
+//!
+//! **Reward** per robot and tick ([`RewardConfig`]): `progress` × the decrease of the distance
+//! to Dp, − `contact` when its move stopped at a contact, − `time` while it has not arrived,
+//! + `arrival` on the tick it first comes within `arrive_radius` of Dp. Episodes last one
+//! iteration (`world.ticks_per_iteration` ticks) and end by time limit only, which is a
+//! truncation, not a terminal state: transitions are stored with done = 0, so the TD target
+//! bootstraps from the real next observation (the observation holds no clock, so its value
+//! does not depend on the time left).
+//!
+//! Invariants: [`observe_into`] is a pure function of its inputs, sums in a fixed order and
+//! allocates nothing once its scratch has grown, so the same tick gives bit-identical
+//! observations in the simulator, in a robot process and in training. Every policy file stores
+//! the [`ObservationSpec`] and the layout version it was trained with; loading checks both.
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::error::{MaddpgError, Result};
+use crate::planner::{PlannerInput, slide_move};
+use crate::world::map::Map;
+
+/// Version of the observation layout above. Bump it whenever the order, scaling or meaning
+/// of any observation value changes: policies of another version are refused.
+pub const OBS_LAYOUT_VERSION: u32 = 1;
+
+/// Values of the Dp entry: direction x, y, distance.
+const GOAL_WIDTH: usize = 3;
+/// Values per neighbour entry: present, dx, dy, vx, vy.
+const NEIGHBOUR_WIDTH: usize = 5;
+
+/// The parameters of the observation (stored with every policy).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationSpec {
+    /// Range readings in the ring around the robot. Range 1..=64. Default 16.
+    pub rays: usize,
+    /// Largest free distance a ray reports, metres (readings are divided by it). Range
+    /// (0, 100]. Default 3.
+    pub ray_range: f32,
+    /// Nearest other robots observed. Range 0..=16. Default 3.
+    pub neighbours: usize,
+    /// Robots farther than this (centre to centre) count as absent, metres. Range (0, 100].
+    /// Default 4.
+    pub neighbour_range: f32,
+    /// Dp relative to the robot is clipped to this length, metres. Range (0, 100]. Default 5.
+    pub goal_clip: f32,
+}
+
+impl Default for ObservationSpec {
+    fn default() -> Self {
+        Self {
+            rays: 16,
+            ray_range: 3.0,
+            neighbours: 3,
+            neighbour_range: 4.0,
+            goal_clip: 5.0,
+        }
+    }
+}
+
+fn bad(key: &'static str, reason: String) -> MaddpgError {
+    MaddpgError::InvalidConfig { key, reason }
+}
+
+fn positive(key: &'static str, v: f32, hi: f32) -> Result<()> {
+    if v.is_finite() && v > 0.0 && v <= hi {
+        Ok(())
+    } else {
+        Err(bad(key, format!("{v} is outside (0, {hi}]")))
+    }
+}
+
+impl ObservationSpec {
+    /// Length of one robot's observation.
+    pub fn obs_dim(&self) -> usize {
+        GOAL_WIDTH + 2 + self.rays + NEIGHBOUR_WIDTH * self.neighbours
+    }
+
+    /// Checks every field's range; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=64).contains(&self.rays) {
+            return Err(bad("rays", format!("{} is outside 1..=64", self.rays)));
+        }
+        if self.neighbours > 16 {
+            return Err(bad(
+                "neighbours",
+                format!("{} is outside 0..=16", self.neighbours),
+            ));
+        }
+        positive("ray_range", self.ray_range, 100.0)?;
+        positive("neighbour_range", self.neighbour_range, 100.0)?;
+        positive("goal_clip", self.goal_clip, 100.0)
+    }
+
+    /// The unit direction of ray `k`.
+    pub fn ray_direction(&self, k: usize) -> Vec2 {
+        let a = std::f32::consts::TAU * k as f32 / self.rays as f32;
+        Vec2::new(a.cos(), a.sin())
+    }
+}
+
+/// The reward of the planning task (see the module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Reward per metre of progress toward Dp (negative when moving away). Range [0, 100].
+    /// Default 1.
+    pub progress: f32,
+    /// Penalty for a move that stopped at a contact. Range [0, 100]. Default 0.5.
+    pub contact: f32,
+    /// Penalty per tick before arrival. Range [0, 10]. Default 0.01.
+    pub time: f32,
+    /// Bonus on the tick the robot first arrives. Range [0, 100]. Default 1.
+    pub arrival: f32,
+    /// Distance to Dp that counts as arrived, metres. Range (0, 10]. Default 0.1.
+    pub arrive_radius: f32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            progress: 1.0,
+            contact: 0.5,
+            time: 0.01,
+            arrival: 1.0,
+            arrive_radius: 0.1,
+        }
+    }
+}
+
+fn in_range(key: &'static str, v: f32, hi: f32) -> Result<()> {
+    if v.is_finite() && (0.0..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(bad(key, format!("{v} is outside [0, {hi}]")))
+    }
+}
+
+impl RewardConfig {
+    /// Checks every field's range; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        in_range("progress", self.progress, 100.0)?;
+        in_range("contact", self.contact, 100.0)?;
+        in_range("time", self.time, 10.0)?;
+        in_range("arrival", self.arrival, 100.0)?;
+        positive("arrive_radius", self.arrive_radius, 10.0)
+    }
+}
+
+/// What one robot sees at a tick: everything [`observe_into`] reads.
+#[derive(Debug, Clone, Copy)]
+pub struct ObsView<'a> {
+    /// The robot's accepted pose.
+    pub pose: Vec2,
+    /// Its velocity command of the previous tick.
+    pub velocity: Vec2,
+    /// Its desired position.
+    pub dp: Vec2,
+    /// Every robot's body centre at this tick, its own included.
+    pub bodies: &'a [Vec2],
+    /// Each body's velocity as observed between the previous tick and this one (same order
+    /// as `bodies`; zero when unknown). May be shorter than `bodies` (missing = zero).
+    pub body_velocities: &'a [Vec2],
+    /// The static map.
+    pub map: &'a Map,
+    /// Robot body radius, metres.
+    pub radius: f32,
+    /// Speed limit, m/s.
+    pub max_speed: f32,
+}
+
+/// Reusable buffers of [`observe_into`].
+#[derive(Debug, Clone, Default)]
+pub struct ObsScratch {
+    order: Vec<(f32, usize)>,
+}
+
+/// Writes the observation of `view` into `out` (cleared first; `spec.obs_dim()` values).
+pub fn observe_into(
+    spec: &ObservationSpec,
+    view: &ObsView<'_>,
+    scratch: &mut ObsScratch,
+    out: &mut Vec<f32>,
+) {
+    out.clear();
+    let p = view.pose;
+    let speed = view.max_speed.max(f32::MIN_POSITIVE);
+    let to_goal = view.dp - p;
+    let dist = to_goal.length();
+    let dir = to_goal.normalize_or_zero();
+    out.extend_from_slice(&[dir.x, dir.y, dist.min(spec.goal_clip) / spec.goal_clip]);
+    let v = view.velocity / speed;
+    out.extend_from_slice(&[v.x, v.y]);
+    let r = view.radius;
+    for k in 0..spec.rays {
+        let d = view.map.ray_distance(
+            p,
+            spec.ray_direction(k),
+            spec.ray_range + r,
+            view.bodies,
+            r,
+        );
+        out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
+    }
+    scratch.order.clear();
+    for (j, &b) in view.bodies.iter().enumerate() {
+        let d2 = (b - p).length_squared();
+        if d2 >= 1e-12 {
+            scratch.order.push((d2, j));
+        }
+    }
+    scratch
+        .order
+        .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let range2 = spec.neighbour_range * spec.neighbour_range;
+    for n in 0..spec.neighbours {
+        match scratch.order.get(n) {
+            Some(&(d2, j)) if d2 <= range2 => {
+                let rel = (view.bodies[j] - p) / spec.neighbour_range;
+                let vel = view.body_velocities.get(j).copied().unwrap_or(Vec2::ZERO) / speed;
+                out.extend_from_slice(&[1.0, rel.x, rel.y, vel.x, vel.y]);
+            }
+            _ => out.extend_from_slice(&[0.0; NEIGHBOUR_WIDTH]),
+        }
+    }
+}
+
+/// The velocity an action commands (see the module doc): a·max_speed, no longer than
+/// `max_speed` nor than what reaches `dp` from `pose` in one tick of `dt`.
+pub fn action_velocity(action: [f32; 2], pose: Vec2, dp: Vec2, max_speed: f32, dt: f32) -> Vec2 {
+    let a = Vec2::new(action[0], action[1]);
+    if !a.is_finite() {
+        return Vec2::ZERO;
+    }
+    let reach = (dp - pose).length() / dt.max(f32::MIN_POSITIVE);
+    (a * max_speed)
+        .clamp_length_max(max_speed)
+        .clamp_length_max(reach)
+}
+
+/// The velocity command of an action for the robot `input` describes: [`action_velocity`],
+/// then the contact-free slide of the baseline planners, so the command never drives into
+/// what the robot sees at this tick.
+pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
+    let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
+    slide_move(input, v * input.dt) / input.dt
+}
+
+/// Each body's velocity between two snapshots `dt` apart (zero when `prev` does not match).
+pub fn observed_velocities(prev: &[Vec2], now: &[Vec2], dt: f32, out: &mut Vec<Vec2>) {
+    out.clear();
+    if prev.len() != now.len() || dt <= 0.0 {
+        out.resize(now.len(), Vec2::ZERO);
+        return;
+    }
+    out.extend(now.iter().zip(prev).map(|(n, p)| (*n - *p) / dt));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::map::{Obstacle, ObstacleShape};
+
+    fn map() -> Map {
+        Map {
+            width: 10.0,
+            height: 10.0,
+            obstacles: vec![Obstacle {
+                center: Vec2::new(5.0, 2.0),
+                shape: ObstacleShape::Disc { radius: 1.0 },
+            }],
+        }
+    }
+
+    #[test]
+    fn layout_has_documented_order_and_scaling() {
+        let spec = ObservationSpec {
+            rays: 4,
+            ..Default::default()
+        };
+        assert_eq!(spec.obs_dim(), 5 + 4 + 15);
+        let m = map();
+        let bodies = [Vec2::new(2.0, 2.0), Vec2::new(2.0, 4.0), Vec2::new(9.0, 9.0)];
+        let vels = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::ZERO];
+        let view = ObsView {
+            pose: bodies[0],
+            velocity: Vec2::new(0.0, -4.0),
+            dp: Vec2::new(12.0, 2.0),
+            bodies: &bodies,
+            body_velocities: &vels,
+            map: &m,
+            radius: 0.25,
+            max_speed: 4.0,
+        };
+        let mut out = Vec::new();
+        observe_into(&spec, &view, &mut ObsScratch::default(), &mut out);
+        assert_eq!(out.len(), spec.obs_dim());
+        // Dp 10 m east: direction (1, 0), distance clipped to 5 m → 1. Own velocity (0, −1).
+        assert_eq!(&out[..5], &[1.0, 0.0, 1.0, 0.0, -1.0]);
+        // Ray 0 (east): obstacle surface at x = 4, body surface at 2.25 → 1.75 m free.
+        assert!((out[5] - 1.75 / 3.0).abs() < 1e-4, "{}", out[5]);
+        // Ray 1 (north): the robot at (2, 4), surface at 3.75 → 1.5 m free.
+        assert!((out[6] - 1.5 / 3.0).abs() < 1e-4, "{}", out[6]);
+        // Ray 2 (west): wall at x = 0 → 1.75 m. Ray 3 (south): wall at y = 0 → 1.75 m.
+        assert!((out[7] - 1.75 / 3.0).abs() < 1e-4);
+        assert!((out[8] - 1.75 / 3.0).abs() < 1e-4);
+        // Nearest neighbour: (2, 4), 2 m north, moving east at half speed.
+        assert_eq!(&out[9..14], &[1.0, 0.0, 0.5, 0.5, 0.0]);
+        // The robot at (9, 9) is farther than 4 m: absent; the third slot is empty.
+        assert_eq!(&out[14..], &[0.0; 10]);
+        // Pure: the same view gives the same bits.
+        let mut again = Vec::new();
+        observe_into(&spec, &view, &mut ObsScratch::default(), &mut again);
+        assert_eq!(
+            out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn action_is_bounded_and_never_overshoots() {
+        let p = Vec2::ZERO;
+        let v = action_velocity([1.0, 1.0], p, Vec2::new(10.0, 10.0), 4.0, 0.1);
+        assert!((v.length() - 4.0).abs() < 1e-5);
+        let v = action_velocity([1.0, 0.0], p, Vec2::new(0.1, 0.0), 4.0, 0.1);
+        assert!((v.length() - 1.0).abs() < 1e-5, "{v}");
+        assert_eq!(
+            action_velocity([f32::NAN, 0.0], p, Vec2::X, 4.0, 0.1),
+            Vec2::ZERO
+        );
+    }
+
+    #[test]
+    fn command_slides_instead_of_driving_into_a_wall() {
+        let m = map();
+        let bodies = [Vec2::new(9.5, 5.0)];
+        let input = PlannerInput {
+            pose: bodies[0],
+            velocity: Vec2::ZERO,
+            dp: Vec2::new(12.0, 7.0),
+            bodies: &bodies,
+            map: &m,
+            radius: 0.25,
+            max_speed: 4.0,
+            dt: 0.1,
+            new_goal: true,
+        };
+        let v = command_velocity([1.0, 1.0], &input);
+        let end = input.pose + v * 0.1;
+        assert!(m.is_free(end, 0.25, 0.0), "{end}");
+        assert!(v.y > 1.0, "slides north along the wall: {v}");
+    }
+
+    #[test]
+    fn specs_are_checked() {
+        ObservationSpec::default().validate().unwrap();
+        RewardConfig::default().validate().unwrap();
+        let s = ObservationSpec {
+            rays: 0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            s.validate(),
+            Err(MaddpgError::InvalidConfig { key: "rays", .. })
+        ));
+        let r = RewardConfig {
+            arrive_radius: f32::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            r.validate(),
+            Err(MaddpgError::InvalidConfig {
+                key: "arrive_radius",
+                ..
+            })
+        ));
+    }
+}
