@@ -186,6 +186,7 @@ pub fn merge_swarm(reports: &[SwarmReport]) -> Vec<SwarmResult> {
             let breakdown = |sim: bool| Breakdown {
                 tick_us: b(&|x| x.tick_us, sim),
                 world_step_us: b(&|x| x.world_step_us, sim),
+                snapshot_us: b(&|x| x.snapshot_us, sim),
                 slowest_robot_us: b(&|x| x.slowest_robot_us, sim),
                 robots_total_us: b(&|x| x.robots_total_us, sim),
                 ipc_wait_us: b(&|x| x.ipc_wait_us, sim),
@@ -409,12 +410,12 @@ pub fn markdown(runs: &Runs) -> String {
             "### Lock-step swarm against the in-process loop (`swarm bench swarm`), median of {} runs\n",
             runs.swarm.len()
         );
-        md.push_str("| N | ticks | swarm ticks/s | in-process ticks/s | slowdown | swarm tick µs = world step + slowest robot + IPC wait | tick round trip p50 / p99 µs | same hunt |\n|---:|---:|---:|---:|---:|---|---|---|\n");
+        md.push_str("| N | ticks | swarm ticks/s | in-process ticks/s | slowdown | swarm tick µs = world step (of it snapshot) + slowest robot + IPC wait | tick round trip p50 / p99 µs | same hunt |\n|---:|---:|---:|---:|---:|---|---|---|\n");
         for r in &rows {
             let b = &r.swarm_breakdown;
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.0} | {:.0} | {:.1}× | {:.1} = {:.1} + {:.1} + {:.1} | {:.1} / {:.1} | {} |",
+                "| {} | {} | {:.0} | {:.0} | {:.1}× | {:.1} = {:.1} ({:.1}) + {:.1} + {:.1} | {:.1} / {:.1} | {} |",
                 r.hunters,
                 r.ticks,
                 r.swarm_ticks_per_s,
@@ -422,6 +423,7 @@ pub fn markdown(runs: &Runs) -> String {
                 r.slowdown,
                 b.tick_us,
                 b.world_step_us,
+                b.snapshot_us,
                 b.slowest_robot_us,
                 b.ipc_wait_us,
                 r.swarm_tick_round_trip.p50_us,

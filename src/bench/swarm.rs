@@ -9,13 +9,16 @@
 //! (`same_trajectory`), so they did exactly the same work.
 //!
 //! The per-tick breakdown (means, µs): `tick` is the swarm's wall time per tick
-//! (1 / ticks per second, start-up tick excluded by the world); `world_step` (observation,
-//! moves, sensing, capture test) and `slowest_robot` (the slowest robot's strategy and planner
-//! of each tick) are timed in-process on the identical hunt — the robots' work is the same
-//! code on the same inputs, but timing it inside the robot processes would need a field the
-//! message layout does not have; `ipc_wait` is the rest, `tick − world_step − slowest_robot`:
-//! publishing, waking the robots, collecting their states, waiting for a core (N robot
-//! processes share two), and the world's per-iteration snapshot (an atomic, fsynced file).
+//! (1 / ticks per second, start-up tick excluded by the world); `world_step` is the world
+//! process's own work per tick as it measures it (`WorldResult::world_busy_us`: step,
+//! observation, publishes and the per-iteration snapshot, an atomic fsynced file, whose share
+//! is `snapshot`); `slowest_robot` (the slowest robot's strategy and planner of each tick) is
+//! timed in-process on the identical hunt — the robots' work is the same code on the same
+//! inputs, but timing it inside the robot processes would need a field the message layout
+//! does not have; `ipc_wait` is the rest, `tick − world_step − slowest_robot`: publishing,
+//! waking the robots, collecting their states, and waiting for a core (N robot processes
+//! share two). For the in-process loop `world_step` is timed around `World::step` and
+//! `World::observe` (no snapshot, no messages).
 
 use super::{BenchError, MachineInfo};
 use crate::config::Config;
@@ -67,6 +70,9 @@ impl SwarmBenchOptions {
 pub struct Breakdown {
     pub tick_us: f64,
     pub world_step_us: f64,
+    /// The snapshot's share of `world_step_us` (0 in-process).
+    #[serde(default)]
+    pub snapshot_us: f64,
     pub slowest_robot_us: f64,
     /// All robots' compute added up (what one process does per tick in-process).
     pub robots_total_us: f64,
@@ -224,6 +230,7 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
     let slowest_robot_us = per_tick(timed.slowest_robot_us);
     let robots_total_us = per_tick(timed.robots_total_us);
     let swarm_tick_us = 1e6 / swarm_ticks_per_s.max(1e-9);
+    let swarm_world_us = median_run.world_busy_us.unwrap_or(world_step_us);
     let sim_tick_us = 1e6 / sim_ticks_per_s.max(1e-9);
     Ok(SwarmResult {
         hunters: n,
@@ -235,14 +242,16 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
         slowdown: sim_ticks_per_s / swarm_ticks_per_s.max(1e-9),
         swarm_breakdown: Breakdown {
             tick_us: swarm_tick_us,
-            world_step_us,
+            world_step_us: swarm_world_us,
+            snapshot_us: median_run.snapshot_us,
             slowest_robot_us,
             robots_total_us,
-            ipc_wait_us: swarm_tick_us - world_step_us - slowest_robot_us,
+            ipc_wait_us: swarm_tick_us - swarm_world_us - slowest_robot_us,
         },
         sim_breakdown: Breakdown {
             tick_us: sim_tick_us,
             world_step_us,
+            snapshot_us: 0.0,
             slowest_robot_us,
             robots_total_us,
             ipc_wait_us: sim_tick_us - world_step_us - robots_total_us,
@@ -308,6 +317,9 @@ fn timed_hunt(cfg: &Config, seed: u64) -> Result<Timed, BenchError> {
 /// What one `swarm-launch --json` run reported.
 struct Launch {
     ticks_per_s: f64,
+    /// From the world's result file (`None` if it has no such field).
+    world_busy_us: Option<f64>,
+    snapshot_us: f64,
     latency: TickLatency,
     hash: String,
     deadline_misses: u64,
@@ -387,8 +399,15 @@ fn launch(
             "the hunt did not finish: {text}"
         )));
     }
+    let world: Option<crate::swarm::WorldResult> = crate::persist::read_json(
+        &run_dir.join("world.result"),
+        crate::swarm::world_node::RESULT_KIND,
+    )
+    .ok();
     Ok(Launch {
         ticks_per_s,
+        world_busy_us: world.as_ref().map(|w| w.world_busy_us).filter(|x| *x > 0.0),
+        snapshot_us: world.as_ref().map_or(0.0, |w| w.snapshot_us),
         latency: TickLatency {
             p50_us: lat("p50"),
             p99_us: lat("p99"),
@@ -410,7 +429,7 @@ fn launch(
 /// The results as an aligned text table.
 pub fn table(results: &[SwarmResult]) -> String {
     let mut out = format!(
-        "{:>3} {:>6}  {:>10} {:>11} {:>8}  {:>9} {:>9} {:>9} {:>9}  {:>9} {:>9}  {}\n",
+        "{:>3} {:>6}  {:>10} {:>11} {:>8}  {:>9} {:>9} {:>9} {:>9} {:>9}  {:>9} {:>9}  {}\n",
         "N",
         "ticks",
         "swarm t/s",
@@ -418,6 +437,7 @@ pub fn table(results: &[SwarmResult]) -> String {
         "slowdown",
         "tick µs",
         "world µs",
+        "snap µs",
         "robot µs",
         "ipc µs",
         "rt p50 µs",
@@ -427,7 +447,7 @@ pub fn table(results: &[SwarmResult]) -> String {
     for r in results {
         let b = &r.swarm_breakdown;
         out.push_str(&format!(
-            "{:>3} {:>6}  {:>10.0} {:>11.0} {:>7.1}×  {:>9.1} {:>9.1} {:>9.1} {:>9.1}  {:>9.1} {:>9.1}  {}\n",
+            "{:>3} {:>6}  {:>10.0} {:>11.0} {:>7.1}×  {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}  {:>9.1} {:>9.1}  {}\n",
             r.hunters,
             r.ticks,
             r.swarm_ticks_per_s,
@@ -435,6 +455,7 @@ pub fn table(results: &[SwarmResult]) -> String {
             r.slowdown,
             b.tick_us,
             b.world_step_us,
+            b.snapshot_us,
             b.slowest_robot_us,
             b.ipc_wait_us,
             r.swarm_tick_round_trip.p50_us,

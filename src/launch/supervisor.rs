@@ -573,6 +573,8 @@ impl Supervisor {
             finished: false,
             tick_latency_us: Default::default(),
             ticks_per_s: 0.0,
+            world_busy_us: 0.0,
+            snapshot_us: 0.0,
         })
     }
 

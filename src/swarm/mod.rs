@@ -60,6 +60,13 @@ pub struct WorldResult {
     pub tick_latency_us: LatencyStats,
     /// Ticks per second over the run.
     pub ticks_per_s: f64,
+    /// The world's own work per tick (start-up tick excluded), mean µs: from holding every
+    /// state of a tick to publishing the next (step, observation, snapshot, publishes).
+    #[serde(default)]
+    pub world_busy_us: f64,
+    /// The part of `world_busy_us` spent writing the per-iteration snapshot, mean µs per tick.
+    #[serde(default)]
+    pub snapshot_us: f64,
 }
 
 /// p50/p99 of a latency series.

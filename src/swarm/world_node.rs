@@ -106,6 +106,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     // Throughput and latency are measured from the end of the first tick: the first one
     // waits for every process to start and connect.
     let mut started: Option<(Instant, u64)> = None;
+    // The world's own share of each measured tick (for `swarm bench swarm`'s breakdown).
+    let (mut busy_s, mut snapshot_s, mut states_in) = (0.0f64, 0.0f64, None::<Instant>);
     let mut next_due = Instant::now();
     let mut stopped = false;
     loop {
@@ -121,6 +123,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             world.set_alive(i, alive);
         }
         let tick = world.observe();
+        let snapshot_started = Instant::now();
         if tick.tick_in_iteration == 0
             && let Some(path) = &opts.snapshot
         {
@@ -136,6 +139,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 let _ = std::fs::rename(path, previous(path));
             }
             persist::write_json(path, SNAPSHOT_KIND, &file)?;
+        }
+        if started.is_some() {
+            snapshot_s += snapshot_started.elapsed().as_secs_f64();
         }
         if let Some(hz) = opts.rate_hz {
             let now = Instant::now();
@@ -164,6 +170,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             })?;
         }
         let sent_at = Instant::now();
+        if let Some(t) = states_in.take() {
+            busy_s += (sent_at - t).as_secs_f64();
+        }
         tick_pub.send_with(|m| {
             m.header = header;
             tick_to_shm(&tick, m);
@@ -197,7 +206,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         match started {
             None => started = Some((Instant::now(), tick.tick + 1)),
-            Some(_) => latencies.push(sent_at.elapsed().as_secs_f64() * 1e6),
+            Some(_) => {
+                latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                states_in = Some(Instant::now());
+            }
         }
         world.step(&admission.commands());
     }
@@ -227,6 +239,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         } else {
             0.0
         },
+        world_busy_us: 1e6 * busy_s / latencies.len().max(1) as f64,
+        snapshot_us: 1e6 * snapshot_s / latencies.len().max(1) as f64,
     };
     if let Some(path) = &opts.result {
         persist::write_json(path, RESULT_KIND, &result)?;
