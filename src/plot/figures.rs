@@ -144,6 +144,7 @@ fn draw_track<'a, DB: DrawingBackend + 'a>(
     chart: &mut MapChart<'a, DB>,
     track: &[(Vec2, Role, bool)],
     width: u32,
+    marks: bool,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -167,7 +168,7 @@ where
             rgb(c).stroke_width(width),
         )))?;
     }
-    if let (Some(first), Some(last)) = (track.first(), track.last()) {
+    if let (true, Some(first), Some(last)) = (marks, track.first(), track.last()) {
         let (s, e) = (first.0, last.0);
         chart.draw_series(std::iter::once(Rectangle::new(
             [(s.x - 0.18, s.y - 0.18), (s.x + 0.18, s.y + 0.18)],
@@ -340,7 +341,7 @@ impl Figure for MapFigure<'_> {
             }
             MapKind::AllPaths => {
                 for t in &tracks {
-                    draw_track(&mut chart, t, 2)?;
+                    draw_track(&mut chart, t, 2, true)?;
                 }
                 draw_target_path(&mut chart, rec)?;
                 draw_faults(&mut chart, rec, None)?;
@@ -367,7 +368,7 @@ impl Figure for MapFigure<'_> {
                 let tail = (rec.config.world.ticks_per_iteration as usize * 3).max(1);
                 for (i, t) in tracks.iter().enumerate() {
                     let from = t.len().saturating_sub(tail);
-                    draw_track(&mut chart, &t[from..], 2)?;
+                    draw_track(&mut chart, &t[from..], 2, false)?;
                     if let Some((p, role, alive)) = t.last() {
                         let c = if *alive {
                             palette::role(*role)
@@ -398,7 +399,7 @@ impl Figure for MapFigure<'_> {
             }
             MapKind::Robot(i) => {
                 if let Some(t) = tracks.get(i) {
-                    draw_track(&mut chart, t, 3)?;
+                    draw_track(&mut chart, t, 3, true)?;
                 }
                 draw_faults(&mut chart, rec, Some(i))?;
                 draw_role_legend(&mut chart)?;

@@ -34,9 +34,20 @@ pub enum PlotError {
     /// plotters failed to draw or to encode the file.
     #[error("{path}: cannot draw: {message}")]
     Draw { path: PathBuf, message: String },
+    /// An input file is not what the figure needs.
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
     /// The input holds nothing to draw.
     #[error("nothing to plot: {0}")]
     Empty(String),
+}
+
+impl PlotError {
+    /// Whether the error is the input's fault.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, PlotError::Input { .. } | PlotError::Empty(_))
+            || matches!(self, PlotError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
 }
 
 /// The font family every figure uses (registered from the bundled font on first use).

@@ -347,6 +347,63 @@ impl Recorder {
     }
 }
 
+/// Write `rec` again to `path` with `metadata` instead of its own (tools and tests: e.g. a
+/// recording whose config was edited). Every tick, event and summary is copied as read.
+pub fn rewrite(
+    rec: &super::Recording,
+    metadata: BTreeMap<String, String>,
+    path: &Path,
+    opts: RecordOptions,
+) -> Result<RecordStats, RecordError> {
+    let missing = |what: &str| RecordError::BadMetadata {
+        path: path.to_path_buf(),
+        reason: format!("the source recording has no {what}"),
+    };
+    let map = rec.map.clone().ok_or_else(|| missing("map"))?;
+    let scenario = rec.scenario.clone().ok_or_else(|| missing("scenario"))?;
+    let mut w = Recorder::create_with(
+        path,
+        metadata,
+        map,
+        scenario,
+        rec.config.world.tick_dt,
+        opts,
+    )?;
+    let (mut e, mut s) = (0, 0);
+    for f in &rec.frames {
+        while s < rec.summaries.len() && rec.summaries[s].tick <= f.world.tick {
+            w.send(Item::Summary(Box::new(rec.summaries[s].clone())));
+            s += 1;
+        }
+        while e < rec.events.len() && rec.events[e].tick < f.world.tick {
+            w.send(Item::Event(rec.events[e].clone()));
+            e += 1;
+        }
+        let (Some(robots), Some(target)) = (f.robots.clone(), f.target) else {
+            continue;
+        };
+        w.send(Item::Tick(Box::new(TickItem {
+            world: f.world.clone(),
+            robots,
+            target,
+        })));
+        w.ticks += 1;
+    }
+    for ev in &rec.events[e..] {
+        w.send(Item::Event(ev.clone()));
+    }
+    for sm in &rec.summaries[s..] {
+        w.send(Item::Summary(Box::new(sm.clone())));
+    }
+    let (messages, _) = w.close()?;
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or_default();
+    Ok(RecordStats {
+        messages,
+        ticks: w.ticks,
+        bytes,
+    })
+}
+
 impl Drop for Recorder {
     fn drop(&mut self) {
         // Not finished (an error path): let the writer end the file; it stays `.partial`.
