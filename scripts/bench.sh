@@ -7,7 +7,8 @@
 #
 # Knobs (environment): OUT (default benchmarks/results), REPEAT (3), PLOTS (benchmarks),
 # IPC_ROUNDS (100000; N > 16 uses IPC_ROUNDS_LARGE, 10000), PAYLOAD_MESSAGES (2000),
-# SWARM_ITERATIONS (100), SIM_STEPS (200000), PEERS (1; 0 skips the Python peers).
+# SWARM_ITERATIONS (100), SIM_STEPS (100000), PEERS (1; 0 skips the Python peers),
+# SKIP_BUILD (0; 1 uses the binaries already in target/release).
 # QUICK=1 runs everything with tiny counts (a minute; for checking the pipeline, not figures).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,7 +20,7 @@ IPC_ROUNDS=${IPC_ROUNDS:-100000}
 IPC_ROUNDS_LARGE=${IPC_ROUNDS_LARGE:-10000}
 PAYLOAD_MESSAGES=${PAYLOAD_MESSAGES:-2000}
 SWARM_ITERATIONS=${SWARM_ITERATIONS:-100}
-SIM_STEPS=${SIM_STEPS:-200000}
+SIM_STEPS=${SIM_STEPS:-100000}
 PEERS=${PEERS:-1}
 PEER_ARGS=()
 if [[ "${QUICK:-0}" == 1 ]]; then
@@ -27,7 +28,7 @@ if [[ "${QUICK:-0}" == 1 ]]; then
   PEER_ARGS=(--repeats 1 --mpe-steps 200 --vmas-steps 10 --vmas-envs 1,16)
 fi
 
-cargo build --release --bins
+[[ "${SKIP_BUILD:-0}" == 1 ]] || cargo build --release --bins
 SWARM=target/release/swarm
 mkdir -p "$OUT"
 
@@ -58,7 +59,7 @@ for i in $(seq 1 "$REPEAT"); do
   into "$d/payload.json" "$SWARM" bench payload --messages "$PAYLOAD_MESSAGES" --json
   into "$d/swarm.json" "$SWARM" bench swarm --hunters 4,16,64 \
     --iterations "$SWARM_ITERATIONS" --json
-  into "$d/sim.json" "$SWARM" bench sim --steps "$SIM_STEPS" --json
+  into "$d/sim.json" "$SWARM" bench sim --steps "$SIM_STEPS" --repeats 3 --json
   if [[ "$PEERS" == 1 ]]; then
     into "$d/peers.json" python3 scripts/bench_peers.py ${PEER_ARGS[@]+"${PEER_ARGS[@]}"}
   fi

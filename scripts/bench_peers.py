@@ -16,8 +16,8 @@ count is set per measurement (torch.set_num_threads).
 Prints one JSON object: {"peers": [{"name", "envs", "threads", "env_steps_per_s", "runs",
 "steps", "version"} | {"name", "envs", "threads", "skipped"}], "episode_steps": ...}.
 
-Usage: python3 scripts/bench_peers.py [--venv DIR] [--no-install] [--repeats 5]
-       [--mpe-steps 5000] [--vmas-steps 300] [--vmas-envs 1,16,256] [--episode-steps 100]
+Usage: python3 scripts/bench_peers.py [--venv DIR] [--no-install] [--repeats 3]
+       [--mpe-steps 3000] [--vmas-steps 100] [--vmas-envs 1,16,256] [--episode-steps 100]
 """
 
 import argparse
@@ -178,9 +178,9 @@ def main():
     p.add_argument("--venv", default=os.path.join(here, "..", "target", "bench-peers-venv"))
     p.add_argument("--no-install", action="store_true", help="use the venv as it is")
     p.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--mpe-steps", type=int, default=5000)
-    p.add_argument("--vmas-steps", type=int, default=300)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--mpe-steps", type=int, default=3000)
+    p.add_argument("--vmas-steps", type=int, default=100)
     p.add_argument("--vmas-envs", default="1,16,256")
     p.add_argument("--episode-steps", type=int, default=100)
     args = p.parse_args()
