@@ -158,10 +158,6 @@ enum BenchCommand {
     /// ticks/s and a per-tick breakdown.
     Swarm {
         /// Swarm sizes N, comma-separated, each 1..=64.
-        /// Wait strategy of the iceoryx2 transport: spin, block, or spin-then-block:<µs>
-        /// [default: the swarm's].
-        #[arg(long)]
-        iceoryx2_wait: Option<hfc_swarm::ipc::WaitStrategy>,
         #[arg(long, default_value = "4,16,64")]
         hunters: String,
         /// HFC iterations per hunt (10 ticks each; capture is switched off).
@@ -499,7 +495,6 @@ fn run_bench(cmd: BenchCommand) -> Result<()> {
             opts.messages = messages;
             opts.transports = bench::parse_list("--transports", &transports)?;
             if let Some(id) = swarm_id {
-            iceoryx2_wait,
                 hfc_swarm::ipc::swarm_prefix(&id)
                     .map_err(|e| BenchError::BadInput(e.to_string()))?;
                 opts.swarm_id = id;
@@ -508,9 +503,6 @@ fn run_bench(cmd: BenchCommand) -> Result<()> {
                 println!("{}", bench::MachineInfo::current());
             }
             let report = bench::payload::run(&opts, &spawner, &mut |_| {})?;
-            if let Some(w) = iceoryx2_wait {
-                opts.iceoryx2_wait = w;
-            }
             emit(json, &report, || bench::payload::table(&report.results))?;
         }
         BenchCommand::Swarm {
