@@ -2,6 +2,10 @@
 //! configuration (`config`), and the benchmarks (`bench ipc|payload|swarm|sim|report`, see
 //! `BENCHMARKS.md`).
 //!
+//! Recordings and views: `sim --record FILE`, `eval --record-dir DIR`, `eval --compare`,
+//! `replay FILE [--verify]`, `plot FILE --out DIR`, `plot --eval RESULTS.json`, and
+//! `top --swarm-id ID` (the live view of a running swarm).
+//!
 //! Exit codes: 0 success (whether or not the target was caught), 2 bad input (configuration,
 //! arguments, files), 1 any other failure.
 
@@ -37,6 +41,9 @@ enum Command {
         /// Print exactly one JSON object instead of the readable summary.
         #[arg(long)]
         json: bool,
+        /// Record the hunt to this MCAP file (`swarm replay`, `swarm plot`, Foxglove).
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
     },
     /// Run N seeded hunts (seeds S..S+N) in parallel and report capture statistics;
     /// `swarm eval planner` scores the planners on reaching Dp instead.
@@ -54,6 +61,17 @@ enum Command {
         /// Worker threads [default: the number of cores].
         #[arg(long)]
         threads: Option<usize>,
+        /// Run the same seeds for every strategy with every planner and print the table
+        /// (capture rate with 95 % CI, capture iteration median/p90, collisions, path length,
+        /// wall time); with --json the whole comparison with every hunt's capture iteration.
+        #[arg(long)]
+        compare: bool,
+        /// With --compare: print the table as GitHub markdown.
+        #[arg(long, requires = "compare", conflicts_with = "json")]
+        markdown: bool,
+        /// Also record every hunt, as DIR/seed-<N>.mcap.
+        #[arg(long, value_name = "DIR", conflicts_with = "compare")]
+        record_dir: Option<PathBuf>,
         /// Print one JSON object instead of the readable report.
         #[arg(long)]
         json: bool,
@@ -98,6 +116,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print a recording's summary (`--json`: the keys of `swarm sim --json`), and with
+    /// --verify re-run its seeded hunt and compare trajectory_hash (exit 1 on a mismatch).
+    Replay(ReplayCmd),
+    /// Draw the paper's figures (8–17) of a recording as PNG and SVG, or with --eval the
+    /// capture-iteration histograms of a `swarm eval --compare --json` file.
+    Plot(PlotCmd),
+    /// The live view of a running swarm (attach by its id): map, robots by role, processes.
+    Top(hfc_swarm::view::TopArgs),
+    /// Measure what recording costs the in-process hunt (ticks/s with and without it,
+    /// bytes per 1000 ticks).
+    BenchRecord(BenchRecordCmd),
     /// Show or check the configuration.
     Config {
         /// Print the full default configuration, one comment per key.
@@ -248,6 +277,12 @@ fn main() -> ExitCode {
                 .downcast_ref::<SimError>()
                 .is_some_and(|s| matches!(s, SimError::Config(_) | SimError::World(_)))
                 || e.downcast_ref::<hfc_swarm::config::ConfigError>().is_some()
+                || e.downcast_ref::<hfc_swarm::record::RecordError>()
+                    .is_some_and(hfc_swarm::record::RecordError::is_bad_input)
+                || e.downcast_ref::<hfc_swarm::plot::PlotError>()
+                    .is_some_and(hfc_swarm::plot::PlotError::is_bad_input)
+                || e.downcast_ref::<hfc_swarm::view::ViewError>()
+                    .is_some_and(hfc_swarm::view::ViewError::is_bad_input)
                 || e.downcast_ref::<TrainError>()
                     .is_some_and(TrainError::is_bad_input)
                 || e.downcast_ref::<BenchError>()
@@ -263,9 +298,12 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Sim { hunt, json } => {
+        Command::Sim { hunt, json, record } => {
             let cfg = hunt.load_config()?;
-            let summary = run_hunt(&cfg, hunt.seed)?;
+            let summary = match &record {
+                Some(path) => record_sim(&cfg, hunt.seed, path)?,
+                None => run_hunt(&cfg, hunt.seed)?,
+            };
             if json {
                 println!("{}", serde_json::to_string(&summary)?);
             } else {
@@ -278,6 +316,7 @@ fn run(cli: Cli) -> Result<()> {
             episodes,
             threads,
             json,
+            ..
         } => {
             let cfg = hunt.load_config()?;
             let threads = threads
@@ -388,7 +427,15 @@ fn run(cli: Cli) -> Result<()> {
             episodes,
             threads,
             json,
+            compare,
+            markdown,
+            record_dir,
         } => {
+            if compare || record_dir.is_some() {
+                return eval_compare_or_record(
+                    &hunt, episodes, threads, json, markdown, record_dir,
+                );
+            }
             let cfg = hunt.load_config()?;
             let threads = threads
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -406,6 +453,10 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Bench { bench } => run_bench(bench)?,
+        Command::Replay(cmd) => return replay(cmd),
+        Command::Plot(cmd) => return plot(cmd),
+        Command::Top(args) => hfc_swarm::view::run_top(&args)?,
+        Command::BenchRecord(cmd) => return bench_record(cmd),
         Command::Config {
             print_default,
             check,
@@ -643,4 +694,242 @@ fn print_report(r: &eval::EvalReport) {
         r.path_length_mean
     );
     println!("wall time {:.2} s", r.wall_time_s);
+}
+
+// ---- Recordings, figures, the comparison table ----
+
+/// `swarm replay FILE`.
+#[derive(clap::Args)]
+struct ReplayCmd {
+    /// The recording (`swarm sim --record`, `swarm-launch --record`; a `.partial` file too).
+    file: PathBuf,
+    /// Print one JSON object: the keys of `swarm sim --json`, plus `recording` (complete,
+    /// ticks, warnings) and, with --verify, `verify`.
+    #[arg(long)]
+    json: bool,
+    /// Re-run the recorded seed and config in this process and compare trajectory_hash;
+    /// exit 1 on a mismatch.
+    #[arg(long)]
+    verify: bool,
+}
+
+/// `swarm plot`.
+#[derive(clap::Args)]
+struct PlotCmd {
+    /// The recording to draw the paper's figures of.
+    #[arg(required_unless_present = "eval", conflicts_with = "eval")]
+    file: Option<PathBuf>,
+    /// A `swarm eval --compare --json` file: draw its capture-iteration histograms instead.
+    #[arg(long, value_name = "RESULTS.json")]
+    eval: Option<PathBuf>,
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "plots")]
+    out: PathBuf,
+}
+
+fn record_sim(cfg: &Config, seed: u64, path: &std::path::Path) -> Result<HuntSummary> {
+    let (summary, stats) = hfc_swarm::record::record_hunt(
+        cfg,
+        seed,
+        path,
+        hfc_swarm::record::RecordOptions::default(),
+    )?;
+    eprintln!(
+        "recorded {} ticks ({} messages, {:.1} KiB) to {}",
+        stats.ticks,
+        stats.messages,
+        stats.bytes as f64 / 1024.0,
+        path.display()
+    );
+    Ok(summary)
+}
+
+fn eval_compare_or_record(
+    hunt: &HuntArgs,
+    episodes: u64,
+    threads: Option<usize>,
+    json: bool,
+    markdown: bool,
+    record_dir: Option<PathBuf>,
+) -> Result<()> {
+    use hfc_swarm::sim::compare;
+    let cfg = hunt.load_config()?;
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let style =
+        ProgressStyle::with_template("{msg:28} {bar:30} {pos}/{len}  {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    if let Some(dir) = record_dir {
+        let bar = ProgressBar::new(episodes).with_style(style);
+        bar.set_message("recorded hunts");
+        let (report, _) =
+            hfc_swarm::record::record_eval(&cfg, hunt.seed, episodes, threads, &dir, &|_| {
+                bar.inc(1)
+            })?;
+        bar.finish_and_clear();
+        eprintln!("recorded {episodes} hunts into {}", dir.display());
+        if json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            print_report(&report);
+        }
+        return Ok(());
+    }
+    let methods = (hfc_swarm::config::StrategyKind::ALL.len()
+        * hfc_swarm::config::PlannerKind::ALL.len()) as u64;
+    let bar = ProgressBar::new(methods * episodes).with_style(style);
+    let report = compare::compare(
+        &cfg,
+        hunt.seed,
+        episodes,
+        threads,
+        &|m| bar.set_message(m.to_string()),
+        &|_| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    if json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else if markdown {
+        let cmd = format!(
+            "swarm eval --compare --episodes {episodes} --seed {}",
+            hunt.seed
+        );
+        print!("{}", compare::markdown_table(&report, &cmd));
+    } else {
+        print!("{}", compare::text_table(&report));
+    }
+    Ok(())
+}
+
+fn replay(cmd: ReplayCmd) -> Result<()> {
+    let rec = hfc_swarm::record::read(&cmd.file)?;
+    for w in &rec.warnings {
+        eprintln!("swarm replay: warning: {w}");
+    }
+    let Some(latest) = rec.summary() else {
+        anyhow::bail!(hfc_swarm::record::RecordError::BadMetadata {
+            path: cmd.file.clone(),
+            reason: "the recording holds no summary (cut short before its first iteration)".into()
+        });
+    };
+    if !latest.is_final {
+        eprintln!(
+            "swarm replay: the hunt's end is not in the recording; summary as of tick {}",
+            latest.tick
+        );
+    }
+    let verification = if cmd.verify {
+        Some(hfc_swarm::record::replay::verify(&rec)?)
+    } else {
+        None
+    };
+    if cmd.json {
+        // The summary exactly as `swarm sim --json` prints it (same keys, same float text),
+        // followed by the recording's own keys.
+        let mut extras = serde_json::json!({
+            "recording": {
+                "complete": rec.complete,
+                "final": latest.is_final,
+                "ticks_recorded": rec.frames.len(),
+                "events": rec.events.len(),
+                "warnings": rec.warnings,
+            }
+        });
+        if let (Some(ver), Some(o)) = (&verification, extras.as_object_mut()) {
+            o.insert("verify".into(), serde_json::to_value(ver)?);
+        }
+        let a = serde_json::to_string(&latest.summary)?;
+        let b = serde_json::to_string(&extras)?;
+        println!("{},{}", &a[..a.len() - 1], &b[1..]);
+    } else {
+        print_summary(&latest.summary);
+        println!(
+            "recording: {} ticks, {} events{}",
+            rec.frames.len(),
+            rec.events.len(),
+            if rec.complete { "" } else { " (incomplete)" }
+        );
+        if let Some(ver) = &verification {
+            println!(
+                "verify at tick {}{}: recorded {} · re-run {} · {}",
+                ver.tick,
+                if ver.at_end { " (end of hunt)" } else { "" },
+                ver.recorded_hash,
+                ver.replayed_hash,
+                if ver.matches { "match" } else { "MISMATCH" }
+            );
+        }
+    }
+    if let Some(ver) = verification
+        && !ver.matches
+    {
+        if let Some(note) = &ver.note {
+            eprintln!("swarm replay: note: {note}");
+        }
+        anyhow::bail!(
+            "the re-run does not reproduce the recording: trajectory_hash {} recorded, {} now",
+            ver.recorded_hash,
+            ver.replayed_hash
+        );
+    }
+    Ok(())
+}
+
+fn plot(cmd: PlotCmd) -> Result<()> {
+    let files = if let Some(path) = &cmd.eval {
+        let text = std::fs::read_to_string(path).map_err(|e| hfc_swarm::plot::PlotError::Io {
+            path: path.clone(),
+            source: e,
+        })?;
+        let report: hfc_swarm::sim::compare::CompareReport =
+            serde_json::from_str(&text).map_err(|e| hfc_swarm::plot::PlotError::Input {
+                path: path.clone(),
+                message: format!("not a `swarm eval --compare --json` file: {e}"),
+            })?;
+        hfc_swarm::plot::histogram::plot_comparison(&report, &cmd.out)?
+    } else if let Some(file) = &cmd.file {
+        let rec = hfc_swarm::record::read(file)?;
+        for w in &rec.warnings {
+            eprintln!("swarm plot: warning: {w}");
+        }
+        hfc_swarm::plot::figures::plot_recording(&rec, &cmd.out)?
+    } else {
+        Vec::new()
+    };
+    for f in &files {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+/// `swarm bench-record`.
+#[derive(clap::Args)]
+struct BenchRecordCmd {
+    /// Hunts per measurement (seeds 0..N; capture is switched off so each runs
+    /// max_iterations × ticks_per_iteration ticks).
+    #[arg(long, default_value_t = 20)]
+    hunts: u64,
+    /// Measurements of each variant (alternating; the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn bench_record(cmd: BenchRecordCmd) -> Result<()> {
+    let mut cfg = Config::default();
+    cfg.capture.min_hunters = cfg.hunters;
+    cfg.capture.radius = 0.01;
+    let dir = std::env::temp_dir().join(format!("hfc-bench-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let report = hfc_swarm::record::bench::measure(&cfg, cmd.hunts, cmd.repeats, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = report?;
+    if cmd.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print!("{}", hfc_swarm::record::bench::table(&report));
+    }
+    Ok(())
 }

@@ -15,6 +15,7 @@
 //! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
 //! still produces the recorded trajectory.
 
+pub mod bench;
 pub mod messages;
 pub mod reader;
 pub mod replay;

@@ -70,6 +70,9 @@ enum Item {
     Summary(Box<SummaryMsg>),
 }
 
+/// Items per batch handed to the writer thread (about 60 ticks).
+const BATCH: usize = 64;
+
 /// The path a recording is streamed to until it is complete.
 pub fn partial_path(path: &Path) -> PathBuf {
     let mut s = path.as_os_str().to_owned();
@@ -145,9 +148,48 @@ pub fn decisions_of(tick: &WorldTick, commands: &[RobotCommand]) -> Vec<Decision
         .collect()
 }
 
+/// Run the calling thread at nice +10: when the cores are busy the writer yields to the hunt
+/// and catches up later (its queue is unbounded), instead of taking the hunt's time slices.
+fn lower_priority() {
+    // SAFETY: gettid and setpriority on the calling thread only; failure leaves it as it was.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, 10);
+    }
+}
+
+/// Where the recording's first records come from.
+enum HeaderSource {
+    /// A copy of the world at the start (the writer thread derives everything from it).
+    World { world: Box<World> },
+    Parts {
+        metadata: BTreeMap<String, String>,
+        map: MapMsg,
+        scenario: ScenarioMsg,
+    },
+}
+
+impl HeaderSource {
+    fn build(self) -> Result<(BTreeMap<String, String>, MapMsg, ScenarioMsg), RecordError> {
+        match self {
+            HeaderSource::World { world } => {
+                Ok((metadata_of(&world)?, map_of(&world), scenario_of(&world)?))
+            }
+            HeaderSource::Parts {
+                metadata,
+                map,
+                scenario,
+            } => Ok((metadata, map, scenario)),
+        }
+    }
+}
+
 /// A recording being written.
 pub struct Recorder {
-    tx: Option<mpsc::Sender<Item>>,
+    tx: Option<mpsc::Sender<Vec<Item>>>,
+    /// Items not handed to the writer yet: sent in batches, so the writer thread is woken
+    /// once per batch rather than once per tick.
+    batch: Vec<Item>,
     handle: Option<JoinHandle<Result<(u64, u64), RecordError>>>,
     path: PathBuf,
     partial: PathBuf,
@@ -155,26 +197,21 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Start recording `world` (just built, or restored) to `path`.
+    /// Start recording `world` (just built, or restored) to `path`. Only the file is opened
+    /// here; the run's description (config text, start positions re-derived from the seed,
+    /// schemas) is built on the writer thread, off the hunt.
     pub fn create(
         path: &Path,
         world: &World,
         opts: RecordOptions,
     ) -> Result<Recorder, RecordError> {
-        let metadata = metadata_of(world)?;
-        let map = map_of(world);
-        let scenario = scenario_of(world)?;
-        Recorder::create_with(
-            path,
-            metadata,
-            map,
-            scenario,
-            world.config().world.tick_dt,
-            opts,
-        )
+        let source = HeaderSource::World {
+            world: Box::new(world.clone()),
+        };
+        Recorder::spawn(path, source, world.config().world.tick_dt, opts)
     }
 
-    /// Start a recording from its parts (tests and tools; [`Recorder::create`] for a hunt).
+    /// Start a recording from its parts (tools and tests; [`Recorder::create`] for a hunt).
     pub fn create_with(
         path: &Path,
         metadata: BTreeMap<String, String>,
@@ -183,18 +220,38 @@ impl Recorder {
         tick_dt: f32,
         opts: RecordOptions,
     ) -> Result<Recorder, RecordError> {
+        let source = HeaderSource::Parts {
+            metadata,
+            map,
+            scenario,
+        };
+        Recorder::spawn(path, source, tick_dt, opts)
+    }
+
+    fn spawn(
+        path: &Path,
+        source: HeaderSource,
+        tick_dt: f32,
+        opts: RecordOptions,
+    ) -> Result<Recorder, RecordError> {
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
-        let mut sink = McapSink::open(BufWriter::new(file), &opts, &partial)?;
-        sink.start(&metadata, &map, &scenario)?;
-        let (tx, rx) = mpsc::channel::<Item>();
+        let (tx, rx) = mpsc::channel::<Vec<Item>>();
         let tick_ns = (tick_dt as f64 * 1e9).max(1.0);
+        let at = partial.clone();
         let handle = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || sink.run(rx, map, tick_ns, opts.scene))
+            .spawn(move || {
+                lower_priority();
+                let (metadata, map, scenario) = source.build()?;
+                let mut sink = McapSink::open(BufWriter::new(file), &opts, &at)?;
+                sink.start(&metadata, &map, &scenario)?;
+                sink.run(rx, map, tick_ns, opts.scene)
+            })
             .map_err(|e| RecordError::io(path, e))?;
         Ok(Recorder {
             tx: Some(tx),
+            batch: Vec::with_capacity(BATCH),
             handle: Some(handle),
             path: path.to_path_buf(),
             partial,
@@ -207,10 +264,18 @@ impl Recorder {
         &self.path
     }
 
-    fn send(&self, item: Item) {
+    fn send(&mut self, item: Item) {
+        self.batch.push(item);
+        if self.batch.len() >= BATCH {
+            self.flush_batch();
+        }
+    }
+
+    fn flush_batch(&mut self) {
+        let items = std::mem::replace(&mut self.batch, Vec::with_capacity(BATCH));
         // A writer that failed has dropped its receiver; the error comes back from finish().
-        if let Some(tx) = &self.tx {
-            let _ = tx.send(item);
+        if let (Some(tx), false) = (&self.tx, items.is_empty()) {
+            let _ = tx.send(items);
         }
     }
 
@@ -273,7 +338,7 @@ impl Recorder {
     }
 
     /// Record an event.
-    pub fn event(&self, event: EventMsg) {
+    pub fn event(&mut self, event: EventMsg) {
         self.send(Item::Event(event));
     }
 
@@ -324,6 +389,7 @@ impl Recorder {
     }
 
     fn close(&mut self) -> Result<(u64, u64), RecordError> {
+        self.flush_batch();
         self.tx.take();
         let res = match self.handle.take() {
             Some(h) => h
@@ -407,6 +473,7 @@ pub fn rewrite(
 impl Drop for Recorder {
     fn drop(&mut self) {
         // Not finished (an error path): let the writer end the file; it stays `.partial`.
+        self.flush_batch();
         self.tx.take();
         if let Some(h) = self.handle.take() {
             let _ = h.join();
@@ -509,14 +576,14 @@ impl McapSink {
 
     fn run(
         mut self,
-        rx: mpsc::Receiver<Item>,
+        rx: mpsc::Receiver<Vec<Item>>,
         map: MapMsg,
         tick_ns: f64,
         scene: bool,
     ) -> Result<(u64, u64), RecordError> {
         let ns_of = |tick: u64| (tick as f64 * tick_ns).round() as u64;
         let mut ticks = 0u64;
-        for item in rx {
+        for item in rx.into_iter().flatten() {
             match item {
                 Item::Tick(t) => {
                     let ns = ns_of(t.world.tick);

@@ -1,0 +1,181 @@
+//! What recording costs the hunt: ticks per second of the same in-process hunts without a
+//! recorder and with one (scene on and off), measured alternately in one invocation so the
+//! machine's load affects both alike; medians over the repeats, and the recording's size per
+//! 1000 ticks.
+//!
+//! "Hunt thread" time stops at the hunt's last tick (what the hunt itself is slowed by);
+//! "end to end" also waits for the writer thread to drain, write the footer and rename.
+
+use super::{RecordError, RecordOptions, Recorder, decisions_of};
+use crate::config::Config;
+use crate::sim::Hunt;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// One configuration's medians.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OverheadRow {
+    pub name: String,
+    /// Ticks per second on the hunt's thread (median over repeats).
+    pub hunt_ticks_per_s: f64,
+    /// Ticks per second of the hunt thread's own CPU time (median): what the hunt's work costs
+    /// regardless of what else runs on the machine.
+    pub hunt_cpu_ticks_per_s: f64,
+    /// Hunt-thread CPU ticks/s relative to the baseline's.
+    pub cpu_ratio_vs_baseline: f64,
+    /// Ticks per second including the recording's finish (median over repeats).
+    pub end_to_end_ticks_per_s: f64,
+    /// Hunt-thread ticks/s relative to the baseline (1.0 = no slowdown).
+    pub ratio_vs_baseline: f64,
+    /// Recording size per 1000 ticks, bytes (0 for the baseline).
+    pub bytes_per_1000_ticks: f64,
+}
+
+/// The whole measurement, as `swarm bench-record --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OverheadReport {
+    pub hunts: u64,
+    pub ticks_per_hunt: u64,
+    pub repeats: usize,
+    pub rows: Vec<OverheadRow>,
+}
+
+/// CPU time of the calling thread, seconds.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we own.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { 0.0 } else { v[v.len() / 2] }
+}
+
+/// Measure `hunts` hunts of `cfg` (seeds 0..hunts), `repeats` times each way; recordings go
+/// to `dir` and are removed.
+pub fn measure(
+    cfg: &Config,
+    hunts: u64,
+    repeats: usize,
+    dir: &Path,
+) -> Result<OverheadReport, RecordError> {
+    let variants: [(&str, Option<RecordOptions>); 3] = [
+        ("no recording (baseline)", None),
+        ("--record (with /scene)", Some(RecordOptions::default())),
+        (
+            "--record without /scene",
+            Some(RecordOptions {
+                scene: false,
+                ..RecordOptions::default()
+            }),
+        ),
+    ];
+    let mut hunt_rate = vec![Vec::new(); variants.len()];
+    let mut cpu_rate = vec![Vec::new(); variants.len()];
+    let mut total_rate = vec![Vec::new(); variants.len()];
+    let mut bytes = vec![0u64; variants.len()];
+    let mut ticks_total = 0u64;
+    for _ in 0..repeats.max(1) {
+        for (v, (_, opts)) in variants.iter().enumerate() {
+            let mut ticks = 0u64;
+            let mut hunt_s = 0.0;
+            let mut cpu_s = 0.0;
+            let mut total_s = 0.0;
+            let mut size = 0u64;
+            for seed in 0..hunts {
+                let path = dir.join(format!("bench-{v}-{seed}.mcap"));
+                let start = Instant::now();
+                let cpu0 = thread_cpu_s();
+                let mut hunt = Hunt::new(cfg, seed)?;
+                match opts {
+                    None => {
+                        while hunt.step() {}
+                        hunt_s += start.elapsed().as_secs_f64();
+                        cpu_s += thread_cpu_s() - cpu0;
+                    }
+                    Some(o) => {
+                        let mut rec = Recorder::create(&path, hunt.world(), *o)?;
+                        while hunt.step_observed(&mut |t| {
+                            rec.tick(t.world, t.tick, decisions_of(t.tick, t.commands))
+                        }) {}
+                        hunt_s += start.elapsed().as_secs_f64();
+                        cpu_s += thread_cpu_s() - cpu0;
+                        let stats = rec.finish(hunt.world())?;
+                        size += stats.bytes;
+                        let _ = std::fs::remove_file(&path);
+                    }
+                }
+                total_s += start.elapsed().as_secs_f64();
+                ticks += hunt.world().observe().tick;
+            }
+            ticks_total = ticks;
+            hunt_rate[v].push(ticks as f64 / hunt_s.max(1e-9));
+            cpu_rate[v].push(ticks as f64 / cpu_s.max(1e-9));
+            total_rate[v].push(ticks as f64 / total_s.max(1e-9));
+            bytes[v] = size;
+        }
+    }
+    let base = median(&mut hunt_rate[0].clone());
+    let cpu_base = median(&mut cpu_rate[0].clone());
+    let rows = variants
+        .iter()
+        .enumerate()
+        .map(|(v, (name, _))| {
+            let h = median(&mut hunt_rate[v]);
+            let c = median(&mut cpu_rate[v]);
+            OverheadRow {
+                name: name.to_string(),
+                hunt_ticks_per_s: h,
+                hunt_cpu_ticks_per_s: c,
+                cpu_ratio_vs_baseline: if cpu_base > 0.0 { c / cpu_base } else { 0.0 },
+                end_to_end_ticks_per_s: median(&mut total_rate[v]),
+                ratio_vs_baseline: if base > 0.0 { h / base } else { 0.0 },
+                bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
+            }
+        })
+        .collect();
+    Ok(OverheadReport {
+        hunts,
+        ticks_per_hunt: ticks_total / hunts.max(1),
+        repeats,
+        rows,
+    })
+}
+
+/// The report as a table for people.
+pub fn table(r: &OverheadReport) -> String {
+    let mut out = format!(
+        "{} hunts × {} ticks, median of {} repeats (alternating)\n{:<26} {:>14} {:>8} {:>14} {:>8} {:>16} {:>12}\n",
+        r.hunts,
+        r.ticks_per_hunt,
+        r.repeats,
+        "",
+        "hunt ticks/s",
+        "ratio",
+        "hunt CPU t/s",
+        "ratio",
+        "end-to-end t/s",
+        "B/1000 ticks"
+    );
+    for row in &r.rows {
+        out += &format!(
+            "{:<26} {:>14.0} {:>8.3} {:>14.0} {:>8.3} {:>16.0} {:>12.0}\n",
+            row.name,
+            row.hunt_ticks_per_s,
+            row.ratio_vs_baseline,
+            row.hunt_cpu_ticks_per_s,
+            row.cpu_ratio_vs_baseline,
+            row.end_to_end_ticks_per_s,
+            row.bytes_per_1000_ticks
+        );
+    }
+    out
+}
