@@ -183,7 +183,11 @@ fn bench_sim_and_report_render_tables_and_plots() {
     );
     let sim = json_of(&out);
     let results = sim["results"].as_array().expect("results");
-    assert_eq!(results.len(), 4, "(1 env, 3 envs) × (hfc, random): {sim}");
+    assert_eq!(
+        results.len(),
+        8,
+        "(1 env, 3 envs) × (hfc, random) × (without, with MADDPG obs): {sim}"
+    );
     for r in results {
         positive(r, "env_steps_per_s");
         positive(r, "us_per_step_per_thread");
@@ -220,7 +224,10 @@ fn bench_sim_and_report_render_tables_and_plots() {
     );
     let tables = std::fs::read_to_string(dir.path().join("tables.md")).expect("tables.md");
     assert!(tables.contains("| uds | 2 |"), "{tables}");
-    assert!(tables.contains("| hfc-swarm | hfc | 1 | 1 |"), "{tables}");
+    assert!(
+        tables.contains("| hfc-swarm | hfc | tick (poses, fitness) | 1 | 1 |"),
+        "{tables}"
+    );
     let png = std::fs::read(dir.path().join("latency_vs_hunters.png")).expect("png");
     assert!(png.starts_with(b"\x89PNG"), "not a PNG");
     assert!(!dir.path().join("latency_vs_payload.png").exists());

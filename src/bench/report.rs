@@ -218,19 +218,19 @@ pub fn merge_swarm(reports: &[SwarmReport]) -> Vec<SwarmResult> {
 
 /// Per (strategy, envs, threads), the median over the runs.
 pub fn merge_sim(reports: &[SimReport]) -> Vec<SimResult> {
-    let mut keys: Vec<(String, usize, usize)> = Vec::new();
+    let mut keys: Vec<(String, bool, usize, usize)> = Vec::new();
     for r in reports.iter().flat_map(|r| &r.results) {
-        let k = (r.strategy.clone(), r.envs, r.threads);
+        let k = (r.strategy.clone(), r.maddpg_obs, r.envs, r.threads);
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
     keys.into_iter()
-        .map(|(s, e, t)| {
+        .map(|(s, o, e, t)| {
             let same: Vec<&SimResult> = reports
                 .iter()
                 .flat_map(|r| &r.results)
-                .filter(|r| r.strategy == s && r.envs == e && r.threads == t)
+                .filter(|r| r.strategy == s && r.maddpg_obs == o && r.envs == e && r.threads == t)
                 .collect();
             let mut m = same[0].clone();
             m.env_steps_per_s = median(&same.iter().map(|r| r.env_steps_per_s).collect::<Vec<_>>());
@@ -444,12 +444,21 @@ pub fn markdown(runs: &Runs) -> String {
             s.episode_steps,
             runs.sim.len()
         );
-        md.push_str("| env | actions | envs | threads | env steps/s | µs per step per core |\n|---|---|---:|---:|---:|---:|\n");
+        md.push_str("| env | actions | observations | envs | threads | env steps/s | µs per step per core |\n|---|---|---|---:|---:|---:|---:|\n");
         for r in &rows {
             let _ = writeln!(
                 md,
-                "| hfc-swarm | {} | {} | {} | {:.0} | {:.2} |",
-                r.strategy, r.envs, r.threads, r.env_steps_per_s, r.us_per_step_per_thread
+                "| hfc-swarm | {} | {} | {} | {} | {:.0} | {:.2} |",
+                r.strategy,
+                if r.maddpg_obs {
+                    "tick + MADDPG obs v1 per robot"
+                } else {
+                    "tick (poses, fitness)"
+                },
+                r.envs,
+                r.threads,
+                r.env_steps_per_s,
+                r.us_per_step_per_thread
             );
         }
         for p in merge_peers(&runs.peers) {
@@ -457,7 +466,7 @@ pub fn markdown(runs: &Runs) -> String {
                 Some(x) => {
                     let _ = writeln!(
                         md,
-                        "| {} | random | {} | {} | {:.0} | {:.1} |",
+                        "| {} | random | per agent | {} | {} | {:.0} | {:.1} |",
                         p.name,
                         p.envs,
                         p.threads,
@@ -468,7 +477,7 @@ pub fn markdown(runs: &Runs) -> String {
                 None => {
                     let _ = writeln!(
                         md,
-                        "| {} | random | {} | {} | skipped: {} | |",
+                        "| {} | random | per agent | {} | {} | skipped: {} | |",
                         p.name, p.envs, p.threads, p.note
                     );
                 }

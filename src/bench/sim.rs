@@ -13,7 +13,11 @@
 //!
 //! Two action sources: `hfc` (the paper's strategy with the straight planner: the real
 //! robot brains) and `random` (random desired positions, the closest to the peers' random
-//! actions). Every number is the median over `repeats` runs.
+//! actions). Each is measured as is and with the MADDPG observation of every robot built
+//! after every step (`maddpg_obs`: [`crate::maddpg::task::observe_into`], observation v1 —
+//! Dp direction and distance, own velocity, a 16-ray range ring, the 3 nearest robots — what
+//! a learning planner would consume, like the peers' per-agent observations). Every number is
+//! the median over `repeats` runs.
 
 use super::{BenchError, MachineInfo};
 use crate::config::{Config, StrategyKind};
@@ -42,6 +46,8 @@ pub struct SimBenchOptions {
     pub strategies: Vec<StrategyKind>,
     /// Seed of the first episode (episode k of environment e uses a seed derived from both).
     pub seed: u64,
+    /// Also measure every shape with the MADDPG observations built each step.
+    pub maddpg_obs: bool,
 }
 
 impl Default for SimBenchOptions {
@@ -56,6 +62,7 @@ impl Default for SimBenchOptions {
             repeats: 5,
             strategies: vec![StrategyKind::Hfc, StrategyKind::Random],
             seed: 0,
+            maddpg_obs: true,
         }
     }
 }
@@ -65,6 +72,9 @@ impl Default for SimBenchOptions {
 pub struct SimResult {
     /// `hfc` or `random`.
     pub strategy: String,
+    /// Whether every robot's MADDPG observation was built after each step.
+    #[serde(default)]
+    pub maddpg_obs: bool,
     pub envs: usize,
     pub threads: usize,
     /// Env steps per run.
@@ -126,23 +136,31 @@ pub fn run(
         let cfg = env_config(opts, strategy)?;
         let mut shapes = vec![(1, 1)];
         shapes.extend(opts.envs.iter().map(|&e| (e, opts.threads.min(e))));
-        for (envs, threads) in shapes {
-            let mut runs = Vec::with_capacity(opts.repeats);
-            for r in 0..opts.repeats {
-                runs.push(measure(&cfg, opts, envs, threads, r as u64)?);
+        let obs_modes: &[bool] = if opts.maddpg_obs {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        for &obs in obs_modes {
+            for &(envs, threads) in &shapes {
+                let mut runs = Vec::with_capacity(opts.repeats);
+                for r in 0..opts.repeats {
+                    runs.push(measure(&cfg, opts, envs, threads, r as u64, obs)?);
+                }
+                let median = median(&runs);
+                let result = SimResult {
+                    strategy: strategy.name().to_string(),
+                    maddpg_obs: obs,
+                    envs,
+                    threads,
+                    steps: opts.steps,
+                    env_steps_per_s: median,
+                    runs,
+                    us_per_step_per_thread: threads as f64 * 1e6 / median,
+                };
+                on_result(&result);
+                results.push(result);
             }
-            let median = median(&runs);
-            let result = SimResult {
-                strategy: strategy.name().to_string(),
-                envs,
-                threads,
-                steps: opts.steps,
-                env_steps_per_s: median,
-                runs,
-                us_per_step_per_thread: threads as f64 * 1e6 / median,
-            };
-            on_result(&result);
-            results.push(result);
         }
     }
     Ok(SimReport {
@@ -173,6 +191,7 @@ fn measure(
     envs: usize,
     threads: usize,
     run: u64,
+    obs: bool,
 ) -> Result<f64, BenchError> {
     let per_env = opts.steps.div_ceil(envs as u64);
     let seed = opts.seed.wrapping_add(run.wrapping_mul(1_000_003));
@@ -181,7 +200,7 @@ fn measure(
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 let mine: Vec<usize> = (t..envs).step_by(threads).collect();
-                scope.spawn(move || step_envs(cfg, seed, &mine, per_env))
+                scope.spawn(move || step_envs(cfg, seed, &mine, per_env, obs))
             })
             .collect();
         let mut total = 0u64;
@@ -196,7 +215,17 @@ fn measure(
 
 /// Steps each environment of `ids` `per_env` times (round-robin), resetting an environment
 /// whose episode ended; returns the steps taken.
-fn step_envs(cfg: &Config, seed: u64, ids: &[usize], per_env: u64) -> Result<u64, BenchError> {
+fn step_envs(
+    cfg: &Config,
+    seed: u64,
+    ids: &[usize],
+    per_env: u64,
+    obs: bool,
+) -> Result<u64, BenchError> {
+    let spec = crate::maddpg::ObservationSpec::default();
+    let mut scratch = crate::maddpg::task::ObsScratch::default();
+    let mut out: Vec<f32> = Vec::with_capacity(spec.obs_dim());
+    let mut checksum = 0.0f32;
     let env_seed =
         |id: usize, episode: u64| seed.wrapping_add((id as u64) << 32).wrapping_add(episode);
     let mut hunts = Vec::with_capacity(ids.len());
@@ -206,26 +235,52 @@ fn step_envs(cfg: &Config, seed: u64, ids: &[usize], per_env: u64) -> Result<u64
     let mut taken = 0u64;
     for _ in 0..per_env {
         for (k, (hunt, episode)) in hunts.iter_mut().enumerate() {
-            if !hunt.step() {
+            let running = hunt.step();
+            if obs {
+                let world = hunt.world();
+                for (i, c) in hunt.last_commands().iter().enumerate() {
+                    let view = crate::maddpg::task::ObsView {
+                        pose: world.poses()[i],
+                        velocity: c.velocity,
+                        dp: c.dp,
+                        bodies: world.poses(),
+                        body_velocities: &[],
+                        map: world.map(),
+                        radius: cfg.world.robot_radius,
+                        max_speed: cfg.world.max_speed,
+                    };
+                    crate::maddpg::task::observe_into(&spec, &view, &mut scratch, &mut out);
+                    checksum += out[0];
+                }
+            }
+            if !running {
                 *episode += 1;
                 *hunt = Hunt::new(cfg, env_seed(ids[k], *episode))?;
             }
             taken += 1;
         }
     }
+    // Keeps the observations from being optimised away.
+    std::hint::black_box(checksum);
     Ok(taken)
 }
 
 /// The results as an aligned text table.
 pub fn table(results: &[SimResult]) -> String {
     let mut out = format!(
-        "{:<8} {:>5} {:>7} {:>9}  {:>14}  {:>13}\n",
-        "strategy", "envs", "threads", "steps", "env steps/s", "µs/step/core"
+        "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14}  {:>13}\n",
+        "strategy", "maddpg obs", "envs", "threads", "steps", "env steps/s", "µs/step/core"
     );
     for r in results {
         out.push_str(&format!(
-            "{:<8} {:>5} {:>7} {:>9}  {:>14.0}  {:>13.2}\n",
-            r.strategy, r.envs, r.threads, r.steps, r.env_steps_per_s, r.us_per_step_per_thread
+            "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14.0}  {:>13.2}\n",
+            r.strategy,
+            if r.maddpg_obs { "yes" } else { "no" },
+            r.envs,
+            r.threads,
+            r.steps,
+            r.env_steps_per_s,
+            r.us_per_step_per_thread
         ));
     }
     out
@@ -259,7 +314,8 @@ mod tests {
             ..SimBenchOptions::default()
         };
         let cfg = env_config(&opts, StrategyKind::Random).expect("config");
-        assert_eq!(step_envs(&cfg, 1, &[0, 1, 2], 10).ok(), Some(30));
+        assert_eq!(step_envs(&cfg, 1, &[0, 1, 2], 10, false).ok(), Some(30));
+        assert_eq!(step_envs(&cfg, 1, &[0, 1], 10, true).ok(), Some(20));
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
     }
