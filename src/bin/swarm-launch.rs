@@ -43,6 +43,10 @@ struct Args {
     /// Never show the live status line (it is shown only when stderr is a terminal).
     #[arg(long)]
     quiet: bool,
+    /// Record the hunt to this MCAP file (the world process writes it; a restarted world
+    /// continues it). Open it with `swarm replay`, `swarm plot` or Foxglove.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -89,6 +93,11 @@ fn main() -> ExitCode {
         bin_dir: sibling_bin_dir(),
         rate_hz: args.rate,
         status_line: !args.quiet && !args.json && stderr_is_terminal(),
+        // The world runs in the launcher's working directory, but say where exactly.
+        record: args
+            .record
+            .as_ref()
+            .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
     };
     let outcome = Supervisor::new(opts).and_then(|s| s.run(interrupt));
     if temp_run_dir {

@@ -39,6 +39,9 @@ struct Args {
     /// This start's generation (the launcher counts starts).
     #[arg(long, default_value_t = 0)]
     generation: u32,
+    /// Record the hunt to this MCAP file (with --resume, the recording is continued).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -77,6 +80,7 @@ fn main() -> ExitCode {
         wait: args.swarm.wait,
         startup_timeout_ms: args.startup_timeout_ms,
         generation: args.generation,
+        record: args.record,
     };
     match run_world(&opts) {
         Ok(result) => {

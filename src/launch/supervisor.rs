@@ -75,6 +75,8 @@ pub struct LaunchOptions {
     pub rate_hz: Option<f64>,
     /// Show a live status line on stderr.
     pub status_line: bool,
+    /// Have the world record the hunt to this MCAP file (absolute path).
+    pub record: Option<PathBuf>,
 }
 
 /// How a launch ended.
@@ -273,6 +275,9 @@ impl Supervisor {
                 }
                 if let Some(hz) = self.opts.rate_hz {
                     cmd.arg("--rate").arg(hz.to_string());
+                }
+                if let Some(path) = &self.opts.record {
+                    cmd.arg("--record").arg(path);
                 }
             }
             Kind::Robot(i) => {

@@ -211,6 +211,57 @@ impl Recorder {
         Recorder::spawn(path, source, world.config().world.tick_dt, opts)
     }
 
+    /// Continue the recording at `path` for a world restored from its snapshot: the
+    /// intact part of the previous incarnation's `FILE.partial` (ticks before the world's
+    /// current tick) is copied into a fresh file, a `world-restarted` event is added, and
+    /// recording goes on. Without a previous file this is [`Recorder::create`].
+    pub fn resume(
+        path: &Path,
+        world: &World,
+        generation: u32,
+        opts: RecordOptions,
+    ) -> Result<Recorder, RecordError> {
+        let partial = partial_path(path);
+        let old = if partial.exists() {
+            super::read(&partial).ok()
+        } else {
+            None
+        };
+        let mut rec = Recorder::create(path, world, opts)?;
+        let now = world.observe();
+        if let Some(old) = old {
+            let keep = |t: u64| t < now.tick;
+            let (mut e, mut s) = (0, 0);
+            for f in old.frames.iter().filter(|f| keep(f.world.tick)) {
+                while s < old.summaries.len() && old.summaries[s].tick <= f.world.tick {
+                    rec.send(Item::Summary(Box::new(old.summaries[s].clone())));
+                    s += 1;
+                }
+                while e < old.events.len() && old.events[e].tick <= f.world.tick {
+                    rec.send(Item::Event(old.events[e].clone()));
+                    e += 1;
+                }
+                if let (Some(robots), Some(target)) = (f.robots.clone(), f.target) {
+                    rec.send(Item::Tick(Box::new(TickItem {
+                        world: f.world.clone(),
+                        robots,
+                        target,
+                    })));
+                    rec.ticks += 1;
+                }
+            }
+        }
+        rec.event(EventMsg {
+            tick: now.tick,
+            iteration: now.iteration,
+            kind: EventKind::WorldRestarted,
+            robot: None,
+            generation: Some(generation),
+            detail: format!("resumed from the snapshot at tick {}", now.tick),
+        });
+        Ok(rec)
+    }
+
     /// Start a recording from its parts (tools and tests; [`Recorder::create`] for a hunt).
     pub fn create_with(
         path: &Path,

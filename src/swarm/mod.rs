@@ -29,6 +29,9 @@ pub enum SwarmError {
     World(#[from] WorldError),
     #[error(transparent)]
     Persist(#[from] PersistError),
+    /// The recording could not be written.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
     /// Something the process needs did not arrive in time.
     #[error("timed out: {0}")]
     Timeout(String),

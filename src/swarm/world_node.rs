@@ -14,6 +14,8 @@ use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::lockstep::{Admission, RobotReport};
 use crate::persist;
+use crate::record::messages::{DecisionMsg, EventKind, EventMsg};
+use crate::record::{RecordOptions, Recorder};
 use crate::world::{World, WorldSnapshot};
 use glam::Vec2;
 use shm_layout::header::SENDER_WORLD;
@@ -47,6 +49,8 @@ pub struct WorldOptions {
     /// This start's generation (carried in every world tick's header, so robots tell a
     /// restarted world's ticks from the old one's).
     pub generation: u32,
+    /// Record the hunt to this MCAP file (a resumed world continues the recording).
+    pub record: Option<PathBuf>,
 }
 
 /// A snapshot and the registrations it had, in one file.
@@ -67,6 +71,20 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         _ => World::new(cfg, opts.seed)?,
     };
+    // --- recording (issue 5): fed from the same World after each admission ---
+    let mut recorder = match &opts.record {
+        Some(path) if opts.resume => Some(Recorder::resume(
+            path,
+            &world,
+            opts.generation,
+            RecordOptions::default(),
+        )?),
+        Some(path) => Some(Recorder::create(path, &world, RecordOptions::default())?),
+        None => None,
+    };
+    let mut seen: Vec<Option<shm_layout::RobotState>> = vec![None; cfg.hunters];
+    let mut was_alive: Vec<bool> = vec![true; cfg.hunters];
+    // --- end recording ---
     let node = SwarmNode::create(&opts.scope, "world")?;
     let tick_pub = node.publisher::<shm_layout::WorldTick>(Service::WorldTick)?;
     let map_pub = node.slice_publisher::<shm_layout::Obstacle, MapInfo>(Service::Map)?;
@@ -118,9 +136,27 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         let regs = admission.begin_tick(world.observe().tick);
         for r in regs {
             world.set_generation(r.slot, r.generation);
+            if let Some(rec) = &mut recorder
+                && r.generation > 0
+            {
+                rec.event(robot_event(
+                    &world,
+                    EventKind::RobotRestarted,
+                    r.slot,
+                    r.generation,
+                ));
+            }
         }
         for (i, alive) in admission.alive().into_iter().enumerate() {
             world.set_alive(i, alive);
+            if let Some(rec) = &mut recorder
+                && was_alive[i]
+                && !alive
+            {
+                let g = world.observe().slots[i].generation;
+                rec.event(robot_event(&world, EventKind::RobotLost, i, g));
+            }
+            was_alive[i] = alive;
         }
         let tick = world.observe();
         let snapshot_started = Instant::now();
@@ -197,6 +233,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &mut admission,
             sent_at,
             &connect,
+            &mut seen,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -211,7 +248,11 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 states_in = Some(Instant::now());
             }
         }
-        world.step(&admission.commands());
+        let commands = admission.commands();
+        if let Some(rec) = &mut recorder {
+            rec.tick(&world, &tick, decisions_of_states(&tick, &seen, &commands));
+        }
+        world.step(&commands);
     }
     // Let late joiners and robots see the final tick, then report.
     let _ = tick_pub.update_connections();
@@ -245,7 +286,48 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     if let Some(path) = &opts.result {
         persist::write_json(path, RESULT_KIND, &result)?;
     }
+    if let Some(rec) = recorder {
+        rec.finish(&world)?;
+    }
     Ok(result)
+}
+
+/// A robot event for the recording, at the world's current tick.
+fn robot_event(world: &World, kind: EventKind, slot: usize, generation: u32) -> EventMsg {
+    let t = world.observe();
+    EventMsg {
+        tick: t.tick,
+        iteration: t.iteration,
+        kind,
+        robot: Some(slot),
+        generation: Some(generation),
+        detail: String::new(),
+    }
+}
+
+/// The robots' decisions of `tick` for the recording: the state each admitted robot sent
+/// for this tick (role, Dp) with the velocity the world accepted.
+fn decisions_of_states(
+    tick: &crate::world::WorldTick,
+    seen: &[Option<shm_layout::RobotState>],
+    commands: &[Option<Vec2>],
+) -> Vec<DecisionMsg> {
+    use shm_layout::robot_to_world::flags::DP_VALID;
+    (0..tick.slots.len())
+        .filter_map(|i| {
+            let v = commands.get(i).copied().flatten()?;
+            let s = seen.get(i).copied().flatten()?;
+            (s.tick == tick.tick && s.header.generation == tick.slots[i].generation).then(|| {
+                DecisionMsg {
+                    id: i,
+                    generation: s.header.generation,
+                    role: crate::view::live::role_of(s.role),
+                    dp: (s.flags & DP_VALID != 0).then(|| Vec2::from(s.dp)),
+                    velocity: v,
+                }
+            })
+        })
+        .collect()
 }
 
 /// The previous snapshot's path (`<snapshot>.prev`).
@@ -306,6 +388,7 @@ fn wait_for_states(
     admission: &mut Admission,
     sent_at: Instant,
     connect: &dyn Fn(),
+    seen: &mut [Option<shm_layout::RobotState>],
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -317,6 +400,9 @@ fn wait_for_states(
         }
         let until = Instant::now() + soft.min(Duration::from_millis(20));
         states.receive_until(until, opts.wait, |s| {
+            if let Some(slot) = seen.get_mut(s.header.robot_id as usize) {
+                *slot = Some(*s);
+            }
             admission.offer(s.header.robot_id as usize, &report_of(s));
             if admission.waiting().is_empty() {
                 Flow::Stop
