@@ -64,10 +64,12 @@ fn robot_sigkill_restarts_cleanly_without_gaps_in_the_others() {
 #[test]
 fn a_hung_robot_is_marked_lost_and_rejoins_after_sigcont() {
     let id = unique_id("fhang");
-    let child = launch_env(
-        &base_args(&id, "0"),
-        &[("HFC_FAULT_ROBOT", "1:0:hang-after=15")],
-    );
+    // 20 ticks/s: the hunt (~200-250 ticks) outlasts the hang, the 10 ticks without the robot
+    // and its rejoin by many seconds even on a loaded machine.
+    let mut args = base_args(&id, "0");
+    let rate = args.iter().position(|a| a == "--rate").expect("--rate") + 1;
+    args[rate] = "20".into();
+    let child = launch_env(&args, &[("HFC_FAULT_ROBOT", "1:0:hang-after=15")]);
     assert!(
         wait_until(LONG, || entry(&status(&id), "robot", 1)["alive"] == false),
         "robot 1 marked lost while stopped"

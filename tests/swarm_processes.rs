@@ -279,3 +279,52 @@ fn ctrl_c_stops_everything_prints_the_summary_and_leaves_nothing() {
     }
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
+
+#[test]
+fn a_status_request_before_the_launch_does_not_take_the_swarm_id() {
+    let id = unique_id("early");
+    // swarm-ctl asks before any launcher exists: its node is in the swarm's namespace while
+    // the launcher starts, and it gets its answer once the launcher is up.
+    let ctl = spawn(
+        "swarm-ctl",
+        &[
+            "--swarm-id",
+            &id,
+            "--timeout-ms",
+            "60000",
+            "status",
+            "--json",
+        ],
+    );
+    assert!(
+        wait_until(LONG, || !leftovers(&id).is_empty()),
+        "swarm-ctl opened the swarm's namespace"
+    );
+    let out = run(
+        "swarm-launch",
+        &[
+            "--swarm-id",
+            &id,
+            "--json",
+            "--quiet",
+            "--seed",
+            "3",
+            "--rate",
+            "50",
+        ],
+        LONG,
+    );
+    let v = json_of(&out);
+    assert_eq!(v["finished"], true, "{v}");
+    let status = json_of(&wait_output(ctl, LONG));
+    assert_eq!(
+        status["processes"].as_array().map(Vec::len),
+        Some(5),
+        "{status}"
+    );
+    assert!(
+        wait_until(Duration::from_secs(10), || leftovers(&id).is_empty()),
+        "left behind: {:?}",
+        leftovers(&id)
+    );
+}

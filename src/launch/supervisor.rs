@@ -181,6 +181,16 @@ fn reap_one() -> Option<(i32, Option<i32>)> {
     Some((pid, code))
 }
 
+/// Node names of processes that only watch or steer a swarm (`swarm-ctl` is `ctl-PID`,
+/// `swarm top` is `top-PID`) rather than take part in it.
+pub fn is_observer(node_name: &str) -> bool {
+    ["ctl-", "top-"].iter().any(|p| {
+        node_name
+            .strip_prefix(p)
+            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+    })
+}
+
 impl Supervisor {
     /// Prepare the run directory and refuse when the swarm id is in use.
     pub fn new(opts: LaunchOptions) -> Result<Supervisor, LaunchError> {
@@ -193,7 +203,9 @@ impl Supervisor {
             std::thread::sleep(Duration::from_millis(20));
         }
         for n in opts.scope.list_nodes()? {
-            if n.liveness == NodeLiveness::Alive {
+            // Observers (`swarm-ctl`, `swarm top`) come and go on their own: one that asks
+            // for the status of a swarm about to start does not make the swarm id taken.
+            if n.liveness == NodeLiveness::Alive && !is_observer(&n.name) {
                 return Err(LaunchError::AlreadyRunning {
                     swarm_id: opts.scope.swarm_id().to_string(),
                     what: if n.name.is_empty() {

@@ -90,14 +90,23 @@ pub fn json_of(out: &Output) -> serde_json::Value {
     })
 }
 
-/// `swarm-ctl --swarm-id ID status --json`, retried until the launcher answers.
+/// `swarm-ctl --swarm-id ID status --json`, retried until the launcher answers (a launcher
+/// still starting on a loaded machine may not have opened its control service yet; up to a
+/// minute in all).
 pub fn status(id: &str) -> serde_json::Value {
-    let out = run(
-        "swarm-ctl",
-        &["--swarm-id", id, "status", "--json"],
-        Duration::from_secs(30),
-    );
-    json_of(&out)
+    let start = Instant::now();
+    loop {
+        let out = run(
+            "swarm-ctl",
+            &["--swarm-id", id, "--timeout-ms", "5000", "status", "--json"],
+            Duration::from_secs(30),
+        );
+        let unanswered = !out.status.success()
+            && String::from_utf8_lossy(&out.stderr).contains("answered within");
+        if !unanswered || start.elapsed() > Duration::from_secs(60) {
+            return json_of(&out);
+        }
+    }
 }
 
 /// The process entry of `kind`/`id` in a status.
