@@ -25,7 +25,7 @@ pub struct HuntArgs {
     /// Strategy computing each robot's desired position [default: hfc].
     #[arg(long, value_enum)]
     pub strategy: Option<StrategyKind>,
-    /// Planner driving each robot toward it [default: straight].
+    /// Planner driving each robot toward it [default: maddpg, the shipped policy].
     #[arg(long, value_enum)]
     pub planner: Option<PlannerKind>,
     /// Number of hunters, 1..=64 [default: 4].

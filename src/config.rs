@@ -98,7 +98,8 @@ pub enum PlannerKind {
 
 impl PlannerKind {
     /// Every planner, in the order tables list them.
-    pub const ALL: [PlannerKind; 3] = [PlannerKind::Straight, PlannerKind::Apf, PlannerKind::Maddpg];
+    pub const ALL: [PlannerKind; 3] =
+        [PlannerKind::Straight, PlannerKind::Apf, PlannerKind::Maddpg];
     /// The name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
@@ -158,7 +159,8 @@ pub struct Config {
     pub hunters: usize,
     /// Strategy that computes each robot's desired position. Default `hfc`.
     pub strategy: StrategyKind,
-    /// Planner that drives each robot toward its desired position. Default `straight`.
+    /// Planner that drives each robot toward its desired position. Default `maddpg` (the
+    /// shipped policy; its hunts capture at least as often as `straight`'s, see README).
     pub planner: PlannerKind,
     /// Start positions: `random` or `paper` (Table 1). Default `random`.
     pub scenario: ScenarioKind,
@@ -180,7 +182,7 @@ impl Default for Config {
         Config {
             hunters: 4,
             strategy: StrategyKind::Hfc,
-            planner: PlannerKind::Straight,
+            planner: PlannerKind::Maddpg,
             scenario: ScenarioKind::Random,
             world: WorldConfig::default(),
             target: TargetConfig::default(),
@@ -843,8 +845,8 @@ pub const DEFAULT_CONFIG_TOML: &str = r#"# hfc-swarm configuration: every key wi
 hunters = 4
 # Strategy for desired positions: hfc | hfc-ring | hfc-trilaterate | greedy-oracle | random.
 strategy = "hfc"
-# Planner toward the desired position: straight | apf | maddpg.
-planner = "straight"
+# Planner toward the desired position: straight | apf | maddpg (the learned policy, maddpg.policy).
+planner = "maddpg"
 # Start positions: random | paper (Table 1 on a seeded random map).
 scenario = "random"
 

@@ -55,7 +55,11 @@ fn mix(mut z: u64) -> u64 {
 }
 
 /// The iteration-start situations of one hunt.
-fn hunt_scenarios(cfg: &Config, seed: u64, map_index: usize) -> Result<(Map, Vec<Scenario>), SimError> {
+fn hunt_scenarios(
+    cfg: &Config,
+    seed: u64,
+    map_index: usize,
+) -> Result<(Map, Vec<Scenario>), SimError> {
     let mut hunt = Hunt::new(cfg, seed)?;
     let map = hunt.world().map().clone();
     let mut out = Vec::new();
@@ -125,7 +129,12 @@ impl ScenarioPool {
         }
         let mut maps = Vec::with_capacity(hunts);
         let mut scenarios = Vec::new();
-        for (map, sc) in results.into_inner().unwrap_or_default().into_iter().flatten() {
+        for (map, sc) in results
+            .into_inner()
+            .unwrap_or_default()
+            .into_iter()
+            .flatten()
+        {
             maps.push(map);
             scenarios.extend(sc);
         }
@@ -437,7 +446,11 @@ mod tests {
         // Robot 0 heads east at 4 m/s: 0.4 m per tick; robot 1 pushes into nothing.
         let o = ep.step(&[Vec2::new(4.0, 0.0), Vec2::ZERO], &reward);
         assert!((ep.poses()[0].x - 2.4).abs() < 1e-5);
-        assert!((o.rewards[0] - (0.4 - 0.01)).abs() < 1e-5, "{:?}", o.rewards);
+        assert!(
+            (o.rewards[0] - (0.4 - 0.01)).abs() < 1e-5,
+            "{:?}",
+            o.rewards
+        );
         // Robot 1 sits on its Dp: it arrives on the first tick.
         assert_eq!(ep.arrived_at()[1], Some(0));
         assert!((o.rewards[1] - (1.0 - 0.01)).abs() < 1e-5);

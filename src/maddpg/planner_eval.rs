@@ -151,7 +151,10 @@ fn play(
             if (b - a).length() < MIN_TRIP {
                 continue;
             }
-            let free = map.sweep_disc(a, b - a, w.robot_radius, &[]).contact.is_none();
+            let free = map
+                .sweep_disc(a, b - a, w.robot_radius, &[])
+                .contact
+                .is_none();
             let shortest = if free {
                 Some((b - a).length())
             } else {

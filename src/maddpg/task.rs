@@ -213,13 +213,9 @@ pub fn observe_into(
     out.extend_from_slice(&[v.x, v.y]);
     let r = view.radius;
     for k in 0..spec.rays {
-        let d = view.map.ray_distance(
-            p,
-            spec.ray_direction(k),
-            spec.ray_range + r,
-            view.bodies,
-            r,
-        );
+        let d = view
+            .map
+            .ray_distance(p, spec.ray_direction(k), spec.ray_range + r, view.bodies, r);
         out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
     }
     scratch.order.clear();
@@ -300,7 +296,11 @@ mod tests {
         };
         assert_eq!(spec.obs_dim(), 5 + 4 + 15);
         let m = map();
-        let bodies = [Vec2::new(2.0, 2.0), Vec2::new(2.0, 4.0), Vec2::new(9.0, 9.0)];
+        let bodies = [
+            Vec2::new(2.0, 2.0),
+            Vec2::new(2.0, 4.0),
+            Vec2::new(9.0, 9.0),
+        ];
         let vels = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::ZERO];
         let view = ObsView {
             pose: bodies[0],

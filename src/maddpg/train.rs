@@ -153,10 +153,25 @@ impl TrainConfig {
         unit("train.random_dp_fraction", self.random_dp_fraction, 1.0)?;
         unit("train.noise_start", self.noise_start, 2.0)?;
         unit("train.noise_end", self.noise_end, 2.0)?;
-        count("train.noise_decay_steps", self.noise_decay_steps, 1, u64::MAX)?;
+        count(
+            "train.noise_decay_steps",
+            self.noise_decay_steps,
+            1,
+            u64::MAX,
+        )?;
         count("train.checkpoint_every", self.checkpoint_every, 1, u64::MAX)?;
-        count("train.keep_checkpoints", self.keep_checkpoints as u64, 1, 100)?;
-        count("train.select_episodes", self.select_episodes as u64, 1, 100_000)?;
+        count(
+            "train.keep_checkpoints",
+            self.keep_checkpoints as u64,
+            1,
+            100,
+        )?;
+        count(
+            "train.select_episodes",
+            self.select_episodes as u64,
+            1,
+            100_000,
+        )?;
         self.observation
             .validate()
             .map_err(|e| nested("train.observation", e))?;
@@ -728,7 +743,10 @@ pub struct TrainReport {
 /// Runs `swarm train`: a fresh run or a resumed one, up to `run.updates` updates, with a
 /// checkpoint every `train.checkpoint_every` rounds and at the end, then the policy file.
 /// `on_progress` is called every `run.progress_every_s` seconds and once at the end.
-pub fn run(run: &TrainRun, on_progress: &mut dyn FnMut(&Progress)) -> Result<TrainReport, TrainError> {
+pub fn run(
+    run: &TrainRun,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<TrainReport, TrainError> {
     let start = Instant::now();
     let has_checkpoints = run.out.is_dir()
         && !super::list_checkpoints(&run.out)
@@ -971,6 +989,8 @@ mod tests {
         }
         let mut bad = t;
         bad.envs = 0;
-        assert!(matches!(bad.validate(), Err(ConfigError::Invalid { key, .. }) if key == "train.envs"));
+        assert!(
+            matches!(bad.validate(), Err(ConfigError::Invalid { key, .. }) if key == "train.envs")
+        );
     }
 }

@@ -31,10 +31,8 @@ use crate::maddpg::task::{
 use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy};
 
 /// The policy shipped with the source tree (produced by `swarm train`, see README).
-pub const SHIPPED_POLICY: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/policies/planner.safetensors"
-);
+pub const SHIPPED_POLICY: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/policies/planner.safetensors");
 
 /// Why a policy could not be used. The message always names the file.
 #[derive(Debug, thiserror::Error)]
@@ -102,14 +100,18 @@ impl Policy {
 
 /// Loads and checks the policy at `path` (no caching).
 pub fn load(path: &Path) -> Result<Policy, PolicyError> {
-    let (actor, meta) = load_policy(path, OBS_LAYOUT_VERSION).map_err(|source| PolicyError::Load {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let spec = meta.observation.clone().ok_or_else(|| PolicyError::Mismatch {
-        path: path.to_path_buf(),
-        reason: "the sidecar stores no observation spec".into(),
-    })?;
+    let (actor, meta) =
+        load_policy(path, OBS_LAYOUT_VERSION).map_err(|source| PolicyError::Load {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let spec = meta
+        .observation
+        .clone()
+        .ok_or_else(|| PolicyError::Mismatch {
+            path: path.to_path_buf(),
+            reason: "the sidecar stores no observation spec".into(),
+        })?;
     Policy::from_actor(actor, spec, meta, path.to_path_buf())
 }
 
@@ -186,7 +188,12 @@ impl Planner for MaddpgPlanner {
         let Some(policy) = &self.policy else {
             return Vec2::ZERO;
         };
-        observed_velocities(&self.prev_bodies, input.bodies, input.dt, &mut self.body_vel);
+        observed_velocities(
+            &self.prev_bodies,
+            input.bodies,
+            input.dt,
+            &mut self.body_vel,
+        );
         self.prev_bodies.clear();
         self.prev_bodies.extend_from_slice(input.bodies);
         let view = ObsView {
@@ -281,6 +288,9 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
         let e = load(&path).unwrap_err().to_string();
-        assert!(e.contains("p.safetensors") && e.contains("truncated"), "{e}");
+        assert!(
+            e.contains("p.safetensors") && e.contains("truncated"),
+            "{e}"
+        );
     }
 }
