@@ -8,7 +8,8 @@
 # Knobs (environment): OUT (default benchmarks/results), REPEAT (3), PLOTS (benchmarks),
 # IPC_ROUNDS (100000; N > 16 uses IPC_ROUNDS_LARGE, 10000), PAYLOAD_MESSAGES (2000),
 # SWARM_ITERATIONS (100), SIM_STEPS (100000), PEERS (1; 0 skips the Python peers),
-# SKIP_BUILD (0; 1 uses the binaries already in target/release).
+# SKIP_BUILD (0; 1 uses the binaries already in target/release), WAITS / WAIT_ROUNDS (20000) /
+# WAIT_REPEAT (3) for the wait-strategy search at N = 4.
 # QUICK=1 runs everything with tiny counts (a minute; for checking the pipeline, not figures).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -63,6 +64,20 @@ for i in $(seq 1 "$REPEAT"); do
   if [[ "$PEERS" == 1 ]]; then
     into "$d/peers.json" python3 scripts/bench_peers.py ${PEER_ARGS[@]+"${PEER_ARGS[@]}"}
   fi
+done
+
+# The wait-strategy search: iceoryx2 with each strategy against UDS at N = 4 and 64, WAIT_REPEAT times.
+WAITS=${WAITS:-spin block spin-then-block:10 spin-then-block:20 spin-then-block:50 spin-then-block:100 spin-then-block:200 spin-then-block:500}
+WAIT_ROUNDS=${WAIT_ROUNDS:-20000}
+WAIT_ROUNDS_LARGE=${WAIT_ROUNDS_LARGE:-2000}
+WAIT_REPEAT=${WAIT_REPEAT:-3}
+[[ "${QUICK:-0}" == 1 ]] && WAIT_ROUNDS=100 WAIT_ROUNDS_LARGE=20 WAIT_REPEAT=1
+mkdir -p "$OUT/waits"
+for i in $(seq 1 "$WAIT_REPEAT"); do
+  for w in $WAITS; do
+    into "$OUT/waits/${w//:/-}-$i.json" "$SWARM" bench ipc --hunters 4,64 --transports iceoryx2,uds \
+      --rounds "$WAIT_ROUNDS" --rounds-large "$WAIT_ROUNDS_LARGE" --iceoryx2-wait "$w" --json
+  done
 done
 
 scripts/plot_bench "$OUT" "$PLOTS"

@@ -26,6 +26,9 @@ pub struct Runs {
     pub sim: Vec<SimReport>,
     /// `scripts/bench_peers.py`'s JSON (any shape), one per run that has it.
     pub peers: Vec<serde_json::Value>,
+    /// The wait-strategy search: `dir/waits/*.json`, each a `swarm bench ipc` report of
+    /// iceoryx2 with one `--iceoryx2-wait` against the baselines.
+    pub waits: Vec<IpcReport>,
 }
 
 /// Reads `dir/run*/<kind>.json` (runs in name order).
@@ -43,6 +46,21 @@ pub fn read_runs(dir: &Path) -> Result<Runs, BenchError> {
         .collect();
     run_dirs.sort();
     let mut runs = Runs::default();
+    let waits = dir.join("waits");
+    if waits.is_dir() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&waits)
+            .map_err(|e| BenchError::BadInput(format!("{}: {e}", waits.display())))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        files.sort();
+        for f in files {
+            if let Some(r) = read_json(&f)? {
+                runs.waits.push(r);
+            }
+        }
+    }
     for d in &run_dirs {
         if let Some(r) = read_json(&d.join("ipc.json"))? {
             runs.ipc.push(r);
@@ -369,6 +387,9 @@ pub fn markdown(runs: &Runs) -> String {
         }
         md.push('\n');
     }
+    if !runs.waits.is_empty() {
+        md.push_str(&wait_table(&runs.waits));
+    }
     if !runs.payload.is_empty() {
         let rows = merge_payload(&runs.payload);
         let _ = writeln!(
@@ -521,6 +542,55 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, BenchError> 
         written.push(path);
     }
     Ok(written)
+}
+
+/// The wait-strategy search: per iceoryx2 wait strategy and N, the medians over the files of
+/// iceoryx2's and UDS's round trip measured in the same invocation.
+pub fn wait_table(reports: &[IpcReport]) -> String {
+    let mut keys: Vec<(String, u32)> = Vec::new();
+    for r in reports.iter().flat_map(|r| &r.results) {
+        if r.transport == super::Transport::Iceoryx2 && !keys.contains(&(r.wait.clone(), r.hunters))
+        {
+            keys.push((r.wait.clone(), r.hunters));
+        }
+    }
+    let mut md = String::from(
+        "### Wait strategy search (`swarm bench ipc --iceoryx2-wait W`), medians over the files in `waits/`\n\n\
+         | iceoryx2 wait | N | invocations | iceoryx2 p50 / p99 µs | UDS p50 / p99 µs (same invocations) | UDS p50 ÷ iceoryx2 p50 | UDS p99 ÷ iceoryx2 p99 |\n|---|---:|---:|---|---|---:|---:|\n",
+    );
+    for (wait, n) in keys {
+        let (mut ice, mut uds) = (Vec::new(), Vec::new());
+        for rep in reports {
+            let i = rep.results.iter().find(|r| {
+                r.transport == super::Transport::Iceoryx2 && r.wait == wait && r.hunters == n
+            });
+            let u = rep
+                .results
+                .iter()
+                .find(|r| r.transport == super::Transport::Uds && r.hunters == n);
+            if let (Some(i), Some(u)) = (i, u) {
+                ice.push(i.round_trip);
+                uds.push(u.round_trip);
+            }
+        }
+        if ice.is_empty() {
+            continue;
+        }
+        let (i, u) = (median_percentiles(&ice), median_percentiles(&uds));
+        let _ = writeln!(
+            md,
+            "| {wait} | {n} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.2} | {:.2} |",
+            ice.len(),
+            i.p50_us,
+            i.p99_us,
+            u.p50_us,
+            u.p99_us,
+            u.p50_us / i.p50_us,
+            u.p99_us / i.p99_us
+        );
+    }
+    md.push('\n');
+    md
 }
 
 /// `64 B`, `4 KiB`, `4 MiB`.

@@ -161,6 +161,10 @@ enum BenchCommand {
         /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
         #[arg(long)]
         swarm_id: Option<String>,
+        /// Wait strategy of the iceoryx2 transport: spin, block, or spin-then-block:<µs>
+        /// [default: the swarm's].
+        #[arg(long)]
+        iceoryx2_wait: Option<hfc_swarm::ipc::WaitStrategy>,
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
@@ -499,6 +503,7 @@ fn run_bench(cmd: BenchCommand) -> Result<()> {
             rounds_large,
             warmup,
             swarm_id,
+            iceoryx2_wait,
             json,
         } => {
             let mut opts =
@@ -507,6 +512,9 @@ fn run_bench(cmd: BenchCommand) -> Result<()> {
             opts.rounds = rounds;
             opts.rounds_large = rounds_large;
             opts.warmup = warmup;
+            if let Some(w) = iceoryx2_wait {
+                opts.iceoryx2_wait = w;
+            }
             if let Some(id) = swarm_id {
                 hfc_swarm::ipc::swarm_prefix(&id)
                     .map_err(|e| BenchError::BadInput(e.to_string()))?;
@@ -719,7 +727,8 @@ struct PlotCmd {
     /// The recording to draw the paper's figures of.
     #[arg(required_unless_present = "eval", conflicts_with = "eval")]
     file: Option<PathBuf>,
-    /// A `swarm eval --compare --json` file: draw its capture-iteration histograms instead.
+    /// A `swarm eval --compare --json` file: draw its capture-iteration histograms instead
+    /// (and write its table as DIR/compare.md).
     #[arg(long, value_name = "RESULTS.json")]
     eval: Option<PathBuf>,
     /// Output directory (created if missing).
@@ -886,7 +895,25 @@ fn plot(cmd: PlotCmd) -> Result<()> {
                 path: path.clone(),
                 message: format!("not a `swarm eval --compare --json` file: {e}"),
             })?;
-        hfc_swarm::plot::histogram::plot_comparison(&report, &cmd.out)?
+        let mut files = hfc_swarm::plot::histogram::plot_comparison(&report, &cmd.out)?;
+        // The table beside the figure, as markdown, with the command that made the numbers.
+        let command = format!(
+            "swarm eval --compare --episodes {} --seed {}{}",
+            report.episodes,
+            report.seed,
+            if report.scenario == "random" {
+                String::new()
+            } else {
+                format!(" --scenario {}", report.scenario)
+            }
+        );
+        let md = cmd.out.join("compare.md");
+        hfc_swarm::persist::atomic_write(
+            &md,
+            hfc_swarm::sim::compare::markdown_table(&report, &command).as_bytes(),
+        )?;
+        files.push(md);
+        files
     } else if let Some(file) = &cmd.file {
         let rec = hfc_swarm::record::read(file)?;
         for w in &rec.warnings {
