@@ -47,6 +47,11 @@ struct Args {
     /// continues it). Open it with `swarm replay`, `swarm plot` or Foxglove.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Show the live view (map, robots by role, process table; keys k/r kill or restart the
+    /// selected robot, p pauses, q or Ctrl-C stops the hunt) on this terminal while the hunt
+    /// runs; the processes' messages go to `children.log` in the run directory meanwhile.
+    #[arg(long)]
+    view: bool,
 }
 
 fn main() -> ExitCode {
@@ -79,6 +84,10 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_FAILURE as u8);
         }
     }
+    if args.view && !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
+        eprintln!("swarm-launch: --view needs a terminal on stdout");
+        return ExitCode::from(EXIT_BAD_INPUT as u8);
+    }
     let temp_run_dir = args.run_dir.is_none();
     let run_dir = args
         .run_dir
@@ -92,14 +101,45 @@ fn main() -> ExitCode {
         run_dir: run_dir.clone(),
         bin_dir: sibling_bin_dir(),
         rate_hz: args.rate,
-        status_line: !args.quiet && !args.json && stderr_is_terminal(),
+        status_line: !args.quiet && !args.json && !args.view && stderr_is_terminal(),
         // The world runs in the launcher's working directory, but say where exactly.
         record: args
             .record
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
+        child_stderr: args.view.then(|| run_dir.join("children.log")),
     };
-    let outcome = Supervisor::new(opts).and_then(|s| s.run(interrupt));
+    let view_scope = opts.scope.clone();
+    let release_scope = opts.scope.clone();
+    let outcome = Supervisor::new(opts).and_then(|s| {
+        if !args.view {
+            return s.run(interrupt);
+        }
+        // The view draws from a thread; quitting it stops the hunt like Ctrl-C, and the end
+        // of the hunt closes it (restoring the terminal) before the summary is printed.
+        let done = Arc::new(AtomicBool::new(false));
+        let view = {
+            let (done, interrupt) = (done.clone(), interrupt.clone());
+            std::thread::spawn(move || {
+                let r = hfc_swarm::view::run_embedded(&view_scope, 10, &done);
+                if !matches!(r, Ok(hfc_swarm::view::ViewExit::Done)) {
+                    interrupt.store(true, Ordering::SeqCst);
+                }
+                r
+            })
+        };
+        let outcome = s.run(interrupt);
+        done.store(true, Ordering::SeqCst);
+        match view.join() {
+            Ok(Err(e)) => eprintln!("swarm-launch: live view: {e}"),
+            Err(_) => eprintln!("swarm-launch: the live view panicked"),
+            Ok(Ok(_)) => {}
+        }
+        // The view's node outlived the supervisor's final clean-up: release the swarm's
+        // node counter now that nothing of this process uses it.
+        let _ = release_scope.release_namespace();
+        outcome
+    });
     if temp_run_dir {
         let _ = std::fs::remove_dir_all(&run_dir);
     }

@@ -77,6 +77,9 @@ pub struct LaunchOptions {
     pub status_line: bool,
     /// Have the world record the hunt to this MCAP file (absolute path).
     pub record: Option<PathBuf>,
+    /// Append the children's stderr to this file instead of sharing the launcher's (while a
+    /// live view owns the terminal).
+    pub child_stderr: Option<PathBuf>,
 }
 
 /// How a launch ended.
@@ -276,6 +279,17 @@ impl Supervisor {
             .arg(child.generation.to_string())
             .stdin(Stdio::null())
             .stdout(Stdio::null());
+        if let Some(log) = &self.opts.child_stderr {
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(log)
+                .map_err(|e| LaunchError::RunDir {
+                    path: log.clone(),
+                    message: e.to_string(),
+                })?;
+            cmd.stderr(file);
+        }
         match kind {
             Kind::World => {
                 cmd.arg("--snapshot")

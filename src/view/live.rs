@@ -10,6 +10,7 @@ use crate::hfc::Role;
 use crate::ipc::{Flow, SwarmNode, SwarmScope, monotonic_ns};
 use crate::swarm::convert::map_from_shm;
 use glam::Vec2;
+use iceoryx2::prelude::SignalHandlingMode;
 use shm_layout::control::{REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, TARGET_ALL};
 use shm_layout::header::SENDER_CONTROL;
 use shm_layout::{ControlReply, ControlRequest, Header, Service};
@@ -48,7 +49,20 @@ pub struct LiveSwarm {
 impl LiveSwarm {
     /// Open the swarm's services as an observer.
     pub fn attach(scope: &SwarmScope) -> Result<LiveSwarm, ViewError> {
-        let node = SwarmNode::create(scope, &format!("top-{}", std::process::id()))?;
+        Self::attach_with(scope, SignalHandlingMode::HandleTerminationRequests)
+    }
+
+    /// As [`LiveSwarm::attach`], choosing whether iceoryx2 installs its SIGINT/SIGTERM
+    /// handlers (`Disabled` inside `swarm-launch --view`, whose own handler must stay).
+    pub fn attach_with(
+        scope: &SwarmScope,
+        signals: SignalHandlingMode,
+    ) -> Result<LiveSwarm, ViewError> {
+        let node = SwarmNode::create_with_signal_handling(
+            scope,
+            &format!("top-{}", std::process::id()),
+            signals,
+        )?;
         Ok(LiveSwarm {
             ticks: node.subscriber(Service::WorldTick)?,
             states: node.subscriber(Service::RobotState)?,

@@ -90,33 +90,85 @@ pub fn key_action(code: KeyCode, modifiers: KeyModifiers) -> KeyAction {
 
 /// Run the view attached to the swarm of `args` until the user quits.
 pub fn run_top(args: &TopArgs) -> Result<(), ViewError> {
-    if !(1..=60).contains(&args.fps) {
-        return Err(ViewError::BadArgument(format!(
-            "--fps {} is outside 1..=60",
-            args.fps
-        )));
-    }
+    check_fps(args.fps)?;
     let scope = args.swarm.scope()?;
-    let mut swarm = live::LiveSwarm::attach(&scope)?;
+    let swarm = live::LiveSwarm::attach(&scope)?;
+    run_view(
+        swarm,
+        format!("swarm {}", args.swarm.swarm_id),
+        args.fps,
+        &|| false,
+    )
+    .map(|_| ())
+}
+
+fn check_fps(fps: u32) -> Result<(), ViewError> {
+    if (1..=60).contains(&fps) {
+        Ok(())
+    } else {
+        Err(ViewError::BadArgument(format!(
+            "--fps {fps} is outside 1..=60"
+        )))
+    }
+}
+
+/// Why [`run_view`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewExit {
+    /// The user quit (q, Esc, Ctrl-C in the view) or the process was asked to terminate.
+    Quit,
+    /// `done()` became true (e.g. the hunt the view belongs to ended).
+    Done,
+}
+
+/// `swarm-launch --view`: the view of the swarm this process supervises, drawn on this
+/// terminal from a thread of the launcher until the user quits or `done` is set. The
+/// terminal is restored before it returns.
+pub fn run_embedded(
+    scope: &crate::ipc::SwarmScope,
+    fps: u32,
+    done: &std::sync::atomic::AtomicBool,
+) -> Result<ViewExit, ViewError> {
+    check_fps(fps)?;
+    let swarm =
+        live::LiveSwarm::attach_with(scope, iceoryx2::prelude::SignalHandlingMode::Disabled)?;
+    run_view(
+        swarm,
+        format!("swarm {} (swarm-launch)", scope.swarm_id()),
+        fps,
+        &|| done.load(std::sync::atomic::Ordering::SeqCst),
+    )
+}
+
+/// The view's loop: poll the swarm, draw, handle keys, until quit or `done()`.
+fn run_view(
+    mut swarm: live::LiveSwarm,
+    source: String,
+    fps: u32,
+    done: &dyn Fn() -> bool,
+) -> Result<ViewExit, ViewError> {
     let mut state = ViewState {
-        source: format!("swarm {}", args.swarm.swarm_id),
+        source,
         ..ViewState::default()
     };
-    let frame = Duration::from_millis(1000 / args.fps as u64);
+    let frame = Duration::from_millis(1000 / fps as u64);
     let mut terminal = ratatui::try_init()?;
     let _guard = TerminalGuard;
     loop {
         swarm.poll(&mut state)?;
         terminal.draw(|f| draw(f, &state))?;
         if swarm.termination_requested() {
-            return Ok(());
+            return Ok(ViewExit::Quit);
+        }
+        if done() {
+            return Ok(ViewExit::Done);
         }
         if event::poll(frame)?
             && let Event::Key(k) = event::read()?
             && k.kind == KeyEventKind::Press
         {
             match key_action(k.code, k.modifiers) {
-                KeyAction::Quit => return Ok(()),
+                KeyAction::Quit => return Ok(ViewExit::Quit),
                 KeyAction::Up => state.select(-1),
                 KeyAction::Down => state.select(1),
                 KeyAction::Kill => {
