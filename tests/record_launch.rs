@@ -68,6 +68,9 @@ fn a_crashed_and_restarted_robot_is_recorded_as_events() {
             &id,
             "--seed",
             "6",
+            // 50 ticks/s: the hunt (~150 ticks) outlasts the crash at tick 40 and the restart.
+            "--rate",
+            "50",
             "--json",
             "--quiet",
             "--record",

@@ -8,6 +8,7 @@
 pub mod convert;
 pub mod fault;
 pub mod robot_node;
+pub mod snapshot_writer;
 pub mod world_node;
 
 use crate::ipc::IpcError;

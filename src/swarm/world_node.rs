@@ -2,13 +2,16 @@
 //! state for that tick (deadline and lost rule through [`Admission`]), steps, and repeats.
 //!
 //! Invariants: the target is published only on the target (trainer, recorder) and oracle
-//! services, never in a world tick; a snapshot is written atomically at the start of every
-//! iteration, so a restarted world resumes at the iteration it had reached; a robot that is
+//! services, never in a world tick; a snapshot is taken at the start of every iteration and
+//! written atomically off the tick path ([`super::snapshot_writer`]), so a restarted world
+//! resumes from the newest complete one (the iteration it had reached, or one before when the
+//! disk lagged); a robot that is
 //! slow but running is waited for (up to `stall_timeout_ms`), a dead, zombie or stopped one
 //! misses the deadline at once.
 
 use super::convert::{obstacles_to_shm, tick_to_shm};
 use super::fault::Faults;
+use super::snapshot_writer::SnapshotWriter;
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
@@ -119,6 +122,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let snap = world.snapshot();
     admission.restore(&snap.generations, &snap.alive);
 
+    let mut snapshots = opts
+        .snapshot
+        .as_ref()
+        .map(|p| SnapshotWriter::<SnapshotFile>::start(p.clone(), previous(p), SNAPSHOT_KIND));
     let mut seq = 0u64;
     let mut latencies: Vec<f64> = Vec::new();
     // Throughput and latency are measured from the end of the first tick: the first one
@@ -168,13 +175,16 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 world: world.snapshot(),
             };
             if faults.crash_in_snapshot == Some(tick.iteration) {
+                if let Some(w) = &snapshots {
+                    w.flush();
+                }
                 crash_mid_write(path, &file);
             }
-            // Keep the last good snapshot as `.prev` until the new one is complete.
-            if path.exists() {
-                let _ = std::fs::rename(path, previous(path));
+            // Written by the writer thread, which keeps the last good snapshot as `.prev`
+            // until the new one is complete.
+            if let Some(w) = &mut snapshots {
+                w.submit(file, path)?;
             }
-            persist::write_json(path, SNAPSHOT_KIND, &file)?;
         }
         if started.is_some() {
             snapshot_s += snapshot_started.elapsed().as_secs_f64();
@@ -253,6 +263,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             rec.tick(&world, &tick, decisions_of_states(&tick, &seen, &commands));
         }
         world.step(&commands);
+    }
+    // The newest snapshot reaches the disk before the result does.
+    if let Some(w) = snapshots.take() {
+        w.finish()?;
     }
     // Let late joiners and robots see the final tick, then report.
     let _ = tick_pub.update_connections();
