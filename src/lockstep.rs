@@ -43,6 +43,28 @@ pub enum DropReason {
     Duplicate,
 }
 
+impl DropReason {
+    /// Every reason, in the order of their indices in `WorldHealth::drops`.
+    pub const ALL: [DropReason; 9] = [
+        DropReason::StaleGeneration,
+        DropReason::WrongTick,
+        DropReason::RepeatedSequence,
+        DropReason::WrongLayout,
+        DropReason::WrongId,
+        DropReason::NonFinite,
+        DropReason::OutOfWorld,
+        DropReason::TooFast,
+        DropReason::Duplicate,
+    ];
+
+    /// This reason's index in `WorldHealth::drops`.
+    pub fn index(self) -> usize {
+        DropReason::ALL.iter().position(|r| *r == self).unwrap_or(0)
+    }
+}
+
+const _: () = assert!(DropReason::ALL.len() <= shm_layout::MAX_DROP_REASONS);
+
 /// A robot's message as the world sees it (transport-independent).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotReport {

@@ -260,6 +260,12 @@ fn rogue_messages_are_dropped_by_reason_and_change_nothing() {
             }
         }
     }
+    // While the hunt runs, `swarm-ctl status` shows the world's counts by reason.
+    let live = status(&id);
+    assert!(
+        live["world"]["drops"]["NonFinite"].as_u64() > Some(0),
+        "drops visible in swarm-ctl status: {live}"
+    );
     let (v, _) = finish(child, &id);
     let drops = &v["drops"];
     for reason in [

@@ -20,6 +20,7 @@ pub mod robot_to_trainer;
 pub mod robot_to_world;
 pub mod services;
 pub mod trainer_to_robot;
+pub mod world_to_observers;
 pub mod world_to_robot;
 pub mod world_to_trainer;
 
@@ -29,6 +30,7 @@ pub use robot_to_trainer::{OBS_MAX, Transition};
 pub use robot_to_world::RobotState;
 pub use services::{Service, ServiceNameError, service_name, validate_swarm_id};
 pub use trainer_to_robot::PolicyWeights;
+pub use world_to_observers::{MAX_DROP_REASONS, WorldHealth};
 pub use world_to_robot::{MapInfo, Obstacle, RobotSlot, WorldTick};
 pub use world_to_trainer::{OracleTarget, TargetState};
 
@@ -68,6 +70,7 @@ mod tests {
             (type_name_of::<ControlRequest>(), "ControlRequest"),
             (type_name_of::<ProcessStatus>(), "ProcessStatus"),
             (type_name_of::<ControlReply>(), "ControlReply"),
+            (type_name_of::<WorldHealth>(), "WorldHealth"),
         ];
         for (name, ty) in names {
             assert_eq!(name, format!("hfc.{ty}.v{LAYOUT_VERSION}"));

@@ -44,11 +44,13 @@ pub enum Service {
     ControlRequest,
     /// launcher → `swarm-ctl`: [`ControlReply`](crate::ControlReply).
     ControlReply,
+    /// world → observers: [`WorldHealth`](crate::WorldHealth), newest kept in history.
+    WorldHealth,
 }
 
 impl Service {
     /// Every service that exists once per swarm (all but the per-robot ones).
-    pub const SWARM_WIDE: [Service; 8] = [
+    pub const SWARM_WIDE: [Service; 9] = [
         Service::WorldTick,
         Service::RobotState,
         Service::Map,
@@ -57,6 +59,7 @@ impl Service {
         Service::Transition,
         Service::ControlRequest,
         Service::ControlReply,
+        Service::WorldHealth,
     ];
 }
 
@@ -144,6 +147,7 @@ pub fn service_name(swarm_id: &str, service: Service) -> Result<String, ServiceN
         }
         Service::ControlRequest => "control/request".to_string(),
         Service::ControlReply => "control/reply".to_string(),
+        Service::WorldHealth => "world/health".to_string(),
     };
     Ok(format!("hfc/{swarm_id}/v{LAYOUT_VERSION}/{tail}"))
 }

@@ -14,7 +14,7 @@ use shm_layout::control::{
     REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
 };
 use shm_layout::header::SENDER_CONTROL;
-use shm_layout::{ControlReply, ControlRequest, Header, Service};
+use shm_layout::{ControlReply, ControlRequest, Header, Service, WorldHealth};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -111,6 +111,11 @@ fn run(args: &Args) -> Result<u8> {
     }
     let node = SwarmNode::create(&scope, &format!("ctl-{}", std::process::id()))?;
     let replies = node.subscriber::<ControlReply>(Service::ControlReply)?;
+    // The world's counters arrive through the health service's history meanwhile.
+    let health = match args.command {
+        Cmd::Status { .. } => Some(node.subscriber::<WorldHealth>(Service::WorldHealth)?),
+        _ => None,
+    };
     let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
     let (kind, robot_id) = match args.command {
         Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
@@ -149,6 +154,10 @@ fn run(args: &Args) -> Result<u8> {
     let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
     match args.command {
         Cmd::Status { json } => {
+            let health = match &health {
+                Some(sub) => newest_health(sub, Instant::now() + HEALTH_WAIT)?,
+                None => None,
+            };
             if json {
                 let procs: Vec<_> = entries
                     .iter()
@@ -164,7 +173,14 @@ fn run(args: &Args) -> Result<u8> {
                         })
                     })
                     .collect();
-                println!("{}", json!({ "processes": procs }));
+                let world = health.map(|h| {
+                    json!({
+                        "tick": h.tick,
+                        "deadline_misses": h.deadline_misses,
+                        "drops": drops_by_name(&h),
+                    })
+                });
+                println!("{}", json!({ "processes": procs, "world": world }));
             } else {
                 println!(
                     "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
@@ -181,6 +197,26 @@ fn run(args: &Args) -> Result<u8> {
                         e.last_tick,
                         if e.alive != 0 { "yes" } else { "no" }
                     );
+                }
+                match health {
+                    Some(h) => {
+                        let drops = drops_by_name(&h);
+                        println!(
+                            "world at tick {}: {} deadline misses; messages dropped: {}",
+                            h.tick,
+                            h.deadline_misses,
+                            if drops.is_empty() {
+                                "none".to_string()
+                            } else {
+                                drops
+                                    .iter()
+                                    .map(|(k, v)| format!("{k} {v}"))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            }
+                        );
+                    }
+                    None => println!("world: no health report (not ticking?)"),
                 }
             }
         }
@@ -200,4 +236,35 @@ fn run(args: &Args) -> Result<u8> {
         }
     }
     Ok(0)
+}
+
+/// How long `status` waits for the world's health report after the launcher answered.
+const HEALTH_WAIT: Duration = Duration::from_millis(1000);
+
+/// The newest health report: one already there, else the first to arrive before `until`.
+fn newest_health(
+    sub: &hfc_swarm::ipc::TopicSubscriber<WorldHealth>,
+    until: Instant,
+) -> Result<Option<WorldHealth>> {
+    let mut newest: Option<WorldHealth> = None;
+    sub.drain(|h| {
+        newest = Some(*h);
+        Flow::Continue
+    })?;
+    if newest.is_none() {
+        sub.receive_until(until, WaitStrategy::Block, |h| {
+            newest = Some(*h);
+            Flow::Stop
+        })?;
+    }
+    Ok(newest)
+}
+
+/// Non-zero drop counters by reason name (`NonFinite`, `WrongId`, …).
+fn drops_by_name(h: &WorldHealth) -> std::collections::BTreeMap<String, u64> {
+    hfc_swarm::lockstep::DropReason::ALL
+        .iter()
+        .filter(|r| h.drops[r.index()] > 0)
+        .map(|r| (format!("{r:?}"), h.drops[r.index()]))
+        .collect()
 }

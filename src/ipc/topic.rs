@@ -83,6 +83,8 @@ impl TopicQos {
             Service::PolicyWeights { .. } => (2, 4, 2, 1, 2, 16 * 1024),
             Service::ControlRequest => (S, 4, 8, 0, 8, 0),
             Service::ControlReply => (2, S, 8, 0, 8, 0),
+            // Newest counts in history: an observer has them as soon as it connects.
+            Service::WorldHealth => (2, S, 2, 1, 2, 0),
         };
         Self {
             max_publishers: publishers,

@@ -92,6 +92,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let tick_pub = node.publisher::<shm_layout::WorldTick>(Service::WorldTick)?;
     let map_pub = node.slice_publisher::<shm_layout::Obstacle, MapInfo>(Service::Map)?;
     let target_pub = node.publisher::<shm_layout::TargetState>(Service::TargetState)?;
+    let health_pub = node.publisher::<shm_layout::WorldHealth>(Service::WorldHealth)?;
+    let mut health_sent: Option<(u64, u64)> = None;
     let oracle_pub = if cfg.strategy == StrategyKind::GreedyOracle {
         Some(node.publisher::<shm_layout::OracleTarget>(Service::OracleTarget)?)
     } else {
@@ -198,6 +200,23 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         seq += 1;
         let header = Header::new(SENDER_WORLD, opts.generation, seq, monotonic_ns());
+        // Health for observers: at each iteration's start and when a count changed.
+        let counts = (
+            admission.drops().values().sum::<u64>(),
+            admission.deadline_misses(),
+        );
+        if tick.tick_in_iteration == 0 || health_sent != Some(counts) {
+            health_sent = Some(counts);
+            health_pub.send_with(|h| {
+                h.header = header;
+                h.tick = tick.tick;
+                h.deadline_misses = admission.deadline_misses();
+                h.drops = [0; shm_layout::MAX_DROP_REASONS];
+                for (reason, n) in admission.drops() {
+                    h.drops[reason.index()] = *n;
+                }
+            })?;
+        }
         let target = world.target_position().to_array();
         target_pub.send(&shm_layout::TargetState {
             header,
