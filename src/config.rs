@@ -495,6 +495,11 @@ pub struct SwarmConfig {
     pub backoff_max_ms: u64,
     /// Grace period between SIGTERM and SIGKILL at shutdown, ms. Range 0..=60000. Default 2000.
     pub grace_ms: u64,
+    /// Health timeout, ms: a robot the world has marked lost for this long while its process
+    /// still exists (hung, stopped) is killed by the launcher and restarted like a crashed
+    /// one. 0 = never (a lost robot may rejoin whenever it speaks again). Range 0 or
+    /// 100..=3600000. Default 10000.
+    pub health_timeout_ms: u64,
 }
 
 impl Default for SwarmConfig {
@@ -508,6 +513,7 @@ impl Default for SwarmConfig {
             backoff_initial_ms: 100,
             backoff_max_ms: 2000,
             grace_ms: 2000,
+            health_timeout_ms: 10_000,
         }
     }
 }
@@ -779,6 +785,14 @@ impl Config {
             600_000,
         )?;
         check_count("swarm.grace_ms", sw.grace_ms as usize, 0, 60_000)?;
+        if sw.health_timeout_ms != 0 {
+            check_count(
+                "swarm.health_timeout_ms",
+                sw.health_timeout_ms as usize,
+                100,
+                3_600_000,
+            )?;
+        }
         let storm = sw.fastest_storm_ms() as f64;
         if storm >= sw.restart_window_s * 1000.0 {
             return Err(invalid(
@@ -974,6 +988,9 @@ backoff_initial_ms = 100
 backoff_max_ms = 2000
 # Grace period between SIGTERM and SIGKILL at shutdown, ms, 0..=60000.
 grace_ms = 2000
+# A robot lost this long while its process exists (hung) is killed and restarted, ms;
+# 0 = never, else 100..=3600000.
+health_timeout_ms = 10000
 
 [maddpg]
 # The learned planner's policy file (.safetensors with its .json sidecar beside it); relative

@@ -97,6 +97,23 @@ fn a_hung_robot_is_marked_lost_and_rejoins_after_sigcont() {
 }
 
 #[test]
+fn a_robot_hung_past_the_health_timeout_is_killed_and_restarted() {
+    let id = unique_id("fhealth");
+    let (_dir, cfg) = config_file("[swarm]\nhealth_timeout_ms = 500\n");
+    let mut args = base_args(&id, "0");
+    let rate = args.iter().position(|a| a == "--rate").expect("--rate") + 1;
+    args[rate] = "20".into();
+    args.extend(["--config".to_string(), cfg]);
+    // Generation 0 of robot 1 stops itself (SIGSTOP) after 15 ticks and never continues.
+    let child = launch_env(&args, &[("HFC_FAULT_ROBOT", "1:0:hang-after=15")]);
+    let (v, stderr) = finish(child, &id);
+    assert_eq!(v["restarts"][1], 1, "killed once and restarted: {v}");
+    assert!(stderr.contains("health timeout"), "{stderr}");
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["given_up"], serde_json::json!([]), "{v}");
+}
+
+#[test]
 fn world_killed_mid_snapshot_resumes_from_the_last_complete_one() {
     let id = unique_id("fsnap");
     let child = launch_env(

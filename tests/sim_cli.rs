@@ -257,6 +257,11 @@ fn impossible_worlds_are_refused() {
         "hunters = 64\n[world]\nwidth = 3.0\nheight = 3.0\nobstacle_size = [0.1, 0.2]\n",
         "hunters",
     );
+    // A health timeout too short to tell a slow robot from a hung one.
+    refused(
+        "[swarm]\nhealth_timeout_ms = 50\n",
+        "swarm.health_timeout_ms",
+    );
     // A degenerate obstacle in a map file.
     std::fs::write(
         &map,

@@ -124,6 +124,8 @@ struct ChildProc {
     /// When the last incarnation was found dead (until its successor's first acted state).
     died_at: Option<Instant>,
     last_tick: u64,
+    /// Since when the world has marked this incarnation lost (health timeout).
+    lost_since: Option<Instant>,
 }
 
 impl ChildProc {
@@ -145,6 +147,7 @@ impl ChildProc {
             manual_restarts: 0,
             died_at: None,
             last_tick: 0,
+            lost_since: None,
         }
     }
 }
@@ -476,6 +479,7 @@ impl Supervisor {
                 }
                 Flow::Continue
             })?;
+            self.enforce_health_timeout(&world_alive);
             let mut recoveries: Vec<f64> = Vec::new();
             states.drain(|s| {
                 let id = s.header.robot_id as usize;
@@ -581,6 +585,31 @@ impl Supervisor {
             stopped,
             recovery_ms: self.recovery_ms.clone(),
         })
+    }
+
+    /// Kill a robot the world has had marked lost for longer than the health timeout while
+    /// its process is still there (hung or stopped); the restart path then replaces it.
+    fn enforce_health_timeout(&mut self, world_alive: &[bool]) {
+        let limit = self.opts.cfg.swarm.health_timeout_ms;
+        for (r, &alive) in self.robots.iter_mut().zip(world_alive) {
+            let Some(pid) = r.pid else {
+                r.lost_since = None;
+                continue;
+            };
+            if alive {
+                r.lost_since = None;
+                continue;
+            }
+            let since = *r.lost_since.get_or_insert_with(Instant::now);
+            if limit > 0 && since.elapsed() >= Duration::from_millis(limit) {
+                eprintln!(
+                    "swarm-launch: robot pid {pid} lost for {} ms (health timeout): killing it for a restart",
+                    since.elapsed().as_millis()
+                );
+                send_signal(pid, libc::SIGKILL);
+                r.lost_since = None;
+            }
+        }
     }
 
     /// The hunt so far from the world's newest snapshot, when the world could not write its
