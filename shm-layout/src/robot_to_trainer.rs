@@ -36,8 +36,10 @@ pub struct Transition {
     pub action: [f32; 2],
     /// Reward received for the action.
     pub reward: f32,
-    /// Always 0.
-    pub _pad1: u32,
+    /// Version of the actor weights the robot acted with ([`PolicyWeights::version`]
+    /// (crate::PolicyWeights::version), saturated to `u32::MAX`); 0 = the policy it started
+    /// with. The trainer reports it, so a test can see which weights reached which robot.
+    pub policy_version: u32,
 }
 
 impl Default for Transition {
@@ -53,7 +55,7 @@ impl Default for Transition {
             next_obs: [0.0; OBS_MAX],
             action: [0.0; 2],
             reward: 0.0,
-            _pad1: 0,
+            policy_version: 0,
         }
     }
 }
@@ -79,6 +81,6 @@ mod tests {
         assert_eq!(offset_of!(Transition, next_obs), 48 + 4 * OBS_MAX);
         assert_eq!(offset_of!(Transition, action), 48 + 8 * OBS_MAX);
         assert_eq!(offset_of!(Transition, reward), 56 + 8 * OBS_MAX);
-        assert_eq!(offset_of!(Transition, _pad1), 60 + 8 * OBS_MAX);
+        assert_eq!(offset_of!(Transition, policy_version), 60 + 8 * OBS_MAX);
     }
 }

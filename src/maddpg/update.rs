@@ -209,6 +209,38 @@ impl Maddpg {
         Actor::from_mlp(&self.agents[i].actor)
     }
 
+    /// Sets actor i and its target copy to `actor`'s weights (e.g. an online trainer that
+    /// starts from the policy the robots run). The shapes must equal the learner's; the Adam
+    /// state is left as is.
+    pub fn load_actor(&mut self, i: usize, actor: &Actor) -> Result<()> {
+        self.layout.check_agent(i)?;
+        let ag = &self.agents[i];
+        let sizes = ag.actor.sizes();
+        let layers = actor.layers();
+        let matches = layers.len() + 1 == sizes.len()
+            && layers
+                .iter()
+                .zip(sizes.windows(2))
+                .all(|(l, w)| l.fan_in == w[0] && l.fan_out == w[1]);
+        if !matches {
+            return Err(MaddpgError::InvalidLayout(format!(
+                "actor of agent {i} has sizes {sizes:?}; the weights given do not fit them"
+            )));
+        }
+        for net in [&ag.actor, &ag.target_actor] {
+            for (k, l) in layers.iter().enumerate() {
+                let (w, b) = net.layer(k);
+                w.set(&Tensor::from_vec(
+                    l.weight.clone(),
+                    (l.fan_in, l.fan_out),
+                    &Device::Cpu,
+                )?)?;
+                b.set(&Tensor::from_vec(l.bias.clone(), l.fan_out, &Device::Cpu)?)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Actor i's trainable network.
     pub fn actor_net(&self, i: usize) -> Result<&Mlp> {
         self.layout.check_agent(i)?;
