@@ -21,5 +21,6 @@ pub mod seeding;
 pub mod sim;
 pub mod strategy;
 pub mod swarm;
+pub mod trainer;
 pub mod view;
 pub mod world;

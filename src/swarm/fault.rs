@@ -7,7 +7,10 @@
 //!   `ignore-sigterm`, `replay-sequence` (every state reuses the first sequence number after
 //!   N=1 ticks), `old-generation` (announce, then publish with generation − 1);
 //! - `HFC_FAULT_WORLD="<generation|*>:crash-in-snapshot=I"` for the world: at iteration I it
-//!   writes half a snapshot into the temp file and aborts, as a kill mid-write would.
+//!   writes half a snapshot into the temp file and aborts, as a kill mid-write would;
+//! - `HFC_FAULT_TRAINER="<generation|*>:crash-in-checkpoint=K"` for the trainer: its K-th
+//!   checkpoint of that generation is left half-written (weights file cut short, sidecar only
+//!   in its temp file) and the process aborts.
 //!
 //! With no knob set, every query here answers "no fault".
 
@@ -21,6 +24,7 @@ pub struct Faults {
     pub replay_sequence: bool,
     pub old_generation: bool,
     pub crash_in_snapshot: Option<u32>,
+    pub crash_in_checkpoint: Option<u32>,
 }
 
 fn matches(field: &str, value: u32) -> bool {
@@ -40,6 +44,7 @@ fn apply(f: &mut Faults, kind: &str) {
         "replay-sequence" => f.replay_sequence = true,
         "old-generation" => f.old_generation = true,
         "crash-in-snapshot" => f.crash_in_snapshot = n.map(|v| v as u32),
+        "crash-in-checkpoint" => f.crash_in_checkpoint = n.map(|v| v as u32),
         _ => {}
     }
 }
@@ -56,14 +61,24 @@ impl Faults {
 
     /// Faults of the world in generation `generation`, from `HFC_FAULT_WORLD`.
     pub fn for_world(generation: u32) -> Faults {
+        Faults::parse_process(std::env::var("HFC_FAULT_WORLD").ok().as_deref(), generation)
+    }
+
+    /// Faults of the trainer in generation `generation`, from `HFC_FAULT_TRAINER`.
+    pub fn for_trainer(generation: u32) -> Faults {
+        Faults::parse_process(
+            std::env::var("HFC_FAULT_TRAINER").ok().as_deref(),
+            generation,
+        )
+    }
+
+    fn parse_process(spec: Option<&str>, generation: u32) -> Faults {
         let mut f = Faults::default();
-        if let Ok(spec) = std::env::var("HFC_FAULT_WORLD") {
-            for item in spec.split(',') {
-                if let Some((g, kind)) = item.split_once(':')
-                    && matches(g, generation)
-                {
-                    apply(&mut f, kind);
-                }
+        for item in spec.unwrap_or_default().split(',') {
+            if let Some((g, kind)) = item.split_once(':')
+                && matches(g, generation)
+            {
+                apply(&mut f, kind);
             }
         }
         f
@@ -96,5 +111,12 @@ mod tests {
         assert_eq!(Faults::parse_robot(spec, 1, 1).nan_after, Some(3));
         assert!(Faults::parse_robot(spec, 2, 7).ignore_sigterm);
         assert_eq!(Faults::parse_robot(None, 0, 0), Faults::default());
+    }
+
+    #[test]
+    fn trainer_knob_selects_the_generation() {
+        let spec = Some("0:crash-in-checkpoint=2");
+        assert_eq!(Faults::parse_process(spec, 0).crash_in_checkpoint, Some(2));
+        assert_eq!(Faults::parse_process(spec, 1).crash_in_checkpoint, None);
     }
 }
