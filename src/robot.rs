@@ -77,6 +77,16 @@ impl Robot {
         self.strategy.wants_oracle()
     }
 
+    /// The planner (the trainer's transitions read its [`Planner::experience`]).
+    pub fn planner(&self) -> &dyn Planner {
+        self.planner.as_ref()
+    }
+
+    /// The planner, to swap its actor's weights between iterations.
+    pub fn planner_mut(&mut self) -> &mut dyn Planner {
+        self.planner.as_mut()
+    }
+
     /// Replace the planner (e.g. after new policy weights arrived, between iterations).
     pub fn set_planner(&mut self, planner: Box<dyn Planner>) {
         self.planner = planner;

@@ -31,6 +31,10 @@ struct Args {
     /// How long to wait for the world's map, ms.
     #[arg(long, default_value_t = 60_000)]
     map_timeout_ms: u64,
+    /// A `swarm-trainer` is part of the swarm: publish transitions and take its weights
+    /// (between iterations). Without it the robot is exactly the lock-step robot.
+    #[arg(long)]
+    train: bool,
 }
 
 fn main() -> ExitCode {
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         generation: args.generation,
         wait: args.swarm.wait,
         map_timeout_ms: args.map_timeout_ms,
+        train: args.train,
     };
     match run_robot(&opts) {
         Ok(_) => ExitCode::SUCCESS,

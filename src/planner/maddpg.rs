@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::Vec2;
 
-use super::{Planner, PlannerInput};
+use super::{Experience, Planner, PlannerInput};
 use crate::config::Config;
 use crate::maddpg::task::{
     OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec, command_velocity, observe_into,
@@ -149,6 +149,8 @@ pub struct MaddpgPlanner {
     body_vel: Vec<Vec2>,
     obs: Vec<f32>,
     scratch: ObsScratch,
+    /// The action of the last tick, `None` before the first or when the actor failed.
+    last_action: Option<[f32; 2]>,
 }
 
 impl MaddpgPlanner {
@@ -160,6 +162,7 @@ impl MaddpgPlanner {
             prev_bodies: Vec::new(),
             body_vel: Vec::new(),
             scratch: ObsScratch::default(),
+            last_action: None,
         }
     }
 
@@ -177,6 +180,7 @@ impl MaddpgPlanner {
                     body_vel: Vec::new(),
                     obs: Vec::new(),
                     scratch: ObsScratch::default(),
+                    last_action: None,
                 }
             }
         }
@@ -208,8 +212,40 @@ impl Planner for MaddpgPlanner {
         };
         observe_into(&policy.spec, &view, &mut self.scratch, &mut self.obs);
         match policy.actor.act(&self.obs) {
-            Ok(a) => command_velocity(a, input),
-            Err(_) => Vec2::ZERO,
+            Ok(a) => {
+                self.last_action = Some(a);
+                command_velocity(a, input)
+            }
+            Err(_) => {
+                self.last_action = None;
+                Vec2::ZERO
+            }
+        }
+    }
+
+    fn experience(&self) -> Option<Experience<'_>> {
+        self.last_action.map(|action| Experience {
+            obs: &self.obs,
+            action,
+        })
+    }
+
+    fn actor_sizes(&self) -> Option<Vec<usize>> {
+        self.policy
+            .as_ref()
+            .map(|p| crate::trainer::weights::layer_sizes(&p.actor))
+    }
+
+    fn swap_actor(&mut self, actor: Actor) -> bool {
+        let Some(old) = &self.policy else {
+            return false;
+        };
+        match Policy::from_actor(actor, old.spec.clone(), old.meta.clone(), old.path.clone()) {
+            Ok(p) => {
+                self.policy = Some(Arc::new(p));
+                true
+            }
+            Err(_) => false,
         }
     }
 }

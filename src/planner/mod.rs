@@ -38,10 +38,36 @@ pub struct PlannerInput<'a> {
     pub new_goal: bool,
 }
 
+/// What a learned planner observed and chose at its last [`Planner::velocity`] call: the
+/// robot's half of a training transition.
+#[derive(Debug, Clone, Copy)]
+pub struct Experience<'a> {
+    /// The observation the action was computed from.
+    pub obs: &'a [f32],
+    /// The actor's action (before it became a velocity).
+    pub action: [f32; 2],
+}
+
 /// Turns a local observation into a velocity command, once per tick.
 pub trait Planner: Send {
     /// The velocity to command this tick (m/s; the world clamps it to the speed limit).
     fn velocity(&mut self, input: &PlannerInput<'_>) -> Vec2;
+
+    /// The last observation and action, for planners that learn (`None` otherwise).
+    fn experience(&self) -> Option<Experience<'_>> {
+        None
+    }
+
+    /// The layer sizes of the actor this planner runs (`None` for planners without one).
+    fn actor_sizes(&self) -> Option<Vec<usize>> {
+        None
+    }
+
+    /// Replaces the actor's weights; false (nothing changed) if this planner has no actor
+    /// or `actor` does not fit its observation.
+    fn swap_actor(&mut self, _actor: crate::maddpg::Actor) -> bool {
+        false
+    }
 }
 
 /// A fresh planner of the configured kind, for one robot.

@@ -6,6 +6,12 @@
 //! `greedy-oracle` reference, which subscribes to the explicitly named oracle service.
 //! A (re)started robot takes its pose from the world tick and announces its generation; until
 //! the world has registered that generation it acts on nothing.
+//!
+//! With a trainer in the swarm (`train`), the robot also publishes one `Transition` per
+//! tick it acted on (see [`Experience`]) and takes versioned actor weights from its weights
+//! service: newer versions only, swapped in at the first tick of an iteration only
+//! ([`WeightsGate`]), so an iteration is always driven by one policy. Without a trainer none of
+//! this runs and the robot is exactly the lock-step robot of `swarm sim`.
 
 use super::convert::{map_from_shm, tick_from_shm};
 use super::fault::Faults;
@@ -13,6 +19,7 @@ use super::{SwarmError, Termination};
 use crate::config::{Config, StrategyKind};
 use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::robot::Robot;
+use crate::trainer::weights::{WeightsGate, decode_actor};
 use crate::world::OracleTarget;
 use crate::world::map::Map;
 use shm_layout::robot_to_world::flags;
@@ -30,6 +37,8 @@ pub struct RobotOptions {
     pub wait: WaitStrategy,
     /// How long to wait for the world's map before giving up, ms.
     pub map_timeout_ms: u64,
+    /// A trainer is part of the swarm: publish transitions, take its weights.
+    pub train: bool,
 }
 
 /// How a robot process ended.
@@ -109,6 +118,11 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         return Ok(RobotExit::Terminated);
     };
     let mut robot = Robot::new(cfg, opts.seed, opts.id, opts.generation);
+    let mut learning = if opts.train {
+        Some(Experience::new(&node, opts, &robot)?)
+    } else {
+        None
+    };
     let pid = std::process::id();
     let mut seq = 0u64;
     let mut last_answered: Option<(u32, u64)> = None;
@@ -155,6 +169,9 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             state.flags = flags::ANNOUNCE;
             state_pub.send(&state)?;
             last_answered = Some(key);
+            if let Some(l) = &mut learning {
+                l.pending = None;
+            }
             continue;
         }
         let oracle_target = match &oracle_sub {
@@ -167,7 +184,13 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             }
             None => None,
         };
+        if let Some(l) = &mut learning {
+            l.before_act(&mut robot, t.tick_in_iteration == 0)?;
+        }
         let cmd = robot.act(&tick, &map, oracle_target);
+        if let Some(l) = &mut learning {
+            l.after_act(&robot, &t, slot.pose, cmd.dp, cmd.velocity)?;
+        }
         acted += 1;
         if faults.crash_after.is_some_and(|n| acted > n) {
             std::process::exit(1);
@@ -193,6 +216,166 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         state.flags = flags::DP_VALID;
         state_pub.send(&state)?;
         last_answered = Some(key);
+    }
+}
+
+/// The robot's half of online training: its transitions out, its weights in.
+struct Experience {
+    id: usize,
+    generation: u32,
+    cfg: Config,
+    transitions: crate::ipc::TopicPublisher<shm_layout::Transition>,
+    weights: crate::ipc::SliceSubscriber<f32, shm_layout::PolicyWeights>,
+    gate: WeightsGate,
+    sizes: Option<Vec<usize>>,
+    seq: u64,
+    /// What the robot did at its previous acted tick, waiting for the next observation.
+    pending: Option<Step>,
+    /// Iteration of `arrived`.
+    iteration: u32,
+    /// Whether the robot came within `arrive_radius` of Dp in this iteration.
+    arrived: bool,
+    weights_errors: u64,
+}
+
+/// One acted tick: observation, action and what the reward needs.
+struct Step {
+    tick: u64,
+    iteration: u32,
+    obs: Vec<f32>,
+    action: [f32; 2],
+    pose: glam::Vec2,
+    dp: glam::Vec2,
+    velocity: glam::Vec2,
+    version: u64,
+}
+
+impl Experience {
+    fn new(node: &SwarmNode, opts: &RobotOptions, robot: &Robot) -> Result<Self, SwarmError> {
+        let service = Service::PolicyWeights {
+            robot_id: opts.id as u32,
+        };
+        Ok(Self {
+            id: opts.id,
+            generation: opts.generation,
+            cfg: opts.cfg.clone(),
+            transitions: node.publisher(Service::Transition)?,
+            weights: node.slice_subscriber(service)?,
+            gate: WeightsGate::new(),
+            sizes: robot.planner().actor_sizes(),
+            seq: 0,
+            pending: None,
+            iteration: u32::MAX,
+            arrived: false,
+            weights_errors: 0,
+        })
+    }
+
+    /// Takes in weights the trainer sent; swaps the newest in at an iteration's first tick.
+    fn before_act(&mut self, robot: &mut Robot, iteration_start: bool) -> Result<(), SwarmError> {
+        let Some(sizes) = &self.sizes else {
+            return Ok(());
+        };
+        let (gate, errors, id) = (&mut self.gate, &mut self.weights_errors, self.id);
+        self.weights.drain(|h, flat| {
+            if h.header.robot_id as usize == id && gate.wants(h.version) {
+                match decode_actor(sizes, h.network_layout, flat) {
+                    Ok(actor) => gate.offer(h.version, actor),
+                    Err(e) => {
+                        *errors += 1;
+                        if *errors == 1 {
+                            eprintln!(
+                                "swarm-robot {id}: weights version {} refused: {e}",
+                                h.version
+                            );
+                        }
+                    }
+                }
+            }
+            Flow::Continue
+        })?;
+        if let Some((_, actor)) = self.gate.take(iteration_start) {
+            robot.planner_mut().swap_actor(actor);
+        }
+        Ok(())
+    }
+
+    /// Completes the previous tick's transition with this tick's observation and publishes
+    /// it, then keeps this tick's step. A transition is published only within one iteration
+    /// (the next observation must be toward the same Dp) and for consecutive ticks.
+    fn after_act(
+        &mut self,
+        robot: &Robot,
+        t: &shm_layout::WorldTick,
+        pose: glam::Vec2,
+        dp: glam::Vec2,
+        velocity: glam::Vec2,
+    ) -> Result<(), SwarmError> {
+        let Some(exp) = robot.planner().experience() else {
+            self.pending = None;
+            return Ok(());
+        };
+        if t.iteration != self.iteration {
+            self.iteration = t.iteration;
+            self.arrived = false;
+        }
+        if let Some(prev) = self.pending.take()
+            && prev.tick + 1 == t.tick
+            && prev.iteration == t.iteration
+            && exp.obs.len() <= shm_layout::OBS_MAX
+        {
+            let reward = self.reward(&prev, pose);
+            self.seq += 1;
+            let header = Header::new(self.id as u32, self.generation, self.seq, monotonic_ns());
+            let version = u32::try_from(prev.version).unwrap_or(u32::MAX);
+            self.transitions.send_with(|m| {
+                m.header = header;
+                m.tick = prev.tick;
+                m.iteration = prev.iteration;
+                m.obs_len = exp.obs.len() as u16;
+                m.done = 0;
+                m.obs[..prev.obs.len()].copy_from_slice(&prev.obs);
+                m.next_obs[..exp.obs.len()].copy_from_slice(exp.obs);
+                m.action = prev.action;
+                m.reward = reward;
+                m.policy_version = version;
+            })?;
+        }
+        self.pending = Some(Step {
+            tick: t.tick,
+            iteration: t.iteration,
+            obs: exp.obs.to_vec(),
+            action: exp.action,
+            pose,
+            dp,
+            velocity,
+            version: self.gate.running(),
+        });
+        Ok(())
+    }
+
+    /// The planning task's reward (`maddpg::task`, as `swarm train` scores it) for the move
+    /// from `prev` to `pose`: progress toward Dp, a contact when the world stopped the move
+    /// short of the command, the time penalty until arrival and the arrival bonus.
+    fn reward(&mut self, prev: &Step, pose: glam::Vec2) -> f32 {
+        let r = &self.cfg.train.reward;
+        let w = &self.cfg.world;
+        let step = (prev.velocity * w.tick_dt).clamp_length_max(w.max_speed * w.tick_dt);
+        let contact = (pose - (prev.pose + step)).length() > 1e-4;
+        let d0 = (prev.pose - prev.dp).length();
+        let d1 = (pose - prev.dp).length();
+        let mut reward = r.progress * (d0 - d1);
+        if contact {
+            reward -= r.contact;
+        }
+        if !self.arrived {
+            reward -= r.time;
+            if d1 <= r.arrive_radius {
+                reward += r.arrival;
+                self.arrived = true;
+            }
+        }
+        reward
     }
 }
 
