@@ -2,6 +2,10 @@
 //! one process per robot, over iceoryx2 shared memory — supervises it (reaps, restarts with
 //! backoff, answers `swarm-ctl`), and prints the hunt's summary at the end.
 //!
+//! With `--train` a `swarm-trainer` runs too (supervised like the others) and the summary
+//! (`--json`: `trainer`, `trainer_restarts`) reports its joint transitions, updates, drops and
+//! the weights version each robot runs.
+//!
 //! Exit codes: 0 the hunt ended (captured or not) or `swarm-ctl stop`; 130 Ctrl-C (the summary
 //! of the hunt so far is still printed); 2 bad input (configuration, flags, swarm id in use);
 //! 1 any other failure (e.g. the world kept crashing).
@@ -9,8 +13,8 @@
 use clap::Parser;
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
 use hfc_swarm::launch::supervisor::{
-    LaunchError, LaunchOptions, LaunchOutcome, Supervisor, default_run_dir, sibling_bin_dir,
-    stderr_is_terminal,
+    LaunchError, LaunchOptions, LaunchOutcome, Supervisor, TrainOptions, default_run_dir,
+    sibling_bin_dir, stderr_is_terminal,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -47,6 +51,23 @@ struct Args {
     /// continues it). Open it with `swarm replay`, `swarm plot` or Foxglove.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Also run `swarm-trainer`: robots publish their transitions, the trainer learns online
+    /// from the joint transitions and sends versioned actor weights that robots swap in
+    /// between iterations. Needs planner = "maddpg".
+    #[arg(long)]
+    train: bool,
+    /// The trainer's checkpoint directory (default: `trainer/` in the run directory). It is
+    /// kept: a later launch with the same directory resumes from its newest checkpoint.
+    #[arg(long, value_name = "DIR", requires = "train")]
+    train_dir: Option<PathBuf>,
+    /// Updates between two weights publications of the trainer.
+    #[arg(long, value_name = "N", default_value_t = 20, requires = "train",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    publish_every: u64,
+    /// Updates between two trainer checkpoints (one is also written when it stops).
+    #[arg(long, value_name = "N", default_value_t = 200, requires = "train",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    checkpoint_every: u64,
 }
 
 fn main() -> ExitCode {
@@ -58,6 +79,10 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
+    if args.train && cfg.planner != hfc_swarm::config::PlannerKind::Maddpg {
+        eprintln!("swarm-launch: --train needs planner = \"maddpg\"");
+        return ExitCode::from(EXIT_BAD_INPUT as u8);
+    }
     if let Some(r) = args.rate
         && !(r.is_finite() && r > 0.0)
     {
@@ -84,6 +109,14 @@ fn main() -> ExitCode {
         .run_dir
         .clone()
         .unwrap_or_else(|| default_run_dir(&args.swarm.swarm_id));
+    let train = args.train.then(|| TrainOptions {
+        dir: args.train_dir.as_ref().map_or_else(
+            || run_dir.join("trainer"),
+            |d| std::path::absolute(d).unwrap_or(d.clone()),
+        ),
+        publish_every: args.publish_every,
+        checkpoint_every: args.checkpoint_every,
+    });
     let opts = LaunchOptions {
         scope,
         cfg,
@@ -98,6 +131,7 @@ fn main() -> ExitCode {
             .record
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
+        train,
     };
     let outcome = Supervisor::new(opts).and_then(|s| s.run(interrupt));
     if temp_run_dir {
@@ -131,7 +165,7 @@ fn report(o: &LaunchOutcome, as_json: bool) {
     if as_json {
         // The summary is printed exactly as `swarm sim --json` prints it (same float text),
         // followed by the swarm's own keys.
-        let extras = json!({
+        let mut extras = json!({
             "restarts": o.restarts,
             "world_restarts": o.world_restarts,
             "dropped_stale": r.dropped_stale,
@@ -144,6 +178,10 @@ fn report(o: &LaunchOutcome, as_json: bool) {
             "recovery_ms": o.recovery_ms,
             "sequence_gaps": r.sequence_gaps,
         });
+        if let Some(restarts) = o.trainer_restarts {
+            extras["trainer_restarts"] = json!(restarts);
+            extras["trainer"] = json!(o.trainer);
+        }
         match (
             serde_json::to_string(&r.summary),
             serde_json::to_string(&extras),
@@ -183,6 +221,21 @@ fn report(o: &LaunchOutcome, as_json: bool) {
             "given up (restart intensity exceeded): robots {:?}",
             o.given_up
         );
+    }
+    if let Some(restarts) = o.trainer_restarts {
+        match &o.trainer {
+            Some(t) => println!(
+                "trainer: {} joint transitions ({} dropped incomplete) · {} updates · {:.0} joints/s · {:.1} updates/s · weights version {} · robots run {:?} · restarts {restarts}",
+                t.joints_this_run,
+                t.join.dropped_incomplete,
+                t.updates_this_run,
+                t.joints_per_s,
+                t.updates_per_s,
+                t.weights_version,
+                t.robot_versions
+            ),
+            None => println!("trainer: wrote no status · restarts {restarts}"),
+        }
     }
     println!("trajectory hash: {}", s.trajectory_hash);
 }

@@ -1,8 +1,12 @@
-//! The supervisor behind `swarm-launch`: starts the world and the robots, reaps every child
+//! The supervisor behind `swarm-launch`: starts the world, the robots and (with `--train`)
+//! the trainer, reaps every child
 //! the moment it exits (a zombie looks alive to iceoryx2), cleans a dead child's shared
 //! memory through iceoryx2's dead-node cleanup, restarts it by the [`restart`] policy with a
 //! new generation, answers `swarm-ctl`, and shuts everything down (SIGTERM, then SIGKILL after
 //! the grace period) on Ctrl-C, `swarm-ctl stop`, or the end of the hunt.
+//!
+//! The trainer is supervised like the others (same restart policy, a new generation per
+//! start); it resumes from its checkpoint directory, which outlives the launch.
 //!
 //! Invariants: children live in their own process group and die with the launcher
 //! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
@@ -19,7 +23,8 @@ use crate::persist;
 use crate::swarm::WorldResult;
 use crate::swarm::world_node::RESULT_KIND;
 use shm_layout::control::{
-    PROCESS_ROBOT, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP,
+    PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS,
+    REQUEST_STOP,
 };
 use shm_layout::header::SENDER_LAUNCHER;
 use shm_layout::{ControlReply, ControlRequest, Header, MAX_PROCESSES, ProcessStatus, Service};
@@ -77,6 +82,19 @@ pub struct LaunchOptions {
     pub status_line: bool,
     /// Have the world record the hunt to this MCAP file (absolute path).
     pub record: Option<PathBuf>,
+    /// Run a `swarm-trainer` as part of the swarm (robots then publish transitions).
+    pub train: Option<TrainOptions>,
+}
+
+/// How the launcher runs the trainer.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// The trainer's checkpoint directory (kept after the launch; a later launch resumes).
+    pub dir: PathBuf,
+    /// Updates between weights publications.
+    pub publish_every: u64,
+    /// Updates between checkpoints.
+    pub checkpoint_every: u64,
 }
 
 /// How a launch ended.
@@ -97,12 +115,17 @@ pub struct LaunchOutcome {
     /// Per robot restart: ms from the launcher reaping the dead robot to the first state its
     /// successor published as a registered member (the world accepts it for that tick).
     pub recovery_ms: Vec<f64>,
+    /// Restarts of the trainer (None without `--train`).
+    pub trainer_restarts: Option<u32>,
+    /// The trainer's last status file (None without `--train` or if it wrote none).
+    pub trainer: Option<crate::trainer::node::TrainerStatus>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
     World,
     Robot(usize),
+    Trainer,
 }
 
 #[derive(Debug)]
@@ -154,6 +177,7 @@ pub struct Supervisor {
     result_path: PathBuf,
     world: ChildProc,
     robots: Vec<ChildProc>,
+    trainer: Option<ChildProc>,
     started: Instant,
     recovery_ms: Vec<f64>,
 }
@@ -238,6 +262,11 @@ impl Supervisor {
             let _ = std::fs::remove_file(stale);
         }
         let n = opts.cfg.hunters;
+        let trainer = opts.train.as_ref().map(|t| {
+            // A status left by an earlier launch must not pass for this one's.
+            let _ = std::fs::remove_file(t.dir.join(crate::trainer::node::STATUS_FILE));
+            ChildProc::new()
+        });
         Ok(Supervisor {
             opts,
             config_path,
@@ -245,6 +274,7 @@ impl Supervisor {
             result_path,
             world: ChildProc::new(),
             robots: (0..n).map(|_| ChildProc::new()).collect(),
+            trainer,
             started: Instant::now(),
             recovery_ms: Vec::new(),
         })
@@ -258,10 +288,10 @@ impl Supervisor {
         let (name, path) = match kind {
             Kind::World => ("swarm-world".to_string(), self.binary("swarm-world")),
             Kind::Robot(i) => (format!("swarm-robot {i}"), self.binary("swarm-robot")),
+            Kind::Trainer => ("swarm-trainer".to_string(), self.binary("swarm-trainer")),
         };
-        let child = match kind {
-            Kind::World => &self.world,
-            Kind::Robot(i) => &self.robots[i],
+        let Some(child) = self.child(kind) else {
+            return Ok(());
         };
         let mut cmd = Command::new(&path);
         cmd.arg("--swarm-id")
@@ -294,6 +324,19 @@ impl Supervisor {
             }
             Kind::Robot(i) => {
                 cmd.arg("--id").arg(i.to_string());
+                if self.opts.train.is_some() {
+                    cmd.arg("--train");
+                }
+            }
+            Kind::Trainer => {
+                if let Some(t) = &self.opts.train {
+                    cmd.arg("--dir")
+                        .arg(&t.dir)
+                        .arg("--publish-every")
+                        .arg(t.publish_every.to_string())
+                        .arg("--checkpoint-every")
+                        .arg(t.checkpoint_every.to_string());
+                }
             }
         }
         // SAFETY: only async-signal-safe calls between fork and exec.
@@ -314,18 +357,38 @@ impl Supervisor {
         let pid = spawned.id() as i32;
         // The std handle is dropped without waiting: children are reaped by `reap_one`.
         drop(spawned);
-        let child = match kind {
-            Kind::World => &mut self.world,
-            Kind::Robot(i) => &mut self.robots[i],
+        let Some(child) = self.child_mut(kind) else {
+            return Ok(());
         };
         child.pid = Some(pid);
         child.restart_at = None;
         Ok(())
     }
 
+    fn child(&self, kind: Kind) -> Option<&ChildProc> {
+        match kind {
+            Kind::World => Some(&self.world),
+            Kind::Robot(i) => self.robots.get(i),
+            Kind::Trainer => self.trainer.as_ref(),
+        }
+    }
+
+    fn child_mut(&mut self, kind: Kind) -> Option<&mut ChildProc> {
+        match kind {
+            Kind::World => Some(&mut self.world),
+            Kind::Robot(i) => self.robots.get_mut(i),
+            Kind::Trainer => self.trainer.as_mut(),
+        }
+    }
+
     fn child_by_pid(&mut self, pid: i32) -> Option<&mut ChildProc> {
         if self.world.pid == Some(pid) {
             return Some(&mut self.world);
+        }
+        if let Some(t) = &mut self.trainer
+            && t.pid == Some(pid)
+        {
+            return Some(t);
         }
         self.robots.iter_mut().find(|c| c.pid == Some(pid))
     }
@@ -390,6 +453,9 @@ impl Supervisor {
                 r.pid.is_some() && in_world,
             ));
         }
+        if let Some(t) = &self.trainer {
+            out.push(entry(PROCESS_TRAINER, 0, t, t.pid.is_some()));
+        }
         out
     }
 
@@ -409,6 +475,7 @@ impl Supervisor {
         for i in 0..self.robots.len() {
             self.spawn(Kind::Robot(i))?;
         }
+        self.spawn(Kind::Trainer)?;
         let mut world_alive: Vec<bool> = vec![true; self.robots.len()];
         let mut roles: Vec<u8> = vec![shm_layout::robot_to_world::role::NONE; self.robots.len()];
         let mut iteration = 0u32;
@@ -451,6 +518,13 @@ impl Supervisor {
                 if r.pid.is_none() && !r.down && r.restart_at.is_some_and(|t| t <= now) {
                     self.spawn(Kind::Robot(i))?;
                 }
+            }
+            if let Some(t) = &self.trainer
+                && t.pid.is_none()
+                && !t.down
+                && t.restart_at.is_some_and(|at| at <= now)
+            {
+                self.spawn(Kind::Trainer)?;
             }
             // Observe the hunt for status and `swarm-ctl status`.
             ticks.drain(|t| {
@@ -566,6 +640,12 @@ impl Supervisor {
             interrupted: interrupt.load(Ordering::SeqCst),
             stopped,
             recovery_ms: self.recovery_ms.clone(),
+            trainer_restarts: self.trainer.as_ref().map(ChildProc::restarts),
+            trainer: self
+                .opts
+                .train
+                .as_ref()
+                .and_then(|t| crate::trainer::node::read_status(&t.dir).ok()),
         })
     }
 
@@ -663,7 +743,7 @@ impl Supervisor {
             send_signal(p, libc::SIGTERM);
             self.reap_for(grace, |s| s.world.pid.is_none());
         }
-        for r in &self.robots {
+        for r in self.robots.iter().chain(&self.trainer) {
             if let Some(p) = r.pid {
                 send_signal(p, libc::SIGTERM);
             }
@@ -672,6 +752,7 @@ impl Supervisor {
         let left: Vec<i32> = self
             .robots
             .iter()
+            .chain(&self.trainer)
             .chain(std::iter::once(&self.world))
             .filter_map(|c| c.pid)
             .collect();
@@ -699,7 +780,12 @@ impl Supervisor {
     }
 
     fn any_running(&self) -> bool {
-        self.world.pid.is_some() || self.robots.iter().any(|r| r.pid.is_some())
+        self.world.pid.is_some()
+            || self
+                .robots
+                .iter()
+                .chain(&self.trainer)
+                .any(|r| r.pid.is_some())
     }
 }
 
