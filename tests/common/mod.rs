@@ -26,6 +26,7 @@ pub fn bin(name: &str) -> &'static str {
         "swarm-ctl" => env!("CARGO_BIN_EXE_swarm-ctl"),
         "swarm-world" => env!("CARGO_BIN_EXE_swarm-world"),
         "swarm-robot" => env!("CARGO_BIN_EXE_swarm-robot"),
+        "swarm-trainer" => env!("CARGO_BIN_EXE_swarm-trainer"),
         other => panic!("unknown binary {other}"),
     }
 }
