@@ -47,6 +47,8 @@ pub struct Part {
     pub done: bool,
     /// Weights version the robot acted with.
     pub policy_version: u32,
+    /// The robot's sequence number of this transition.
+    pub sequence: u64,
 }
 
 /// Every robot's part of one tick, in robot order.
@@ -240,6 +242,7 @@ mod tests {
             next_obs: vec![robot as f32, tick as f32 + 1.0],
             done: false,
             policy_version: 0,
+            sequence: tick,
         }
     }
 

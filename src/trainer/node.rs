@@ -69,11 +69,18 @@ pub struct TrainerStatus {
     pub joints_per_s: f64,
     /// `updates_this_run / elapsed_s`.
     pub updates_per_s: f64,
+    /// Updates per second since the first update of this run (excludes the wait for
+    /// `learning_starts` transitions).
+    pub updates_per_s_learning: f64,
     /// Newest weights version published (all runs).
     pub weights_version: u64,
     pub published_this_run: u64,
     /// Per robot: the weights version of its latest transition (0 = its start policy).
     pub robot_versions: Vec<u32>,
+    /// Transitions lost on the way (gaps in a robot's sequence numbers within one
+    /// generation: a full subscriber buffer while the trainer was busy updating). Ticks all of
+    /// whose parts were lost never reach the joiner, so they are counted here, not as dropped.
+    pub lost_parts: u64,
     /// Per robot: the generation of its latest transition (None: none yet).
     pub robot_generations: Vec<Option<u32>>,
     pub checkpoints_this_run: u64,
@@ -94,6 +101,7 @@ fn part_of(t: &shm_layout::Transition) -> Part {
         next_obs: t.next_obs[..n].to_vec(),
         done: t.done != 0,
         policy_version: t.policy_version,
+        sequence: t.header.sequence,
     }
 }
 
@@ -146,10 +154,15 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
     let (mut since_publish, mut since_checkpoint) = (0u64, 0u64);
     let mut seq = 0u64;
     let mut parts: Vec<Part> = Vec::with_capacity(64);
+    // (generation, sequence) of each robot's latest transition, for `lost_parts`.
+    let mut last_seq: Vec<Option<(u32, u64)>> = vec![None; cfg.hunters];
+    let mut lost_parts = 0u64;
+    let mut first_update: Option<Instant> = None;
     let fill_status = |status: &mut TrainerStatus,
                        learner: &OnlineLearner,
                        joiner: &Joiner,
-                       first: Option<Instant>| {
+                       first: Option<Instant>,
+                       first_update: Option<Instant>| {
         status.join = joiner.stats();
         status.updates = learner.updates();
         status.joints = learner.joints();
@@ -165,6 +178,12 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         };
         status.joints_per_s = rate(status.joints_this_run);
         status.updates_per_s = rate(status.updates_this_run);
+        status.updates_per_s_learning = match first_update {
+            Some(t) if t.elapsed().as_secs_f64() > 0.0 => {
+                status.updates_this_run.saturating_sub(1) as f64 / t.elapsed().as_secs_f64()
+            }
+            _ => 0.0,
+        };
         status.weights_version = learner.weights_version();
         status.robot_versions = joiner.robot_versions().to_vec();
         status.robot_generations = joiner.robot_generations().to_vec();
@@ -205,6 +224,18 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         if !parts.is_empty() && first_part.is_none() {
             first_part = Some(Instant::now());
         }
+        for p in &parts {
+            if let Some(last) = last_seq.get_mut(p.robot) {
+                if let Some((g, s)) = *last
+                    && g == p.generation
+                    && p.sequence > s
+                {
+                    lost_parts += p.sequence - s - 1;
+                }
+                *last = Some((p.generation, p.sequence));
+            }
+        }
+        status.lost_parts = lost_parts;
         for p in parts.drain(..) {
             let Some(joint) = joiner.push(p) else {
                 continue;
@@ -212,6 +243,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             if !learner.push(&joint)? {
                 continue;
             }
+            first_update.get_or_insert_with(Instant::now);
             since_publish += 1;
             since_checkpoint += 1;
             if since_publish >= opts.publish_every {
@@ -260,12 +292,12 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             for p in &weights {
                 p.update_connections()?;
             }
-            fill_status(&mut status, &learner, &joiner, first_part);
+            fill_status(&mut status, &learner, &joiner, first_part, first_update);
             persist::write_json(&status_path, STATUS_KIND, &status)?;
         }
     }
     learner.checkpoint(joiner.stats())?;
-    fill_status(&mut status, &learner, &joiner, first_part);
+    fill_status(&mut status, &learner, &joiner, first_part, first_update);
     status.finished = true;
     persist::write_json(&status_path, STATUS_KIND, &status)?;
     Ok(status)
