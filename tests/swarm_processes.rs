@@ -241,6 +241,11 @@ fn swarm_ctl_kill_restart_status_and_stop() {
     assert_eq!(out.status.code(), Some(0));
     let v = json_of(&out);
     assert_eq!(v["restarts"], serde_json::json!([0, 1, 0, 1]));
+    assert_eq!(
+        v["given_up"],
+        serde_json::json!([]),
+        "stopped, not given up"
+    );
     assert!(v.get("trajectory_hash").is_some());
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
     let out = run(
