@@ -31,6 +31,10 @@ pub mod flags {
     pub const LEAVING: u16 = 1 << 2;
 }
 
+/// [`RobotState::pid`] of a state that reached this host through a bridge: the sender runs
+/// on another host, so its liveness cannot be probed here (no real process has pid 0).
+pub const PID_REMOTE: u32 = 0;
+
 /// A robot's state for one tick: its commanded move and what it decided.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
@@ -57,6 +61,7 @@ pub struct RobotState {
     /// Echo of the fitness the world sensed for this robot in the tick it answers.
     pub fitness: f32,
     /// The sender's process id: lets the world tell a slow robot from a dead or stopped one.
+    /// [`PID_REMOTE`] when the state came from another host.
     pub pid: u32,
 }
 

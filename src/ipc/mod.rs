@@ -40,7 +40,8 @@ pub use scope::{
     swarm_prefix,
 };
 pub use topic::{
-    SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos, TopicSubscriber,
+    PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
+    TopicSubscriber,
 };
 pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy};
 

@@ -247,6 +247,11 @@ macro_rules! pubsub_builder {
     };
 }
 
+/// Which publisher port sent a sample: lets a process that both publishes and subscribes a
+/// topic (the multi-host bridge) recognise, and skip, the samples it sent itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PortOrigin(iceoryx2::identifiers::UniquePublisherId);
+
 /// Sends fixed-size `T` samples on one topic and wakes its receivers.
 #[derive(Debug)]
 pub struct TopicPublisher<T: Debug + ZeroCopySend + 'static> {
@@ -310,6 +315,11 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicPublisher<T> {
         &self.name
     }
 
+    /// The id this port stamps on every sample it sends.
+    pub fn origin(&self) -> PortOrigin {
+        PortOrigin(self.publisher.id())
+    }
+
     fn notify(&self) -> Result<(), IpcError> {
         self.notifier
             .notify()
@@ -361,6 +371,25 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
         wait_loop(&self.listener, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
                 if on_sample(sample.payload()) == Flow::Stop {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        })
+    }
+
+    /// As [`TopicSubscriber::receive_until`], also handing over which publisher sent each
+    /// sample.
+    pub fn receive_until_with_origin(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        mut on_sample: impl FnMut(&T, PortOrigin) -> Flow,
+    ) -> Result<WaitOutcome, IpcError> {
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                let origin = PortOrigin(sample.header().publisher_id());
+                if on_sample(sample.payload(), origin) == Flow::Stop {
                     return Ok(true);
                 }
             }
@@ -442,6 +471,11 @@ where
         Ok(reached)
     }
 
+    /// The id this port stamps on every sample it sends.
+    pub fn origin(&self) -> PortOrigin {
+        PortOrigin(self.publisher.id())
+    }
+
     /// Connects new subscribers and delivers the history (the map) to them.
     pub fn update_connections(&self) -> Result<(), IpcError> {
         self.publisher
@@ -493,6 +527,27 @@ where
             }
         }
         Ok(n)
+    }
+
+    /// Waits until a sample from a publisher other than `skip` is queued (or `deadline`),
+    /// drains the queue and returns a copy of the newest such sample.
+    pub fn receive_latest_foreign_until(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        skip: Option<PortOrigin>,
+    ) -> Result<Option<(H, Vec<T>)>, IpcError> {
+        let mut latest = None;
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                if skip == Some(PortOrigin(sample.header().publisher_id())) {
+                    continue;
+                }
+                latest = Some((*sample.user_header(), sample.payload().to_vec()));
+            }
+            Ok(latest.is_some())
+        })?;
+        Ok(latest)
     }
 
     /// Waits until at least one sample is queued (or `deadline`), drains the queue and returns

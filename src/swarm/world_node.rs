@@ -422,6 +422,10 @@ fn wait_for_states(
             let reason = match admission.pid(slot) {
                 // Never spoke: a (re)starting process gets the start-up allowance.
                 None => (waited >= startup).then_some("never answered"),
+                // A robot on another host: its process cannot be probed, so it is treated as
+                // running (slow robots and a cut link alike miss at the stall timeout).
+                Some(shm_layout::robot_to_world::PID_REMOTE) => (waited >= hard)
+                    .then_some("it stalled past stall_timeout_ms (remote, via a bridge)"),
                 Some(pid) if !process_running(pid) => Some("its process is not running"),
                 Some(_) => (waited >= hard).then_some("it stalled past stall_timeout_ms"),
             };
