@@ -5,6 +5,8 @@
 //! processes by [`ipc`]; the binaries in `src/bin/` are thin wrappers.
 
 pub mod bench;
+#[cfg(feature = "bridge")]
+pub mod bridge;
 pub mod cli;
 pub mod config;
 pub mod hfc;

@@ -1,0 +1,311 @@
+//! What crosses the network, as pure functions: which services a bridge forwards, the Zenoh
+//! key of each, the message bytes, and the checks a message passes on arrival.
+//!
+//! A message travels as its raw `#[repr(C)]` bytes (every padding byte is an explicit field in
+//! [`shm_layout`], so the bytes are fully defined). On arrival it is accepted only if its key
+//! is one of this build's keys (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`, so another layout's
+//! traffic never matches), its length is exactly the payload's size, its header's
+//! `layout_version` is this build's, and its origin marker names another bridge. Nothing here
+//! does I/O.
+
+use shm_layout::{
+    Header, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick,
+    service_name,
+};
+
+/// The services a bridge forwards, both ways: everything a robot needs from the world and
+/// the world from a robot. (The target state and transitions stay on the world's host: the
+/// trainer and recorder run there; control stays with each host's launcher.)
+pub const FORWARDED: [Service; 4] = [
+    Service::WorldTick,
+    Service::RobotState,
+    Service::Map,
+    Service::OracleTarget,
+];
+
+/// Zenoh key of `service` in swarm `swarm_id`: the same text as its iceoryx2 service name,
+/// `hfc/<swarm-id>/v<LAYOUT_VERSION>/…`.
+pub fn key_of(swarm_id: &str, service: Service) -> Result<String, shm_layout::ServiceNameError> {
+    service_name(swarm_id, service)
+}
+
+/// The key expression a bridge subscribes to: every key of the swarm, of any layout version
+/// (so that traffic of another layout is seen and counted, not silently missed).
+pub fn swarm_key_expr(swarm_id: &str) -> Result<String, shm_layout::ServiceNameError> {
+    shm_layout::validate_swarm_id(swarm_id)?;
+    Ok(format!("hfc/{swarm_id}/**"))
+}
+
+/// The forwarded service a key names, if it is one of this build's keys.
+pub fn service_of_key(swarm_id: &str, key: &str) -> Option<Service> {
+    FORWARDED
+        .into_iter()
+        .find(|s| key_of(swarm_id, *s).is_ok_and(|k| k == key))
+}
+
+/// Why an arriving message was not injected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Reject {
+    /// Its key is of this swarm but not one of this build's (another layout version's, or a
+    /// service this build does not forward).
+    UnknownKey,
+    /// Its length is not the payload's size.
+    WrongSize,
+    /// Its header carries another layout version.
+    WrongLayout,
+    /// It carries no origin marker, or this bridge's own: it must not be sent back.
+    OwnOrUnmarked,
+    /// The map's obstacle count does not match its length.
+    BadMap,
+}
+
+/// Plain-old-data payloads that may be copied to and from bytes.
+///
+/// # Safety
+/// Implementors are `#[repr(C)]`, made only of integers, floats and arrays of them, with every
+/// padding byte an explicit field: every byte pattern of `size_of::<Self>()` bytes is a valid
+/// value and no byte of a value is uninitialised.
+pub unsafe trait Wire: Copy {
+    /// The header, for the layout check.
+    fn header(&self) -> &Header;
+}
+
+// SAFETY: each is `#[repr(C)]` plain data with explicit padding (see `shm_layout`).
+unsafe impl Wire for WorldTick {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+// SAFETY: as above.
+unsafe impl Wire for RobotState {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+// SAFETY: as above.
+unsafe impl Wire for OracleTarget {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+// SAFETY: as above.
+unsafe impl Wire for MapInfo {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+
+/// The bytes of `value`.
+pub fn to_bytes<T: Wire>(value: &T) -> &[u8] {
+    // SAFETY: `T: Wire` has no uninitialised bytes; the slice borrows `value`.
+    unsafe { std::slice::from_raw_parts((value as *const T).cast::<u8>(), size_of::<T>()) }
+}
+
+fn read<T: Copy>(bytes: &[u8]) -> T {
+    debug_assert_eq!(bytes.len(), size_of::<T>());
+    // SAFETY: the caller checked the length; `T` is plain data valid for any bytes (`Wire`,
+    // or `Obstacle`, which is plain data too); the read is unaligned-safe.
+    unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) }
+}
+
+/// A fixed-size message back from its bytes, if its length and layout version are right.
+pub fn from_bytes<T: Wire>(bytes: &[u8]) -> Result<T, Reject> {
+    if bytes.len() != size_of::<T>() {
+        return Err(Reject::WrongSize);
+    }
+    let value: T = read(bytes);
+    if value.header().layout_version != LAYOUT_VERSION {
+        return Err(Reject::WrongLayout);
+    }
+    Ok(value)
+}
+
+/// The map as one message: its [`MapInfo`] bytes, then the obstacles' bytes.
+pub fn map_to_bytes(info: &MapInfo, obstacles: &[Obstacle]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(size_of::<MapInfo>() + size_of_val(obstacles));
+    out.extend_from_slice(to_bytes(info));
+    for o in obstacles {
+        // SAFETY: `Obstacle` is `#[repr(C)]` plain data with explicit padding.
+        let b = unsafe {
+            std::slice::from_raw_parts((o as *const Obstacle).cast::<u8>(), size_of::<Obstacle>())
+        };
+        out.extend_from_slice(b);
+    }
+    out
+}
+
+/// The map back from [`map_to_bytes`]'s bytes, if they are well formed.
+pub fn map_from_bytes(bytes: &[u8]) -> Result<(MapInfo, Vec<Obstacle>), Reject> {
+    let head = size_of::<MapInfo>();
+    if bytes.len() < head || (bytes.len() - head) % size_of::<Obstacle>() != 0 {
+        return Err(Reject::WrongSize);
+    }
+    let info: MapInfo = from_bytes(&bytes[..head])?;
+    let obstacles: Vec<Obstacle> = bytes[head..]
+        .chunks_exact(size_of::<Obstacle>())
+        .map(read::<Obstacle>)
+        .collect();
+    if info.obstacle_count as usize != obstacles.len() {
+        return Err(Reject::BadMap);
+    }
+    Ok((info, obstacles))
+}
+
+/// The origin marker a bridge attaches to everything it puts on Zenoh: `HFCB` and its id.
+pub fn origin_marker(bridge_id: u64) -> [u8; 12] {
+    let mut m = [0u8; 12];
+    m[..4].copy_from_slice(b"HFCB");
+    m[4..].copy_from_slice(&bridge_id.to_le_bytes());
+    m
+}
+
+/// Whether a message with `attachment` may be injected by bridge `own_id`: it must carry
+/// another bridge's marker (a message without one did not come from a bridge and one with
+/// ours is our own coming back).
+pub fn accept_origin(attachment: Option<&[u8]>, own_id: u64) -> Result<(), Reject> {
+    match attachment {
+        Some(a) if a.len() == 12 && &a[..4] == b"HFCB" => {
+            let mut id = [0u8; 8];
+            id.copy_from_slice(&a[4..]);
+            if u64::from_le_bytes(id) == own_id {
+                Err(Reject::OwnOrUnmarked)
+            } else {
+                Ok(())
+            }
+        }
+        _ => Err(Reject::OwnOrUnmarked),
+    }
+}
+
+/// What a bridge does with a sample it read from its local bus: a sample that its own
+/// injecting port sent came from Zenoh and is not sent back out.
+pub fn export_local<O: PartialEq>(sample_origin: O, own_injector: Option<O>) -> bool {
+    own_injector.is_none_or(|own| own != sample_origin)
+}
+
+/// A robot state as injected on the world's host: the sender's pid means nothing there, so
+/// it becomes [`PID_REMOTE`](shm_layout::robot_to_world::PID_REMOTE) (the world then waits
+/// for the robot up to its stall timeout instead of probing a local process).
+pub fn as_remote(mut state: RobotState) -> RobotState {
+    state.pid = shm_layout::robot_to_world::PID_REMOTE;
+    state
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> RobotState {
+        RobotState {
+            header: Header::new(2, 1, 9, 77),
+            tick: 5,
+            iteration: 1,
+            pose: [1.5, 2.25],
+            velocity: [0.1, -0.2],
+            fitness: 0.75,
+            pid: 4242,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_message_round_trips_bit_for_bit() {
+        let s = state();
+        let back: RobotState = from_bytes(to_bytes(&s)).expect("accepted");
+        assert_eq!(to_bytes(&back), to_bytes(&s));
+        let mut t = WorldTick::default();
+        t.header = Header::new(shm_layout::header::SENDER_WORLD, 0, 3, 1);
+        t.slots[63].fitness = f32::from_bits(0x7f7f_ffff);
+        let back: WorldTick = from_bytes(to_bytes(&t)).expect("accepted");
+        assert_eq!(back.slots[63].fitness.to_bits(), 0x7f7f_ffff);
+    }
+
+    #[test]
+    fn another_layout_or_size_is_refused() {
+        let mut s = state();
+        s.header.layout_version = LAYOUT_VERSION + 1;
+        assert_eq!(
+            from_bytes::<RobotState>(to_bytes(&s)),
+            Err(Reject::WrongLayout)
+        );
+        let s = state();
+        let bytes = to_bytes(&s);
+        assert_eq!(
+            from_bytes::<RobotState>(&bytes[..bytes.len() - 1]),
+            Err(Reject::WrongSize)
+        );
+        assert_eq!(from_bytes::<WorldTick>(bytes), Err(Reject::WrongSize));
+    }
+
+    #[test]
+    fn the_map_round_trips_and_a_bad_count_is_refused() {
+        let info = MapInfo {
+            header: Header::new(shm_layout::header::SENDER_WORLD, 0, 0, 0),
+            width: 10.0,
+            height: 8.0,
+            obstacle_count: 2,
+            _pad: 0,
+        };
+        let obs = [
+            Obstacle {
+                kind: 0,
+                center: [1.0, 2.0],
+                size: [0.5, 0.0],
+                ..Default::default()
+            },
+            Obstacle {
+                kind: 1,
+                center: [3.0, 4.0],
+                size: [0.5, 0.25],
+                ..Default::default()
+            },
+        ];
+        let bytes = map_to_bytes(&info, &obs);
+        assert_eq!(map_from_bytes(&bytes), Ok((info, obs.to_vec())));
+        assert_eq!(
+            map_from_bytes(&bytes[..bytes.len() - 20]),
+            Err(Reject::BadMap)
+        );
+        assert_eq!(
+            map_from_bytes(&bytes[..bytes.len() - 3]),
+            Err(Reject::WrongSize)
+        );
+    }
+
+    #[test]
+    fn own_and_unmarked_messages_are_not_injected() {
+        let mine = origin_marker(7);
+        assert_eq!(accept_origin(Some(&mine), 7), Err(Reject::OwnOrUnmarked));
+        assert_eq!(accept_origin(Some(&origin_marker(8)), 7), Ok(()));
+        assert_eq!(accept_origin(None, 7), Err(Reject::OwnOrUnmarked));
+        assert_eq!(accept_origin(Some(b"HFCB"), 7), Err(Reject::OwnOrUnmarked));
+    }
+
+    #[test]
+    fn what_the_bridge_injected_is_not_exported_again() {
+        assert!(export_local(1, None));
+        assert!(export_local(1, Some(2)));
+        assert!(!export_local(2, Some(2)));
+    }
+
+    #[test]
+    fn keys_are_the_service_names_and_only_this_layouts_are_known() {
+        let k = key_of("s1", Service::WorldTick).expect("key");
+        assert_eq!(k, format!("hfc/s1/v{LAYOUT_VERSION}/world/tick"));
+        assert_eq!(service_of_key("s1", &k), Some(Service::WorldTick));
+        let other = format!("hfc/s1/v{}/world/tick", LAYOUT_VERSION + 1);
+        assert_eq!(service_of_key("s1", &other), None);
+        assert_eq!(service_of_key("s2", &k), None);
+        assert_eq!(swarm_key_expr("s1").as_deref(), Ok("hfc/s1/**"));
+        assert!(swarm_key_expr("a/b").is_err());
+    }
+
+    #[test]
+    fn injected_states_say_their_pid_is_remote() {
+        assert_eq!(
+            as_remote(state()).pid,
+            shm_layout::robot_to_world::PID_REMOTE
+        );
+        assert_eq!(as_remote(state()).pose, state().pose);
+    }
+}
