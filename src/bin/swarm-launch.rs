@@ -2,6 +2,12 @@
 //! one process per robot, over iceoryx2 shared memory — supervises it (reaps, restarts with
 //! backoff, answers `swarm-ctl`), and prints the hunt's summary at the end.
 //!
+//! Split over hosts: `--role world --zenoh-listen tcp/ADDR:PORT` runs the world and a
+//! `swarm-bridge` (and prints the hunt's summary at the end; `--robot-ids` adds local robots); `--role robots --robot-ids 0-1
+//! --zenoh-connect tcp/ADDR:PORT` runs those robots and a bridge on another host. Both sides
+//! take the same hunt flags (`--seed`, `--hunters`, `--config`, ...): the robots derive their
+//! randomness from them. Without `--role` everything runs here, as before.
+//!
 //! Exit codes: 0 the hunt ended (captured or not) or `swarm-ctl stop`; 130 Ctrl-C (the summary
 //! of the hunt so far is still printed); 2 bad input (configuration, flags, swarm id in use);
 //! 1 any other failure (e.g. the world kept crashing).
@@ -9,8 +15,8 @@
 use clap::Parser;
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
 use hfc_swarm::launch::supervisor::{
-    LaunchError, LaunchOptions, LaunchOutcome, Supervisor, default_run_dir, sibling_bin_dir,
-    stderr_is_terminal,
+    BridgeEndpoints, LaunchError, LaunchOptions, LaunchOutcome, LaunchRole, Supervisor,
+    default_run_dir, sibling_bin_dir, stderr_is_terminal,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -47,6 +53,96 @@ struct Args {
     /// continues it). Open it with `swarm replay`, `swarm plot` or Foxglove.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Run only part of the swarm here and join the rest over Zenoh: `world` (the world and a
+    /// bridge) or `robots` (the robots of --robot-ids and a bridge).
+    #[arg(long, value_enum)]
+    role: Option<Role>,
+    /// With --role: the robot ids to run here, e.g. `0-1`, `2,3` or `0-1,5` (required with
+    /// --role robots; with --role world, default none).
+    #[arg(long, value_name = "IDS")]
+    robot_ids: Option<String>,
+    /// With --role: a Zenoh endpoint this host's bridge listens on, e.g. tcp/10.0.0.1:7447
+    /// (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// With --role: a Zenoh endpoint (another host's bridge, or a router) to connect to
+    /// (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Role {
+    World,
+    Robots,
+}
+
+/// `0-1,5` as the sorted, distinct ids 0, 1, 5 (each below `hunters`).
+fn parse_robot_ids(text: &str, hunters: usize) -> Result<Vec<usize>, String> {
+    let mut ids = Vec::new();
+    for part in text.split(',') {
+        let part = part.trim();
+        let bad = || format!("--robot-ids: {part:?} is not an id or a range a-b");
+        let (a, b) = match part.split_once('-') {
+            Some((a, b)) => (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?),
+            None => {
+                let a: usize = part.parse().map_err(|_| bad())?;
+                (a, a)
+            }
+        };
+        if a > b {
+            return Err(bad());
+        }
+        if b >= hunters {
+            return Err(format!(
+                "--robot-ids: robot {b} is outside the swarm of {hunters} hunters"
+            ));
+        }
+        ids.extend(a..=b);
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    Ok(ids)
+}
+
+/// The launch role from the flags, or why they do not fit together.
+fn role_of(args: &Args, hunters: usize) -> Result<LaunchRole, String> {
+    let bridge = BridgeEndpoints {
+        listen: args.zenoh_listen.clone(),
+        connect: args.zenoh_connect.clone(),
+    };
+    let has_endpoints = !(bridge.listen.is_empty() && bridge.connect.is_empty());
+    match args.role {
+        None => {
+            if has_endpoints || args.robot_ids.is_some() {
+                return Err("--robot-ids, --zenoh-listen and --zenoh-connect need --role".into());
+            }
+            Ok(LaunchRole::All)
+        }
+        Some(_) if !has_endpoints => {
+            Err("--role needs at least one --zenoh-listen or --zenoh-connect endpoint".into())
+        }
+        Some(Role::World) => Ok(LaunchRole::World {
+            ids: match args.robot_ids.as_deref() {
+                Some(text) => parse_robot_ids(text, hunters)?,
+                None => Vec::new(),
+            },
+            bridge,
+        }),
+        Some(Role::Robots) => {
+            let text = args
+                .robot_ids
+                .as_deref()
+                .ok_or("--role robots needs --robot-ids")?;
+            if args.record.is_some() {
+                return Err("--record goes with the world's host".into());
+            }
+            Ok(LaunchRole::Robots {
+                ids: parse_robot_ids(text, hunters)?,
+                bridge,
+            })
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -64,6 +160,13 @@ fn main() -> ExitCode {
         eprintln!("swarm-launch: --rate must be a positive number of ticks per second");
         return ExitCode::from(EXIT_BAD_INPUT as u8);
     }
+    let role = match role_of(&args, cfg.hunters) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("swarm-launch: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
     let scope = match args.swarm.scope() {
         Ok(s) => s,
         Err(e) => {
@@ -98,6 +201,7 @@ fn main() -> ExitCode {
             .record
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
+        role: role.clone(),
     };
     let outcome = Supervisor::new(opts).and_then(|s| s.run(interrupt));
     if temp_run_dir {
@@ -105,7 +209,11 @@ fn main() -> ExitCode {
     }
     match outcome {
         Ok(o) => {
-            report(&o, args.json);
+            if let LaunchRole::Robots { ids, .. } = &role {
+                report_robots(&o, ids, args.json);
+            } else {
+                report(&o, args.json);
+            }
             if o.interrupted {
                 ExitCode::from(130)
             } else {
@@ -185,4 +293,26 @@ fn report(o: &LaunchOutcome, as_json: bool) {
         );
     }
     println!("trajectory hash: {}", s.trajectory_hash);
+}
+
+/// The robots' host has no hunt result (the world's host prints it): say how its robots ended.
+fn report_robots(o: &LaunchOutcome, ids: &[usize], as_json: bool) {
+    let restarts: Vec<u32> = ids
+        .iter()
+        .map(|i| o.restarts.get(*i).copied().unwrap_or(0))
+        .collect();
+    let given_up: Vec<usize> = o
+        .given_up
+        .iter()
+        .copied()
+        .filter(|i| ids.contains(i))
+        .collect();
+    if as_json {
+        println!(
+            "{}",
+            json!({"robot_ids": ids, "restarts": restarts, "given_up": given_up, "recovery_ms": o.recovery_ms})
+        );
+        return;
+    }
+    println!("robots {ids:?}: hunt over · restarts {restarts:?} · given up {given_up:?}");
 }

@@ -3,3 +3,8 @@
 
 pub mod restart;
 pub mod supervisor;
+
+/// How long a launcher waits, once its part of the hunt is over, before it stops its
+/// `swarm-bridge`: longer than the bridge's resend period, so the hunt's last tick reaches the
+/// other hosts.
+pub const BRIDGE_LINGER: std::time::Duration = std::time::Duration::from_millis(400);

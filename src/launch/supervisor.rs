@@ -4,6 +4,12 @@
 //! new generation, answers `swarm-ctl`, and shuts everything down (SIGTERM, then SIGKILL after
 //! the grace period) on Ctrl-C, `swarm-ctl stop`, or the end of the hunt.
 //!
+//! A launch runs the whole swarm on this host ([`LaunchRole::All`], the default), or one
+//! host's share of a swarm spread over several ([`LaunchRole::World`]: the world, maybe some
+//! robots, and a `swarm-bridge`; [`LaunchRole::Robots`]: some robots and a bridge). The other hosts' robots
+//! are then the world's remote members: they are neither started nor restarted here, and the
+//! status reports them alive as long as the world counts them in.
+//!
 //! Invariants: children live in their own process group and die with the launcher
 //! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
 //! the swarm is left in shared memory.
@@ -58,6 +64,56 @@ pub enum LaunchError {
     /// The world was restarted too often and left down: the hunt cannot go on.
     #[error("the world process kept crashing and was given up after {restarts} restarts")]
     WorldGivenUp { restarts: u32 },
+    /// This host's bridge was restarted too often (or exited for good): the host is cut off.
+    #[error("swarm-bridge kept failing and was given up after {restarts} restarts")]
+    BridgeGivenUp { restarts: u32 },
+}
+
+/// Zenoh endpoints of this host's bridge.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BridgeEndpoints {
+    /// `tcp/ADDR:PORT` endpoints to listen on.
+    pub listen: Vec<String>,
+    /// `tcp/ADDR:PORT` endpoints to connect to.
+    pub connect: Vec<String>,
+}
+
+/// Which part of the swarm this launch runs.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum LaunchRole {
+    /// The world and every robot, on this host, over iceoryx2 only.
+    #[default]
+    All,
+    /// The world, these robots (often none) and a bridge; the other robots are on other
+    /// hosts.
+    World {
+        ids: Vec<usize>,
+        bridge: BridgeEndpoints,
+    },
+    /// These robots and a bridge; the world is on another host. The launch ends when all of
+    /// them have finished (the world said the hunt is over) or been given up.
+    Robots {
+        ids: Vec<usize>,
+        bridge: BridgeEndpoints,
+    },
+}
+
+impl LaunchRole {
+    fn runs_world(&self) -> bool {
+        !matches!(self, LaunchRole::Robots { .. })
+    }
+    fn runs_robot(&self, id: usize) -> bool {
+        match self {
+            LaunchRole::All => true,
+            LaunchRole::World { ids, .. } | LaunchRole::Robots { ids, .. } => ids.contains(&id),
+        }
+    }
+    fn bridge(&self) -> Option<&BridgeEndpoints> {
+        match self {
+            LaunchRole::All => None,
+            LaunchRole::World { bridge: b, .. } | LaunchRole::Robots { bridge: b, .. } => Some(b),
+        }
+    }
 }
 
 /// What to launch.
@@ -77,6 +133,8 @@ pub struct LaunchOptions {
     pub status_line: bool,
     /// Have the world record the hunt to this MCAP file (absolute path).
     pub record: Option<PathBuf>,
+    /// Which part of the swarm runs here.
+    pub role: LaunchRole,
 }
 
 /// How a launch ended.
@@ -103,6 +161,7 @@ pub struct LaunchOutcome {
 enum Kind {
     World,
     Robot(usize),
+    Bridge,
 }
 
 #[derive(Debug)]
@@ -154,6 +213,7 @@ pub struct Supervisor {
     result_path: PathBuf,
     world: ChildProc,
     robots: Vec<ChildProc>,
+    bridge: ChildProc,
     started: Instant,
     recovery_ms: Vec<f64>,
 }
@@ -245,6 +305,7 @@ impl Supervisor {
             result_path,
             world: ChildProc::new(),
             robots: (0..n).map(|_| ChildProc::new()).collect(),
+            bridge: ChildProc::new(),
             started: Instant::now(),
             recovery_ms: Vec::new(),
         })
@@ -258,42 +319,62 @@ impl Supervisor {
         let (name, path) = match kind {
             Kind::World => ("swarm-world".to_string(), self.binary("swarm-world")),
             Kind::Robot(i) => (format!("swarm-robot {i}"), self.binary("swarm-robot")),
+            Kind::Bridge => ("swarm-bridge".to_string(), self.binary("swarm-bridge")),
         };
         let child = match kind {
             Kind::World => &self.world,
             Kind::Robot(i) => &self.robots[i],
+            Kind::Bridge => &self.bridge,
         };
         let mut cmd = Command::new(&path);
-        cmd.arg("--swarm-id")
-            .arg(self.opts.scope.swarm_id())
-            .arg("--wait")
-            .arg(self.opts.wait.to_string())
-            .arg("--config")
-            .arg(&self.config_path)
-            .arg("--seed")
-            .arg(self.opts.seed.to_string())
-            .arg("--generation")
-            .arg(child.generation.to_string())
-            .stdin(Stdio::null())
-            .stdout(Stdio::null());
-        match kind {
-            Kind::World => {
-                cmd.arg("--snapshot")
-                    .arg(&self.snapshot_path)
-                    .arg("--result")
-                    .arg(&self.result_path);
-                if child.generation > 0 {
-                    cmd.arg("--resume");
+        if kind == Kind::Bridge {
+            cmd.arg("--swarm-id")
+                .arg(self.opts.scope.swarm_id())
+                .arg("--wait")
+                .arg(self.opts.wait.to_string())
+                .stdin(Stdio::null())
+                .stdout(Stdio::null());
+            if let Some(b) = self.opts.role.bridge() {
+                for e in &b.listen {
+                    cmd.arg("--listen").arg(e);
                 }
-                if let Some(hz) = self.opts.rate_hz {
-                    cmd.arg("--rate").arg(hz.to_string());
-                }
-                if let Some(path) = &self.opts.record {
-                    cmd.arg("--record").arg(path);
+                for e in &b.connect {
+                    cmd.arg("--connect").arg(e);
                 }
             }
-            Kind::Robot(i) => {
-                cmd.arg("--id").arg(i.to_string());
+        } else {
+            cmd.arg("--swarm-id")
+                .arg(self.opts.scope.swarm_id())
+                .arg("--wait")
+                .arg(self.opts.wait.to_string())
+                .arg("--config")
+                .arg(&self.config_path)
+                .arg("--seed")
+                .arg(self.opts.seed.to_string())
+                .arg("--generation")
+                .arg(child.generation.to_string())
+                .stdin(Stdio::null())
+                .stdout(Stdio::null());
+            match kind {
+                Kind::World => {
+                    cmd.arg("--snapshot")
+                        .arg(&self.snapshot_path)
+                        .arg("--result")
+                        .arg(&self.result_path);
+                    if child.generation > 0 {
+                        cmd.arg("--resume");
+                    }
+                    if let Some(hz) = self.opts.rate_hz {
+                        cmd.arg("--rate").arg(hz.to_string());
+                    }
+                    if let Some(path) = &self.opts.record {
+                        cmd.arg("--record").arg(path);
+                    }
+                }
+                Kind::Robot(i) => {
+                    cmd.arg("--id").arg(i.to_string());
+                }
+                Kind::Bridge => {}
             }
         }
         // SAFETY: only async-signal-safe calls between fork and exec.
@@ -317,6 +398,7 @@ impl Supervisor {
         let child = match kind {
             Kind::World => &mut self.world,
             Kind::Robot(i) => &mut self.robots[i],
+            Kind::Bridge => &mut self.bridge,
         };
         child.pid = Some(pid);
         child.restart_at = None;
@@ -326,6 +408,9 @@ impl Supervisor {
     fn child_by_pid(&mut self, pid: i32) -> Option<&mut ChildProc> {
         if self.world.pid == Some(pid) {
             return Some(&mut self.world);
+        }
+        if self.bridge.pid == Some(pid) {
+            return Some(&mut self.bridge);
         }
         self.robots.iter_mut().find(|c| c.pid == Some(pid))
     }
@@ -383,11 +468,13 @@ impl Supervisor {
         ));
         for (i, r) in self.robots.iter().enumerate() {
             let in_world = world_alive.get(i).copied().unwrap_or(true);
+            // A robot of another host is alive as far as the world counts it in.
+            let here = self.opts.role.runs_robot(i);
             out.push(entry(
                 PROCESS_ROBOT,
                 i as u32,
                 r,
-                r.pid.is_some() && in_world,
+                (r.pid.is_some() || !here) && in_world,
             ));
         }
         out
@@ -405,9 +492,16 @@ impl Supervisor {
         let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
         let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
 
-        self.spawn(Kind::World)?;
+        if self.opts.role.bridge().is_some() {
+            self.spawn(Kind::Bridge)?;
+        }
+        if self.opts.role.runs_world() {
+            self.spawn(Kind::World)?;
+        }
         for i in 0..self.robots.len() {
-            self.spawn(Kind::Robot(i))?;
+            if self.opts.role.runs_robot(i) {
+                self.spawn(Kind::Robot(i))?;
+            }
         }
         let mut world_alive: Vec<bool> = vec![true; self.robots.len()];
         let mut roles: Vec<u8> = vec![shm_layout::robot_to_world::role::NONE; self.robots.len()];
@@ -436,6 +530,19 @@ impl Supervisor {
                 outcome_err = None;
                 break;
             }
+            if !self.opts.role.runs_world() {
+                let mine = (0..self.robots.len()).filter(|i| self.opts.role.runs_robot(*i));
+                if mine.clone().all(|i| self.robots[i].down) {
+                    outcome_err = None;
+                    break;
+                }
+            }
+            if self.bridge.down && self.opts.role.bridge().is_some() {
+                outcome_err = Some(LaunchError::BridgeGivenUp {
+                    restarts: self.bridge.tracker.total(),
+                });
+                break;
+            }
             if self.world.down {
                 outcome_err = Some(LaunchError::WorldGivenUp {
                     restarts: self.world.tracker.total(),
@@ -445,6 +552,9 @@ impl Supervisor {
             let now = Instant::now();
             if self.world.pid.is_none() && self.world.restart_at.is_some_and(|t| t <= now) {
                 self.spawn(Kind::World)?;
+            }
+            if self.bridge.pid.is_none() && self.bridge.restart_at.is_some_and(|t| t <= now) {
+                self.spawn(Kind::Bridge)?;
             }
             for i in 0..self.robots.len() {
                 let r = &self.robots[i];
@@ -668,11 +778,20 @@ impl Supervisor {
                 send_signal(p, libc::SIGTERM);
             }
         }
-        self.reap_for(grace, |s| !s.any_running());
+        self.reap_for(grace, |s| {
+            s.world.pid.is_none() && s.robots.iter().all(|r| r.pid.is_none())
+        });
+        // The bridge goes last, after its resend period, so that the hunt's last tick reaches
+        // the other hosts.
+        if let Some(p) = self.bridge.pid {
+            std::thread::sleep(crate::launch::BRIDGE_LINGER);
+            send_signal(p, libc::SIGTERM);
+            self.reap_for(grace, |s| s.bridge.pid.is_none());
+        }
         let left: Vec<i32> = self
             .robots
             .iter()
-            .chain(std::iter::once(&self.world))
+            .chain([&self.world, &self.bridge])
             .filter_map(|c| c.pid)
             .collect();
         for p in &left {
@@ -699,7 +818,9 @@ impl Supervisor {
     }
 
     fn any_running(&self) -> bool {
-        self.world.pid.is_some() || self.robots.iter().any(|r| r.pid.is_some())
+        self.world.pid.is_some()
+            || self.bridge.pid.is_some()
+            || self.robots.iter().any(|r| r.pid.is_some())
     }
 }
 
