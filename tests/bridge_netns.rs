@@ -1,0 +1,349 @@
+//! Hosts that share no memory: two network namespaces joined by a veth pair, each process
+//! started in its own mount namespace with private tmpfs `/dev/shm` and `/tmp`, so the world's
+//! host and the robots' host can only talk through `swarm-bridge` over Zenoh (TCP on the veth
+//! pair's addresses, which exist nowhere else). Needs root (CI runs as root); elsewhere every
+//! test prints why it skipped. Namespaces are removed by a guard even when a test fails.
+
+mod common;
+
+use common::*;
+use std::path::PathBuf;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::Duration;
+
+const LONG: Duration = Duration::from_secs(180);
+const PORT: u16 = 7447;
+
+/// Two namespaces "hosts" `a` (10.231.0.1) and `b` (10.231.0.2) joined by a veth pair;
+/// removed on drop (the veth pair goes with them).
+struct Hosts {
+    a: String,
+    b: String,
+    veth_a: String,
+}
+
+impl Hosts {
+    const ADDR_A: &'static str = "10.231.0.1";
+    const ADDR_B: &'static str = "10.231.0.2";
+
+    /// The namespaces, or why they cannot be made here.
+    fn make(tag: &str) -> Result<Hosts, String> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            return Err("not root: network namespaces need CAP_SYS_ADMIN".into());
+        }
+        for tool in ["ip", "unshare", "nsenter"] {
+            // A spawn failure means the tool is missing; its exit status does not matter.
+            let spawned = Command::new(tool)
+                .arg("-h")
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status();
+            if spawned.is_err() {
+                return Err(format!("{tool} is not installed (iproute2 / util-linux)"));
+            }
+        }
+        let n = std::process::id() % 100_000;
+        let hosts = Hosts {
+            a: format!("hfcA{n}{tag}"),
+            b: format!("hfcB{n}{tag}"),
+            veth_a: format!("va{n}{tag}"),
+        };
+        let veth_b = format!("vb{n}{tag}");
+        // From here on the guard removes whatever was made, also on an early return.
+        ip(&["netns", "add", &hosts.a])?;
+        ip(&["netns", "add", &hosts.b])?;
+        ip(&[
+            "link",
+            "add",
+            &hosts.veth_a,
+            "netns",
+            &hosts.a,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &veth_b,
+            "netns",
+            &hosts.b,
+        ])?;
+        let a_cidr = format!("{}/30", Self::ADDR_A);
+        let b_cidr = format!("{}/30", Self::ADDR_B);
+        ip(&["-n", &hosts.a, "addr", "add", &a_cidr, "dev", &hosts.veth_a])?;
+        ip(&["-n", &hosts.b, "addr", "add", &b_cidr, "dev", &veth_b])?;
+        for (ns, dev) in [(&hosts.a, &hosts.veth_a), (&hosts.b, &veth_b)] {
+            ip(&["-n", ns, "link", "set", "lo", "up"])?;
+            ip(&["-n", ns, "link", "set", dev, "up"])?;
+        }
+        Ok(hosts)
+    }
+
+    /// Bring host a's end of the link down or up.
+    fn link(&self, up: bool) {
+        let state = if up { "up" } else { "down" };
+        ip(&["-n", &self.a, "link", "set", &self.veth_a, state]).expect("ip link set");
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        for ns in [&self.a, &self.b] {
+            let _ = Command::new("ip")
+                .args(["netns", "del", ns])
+                .stderr(Stdio::null())
+                .status();
+        }
+    }
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+/// Makes the namespaces or prints why this test is skipped.
+fn hosts_or_skip(test: &str, tag: &str) -> Option<Hosts> {
+    match Hosts::make(tag) {
+        Ok(h) => Some(h),
+        Err(why) => {
+            eprintln!("SKIPPED {test}: cannot make network namespaces here: {why}");
+            None
+        }
+    }
+}
+
+/// Directories that must stay visible under a host's private `/tmp` (the binaries, the
+/// test's files): the target dir, and the repository when it lives under /tmp.
+fn kept_dirs() -> Vec<PathBuf> {
+    let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .map(PathBuf::from)
+        .expect("target dir");
+    vec![target, PathBuf::from(env!("CARGO_MANIFEST_DIR"))]
+}
+
+/// Mount a private /dev/shm and /tmp, bring back the kept directories that were under /tmp,
+/// then exec the program.
+const HOST_SCRIPT: &str = r#"set -e
+n="$1"; shift
+mount -t tmpfs -o size=512m hfc-shm /dev/shm
+i=0
+while [ "$i" -lt "$n" ]; do
+  d="$1"; shift
+  case "$d" in /tmp/*)
+    mkdir -p "/dev/shm/.keep$i" && mount --bind "$d" "/dev/shm/.keep$i" ;;
+  esac
+  set -- "$@" "$d"
+  i=$((i+1))
+done
+mount -t tmpfs hfc-tmp /tmp
+i=0
+while [ "$i" -lt "$n" ]; do
+  d="$1"; shift
+  case "$d" in /tmp/*)
+    mkdir -p "$d" && mount --move "/dev/shm/.keep$i" "$d" && rmdir "/dev/shm/.keep$i" ;;
+  esac
+  i=$((i+1))
+done
+exec "$@"
+"#;
+
+/// `program args…` in network namespace `ns` and a fresh mount namespace (private /dev/shm
+/// and /tmp), stdout/stderr piped.
+fn on_host(ns: &str, program: &str, args: &[String]) -> Child {
+    let kept = kept_dirs();
+    let mut cmd = Command::new("ip");
+    cmd.args([
+        "netns",
+        "exec",
+        ns,
+        "unshare",
+        "--mount",
+        "--propagation",
+        "private",
+    ])
+    .args(["sh", "-c", HOST_SCRIPT, "sh"])
+    .arg(kept.len().to_string())
+    .args(&kept)
+    .arg(program)
+    .args(args)
+    .stdin(Stdio::null())
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
+    cmd.spawn().expect("spawn on host")
+}
+
+/// `swarm-ctl status --json` run inside the namespaces of process `pid` (a launcher).
+fn status_in(pid: u32, id: &str) -> serde_json::Value {
+    for _ in 0..20 {
+        let out = Command::new("nsenter")
+            .args(["--target", &pid.to_string(), "--mount", "--net"])
+            .arg(bin("swarm-ctl"))
+            .args(["--swarm-id", id, "--timeout-ms", "5000", "status", "--json"])
+            .output()
+            .expect("nsenter swarm-ctl");
+        if out.status.success() {
+            return json_of(&out);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    panic!("no status from the launcher of swarm {id} (pid {pid})");
+}
+
+fn strings(args: &[&str]) -> Vec<String> {
+    args.iter().map(|s| s.to_string()).collect()
+}
+
+fn world_host(id: &str, extra: &[&str]) -> Vec<String> {
+    let mut a = strings(&[
+        "--role",
+        "world",
+        "--swarm-id",
+        id,
+        "--hunters",
+        "4",
+        "--robot-ids",
+        "0-1",
+        "--zenoh-listen",
+        &format!("tcp/{}:{PORT}", Hosts::ADDR_A),
+        "--json",
+        "--quiet",
+    ]);
+    a.extend(strings(extra));
+    a
+}
+
+fn robots_host(id: &str, extra: &[&str]) -> Vec<String> {
+    let mut a = strings(&[
+        "--role",
+        "robots",
+        "--swarm-id",
+        id,
+        "--hunters",
+        "4",
+        "--robot-ids",
+        "2-3",
+        "--zenoh-connect",
+        &format!("tcp/{}:{PORT}", Hosts::ADDR_A),
+        "--json",
+        "--quiet",
+    ]);
+    a.extend(strings(extra));
+    a
+}
+
+fn finish(child: Child) -> Output {
+    wait_output(child, LONG)
+}
+
+#[test]
+fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
+    let Some(hosts) = hosts_or_skip("a_hunt_split_over_two_hosts", "h") else {
+        return;
+    };
+    let id = unique_id("netnshash");
+    let seed = "3";
+    let sim = run(
+        "swarm",
+        &["sim", "--json", "--seed", seed, "--hunters", "4"],
+        LONG,
+    );
+    let expected = json_of(&sim)["trajectory_hash"].clone();
+    let world = on_host(
+        &hosts.a,
+        bin("swarm-launch"),
+        &world_host(&id, &["--seed", seed]),
+    );
+    let robots = on_host(
+        &hosts.b,
+        bin("swarm-launch"),
+        &robots_host(&id, &["--seed", seed]),
+    );
+    let w = finish(world);
+    let r = finish(robots);
+    let v = json_of(&w);
+    assert!(
+        r.status.success(),
+        "robots' host: {:?} {}",
+        r.status,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+    assert_eq!(
+        v["trajectory_hash"], expected,
+        "split hunt differs from `swarm sim`: {v}"
+    );
+    // Everything went through the private tmpfs of each host: nothing on the real one.
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+}
+
+#[test]
+fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
+    let Some(hosts) = hosts_or_skip("a_cut_link_marks_the_remote_robots_lost", "l") else {
+        return;
+    };
+    let id = unique_id("netnscut");
+    // A remote robot's liveness cannot be probed, so it misses at the stall timeout: 1 s
+    // here, so the robots are lost ~3 s after the cut. 10 ticks/s: the hunt (hundreds of
+    // ticks) outlasts the cut and the rejoin.
+    let cfg = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{id}.toml"));
+    std::fs::write(&cfg, "[swarm]\nstall_timeout_ms = 1000\n").expect("config");
+    let cfg = cfg.to_string_lossy().into_owned();
+    let extra = ["--seed", "0", "--rate", "10", "--config", cfg.as_str()];
+    let world = on_host(&hosts.a, bin("swarm-launch"), &world_host(&id, &extra));
+    let robots = on_host(&hosts.b, bin("swarm-launch"), &robots_host(&id, &extra));
+    let wpid = world.id();
+    let alive = |k: u64| entry(&status_in(wpid, &id), "robot", k)["alive"] == true;
+    let tick = || {
+        entry(&status_in(wpid, &id), "world", 0)["last_tick"]
+            .as_u64()
+            .unwrap_or(0)
+    };
+    assert!(
+        wait_until(LONG, || tick() > 20 && alive(2) && alive(3)),
+        "the remote robots take part"
+    );
+    hosts.link(false);
+    assert!(
+        wait_until(LONG, || !alive(2) && !alive(3)),
+        "remote robots marked lost after the cut"
+    );
+    assert!(alive(0) && alive(1), "the local robots hunt on");
+    let t0 = tick();
+    assert!(wait_until(LONG, || tick() > t0 + 10), "the hunt goes on");
+    hosts.link(true);
+    assert!(
+        wait_until(LONG, || alive(2) && alive(3)),
+        "remote robots rejoined after the link came back"
+    );
+    let w = finish(world);
+    let r = finish(robots);
+    let v = json_of(&w);
+    assert!(
+        r.status.success(),
+        "robots' host: {:?} {}",
+        r.status,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert_eq!(v["finished"], true, "{v}");
+    assert!(v["deadline_misses"].as_u64() >= Some(6), "{v}");
+    assert_eq!(
+        v["restarts"],
+        serde_json::json!([0, 0, 0, 0]),
+        "rejoined, not restarted"
+    );
+    let _ = std::fs::remove_file(&cfg);
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+}
