@@ -110,9 +110,8 @@ fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
     set("listen/endpoints", list(&opts.listen))?;
     set("connect/endpoints", list(&opts.connect))?;
-    // A peer that is not up yet (or a cut link) is retried quickly and forever.
-    set("connect/retry/period_init_ms", "100".into())?;
-    set("connect/retry/period_max_ms", "1000".into())?;
+    // A peer that is not up yet, or a cut link, is retried forever (zenoh's peer default:
+    // every 1 s, backing off to 4 s).
     Ok(c)
 }
 
@@ -244,13 +243,14 @@ where
             .wait();
     };
     while !shared.stopped() {
-        let own = shared.injectors[idx].get().copied();
         let mut fresh: Option<T> = None;
         let mut looped = 0u64;
         tolerate_interrupt(sub.receive_until_with_origin(
             Instant::now() + POLL,
             shared.wait,
             |v, origin| {
+                // Read per sample: the injecting port may appear while this thread waits.
+                let own = shared.injectors[idx].get().copied();
                 if wire::export_local(origin, own) {
                     fresh = Some(*v);
                     Flow::Stop
@@ -294,11 +294,10 @@ fn export_map(shared: &Shared) -> Result<(), BridgeError> {
     let mut latest: Option<Vec<u8>> = None;
     let mut last_put = Instant::now();
     while !shared.stopped() {
-        let own = shared.injectors[idx].get().copied();
         let got = tolerate_interrupt(sub.receive_latest_foreign_until(
             Instant::now() + POLL,
             shared.wait,
-            own,
+            || shared.injectors[idx].get().copied(),
         ))?
         .flatten();
         if let Some((info, obstacles)) = got {

@@ -529,18 +529,18 @@ where
         Ok(n)
     }
 
-    /// Waits until a sample from a publisher other than `skip` is queued (or `deadline`),
-    /// drains the queue and returns a copy of the newest such sample.
+    /// Waits until a sample from a publisher other than `skip()` (asked per sample) is queued
+    /// (or `deadline`), drains the queue and returns a copy of the newest such sample.
     pub fn receive_latest_foreign_until(
         &self,
         deadline: Instant,
         strategy: WaitStrategy,
-        skip: Option<PortOrigin>,
+        skip: impl Fn() -> Option<PortOrigin>,
     ) -> Result<Option<(H, Vec<T>)>, IpcError> {
         let mut latest = None;
         wait_loop(&self.listener, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
-                if skip == Some(PortOrigin(sample.header().publisher_id())) {
+                if skip() == Some(PortOrigin(sample.header().publisher_id())) {
                     continue;
                 }
                 latest = Some((*sample.user_header(), sample.payload().to_vec()));
