@@ -137,7 +137,7 @@ pub fn map_to_bytes(info: &MapInfo, obstacles: &[Obstacle]) -> Vec<u8> {
 /// The map back from [`map_to_bytes`]'s bytes, if they are well formed.
 pub fn map_from_bytes(bytes: &[u8]) -> Result<(MapInfo, Vec<Obstacle>), Reject> {
     let head = size_of::<MapInfo>();
-    if bytes.len() < head || (bytes.len() - head) % size_of::<Obstacle>() != 0 {
+    if bytes.len() < head || !(bytes.len() - head).is_multiple_of(size_of::<Obstacle>()) {
         return Err(Reject::WrongSize);
     }
     let info: MapInfo = from_bytes(&bytes[..head])?;
@@ -213,8 +213,10 @@ mod tests {
         let s = state();
         let back: RobotState = from_bytes(to_bytes(&s)).expect("accepted");
         assert_eq!(to_bytes(&back), to_bytes(&s));
-        let mut t = WorldTick::default();
-        t.header = Header::new(shm_layout::header::SENDER_WORLD, 0, 3, 1);
+        let mut t = WorldTick {
+            header: Header::new(shm_layout::header::SENDER_WORLD, 0, 3, 1),
+            ..Default::default()
+        };
         t.slots[63].fitness = f32::from_bits(0x7f7f_ffff);
         let back: WorldTick = from_bytes(to_bytes(&t)).expect("accepted");
         assert_eq!(back.slots[63].fitness.to_bits(), 0x7f7f_ffff);
