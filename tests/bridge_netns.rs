@@ -186,6 +186,15 @@ fn on_host(ns: &str, program: &str, args: &[String]) -> Child {
 
 /// `swarm-ctl status --json` run inside the namespaces of process `pid` (a launcher).
 fn status_in(pid: u32, id: &str) -> serde_json::Value {
+    // Until `ip netns exec … sh` has exec'd the launcher, `pid` is still in the real host's
+    // mount namespace: a swarm-ctl joined there would leave its node counter in the real
+    // /dev/shm.
+    let exe = format!("/proc/{pid}/exe");
+    assert!(
+        wait_until(LONG, || std::fs::read_link(&exe)
+            .is_ok_and(|p| p.ends_with("swarm-launch"))),
+        "the launcher (pid {pid}) never started"
+    );
     for _ in 0..20 {
         let out = Command::new("nsenter")
             .args(["--target", &pid.to_string(), "--mount", "--net"])
@@ -345,10 +354,5 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
         "rejoined, not restarted"
     );
     let _ = std::fs::remove_file(&cfg);
-    // Not asserted here (unlike the hash test): one run left the node-counter segment of this
-    // swarm id in the real /dev/shm, not yet explained; printed so that it stays visible.
-    let left = leftovers(&id);
-    if !left.is_empty() {
-        eprintln!("left in the real host's shared memory: {left:?}");
-    }
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
