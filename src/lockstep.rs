@@ -199,6 +199,31 @@ impl Admission {
     }
 
     fn judge(&mut self, slot: usize, r: &RobotReport) -> Verdict {
+        let verdict = self.judge_message(slot, r);
+        // A registered robot that answered this tick with a state that cannot be admitted
+        // (NaN, outside the world, too fast) has answered: it is not waited for until the
+        // deadline, and the tick counts towards the lost rule like a miss.
+        if let Verdict::Dropped(
+            DropReason::NonFinite | DropReason::OutOfWorld | DropReason::TooFast,
+        ) = verdict
+            && let Some(s) = self.slots.get_mut(slot)
+            && r.robot_id as usize == slot
+            && r.generation == s.generation
+            && r.tick == self.tick
+            && s.alive
+            && s.command.is_none()
+            && !s.skipped
+        {
+            s.skipped = true;
+            s.misses += 1;
+            if s.misses >= self.lost_after {
+                s.alive = false;
+            }
+        }
+        verdict
+    }
+
+    fn judge_message(&mut self, slot: usize, r: &RobotReport) -> Verdict {
         use DropReason::*;
         if r.layout_version != self.layout_version {
             return Verdict::Dropped(WrongLayout);
@@ -429,6 +454,32 @@ mod tests {
             Verdict::Dropped(DropReason::Duplicate)
         );
         assert_eq!(a.commands()[0], Some(Vec2::new(1.0, 0.0)));
+    }
+
+    #[test]
+    fn a_robot_answering_with_bad_states_is_not_waited_for_and_goes_lost() {
+        let mut a = Admission::new(2, 1, Vec2::new(20.0, 20.0), 4.0, 3);
+        for tick in 0..3u64 {
+            a.begin_tick(tick);
+            let mut bad = report(1, 0, tick + 1, tick);
+            bad.velocity = Vec2::new(f32::NAN, 0.0);
+            assert_eq!(a.offer(1, &bad), Verdict::Dropped(DropReason::NonFinite));
+            assert_eq!(
+                a.waiting(),
+                vec![0],
+                "tick {tick}: robot 1 answered, not waited for"
+            );
+            assert_eq!(a.alive()[1], tick < 2, "lost after 3 bad ticks");
+        }
+        // Lost: further bad states do not rejoin it, a good one does.
+        a.begin_tick(3);
+        let mut bad = report(1, 0, 4, 3);
+        bad.pose = Vec2::new(-1.0, 5.0);
+        assert_eq!(a.offer(1, &bad), Verdict::Dropped(DropReason::OutOfWorld));
+        assert!(!a.alive()[1]);
+        assert_eq!(a.offer(1, &report(1, 0, 5, 3)), Verdict::Joining);
+        a.begin_tick(4);
+        assert!(a.alive()[1]);
     }
 
     #[test]

@@ -114,6 +114,20 @@ fn a_robot_hung_past_the_health_timeout_is_killed_and_restarted() {
 }
 
 #[test]
+fn a_robot_sending_nan_is_dropped_and_goes_lost_without_stalling_the_hunt() {
+    let id = unique_id("fnan");
+    let child = launch_env(
+        &base_args(&id, "0"),
+        &[("HFC_FAULT_ROBOT", "1:0:nan-after=20")],
+    );
+    let (v, _) = finish(child, &id);
+    assert!(v["drops"]["NonFinite"].as_u64() > Some(0), "{v}");
+    // It answered every tick (badly): nobody waited for a deadline on it.
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+    assert_eq!(v["finished"], true, "{v}");
+}
+
+#[test]
 fn world_killed_mid_snapshot_resumes_from_the_last_complete_one() {
     let id = unique_id("fsnap");
     let child = launch_env(

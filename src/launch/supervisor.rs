@@ -8,6 +8,12 @@
 //! The trainer is supervised like the others (same restart policy, a new generation per
 //! start); it resumes from its checkpoint directory, which outlives the launch.
 //!
+//! A launch runs the whole swarm on this host ([`LaunchRole::All`], the default), or one
+//! host's share of a swarm spread over several ([`LaunchRole::World`]: the world, maybe some
+//! robots, and a `swarm-bridge`; [`LaunchRole::Robots`]: some robots and a bridge). The other hosts' robots
+//! are then the world's remote members: they are neither started nor restarted here, and the
+//! status reports them alive as long as the world counts them in.
+//!
 //! Invariants: children live in their own process group and die with the launcher
 //! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
 //! the swarm is left in shared memory.
@@ -63,6 +69,56 @@ pub enum LaunchError {
     /// The world was restarted too often and left down: the hunt cannot go on.
     #[error("the world process kept crashing and was given up after {restarts} restarts")]
     WorldGivenUp { restarts: u32 },
+    /// This host's bridge was restarted too often (or exited for good): the host is cut off.
+    #[error("swarm-bridge kept failing and was given up after {restarts} restarts")]
+    BridgeGivenUp { restarts: u32 },
+}
+
+/// Zenoh endpoints of this host's bridge.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BridgeEndpoints {
+    /// `tcp/ADDR:PORT` endpoints to listen on.
+    pub listen: Vec<String>,
+    /// `tcp/ADDR:PORT` endpoints to connect to.
+    pub connect: Vec<String>,
+}
+
+/// Which part of the swarm this launch runs.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum LaunchRole {
+    /// The world and every robot, on this host, over iceoryx2 only.
+    #[default]
+    All,
+    /// The world, these robots (often none) and a bridge; the other robots are on other
+    /// hosts.
+    World {
+        ids: Vec<usize>,
+        bridge: BridgeEndpoints,
+    },
+    /// These robots and a bridge; the world is on another host. The launch ends when all of
+    /// them have finished (the world said the hunt is over) or been given up.
+    Robots {
+        ids: Vec<usize>,
+        bridge: BridgeEndpoints,
+    },
+}
+
+impl LaunchRole {
+    fn runs_world(&self) -> bool {
+        !matches!(self, LaunchRole::Robots { .. })
+    }
+    fn runs_robot(&self, id: usize) -> bool {
+        match self {
+            LaunchRole::All => true,
+            LaunchRole::World { ids, .. } | LaunchRole::Robots { ids, .. } => ids.contains(&id),
+        }
+    }
+    fn bridge(&self) -> Option<&BridgeEndpoints> {
+        match self {
+            LaunchRole::All => None,
+            LaunchRole::World { bridge: b, .. } | LaunchRole::Robots { bridge: b, .. } => Some(b),
+        }
+    }
 }
 
 /// What to launch.
@@ -87,6 +143,8 @@ pub struct LaunchOptions {
     pub child_stderr: Option<PathBuf>,
     /// Run a `swarm-trainer` as part of the swarm (robots then publish transitions).
     pub train: Option<TrainOptions>,
+    /// Which part of the swarm runs here.
+    pub role: LaunchRole,
 }
 
 /// How the launcher runs the trainer.
@@ -129,6 +187,7 @@ enum Kind {
     World,
     Robot(usize),
     Trainer,
+    Bridge,
 }
 
 #[derive(Debug)]
@@ -187,6 +246,7 @@ pub struct Supervisor {
     world: ChildProc,
     robots: Vec<ChildProc>,
     trainer: Option<ChildProc>,
+    bridge: ChildProc,
     started: Instant,
     recovery_ms: Vec<f64>,
 }
@@ -284,6 +344,7 @@ impl Supervisor {
             world: ChildProc::new(),
             robots: (0..n).map(|_| ChildProc::new()).collect(),
             trainer,
+            bridge: ChildProc::new(),
             started: Instant::now(),
             recovery_ms: Vec::new(),
         })
@@ -298,6 +359,7 @@ impl Supervisor {
             Kind::World => ("swarm-world".to_string(), self.binary("swarm-world")),
             Kind::Robot(i) => (format!("swarm-robot {i}"), self.binary("swarm-robot")),
             Kind::Trainer => ("swarm-trainer".to_string(), self.binary("swarm-trainer")),
+            Kind::Bridge => ("swarm-bridge".to_string(), self.binary("swarm-bridge")),
         };
         let Some(child) = self.child(kind) else {
             return Ok(());
@@ -307,14 +369,16 @@ impl Supervisor {
             .arg(self.opts.scope.swarm_id())
             .arg("--wait")
             .arg(self.opts.wait.to_string())
-            .arg("--config")
-            .arg(&self.config_path)
-            .arg("--seed")
-            .arg(self.opts.seed.to_string())
-            .arg("--generation")
-            .arg(child.generation.to_string())
             .stdin(Stdio::null())
             .stdout(Stdio::null());
+        if kind != Kind::Bridge {
+            cmd.arg("--config")
+                .arg(&self.config_path)
+                .arg("--seed")
+                .arg(self.opts.seed.to_string())
+                .arg("--generation")
+                .arg(child.generation.to_string());
+        }
         if let Some(log) = &self.opts.child_stderr {
             let file = std::fs::OpenOptions::new()
                 .create(true)
@@ -358,6 +422,16 @@ impl Supervisor {
                         .arg(t.checkpoint_every.to_string());
                 }
             }
+            Kind::Bridge => {
+                if let Some(b) = self.opts.role.bridge() {
+                    for e in &b.listen {
+                        cmd.arg("--listen").arg(e);
+                    }
+                    for e in &b.connect {
+                        cmd.arg("--connect").arg(e);
+                    }
+                }
+            }
         }
         // SAFETY: only async-signal-safe calls between fork and exec.
         unsafe {
@@ -390,6 +464,7 @@ impl Supervisor {
             Kind::World => Some(&self.world),
             Kind::Robot(i) => self.robots.get(i),
             Kind::Trainer => self.trainer.as_ref(),
+            Kind::Bridge => Some(&self.bridge),
         }
     }
 
@@ -398,6 +473,7 @@ impl Supervisor {
             Kind::World => Some(&mut self.world),
             Kind::Robot(i) => self.robots.get_mut(i),
             Kind::Trainer => self.trainer.as_mut(),
+            Kind::Bridge => Some(&mut self.bridge),
         }
     }
 
@@ -409,6 +485,9 @@ impl Supervisor {
             && t.pid == Some(pid)
         {
             return Some(t);
+        }
+        if self.bridge.pid == Some(pid) {
+            return Some(&mut self.bridge);
         }
         self.robots.iter_mut().find(|c| c.pid == Some(pid))
     }
@@ -469,11 +548,13 @@ impl Supervisor {
         ));
         for (i, r) in self.robots.iter().enumerate() {
             let in_world = world_alive.get(i).copied().unwrap_or(true);
+            // A robot of another host is alive as far as the world counts it in.
+            let here = self.opts.role.runs_robot(i);
             out.push(entry(
                 PROCESS_ROBOT,
                 i as u32,
                 r,
-                r.pid.is_some() && in_world,
+                (r.pid.is_some() || !here) && in_world,
             ));
         }
         if let Some(t) = &self.trainer {
@@ -494,9 +575,16 @@ impl Supervisor {
         let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
         let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
 
-        self.spawn(Kind::World)?;
+        if self.opts.role.bridge().is_some() {
+            self.spawn(Kind::Bridge)?;
+        }
+        if self.opts.role.runs_world() {
+            self.spawn(Kind::World)?;
+        }
         for i in 0..self.robots.len() {
-            self.spawn(Kind::Robot(i))?;
+            if self.opts.role.runs_robot(i) {
+                self.spawn(Kind::Robot(i))?;
+            }
         }
         self.spawn(Kind::Trainer)?;
         let mut world_alive: Vec<bool> = vec![true; self.robots.len()];
@@ -526,6 +614,19 @@ impl Supervisor {
                 outcome_err = None;
                 break;
             }
+            if !self.opts.role.runs_world() {
+                let mine = (0..self.robots.len()).filter(|i| self.opts.role.runs_robot(*i));
+                if mine.clone().all(|i| self.robots[i].down) {
+                    outcome_err = None;
+                    break;
+                }
+            }
+            if self.bridge.down && self.opts.role.bridge().is_some() {
+                outcome_err = Some(LaunchError::BridgeGivenUp {
+                    restarts: self.bridge.tracker.total(),
+                });
+                break;
+            }
             if self.world.down {
                 outcome_err = Some(LaunchError::WorldGivenUp {
                     restarts: self.world.tracker.total(),
@@ -535,6 +636,9 @@ impl Supervisor {
             let now = Instant::now();
             if self.world.pid.is_none() && self.world.restart_at.is_some_and(|t| t <= now) {
                 self.spawn(Kind::World)?;
+            }
+            if self.bridge.pid.is_none() && self.bridge.restart_at.is_some_and(|t| t <= now) {
+                self.spawn(Kind::Bridge)?;
             }
             for i in 0..self.robots.len() {
                 let r = &self.robots[i];
@@ -797,12 +901,21 @@ impl Supervisor {
                 send_signal(p, libc::SIGTERM);
             }
         }
-        self.reap_for(grace, |s| !s.any_running());
+        self.reap_for(grace, |s| {
+            s.world.pid.is_none() && s.robots.iter().all(|r| r.pid.is_none())
+        });
+        // The bridge goes last, after its resend period, so that the hunt's last tick reaches
+        // the other hosts.
+        if let Some(p) = self.bridge.pid {
+            std::thread::sleep(crate::launch::BRIDGE_LINGER);
+            send_signal(p, libc::SIGTERM);
+            self.reap_for(grace, |s| s.bridge.pid.is_none());
+        }
         let left: Vec<i32> = self
             .robots
             .iter()
             .chain(&self.trainer)
-            .chain(std::iter::once(&self.world))
+            .chain([&self.world, &self.bridge])
             .filter_map(|c| c.pid)
             .collect();
         for p in &left {
@@ -830,6 +943,7 @@ impl Supervisor {
 
     fn any_running(&self) -> bool {
         self.world.pid.is_some()
+            || self.bridge.pid.is_some()
             || self
                 .robots
                 .iter()
