@@ -271,7 +271,8 @@ fn rogue_messages_are_dropped_by_reason_and_change_nothing() {
             pid: std::process::id(),
             ..RobotState::default()
         };
-        let variants: Vec<Box<dyn Fn(&mut RobotState)>> = vec![
+        type Spoil = Box<dyn Fn(&mut RobotState)>;
+        let variants: Vec<Spoil> = vec![
             Box::new(|s| s.velocity = [f32::NAN, 0.0]),
             Box::new(|s| s.pose = [f32::INFINITY, 1.0]),
             Box::new(|s| s.pose = [55.0, 5.0]),

@@ -17,10 +17,12 @@ fn config(
     hunters: usize,
     obstacles: usize,
 ) -> Config {
-    let mut cfg = Config::default();
-    cfg.planner = planner;
-    cfg.strategy = strategy;
-    cfg.hunters = hunters;
+    let mut cfg = Config {
+        planner,
+        strategy,
+        hunters,
+        ..Config::default()
+    };
     cfg.capture.min_hunters = cfg.capture.min_hunters.min(hunters);
     cfg.world.obstacle_count = obstacles;
     cfg.world.max_iterations = 40;
@@ -71,8 +73,10 @@ proptest! {
     fn roles_are_one_leader_plus_antagonists(fitness in prop::collection::vec(-30.0f32..0.0, 1..65),
                                              lambda in 1.0f32..4.0) {
         let n = fitness.len();
-        let mut cfg = Config::default();
-        cfg.hunters = n;
+        let mut cfg = Config {
+            hunters: n,
+            ..Config::default()
+        };
         cfg.hfc.lambda = lambda;
         let na = cfg.antagonist_count(n);
         let roles = assign_roles(&fitness, &vec![true; n], na);

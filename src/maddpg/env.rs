@@ -96,7 +96,8 @@ impl ScenarioPool {
         cfg.planner = PlannerKind::Straight;
         cfg.validate()?;
         let next = AtomicUsize::new(0);
-        let results: Mutex<Vec<Option<(Map, Vec<Scenario>)>>> = Mutex::new(vec![None; hunts]);
+        type HuntScenarios = Option<(Map, Vec<Scenario>)>;
+        let results: Mutex<Vec<HuntScenarios>> = Mutex::new(vec![None; hunts]);
         let error: Mutex<Option<SimError>> = Mutex::new(None);
         std::thread::scope(|s| {
             for _ in 0..threads.clamp(1, hunts.max(1)) {
@@ -355,6 +356,7 @@ impl<'a> Episode<'a> {
             self.path[i] += (sweep.end - from).length();
             self.poses[i] = sweep.end;
         }
+        #[allow(clippy::needless_range_loop)] // i indexes five parallel per-robot arrays
         for i in 0..n {
             let d0 = (before[i] - self.dps[i]).length();
             let d1 = (self.poses[i] - self.dps[i]).length();

@@ -18,6 +18,10 @@
 //! Episodes are seeded one by one and gathered by index, so the report does not depend on
 //! the thread count.
 
+// A TrainError is returned at most once per run (it ends the command), so its size on the
+// error path costs nothing; boxing every variant would only obscure the code.
+#![allow(clippy::result_large_err)]
+
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -143,6 +147,7 @@ fn play(
     };
     if let Some(grids) = &set.grids {
         let paths = ep.path_to_arrival();
+        #[allow(clippy::needless_range_loop)] // i indexes several per-robot arrays
         for i in 0..n {
             if ep.arrived_at()[i].is_none() {
                 continue;

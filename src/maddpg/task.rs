@@ -21,7 +21,7 @@
 //!
 //! **Reward** per robot and tick ([`RewardConfig`]): `progress` × the decrease of the distance
 //! to Dp, − `contact` when its move stopped at a contact, − `time` while it has not arrived,
-//! + `arrival` on the tick it first comes within `arrive_radius` of Dp. Episodes last one
+//! and `arrival` added on the tick it first comes within `arrive_radius` of Dp. Episodes last one
 //! iteration (`world.ticks_per_iteration` ticks) and end by time limit only, which is a
 //! truncation, not a terminal state: transitions are stored with done = 0, so the TD target
 //! bootstraps from the real next observation (the observation holds no clock, so its value

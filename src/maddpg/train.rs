@@ -27,6 +27,10 @@
 //! `select_episodes` held-out episodes, and the best (highest success, then fewest contacts,
 //! then lowest agent index) is saved as the policy file with its observation spec.
 
+// A TrainError is returned at most once per run (it ends the command), so its size on the
+// error path costs nothing; boxing every variant would only obscure the code.
+#![allow(clippy::result_large_err)]
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;

@@ -94,12 +94,14 @@ impl Planner for Apf {
             self.escape = None;
             self.stalled = 0;
         }
-        if self.escape.is_none() && self.stalled >= self.cfg.stall_ticks && dist > 0.1 {
-            if let Some(n) = normal {
-                let left = n.perp();
-                let side = if left.dot(to_goal) >= 0.0 { 1.0 } else { -1.0 };
-                self.escape = Some((dist, side));
-            }
+        if self.escape.is_none()
+            && self.stalled >= self.cfg.stall_ticks
+            && dist > 0.1
+            && let Some(n) = normal
+        {
+            let left = n.perp();
+            let side = if left.dot(to_goal) >= 0.0 { 1.0 } else { -1.0 };
+            self.escape = Some((dist, side));
         }
         let mut v = attract + repel;
         if let (Some((_, side)), Some(n)) = (self.escape, normal) {

@@ -413,6 +413,7 @@ fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
 }
 
 /// Wait until every live robot's state for this tick is admitted, or its deadline passed.
+#[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
 fn wait_for_states(
     opts: &WorldOptions,
     node: &SwarmNode,
