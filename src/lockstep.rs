@@ -57,13 +57,24 @@ impl DropReason {
         DropReason::Duplicate,
     ];
 
-    /// This reason's index in `WorldHealth::drops`.
+    /// This reason's index in `WorldHealth::drops`: its declaration order, which `ALL`
+    /// follows (checked below).
     pub fn index(self) -> usize {
-        DropReason::ALL.iter().position(|r| *r == self).unwrap_or(0)
+        self as usize
     }
 }
 
 const _: () = assert!(DropReason::ALL.len() <= shm_layout::MAX_DROP_REASONS);
+const _: () = {
+    let mut i = 0;
+    while i < DropReason::ALL.len() {
+        assert!(
+            DropReason::ALL[i] as usize == i,
+            "ALL follows the declaration order"
+        );
+        i += 1;
+    }
+};
 
 /// A robot's message as the world sees it (transport-independent).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -207,7 +218,6 @@ impl Admission {
             DropReason::NonFinite | DropReason::OutOfWorld | DropReason::TooFast,
         ) = verdict
             && let Some(s) = self.slots.get_mut(slot)
-            && r.robot_id as usize == slot
             && r.generation == s.generation
             && r.tick == self.tick
             && s.alive

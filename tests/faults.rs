@@ -13,6 +13,11 @@ const LONG: Duration = Duration::from_secs(120);
 /// A hunt paced to wall-clock time (about 5 s for seed 0), slow enough for the test to act
 /// on it while it runs even on a loaded machine.
 fn base_args(id: &str, seed: &str) -> Vec<String> {
+    paced_args(id, seed, "50")
+}
+
+/// `base_args` at `rate` ticks per second.
+fn paced_args(id: &str, seed: &str, rate: &str) -> Vec<String> {
     [
         "--swarm-id",
         id,
@@ -21,7 +26,7 @@ fn base_args(id: &str, seed: &str) -> Vec<String> {
         "--seed",
         seed,
         "--rate",
-        "50",
+        rate,
     ]
     .iter()
     .map(|s| s.to_string())
@@ -66,9 +71,7 @@ fn a_hung_robot_is_marked_lost_and_rejoins_after_sigcont() {
     let id = unique_id("fhang");
     // 20 ticks/s: the hunt (~200-250 ticks) outlasts the hang, the 10 ticks without the robot
     // and its rejoin by many seconds even on a loaded machine.
-    let mut args = base_args(&id, "0");
-    let rate = args.iter().position(|a| a == "--rate").expect("--rate") + 1;
-    args[rate] = "20".into();
+    let args = paced_args(&id, "0", "20");
     let child = launch_env(&args, &[("HFC_FAULT_ROBOT", "1:0:hang-after=15")]);
     assert!(
         wait_until(LONG, || entry(&status(&id), "robot", 1)["alive"] == false),
@@ -100,9 +103,7 @@ fn a_hung_robot_is_marked_lost_and_rejoins_after_sigcont() {
 fn a_robot_hung_past_the_health_timeout_is_killed_and_restarted() {
     let id = unique_id("fhealth");
     let (_dir, cfg) = config_file("[swarm]\nhealth_timeout_ms = 500\n");
-    let mut args = base_args(&id, "0");
-    let rate = args.iter().position(|a| a == "--rate").expect("--rate") + 1;
-    args[rate] = "20".into();
+    let mut args = paced_args(&id, "0", "20");
     args.extend(["--config".to_string(), cfg]);
     // Generation 0 of robot 1 stops itself (SIGSTOP) after 15 ticks and never continues.
     let child = launch_env(&args, &[("HFC_FAULT_ROBOT", "1:0:hang-after=15")]);

@@ -119,53 +119,13 @@ pub fn record_eval(
     dir: &Path,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(crate::sim::eval::EvalReport, Vec<crate::world::HuntSummary>), RecordError> {
-    use std::sync::Mutex;
-    use std::sync::atomic::{AtomicU64, Ordering};
     cfg.validate().map_err(crate::sim::SimError::from)?;
     std::fs::create_dir_all(dir).map_err(|e| RecordError::io(dir, e))?;
     let start = std::time::Instant::now();
-    let next = AtomicU64::new(0);
-    let done = AtomicU64::new(0);
-    let results: Mutex<Vec<Option<crate::world::HuntSummary>>> =
-        Mutex::new(vec![None; episodes as usize]);
-    let first_error: Mutex<Option<RecordError>> = Mutex::new(None);
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    if k >= episodes {
-                        break;
-                    }
-                    let run_seed = seed.wrapping_add(k);
-                    let path = dir.join(format!("seed-{run_seed}.mcap"));
-                    match record_hunt(cfg, run_seed, &path, RecordOptions::default()) {
-                        Ok((sum, _)) => {
-                            if let Ok(mut r) = results.lock() {
-                                r[k as usize] = Some(sum);
-                            }
-                        }
-                        Err(e) => {
-                            if let Ok(mut f) = first_error.lock() {
-                                f.get_or_insert(e);
-                            }
-                            next.store(episodes, Ordering::Relaxed);
-                        }
-                    }
-                    progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-                }
-            });
-        }
-    });
-    if let Some(e) = first_error.into_inner().ok().flatten() {
-        return Err(e);
-    }
-    let runs: Vec<crate::world::HuntSummary> = results
-        .into_inner()
-        .unwrap_or_default()
-        .into_iter()
-        .flatten()
-        .collect();
+    let runs = crate::sim::eval::run_seeds(seed, episodes, threads, progress, |run_seed| {
+        let path = dir.join(format!("seed-{run_seed}.mcap"));
+        record_hunt(cfg, run_seed, &path, RecordOptions::default()).map(|(sum, _)| sum)
+    })?;
     let wall = start.elapsed().as_secs_f64();
     Ok((crate::sim::eval::report(cfg, seed, &runs, wall), runs))
 }

@@ -106,10 +106,26 @@ pub fn evaluate(
 ) -> Result<(EvalReport, Vec<HuntSummary>), SimError> {
     cfg.validate()?;
     let start = std::time::Instant::now();
+    let runs = run_seeds(seed, episodes, threads, progress, |s| run_hunt(cfg, s))?;
+    let wall = start.elapsed().as_secs_f64();
+    Ok((report(cfg, seed, &runs, wall), runs))
+}
+
+/// `hunt(s)` for every seed `s` in `seed..seed + episodes`, spread over `threads` threads;
+/// the results in seed order. The first error stops the remaining seeds and is returned.
+/// `progress` is called after each finished hunt with the count done so far.
+pub fn run_seeds<T: Send, E: Send>(
+    seed: u64,
+    episodes: u64,
+    threads: usize,
+    progress: &(dyn Fn(u64) + Sync),
+    hunt: impl Fn(u64) -> Result<T, E> + Sync,
+) -> Result<Vec<T>, E> {
     let next = AtomicU64::new(0);
     let done = AtomicU64::new(0);
-    let results: Mutex<Vec<Option<HuntSummary>>> = Mutex::new(vec![None; episodes as usize]);
-    let first_error: Mutex<Option<SimError>> = Mutex::new(None);
+    let results: Mutex<Vec<Option<T>>> =
+        Mutex::new((0..episodes).map(|_| None).collect::<Vec<_>>());
+    let first_error: Mutex<Option<E>> = Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| {
@@ -118,10 +134,10 @@ pub fn evaluate(
                     if k >= episodes {
                         break;
                     }
-                    match run_hunt(cfg, seed.wrapping_add(k)) {
-                        Ok(sum) => {
+                    match hunt(seed.wrapping_add(k)) {
+                        Ok(v) => {
                             if let Ok(mut r) = results.lock() {
-                                r[k as usize] = Some(sum);
+                                r[k as usize] = Some(v);
                             }
                         }
                         Err(e) => {
@@ -139,12 +155,10 @@ pub fn evaluate(
     if let Some(e) = first_error.into_inner().ok().flatten() {
         return Err(e);
     }
-    let runs: Vec<HuntSummary> = results
+    Ok(results
         .into_inner()
         .unwrap_or_default()
         .into_iter()
         .flatten()
-        .collect();
-    let wall = start.elapsed().as_secs_f64();
-    Ok((report(cfg, seed, &runs, wall), runs))
+        .collect())
 }

@@ -30,6 +30,25 @@ struct Slot<T> {
 pub struct SnapshotWriter<T: Serialize + Send + 'static> {
     shared: Arc<(Mutex<Slot<T>>, Condvar)>,
     thread: Option<JoinHandle<()>>,
+    target: Target,
+}
+
+/// Where and how a snapshot is written.
+#[derive(Clone)]
+struct Target {
+    path: PathBuf,
+    previous: PathBuf,
+    kind: &'static str,
+}
+
+impl Target {
+    /// Keep the one on disk as `previous` until the new one is complete, then write it.
+    fn write<T: Serialize>(&self, snapshot: &T) -> Result<(), PersistError> {
+        if self.path.exists() {
+            let _ = std::fs::rename(&self.path, &self.previous);
+        }
+        persist::write_json(&self.path, self.kind, snapshot)
+    }
 }
 
 impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
@@ -46,7 +65,12 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
             }),
             Condvar::new(),
         ));
-        let worker = shared.clone();
+        let target = Target {
+            path,
+            previous,
+            kind,
+        };
+        let (worker, to) = (shared.clone(), target.clone());
         let thread = std::thread::Builder::new()
             .name("snapshot-writer".into())
             .spawn(move || {
@@ -65,10 +89,7 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
                             None => return,
                         }
                     };
-                    if path.exists() {
-                        let _ = std::fs::rename(&path, &previous);
-                    }
-                    let result = persist::write_json(&path, kind, &next);
+                    let result = to.write(&next);
                     let mut slot = lock.lock().unwrap_or_else(|p| p.into_inner());
                     slot.writing = false;
                     if let Err(e) = result
@@ -80,12 +101,16 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
                 }
             })
             .ok();
-        SnapshotWriter { shared, thread }
+        SnapshotWriter {
+            shared,
+            thread,
+            target,
+        }
     }
 
     /// Hand a snapshot over (replacing one not yet written). Returns an earlier write error.
     /// Without a writer thread (it could not be started) the snapshot is written in line.
-    pub fn submit(&mut self, snapshot: T, path: &std::path::Path) -> Result<(), PersistError> {
+    pub fn submit(&mut self, snapshot: T) -> Result<(), PersistError> {
         let (lock, cv) = &*self.shared;
         let mut slot = lock.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(e) = slot.error.take() {
@@ -93,7 +118,7 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
         }
         if self.thread.is_none() {
             drop(slot);
-            return persist::write_json(path, crate::swarm::world_node::SNAPSHOT_KIND, &snapshot);
+            return self.target.write(&snapshot);
         }
         if slot.pending.replace(snapshot).is_some() {
             slot.coalesced += 1;
@@ -155,11 +180,11 @@ mod tests {
         let path = dir.path().join("s");
         let prev = dir.path().join("s.prev");
         let mut w = SnapshotWriter::start(path.clone(), prev.clone(), "snapshot");
-        w.submit(1u32, &path).unwrap();
+        w.submit(1u32).unwrap();
         w.flush();
         assert_eq!(persist::read_json::<u32>(&path, "snapshot").unwrap(), 1);
         for i in 2..50u32 {
-            w.submit(i, &path).unwrap();
+            w.submit(i).unwrap();
         }
         w.finish().unwrap();
         let last: u32 = persist::read_json(&path, "snapshot").unwrap();
@@ -179,7 +204,7 @@ mod tests {
         std::fs::write(&blocker, b"x").unwrap();
         let path = blocker.join("s");
         let mut w = SnapshotWriter::start(path.clone(), blocker.join("s.prev"), "snapshot");
-        w.submit(1u32, &path).unwrap();
+        w.submit(1u32).unwrap();
         assert!(w.finish().is_err());
     }
 }

@@ -185,7 +185,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             // Written by the writer thread, which keeps the last good snapshot as `.prev`
             // until the new one is complete.
             if let Some(w) = &mut snapshots {
-                w.submit(file, path)?;
+                w.submit(file)?;
             }
         }
         if started.is_some() {
