@@ -126,11 +126,14 @@ fn launch_train_joins_transitions_and_weights_reach_every_robot_even_a_restarted
         "restarted robot 1 runs trained weights: {:?}",
         trainer_status(&train_dir)
     );
-    let (v, _) = stop(child, &id);
+    let (v, stderr) = stop(child, &id);
     assert_eq!(v["restarts"][1], 1, "{v}");
     assert_eq!(v["trainer_restarts"], 0, "{v}");
     let t: TrainerStatus = serde_json::from_value(v["trainer"].clone()).expect("trainer status");
-    assert!(t.finished, "clean stop with a final checkpoint");
+    assert!(
+        t.finished,
+        "clean stop with a final checkpoint: {t:?}\nstderr:\n{stderr}"
+    );
     assert!(t.joints_this_run > 0 && t.updates_this_run > 0, "{t:?}");
     assert!(t.published_this_run > 0 && t.weights_version >= 1, "{t:?}");
     // The kill left ticks without robot 1: dropped as incomplete, never padded or rejected.

@@ -901,8 +901,9 @@ impl Supervisor {
                 send_signal(p, libc::SIGTERM);
             }
         }
+        // Everything but the bridge: the trainer too, which writes its final checkpoint.
         self.reap_for(grace, |s| {
-            s.world.pid.is_none() && s.robots.iter().all(|r| r.pid.is_none())
+            s.world.pid.is_none() && s.robots.iter().chain(&s.trainer).all(|r| r.pid.is_none())
         });
         // The bridge goes last, after its resend period, so that the hunt's last tick reaches
         // the other hosts.
