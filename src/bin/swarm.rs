@@ -936,7 +936,7 @@ struct BenchRecordCmd {
     /// max_iterations × ticks_per_iteration ticks).
     #[arg(long, default_value_t = 20)]
     hunts: u64,
-    /// Measurements of each variant (alternating; the median is reported).
+    /// Measurements of each variant (interleaved hunt by hunt; medians are reported).
     #[arg(long, default_value_t = 5)]
     repeats: usize,
     /// Print one JSON object instead of the table.

@@ -1,6 +1,6 @@
 //! What recording costs the hunt: ticks per second of the same in-process hunts without a
-//! recorder and with one (scene on and off), measured alternately in one invocation so the
-//! machine's load affects both alike; medians over the repeats, and the recording's size per
+//! recorder and with one (scene on and off), interleaved hunt by hunt in one invocation so the
+//! machine's load affects all alike; medians over the repeats, and the recording's size per
 //! 1000 ticks.
 //!
 //! "Hunt thread" time stops at the hunt's last tick (what the hunt itself is slowed by);
@@ -22,11 +22,12 @@ pub struct OverheadRow {
     /// Ticks per second of the hunt thread's own CPU time (median): what the hunt's work costs
     /// regardless of what else runs on the machine.
     pub hunt_cpu_ticks_per_s: f64,
-    /// Hunt-thread CPU ticks/s relative to the baseline's.
+    /// Hunt-thread CPU ticks/s relative to the baseline's (median of the per-repeat ratios).
     pub cpu_ratio_vs_baseline: f64,
     /// Ticks per second including the recording's finish (median over repeats).
     pub end_to_end_ticks_per_s: f64,
-    /// Hunt-thread ticks/s relative to the baseline (1.0 = no slowdown).
+    /// Hunt-thread ticks/s relative to the baseline (1.0 = no slowdown; median of the
+    /// per-repeat ratios).
     pub ratio_vs_baseline: f64,
     /// Recording size per 1000 ticks, bytes (0 for the baseline).
     pub bytes_per_1000_ticks: f64,
@@ -84,13 +85,18 @@ pub fn measure(
     let mut bytes = vec![0u64; variants.len()];
     let mut ticks_total = 0u64;
     for _ in 0..repeats.max(1) {
-        for (v, (_, opts)) in variants.iter().enumerate() {
-            let mut ticks = 0u64;
-            let mut hunt_s = 0.0;
-            let mut cpu_s = 0.0;
-            let mut total_s = 0.0;
-            let mut size = 0u64;
-            for seed in 0..hunts {
+        // Interleaved hunt by hunt (seed s of every variant, then seed s + 1, …), so that a
+        // slow second of a shared machine falls on all variants alike.
+        let mut ticks = vec![0u64; variants.len()];
+        let mut hunt_s = vec![0.0; variants.len()];
+        let mut cpu_s = vec![0.0; variants.len()];
+        let mut total_s = vec![0.0; variants.len()];
+        let mut size = vec![0u64; variants.len()];
+        for seed in 0..hunts {
+            // The order rotates from seed to seed, so no variant always runs first or last.
+            for k in 0..variants.len() {
+                let v = (k + seed as usize) % variants.len();
+                let opts = &variants[v].1;
                 let path = dir.join(format!("bench-{v}-{seed}.mcap"));
                 let start = Instant::now();
                 let cpu0 = thread_cpu_s();
@@ -98,48 +104,53 @@ pub fn measure(
                 match opts {
                     None => {
                         while hunt.step() {}
-                        hunt_s += start.elapsed().as_secs_f64();
-                        cpu_s += thread_cpu_s() - cpu0;
+                        hunt_s[v] += start.elapsed().as_secs_f64();
+                        cpu_s[v] += thread_cpu_s() - cpu0;
                     }
                     Some(o) => {
                         let mut rec = Recorder::create(&path, hunt.world(), *o)?;
                         while hunt.step_observed(&mut |t| {
                             rec.tick(t.world, t.tick, decisions_of(t.tick, t.commands))
                         }) {}
-                        hunt_s += start.elapsed().as_secs_f64();
-                        cpu_s += thread_cpu_s() - cpu0;
+                        hunt_s[v] += start.elapsed().as_secs_f64();
+                        cpu_s[v] += thread_cpu_s() - cpu0;
                         let stats = rec.finish(hunt.world())?;
-                        size += stats.bytes;
+                        size[v] += stats.bytes;
                         let _ = std::fs::remove_file(&path);
                     }
                 }
-                total_s += start.elapsed().as_secs_f64();
-                ticks += hunt.world().observe().tick;
+                total_s[v] += start.elapsed().as_secs_f64();
+                ticks[v] += hunt.world().observe().tick;
             }
-            ticks_total = ticks;
-            hunt_rate[v].push(ticks as f64 / hunt_s.max(1e-9));
-            cpu_rate[v].push(ticks as f64 / cpu_s.max(1e-9));
-            total_rate[v].push(ticks as f64 / total_s.max(1e-9));
-            bytes[v] = size;
+        }
+        ticks_total = ticks[0];
+        for v in 0..variants.len() {
+            hunt_rate[v].push(ticks[v] as f64 / hunt_s[v].max(1e-9));
+            cpu_rate[v].push(ticks[v] as f64 / cpu_s[v].max(1e-9));
+            total_rate[v].push(ticks[v] as f64 / total_s[v].max(1e-9));
+            bytes[v] = size[v];
         }
     }
-    let base = median(&mut hunt_rate[0].clone());
-    let cpu_base = median(&mut cpu_rate[0].clone());
+    // Ratios are per repeat (variant and baseline measured side by side), then the median.
+    let ratio = |rates: &[Vec<f64>], v: usize| {
+        let mut r: Vec<f64> = rates[v]
+            .iter()
+            .zip(&rates[0])
+            .map(|(x, b)| if *b > 0.0 { x / b } else { 0.0 })
+            .collect();
+        median(&mut r)
+    };
     let rows = variants
         .iter()
         .enumerate()
-        .map(|(v, (name, _))| {
-            let h = median(&mut hunt_rate[v]);
-            let c = median(&mut cpu_rate[v]);
-            OverheadRow {
-                name: name.to_string(),
-                hunt_ticks_per_s: h,
-                hunt_cpu_ticks_per_s: c,
-                cpu_ratio_vs_baseline: if cpu_base > 0.0 { c / cpu_base } else { 0.0 },
-                end_to_end_ticks_per_s: median(&mut total_rate[v]),
-                ratio_vs_baseline: if base > 0.0 { h / base } else { 0.0 },
-                bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
-            }
+        .map(|(v, (name, _))| OverheadRow {
+            name: name.to_string(),
+            hunt_ticks_per_s: median(&mut hunt_rate[v].clone()),
+            hunt_cpu_ticks_per_s: median(&mut cpu_rate[v].clone()),
+            cpu_ratio_vs_baseline: ratio(&cpu_rate, v),
+            end_to_end_ticks_per_s: median(&mut total_rate[v].clone()),
+            ratio_vs_baseline: ratio(&hunt_rate, v),
+            bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
         })
         .collect();
     Ok(OverheadReport {
@@ -153,7 +164,7 @@ pub fn measure(
 /// The report as a table for people.
 pub fn table(r: &OverheadReport) -> String {
     let mut out = format!(
-        "{} hunts × {} ticks, median of {} repeats (alternating)\n{:<26} {:>14} {:>8} {:>14} {:>8} {:>16} {:>12}\n",
+        "{} hunts × {} ticks, median of {} repeats (interleaved hunt by hunt; ratios per repeat)\n{:<26} {:>14} {:>8} {:>14} {:>8} {:>16} {:>12}\n",
         r.hunts,
         r.ticks_per_hunt,
         r.repeats,

@@ -21,6 +21,15 @@ pub enum Channel {
     Scene,
 }
 
+// `c as usize` is the channel's index in `Channel::ALL` (the recorder indexes its ids by it).
+const _: () = {
+    let mut i = 0;
+    while i < Channel::ALL.len() {
+        assert!(Channel::ALL[i] as usize == i);
+        i += 1;
+    }
+};
+
 impl Channel {
     /// Every channel, in the order they are registered.
     pub const ALL: [Channel; 8] = [

@@ -1,6 +1,8 @@
 //! The recorder: the hunt hands it each tick by value, a writer thread encodes (JSON), chunks
 //! and compresses (zstd) them into MCAP, so the hunt's own thread only copies a few hundred
-//! bytes per tick and never waits for the disk.
+//! bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
+//! the writer hands back for reuse, so after the first batches a tick costs the hunt no
+//! allocation.
 //!
 //! Invariants: the recording is streamed to `FILE.partial` and renamed to `FILE` only after
 //! its footer is written and synced, so a file under the final name is always complete; a
@@ -42,7 +44,7 @@ impl Default for RecordOptions {
         RecordOptions {
             scene: true,
             chunk_size: 256 * 1024,
-            compression_level: 3,
+            compression_level: 1,
         }
     }
 }
@@ -58,16 +60,58 @@ pub struct RecordStats {
     pub bytes: u64,
 }
 
-struct TickItem {
-    world: WorldTickMsg,
-    robots: RobotStatesMsg,
-    target: TargetMsg,
+/// One tick in a [`Batch`]: its slots and decisions are ranges of the batch's flat arrays.
+#[derive(Clone, Copy)]
+struct TickHead {
+    tick: u64,
+    iteration: u32,
+    tick_in_iteration: u32,
+    captured: bool,
+    done: bool,
+    leader: Option<usize>,
+    target: glam::Vec2,
+    slots: (usize, usize),
+    decisions: (usize, usize),
 }
 
 enum Item {
-    Tick(Box<TickItem>),
+    Tick(TickHead),
     Event(EventMsg),
     Summary(Box<SummaryMsg>),
+}
+
+/// What the hunt hands the writer at once: items in order, and the ticks' slots and
+/// decisions back to back. The writer returns emptied batches for reuse.
+#[derive(Default)]
+struct Batch {
+    items: Vec<Item>,
+    slots: Vec<SlotMsg>,
+    decisions: Vec<DecisionMsg>,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        self.items.clear();
+        self.slots.clear();
+        self.decisions.clear();
+    }
+
+    /// Append a tick; `head`'s ranges are filled in here.
+    fn push_tick(
+        &mut self,
+        head: TickHead,
+        slots: impl IntoIterator<Item = SlotMsg>,
+        decisions: &[DecisionMsg],
+    ) {
+        let (s, d) = (self.slots.len(), self.decisions.len());
+        self.slots.extend(slots);
+        self.decisions.extend_from_slice(decisions);
+        self.items.push(Item::Tick(TickHead {
+            slots: (s, self.slots.len() - s),
+            decisions: (d, decisions.len()),
+            ..head
+        }));
+    }
 }
 
 /// Items per batch handed to the writer thread (about 60 ticks).
@@ -134,18 +178,17 @@ pub fn scenario_of(world: &World) -> Result<ScenarioMsg, RecordError> {
 }
 
 /// The robots' decisions of a tick of the in-process loop.
-pub fn decisions_of(tick: &WorldTick, commands: &[RobotCommand]) -> Vec<DecisionMsg> {
-    commands
-        .iter()
-        .enumerate()
-        .map(|(id, c)| DecisionMsg {
-            id,
-            generation: tick.slots.get(id).map_or(0, |s| s.generation),
-            role: c.role,
-            dp: Some(c.dp),
-            velocity: c.velocity,
-        })
-        .collect()
+pub fn decisions_of<'a>(
+    tick: &'a WorldTick,
+    commands: &'a [RobotCommand],
+) -> impl Iterator<Item = DecisionMsg> + 'a {
+    commands.iter().enumerate().map(|(id, c)| DecisionMsg {
+        id,
+        generation: tick.slots.get(id).map_or(0, |s| s.generation),
+        role: c.role,
+        dp: Some(c.dp),
+        velocity: c.velocity,
+    })
 }
 
 /// Run the calling thread at nice +10: when the cores are busy the writer yields to the hunt
@@ -186,10 +229,14 @@ impl HeaderSource {
 
 /// A recording being written.
 pub struct Recorder {
-    tx: Option<mpsc::Sender<Vec<Item>>>,
+    tx: Option<mpsc::Sender<Batch>>,
     /// Items not handed to the writer yet: sent in batches, so the writer thread is woken
     /// once per batch rather than once per tick.
-    batch: Vec<Item>,
+    batch: Batch,
+    /// Batches the writer has emptied, for reuse.
+    spare: mpsc::Receiver<Batch>,
+    /// This tick's decisions (reused).
+    decisions: Vec<DecisionMsg>,
     handle: Option<JoinHandle<Result<(u64, u64), RecordError>>>,
     path: PathBuf,
     partial: PathBuf,
@@ -241,13 +288,8 @@ impl Recorder {
                     rec.send(Item::Event(old.events[e].clone()));
                     e += 1;
                 }
-                if let (Some(robots), Some(target)) = (f.robots.clone(), f.target) {
-                    rec.send(Item::Tick(Box::new(TickItem {
-                        world: f.world.clone(),
-                        robots,
-                        target,
-                    })));
-                    rec.ticks += 1;
+                if let (Some(robots), Some(target)) = (&f.robots, &f.target) {
+                    rec.copy_tick(&f.world, robots, target);
                 }
             }
         }
@@ -287,7 +329,8 @@ impl Recorder {
     ) -> Result<Recorder, RecordError> {
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
-        let (tx, rx) = mpsc::channel::<Vec<Item>>();
+        let (tx, rx) = mpsc::channel::<Batch>();
+        let (back, spare) = mpsc::channel::<Batch>();
         let tick_ns = (tick_dt as f64 * 1e9).max(1.0);
         let at = partial.clone();
         let handle = std::thread::Builder::new()
@@ -297,12 +340,14 @@ impl Recorder {
                 let (metadata, map, scenario) = source.build()?;
                 let mut sink = McapSink::open(BufWriter::new(file), &opts, &at)?;
                 sink.start(&metadata, &map, &scenario)?;
-                sink.run(rx, map, tick_ns, opts.scene)
+                sink.run(rx, back, map, tick_ns, opts.scene)
             })
             .map_err(|e| RecordError::io(path, e))?;
         Ok(Recorder {
             tx: Some(tx),
-            batch: Vec::with_capacity(BATCH),
+            batch: Batch::default(),
+            spare,
+            decisions: Vec::new(),
             handle: Some(handle),
             path: path.to_path_buf(),
             partial,
@@ -316,23 +361,37 @@ impl Recorder {
     }
 
     fn send(&mut self, item: Item) {
-        self.batch.push(item);
-        if self.batch.len() >= BATCH {
+        self.batch.items.push(item);
+        self.after_push();
+    }
+
+    fn after_push(&mut self) {
+        if self.batch.items.len() >= BATCH {
             self.flush_batch();
         }
     }
 
     fn flush_batch(&mut self) {
-        let items = std::mem::replace(&mut self.batch, Vec::with_capacity(BATCH));
+        if self.batch.items.is_empty() {
+            return;
+        }
+        let mut next = self.spare.try_recv().unwrap_or_default();
+        next.clear();
+        let full = std::mem::replace(&mut self.batch, next);
         // A writer that failed has dropped its receiver; the error comes back from finish().
-        if let (Some(tx), false) = (&self.tx, items.is_empty()) {
-            let _ = tx.send(items);
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(full);
         }
     }
 
     /// Record tick `tick` of `world` (as the robots saw it) with the robots' decisions for it.
     /// At an iteration's first tick the summary so far is recorded too.
-    pub fn tick(&mut self, world: &World, tick: &WorldTick, decisions: Vec<DecisionMsg>) {
+    pub fn tick(
+        &mut self,
+        world: &World,
+        tick: &WorldTick,
+        decisions: impl IntoIterator<Item = DecisionMsg>,
+    ) {
         if tick.tick_in_iteration == 0 || self.ticks == 0 {
             self.send(Item::Summary(Box::new(SummaryMsg {
                 tick: tick.tick,
@@ -351,41 +410,52 @@ impl Recorder {
             });
         }
         self.ticks += 1;
-        let leader = decisions
+        let mut decisions_buf = std::mem::take(&mut self.decisions);
+        decisions_buf.clear();
+        decisions_buf.extend(decisions);
+        let leader = decisions_buf
             .iter()
             .find(|d| d.role == Role::Leader)
             .map(|d| d.id);
-        let item = TickItem {
-            world: WorldTickMsg {
-                tick: tick.tick,
-                iteration: tick.iteration,
-                tick_in_iteration: tick.tick_in_iteration,
-                captured: tick.captured,
-                done: tick.done,
-                leader,
-                slots: tick
-                    .slots
-                    .iter()
-                    .map(|s| SlotMsg {
-                        pose: s.pose,
-                        fitness: s.fitness,
-                        alive: s.alive,
-                        generation: s.generation,
-                    })
-                    .collect(),
-            },
-            robots: RobotStatesMsg {
-                tick: tick.tick,
-                iteration: tick.iteration,
-                robots: decisions,
-            },
-            target: TargetMsg {
-                tick: tick.tick,
-                iteration: tick.iteration,
-                position: world.target_position(),
-            },
+        let head = TickHead {
+            tick: tick.tick,
+            iteration: tick.iteration,
+            tick_in_iteration: tick.tick_in_iteration,
+            captured: tick.captured,
+            done: tick.done,
+            leader,
+            target: world.target_position(),
+            slots: (0, 0),
+            decisions: (0, 0),
         };
-        self.send(Item::Tick(Box::new(item)));
+        let slots = tick.slots.iter().map(|s| SlotMsg {
+            pose: s.pose,
+            fitness: s.fitness,
+            alive: s.alive,
+            generation: s.generation,
+        });
+        self.batch.push_tick(head, slots, &decisions_buf);
+        self.decisions = decisions_buf;
+        self.after_push();
+    }
+
+    /// Record a tick read back from a recording, as it was.
+    fn copy_tick(&mut self, world: &WorldTickMsg, robots: &RobotStatesMsg, target: &TargetMsg) {
+        let head = TickHead {
+            tick: world.tick,
+            iteration: world.iteration,
+            tick_in_iteration: world.tick_in_iteration,
+            captured: world.captured,
+            done: world.done,
+            leader: world.leader,
+            target: target.position,
+            slots: (0, 0),
+            decisions: (0, 0),
+        };
+        self.batch
+            .push_tick(head, world.slots.iter().copied(), &robots.robots);
+        self.ticks += 1;
+        self.after_push();
     }
 
     /// Record an event.
@@ -397,7 +467,7 @@ impl Recorder {
     /// file and move it to its final name. Returns what was written.
     pub fn finish(mut self, world: &World) -> Result<RecordStats, RecordError> {
         let last = world.observe();
-        self.tick(world, &last, Vec::new());
+        self.tick(world, &last, std::iter::empty());
         let s = world.summary();
         if let (Some(i), Some(p)) = (s.capture_iteration, s.capture_position) {
             self.event(EventMsg {
@@ -496,15 +566,9 @@ pub fn rewrite(
             w.send(Item::Event(rec.events[e].clone()));
             e += 1;
         }
-        let (Some(robots), Some(target)) = (f.robots.clone(), f.target) else {
-            continue;
-        };
-        w.send(Item::Tick(Box::new(TickItem {
-            world: f.world.clone(),
-            robots,
-            target,
-        })));
-        w.ticks += 1;
+        if let (Some(robots), Some(target)) = (&f.robots, &f.target) {
+            w.copy_tick(&f.world, robots, target);
+        }
     }
     for ev in &rec.events[e..] {
         w.send(Item::Event(ev.clone()));
@@ -535,7 +599,10 @@ impl Drop for Recorder {
 /// The MCAP side: channel ids and the writer.
 struct McapSink {
     w: mcap::Writer<BufWriter<File>>,
-    ids: BTreeMap<&'static str, u16>,
+    /// MCAP channel id per [`Channel`] (by its index in [`Channel::ALL`]); None if not written.
+    ids: [Option<u16>; Channel::ALL.len()],
+    /// The JSON of the message being written (reused: no allocation per message).
+    buf: Vec<u8>,
     seq: u32,
     messages: u64,
     path: PathBuf,
@@ -555,7 +622,7 @@ impl McapSink {
             .compression_threads(0)
             .chunk_size(Some(opts.chunk_size));
         let mut w = wo.create(inner).map_err(|e| RecordError::mcap(path, e))?;
-        let mut ids = BTreeMap::new();
+        let mut ids = [None; Channel::ALL.len()];
         for c in Channel::ALL {
             if c == Channel::Scene && !opts.scene {
                 continue;
@@ -568,11 +635,12 @@ impl McapSink {
             let cid = w
                 .add_channel(sid, c.topic(), "json", &BTreeMap::new())
                 .map_err(|e| RecordError::mcap(path, e))?;
-            ids.insert(c.topic(), cid);
+            ids[c as usize] = Some(cid);
         }
         Ok(McapSink {
             w,
             ids,
+            buf: Vec::with_capacity(4096),
             seq: 0,
             messages: 0,
             path: path.to_path_buf(),
@@ -593,7 +661,7 @@ impl McapSink {
             .map_err(|e| RecordError::mcap(&self.path, e))?;
         self.put(Channel::Map, 0, map)?;
         self.put(Channel::Scenario, 0, scenario)?;
-        if self.ids.contains_key(Channel::Scene.topic()) {
+        if self.ids[Channel::Scene as usize].is_some() {
             self.put(Channel::Scene, 0, &scene::map_update(map, 0))?;
         }
         Ok(())
@@ -605,10 +673,12 @@ impl McapSink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let Some(&channel_id) = self.ids.get(c.topic()) else {
+        let Some(channel_id) = self.ids[c as usize] else {
             return Ok(());
         };
-        let data = serde_json::to_vec(msg).map_err(|e| RecordError::Encode(e.to_string()))?;
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg)
+            .map_err(|e| RecordError::Encode(e.to_string()))?;
         self.seq = self.seq.wrapping_add(1);
         self.w
             .write_to_known_channel(
@@ -618,7 +688,7 @@ impl McapSink {
                     log_time: ns,
                     publish_time: ns,
                 },
-                &data,
+                &self.buf,
             )
             .map_err(|e| RecordError::mcap(&self.path, e))?;
         self.messages += 1;
@@ -627,29 +697,71 @@ impl McapSink {
 
     fn run(
         mut self,
-        rx: mpsc::Receiver<Vec<Item>>,
+        rx: mpsc::Receiver<Batch>,
+        back: mpsc::Sender<Batch>,
         map: MapMsg,
         tick_ns: f64,
         scene: bool,
     ) -> Result<(u64, u64), RecordError> {
         let ns_of = |tick: u64| (tick as f64 * tick_ns).round() as u64;
         let mut ticks = 0u64;
-        for item in rx.into_iter().flatten() {
-            match item {
-                Item::Tick(t) => {
-                    let ns = ns_of(t.world.tick);
-                    self.put(Channel::WorldTick, ns, &t.world)?;
-                    self.put(Channel::RobotState, ns, &t.robots)?;
-                    self.put(Channel::Target, ns, &t.target)?;
-                    if scene {
-                        let s = scene::tick_update(&map, &t.world, &t.robots.robots, &t.target, ns);
-                        self.put(Channel::Scene, ns, &s)?;
+        // The messages of a tick, refilled from each batch (no allocation per tick).
+        let mut world = WorldTickMsg {
+            tick: 0,
+            iteration: 0,
+            tick_in_iteration: 0,
+            captured: false,
+            done: false,
+            leader: None,
+            slots: Vec::new(),
+        };
+        let mut robots = RobotStatesMsg {
+            tick: 0,
+            iteration: 0,
+            robots: Vec::new(),
+        };
+        for mut batch in rx {
+            for item in batch.items.drain(..) {
+                match item {
+                    Item::Tick(h) => {
+                        let ns = ns_of(h.tick);
+                        world.tick = h.tick;
+                        world.iteration = h.iteration;
+                        world.tick_in_iteration = h.tick_in_iteration;
+                        world.captured = h.captured;
+                        world.done = h.done;
+                        world.leader = h.leader;
+                        world.slots.clear();
+                        world
+                            .slots
+                            .extend_from_slice(&batch.slots[h.slots.0..h.slots.0 + h.slots.1]);
+                        robots.tick = h.tick;
+                        robots.iteration = h.iteration;
+                        robots.robots.clear();
+                        robots.robots.extend_from_slice(
+                            &batch.decisions[h.decisions.0..h.decisions.0 + h.decisions.1],
+                        );
+                        let target = TargetMsg {
+                            tick: h.tick,
+                            iteration: h.iteration,
+                            position: h.target,
+                        };
+                        self.put(Channel::WorldTick, ns, &world)?;
+                        self.put(Channel::RobotState, ns, &robots)?;
+                        self.put(Channel::Target, ns, &target)?;
+                        if scene {
+                            let s = scene::tick_update(&map, &world, &robots.robots, &target, ns);
+                            self.put(Channel::Scene, ns, &s)?;
+                        }
+                        ticks += 1;
                     }
-                    ticks += 1;
+                    Item::Event(e) => self.put(Channel::Events, ns_of(e.tick), &e)?,
+                    Item::Summary(s) => self.put(Channel::Summary, ns_of(s.tick), &*s)?,
                 }
-                Item::Event(e) => self.put(Channel::Events, ns_of(e.tick), &e)?,
-                Item::Summary(s) => self.put(Channel::Summary, ns_of(s.tick), &*s)?,
             }
+            batch.clear();
+            // The hunt may have finished and stopped taking batches back: then drop it.
+            let _ = back.send(batch);
         }
         self.w
             .finish()
