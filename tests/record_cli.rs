@@ -1,6 +1,7 @@
-//! The recording commands of the real `swarm` binary: `sim --record`, `replay` (summary with
-//! the keys of `sim --json`, `--verify` passes on a fresh recording and fails with exit 1 on
-//! one whose config was edited), and bad input (exit 2, no panic).
+//! The recording commands of the real `swarm` binary: `sim --record`, `eval --record-dir` (one
+//! verified recording per seed), `replay` (summary with the keys of `sim --json`, `--verify`
+//! passes on a fresh recording and fails with exit 1 on one whose config was edited), and bad
+//! input (exit 2, no panic).
 
 mod common;
 
@@ -175,4 +176,55 @@ fn bad_files_are_bad_input() {
     let out = run("swarm", &["sim", "--record", p(&bad_dir.join("x.mcap"))], T);
     assert_ne!(out.status.code(), Some(0));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}
+
+#[test]
+fn eval_record_dir_writes_one_verified_recording_per_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let rd = dir.path().join("recs");
+    let eval = run(
+        "swarm",
+        &[
+            "eval",
+            "--episodes",
+            "3",
+            "--seed",
+            "5",
+            "--json",
+            "--record-dir",
+            p(&rd),
+        ],
+        T,
+    );
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
+    let e = json_of(&eval);
+    let mut names: Vec<String> = std::fs::read_dir(&rd)
+        .unwrap()
+        .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["seed-5.mcap", "seed-6.mcap", "seed-7.mcap"]);
+    let mut captured = 0;
+    for seed in 5..8u64 {
+        let file = rd.join(format!("seed-{seed}.mcap"));
+        let out = run("swarm", &["replay", p(&file), "--json", "--verify"], T);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v = json_of(&out);
+        assert_eq!(v["seed"], seed);
+        assert_eq!(v["recording"]["complete"], true);
+        assert_eq!(v["verify"]["matches"], true);
+        // The recorded hunt is the hunt `swarm sim` runs for that seed.
+        let sim = run("swarm", &["sim", "--seed", &seed.to_string(), "--json"], T);
+        assert_eq!(v["trajectory_hash"], json_of(&sim)["trajectory_hash"]);
+        captured += u64::from(v["captured"] == true);
+    }
+    assert_eq!(e["captured"], captured, "{e}");
 }
