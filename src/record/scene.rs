@@ -28,14 +28,14 @@ fn time(ns: u64) -> Time {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Xyz {
     x: f32,
     y: f32,
     z: f32,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Quat {
     x: f32,
     y: f32,
@@ -49,7 +49,7 @@ struct Pose {
     orientation: Quat,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Rgba {
     r: f32,
     g: f32,
@@ -172,6 +172,39 @@ pub fn map_update(map: &MapMsg, ns: u64) -> SceneUpdate {
     update("map", ns, spheres, cubes)
 }
 
+/// The spheres of one tick: the robots (coloured by role, black when lost), their Dp and the
+/// target, in this order.
+fn tick_spheres<'a>(
+    map: &'a MapMsg,
+    tick: &'a WorldTickMsg,
+    decisions: &'a [DecisionMsg],
+    target: &'a TargetMsg,
+) -> impl Iterator<Item = Prim> + 'a {
+    let d = 2.0 * map.robot_radius;
+    let robots = tick.slots.iter().enumerate().flat_map(move |(i, s)| {
+        let dec = decisions.iter().find(|x| x.id == i);
+        let role = dec.map_or(Role::None, |x| x.role);
+        let rgb = if s.alive {
+            palette::role(role)
+        } else {
+            palette::LOST
+        };
+        let body = prim(s.pose.x, s.pose.y, 0.1, (d, d, d), color(rgb, 1.0));
+        let dp = dec
+            .and_then(|x| x.dp)
+            .map(|dp| prim(dp.x, dp.y, 0.05, (0.15, 0.15, 0.05), color(rgb, 0.6)));
+        std::iter::once(body).chain(dp)
+    });
+    let t = 2.0 * map.target_radius.max(0.1);
+    robots.chain(std::iter::once(prim(
+        target.position.x,
+        target.position.y,
+        0.1,
+        (t, t, t),
+        color(palette::TARGET, 1.0),
+    )))
+}
+
 /// The robots (coloured by role, black when lost), their Dp and the target at one tick.
 pub fn tick_update(
     map: &MapMsg,
@@ -180,30 +213,119 @@ pub fn tick_update(
     target: &TargetMsg,
     ns: u64,
 ) -> SceneUpdate {
-    let d = 2.0 * map.robot_radius;
-    let mut spheres = Vec::with_capacity(2 * tick.slots.len() + 1);
-    for (i, s) in tick.slots.iter().enumerate() {
-        let dec = decisions.iter().find(|x| x.id == i);
-        let role = dec.map_or(Role::None, |x| x.role);
-        let rgb = if s.alive {
-            palette::role(role)
-        } else {
-            palette::LOST
+    let spheres = tick_spheres(map, tick, decisions, target).collect();
+    update("hunt", ns, spheres, Vec::new())
+}
+
+/// Writes the JSON of [`tick_update`] without building it: the same bytes as
+/// `serde_json::to_writer(out, &tick_update(..))`, but only the timestamp and the positions are
+/// formatted per tick; everything else (keys, sizes, colours, empty arrays) is text cut once
+/// from serde's own output of a template and copied. The recorder writes `/scene` this way
+/// because it is the largest message of a tick.
+pub struct TickSceneWriter {
+    /// Up to and including `"timestamp":`.
+    head: Vec<u8>,
+    /// From after the timestamp up to and including `"spheres":[`.
+    middle: Vec<u8>,
+    /// From the spheres' closing `]` to the end.
+    tail: Vec<u8>,
+    /// A sphere's text after its position (orientation, size, colour), by size and colour.
+    prim_tails: Vec<([u32; 7], Vec<u8>)>,
+}
+
+const POSITION_KEY: &[u8] = br#"{"pose":{"position":"#;
+
+fn json_into<T: Serialize>(out: &mut Vec<u8>, v: &T) {
+    // Writing plain structs of numbers into a Vec cannot fail.
+    serde_json::to_writer(out, v).expect("JSON of a scene part");
+}
+
+fn json_of<T: Serialize>(v: &T) -> Vec<u8> {
+    let mut out = Vec::new();
+    json_into(&mut out, v);
+    out
+}
+
+impl Default for TickSceneWriter {
+    fn default() -> Self {
+        let whole = json_of(&update("hunt", 0, Vec::new(), Vec::new()));
+        let cut = |marker: &[u8]| {
+            whole
+                .windows(marker.len())
+                .position(|w| w == marker)
+                .expect("marker in the template")
+                + marker.len()
         };
-        spheres.push(prim(s.pose.x, s.pose.y, 0.1, (d, d, d), color(rgb, 1.0)));
-        if let Some(dp) = dec.and_then(|x| x.dp) {
-            spheres.push(prim(dp.x, dp.y, 0.05, (0.15, 0.15, 0.05), color(rgb, 0.6)));
+        let ts = cut(br#""timestamp":"#);
+        let spheres = cut(br#""spheres":["#);
+        let zero = json_of(&time(0));
+        TickSceneWriter {
+            head: whole[..ts].to_vec(),
+            middle: whole[ts + zero.len()..spheres].to_vec(),
+            tail: whole[spheres..].to_vec(),
+            prim_tails: Vec::new(),
         }
     }
-    let t = 2.0 * map.target_radius.max(0.1);
-    spheres.push(prim(
-        target.position.x,
-        target.position.y,
-        0.1,
-        (t, t, t),
-        color(palette::TARGET, 1.0),
-    ));
-    update("hunt", ns, spheres, Vec::new())
+}
+
+impl TickSceneWriter {
+    /// Append the JSON of `tick_update(map, tick, decisions, target, ns)` to `out`.
+    pub fn write(
+        &mut self,
+        out: &mut Vec<u8>,
+        map: &MapMsg,
+        tick: &WorldTickMsg,
+        decisions: &[DecisionMsg],
+        target: &TargetMsg,
+        ns: u64,
+    ) {
+        out.extend_from_slice(&self.head);
+        json_into(out, &time(ns));
+        out.extend_from_slice(&self.middle);
+        for (i, p) in tick_spheres(map, tick, decisions, target).enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            out.extend_from_slice(POSITION_KEY);
+            json_into(out, &p.pose.position);
+            out.extend_from_slice(self.prim_tail(&p));
+        }
+        out.extend_from_slice(&self.tail);
+    }
+
+    fn prim_tail(&mut self, p: &Prim) -> &[u8] {
+        let key = [
+            p.size.x.to_bits(),
+            p.size.y.to_bits(),
+            p.size.z.to_bits(),
+            p.color.r.to_bits(),
+            p.color.g.to_bits(),
+            p.color.b.to_bits(),
+            p.color.a.to_bits(),
+        ];
+        let at = match self.prim_tails.iter().position(|(k, _)| *k == key) {
+            Some(at) => at,
+            None => {
+                let template = Prim {
+                    pose: Pose {
+                        position: Xyz {
+                            x: 0.0,
+                            y: 0.0,
+                            z: 0.0,
+                        },
+                        orientation: p.pose.orientation,
+                    },
+                    size: p.size,
+                    color: p.color,
+                };
+                let whole = json_of(&template);
+                let skip = POSITION_KEY.len() + json_of(&template.pose.position).len();
+                self.prim_tails.push((key, whole[skip..].to_vec()));
+                self.prim_tails.len() - 1
+            }
+        };
+        &self.prim_tails[at].1
+    }
 }
 
 /// The JSON Schema of the subset of `foxglove.SceneUpdate` written here.
@@ -236,4 +358,85 @@ pub fn schema() -> Value {
            "properties": {"deletions": any_array,
                           "entities": {"type": "array", "items": entity}},
            "required": ["deletions", "entities"]})
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::messages::SlotMsg;
+    use glam::Vec2;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_fast_tick_writer_writes_exactly_what_serde_writes() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let map = MapMsg {
+            width: 20.0,
+            height: 20.0,
+            robot_radius: 0.25,
+            target_radius: 0.05,
+            capture_radius: 1.5,
+            obstacles: Vec::new(),
+        };
+        let roles = [Role::Leader, Role::Follower, Role::Antagonist, Role::None];
+        let mut w = TickSceneWriter::default();
+        let f = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..20) {
+            0 => f32::NAN,
+            1 => f32::INFINITY,
+            2 => -0.0,
+            _ => rng.random_range(-30.0f32..30.0),
+        };
+        for round in 0..300u64 {
+            let n = rng.random_range(0..7);
+            let slots: Vec<SlotMsg> = (0..n)
+                .map(|_| SlotMsg {
+                    pose: Vec2::new(f(&mut rng), f(&mut rng)),
+                    fitness: f(&mut rng),
+                    alive: rng.random_bool(0.8),
+                    generation: rng.random_range(0..3),
+                })
+                .collect();
+            let mut decisions: Vec<DecisionMsg> = Vec::new();
+            for id in 0..n {
+                if rng.random_bool(0.1) {
+                    continue;
+                }
+                let dp = if rng.random_bool(0.8) {
+                    Some(Vec2::new(f(&mut rng), f(&mut rng)))
+                } else {
+                    None
+                };
+                decisions.push(DecisionMsg {
+                    id,
+                    generation: 0,
+                    role: roles[rng.random_range(0..4)],
+                    dp,
+                    velocity: Vec2::ZERO,
+                });
+            }
+            let tick = WorldTickMsg {
+                tick: round,
+                iteration: (round / 10) as u32,
+                tick_in_iteration: (round % 10) as u32,
+                captured: false,
+                done: false,
+                leader: None,
+                slots,
+            };
+            let target = TargetMsg {
+                tick: round,
+                iteration: tick.iteration,
+                position: Vec2::new(f(&mut rng), f(&mut rng)),
+            };
+            let ns = rng.random_range(0..u64::MAX / 2);
+            let want = json_of(&tick_update(&map, &tick, &decisions, &target, ns));
+            let mut got = Vec::new();
+            w.write(&mut got, &map, &tick, &decisions, &target, ns);
+            assert_eq!(
+                String::from_utf8_lossy(&got),
+                String::from_utf8_lossy(&want),
+                "round {round}"
+            );
+        }
+    }
 }

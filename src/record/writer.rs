@@ -37,6 +37,10 @@ pub struct RecordOptions {
     pub chunk_size: u64,
     /// zstd level (1 fastest … 19 smallest; 0 the library default).
     pub compression_level: u32,
+    /// Encode and write on the caller's thread, in [`Recorder::pump`], instead of on a writer
+    /// thread: for a loop that waits anyway (the world process waits for the robots every
+    /// tick), where a writer thread would take time slices from the lock-step processes.
+    pub inline: bool,
 }
 
 impl Default for RecordOptions {
@@ -45,6 +49,7 @@ impl Default for RecordOptions {
             scene: true,
             chunk_size: 256 * 1024,
             compression_level: 1,
+            inline: false,
         }
     }
 }
@@ -116,6 +121,22 @@ impl Batch {
 
 /// Items per batch handed to the writer thread (about 60 ticks).
 const BATCH: usize = 64;
+
+/// Where a recorder's batches are written.
+enum Output {
+    Thread {
+        tx: Option<mpsc::Sender<Batch>>,
+        /// Batches the writer has emptied, for reuse.
+        spare: mpsc::Receiver<Batch>,
+        handle: Option<JoinHandle<Result<(u64, u64), RecordError>>>,
+    },
+    /// Written on the caller's thread ([`RecordOptions::inline`]); None once closed or failed.
+    Inline {
+        sink: Option<Box<TickSink>>,
+        /// The first error, returned by `finish`.
+        error: Option<RecordError>,
+    },
+}
 
 /// The path a recording is streamed to until it is complete.
 pub fn partial_path(path: &Path) -> PathBuf {
@@ -229,15 +250,13 @@ impl HeaderSource {
 
 /// A recording being written.
 pub struct Recorder {
-    tx: Option<mpsc::Sender<Batch>>,
+    /// Where batches go: a writer thread, or the sink itself.
+    out: Output,
     /// Items not handed to the writer yet: sent in batches, so the writer thread is woken
     /// once per batch rather than once per tick.
     batch: Batch,
-    /// Batches the writer has emptied, for reuse.
-    spare: mpsc::Receiver<Batch>,
     /// This tick's decisions (reused).
     decisions: Vec<DecisionMsg>,
-    handle: Option<JoinHandle<Result<(u64, u64), RecordError>>>,
     path: PathBuf,
     partial: PathBuf,
     ticks: u64,
@@ -329,26 +348,48 @@ impl Recorder {
     ) -> Result<Recorder, RecordError> {
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
-        let (tx, rx) = mpsc::channel::<Batch>();
-        let (back, spare) = mpsc::channel::<Batch>();
         let tick_ns = (tick_dt as f64 * 1e9).max(1.0);
-        let at = partial.clone();
-        let handle = std::thread::Builder::new()
-            .name("recorder".into())
-            .spawn(move || {
-                lower_priority();
-                let (metadata, map, scenario) = source.build()?;
-                let mut sink = McapSink::open(BufWriter::new(file), &opts, &at)?;
-                sink.start(&metadata, &map, &scenario)?;
-                sink.run(rx, back, map, tick_ns, opts.scene)
-            })
-            .map_err(|e| RecordError::io(path, e))?;
+        let open = move |at: &Path| -> Result<TickSink, RecordError> {
+            let (metadata, map, scenario) = source.build()?;
+            let mut sink = McapSink::open(BufWriter::new(file), &opts, at)?;
+            sink.start(&metadata, &map, &scenario)?;
+            Ok(TickSink::new(sink, map, tick_ns, opts.scene))
+        };
+        let out = if opts.inline {
+            match open(&partial) {
+                Ok(sink) => Output::Inline {
+                    sink: Some(Box::new(sink)),
+                    error: None,
+                },
+                Err(e) => return Err(e),
+            }
+        } else {
+            let (tx, rx) = mpsc::channel::<Batch>();
+            let (back, spare) = mpsc::channel::<Batch>();
+            let at = partial.clone();
+            let handle = std::thread::Builder::new()
+                .name("recorder".into())
+                .spawn(move || {
+                    lower_priority();
+                    let mut sink = open(&at)?;
+                    for mut batch in rx {
+                        sink.write(&mut batch)?;
+                        // The hunt may have stopped taking batches back: then drop it.
+                        let _ = back.send(batch);
+                    }
+                    sink.close()
+                })
+                .map_err(|e| RecordError::io(path, e))?;
+            Output::Thread {
+                tx: Some(tx),
+                spare,
+                handle: Some(handle),
+            }
+        };
         Ok(Recorder {
-            tx: Some(tx),
+            out,
             batch: Batch::default(),
-            spare,
             decisions: Vec::new(),
-            handle: Some(handle),
             path: path.to_path_buf(),
             partial,
             ticks: 0,
@@ -372,15 +413,39 @@ impl Recorder {
     }
 
     fn flush_batch(&mut self) {
-        if self.batch.items.is_empty() {
-            return;
+        match &mut self.out {
+            Output::Thread { tx, spare, .. } => {
+                if self.batch.items.is_empty() {
+                    return;
+                }
+                let mut next = spare.try_recv().unwrap_or_default();
+                next.clear();
+                let full = std::mem::replace(&mut self.batch, next);
+                // A writer that failed has dropped its receiver; the error comes back from
+                // finish().
+                if let Some(tx) = tx {
+                    let _ = tx.send(full);
+                }
+            }
+            // Inline recorders write in pump() (and when closing).
+            Output::Inline { .. } => {}
         }
-        let mut next = self.spare.try_recv().unwrap_or_default();
-        next.clear();
-        let full = std::mem::replace(&mut self.batch, next);
-        // A writer that failed has dropped its receiver; the error comes back from finish().
-        if let Some(tx) = &self.tx {
-            let _ = tx.send(full);
+    }
+
+    /// Write what was recorded since the last call, on this thread (inline recorders; a
+    /// no-op with a writer thread). A write error stops the recording and is returned by
+    /// [`Recorder::finish`]; the hunt goes on.
+    pub fn pump(&mut self) {
+        if let Output::Inline { sink, error } = &mut self.out
+            && let Some(s) = sink
+            && !self.batch.items.is_empty()
+        {
+            let r = s.write(&mut self.batch);
+            self.batch.clear();
+            if let Err(e) = r {
+                *sink = None;
+                error.get_or_insert(e);
+            }
         }
     }
 
@@ -509,17 +574,31 @@ impl Recorder {
         })
     }
 
-    fn close(&mut self) -> Result<(u64, u64), RecordError> {
+    /// Hand over or write what is left and end the file (the caller renames it).
+    fn end(&mut self) -> Result<(u64, u64), RecordError> {
         self.flush_batch();
-        self.tx.take();
-        let res = match self.handle.take() {
-            Some(h) => h
-                .join()
-                .unwrap_or_else(|_| Err(RecordError::Encode("the writer thread panicked".into()))),
-            None => Err(RecordError::Encode(
-                "the recording was already closed".into(),
-            )),
-        }?;
+        self.pump();
+        let closed = || RecordError::Encode("the recording was already closed".into());
+        match &mut self.out {
+            Output::Thread { tx, handle, .. } => {
+                tx.take();
+                match handle.take() {
+                    Some(h) => h.join().unwrap_or_else(|_| {
+                        Err(RecordError::Encode("the writer thread panicked".into()))
+                    }),
+                    None => Err(closed()),
+                }
+            }
+            Output::Inline { sink, error } => match (error.take(), sink.take()) {
+                (Some(e), _) => Err(e),
+                (None, Some(s)) => s.close(),
+                (None, None) => Err(closed()),
+            },
+        }
+    }
+
+    fn close(&mut self) -> Result<(u64, u64), RecordError> {
+        let res = self.end()?;
         std::fs::rename(&self.partial, &self.path).map_err(|e| RecordError::io(&self.path, e))?;
         let dir = self
             .path
@@ -587,12 +666,8 @@ pub fn rewrite(
 
 impl Drop for Recorder {
     fn drop(&mut self) {
-        // Not finished (an error path): let the writer end the file; it stays `.partial`.
-        self.flush_batch();
-        self.tx.take();
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
+        // Not finished (an error path): end the file; it stays `.partial`.
+        let _ = self.end();
     }
 }
 
@@ -673,12 +748,23 @@ impl McapSink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
+        self.put_with(c, ns, |buf| {
+            serde_json::to_writer(buf, msg).map_err(|e| RecordError::Encode(e.to_string()))
+        })
+    }
+
+    /// Write a message whose JSON `encode` appends to the (cleared) buffer.
+    fn put_with(
+        &mut self,
+        c: Channel,
+        ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
         let Some(channel_id) = self.ids[c as usize] else {
             return Ok(());
         };
         self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg)
-            .map_err(|e| RecordError::Encode(e.to_string()))?;
+        encode(&mut self.buf)?;
         self.seq = self.seq.wrapping_add(1);
         self.w
             .write_to_known_channel(
@@ -694,84 +780,113 @@ impl McapSink {
         self.messages += 1;
         Ok(())
     }
+}
 
-    fn run(
-        mut self,
-        rx: mpsc::Receiver<Batch>,
-        back: mpsc::Sender<Batch>,
-        map: MapMsg,
-        tick_ns: f64,
-        scene: bool,
-    ) -> Result<(u64, u64), RecordError> {
-        let ns_of = |tick: u64| (tick as f64 * tick_ns).round() as u64;
-        let mut ticks = 0u64;
-        // The messages of a tick, refilled from each batch (no allocation per tick).
-        let mut world = WorldTickMsg {
-            tick: 0,
-            iteration: 0,
-            tick_in_iteration: 0,
-            captured: false,
-            done: false,
-            leader: None,
-            slots: Vec::new(),
-        };
-        let mut robots = RobotStatesMsg {
-            tick: 0,
-            iteration: 0,
-            robots: Vec::new(),
-        };
-        for mut batch in rx {
-            for item in batch.items.drain(..) {
-                match item {
-                    Item::Tick(h) => {
-                        let ns = ns_of(h.tick);
-                        world.tick = h.tick;
-                        world.iteration = h.iteration;
-                        world.tick_in_iteration = h.tick_in_iteration;
-                        world.captured = h.captured;
-                        world.done = h.done;
-                        world.leader = h.leader;
-                        world.slots.clear();
-                        world
-                            .slots
-                            .extend_from_slice(&batch.slots[h.slots.0..h.slots.0 + h.slots.1]);
-                        robots.tick = h.tick;
-                        robots.iteration = h.iteration;
-                        robots.robots.clear();
-                        robots.robots.extend_from_slice(
-                            &batch.decisions[h.decisions.0..h.decisions.0 + h.decisions.1],
-                        );
-                        let target = TargetMsg {
-                            tick: h.tick,
-                            iteration: h.iteration,
-                            position: h.target,
-                        };
-                        self.put(Channel::WorldTick, ns, &world)?;
-                        self.put(Channel::RobotState, ns, &robots)?;
-                        self.put(Channel::Target, ns, &target)?;
-                        if scene {
-                            let s = scene::tick_update(&map, &world, &robots.robots, &target, ns);
-                            self.put(Channel::Scene, ns, &s)?;
-                        }
-                        ticks += 1;
-                    }
-                    Item::Event(e) => self.put(Channel::Events, ns_of(e.tick), &e)?,
-                    Item::Summary(s) => self.put(Channel::Summary, ns_of(s.tick), &*s)?,
-                }
-            }
-            batch.clear();
-            // The hunt may have finished and stopped taking batches back: then drop it.
-            let _ = back.send(batch);
+/// The writing side of a recorder: turns batches into MCAP messages.
+struct TickSink {
+    sink: McapSink,
+    map: MapMsg,
+    tick_ns: f64,
+    scene: bool,
+    ticks: u64,
+    // The messages of a tick, refilled from each batch (no allocation per tick).
+    world: WorldTickMsg,
+    robots: RobotStatesMsg,
+    scene_writer: scene::TickSceneWriter,
+}
+
+impl TickSink {
+    fn new(sink: McapSink, map: MapMsg, tick_ns: f64, scene: bool) -> Self {
+        TickSink {
+            sink,
+            map,
+            tick_ns,
+            scene,
+            ticks: 0,
+            world: WorldTickMsg {
+                tick: 0,
+                iteration: 0,
+                tick_in_iteration: 0,
+                captured: false,
+                done: false,
+                leader: None,
+                slots: Vec::new(),
+            },
+            robots: RobotStatesMsg {
+                tick: 0,
+                iteration: 0,
+                robots: Vec::new(),
+            },
+            scene_writer: scene::TickSceneWriter::default(),
         }
-        self.w
-            .finish()
-            .map_err(|e| RecordError::mcap(&self.path, e))?;
-        let mut inner = self.w.into_inner();
-        inner.flush().map_err(|e| RecordError::io(&self.path, e))?;
+    }
+
+    fn ns_of(&self, tick: u64) -> u64 {
+        (tick as f64 * self.tick_ns).round() as u64
+    }
+
+    /// Write a batch's items (and empty them).
+    fn write(&mut self, batch: &mut Batch) -> Result<(), RecordError> {
+        for item in batch.items.drain(..) {
+            match item {
+                Item::Tick(h) => {
+                    let ns = self.ns_of(h.tick);
+                    let (world, robots) = (&mut self.world, &mut self.robots);
+                    world.tick = h.tick;
+                    world.iteration = h.iteration;
+                    world.tick_in_iteration = h.tick_in_iteration;
+                    world.captured = h.captured;
+                    world.done = h.done;
+                    world.leader = h.leader;
+                    world.slots.clear();
+                    world
+                        .slots
+                        .extend_from_slice(&batch.slots[h.slots.0..h.slots.0 + h.slots.1]);
+                    robots.tick = h.tick;
+                    robots.iteration = h.iteration;
+                    robots.robots.clear();
+                    robots.robots.extend_from_slice(
+                        &batch.decisions[h.decisions.0..h.decisions.0 + h.decisions.1],
+                    );
+                    let target = TargetMsg {
+                        tick: h.tick,
+                        iteration: h.iteration,
+                        position: h.target,
+                    };
+                    self.sink.put(Channel::WorldTick, ns, &self.world)?;
+                    self.sink.put(Channel::RobotState, ns, &self.robots)?;
+                    self.sink.put(Channel::Target, ns, &target)?;
+                    if self.scene {
+                        let (map, world, robots) = (&self.map, &self.world, &self.robots.robots);
+                        let scene = &mut self.scene_writer;
+                        self.sink.put_with(Channel::Scene, ns, |buf| {
+                            scene.write(buf, map, world, robots, &target, ns);
+                            Ok(())
+                        })?;
+                    }
+                    self.ticks += 1;
+                }
+                Item::Event(e) => self.sink.put(Channel::Events, self.ns_of(e.tick), &e)?,
+                Item::Summary(s) => self.sink.put(Channel::Summary, self.ns_of(s.tick), &*s)?,
+            }
+        }
+        batch.clear();
+        Ok(())
+    }
+
+    /// Write the footer and sync: (messages, ticks).
+    fn close(self) -> Result<(u64, u64), RecordError> {
+        let ticks = self.ticks;
+        let mut s = self.sink;
+        s.w.finish().map_err(|e| RecordError::mcap(&s.path, e))?;
+        let messages = s.messages;
+        let path = s.path.clone();
+        let mut inner = s.w.into_inner();
+        inner.flush().map_err(|e| RecordError::io(&path, e))?;
         inner
             .get_ref()
             .sync_all()
-            .map_err(|e| RecordError::io(&self.path, e))?;
-        Ok((self.messages, ticks))
+            .map_err(|e| RecordError::io(&path, e))?;
+        Ok((messages, ticks))
     }
 }

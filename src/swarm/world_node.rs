@@ -75,14 +75,17 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         _ => World::new(cfg, opts.seed)?,
     };
     // --- recording (issue 5): fed from the same World after each admission ---
+    // Written on this thread while it waits for the robots (see `pump` below): a writer
+    // thread would take time slices from the lock-step processes.
+    let rec_opts = RecordOptions {
+        inline: true,
+        ..RecordOptions::default()
+    };
     let mut recorder = match &opts.record {
-        Some(path) if opts.resume => Some(Recorder::resume(
-            path,
-            &world,
-            opts.generation,
-            RecordOptions::default(),
-        )?),
-        Some(path) => Some(Recorder::create(path, &world, RecordOptions::default())?),
+        Some(path) if opts.resume => {
+            Some(Recorder::resume(path, &world, opts.generation, rec_opts)?)
+        }
+        Some(path) => Some(Recorder::create(path, &world, rec_opts)?),
         None => None,
     };
     let mut seen: Vec<Option<shm_layout::RobotState>> = vec![None; cfg.hunters];
@@ -242,6 +245,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             m.header = header;
             tick_to_shm(&tick, m);
         })?;
+        // The robots are computing this tick now: write the previous one meanwhile.
+        if let Some(rec) = &mut recorder {
+            rec.pump();
+        }
         if tick.done {
             break;
         }
