@@ -2,115 +2,19 @@
 //! started in its own mount namespace with private tmpfs `/dev/shm` and `/tmp`, so the world's
 //! host and the robots' host can only talk through `swarm-bridge` over Zenoh (TCP on the veth
 //! pair's addresses, which exist nowhere else). Needs root (CI runs as root); elsewhere every
-//! test prints why it skipped. Namespaces are removed by a guard even when a test fails.
+//! test prints why it skipped. Namespaces are removed by a guard even when a test fails. The
+//! last test runs `swarm bench bridge` once (it makes its own namespaces).
 
 mod common;
 
 use common::*;
+use hfc_swarm::bridge::netns::Hosts;
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::Duration;
 
 const LONG: Duration = Duration::from_secs(180);
 const PORT: u16 = 7447;
-
-/// Two namespaces "hosts" `a` (10.231.0.1) and `b` (10.231.0.2) joined by a veth pair;
-/// removed on drop (the veth pair goes with them).
-struct Hosts {
-    a: String,
-    b: String,
-    veth_a: String,
-}
-
-impl Hosts {
-    const ADDR_A: &'static str = "10.231.0.1";
-    const ADDR_B: &'static str = "10.231.0.2";
-
-    /// The namespaces, or why they cannot be made here.
-    fn make(tag: &str) -> Result<Hosts, String> {
-        // SAFETY: geteuid has no preconditions.
-        if unsafe { libc::geteuid() } != 0 {
-            return Err("not root: network namespaces need CAP_SYS_ADMIN".into());
-        }
-        for tool in ["ip", "unshare", "nsenter"] {
-            // A spawn failure means the tool is missing; its exit status does not matter.
-            let spawned = Command::new(tool)
-                .arg("-h")
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .status();
-            if spawned.is_err() {
-                return Err(format!("{tool} is not installed (iproute2 / util-linux)"));
-            }
-        }
-        let n = std::process::id() % 100_000;
-        let hosts = Hosts {
-            a: format!("hfcA{n}{tag}"),
-            b: format!("hfcB{n}{tag}"),
-            veth_a: format!("va{n}{tag}"),
-        };
-        let veth_b = format!("vb{n}{tag}");
-        // From here on the guard removes whatever was made, also on an early return.
-        ip(&["netns", "add", &hosts.a])?;
-        ip(&["netns", "add", &hosts.b])?;
-        ip(&[
-            "link",
-            "add",
-            &hosts.veth_a,
-            "netns",
-            &hosts.a,
-            "type",
-            "veth",
-            "peer",
-            "name",
-            &veth_b,
-            "netns",
-            &hosts.b,
-        ])?;
-        let a_cidr = format!("{}/30", Self::ADDR_A);
-        let b_cidr = format!("{}/30", Self::ADDR_B);
-        ip(&["-n", &hosts.a, "addr", "add", &a_cidr, "dev", &hosts.veth_a])?;
-        ip(&["-n", &hosts.b, "addr", "add", &b_cidr, "dev", &veth_b])?;
-        for (ns, dev) in [(&hosts.a, &hosts.veth_a), (&hosts.b, &veth_b)] {
-            ip(&["-n", ns, "link", "set", "lo", "up"])?;
-            ip(&["-n", ns, "link", "set", dev, "up"])?;
-        }
-        Ok(hosts)
-    }
-
-    /// Bring host a's end of the link down or up.
-    fn link(&self, up: bool) {
-        let state = if up { "up" } else { "down" };
-        ip(&["-n", &self.a, "link", "set", &self.veth_a, state]).expect("ip link set");
-    }
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        for ns in [&self.a, &self.b] {
-            let _ = Command::new("ip")
-                .args(["netns", "del", ns])
-                .stderr(Stdio::null())
-                .status();
-        }
-    }
-}
-
-fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("ip: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
 
 /// Makes the namespaces or prints why this test is skipped.
 fn hosts_or_skip(test: &str, tag: &str) -> Option<Hosts> {
@@ -133,55 +37,14 @@ fn kept_dirs() -> Vec<PathBuf> {
     vec![target, PathBuf::from(env!("CARGO_MANIFEST_DIR"))]
 }
 
-/// Mount a private /dev/shm and /tmp, bring back the kept directories that were under /tmp,
-/// then exec the program.
-const HOST_SCRIPT: &str = r#"set -e
-keep="$1"; shift
-mount -t tmpfs -o size=512m hfc-shm /dev/shm
-i=0
-for d in $keep; do
-  case "$d" in /tmp/*) mkdir -p "/dev/shm/.keep$i" && mount --bind "$d" "/dev/shm/.keep$i" ;; esac
-  i=$((i+1))
-done
-mount -t tmpfs hfc-tmp /tmp
-i=0
-for d in $keep; do
-  case "$d" in /tmp/*)
-    mkdir -p "$d" && mount --move "/dev/shm/.keep$i" "$d" && rmdir "/dev/shm/.keep$i" ;;
-  esac
-  i=$((i+1))
-done
-exec "$@"
-"#;
-
-/// `program args…` in network namespace `ns` and a fresh mount namespace (private /dev/shm
-/// and /tmp), stdout/stderr piped.
+/// `program args…` on host `ns` with private /dev/shm and /tmp, stdout/stderr piped.
 fn on_host(ns: &str, program: &str, args: &[String]) -> Child {
-    let kept = kept_dirs();
-    let mut cmd = Command::new("ip");
-    cmd.args([
-        "netns",
-        "exec",
-        ns,
-        "unshare",
-        "--mount",
-        "--propagation",
-        "private",
-    ])
-    .args(["sh", "-c", HOST_SCRIPT, "sh"])
-    // Space-separated (the paths of a build have no spaces).
-    .arg(
-        kept.iter()
-            .map(|p| p.to_string_lossy().into_owned())
-            .collect::<Vec<_>>()
-            .join(" "),
-    )
-    .arg(program)
-    .args(args)
-    .stdin(Stdio::null())
-    .stdout(Stdio::piped())
-    .stderr(Stdio::piped());
-    cmd.spawn().expect("spawn on host")
+    Hosts::command(ns, &kept_dirs(), program, args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn on host")
 }
 
 /// `swarm-ctl status --json` run inside the namespaces of process `pid` (a launcher).
@@ -324,7 +187,7 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
         wait_until(LONG, || tick() > 20 && alive(2) && alive(3)),
         "the remote robots take part"
     );
-    hosts.link(false);
+    hosts.link(false).expect("link down");
     assert!(
         wait_until(LONG, || !alive(2) && !alive(3)),
         "remote robots marked lost after the cut"
@@ -332,7 +195,7 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
     assert!(alive(0) && alive(1), "the local robots hunt on");
     let t0 = tick();
     assert!(wait_until(LONG, || tick() > t0 + 10), "the hunt goes on");
-    hosts.link(true);
+    hosts.link(true).expect("link up");
     assert!(
         wait_until(LONG, || alive(2) && alive(3)),
         "remote robots rejoined after the link came back"
@@ -355,4 +218,35 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
     );
     let _ = std::fs::remove_file(&cfg);
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+}
+
+#[test]
+fn swarm_bench_bridge_measures_the_split_hunt_against_one_host() {
+    let Some(hosts) = hosts_or_skip("swarm_bench_bridge", "x") else {
+        return;
+    };
+    // The benchmark makes its own namespaces; these were only the check that it can.
+    drop(hosts);
+    let out = run(
+        "swarm",
+        &["bench", "bridge", "--runs", "1", "--seed", "2", "--json"],
+        LONG,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    let r = &v["runs"][0];
+    assert_eq!(r["seed"], 2, "{v}");
+    assert_eq!(
+        r["same_hash"], true,
+        "split and single-host hunts differ: {v}"
+    );
+    for side in ["single_host", "split"] {
+        assert!(r[side]["p50_us"].as_f64() > Some(0.0), "{v}");
+        assert!(r[side]["ticks"].as_u64() > Some(0), "{v}");
+    }
+    assert!(v["p50_ratio_median"].as_f64() > Some(0.0), "{v}");
 }

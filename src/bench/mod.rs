@@ -21,6 +21,8 @@
 //! - **Nothing asserted about speed.** The numbers are reported, never judged; the smoke test
 //!   checks only that the report is complete and its numbers finite and positive.
 
+#[cfg(feature = "bridge")]
+pub mod bridge;
 pub mod child;
 pub mod ipc;
 pub mod payload;

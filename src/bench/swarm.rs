@@ -333,7 +333,7 @@ fn launch(
     ticks: u64,
 ) -> Result<Launch, BenchError> {
     let swarm_id = super::unique_swarm_id("swarm");
-    let mut child = Command::new(&opts.launcher)
+    let child = Command::new(&opts.launcher)
         .arg("--swarm-id")
         .arg(&swarm_id)
         .arg("--wait")
@@ -352,39 +352,8 @@ fn launch(
         .map_err(BenchError::io(format!("start {}", opts.launcher.display())))?;
     // Generous: a 64-robot tick on a loaded 2-core machine can take milliseconds.
     let limit = Duration::from_secs(120) + Duration::from_millis(20 * ticks);
-    let start = Instant::now();
-    loop {
-        match child.try_wait() {
-            Ok(Some(_)) => break,
-            Ok(None) if start.elapsed() < limit => std::thread::sleep(Duration::from_millis(20)),
-            _ => {
-                // SIGINT lets the launcher stop its children in order.
-                // SAFETY: kill(2) on our own child's pid.
-                unsafe {
-                    libc::kill(child.id() as i32, libc::SIGINT);
-                }
-                std::thread::sleep(Duration::from_secs(5));
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(BenchError::Swarm(format!(
-                    "swarm-launch did not finish within {limit:?}"
-                )));
-            }
-        }
-    }
-    let out = child
-        .wait_with_output()
-        .map_err(BenchError::io("read swarm-launch's output"))?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    if !out.status.success() {
-        return Err(BenchError::Swarm(format!(
-            "swarm-launch exited with {}: {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        )));
-    }
-    let v: serde_json::Value = serde_json::from_str(text.trim())
-        .map_err(|e| BenchError::Swarm(format!("swarm-launch printed no JSON ({e}): {text}")))?;
+    let v = wait_json(child, limit)?;
+    let text = v.to_string();
     let num = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
     let lat = |k: &str| {
         v.get("tick_latency_us")
@@ -424,6 +393,48 @@ fn launch(
             .and_then(serde_json::Value::as_array)
             .map_or(0, |a| a.iter().filter_map(serde_json::Value::as_u64).sum()),
     })
+}
+
+/// Wait (at most `limit`, then SIGINT and SIGKILL) for a `swarm-launch --json` child with
+/// piped stdout and stderr, and return the JSON it printed; a failed exit is an error with
+/// its stderr.
+pub(super) fn wait_json(
+    mut child: std::process::Child,
+    limit: Duration,
+) -> Result<serde_json::Value, BenchError> {
+    let start = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) if start.elapsed() < limit => std::thread::sleep(Duration::from_millis(20)),
+            _ => {
+                // SIGINT lets the launcher stop its children in order.
+                // SAFETY: kill(2) on our own child's pid.
+                unsafe {
+                    libc::kill(child.id() as i32, libc::SIGINT);
+                }
+                std::thread::sleep(Duration::from_secs(5));
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(BenchError::Swarm(format!(
+                    "swarm-launch did not finish within {limit:?}"
+                )));
+            }
+        }
+    }
+    let out = child
+        .wait_with_output()
+        .map_err(BenchError::io("read swarm-launch's output"))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() {
+        return Err(BenchError::Swarm(format!(
+            "swarm-launch exited with {}: {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    serde_json::from_str(text.trim())
+        .map_err(|e| BenchError::Swarm(format!("swarm-launch printed no JSON ({e}): {text}")))
 }
 
 /// The results as an aligned text table.

@@ -1,5 +1,5 @@
 //! `swarm`: the in-process tool — one hunt (`sim`), many seeded hunts (`eval`), the
-//! configuration (`config`), and the benchmarks (`bench ipc|payload|swarm|sim|report`, see
+//! configuration (`config`), and the benchmarks (`bench ipc|payload|swarm|bridge|sim|report`, see
 //! `BENCHMARKS.md`).
 //!
 //! Recordings and views: `sim --record FILE`, `eval --record-dir DIR`, `eval --compare`,
@@ -208,6 +208,21 @@ enum BenchCommand {
         /// How the processes wait: spin, block, or spin-then-block:<µs>.
         #[arg(long, default_value_t = hfc_swarm::ipc::WaitStrategy::default())]
         wait: hfc_swarm::ipc::WaitStrategy,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Tick round trip of a 4-hunter swarm split over two hosts (network namespaces, each
+    /// process with private /dev/shm and /tmp, everything between them over swarm-bridge)
+    /// against the same hunt on one host. Needs root.
+    #[cfg(feature = "bridge")]
+    Bridge {
+        /// Seeds, each run single-host and split (medians reported).
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// The first seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
@@ -585,6 +600,23 @@ fn run_bench(cmd: BenchCommand) -> Result<()> {
             }
             let report = bench::swarm::run(&opts, &mut |_| {})?;
             emit(json, &report, || bench::swarm::table(&report.results))?;
+        }
+        #[cfg(feature = "bridge")]
+        BenchCommand::Bridge { runs, seed, json } => {
+            let opts = bench::bridge::BridgeBenchOptions {
+                runs,
+                seed,
+                ..Default::default()
+            };
+            if !json {
+                println!("{}", bench::MachineInfo::current());
+            }
+            let report = bench::bridge::run(&opts, &mut |r| {
+                if !json {
+                    eprint!("{}", bench::bridge::row(r));
+                }
+            })?;
+            emit(json, &report, || bench::bridge::summary(&report))?;
         }
         BenchCommand::Sim {
             steps,

@@ -23,6 +23,7 @@
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
+pub mod netns;
 mod run;
 pub mod wire;
 
