@@ -116,7 +116,14 @@ pub fn run(
     let hosts = Hosts::make("bb")
         .map_err(|e| BenchError::BadInput(format!("cannot make network namespaces: {e}")))?;
     let launcher = launcher.to_string_lossy().into_owned();
-    let keep = [opts.bin_dir.clone()];
+    // What the namespace hosts must still see under their private /tmp: the binaries and
+    // the shipped policy the robots load (both under /tmp when the checkout is).
+    let policies = std::path::Path::new(crate::planner::maddpg::SHIPPED_POLICY)
+        .parent()
+        .map(std::path::Path::to_path_buf);
+    let keep: Vec<PathBuf> = std::iter::once(opts.bin_dir.clone())
+        .chain(policies)
+        .collect();
     let mut runs = Vec::new();
     for k in 0..opts.runs as u64 {
         let seed = (opts.seed + k).to_string();
