@@ -254,6 +254,11 @@ fn swarm_ctl_kill_restart_status_and_stop() {
         LONG,
     );
     assert_eq!(out.status.code(), Some(1), "nobody answers after the stop");
+    assert!(
+        leftovers(&id).is_empty(),
+        "an unanswered status left {:?}",
+        leftovers(&id)
+    );
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //!
 //! Exit codes: 0 done, 2 bad input (bad swarm id, unknown robot), 1 no launcher answered.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use hfc_swarm::ipc::{Flow, SwarmNode, WaitStrategy, monotonic_ns};
@@ -145,12 +145,17 @@ fn run(args: &Args) -> Result<u8> {
             }
         })?;
     }
-    let reply = reply.with_context(|| {
-        format!(
+    let Some(reply) = reply else {
+        // Nobody answered: when no process of the swarm is left, also remove the node counter
+        // this call's own node made, so asking a stopped swarm leaves nothing behind.
+        drop((replies, health, requests, node));
+        let _ = scope.release_namespace();
+        anyhow::bail!(
             "no swarm-launch of swarm {:?} answered within {} ms (is it running?)",
-            args.swarm.swarm_id, args.timeout_ms
-        )
-    })?;
+            args.swarm.swarm_id,
+            args.timeout_ms
+        );
+    };
     let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
     match args.command {
         Cmd::Status { json } => {
