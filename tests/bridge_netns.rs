@@ -10,7 +10,7 @@ mod common;
 use common::*;
 use hfc_swarm::bridge::netns::Hosts;
 use std::path::PathBuf;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 const LONG: Duration = Duration::from_secs(180);
@@ -77,18 +77,26 @@ fn strings(args: &[&str]) -> Vec<String> {
     args.iter().map(|s| s.to_string()).collect()
 }
 
-fn world_host(id: &str, extra: &[&str]) -> Vec<String> {
+/// `swarm-launch` arguments of host a (the world and robots 0-1, listening) or host b
+/// (robots 2-3, connecting to a), then `extra`.
+fn host_args(id: &str, world: bool, extra: &[&str]) -> Vec<String> {
+    let (role, ids, zenoh) = if world {
+        ("world", "0-1", "--zenoh-listen")
+    } else {
+        ("robots", "2-3", "--zenoh-connect")
+    };
+    let endpoint = format!("tcp/{}:{PORT}", Hosts::ADDR_A);
     let mut a = strings(&[
         "--role",
-        "world",
+        role,
         "--swarm-id",
         id,
         "--hunters",
         "4",
         "--robot-ids",
-        "0-1",
-        "--zenoh-listen",
-        &format!("tcp/{}:{PORT}", Hosts::ADDR_A),
+        ids,
+        zenoh,
+        &endpoint,
         "--json",
         "--quiet",
     ]);
@@ -96,27 +104,17 @@ fn world_host(id: &str, extra: &[&str]) -> Vec<String> {
     a
 }
 
-fn robots_host(id: &str, extra: &[&str]) -> Vec<String> {
-    let mut a = strings(&[
-        "--role",
-        "robots",
-        "--swarm-id",
-        id,
-        "--hunters",
-        "4",
-        "--robot-ids",
-        "2-3",
-        "--zenoh-connect",
-        &format!("tcp/{}:{PORT}", Hosts::ADDR_A),
-        "--json",
-        "--quiet",
-    ]);
-    a.extend(strings(extra));
-    a
-}
-
-fn finish(child: Child) -> Output {
-    wait_output(child, LONG)
+/// Wait for both hosts' launchers; the robots' host must succeed. Returns the world's JSON.
+fn finish(world: Child, robots: Child) -> serde_json::Value {
+    let w = wait_output(world, LONG);
+    let r = wait_output(robots, LONG);
+    assert!(
+        r.status.success(),
+        "robots' host: {:?} {}",
+        r.status,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    json_of(&w)
 }
 
 #[test]
@@ -135,22 +133,14 @@ fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
     let world = on_host(
         &hosts.a,
         bin("swarm-launch"),
-        &world_host(&id, &["--seed", seed]),
+        &host_args(&id, true, &["--seed", seed]),
     );
     let robots = on_host(
         &hosts.b,
         bin("swarm-launch"),
-        &robots_host(&id, &["--seed", seed]),
+        &host_args(&id, false, &["--seed", seed]),
     );
-    let w = finish(world);
-    let r = finish(robots);
-    let v = json_of(&w);
-    assert!(
-        r.status.success(),
-        "robots' host: {:?} {}",
-        r.status,
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let v = finish(world, robots);
     assert_eq!(v["finished"], true, "{v}");
     assert_eq!(v["deadline_misses"], 0, "{v}");
     assert_eq!(
@@ -174,8 +164,12 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
     std::fs::write(&cfg, "[swarm]\nstall_timeout_ms = 1000\n").expect("config");
     let cfg = cfg.to_string_lossy().into_owned();
     let extra = ["--seed", "0", "--rate", "10", "--config", cfg.as_str()];
-    let world = on_host(&hosts.a, bin("swarm-launch"), &world_host(&id, &extra));
-    let robots = on_host(&hosts.b, bin("swarm-launch"), &robots_host(&id, &extra));
+    let world = on_host(&hosts.a, bin("swarm-launch"), &host_args(&id, true, &extra));
+    let robots = on_host(
+        &hosts.b,
+        bin("swarm-launch"),
+        &host_args(&id, false, &extra),
+    );
     let wpid = world.id();
     let alive = |k: u64| entry(&status_in(wpid, &id), "robot", k)["alive"] == true;
     let tick = || {
@@ -200,15 +194,7 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
         wait_until(LONG, || alive(2) && alive(3)),
         "remote robots rejoined after the link came back"
     );
-    let w = finish(world);
-    let r = finish(robots);
-    let v = json_of(&w);
-    assert!(
-        r.status.success(),
-        "robots' host: {:?} {}",
-        r.status,
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let v = finish(world, robots);
     assert_eq!(v["finished"], true, "{v}");
     assert!(v["deadline_misses"].as_u64() >= Some(6), "{v}");
     assert_eq!(

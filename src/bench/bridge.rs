@@ -11,6 +11,7 @@
 //! exits 2.
 
 use super::BenchError;
+use super::sim::median;
 use crate::bridge::netns::Hosts;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -69,11 +70,6 @@ pub struct BridgeReport {
     pub split_p99_us_median: f64,
     /// Median of the per-seed split/single p50 ratios.
     pub p50_ratio_median: f64,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() { 0.0 } else { v[v.len() / 2] }
 }
 
 const PORT: u16 = 7447;
@@ -188,7 +184,7 @@ pub fn run(
         progress(&run);
         runs.push(run);
     }
-    let pick = |f: &dyn Fn(&BridgeRun) -> f64| median(runs.iter().map(f).collect());
+    let pick = |f: &dyn Fn(&BridgeRun) -> f64| median(&runs.iter().map(f).collect::<Vec<_>>());
     Ok(BridgeReport {
         hunters: 4,
         single_host_p50_us_median: pick(&|r| r.single_host.p50_us),

@@ -7,6 +7,7 @@
 //! "end to end" also waits for the writer thread to drain, write the footer and rename.
 
 use super::{RecordError, RecordOptions, Recorder, decisions_of};
+use crate::bench::sim::median;
 use crate::config::Config;
 use crate::sim::Hunt;
 use serde::Serialize;
@@ -53,11 +54,6 @@ fn thread_cpu_s() -> f64 {
         libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
     }
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() { 0.0 } else { v[v.len() / 2] }
 }
 
 /// Measure `hunts` hunts of `cfg` (seeds 0..hunts), `repeats` times each way; recordings go
@@ -133,22 +129,22 @@ pub fn measure(
     }
     // Ratios are per repeat (variant and baseline measured side by side), then the median.
     let ratio = |rates: &[Vec<f64>], v: usize| {
-        let mut r: Vec<f64> = rates[v]
+        let r: Vec<f64> = rates[v]
             .iter()
             .zip(&rates[0])
             .map(|(x, b)| if *b > 0.0 { x / b } else { 0.0 })
             .collect();
-        median(&mut r)
+        median(&r)
     };
     let rows = variants
         .iter()
         .enumerate()
         .map(|(v, (name, _))| OverheadRow {
             name: name.to_string(),
-            hunt_ticks_per_s: median(&mut hunt_rate[v].clone()),
-            hunt_cpu_ticks_per_s: median(&mut cpu_rate[v].clone()),
+            hunt_ticks_per_s: median(&hunt_rate[v]),
+            hunt_cpu_ticks_per_s: median(&cpu_rate[v]),
             cpu_ratio_vs_baseline: ratio(&cpu_rate, v),
-            end_to_end_ticks_per_s: median(&mut total_rate[v].clone()),
+            end_to_end_ticks_per_s: median(&total_rate[v]),
             ratio_vs_baseline: ratio(&hunt_rate, v),
             bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
         })

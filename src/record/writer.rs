@@ -101,19 +101,25 @@ impl Batch {
         self.decisions.clear();
     }
 
-    /// Append a tick; `head`'s ranges are filled in here.
+    /// Append a tick; `head`'s ranges and leader (the first decision with the leader role)
+    /// are filled in here.
     fn push_tick(
         &mut self,
         head: TickHead,
         slots: impl IntoIterator<Item = SlotMsg>,
-        decisions: &[DecisionMsg],
+        decisions: impl IntoIterator<Item = DecisionMsg>,
     ) {
         let (s, d) = (self.slots.len(), self.decisions.len());
         self.slots.extend(slots);
-        self.decisions.extend_from_slice(decisions);
+        self.decisions.extend(decisions);
+        let leader = self.decisions[d..]
+            .iter()
+            .find(|x| x.role == Role::Leader)
+            .map(|x| x.id);
         self.items.push(Item::Tick(TickHead {
+            leader,
             slots: (s, self.slots.len() - s),
-            decisions: (d, decisions.len()),
+            decisions: (d, self.decisions.len() - d),
             ..head
         }));
     }
@@ -255,8 +261,6 @@ pub struct Recorder {
     /// Items not handed to the writer yet: sent in batches, so the writer thread is woken
     /// once per batch rather than once per tick.
     batch: Batch,
-    /// This tick's decisions (reused).
-    decisions: Vec<DecisionMsg>,
     path: PathBuf,
     partial: PathBuf,
     ticks: u64,
@@ -389,7 +393,6 @@ impl Recorder {
         Ok(Recorder {
             out,
             batch: Batch::default(),
-            decisions: Vec::new(),
             path: path.to_path_buf(),
             partial,
             ticks: 0,
@@ -475,20 +478,13 @@ impl Recorder {
             });
         }
         self.ticks += 1;
-        let mut decisions_buf = std::mem::take(&mut self.decisions);
-        decisions_buf.clear();
-        decisions_buf.extend(decisions);
-        let leader = decisions_buf
-            .iter()
-            .find(|d| d.role == Role::Leader)
-            .map(|d| d.id);
         let head = TickHead {
             tick: tick.tick,
             iteration: tick.iteration,
             tick_in_iteration: tick.tick_in_iteration,
             captured: tick.captured,
             done: tick.done,
-            leader,
+            leader: None,
             target: world.target_position(),
             slots: (0, 0),
             decisions: (0, 0),
@@ -499,8 +495,7 @@ impl Recorder {
             alive: s.alive,
             generation: s.generation,
         });
-        self.batch.push_tick(head, slots, &decisions_buf);
-        self.decisions = decisions_buf;
+        self.batch.push_tick(head, slots, decisions);
         self.after_push();
     }
 
@@ -512,13 +507,16 @@ impl Recorder {
             tick_in_iteration: world.tick_in_iteration,
             captured: world.captured,
             done: world.done,
-            leader: world.leader,
+            leader: None,
             target: target.position,
             slots: (0, 0),
             decisions: (0, 0),
         };
-        self.batch
-            .push_tick(head, world.slots.iter().copied(), &robots.robots);
+        self.batch.push_tick(
+            head,
+            world.slots.iter().copied(),
+            robots.robots.iter().copied(),
+        );
         self.ticks += 1;
         self.after_push();
     }
