@@ -253,3 +253,37 @@ fn bench_refuses_bad_input_with_exit_code_2() {
     );
     assert_eq!(out.status.code(), Some(2), "{out:?}");
 }
+
+#[test]
+fn bench_record_reports_every_variant_against_the_unrecorded_hunt() {
+    let out = run(
+        "swarm",
+        &["bench-record", "--hunts", "1", "--repeats", "1", "--json"],
+        LIMIT,
+    );
+    let v = json_of(&out);
+    let rows = v["rows"].as_array().expect("rows");
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    assert!(names[0].contains("baseline"), "{names:?}");
+    assert!(names[3].contains("inline"), "{names:?}");
+    assert_eq!(rows[0]["bytes_per_1000_ticks"], 0.0);
+    assert_eq!(rows[0]["ratio_vs_baseline"], 1.0);
+    for r in rows {
+        positive(r, "hunt_ticks_per_s");
+        positive(r, "end_to_end_ticks_per_s");
+        assert!(
+            r["extra_cpu_us_per_tick"]
+                .as_f64()
+                .is_some_and(f64::is_finite)
+        );
+    }
+    for r in &rows[1..] {
+        positive(r, "bytes_per_1000_ticks");
+    }
+    // With and without /scene: the scene adds bytes.
+    assert!(
+        rows[1]["bytes_per_1000_ticks"].as_f64() > rows[2]["bytes_per_1000_ticks"].as_f64(),
+        "{v}"
+    );
+}

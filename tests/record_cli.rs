@@ -228,3 +228,36 @@ fn eval_record_dir_writes_one_verified_recording_per_seed() {
     }
     assert_eq!(e["captured"], captured, "{e}");
 }
+
+/// `tests/data/format1-seed4.mcap` was written by format 1 (every channel JSON; made with
+/// `swarm sim --seed 4 --scenario paper --record FILE` and `[world] max_iterations = 8` at
+/// commit 493c828). The reader still reads it whole, and `swarm replay` prints its summary.
+#[test]
+fn a_format_1_recording_still_reads_and_replays() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/format1-seed4.mcap");
+    let rec = record::read(&file).expect("a format-1 recording reads");
+    assert_eq!(rec.format_version, 1);
+    assert!(rec.complete, "{:?}", rec.warnings);
+    assert!(rec.warnings.is_empty(), "{:?}", rec.warnings);
+    assert_eq!(rec.seed, 4);
+    assert_eq!(rec.frames.len(), 45);
+    for (i, f) in rec.frames.iter().enumerate() {
+        assert_eq!(f.world.tick, i as u64);
+        assert_eq!(f.world.slots.len(), 4);
+        assert!(f.target.is_some(), "tick {i}");
+        // Four decisions per tick, none for the final one (the hunt was over).
+        let robots = f.robots.as_ref().expect("robot states").robots.len();
+        assert_eq!(robots, if i < 44 { 4 } else { 0 }, "tick {i}");
+    }
+    let last = rec.final_summary().expect("final summary");
+    assert_eq!(last.summary.trajectory_hash, "f4aa1ed67b665659");
+    let out = run("swarm", &["replay", p(&file), "--json"], T);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    assert_eq!(v["trajectory_hash"], "f4aa1ed67b665659");
+    assert_eq!(v["recording"]["ticks_recorded"], 45);
+}

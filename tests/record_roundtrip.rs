@@ -6,7 +6,7 @@ use glam::Vec2;
 use hfc_swarm::config::Config;
 use hfc_swarm::hfc::Role;
 use hfc_swarm::record::messages::EventKind;
-use hfc_swarm::record::schema::Channel;
+use hfc_swarm::record::schema::{Channel, Encoding};
 use hfc_swarm::record::{self, RecordOptions, Recorder, decisions_of};
 use hfc_swarm::robot::RobotCommand;
 use hfc_swarm::sim::{Hunt, run_hunt};
@@ -149,11 +149,25 @@ fn the_mcap_crates_own_readers_accept_the_file() {
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
         let m = m.expect("message");
         let ch = &m.channel;
-        assert_eq!(ch.message_encoding, "json");
+        let c = Channel::from_topic(&ch.topic).expect("a known topic");
         let schema = ch.schema.as_ref().expect("schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        let _: serde_json::Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
-        let _: serde_json::Value = serde_json::from_slice(&m.data).expect("message is JSON");
+        assert_eq!(schema.name, c.schema_name());
+        match c.encoding() {
+            Encoding::Json => {
+                assert_eq!(ch.message_encoding, "json");
+                assert_eq!(schema.encoding, "jsonschema");
+                let _: serde_json::Value =
+                    serde_json::from_slice(&schema.data).expect("schema is JSON");
+                let _: serde_json::Value =
+                    serde_json::from_slice(&m.data).expect("message is JSON");
+            }
+            Encoding::Protobuf => {
+                assert_eq!(ch.message_encoding, "protobuf");
+                assert_eq!(schema.encoding, "protobuf");
+                let types = descriptor::Types::of_set(&schema.data);
+                types.check(&format!(".{}", schema.name), &m.data);
+            }
+        }
         *per_topic.entry(ch.topic.clone()).or_default() += 1;
     }
     // The summary section: statistics agree, chunks are compressed, metadata is indexed.
@@ -309,4 +323,87 @@ fn a_recording_dropped_without_finish_keeps_its_partial_name_and_reads() {
     let read = record::read(&partial).expect("partial file is read");
     assert_eq!(read.frames.len(), 300);
     assert!(read.final_summary().is_none());
+}
+
+/// Decoding a protobuf message by its schema alone, as a tool that knows nothing of this
+/// program does: the descriptor set gives each message type's fields; every field of the
+/// message (and of every message in it) must be declared there, with a matching wire type.
+mod descriptor {
+    use hfc_swarm::record::proto::{Fields, Value};
+    use std::collections::HashMap;
+
+    /// Field number → (type code, type name) per message full name (`.pkg.Name`).
+    pub struct Types(HashMap<String, HashMap<u32, (u64, String)>>);
+
+    fn text(v: Value<'_>, n: u32) -> String {
+        String::from_utf8(v.as_bytes(n).expect("bytes").to_vec()).expect("UTF-8")
+    }
+
+    impl Types {
+        pub fn of_set(set: &[u8]) -> Types {
+            let mut types = HashMap::new();
+            for f in Fields::new(set) {
+                let (n, file) = f.expect("set");
+                assert_eq!(n, 1);
+                let (mut package, mut messages) = (String::new(), Vec::new());
+                for f in Fields::new(file.as_bytes(1).unwrap()) {
+                    match f.expect("file") {
+                        (2, v) => package = text(v, 2),
+                        (4, v) => messages.push(v.as_bytes(4).unwrap()),
+                        _ => {}
+                    }
+                }
+                for m in messages {
+                    let (mut name, mut fields) = (String::new(), HashMap::new());
+                    for f in Fields::new(m) {
+                        match f.expect("message") {
+                            (1, v) => name = text(v, 1),
+                            (2, v) => {
+                                let (mut number, mut ty, mut type_name) = (0, 0, String::new());
+                                for f in Fields::new(v.as_bytes(2).unwrap()) {
+                                    match f.expect("field") {
+                                        (3, v) => number = v.as_u32(3).unwrap(),
+                                        (5, v) => ty = v.as_u64(5).unwrap(),
+                                        (6, v) => type_name = text(v, 6),
+                                        _ => {}
+                                    }
+                                }
+                                fields.insert(number, (ty, type_name));
+                            }
+                            _ => {}
+                        }
+                    }
+                    types.insert(format!(".{package}.{name}"), fields);
+                }
+            }
+            Types(types)
+        }
+
+        /// Decode `data` as message `name`, recursively; panics on anything undeclared.
+        pub fn check(&self, name: &str, data: &[u8]) {
+            let fields = self
+                .0
+                .get(name)
+                .unwrap_or_else(|| panic!("{name} is not in the set"));
+            for f in Fields::new(data) {
+                let (n, v) = f.unwrap_or_else(|e| panic!("{name}: {e}"));
+                let (ty, type_name) = fields
+                    .get(&n)
+                    .unwrap_or_else(|| panic!("{name} has no field {n}"));
+                match (ty, v) {
+                    // double, fixed64
+                    (1 | 6, Value::Fixed64(_)) => {}
+                    // float, fixed32
+                    (2 | 7, Value::Fixed32(_)) => {}
+                    // int64, uint64, int32, bool, uint32, enum
+                    (3 | 4 | 5 | 8 | 13 | 14, Value::Varint(_)) => {}
+                    (9, Value::Len(s)) => {
+                        std::str::from_utf8(s).expect("a string field is UTF-8");
+                    }
+                    (11, Value::Len(m)) => self.check(type_name, m),
+                    _ => panic!("{name}.{n}: type {ty} but wire value {v:?}"),
+                }
+            }
+        }
+    }
 }

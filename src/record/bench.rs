@@ -4,7 +4,9 @@
 //! 1000 ticks.
 //!
 //! "Hunt thread" time stops at the hunt's last tick (what the hunt itself is slowed by);
-//! "end to end" also waits for the writer thread to drain, write the footer and rename.
+//! "end to end" also waits for the writer thread to drain, write the footer and rename. The
+//! inline variant encodes on the hunt's thread, as the world process of a swarm does, so its
+//! extra hunt-thread CPU per tick is what encoding, compressing and writing a tick costs.
 
 use super::{RecordError, RecordOptions, Recorder, decisions_of};
 use crate::bench::sim::median;
@@ -30,6 +32,9 @@ pub struct OverheadRow {
     /// Hunt-thread ticks/s relative to the baseline (1.0 = no slowdown; median of the
     /// per-repeat ratios).
     pub ratio_vs_baseline: f64,
+    /// Hunt-thread CPU time per tick above the baseline's, µs (median of the per-repeat
+    /// differences): for the inline variant, the whole cost of recording a tick.
+    pub extra_cpu_us_per_tick: f64,
     /// Recording size per 1000 ticks, bytes (0 for the baseline).
     pub bytes_per_1000_ticks: f64,
 }
@@ -64,13 +69,20 @@ pub fn measure(
     repeats: usize,
     dir: &Path,
 ) -> Result<OverheadReport, RecordError> {
-    let variants: [(&str, Option<RecordOptions>); 3] = [
+    let variants: [(&str, Option<RecordOptions>); 4] = [
         ("no recording (baseline)", None),
         ("--record (with /scene)", Some(RecordOptions::default())),
         (
             "--record without /scene",
             Some(RecordOptions {
                 scene: false,
+                ..RecordOptions::default()
+            }),
+        ),
+        (
+            "--record inline (as a world)",
+            Some(RecordOptions {
+                inline: true,
                 ..RecordOptions::default()
             }),
         ),
@@ -106,7 +118,9 @@ pub fn measure(
                     Some(o) => {
                         let mut rec = Recorder::create(&path, hunt.world(), *o)?;
                         while hunt.step_observed(&mut |t| {
-                            rec.tick(t.world, t.tick, decisions_of(t.tick, t.commands))
+                            rec.tick(t.world, t.tick, decisions_of(t.tick, t.commands));
+                            // Writes now when inline (a no-op with a writer thread).
+                            rec.pump();
                         }) {}
                         hunt_s[v] += start.elapsed().as_secs_f64();
                         cpu_s[v] += thread_cpu_s() - cpu0;
@@ -136,6 +150,14 @@ pub fn measure(
             .collect();
         median(&r)
     };
+    let extra_us = |v: usize| {
+        let d: Vec<f64> = cpu_rate[v]
+            .iter()
+            .zip(&cpu_rate[0])
+            .map(|(x, b)| (1.0 / x.max(1e-9) - 1.0 / b.max(1e-9)) * 1e6)
+            .collect();
+        median(&d)
+    };
     let rows = variants
         .iter()
         .enumerate()
@@ -146,6 +168,7 @@ pub fn measure(
             cpu_ratio_vs_baseline: ratio(&cpu_rate, v),
             end_to_end_ticks_per_s: median(&total_rate[v]),
             ratio_vs_baseline: ratio(&hunt_rate, v),
+            extra_cpu_us_per_tick: extra_us(v),
             bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
         })
         .collect();
@@ -160,7 +183,7 @@ pub fn measure(
 /// The report as a table for people.
 pub fn table(r: &OverheadReport) -> String {
     let mut out = format!(
-        "{} hunts × {} ticks, median of {} repeats (interleaved hunt by hunt; ratios per repeat)\n{:<26} {:>14} {:>8} {:>14} {:>8} {:>16} {:>12}\n",
+        "{} hunts × {} ticks, median of {} repeats (interleaved hunt by hunt; ratios per repeat)\n{:<29} {:>14} {:>8} {:>14} {:>8} {:>10} {:>16} {:>12}\n",
         r.hunts,
         r.ticks_per_hunt,
         r.repeats,
@@ -169,17 +192,19 @@ pub fn table(r: &OverheadReport) -> String {
         "ratio",
         "hunt CPU t/s",
         "ratio",
+        "+CPU µs/t",
         "end-to-end t/s",
         "B/1000 ticks"
     );
     for row in &r.rows {
         out += &format!(
-            "{:<26} {:>14.0} {:>8.3} {:>14.0} {:>8.3} {:>16.0} {:>12.0}\n",
+            "{:<29} {:>14.0} {:>8.3} {:>14.0} {:>8.3} {:>10.2} {:>16.0} {:>12.0}\n",
             row.name,
             row.hunt_ticks_per_s,
             row.ratio_vs_baseline,
             row.hunt_cpu_ticks_per_s,
             row.cpu_ratio_vs_baseline,
+            row.extra_cpu_us_per_tick,
             row.end_to_end_ticks_per_s,
             row.bytes_per_1000_ticks
         );

@@ -1,9 +1,11 @@
-//! The messages of a recording, one type per channel, as they are written (JSON) and read.
+//! The messages of a recording, one type per channel, as they are written and read.
 //!
 //! These are wire types: their field names are the recording format (version
-//! [`super::FORMAT_VERSION`]) that other tools decode through the JSON Schemas in
-//! [`super::schema`], so they change only together with that version. Positions are `[x, y]`
-//! in metres; floats are written in the shortest text that reads back to the same `f32`.
+//! [`super::FORMAT_VERSION`]) that other tools decode through the schemas in
+//! [`super::schema`], so they change only together with that version. The per-tick ones
+//! (world tick, robot states, target) are protobuf since format 2 ([`super::proto`], floats
+//! bit for bit) and JSON in format 1, which is still read; the others are JSON, positions
+//! `[x, y]` in metres, floats in the shortest text that reads back to the same `f32`.
 
 use crate::hfc::Role;
 use crate::world::map::Obstacle;

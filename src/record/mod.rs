@@ -17,6 +17,7 @@
 
 pub mod bench;
 pub mod messages;
+pub mod proto;
 pub mod reader;
 pub mod replay;
 pub mod scene;
@@ -29,8 +30,11 @@ pub use writer::{RecordOptions, RecordStats, Recorder, decisions_of, partial_pat
 
 use std::path::{Path, PathBuf};
 
-/// Version of the recording format (channels, schemas, metadata keys).
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the recording format (channels, schemas, encodings, metadata keys) written.
+/// Version 1 had every channel in JSON; 2 has the per-tick channels in protobuf.
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest format version the reader still reads.
+pub const OLDEST_READABLE_FORMAT: u32 = 1;
 /// Name of the MCAP metadata record that describes the run.
 pub const METADATA_NAME: &str = "hfc-swarm";
 

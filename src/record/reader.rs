@@ -11,8 +11,8 @@
 use super::messages::{
     EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SummaryMsg, TargetMsg, WorldTickMsg,
 };
-use super::schema::Channel;
-use super::{FORMAT_VERSION, METADATA_NAME, RecordError};
+use super::schema::{Channel, Encoding};
+use super::{FORMAT_VERSION, METADATA_NAME, OLDEST_READABLE_FORMAT, RecordError, proto};
 use crate::config::Config;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::{BTreeMap, HashMap};
@@ -84,7 +84,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordError> {
 #[derive(Default)]
 struct Acc {
     metadata: Option<BTreeMap<String, String>>,
-    channels: HashMap<u16, Channel>,
+    channels: HashMap<u16, (Channel, Encoding)>,
     map: Option<MapMsg>,
     scenario: Option<ScenarioMsg>,
     frames: Vec<Frame>,
@@ -97,14 +97,33 @@ struct Acc {
 }
 
 impl Acc {
+    /// Decode a JSON message; one that does not decode is counted and skipped.
     fn decode<T: serde::de::DeserializeOwned>(&mut self, data: &[u8]) -> Option<T> {
-        match serde_json::from_slice(data) {
-            Ok(v) => Some(v),
-            Err(_) => {
-                self.bad_messages += 1;
-                None
+        let r = serde_json::from_slice(data).ok();
+        self.counted(r)
+    }
+
+    /// Decode a message of a channel that is JSON in format 1 and protobuf since format 2.
+    fn decode_with<T: serde::de::DeserializeOwned>(
+        &mut self,
+        encoding: Encoding,
+        data: &[u8],
+        proto: impl FnOnce(&[u8]) -> Result<T, proto::DecodeError>,
+    ) -> Option<T> {
+        match encoding {
+            Encoding::Json => self.decode(data),
+            Encoding::Protobuf => {
+                let r = proto(data).ok();
+                self.counted(r)
             }
         }
+    }
+
+    fn counted<T>(&mut self, r: Option<T>) -> Option<T> {
+        if r.is_none() {
+            self.bad_messages += 1;
+        }
+        r
     }
 
     fn frame_for(&mut self, tick: u64) -> Option<&mut Frame> {
@@ -115,7 +134,7 @@ impl Acc {
     }
 
     fn message(&mut self, channel_id: u16, data: &[u8]) {
-        let Some(&c) = self.channels.get(&channel_id) else {
+        let Some(&(c, enc)) = self.channels.get(&channel_id) else {
             self.bad_messages += 1;
             return;
         };
@@ -124,7 +143,8 @@ impl Acc {
             Channel::Map => self.map = self.decode(data),
             Channel::Scenario => self.scenario = self.decode(data),
             Channel::WorldTick => {
-                if let Some(w) = self.decode::<WorldTickMsg>(data) {
+                if let Some(w) = self.decode_with::<WorldTickMsg>(enc, data, proto::read_world_tick)
+                {
                     let tick = w.tick;
                     self.by_tick.insert(tick, self.frames.len());
                     self.frames.push(Frame {
@@ -135,7 +155,7 @@ impl Acc {
                 }
             }
             Channel::RobotState => {
-                if let Some(r) = self.decode::<RobotStatesMsg>(data) {
+                if let Some(r) = self.decode_with(enc, data, proto::read_robot_states) {
                     match self.frame_for(r.tick) {
                         Some(f) => f.robots = Some(r),
                         None => self.bad_messages += 1,
@@ -143,7 +163,7 @@ impl Acc {
                 }
             }
             Channel::Target => {
-                if let Some(t) = self.decode::<TargetMsg>(data) {
+                if let Some(t) = self.decode_with(enc, data, proto::read_target) {
                     match self.frame_for(t.tick) {
                         Some(f) => f.target = Some(t),
                         None => self.bad_messages += 1,
@@ -169,8 +189,10 @@ impl Acc {
         match mcap::parse_record(opcode, data)? {
             Record::Metadata(m) if m.name == METADATA_NAME => self.metadata = Some(m.metadata),
             Record::Channel(ch) => {
-                if let Some(c) = Channel::from_topic(&ch.topic) {
-                    self.channels.insert(ch.id, c);
+                let c = Channel::from_topic(&ch.topic);
+                let e = Encoding::from_message_encoding(&ch.message_encoding);
+                if let (Some(c), Some(e)) = (c, e) {
+                    self.channels.insert(ch.id, (c, e));
                 }
             }
             Record::Message { header, data } => self.message(header.channel_id, &data),
@@ -253,9 +275,10 @@ pub fn read_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
     let format_version: u32 = get("format_version")?
         .parse()
         .map_err(|e| bad_meta(format!("`format_version`: {e}")))?;
-    if format_version != FORMAT_VERSION {
+    if !(OLDEST_READABLE_FORMAT..=FORMAT_VERSION).contains(&format_version) {
         return Err(bad_meta(format!(
-            "recording format {format_version}, this program reads format {FORMAT_VERSION}"
+            "recording format {format_version}, this program reads formats \
+             {OLDEST_READABLE_FORMAT}-{FORMAT_VERSION}"
         )));
     }
     let mut warnings = std::mem::take(&mut acc.warnings);

@@ -1,148 +1,48 @@
-//! Foxglove's well-known `foxglove.SceneUpdate` (JSON encoding), so a recording opens in
-//! Foxglove's 3-D panel as a flat 2-D scene: obstacles once (kept until replaced), then per
-//! tick the robots coloured by role, their desired positions and the target.
+//! Foxglove's well-known `foxglove.SceneUpdate` (protobuf encoding, the descriptor in
+//! [`super::proto::SCENE_FILE`]), so a recording opens in Foxglove's 3-D panel as a flat 2-D
+//! scene: the floor and obstacles once (entity `map`, kept until replaced), then per tick
+//! (entity `hunt`) the robots coloured by role (black when lost), their desired positions
+//! and the target.
 //!
-//! Only the subset of the schema this module writes is described in [`schema`]; the field
-//! names and meanings follow Foxglove's published message definitions.
+//! The field numbers are those of Foxglove's published `.proto` files; the messages are
+//! written straight from the tick, without building a message tree.
 
 use super::messages::{DecisionMsg, MapMsg, TargetMsg, WorldTickMsg};
+use super::proto::Writer;
 use crate::hfc::Role;
 use crate::plot::palette;
 use crate::world::map::ObstacleShape;
-use serde::Serialize;
-use serde_json::{Value, json};
 
 /// The frame every entity is drawn in.
 pub const FRAME: &str = "world";
 
-#[derive(Serialize)]
-struct Time {
-    sec: u64,
-    nsec: u64,
+/// A sphere or cube: centre, size along x/y/z and colour (RGBA in 0..1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prim {
+    pub center: [f32; 3],
+    pub size: [f32; 3],
+    pub color: [f32; 4],
 }
 
-fn time(ns: u64) -> Time {
-    Time {
-        sec: ns / 1_000_000_000,
-        nsec: ns % 1_000_000_000,
-    }
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Xyz {
-    x: f32,
-    y: f32,
-    z: f32,
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Quat {
-    x: f32,
-    y: f32,
-    z: f32,
-    w: f32,
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Xyz,
-    orientation: Quat,
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Rgba {
-    r: f32,
-    g: f32,
-    b: f32,
-    a: f32,
-}
-
-/// A sphere or cube primitive (same fields).
-#[derive(Serialize)]
-struct Prim {
-    pose: Pose,
-    size: Xyz,
-    color: Rgba,
-}
-
-#[derive(Serialize)]
-struct Entity {
-    timestamp: Time,
-    frame_id: &'static str,
-    id: &'static str,
-    lifetime: Time,
-    frame_locked: bool,
-    metadata: [u8; 0],
-    arrows: [u8; 0],
-    cubes: Vec<Prim>,
-    spheres: Vec<Prim>,
-    cylinders: [u8; 0],
-    lines: [u8; 0],
-    triangles: [u8; 0],
-    texts: [u8; 0],
-    models: [u8; 0],
-}
-
-/// A `foxglove.SceneUpdate` message.
-#[derive(Serialize)]
-pub struct SceneUpdate {
-    deletions: [u8; 0],
-    entities: Vec<Entity>,
-}
-
-fn color(rgb: (u8, u8, u8), a: f32) -> Rgba {
-    Rgba {
-        r: rgb.0 as f32 / 255.0,
-        g: rgb.1 as f32 / 255.0,
-        b: rgb.2 as f32 / 255.0,
+fn color(rgb: (u8, u8, u8), a: f32) -> [f32; 4] {
+    [
+        rgb.0 as f32 / 255.0,
+        rgb.1 as f32 / 255.0,
+        rgb.2 as f32 / 255.0,
         a,
-    }
+    ]
 }
 
-fn prim(x: f32, y: f32, z: f32, size: (f32, f32, f32), color: Rgba) -> Prim {
+fn prim(x: f32, y: f32, z: f32, size: (f32, f32, f32), color: [f32; 4]) -> Prim {
     Prim {
-        pose: Pose {
-            position: Xyz { x, y, z },
-            orientation: Quat {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            },
-        },
-        size: Xyz {
-            x: size.0,
-            y: size.1,
-            z: size.2,
-        },
+        center: [x, y, z],
+        size: [size.0, size.1, size.2],
         color,
     }
 }
 
-fn update(id: &'static str, ns: u64, spheres: Vec<Prim>, cubes: Vec<Prim>) -> SceneUpdate {
-    SceneUpdate {
-        deletions: [],
-        entities: vec![Entity {
-            timestamp: time(ns),
-            frame_id: FRAME,
-            id,
-            lifetime: time(0),
-            frame_locked: false,
-            metadata: [],
-            arrows: [],
-            cubes,
-            spheres,
-            cylinders: [],
-            lines: [],
-            triangles: [],
-            texts: [],
-            models: [],
-        }],
-    }
-}
-
-/// The obstacles and the world's floor, drawn once (kept until replaced).
-pub fn map_update(map: &MapMsg, ns: u64) -> SceneUpdate {
+/// The floor and the obstacles: (spheres, cubes).
+pub fn map_prims(map: &MapMsg) -> (Vec<Prim>, Vec<Prim>) {
     let mut spheres = Vec::new();
     let mut cubes = vec![prim(
         map.width / 2.0,
@@ -169,12 +69,12 @@ pub fn map_update(map: &MapMsg, ns: u64) -> SceneUpdate {
             )),
         }
     }
-    update("map", ns, spheres, cubes)
+    (spheres, cubes)
 }
 
 /// The spheres of one tick: the robots (coloured by role, black when lost), their Dp and the
 /// target, in this order.
-fn tick_spheres<'a>(
+pub fn tick_spheres<'a>(
     map: &'a MapMsg,
     tick: &'a WorldTickMsg,
     decisions: &'a [DecisionMsg],
@@ -205,171 +105,154 @@ fn tick_spheres<'a>(
     )))
 }
 
-/// The robots (coloured by role, black when lost), their Dp and the target at one tick.
-pub fn tick_update(
+fn write_xyz(w: &mut Writer<'_>, field: u32, v: [f32; 3]) {
+    w.message(field, |w| {
+        w.double(1, v[0] as f64);
+        w.double(2, v[1] as f64);
+        w.double(3, v[2] as f64);
+    });
+}
+
+/// `foxglove.SpherePrimitive` / `foxglove.CubePrimitive` (same fields).
+fn write_prim(w: &mut Writer<'_>, field: u32, p: &Prim) {
+    w.message(field, |w| {
+        w.message(1, |w| {
+            write_xyz(w, 1, p.center);
+            // The identity orientation: x = y = z = 0 (defaults), w = 1.
+            w.message(2, |w| w.double(4, 1.0));
+        });
+        write_xyz(w, 2, p.size);
+        w.message(3, |w| {
+            for (i, c) in p.color.iter().enumerate() {
+                w.double(i as u32 + 1, *c as f64);
+            }
+        });
+    });
+}
+
+/// Append a `foxglove.SceneUpdate` that adds or replaces the entity `id` (stamped `ns`,
+/// kept until replaced) made of these cubes and spheres.
+pub fn write_update(
+    buf: &mut Vec<u8>,
+    id: &str,
+    ns: u64,
+    cubes: impl IntoIterator<Item = Prim>,
+    spheres: impl IntoIterator<Item = Prim>,
+) {
+    Writer(buf).message(2, |w| {
+        w.message(1, |w| {
+            w.uint(1, ns / 1_000_000_000);
+            w.uint(2, ns % 1_000_000_000);
+        });
+        w.bytes(2, FRAME.as_bytes());
+        w.bytes(3, id.as_bytes());
+        // Lifetime zero: kept until replaced.
+        w.message(4, |_| {});
+        for c in cubes {
+            write_prim(w, 8, &c);
+        }
+        for s in spheres {
+            write_prim(w, 9, &s);
+        }
+    });
+}
+
+/// Append the scene's `map` entity: the floor and the obstacles.
+pub fn write_map(buf: &mut Vec<u8>, map: &MapMsg, ns: u64) {
+    let (spheres, cubes) = map_prims(map);
+    write_update(buf, "map", ns, cubes, spheres);
+}
+
+/// Append the scene's `hunt` entity at one tick: robots, their Dp and the target.
+pub fn write_tick(
+    buf: &mut Vec<u8>,
     map: &MapMsg,
     tick: &WorldTickMsg,
     decisions: &[DecisionMsg],
     target: &TargetMsg,
     ns: u64,
-) -> SceneUpdate {
-    let spheres = tick_spheres(map, tick, decisions, target).collect();
-    update("hunt", ns, spheres, Vec::new())
-}
-
-/// Writes the JSON of [`tick_update`] without building it: the same bytes as
-/// `serde_json::to_writer(out, &tick_update(..))`, but only the timestamp and the positions are
-/// formatted per tick; everything else (keys, sizes, colours, empty arrays) is text cut once
-/// from serde's own output of a template and copied. The recorder writes `/scene` this way
-/// because it is the largest message of a tick.
-pub struct TickSceneWriter {
-    /// Up to and including `"timestamp":`.
-    head: Vec<u8>,
-    /// From after the timestamp up to and including `"spheres":[`.
-    middle: Vec<u8>,
-    /// From the spheres' closing `]` to the end.
-    tail: Vec<u8>,
-    /// A sphere's text after its position (orientation, size, colour), by size and colour.
-    prim_tails: Vec<([u32; 7], Vec<u8>)>,
-}
-
-const POSITION_KEY: &[u8] = br#"{"pose":{"position":"#;
-
-fn json_into<T: Serialize>(out: &mut Vec<u8>, v: &T) {
-    // Writing plain structs of numbers into a Vec cannot fail.
-    serde_json::to_writer(out, v).expect("JSON of a scene part");
-}
-
-fn json_of<T: Serialize>(v: &T) -> Vec<u8> {
-    let mut out = Vec::new();
-    json_into(&mut out, v);
-    out
-}
-
-impl Default for TickSceneWriter {
-    fn default() -> Self {
-        let whole = json_of(&update("hunt", 0, Vec::new(), Vec::new()));
-        let cut = |marker: &[u8]| {
-            whole
-                .windows(marker.len())
-                .position(|w| w == marker)
-                .expect("marker in the template")
-                + marker.len()
-        };
-        let ts = cut(br#""timestamp":"#);
-        let spheres = cut(br#""spheres":["#);
-        let zero = json_of(&time(0));
-        TickSceneWriter {
-            head: whole[..ts].to_vec(),
-            middle: whole[ts + zero.len()..spheres].to_vec(),
-            tail: whole[spheres..].to_vec(),
-            prim_tails: Vec::new(),
-        }
-    }
-}
-
-impl TickSceneWriter {
-    /// Append the JSON of `tick_update(map, tick, decisions, target, ns)` to `out`.
-    pub fn write(
-        &mut self,
-        out: &mut Vec<u8>,
-        map: &MapMsg,
-        tick: &WorldTickMsg,
-        decisions: &[DecisionMsg],
-        target: &TargetMsg,
-        ns: u64,
-    ) {
-        out.extend_from_slice(&self.head);
-        json_into(out, &time(ns));
-        out.extend_from_slice(&self.middle);
-        for (i, p) in tick_spheres(map, tick, decisions, target).enumerate() {
-            if i > 0 {
-                out.push(b',');
-            }
-            out.extend_from_slice(POSITION_KEY);
-            json_into(out, &p.pose.position);
-            out.extend_from_slice(self.prim_tail(&p));
-        }
-        out.extend_from_slice(&self.tail);
-    }
-
-    fn prim_tail(&mut self, p: &Prim) -> &[u8] {
-        let key = [
-            p.size.x.to_bits(),
-            p.size.y.to_bits(),
-            p.size.z.to_bits(),
-            p.color.r.to_bits(),
-            p.color.g.to_bits(),
-            p.color.b.to_bits(),
-            p.color.a.to_bits(),
-        ];
-        let at = match self.prim_tails.iter().position(|(k, _)| *k == key) {
-            Some(at) => at,
-            None => {
-                let template = Prim {
-                    pose: Pose {
-                        position: Xyz {
-                            x: 0.0,
-                            y: 0.0,
-                            z: 0.0,
-                        },
-                        orientation: p.pose.orientation,
-                    },
-                    size: p.size,
-                    color: p.color,
-                };
-                let whole = json_of(&template);
-                let skip = POSITION_KEY.len() + json_of(&template.pose.position).len();
-                self.prim_tails.push((key, whole[skip..].to_vec()));
-                self.prim_tails.len() - 1
-            }
-        };
-        &self.prim_tails[at].1
-    }
-}
-
-/// The JSON Schema of the subset of `foxglove.SceneUpdate` written here.
-pub fn schema() -> Value {
-    let num = json!({"type": "number"});
-    let vec3 = json!({"type": "object", "properties": {"x": num, "y": num, "z": num},
-                      "required": ["x", "y", "z"]});
-    let quat = json!({"type": "object", "properties": {"x": num, "y": num, "z": num, "w": num},
-                      "required": ["x", "y", "z", "w"]});
-    let pose = json!({"type": "object", "properties": {"position": vec3, "orientation": quat},
-                      "required": ["position", "orientation"]});
-    let rgba = json!({"type": "object", "properties": {"r": num, "g": num, "b": num, "a": num},
-                      "required": ["r", "g", "b", "a"]});
-    let time = json!({"type": "object", "properties": {
-        "sec": {"type": "integer", "minimum": 0},
-        "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
-        "required": ["sec", "nsec"]});
-    let prim = json!({"type": "object", "properties": {"pose": pose, "size": vec3, "color": rgba},
-                      "required": ["pose", "size", "color"]});
-    let any_array = json!({"type": "array"});
-    let entity = json!({"type": "object", "properties": {
-        "timestamp": time, "frame_id": {"type": "string"}, "id": {"type": "string"},
-        "lifetime": time, "frame_locked": {"type": "boolean"}, "metadata": any_array,
-        "arrows": any_array, "cubes": {"type": "array", "items": prim},
-        "spheres": {"type": "array", "items": prim}, "cylinders": any_array,
-        "lines": any_array, "triangles": any_array, "texts": any_array, "models": any_array},
-        "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked"]});
-    json!({"type": "object",
-           "description": "An update to the entities displayed in a 3D scene",
-           "properties": {"deletions": any_array,
-                          "entities": {"type": "array", "items": entity}},
-           "required": ["deletions", "entities"]})
+) {
+    let spheres = tick_spheres(map, tick, decisions, target);
+    write_update(buf, "hunt", ns, std::iter::empty(), spheres);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::record::messages::SlotMsg;
+    use crate::record::proto::Fields;
     use glam::Vec2;
-    use rand::{Rng, SeedableRng};
+
+    fn doubles(data: &[u8]) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for f in Fields::new(data) {
+            let (n, v) = f.unwrap();
+            out[n as usize - 1] = v.as_f64(n).unwrap();
+        }
+        out
+    }
+
+    /// Decodes the update with the field numbers of Foxglove's schema: (entity id, seconds,
+    /// nanos, spheres as (centre, size, colour)).
+    fn decode(data: &[u8]) -> (String, u64, u64, Vec<Prim>) {
+        let mut fields = Fields::new(data);
+        let (n, entity) = fields.next().unwrap().unwrap();
+        assert_eq!(n, 2, "SceneUpdate.entities");
+        assert!(fields.next().is_none(), "one entity");
+        let (mut id, mut sec, mut nsec, mut spheres) = (String::new(), 0, 0, Vec::new());
+        for f in Fields::new(entity.as_bytes(2).unwrap()) {
+            match f.unwrap() {
+                (1, v) => {
+                    for f in Fields::new(v.as_bytes(1).unwrap()) {
+                        match f.unwrap() {
+                            (1, v) => sec = v.as_u64(1).unwrap(),
+                            (2, v) => nsec = v.as_u64(2).unwrap(),
+                            _ => panic!("Timestamp has two fields"),
+                        }
+                    }
+                }
+                (2, v) => assert_eq!(v.as_bytes(2).unwrap(), FRAME.as_bytes()),
+                (3, v) => id = String::from_utf8(v.as_bytes(3).unwrap().to_vec()).unwrap(),
+                (4, v) => assert!(v.as_bytes(4).unwrap().is_empty(), "zero lifetime"),
+                (9, v) => {
+                    let mut p = prim(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), [0.0; 4]);
+                    for f in Fields::new(v.as_bytes(9).unwrap()) {
+                        match f.unwrap() {
+                            (1, pose) => {
+                                for f in Fields::new(pose.as_bytes(1).unwrap()) {
+                                    match f.unwrap() {
+                                        (1, v) => {
+                                            let d = doubles(v.as_bytes(1).unwrap());
+                                            p.center = [d[0] as f32, d[1] as f32, d[2] as f32];
+                                        }
+                                        (2, v) => {
+                                            assert_eq!(
+                                                doubles(v.as_bytes(2).unwrap()),
+                                                [0.0, 0.0, 0.0, 1.0]
+                                            )
+                                        }
+                                        _ => panic!("Pose has two fields"),
+                                    }
+                                }
+                            }
+                            (2, v) => {
+                                let d = doubles(v.as_bytes(2).unwrap());
+                                p.size = [d[0] as f32, d[1] as f32, d[2] as f32];
+                            }
+                            (3, v) => p.color = doubles(v.as_bytes(3).unwrap()).map(|c| c as f32),
+                            _ => panic!("a primitive has three fields"),
+                        }
+                    }
+                    spheres.push(p);
+                }
+                (n, _) => panic!("unexpected SceneEntity field {n}"),
+            }
+        }
+        (id, sec, nsec, spheres)
+    }
 
     #[test]
-    fn the_fast_tick_writer_writes_exactly_what_serde_writes() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    fn a_tick_decodes_to_its_robots_dp_and_target() {
         let map = MapMsg {
             width: 20.0,
             height: 20.0,
@@ -378,65 +261,57 @@ mod tests {
             capture_radius: 1.5,
             obstacles: Vec::new(),
         };
-        let roles = [Role::Leader, Role::Follower, Role::Antagonist, Role::None];
-        let mut w = TickSceneWriter::default();
-        let f = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..20) {
-            0 => f32::NAN,
-            1 => f32::INFINITY,
-            2 => -0.0,
-            _ => rng.random_range(-30.0f32..30.0),
+        let slot = |x: f32, alive| SlotMsg {
+            pose: Vec2::new(x, -x),
+            fitness: 0.0,
+            alive,
+            generation: 0,
         };
-        for round in 0..300u64 {
-            let n = rng.random_range(0..7);
-            let slots: Vec<SlotMsg> = (0..n)
-                .map(|_| SlotMsg {
-                    pose: Vec2::new(f(&mut rng), f(&mut rng)),
-                    fitness: f(&mut rng),
-                    alive: rng.random_bool(0.8),
-                    generation: rng.random_range(0..3),
-                })
-                .collect();
-            let mut decisions: Vec<DecisionMsg> = Vec::new();
-            for id in 0..n {
-                if rng.random_bool(0.1) {
-                    continue;
-                }
-                let dp = if rng.random_bool(0.8) {
-                    Some(Vec2::new(f(&mut rng), f(&mut rng)))
-                } else {
-                    None
-                };
-                decisions.push(DecisionMsg {
-                    id,
-                    generation: 0,
-                    role: roles[rng.random_range(0..4)],
-                    dp,
-                    velocity: Vec2::ZERO,
-                });
-            }
-            let tick = WorldTickMsg {
-                tick: round,
-                iteration: (round / 10) as u32,
-                tick_in_iteration: (round % 10) as u32,
-                captured: false,
-                done: false,
-                leader: None,
-                slots,
-            };
-            let target = TargetMsg {
-                tick: round,
-                iteration: tick.iteration,
-                position: Vec2::new(f(&mut rng), f(&mut rng)),
-            };
-            let ns = rng.random_range(0..u64::MAX / 2);
-            let want = json_of(&tick_update(&map, &tick, &decisions, &target, ns));
-            let mut got = Vec::new();
-            w.write(&mut got, &map, &tick, &decisions, &target, ns);
-            assert_eq!(
-                String::from_utf8_lossy(&got),
-                String::from_utf8_lossy(&want),
-                "round {round}"
-            );
+        let tick = WorldTickMsg {
+            tick: 3,
+            iteration: 1,
+            tick_in_iteration: 3,
+            captured: false,
+            done: false,
+            leader: Some(0),
+            slots: vec![slot(1.5, true), slot(2.5, true), slot(-0.0, false)],
+        };
+        let decisions = [
+            DecisionMsg {
+                id: 0,
+                generation: 0,
+                role: Role::Leader,
+                dp: Some(Vec2::new(4.0, 5.0)),
+                velocity: Vec2::ZERO,
+            },
+            DecisionMsg {
+                id: 1,
+                generation: 0,
+                role: Role::Follower,
+                dp: None,
+                velocity: Vec2::ZERO,
+            },
+        ];
+        let target = TargetMsg {
+            tick: 3,
+            iteration: 1,
+            position: Vec2::new(7.25, 8.5),
+        };
+        let ns = 12_345_678_901;
+        let mut buf = Vec::new();
+        write_tick(&mut buf, &map, &tick, &decisions, &target, ns);
+        let (id, sec, nsec, spheres) = decode(&buf);
+        assert_eq!((id.as_str(), sec, nsec), ("hunt", 12, 345_678_901));
+        let want: Vec<Prim> = tick_spheres(&map, &tick, &decisions, &target).collect();
+        assert_eq!(spheres.len(), 5, "3 robots, the leader's Dp, the target");
+        for (got, want) in spheres.iter().zip(&want) {
+            assert_eq!(got.center.map(f32::to_bits), want.center.map(f32::to_bits));
+            assert_eq!(got.size, want.size);
+            assert_eq!(got.color, want.color);
         }
+        assert_eq!(spheres[0].color, color(palette::LEADER, 1.0));
+        assert_eq!(spheres[1].center, [4.0, 5.0, 0.05]);
+        assert_eq!(spheres[3].color, color(palette::LOST, 1.0));
+        assert_eq!(spheres[4].center, [7.25, 8.5, 0.1]);
     }
 }

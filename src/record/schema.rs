@@ -1,10 +1,14 @@
-//! The channels of a recording and the JSON Schema of each, so that standard MCAP tools
+//! The channels of a recording and the schema of each, so that standard MCAP tools
 //! (Foxglove, `mcap cat`, the Python `mcap` reader) can decode every message.
 //!
-//! Every channel has `message_encoding = "json"` and a schema of encoding `jsonschema`; the
-//! schema names are versioned with the recording format (`hfc.WorldTick.v1`, …). The schema
-//! texts are built here from one description, next to the types in [`super::messages`].
+//! The per-tick channels (world tick, robot states, target, scene) are protobuf, with a
+//! `FileDescriptorSet` from [`super::proto`] as the schema (schema name = the message's full
+//! name, `hfc.v2.WorldTick`, `foxglove.SceneUpdate`); the channels written once or rarely (map,
+//! scenario, events, summary) are JSON with a JSON Schema (draft 2020-12), their schema names
+//! versioned (`hfc.Map.v1`, …). Both are described here, next to the types in
+//! [`super::messages`].
 
+use super::proto;
 use serde_json::{Value, json};
 
 /// A recording channel: topic, schema name and schema.
@@ -19,6 +23,42 @@ pub enum Channel {
     Summary,
     /// Foxglove's well-known `foxglove.SceneUpdate`, for the 3-D panel (drawn flat).
     Scene,
+}
+
+/// How a channel's messages are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Encoding {
+    /// JSON, with a JSON Schema.
+    Json,
+    /// Protobuf, with a `FileDescriptorSet`.
+    Protobuf,
+}
+
+impl Encoding {
+    /// MCAP's `message_encoding` of the channel.
+    pub fn message_encoding(self) -> &'static str {
+        match self {
+            Encoding::Json => "json",
+            Encoding::Protobuf => "protobuf",
+        }
+    }
+
+    /// MCAP's schema `encoding`.
+    pub fn schema_encoding(self) -> &'static str {
+        match self {
+            Encoding::Json => "jsonschema",
+            Encoding::Protobuf => "protobuf",
+        }
+    }
+
+    /// The encoding of an MCAP `message_encoding`.
+    pub fn from_message_encoding(e: &str) -> Option<Encoding> {
+        match e {
+            "json" => Some(Encoding::Json),
+            "protobuf" => Some(Encoding::Protobuf),
+            _ => None,
+        }
+    }
 }
 
 // `c as usize` is the channel's index in `Channel::ALL` (the recorder indexes its ids by it).
@@ -62,12 +102,33 @@ impl Channel {
         match self {
             Channel::Map => "hfc.Map.v1",
             Channel::Scenario => "hfc.Scenario.v1",
-            Channel::WorldTick => "hfc.WorldTick.v1",
-            Channel::RobotState => "hfc.RobotStates.v1",
-            Channel::Target => "hfc.Target.v1",
+            Channel::WorldTick => "hfc.v2.WorldTick",
+            Channel::RobotState => "hfc.v2.RobotStates",
+            Channel::Target => "hfc.v2.Target",
             Channel::Events => "hfc.Event.v1",
             Channel::Summary => "hfc.Summary.v1",
             Channel::Scene => "foxglove.SceneUpdate",
+        }
+    }
+
+    /// How the channel's messages are encoded (this format version).
+    pub fn encoding(self) -> Encoding {
+        match self {
+            Channel::WorldTick | Channel::RobotState | Channel::Target | Channel::Scene => {
+                Encoding::Protobuf
+            }
+            Channel::Map | Channel::Scenario | Channel::Events | Channel::Summary => Encoding::Json,
+        }
+    }
+
+    /// The schema's data: the JSON Schema's text, or the protobuf `FileDescriptorSet`.
+    pub fn schema_data(self) -> Vec<u8> {
+        match self.json_schema() {
+            Some(s) => serde_json::to_vec(&s).expect("a JSON value serializes"),
+            None => proto::descriptor_set(match self {
+                Channel::Scene => &proto::SCENE_FILE,
+                _ => &proto::HUNT_FILE,
+            }),
         }
     }
 
@@ -76,8 +137,8 @@ impl Channel {
         Channel::ALL.into_iter().find(|c| c.topic() == topic)
     }
 
-    /// The JSON Schema (draft 2020-12) of the channel's messages.
-    pub fn schema(self) -> Value {
+    /// The JSON Schema (draft 2020-12) of a JSON channel's messages (None for protobuf).
+    pub fn json_schema(self) -> Option<Value> {
         let mut s = match self {
             Channel::Map => object(
                 "The static world: its size, body radii and obstacles",
@@ -95,34 +156,6 @@ impl Channel {
                 &[
                     ("hunters", array(vec2("Start position"), "Per robot slot")),
                     ("target", vec2("Target start")),
-                ],
-            ),
-            Channel::WorldTick => object(
-                "What the world published at a tick",
-                &[
-                    ("tick", integer("Global tick, from 0")),
-                    ("iteration", integer("HFC iteration, from 1")),
-                    ("tick_in_iteration", integer("Tick within the iteration")),
-                    ("captured", boolean("The target is captured")),
-                    ("done", boolean("The hunt is over")),
-                    ("leader", nullable(integer("Leader slot"))),
-                    ("slots", array(slot(), "Per robot slot")),
-                ],
-            ),
-            Channel::RobotState => object(
-                "Every robot's decision for a tick",
-                &[
-                    ("tick", integer("Tick answered")),
-                    ("iteration", integer("Its iteration")),
-                    ("robots", array(decision(), "Per robot that answered")),
-                ],
-            ),
-            Channel::Target => object(
-                "The target at a tick",
-                &[
-                    ("tick", integer("Tick")),
-                    ("iteration", integer("Iteration")),
-                    ("position", vec2("Target position")),
                 ],
             ),
             Channel::Events => object(
@@ -149,7 +182,9 @@ impl Channel {
                     ("summary", summary()),
                 ],
             ),
-            Channel::Scene => super::scene::schema(),
+            Channel::WorldTick | Channel::RobotState | Channel::Target | Channel::Scene => {
+                return None;
+            }
         };
         if let Some(o) = s.as_object_mut() {
             o.insert(
@@ -158,7 +193,7 @@ impl Channel {
             );
             o.insert("title".into(), json!(self.schema_name()));
         }
-        s
+        Some(s)
     }
 }
 
@@ -219,34 +254,6 @@ fn obstacle() -> Value {
     )
 }
 
-fn slot() -> Value {
-    object(
-        "A robot slot",
-        &[
-            ("pose", vec2("Accepted pose")),
-            ("fitness", number("Sensed fitness φ")),
-            ("alive", boolean("Takes part")),
-            ("generation", integer("Accepted generation")),
-        ],
-    )
-}
-
-fn decision() -> Value {
-    object(
-        "A robot's decision",
-        &[
-            ("id", integer("Robot slot")),
-            ("generation", integer("Process generation")),
-            (
-                "role",
-                json!({"type": "string", "enum": ["leader", "follower", "antagonist", "none"]}),
-            ),
-            ("dp", nullable(vec2("Desired position Dp"))),
-            ("velocity", vec2("Commanded velocity (m/s)")),
-        ],
-    )
-}
-
 fn summary() -> Value {
     object(
         "The keys of `swarm sim --json`",
@@ -282,16 +289,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_channel_has_a_distinct_topic_and_an_object_schema() {
+    fn every_channel_has_a_distinct_topic_and_a_schema_of_its_encoding() {
         let mut topics: Vec<_> = Channel::ALL.iter().map(|c| c.topic()).collect();
         topics.sort();
         topics.dedup();
         assert_eq!(topics.len(), Channel::ALL.len());
         for c in Channel::ALL {
-            let s = c.schema();
-            assert_eq!(s["type"], "object", "{c:?}");
-            assert_eq!(s["title"], c.schema_name());
             assert_eq!(Channel::from_topic(c.topic()), Some(c));
+            match c.encoding() {
+                Encoding::Json => {
+                    let s = c.json_schema().expect("JSON schema");
+                    assert_eq!(s["type"], "object", "{c:?}");
+                    assert_eq!(s["title"], c.schema_name());
+                }
+                Encoding::Protobuf => {
+                    assert!(c.json_schema().is_none());
+                    // The schema names a message its descriptor set defines.
+                    let (package, name) = c.schema_name().rsplit_once('.').unwrap();
+                    let set = c.schema_data();
+                    let find = |s: &str| set.windows(s.len()).any(|w| w == s.as_bytes());
+                    assert!(find(package) && find(name), "{c:?}");
+                }
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
-//! The recorder: the hunt hands it each tick by value, a writer thread encodes (JSON), chunks
-//! and compresses (zstd) them into MCAP, so the hunt's own thread only copies a few hundred
-//! bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
+//! The recorder: the hunt hands it each tick by value, a writer thread (or, for a loop that
+//! waits anyway, the caller in [`Recorder::pump`]) encodes them (protobuf for the per-tick
+//! channels, JSON for the rest), chunks and compresses (zstd) them into MCAP, so the hunt's
+//! own thread only copies a few hundred bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
 //! the writer hands back for reuse, so after the first batches a tick costs the hunt no
 //! allocation.
 //!
@@ -16,7 +17,7 @@ use super::messages::{
     TargetMsg, WorldTickMsg,
 };
 use super::schema::Channel;
-use super::{FORMAT_VERSION, METADATA_NAME, RecordError, scene};
+use super::{FORMAT_VERSION, METADATA_NAME, RecordError, proto, scene};
 use crate::hfc::Role;
 use crate::robot::RobotCommand;
 use crate::seeding::{Owner, owner_rng};
@@ -674,7 +675,7 @@ struct McapSink {
     w: mcap::Writer<BufWriter<File>>,
     /// MCAP channel id per [`Channel`] (by its index in [`Channel::ALL`]); None if not written.
     ids: [Option<u16>; Channel::ALL.len()],
-    /// The JSON of the message being written (reused: no allocation per message).
+    /// The encoding of the message being written (reused: no allocation per message).
     buf: Vec<u8>,
     seq: u32,
     messages: u64,
@@ -700,13 +701,12 @@ impl McapSink {
             if c == Channel::Scene && !opts.scene {
                 continue;
             }
-            let schema =
-                serde_json::to_vec(&c.schema()).map_err(|e| RecordError::Encode(e.to_string()))?;
+            let e = c.encoding();
             let sid = w
-                .add_schema(c.schema_name(), "jsonschema", &schema)
+                .add_schema(c.schema_name(), e.schema_encoding(), &c.schema_data())
                 .map_err(|e| RecordError::mcap(path, e))?;
             let cid = w
-                .add_channel(sid, c.topic(), "json", &BTreeMap::new())
+                .add_channel(sid, c.topic(), e.message_encoding(), &BTreeMap::new())
                 .map_err(|e| RecordError::mcap(path, e))?;
             ids[c as usize] = Some(cid);
         }
@@ -735,11 +735,15 @@ impl McapSink {
         self.put(Channel::Map, 0, map)?;
         self.put(Channel::Scenario, 0, scenario)?;
         if self.ids[Channel::Scene as usize].is_some() {
-            self.put(Channel::Scene, 0, &scene::map_update(map, 0))?;
+            self.put_with(Channel::Scene, 0, |buf| {
+                scene::write_map(buf, map, 0);
+                Ok(())
+            })?;
         }
         Ok(())
     }
 
+    /// Write a JSON message.
     fn put<T: serde::Serialize>(
         &mut self,
         c: Channel,
@@ -751,7 +755,7 @@ impl McapSink {
         })
     }
 
-    /// Write a message whose JSON `encode` appends to the (cleared) buffer.
+    /// Write a message whose encoding `encode` appends to the (cleared) buffer.
     fn put_with(
         &mut self,
         c: Channel,
@@ -790,7 +794,6 @@ struct TickSink {
     // The messages of a tick, refilled from each batch (no allocation per tick).
     world: WorldTickMsg,
     robots: RobotStatesMsg,
-    scene_writer: scene::TickSceneWriter,
 }
 
 impl TickSink {
@@ -815,7 +818,6 @@ impl TickSink {
                 iteration: 0,
                 robots: Vec::new(),
             },
-            scene_writer: scene::TickSceneWriter::default(),
         }
     }
 
@@ -851,14 +853,22 @@ impl TickSink {
                         iteration: h.iteration,
                         position: h.target,
                     };
-                    self.sink.put(Channel::WorldTick, ns, &self.world)?;
-                    self.sink.put(Channel::RobotState, ns, &self.robots)?;
-                    self.sink.put(Channel::Target, ns, &target)?;
+                    let (map, world, robots) = (&self.map, &self.world, &self.robots);
+                    self.sink.put_with(Channel::WorldTick, ns, |buf| {
+                        proto::write_world_tick(buf, world);
+                        Ok(())
+                    })?;
+                    self.sink.put_with(Channel::RobotState, ns, |buf| {
+                        proto::write_robot_states(buf, robots);
+                        Ok(())
+                    })?;
+                    self.sink.put_with(Channel::Target, ns, |buf| {
+                        proto::write_target(buf, &target);
+                        Ok(())
+                    })?;
                     if self.scene {
-                        let (map, world, robots) = (&self.map, &self.world, &self.robots.robots);
-                        let scene = &mut self.scene_writer;
                         self.sink.put_with(Channel::Scene, ns, |buf| {
-                            scene.write(buf, map, world, robots, &target, ns);
+                            scene::write_tick(buf, map, world, &robots.robots, &target, ns);
                             Ok(())
                         })?;
                     }
