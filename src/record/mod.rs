@@ -5,8 +5,9 @@
 //! once, then per tick the world tick (accepted poses, fitness, alive, generation, leader), the
 //! robots' decisions (role, Dp, velocity), the target, Foxglove's `foxglove.SceneUpdate` (a
 //! flat scene), the events (hunt started, robot lost / restarted, world restarted, capture,
-//! hunt ended) and the summary so far at every iteration start. Every message is JSON with a
-//! JSON Schema; chunks are zstd-compressed; the MCAP metadata record `hfc-swarm` carries the
+//! hunt ended) and the summary so far at every iteration start. The per-tick messages are
+//! protobuf with their descriptors as schemas ([`proto`]), the others JSON with a JSON Schema
+//! ([`schema`]); chunks are zstd-compressed; the MCAP metadata record `hfc-swarm` carries the
 //! seed, the full config (TOML), the shared-memory layout version and the format version.
 //!
 //! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
@@ -16,6 +17,7 @@
 //! still produces the recorded trajectory.
 
 pub mod bench;
+pub mod mcap_writer;
 pub mod messages;
 pub mod proto;
 pub mod reader;
@@ -47,12 +49,6 @@ pub enum RecordError {
         path: PathBuf,
         source: std::io::Error,
     },
-    /// The MCAP writer refused a record.
-    #[error("{path}: MCAP: {source}")]
-    Mcap {
-        path: PathBuf,
-        source: mcap::McapError,
-    },
     /// A message or the config could not be encoded.
     #[error("cannot encode a recording message: {0}")]
     Encode(String),
@@ -73,13 +69,6 @@ pub enum RecordError {
 impl RecordError {
     fn io(path: &Path, source: std::io::Error) -> RecordError {
         RecordError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
-    }
-
-    fn mcap(path: &Path, source: mcap::McapError) -> RecordError {
-        RecordError::Mcap {
             path: path.to_path_buf(),
             source,
         }

@@ -12,6 +12,7 @@
 //! so even a recording cut short after one chunk says what run it was. Message times are
 //! simulated time (tick × tick_dt), so the same seed writes the same bytes.
 
+use super::mcap_writer::McapWriter;
 use super::messages::{
     DecisionMsg, EventKind, EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SlotMsg, SummaryMsg,
     TargetMsg, WorldTickMsg,
@@ -672,13 +673,12 @@ impl Drop for Recorder {
 
 /// The MCAP side: channel ids and the writer.
 struct McapSink {
-    w: mcap::Writer<BufWriter<File>>,
+    w: McapWriter<BufWriter<File>>,
     /// MCAP channel id per [`Channel`] (by its index in [`Channel::ALL`]); None if not written.
     ids: [Option<u16>; Channel::ALL.len()],
     /// The encoding of the message being written (reused: no allocation per message).
     buf: Vec<u8>,
     seq: u32,
-    messages: u64,
     path: PathBuf,
 }
 
@@ -688,14 +688,11 @@ impl McapSink {
         opts: &RecordOptions,
         path: &Path,
     ) -> Result<Self, RecordError> {
-        let wo = mcap::WriteOptions::new()
-            .profile("")
-            .library(format!("hfc-swarm {}", env!("CARGO_PKG_VERSION")))
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(opts.compression_level)
-            .compression_threads(0)
-            .chunk_size(Some(opts.chunk_size));
-        let mut w = wo.create(inner).map_err(|e| RecordError::mcap(path, e))?;
+        let library = format!("hfc-swarm {}", env!("CARGO_PKG_VERSION"));
+        let io = |e| RecordError::io(path, e);
+        let level = opts.compression_level as i32;
+        let mut w =
+            McapWriter::new(inner, &library, opts.chunk_size as usize, level).map_err(io)?;
         let mut ids = [None; Channel::ALL.len()];
         for c in Channel::ALL {
             if c == Channel::Scene && !opts.scene {
@@ -704,10 +701,10 @@ impl McapSink {
             let e = c.encoding();
             let sid = w
                 .add_schema(c.schema_name(), e.schema_encoding(), &c.schema_data())
-                .map_err(|e| RecordError::mcap(path, e))?;
+                .map_err(io)?;
             let cid = w
-                .add_channel(sid, c.topic(), e.message_encoding(), &BTreeMap::new())
-                .map_err(|e| RecordError::mcap(path, e))?;
+                .add_channel(sid, c.topic(), e.message_encoding())
+                .map_err(io)?;
             ids[c as usize] = Some(cid);
         }
         Ok(McapSink {
@@ -715,7 +712,6 @@ impl McapSink {
             ids,
             buf: Vec::with_capacity(4096),
             seq: 0,
-            messages: 0,
             path: path.to_path_buf(),
         })
     }
@@ -727,11 +723,8 @@ impl McapSink {
         scenario: &ScenarioMsg,
     ) -> Result<(), RecordError> {
         self.w
-            .write_metadata(&mcap::records::Metadata {
-                name: METADATA_NAME.into(),
-                metadata: metadata.clone(),
-            })
-            .map_err(|e| RecordError::mcap(&self.path, e))?;
+            .write_metadata(METADATA_NAME, metadata)
+            .map_err(|e| RecordError::io(&self.path, e))?;
         self.put(Channel::Map, 0, map)?;
         self.put(Channel::Scenario, 0, scenario)?;
         if self.ids[Channel::Scene as usize].is_some() {
@@ -769,17 +762,8 @@ impl McapSink {
         encode(&mut self.buf)?;
         self.seq = self.seq.wrapping_add(1);
         self.w
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id,
-                    sequence: self.seq,
-                    log_time: ns,
-                    publish_time: ns,
-                },
-                &self.buf,
-            )
-            .map_err(|e| RecordError::mcap(&self.path, e))?;
-        self.messages += 1;
+            .write_message(channel_id, self.seq, ns, ns, &self.buf)
+            .map_err(|e| RecordError::io(&self.path, e))?;
         Ok(())
     }
 }
@@ -885,11 +869,10 @@ impl TickSink {
     /// Write the footer and sync: (messages, ticks).
     fn close(self) -> Result<(u64, u64), RecordError> {
         let ticks = self.ticks;
-        let mut s = self.sink;
-        s.w.finish().map_err(|e| RecordError::mcap(&s.path, e))?;
-        let messages = s.messages;
+        let s = self.sink;
+        let (mut inner, written) = s.w.finish().map_err(|e| RecordError::io(&s.path, e))?;
+        let messages = written.messages;
         let path = s.path.clone();
-        let mut inner = s.w.into_inner();
         inner.flush().map_err(|e| RecordError::io(&path, e))?;
         inner
             .get_ref()

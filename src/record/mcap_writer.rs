@@ -1,0 +1,597 @@
+//! A streaming MCAP writer for recordings: message records are framed straight into the open
+//! chunk's buffer, and each chunk is compressed by one zstd call when it is full.
+//!
+//! Why not the `mcap` crate's writer (the reader side still uses the crate): it pushes every
+//! field of every record through its streaming compressor as a separate small write. With it,
+//! recording a tick (four messages) cost the hunt's thread 10–11 µs of CPU here, and still
+//! 7.5 µs with compression off; with this writer 6–7 µs, most of it the zstd compression
+//! itself (`swarm bench-record`, the inline variant). The files it writes are checked with the
+//! `mcap` crate's own readers (indexed, streaming, CRCs) in the tests.
+//!
+//! Layout (MCAP v0): magic, Header, then in the data section Schema and Channel records (as
+//! they are added, outside chunks), Metadata records, and zstd Chunks each followed by its
+//! Message Index records; then Data End (with the CRC-32 of everything before it), the summary
+//! section (schemas, channels, statistics, chunk indexes, metadata indexes, each group listed
+//! in a Summary Offset record), the Footer with the summary CRC, and the magic again.
+//!
+//! Invariants: a chunk is written whole or not at all before the next one starts, so a file
+//! cut short (the process was killed) has intact chunks up to where it stops; message index
+//! entries are in write order, which is log-time order for a recording.
+
+use std::collections::BTreeMap;
+use std::io::{self, Write};
+
+/// The MCAP magic, at both ends of the file.
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+mod op {
+    pub const HEADER: u8 = 0x01;
+    pub const FOOTER: u8 = 0x02;
+    pub const SCHEMA: u8 = 0x03;
+    pub const CHANNEL: u8 = 0x04;
+    pub const MESSAGE: u8 = 0x05;
+    pub const CHUNK: u8 = 0x06;
+    pub const MESSAGE_INDEX: u8 = 0x07;
+    pub const CHUNK_INDEX: u8 = 0x08;
+    pub const STATISTICS: u8 = 0x0B;
+    pub const METADATA: u8 = 0x0C;
+    pub const METADATA_INDEX: u8 = 0x0D;
+    pub const SUMMARY_OFFSET: u8 = 0x0E;
+    pub const DATA_END: u8 = 0x0F;
+}
+
+fn u16le(b: &mut Vec<u8>, v: u16) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn u32le(b: &mut Vec<u8>, v: u32) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn u64le(b: &mut Vec<u8>, v: u64) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+/// A length-prefixed (u32) byte string.
+fn bytes32(b: &mut Vec<u8>, v: &[u8]) {
+    u32le(b, v.len() as u32);
+    b.extend_from_slice(v);
+}
+
+/// An MCAP map: its byte length (u32), then the entries `entry` appends.
+fn map(b: &mut Vec<u8>, entries: impl FnOnce(&mut Vec<u8>)) {
+    let at = b.len();
+    u32le(b, 0);
+    entries(b);
+    let len = (b.len() - at - 4) as u32;
+    b[at..at + 4].copy_from_slice(&len.to_le_bytes());
+}
+
+fn string_map(b: &mut Vec<u8>, m: &BTreeMap<String, String>) {
+    map(b, |b| {
+        for (k, v) in m {
+            bytes32(b, k.as_bytes());
+            bytes32(b, v.as_bytes());
+        }
+    });
+}
+
+/// Append a whole record: opcode, content length (u64), content.
+fn record(b: &mut Vec<u8>, opcode: u8, content: impl FnOnce(&mut Vec<u8>)) {
+    b.push(opcode);
+    let at = b.len();
+    u64le(b, 0);
+    content(b);
+    let len = (b.len() - at - 8) as u64;
+    b[at..at + 8].copy_from_slice(&len.to_le_bytes());
+}
+
+/// The file: written through, counted and CRC'd.
+struct Out<W: Write> {
+    w: W,
+    pos: u64,
+    crc: crc32fast::Hasher,
+}
+
+impl<W: Write> Out<W> {
+    fn put(&mut self, b: &[u8]) -> io::Result<()> {
+        self.w.write_all(b)?;
+        self.crc.update(b);
+        self.pos += b.len() as u64;
+        Ok(())
+    }
+}
+
+struct SchemaRec {
+    id: u16,
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+struct ChannelRec {
+    id: u16,
+    schema_id: u16,
+    topic: String,
+    message_encoding: String,
+}
+
+struct ChunkIndexRec {
+    start: u64,
+    end: u64,
+    offset: u64,
+    length: u64,
+    message_index_offsets: Vec<(u16, u64)>,
+    message_index_length: u64,
+    compressed_size: u64,
+    uncompressed_size: u64,
+}
+
+/// What a finished file holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Written {
+    pub messages: u64,
+    pub chunks: u32,
+    pub bytes: u64,
+}
+
+/// Writes one MCAP file.
+pub struct McapWriter<W: Write> {
+    out: Out<W>,
+    /// Records being assembled outside chunks (and the chunk record's header).
+    scratch: Vec<u8>,
+    /// The open chunk's records, uncompressed.
+    chunk: Vec<u8>,
+    chunk_times: Option<(u64, u64)>,
+    /// The open chunk's (log time, offset in `chunk`) per channel id.
+    chunk_index: Vec<Vec<(u64, u64)>>,
+    chunk_size: usize,
+    zstd: zstd::bulk::Compressor<'static>,
+    compressed: Vec<u8>,
+    schemas: Vec<SchemaRec>,
+    channels: Vec<ChannelRec>,
+    chunk_indexes: Vec<ChunkIndexRec>,
+    metadata_indexes: Vec<(u64, u64, String)>,
+    channel_counts: Vec<u64>,
+    messages: u64,
+    times: Option<(u64, u64)>,
+}
+
+impl<W: Write> McapWriter<W> {
+    /// Start a file: magic and Header (`library` names the writer). Chunks are closed once
+    /// their records reach `chunk_size` bytes and compressed with zstd at `level`.
+    pub fn new(w: W, library: &str, chunk_size: usize, level: i32) -> io::Result<Self> {
+        let mut me = McapWriter {
+            out: Out {
+                w,
+                pos: 0,
+                crc: crc32fast::Hasher::new(),
+            },
+            scratch: Vec::with_capacity(1024),
+            chunk: Vec::with_capacity(chunk_size + 64 * 1024),
+            chunk_times: None,
+            chunk_index: Vec::new(),
+            chunk_size,
+            zstd: zstd::bulk::Compressor::new(level)?,
+            compressed: Vec::new(),
+            schemas: Vec::new(),
+            channels: Vec::new(),
+            chunk_indexes: Vec::new(),
+            metadata_indexes: Vec::new(),
+            channel_counts: Vec::new(),
+            messages: 0,
+            times: None,
+        };
+        me.out.put(MAGIC)?;
+        me.scratch.clear();
+        record(&mut me.scratch, op::HEADER, |b| {
+            bytes32(b, b"");
+            bytes32(b, library.as_bytes());
+        });
+        me.put_scratch()?;
+        Ok(me)
+    }
+
+    fn put_scratch(&mut self) -> io::Result<()> {
+        let s = std::mem::take(&mut self.scratch);
+        let r = self.out.put(&s);
+        self.scratch = s;
+        self.scratch.clear();
+        r
+    }
+
+    /// Add a schema (ids from 1; 0 means "no schema" in MCAP).
+    pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> io::Result<u16> {
+        self.flush_chunk()?;
+        let s = SchemaRec {
+            id: self.schemas.len() as u16 + 1,
+            name: name.into(),
+            encoding: encoding.into(),
+            data: data.to_vec(),
+        };
+        write_schema(&mut self.scratch, &s);
+        self.put_scratch()?;
+        self.schemas.push(s);
+        Ok(self.schemas.len() as u16)
+    }
+
+    /// Add a channel (ids from 0) without channel metadata.
+    pub fn add_channel(
+        &mut self,
+        schema_id: u16,
+        topic: &str,
+        message_encoding: &str,
+    ) -> io::Result<u16> {
+        self.flush_chunk()?;
+        let c = ChannelRec {
+            id: self.channels.len() as u16,
+            schema_id,
+            topic: topic.into(),
+            message_encoding: message_encoding.into(),
+        };
+        write_channel(&mut self.scratch, &c);
+        self.put_scratch()?;
+        self.channels.push(c);
+        self.chunk_index.push(Vec::new());
+        self.channel_counts.push(0);
+        Ok(self.channels.len() as u16 - 1)
+    }
+
+    /// Write a Metadata record (outside chunks; indexed in the summary).
+    pub fn write_metadata(&mut self, name: &str, m: &BTreeMap<String, String>) -> io::Result<()> {
+        self.flush_chunk()?;
+        let offset = self.out.pos;
+        record(&mut self.scratch, op::METADATA, |b| {
+            bytes32(b, name.as_bytes());
+            string_map(b, m);
+        });
+        let length = self.scratch.len() as u64;
+        self.put_scratch()?;
+        self.metadata_indexes.push((offset, length, name.into()));
+        Ok(())
+    }
+
+    /// Write a message on `channel` (an id [`McapWriter::add_channel`] returned).
+    pub fn write_message(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> io::Result<()> {
+        let Some(index) = self.chunk_index.get_mut(channel as usize) else {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("MCAP channel {channel} was never added"),
+            ));
+        };
+        let b = &mut self.chunk;
+        index.push((log_time, b.len() as u64));
+        b.push(op::MESSAGE);
+        u64le(b, 2 + 4 + 8 + 8 + data.len() as u64);
+        u16le(b, channel);
+        u32le(b, sequence);
+        u64le(b, log_time);
+        u64le(b, publish_time);
+        b.extend_from_slice(data);
+        let widen = |t: Option<(u64, u64)>| match t {
+            None => Some((log_time, log_time)),
+            Some((s, e)) => Some((s.min(log_time), e.max(log_time))),
+        };
+        self.chunk_times = widen(self.chunk_times);
+        self.times = widen(self.times);
+        self.channel_counts[channel as usize] += 1;
+        self.messages += 1;
+        if self.chunk.len() >= self.chunk_size {
+            self.flush_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Compress and write the open chunk (if any) and its message indexes.
+    pub fn flush_chunk(&mut self) -> io::Result<()> {
+        let Some((start, end)) = self.chunk_times else {
+            return Ok(());
+        };
+        let uncompressed_crc = crc32fast::hash(&self.chunk);
+        self.compressed.clear();
+        self.compressed
+            .reserve(zstd::zstd_safe::compress_bound(self.chunk.len()));
+        self.zstd
+            .compress_to_buffer(&self.chunk[..], &mut self.compressed)?;
+        let offset = self.out.pos;
+        // The chunk record's content up to its records, then the compressed records.
+        let head = 8 + 8 + 8 + 4 + 4 + 4 + 8;
+        let b = &mut self.scratch;
+        b.push(op::CHUNK);
+        u64le(b, head + self.compressed.len() as u64);
+        u64le(b, start);
+        u64le(b, end);
+        u64le(b, self.chunk.len() as u64);
+        u32le(b, uncompressed_crc);
+        bytes32(b, b"zstd");
+        u64le(b, self.compressed.len() as u64);
+        self.put_scratch()?;
+        let compressed = std::mem::take(&mut self.compressed);
+        let r = self.out.put(&compressed);
+        self.compressed = compressed;
+        r?;
+        let length = self.out.pos - offset;
+        let index_start = self.out.pos;
+        let mut message_index_offsets = Vec::new();
+        for (id, entries) in self.chunk_index.iter_mut().enumerate() {
+            if entries.is_empty() {
+                continue;
+            }
+            message_index_offsets.push((id as u16, self.out.pos + self.scratch.len() as u64));
+            record(&mut self.scratch, op::MESSAGE_INDEX, |b| {
+                u16le(b, id as u16);
+                u32le(b, (entries.len() * 16) as u32);
+                for (t, o) in entries.iter() {
+                    u64le(b, *t);
+                    u64le(b, *o);
+                }
+            });
+            entries.clear();
+        }
+        let message_index_length = self.scratch.len() as u64;
+        self.put_scratch()?;
+        debug_assert_eq!(self.out.pos - index_start, message_index_length);
+        self.chunk_indexes.push(ChunkIndexRec {
+            start,
+            end,
+            offset,
+            length,
+            message_index_offsets,
+            message_index_length,
+            compressed_size: self.compressed.len() as u64,
+            uncompressed_size: self.chunk.len() as u64,
+        });
+        self.chunk.clear();
+        self.chunk_times = None;
+        Ok(())
+    }
+
+    /// Write the last chunk, Data End, the summary section, the Footer and the closing magic;
+    /// returns the output (flushed) and what the file holds.
+    pub fn finish(mut self) -> io::Result<(W, Written)> {
+        self.flush_chunk()?;
+        let data_crc = self.out.crc.clone().finalize();
+        record(&mut self.scratch, op::DATA_END, |b| u32le(b, data_crc));
+        self.put_scratch()?;
+        // The summary CRC covers the summary section up to the footer's CRC field.
+        self.out.crc = crc32fast::Hasher::new();
+        let summary_start = self.out.pos;
+        let mut groups: Vec<(u8, u64, u64)> = Vec::new();
+        let mut group = |me: &mut Self, opcode: u8, body: &dyn Fn(&Self, &mut Vec<u8>)| {
+            let mut b = std::mem::take(&mut me.scratch);
+            body(me, &mut b);
+            let start = me.out.pos;
+            let r = me.out.put(&b);
+            if !b.is_empty() {
+                groups.push((opcode, start, b.len() as u64));
+            }
+            b.clear();
+            me.scratch = b;
+            r
+        };
+        group(&mut self, op::SCHEMA, &|me, b| {
+            for s in &me.schemas {
+                write_schema(b, s);
+            }
+        })?;
+        group(&mut self, op::CHANNEL, &|me, b| {
+            for c in &me.channels {
+                write_channel(b, c);
+            }
+        })?;
+        group(&mut self, op::STATISTICS, &|me, b| {
+            let (start, end) = me.times.unwrap_or((0, 0));
+            record(b, op::STATISTICS, |b| {
+                u64le(b, me.messages);
+                u16le(b, me.schemas.len() as u16);
+                u32le(b, me.channels.len() as u32);
+                u32le(b, 0); // attachments
+                u32le(b, me.metadata_indexes.len() as u32);
+                u32le(b, me.chunk_indexes.len() as u32);
+                u64le(b, start);
+                u64le(b, end);
+                map(b, |b| {
+                    for (id, n) in me.channel_counts.iter().enumerate() {
+                        if *n > 0 {
+                            u16le(b, id as u16);
+                            u64le(b, *n);
+                        }
+                    }
+                });
+            });
+        })?;
+        group(&mut self, op::CHUNK_INDEX, &|me, b| {
+            for c in &me.chunk_indexes {
+                record(b, op::CHUNK_INDEX, |b| {
+                    u64le(b, c.start);
+                    u64le(b, c.end);
+                    u64le(b, c.offset);
+                    u64le(b, c.length);
+                    map(b, |b| {
+                        for (id, o) in &c.message_index_offsets {
+                            u16le(b, *id);
+                            u64le(b, *o);
+                        }
+                    });
+                    u64le(b, c.message_index_length);
+                    bytes32(b, b"zstd");
+                    u64le(b, c.compressed_size);
+                    u64le(b, c.uncompressed_size);
+                });
+            }
+        })?;
+        group(&mut self, op::METADATA_INDEX, &|me, b| {
+            for (offset, length, name) in &me.metadata_indexes {
+                record(b, op::METADATA_INDEX, |b| {
+                    u64le(b, *offset);
+                    u64le(b, *length);
+                    bytes32(b, name.as_bytes());
+                });
+            }
+        })?;
+        let summary_offset_start = self.out.pos;
+        for (opcode, start, length) in &groups {
+            record(&mut self.scratch, op::SUMMARY_OFFSET, |b| {
+                b.push(*opcode);
+                u64le(b, *start);
+                u64le(b, *length);
+            });
+        }
+        self.put_scratch()?;
+        let b = &mut self.scratch;
+        b.push(op::FOOTER);
+        u64le(b, 8 + 8 + 4);
+        u64le(b, summary_start);
+        u64le(b, summary_offset_start);
+        self.put_scratch()?;
+        let summary_crc = self.out.crc.clone().finalize();
+        self.out.put(&summary_crc.to_le_bytes())?;
+        self.out.put(MAGIC)?;
+        self.out.w.flush()?;
+        let written = Written {
+            messages: self.messages,
+            chunks: self.chunk_indexes.len() as u32,
+            bytes: self.out.pos,
+        };
+        Ok((self.out.w, written))
+    }
+}
+
+fn write_schema(b: &mut Vec<u8>, s: &SchemaRec) {
+    record(b, op::SCHEMA, |b| {
+        u16le(b, s.id);
+        bytes32(b, s.name.as_bytes());
+        bytes32(b, s.encoding.as_bytes());
+        bytes32(b, &s.data);
+    });
+}
+
+fn write_channel(b: &mut Vec<u8>, c: &ChannelRec) {
+    record(b, op::CHANNEL, |b| {
+        u16le(b, c.id);
+        u16le(b, c.schema_id);
+        bytes32(b, c.topic.as_bytes());
+        bytes32(b, c.message_encoding.as_bytes());
+        map(b, |_| {});
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A file with two channels over several chunks, read back with the `mcap` crate's
+    /// indexed and streaming readers and its summary, CRCs checked.
+    #[test]
+    fn the_mcap_crate_reads_back_every_message_and_the_summary() {
+        let mut w = McapWriter::new(Vec::new(), "test", 4096, 1).unwrap();
+        let s = w.add_schema("t.A", "jsonschema", b"{}").unwrap();
+        let a = w.add_channel(s, "/a", "json").unwrap();
+        let b = w.add_channel(s, "/b", "json").unwrap();
+        let mut meta = BTreeMap::new();
+        meta.insert("seed".to_string(), "7".to_string());
+        w.write_metadata("run", &meta).unwrap();
+        let mut sent = Vec::new();
+        for i in 0..500u64 {
+            let ch = if i % 3 == 0 { b } else { a };
+            let data = format!(
+                "{{\"i\":{i},\"pad\":\"{}\"}}",
+                "x".repeat((i % 40) as usize)
+            );
+            w.write_message(ch, i as u32, i * 1000, i * 1000 + 1, data.as_bytes())
+                .unwrap();
+            sent.push((ch, i * 1000, data));
+        }
+        assert!(w.write_message(9, 0, 0, 0, b"").is_err(), "unknown channel");
+        let (bytes, written) = w.finish().unwrap();
+        assert_eq!(written.messages, 500);
+        assert!(written.chunks > 3, "{written:?}");
+        assert_eq!(written.bytes, bytes.len() as u64);
+
+        let got: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (
+                    m.channel.id,
+                    m.log_time,
+                    String::from_utf8(m.data.to_vec()).unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(got, sent);
+
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+        let stats = summary.stats.as_ref().unwrap();
+        assert_eq!(stats.message_count, 500);
+        assert_eq!(stats.chunk_count, written.chunks);
+        assert_eq!(
+            (stats.message_start_time, stats.message_end_time),
+            (0, 499_000)
+        );
+        assert_eq!(stats.channel_message_counts[&b], 167);
+        assert_eq!(summary.channels.len(), 2);
+        assert_eq!(summary.schemas[&s].name, "t.A");
+        let mut indexed = 0;
+        for ci in &summary.chunk_indexes {
+            assert_eq!(ci.compression, "zstd");
+            for m in summary.stream_chunk(&bytes, ci).unwrap() {
+                m.unwrap();
+                indexed += 1;
+            }
+            // The message indexes point at the messages of the chunk, by channel.
+            let idx = summary.read_message_indexes(&bytes, ci).unwrap();
+            assert!(!idx.is_empty());
+            for (channel, entries) in &idx {
+                for e in entries {
+                    let m = summary.seek_message(&bytes, ci, e).unwrap();
+                    assert_eq!((m.channel.id, m.log_time), (channel.id, e.log_time));
+                }
+            }
+        }
+        assert_eq!(indexed, 500);
+        let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+        assert_eq!(
+            (md.name.as_str(), md.metadata["seed"].as_str()),
+            ("run", "7")
+        );
+
+        // The streaming reader with every CRC checked sees the same records.
+        use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+        let opts = LinearReaderOptions::default()
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true);
+        let mut r = LinearReader::new_with_options(opts);
+        let (mut fed, mut messages) = (0, 0);
+        while let Some(e) = r.next_event() {
+            match e.expect("valid file") {
+                LinearReadEvent::ReadRequest(n) => {
+                    let n = n.min(bytes.len() - fed);
+                    r.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                    r.notify_read(n);
+                    fed += n;
+                }
+                LinearReadEvent::Record { opcode, .. } => messages += (opcode == 0x05) as u32,
+            }
+        }
+        assert_eq!(messages, 500);
+    }
+
+    #[test]
+    fn an_empty_file_is_valid() {
+        let w = McapWriter::new(Vec::new(), "test", 4096, 1).unwrap();
+        let (bytes, written) = w.finish().unwrap();
+        assert_eq!(written.messages, 0);
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+        assert_eq!(summary.stats.unwrap().message_count, 0);
+        assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 0);
+    }
+}
