@@ -28,16 +28,26 @@ const FIXED64: u8 = 1;
 const LEN: u8 = 2;
 const FIXED32: u8 = 5;
 
+/// `v` as a base-128 varint into `out`; returns its length.
+fn varint(mut v: u64, out: &mut [u8; 10]) -> usize {
+    let mut n = 0;
+    while v >= 0x80 {
+        out[n] = v as u8 | 0x80;
+        v >>= 7;
+        n += 1;
+    }
+    out[n] = v as u8;
+    n + 1
+}
+
 /// Appends protobuf fields to a buffer.
 pub struct Writer<'a>(pub &'a mut Vec<u8>);
 
 impl Writer<'_> {
-    fn varint(&mut self, mut v: u64) {
-        while v >= 0x80 {
-            self.0.push(v as u8 | 0x80);
-            v >>= 7;
-        }
-        self.0.push(v as u8);
+    fn varint(&mut self, v: u64) {
+        let mut b = [0u8; 10];
+        let n = varint(v, &mut b);
+        self.0.extend_from_slice(&b[..n]);
     }
 
     fn key(&mut self, field: u32, wire: u8) {
@@ -97,10 +107,10 @@ impl Writer<'_> {
         if len < 0x80 {
             self.0[at] = len as u8;
         } else {
-            // Rare (only descriptors): make room for a longer length prefix.
-            let mut prefix = Vec::with_capacity(10);
-            Writer(&mut prefix).varint(len as u64);
-            self.0.splice(at..at + 1, prefix);
+            // A longer length prefix (a scene entity, descriptors): make room for it.
+            let mut prefix = [0u8; 10];
+            let n = varint(len as u64, &mut prefix);
+            self.0.splice(at..at + 1, prefix[..n].iter().copied());
         }
     }
 
