@@ -5,7 +5,8 @@
 //! [`super::schema`], so they change only together with that version. The per-tick ones
 //! (world tick, robot states, target) are protobuf since format 2 ([`super::proto`], floats
 //! bit for bit) and JSON in format 1, which is still read; the others are JSON, positions
-//! `[x, y]` in metres, floats in the shortest text that reads back to the same `f32`.
+//! `[x, y]` in metres, floats in the shortest text that reads back to the same `f32`. The
+//! `Default` of a message is every field at its protobuf default (what a decoder starts from).
 
 use crate::hfc::Role;
 use crate::world::map::Obstacle;
@@ -33,7 +34,7 @@ pub struct ScenarioMsg {
 }
 
 /// One robot slot of a world tick.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SlotMsg {
     /// Accepted pose.
     pub pose: Vec2,
@@ -45,7 +46,7 @@ pub struct SlotMsg {
 }
 
 /// `/hfc/world_tick`: what the world published at a tick (what the robots acted on).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct WorldTickMsg {
     pub tick: u64,
     pub iteration: u32,
@@ -70,7 +71,7 @@ pub struct DecisionMsg {
 }
 
 /// `/hfc/robot_state`: every robot's decision for a tick (robots that sent none are absent).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct RobotStatesMsg {
     pub tick: u64,
     pub iteration: u32,
@@ -78,7 +79,7 @@ pub struct RobotStatesMsg {
 }
 
 /// `/hfc/target`: the target at a tick (never seen by the robots).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TargetMsg {
     pub tick: u64,
     pub iteration: u32,

@@ -341,12 +341,7 @@ pub fn write_world_tick(buf: &mut Vec<u8>, m: &WorldTickMsg) {
 }
 
 fn read_slot(data: &[u8]) -> Result<SlotMsg, DecodeError> {
-    let mut s = SlotMsg {
-        pose: Vec2::ZERO,
-        fitness: 0.0,
-        alive: false,
-        generation: 0,
-    };
+    let mut s = SlotMsg::default();
     for f in Fields::new(data) {
         match f? {
             (1, v) => s.pose = read_vec2(v.as_bytes(1)?)?,
@@ -361,15 +356,7 @@ fn read_slot(data: &[u8]) -> Result<SlotMsg, DecodeError> {
 
 /// Decode `hfc.v2.WorldTick`.
 pub fn read_world_tick(data: &[u8]) -> Result<WorldTickMsg, DecodeError> {
-    let mut m = WorldTickMsg {
-        tick: 0,
-        iteration: 0,
-        tick_in_iteration: 0,
-        captured: false,
-        done: false,
-        leader: None,
-        slots: Vec::new(),
-    };
+    let mut m = WorldTickMsg::default();
     for f in Fields::new(data) {
         match f? {
             (1, v) => m.tick = v.as_u64(1)?,
@@ -428,11 +415,7 @@ fn read_decision(data: &[u8]) -> Result<DecisionMsg, DecodeError> {
 
 /// Decode `hfc.v2.RobotStates`.
 pub fn read_robot_states(data: &[u8]) -> Result<RobotStatesMsg, DecodeError> {
-    let mut m = RobotStatesMsg {
-        tick: 0,
-        iteration: 0,
-        robots: Vec::new(),
-    };
+    let mut m = RobotStatesMsg::default();
     for f in Fields::new(data) {
         match f? {
             (1, v) => m.tick = v.as_u64(1)?,
@@ -454,11 +437,7 @@ pub fn write_target(buf: &mut Vec<u8>, m: &TargetMsg) {
 
 /// Decode `hfc.v2.Target`.
 pub fn read_target(data: &[u8]) -> Result<TargetMsg, DecodeError> {
-    let mut m = TargetMsg {
-        tick: 0,
-        iteration: 0,
-        position: Vec2::ZERO,
-    };
+    let mut m = TargetMsg::default();
     for f in Fields::new(data) {
         match f? {
             (1, v) => m.tick = v.as_u64(1)?,

@@ -788,20 +788,8 @@ impl TickSink {
             tick_ns,
             scene,
             ticks: 0,
-            world: WorldTickMsg {
-                tick: 0,
-                iteration: 0,
-                tick_in_iteration: 0,
-                captured: false,
-                done: false,
-                leader: None,
-                slots: Vec::new(),
-            },
-            robots: RobotStatesMsg {
-                tick: 0,
-                iteration: 0,
-                robots: Vec::new(),
-            },
+            world: WorldTickMsg::default(),
+            robots: RobotStatesMsg::default(),
         }
     }
 
