@@ -272,11 +272,9 @@ fn bench_record_reports_every_variant_against_the_unrecorded_hunt() {
     for r in rows {
         positive(r, "hunt_ticks_per_s");
         positive(r, "end_to_end_ticks_per_s");
-        assert!(
-            r["extra_cpu_us_per_tick"]
-                .as_f64()
-                .is_some_and(f64::is_finite)
-        );
+        for k in ["extra_cpu_us_per_tick", "extra_process_cpu_us_per_tick"] {
+            assert!(r[k].as_f64().is_some_and(f64::is_finite), "{k}: {r}");
+        }
     }
     for r in &rows[1..] {
         positive(r, "bytes_per_1000_ticks");

@@ -5,8 +5,10 @@
 //!
 //! "Hunt thread" time stops at the hunt's last tick (what the hunt itself is slowed by);
 //! "end to end" also waits for the writer thread to drain, write the footer and rename. The
-//! inline variant encodes on the hunt's thread, as the world process of a swarm does, so its
-//! extra hunt-thread CPU per tick is what encoding, compressing and writing a tick costs.
+//! inline variant encodes on the hunt's thread, as the world process of a swarm does (full
+//! chunks are compressed and written on a thread of their own), so its extra hunt-thread CPU
+//! per tick is what the hunt's own thread spends on a tick; the extra process CPU per tick
+//! (all threads, up to the finished file) is the whole cost of recording a tick.
 
 use super::{RecordError, RecordOptions, Recorder, decisions_of};
 use crate::bench::sim::median;
@@ -33,8 +35,11 @@ pub struct OverheadRow {
     /// per-repeat ratios).
     pub ratio_vs_baseline: f64,
     /// Hunt-thread CPU time per tick above the baseline's, µs (median of the per-repeat
-    /// differences): for the inline variant, the whole cost of recording a tick.
+    /// differences): for the inline variant, what the hunt's thread spends recording a tick.
     pub extra_cpu_us_per_tick: f64,
+    /// Process CPU time (every thread, up to the finished file) per tick above the
+    /// baseline's, µs (median of the per-repeat differences): the whole cost of a tick.
+    pub extra_process_cpu_us_per_tick: f64,
     /// Recording size per 1000 ticks, bytes (0 for the baseline).
     pub bytes_per_1000_ticks: f64,
 }
@@ -50,13 +55,22 @@ pub struct OverheadReport {
 
 /// CPU time of the calling thread, seconds.
 fn thread_cpu_s() -> f64 {
+    cpu_clock_s(libc::CLOCK_THREAD_CPUTIME_ID)
+}
+
+/// CPU time of the whole process (every thread), seconds.
+fn process_cpu_s() -> f64 {
+    cpu_clock_s(libc::CLOCK_PROCESS_CPUTIME_ID)
+}
+
+fn cpu_clock_s(clock: libc::clockid_t) -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: clock_gettime writes the timespec we own.
     unsafe {
-        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+        libc::clock_gettime(clock, &mut ts);
     }
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
@@ -90,6 +104,7 @@ pub fn measure(
     let mut hunt_rate = vec![Vec::new(); variants.len()];
     let mut cpu_rate = vec![Vec::new(); variants.len()];
     let mut total_rate = vec![Vec::new(); variants.len()];
+    let mut process_rate = vec![Vec::new(); variants.len()];
     let mut bytes = vec![0u64; variants.len()];
     let mut ticks_total = 0u64;
     for _ in 0..repeats.max(1) {
@@ -99,6 +114,7 @@ pub fn measure(
         let mut hunt_s = vec![0.0; variants.len()];
         let mut cpu_s = vec![0.0; variants.len()];
         let mut total_s = vec![0.0; variants.len()];
+        let mut process_s = vec![0.0; variants.len()];
         let mut size = vec![0u64; variants.len()];
         for seed in 0..hunts {
             // The order rotates from seed to seed, so no variant always runs first or last.
@@ -108,6 +124,7 @@ pub fn measure(
                 let path = dir.join(format!("bench-{v}-{seed}.mcap"));
                 let start = Instant::now();
                 let cpu0 = thread_cpu_s();
+                let process0 = process_cpu_s();
                 let mut hunt = Hunt::new(cfg, seed)?;
                 match opts {
                     None => {
@@ -130,6 +147,7 @@ pub fn measure(
                     }
                 }
                 total_s[v] += start.elapsed().as_secs_f64();
+                process_s[v] += process_cpu_s() - process0;
                 ticks[v] += hunt.world().observe().tick;
             }
         }
@@ -138,6 +156,7 @@ pub fn measure(
             hunt_rate[v].push(ticks[v] as f64 / hunt_s[v].max(1e-9));
             cpu_rate[v].push(ticks[v] as f64 / cpu_s[v].max(1e-9));
             total_rate[v].push(ticks[v] as f64 / total_s[v].max(1e-9));
+            process_rate[v].push(ticks[v] as f64 / process_s[v].max(1e-9));
             bytes[v] = size[v];
         }
     }
@@ -150,10 +169,10 @@ pub fn measure(
             .collect();
         median(&r)
     };
-    let extra_us = |v: usize| {
-        let d: Vec<f64> = cpu_rate[v]
+    let extra_us = |rates: &[Vec<f64>], v: usize| {
+        let d: Vec<f64> = rates[v]
             .iter()
-            .zip(&cpu_rate[0])
+            .zip(&rates[0])
             .map(|(x, b)| (1.0 / x.max(1e-9) - 1.0 / b.max(1e-9)) * 1e6)
             .collect();
         median(&d)
@@ -168,7 +187,8 @@ pub fn measure(
             cpu_ratio_vs_baseline: ratio(&cpu_rate, v),
             end_to_end_ticks_per_s: median(&total_rate[v]),
             ratio_vs_baseline: ratio(&hunt_rate, v),
-            extra_cpu_us_per_tick: extra_us(v),
+            extra_cpu_us_per_tick: extra_us(&cpu_rate, v),
+            extra_process_cpu_us_per_tick: extra_us(&process_rate, v),
             bytes_per_1000_ticks: bytes[v] as f64 * 1000.0 / ticks_total.max(1) as f64,
         })
         .collect();
@@ -183,7 +203,7 @@ pub fn measure(
 /// The report as a table for people.
 pub fn table(r: &OverheadReport) -> String {
     let mut out = format!(
-        "{} hunts × {} ticks, median of {} repeats (interleaved hunt by hunt; ratios per repeat)\n{:<29} {:>14} {:>8} {:>14} {:>8} {:>10} {:>16} {:>12}\n",
+        "{} hunts × {} ticks, median of {} repeats (interleaved hunt by hunt; ratios per repeat)\n{:<29} {:>14} {:>8} {:>14} {:>8} {:>10} {:>10} {:>16} {:>12}\n",
         r.hunts,
         r.ticks_per_hunt,
         r.repeats,
@@ -193,18 +213,20 @@ pub fn table(r: &OverheadReport) -> String {
         "hunt CPU t/s",
         "ratio",
         "+CPU µs/t",
+        "+proc µs/t",
         "end-to-end t/s",
         "B/1000 ticks"
     );
     for row in &r.rows {
         out += &format!(
-            "{:<29} {:>14.0} {:>8.3} {:>14.0} {:>8.3} {:>10.2} {:>16.0} {:>12.0}\n",
+            "{:<29} {:>14.0} {:>8.3} {:>14.0} {:>8.3} {:>10.2} {:>10.2} {:>16.0} {:>12.0}\n",
             row.name,
             row.hunt_ticks_per_s,
             row.ratio_vs_baseline,
             row.hunt_cpu_ticks_per_s,
             row.cpu_ratio_vs_baseline,
             row.extra_cpu_us_per_tick,
+            row.extra_process_cpu_us_per_tick,
             row.end_to_end_ticks_per_s,
             row.bytes_per_1000_ticks
         );

@@ -1,5 +1,7 @@
 //! A streaming MCAP writer for recordings: message records are framed straight into the open
-//! chunk's buffer, and each chunk is compressed by one zstd call when it is full.
+//! chunk's buffer, and each chunk is compressed by one zstd call when it is full, either in
+//! the call that filled it or on a sealer thread of its own ([`McapWriter::with_sealer_thread`],
+//! for a caller whose loop must not stall for the ~1 ms a chunk takes).
 //!
 //! Why not the `mcap` crate's writer (the reader side still uses the crate): it pushes every
 //! field of every record through its streaming compressor as a separate small write. With it,
@@ -16,10 +18,13 @@
 //!
 //! Invariants: a chunk is written whole or not at all before the next one starts, so a file
 //! cut short (the process was killed) has intact chunks up to where it stops; message index
-//! entries are in write order, which is log-time order for a recording.
+//! entries are in write order, which is log-time order for a recording; the sealer does its
+//! jobs in the order they were given, so both ways write the same bytes.
 
 use std::collections::BTreeMap;
 use std::io::{self, Write};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
 
 /// The MCAP magic, at both ends of the file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -135,23 +140,177 @@ pub struct Written {
     pub bytes: u64,
 }
 
-/// Writes one MCAP file.
-pub struct McapWriter<W: Write> {
+/// The open chunk: its records (uncompressed), its message index entries (log time, offset
+/// in `records`) by channel id, and its time range.
+#[derive(Default)]
+struct OpenChunk {
+    records: Vec<u8>,
+    index: Vec<Vec<(u64, u64)>>,
+    times: Option<(u64, u64)>,
+}
+
+/// What the front hands the sealer, in file order.
+enum Job {
+    /// Records written as they are, outside chunks (schemas, channels).
+    Raw(Vec<u8>),
+    /// A Metadata record, indexed in the summary under its name.
+    Metadata(Vec<u8>, String),
+    /// A full chunk: compressed and written with its message indexes.
+    Chunk(OpenChunk),
+}
+
+/// The back of the writer: compresses chunks and writes everything to the file, in the order
+/// the jobs come; it keeps the chunk and metadata indexes (they need file offsets).
+struct Sealer<W: Write> {
     out: Out<W>,
-    /// Records being assembled outside chunks (and the chunk record's header).
     scratch: Vec<u8>,
-    /// The open chunk's records, uncompressed.
-    chunk: Vec<u8>,
-    chunk_times: Option<(u64, u64)>,
-    /// The open chunk's (log time, offset in `chunk`) per channel id.
-    chunk_index: Vec<Vec<(u64, u64)>>,
-    chunk_size: usize,
     zstd: zstd::bulk::Compressor<'static>,
     compressed: Vec<u8>,
-    schemas: Vec<SchemaRec>,
-    channels: Vec<ChannelRec>,
     chunk_indexes: Vec<ChunkIndexRec>,
     metadata_indexes: Vec<(u64, u64, String)>,
+}
+
+impl<W: Write> Sealer<W> {
+    /// Start the file: magic and Header (`library` names the writer).
+    fn open(w: W, library: &str, level: i32) -> io::Result<Self> {
+        let mut out = Out {
+            w,
+            pos: 0,
+            crc: crc32fast::Hasher::new(),
+        };
+        let mut head = Vec::with_capacity(64);
+        head.extend_from_slice(MAGIC);
+        record(&mut head, op::HEADER, |b| {
+            bytes32(b, b"");
+            bytes32(b, library.as_bytes());
+        });
+        out.put(&head)?;
+        Ok(Sealer {
+            out,
+            scratch: Vec::with_capacity(1024),
+            zstd: zstd::bulk::Compressor::new(level)?,
+            compressed: Vec::new(),
+            chunk_indexes: Vec::new(),
+            metadata_indexes: Vec::new(),
+        })
+    }
+
+    /// Do a job; a chunk's buffers come back emptied, for reuse.
+    fn run(&mut self, job: Job) -> io::Result<Option<OpenChunk>> {
+        match job {
+            Job::Raw(b) => self.out.put(&b).map(|_| None),
+            Job::Metadata(b, name) => {
+                let offset = self.out.pos;
+                self.out.put(&b)?;
+                self.metadata_indexes.push((offset, b.len() as u64, name));
+                Ok(None)
+            }
+            Job::Chunk(mut c) => {
+                self.seal(&mut c)?;
+                c.records.clear();
+                c.times = None;
+                Ok(Some(c))
+            }
+        }
+    }
+
+    /// Compress and write a chunk and its message indexes (emptying the index lists).
+    fn seal(&mut self, c: &mut OpenChunk) -> io::Result<()> {
+        let Some((start, end)) = c.times else {
+            return Ok(());
+        };
+        let uncompressed_crc = crc32fast::hash(&c.records);
+        self.compressed.clear();
+        self.compressed
+            .reserve(zstd::zstd_safe::compress_bound(c.records.len()));
+        self.zstd
+            .compress_to_buffer(&c.records[..], &mut self.compressed)?;
+        let offset = self.out.pos;
+        // The chunk record's content up to its records, then the compressed records.
+        let head = 8 + 8 + 8 + 4 + 4 + 4 + 8;
+        let b = &mut self.scratch;
+        b.clear();
+        b.push(op::CHUNK);
+        u64le(b, head + self.compressed.len() as u64);
+        u64le(b, start);
+        u64le(b, end);
+        u64le(b, c.records.len() as u64);
+        u32le(b, uncompressed_crc);
+        bytes32(b, b"zstd");
+        u64le(b, self.compressed.len() as u64);
+        self.out.put(&self.scratch)?;
+        self.out.put(&self.compressed)?;
+        let length = self.out.pos - offset;
+        let index_start = self.out.pos;
+        let mut message_index_offsets = Vec::new();
+        self.scratch.clear();
+        for (id, entries) in c.index.iter_mut().enumerate() {
+            if entries.is_empty() {
+                continue;
+            }
+            message_index_offsets.push((id as u16, self.out.pos + self.scratch.len() as u64));
+            record(&mut self.scratch, op::MESSAGE_INDEX, |b| {
+                u16le(b, id as u16);
+                u32le(b, (entries.len() * 16) as u32);
+                for (t, o) in entries.iter() {
+                    u64le(b, *t);
+                    u64le(b, *o);
+                }
+            });
+            entries.clear();
+        }
+        let message_index_length = self.scratch.len() as u64;
+        self.out.put(&self.scratch)?;
+        debug_assert_eq!(self.out.pos - index_start, message_index_length);
+        self.chunk_indexes.push(ChunkIndexRec {
+            start,
+            end,
+            offset,
+            length,
+            message_index_offsets,
+            message_index_length,
+            compressed_size: self.compressed.len() as u64,
+            uncompressed_size: c.records.len() as u64,
+        });
+        Ok(())
+    }
+}
+
+/// Where sealing happens.
+enum Back<W: Write> {
+    /// On the writer's own thread, in the call that fills a chunk.
+    Here(Sealer<W>),
+    /// On a thread of its own (`McapWriter::with_sealer_thread`), fed through a short queue;
+    /// emptied chunks come back on `spare`.
+    Thread {
+        jobs: mpsc::SyncSender<Job>,
+        spare: mpsc::Receiver<OpenChunk>,
+        handle: JoinHandle<io::Result<Sealer<W>>>,
+    },
+    /// The sealer failed (its error was returned) or was taken by `finish`.
+    Gone,
+}
+
+/// A summary group: its opcode and what appends its records.
+type SummaryGroup<'a> = (u8, &'a dyn Fn(&mut Vec<u8>));
+
+/// Chunks the sealer thread may have queued before the writer waits for it.
+const QUEUED_CHUNKS: usize = 4;
+
+/// Writes one MCAP file.
+///
+/// The front (this struct: schemas, channels, the open chunk, statistics) frames messages
+/// into the open chunk; a full chunk goes to the sealer, which compresses and writes it,
+/// either in the same call or, with [`McapWriter::with_sealer_thread`], on its own thread so
+/// that the caller only frames.
+pub struct McapWriter<W: Write> {
+    back: Back<W>,
+    chunk: OpenChunk,
+    /// An emptied chunk to fill next (sealing in the same thread).
+    spare: Option<OpenChunk>,
+    chunk_size: usize,
+    schemas: Vec<SchemaRec>,
+    channels: Vec<ChannelRec>,
     channel_counts: Vec<u64>,
     messages: u64,
     times: Option<(u64, u64)>,
@@ -159,45 +318,28 @@ pub struct McapWriter<W: Write> {
 
 impl<W: Write> McapWriter<W> {
     /// Start a file: magic and Header (`library` names the writer). Chunks are closed once
-    /// their records reach `chunk_size` bytes and compressed with zstd at `level`.
+    /// their records reach `chunk_size` bytes and compressed with zstd at `level`, in the
+    /// call that fills them.
     pub fn new(w: W, library: &str, chunk_size: usize, level: i32) -> io::Result<Self> {
-        let mut me = McapWriter {
-            out: Out {
-                w,
-                pos: 0,
-                crc: crc32fast::Hasher::new(),
+        let sealer = Sealer::open(w, library, level)?;
+        Ok(McapWriter::with_back(Back::Here(sealer), chunk_size))
+    }
+
+    fn with_back(back: Back<W>, chunk_size: usize) -> Self {
+        McapWriter {
+            back,
+            chunk: OpenChunk {
+                records: Vec::with_capacity(chunk_size + 64 * 1024),
+                ..OpenChunk::default()
             },
-            scratch: Vec::with_capacity(1024),
-            chunk: Vec::with_capacity(chunk_size + 64 * 1024),
-            chunk_times: None,
-            chunk_index: Vec::new(),
+            spare: None,
             chunk_size,
-            zstd: zstd::bulk::Compressor::new(level)?,
-            compressed: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
-            chunk_indexes: Vec::new(),
-            metadata_indexes: Vec::new(),
             channel_counts: Vec::new(),
             messages: 0,
             times: None,
-        };
-        me.out.put(MAGIC)?;
-        me.scratch.clear();
-        record(&mut me.scratch, op::HEADER, |b| {
-            bytes32(b, b"");
-            bytes32(b, library.as_bytes());
-        });
-        me.put_scratch()?;
-        Ok(me)
-    }
-
-    fn put_scratch(&mut self) -> io::Result<()> {
-        let s = std::mem::take(&mut self.scratch);
-        let r = self.out.put(&s);
-        self.scratch = s;
-        self.scratch.clear();
-        r
+        }
     }
 
     /// Add a schema (ids from 1; 0 means "no schema" in MCAP).
@@ -209,8 +351,9 @@ impl<W: Write> McapWriter<W> {
             encoding: encoding.into(),
             data: data.to_vec(),
         };
-        write_schema(&mut self.scratch, &s);
-        self.put_scratch()?;
+        let mut b = Vec::new();
+        write_schema(&mut b, &s);
+        self.submit(Job::Raw(b))?;
         self.schemas.push(s);
         Ok(self.schemas.len() as u16)
     }
@@ -229,10 +372,11 @@ impl<W: Write> McapWriter<W> {
             topic: topic.into(),
             message_encoding: message_encoding.into(),
         };
-        write_channel(&mut self.scratch, &c);
-        self.put_scratch()?;
+        let mut b = Vec::new();
+        write_channel(&mut b, &c);
+        self.submit(Job::Raw(b))?;
         self.channels.push(c);
-        self.chunk_index.push(Vec::new());
+        self.chunk.index.push(Vec::new());
         self.channel_counts.push(0);
         Ok(self.channels.len() as u16 - 1)
     }
@@ -240,15 +384,12 @@ impl<W: Write> McapWriter<W> {
     /// Write a Metadata record (outside chunks; indexed in the summary).
     pub fn write_metadata(&mut self, name: &str, m: &BTreeMap<String, String>) -> io::Result<()> {
         self.flush_chunk()?;
-        let offset = self.out.pos;
-        record(&mut self.scratch, op::METADATA, |b| {
+        let mut b = Vec::new();
+        record(&mut b, op::METADATA, |b| {
             bytes32(b, name.as_bytes());
             string_map(b, m);
         });
-        let length = self.scratch.len() as u64;
-        self.put_scratch()?;
-        self.metadata_indexes.push((offset, length, name.into()));
-        Ok(())
+        self.submit(Job::Metadata(b, name.into()))
     }
 
     /// Write a message on `channel` (an id [`McapWriter::add_channel`] returned).
@@ -260,13 +401,13 @@ impl<W: Write> McapWriter<W> {
         publish_time: u64,
         data: &[u8],
     ) -> io::Result<()> {
-        let Some(index) = self.chunk_index.get_mut(channel as usize) else {
+        let Some(index) = self.chunk.index.get_mut(channel as usize) else {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
                 format!("MCAP channel {channel} was never added"),
             ));
         };
-        let b = &mut self.chunk;
+        let b = &mut self.chunk.records;
         index.push((log_time, b.len() as u64));
         b.push(op::MESSAGE);
         u64le(b, 2 + 4 + 8 + 8 + data.len() as u64);
@@ -279,188 +420,217 @@ impl<W: Write> McapWriter<W> {
             None => Some((log_time, log_time)),
             Some((s, e)) => Some((s.min(log_time), e.max(log_time))),
         };
-        self.chunk_times = widen(self.chunk_times);
+        self.chunk.times = widen(self.chunk.times);
         self.times = widen(self.times);
         self.channel_counts[channel as usize] += 1;
         self.messages += 1;
-        if self.chunk.len() >= self.chunk_size {
+        if self.chunk.records.len() >= self.chunk_size {
             self.flush_chunk()?;
         }
         Ok(())
     }
 
-    /// Compress and write the open chunk (if any) and its message indexes.
+    /// Hand the open chunk (if any) to the sealer, which compresses and writes it and its
+    /// message indexes.
     pub fn flush_chunk(&mut self) -> io::Result<()> {
-        let Some((start, end)) = self.chunk_times else {
+        if self.chunk.times.is_none() {
             return Ok(());
-        };
-        let uncompressed_crc = crc32fast::hash(&self.chunk);
-        self.compressed.clear();
-        self.compressed
-            .reserve(zstd::zstd_safe::compress_bound(self.chunk.len()));
-        self.zstd
-            .compress_to_buffer(&self.chunk[..], &mut self.compressed)?;
-        let offset = self.out.pos;
-        // The chunk record's content up to its records, then the compressed records.
-        let head = 8 + 8 + 8 + 4 + 4 + 4 + 8;
-        let b = &mut self.scratch;
-        b.push(op::CHUNK);
-        u64le(b, head + self.compressed.len() as u64);
-        u64le(b, start);
-        u64le(b, end);
-        u64le(b, self.chunk.len() as u64);
-        u32le(b, uncompressed_crc);
-        bytes32(b, b"zstd");
-        u64le(b, self.compressed.len() as u64);
-        self.put_scratch()?;
-        let compressed = std::mem::take(&mut self.compressed);
-        let r = self.out.put(&compressed);
-        self.compressed = compressed;
-        r?;
-        let length = self.out.pos - offset;
-        let index_start = self.out.pos;
-        let mut message_index_offsets = Vec::new();
-        for (id, entries) in self.chunk_index.iter_mut().enumerate() {
-            if entries.is_empty() {
-                continue;
-            }
-            message_index_offsets.push((id as u16, self.out.pos + self.scratch.len() as u64));
-            record(&mut self.scratch, op::MESSAGE_INDEX, |b| {
-                u16le(b, id as u16);
-                u32le(b, (entries.len() * 16) as u32);
-                for (t, o) in entries.iter() {
-                    u64le(b, *t);
-                    u64le(b, *o);
-                }
-            });
-            entries.clear();
         }
-        let message_index_length = self.scratch.len() as u64;
-        self.put_scratch()?;
-        debug_assert_eq!(self.out.pos - index_start, message_index_length);
-        self.chunk_indexes.push(ChunkIndexRec {
-            start,
-            end,
-            offset,
-            length,
-            message_index_offsets,
-            message_index_length,
-            compressed_size: self.compressed.len() as u64,
-            uncompressed_size: self.chunk.len() as u64,
+        let recycled = match &self.back {
+            Back::Thread { spare, .. } => spare.try_recv().ok(),
+            _ => self.spare.take(),
+        };
+        let mut next = recycled.unwrap_or_else(|| OpenChunk {
+            records: Vec::with_capacity(self.chunk_size + 64 * 1024),
+            ..OpenChunk::default()
         });
-        self.chunk.clear();
-        self.chunk_times = None;
-        Ok(())
+        next.index.resize_with(self.channels.len(), Vec::new);
+        let full = std::mem::replace(&mut self.chunk, next);
+        self.submit(Job::Chunk(full))
+    }
+
+    fn submit(&mut self, job: Job) -> io::Result<()> {
+        match &mut self.back {
+            Back::Here(s) => {
+                if let Some(c) = s.run(job)? {
+                    self.spare = Some(c);
+                }
+                Ok(())
+            }
+            Back::Thread { jobs, .. } => match jobs.send(job) {
+                Ok(()) => Ok(()),
+                // The sealer thread stopped: it failed, and says why.
+                Err(_) => Err(self.take_sealer().err().unwrap_or_else(|| {
+                    io::Error::other("the MCAP sealer thread stopped without an error")
+                })),
+            },
+            Back::Gone => Err(io::Error::other("this MCAP writer failed earlier")),
+        }
+    }
+
+    /// The sealer, after every job given to it has been done (the thread joined).
+    fn take_sealer(&mut self) -> io::Result<Sealer<W>> {
+        match std::mem::replace(&mut self.back, Back::Gone) {
+            Back::Here(s) => Ok(s),
+            Back::Thread { jobs, handle, .. } => {
+                drop(jobs);
+                match handle.join() {
+                    Ok(r) => r,
+                    Err(_) => Err(io::Error::other("the MCAP sealer thread panicked")),
+                }
+            }
+            Back::Gone => Err(io::Error::other("this MCAP writer failed earlier")),
+        }
     }
 
     /// Write the last chunk, Data End, the summary section, the Footer and the closing magic;
     /// returns the output (flushed) and what the file holds.
     pub fn finish(mut self) -> io::Result<(W, Written)> {
         self.flush_chunk()?;
-        let data_crc = self.out.crc.clone().finalize();
-        record(&mut self.scratch, op::DATA_END, |b| u32le(b, data_crc));
-        self.put_scratch()?;
+        let Sealer {
+            mut out,
+            chunk_indexes,
+            metadata_indexes,
+            ..
+        } = self.take_sealer()?;
+        let mut b = Vec::with_capacity(4096);
+        let data_crc = out.crc.clone().finalize();
+        record(&mut b, op::DATA_END, |b| u32le(b, data_crc));
+        out.put(&b)?;
         // The summary CRC covers the summary section up to the footer's CRC field.
-        self.out.crc = crc32fast::Hasher::new();
-        let summary_start = self.out.pos;
-        let mut groups: Vec<(u8, u64, u64)> = Vec::new();
-        let mut group = |me: &mut Self, opcode: u8, body: &dyn Fn(&Self, &mut Vec<u8>)| {
-            let mut b = std::mem::take(&mut me.scratch);
-            body(me, &mut b);
-            let start = me.out.pos;
-            let r = me.out.put(&b);
-            if !b.is_empty() {
-                groups.push((opcode, start, b.len() as u64));
-            }
-            b.clear();
-            me.scratch = b;
-            r
-        };
-        group(&mut self, op::SCHEMA, &|me, b| {
-            for s in &me.schemas {
-                write_schema(b, s);
-            }
-        })?;
-        group(&mut self, op::CHANNEL, &|me, b| {
-            for c in &me.channels {
-                write_channel(b, c);
-            }
-        })?;
-        group(&mut self, op::STATISTICS, &|me, b| {
-            let (start, end) = me.times.unwrap_or((0, 0));
-            record(b, op::STATISTICS, |b| {
-                u64le(b, me.messages);
-                u16le(b, me.schemas.len() as u16);
-                u32le(b, me.channels.len() as u32);
-                u32le(b, 0); // attachments
-                u32le(b, me.metadata_indexes.len() as u32);
-                u32le(b, me.chunk_indexes.len() as u32);
-                u64le(b, start);
-                u64le(b, end);
-                map(b, |b| {
-                    for (id, n) in me.channel_counts.iter().enumerate() {
-                        if *n > 0 {
-                            u16le(b, id as u16);
-                            u64le(b, *n);
-                        }
-                    }
-                });
-            });
-        })?;
-        group(&mut self, op::CHUNK_INDEX, &|me, b| {
-            for c in &me.chunk_indexes {
-                record(b, op::CHUNK_INDEX, |b| {
-                    u64le(b, c.start);
-                    u64le(b, c.end);
-                    u64le(b, c.offset);
-                    u64le(b, c.length);
+        out.crc = crc32fast::Hasher::new();
+        let summary_start = out.pos;
+        let me = &self;
+        let groups: [SummaryGroup<'_>; 5] = [
+            (op::SCHEMA, &|b| {
+                for s in &me.schemas {
+                    write_schema(b, s);
+                }
+            }),
+            (op::CHANNEL, &|b| {
+                for c in &me.channels {
+                    write_channel(b, c);
+                }
+            }),
+            (op::STATISTICS, &|b| {
+                let (start, end) = me.times.unwrap_or((0, 0));
+                record(b, op::STATISTICS, |b| {
+                    u64le(b, me.messages);
+                    u16le(b, me.schemas.len() as u16);
+                    u32le(b, me.channels.len() as u32);
+                    u32le(b, 0); // attachments
+                    u32le(b, metadata_indexes.len() as u32);
+                    u32le(b, chunk_indexes.len() as u32);
+                    u64le(b, start);
+                    u64le(b, end);
                     map(b, |b| {
-                        for (id, o) in &c.message_index_offsets {
-                            u16le(b, *id);
-                            u64le(b, *o);
+                        for (id, n) in me.channel_counts.iter().enumerate() {
+                            if *n > 0 {
+                                u16le(b, id as u16);
+                                u64le(b, *n);
+                            }
                         }
                     });
-                    u64le(b, c.message_index_length);
-                    bytes32(b, b"zstd");
-                    u64le(b, c.compressed_size);
-                    u64le(b, c.uncompressed_size);
                 });
+            }),
+            (op::CHUNK_INDEX, &|b| {
+                for c in &chunk_indexes {
+                    record(b, op::CHUNK_INDEX, |b| {
+                        u64le(b, c.start);
+                        u64le(b, c.end);
+                        u64le(b, c.offset);
+                        u64le(b, c.length);
+                        map(b, |b| {
+                            for (id, o) in &c.message_index_offsets {
+                                u16le(b, *id);
+                                u64le(b, *o);
+                            }
+                        });
+                        u64le(b, c.message_index_length);
+                        bytes32(b, b"zstd");
+                        u64le(b, c.compressed_size);
+                        u64le(b, c.uncompressed_size);
+                    });
+                }
+            }),
+            (op::METADATA_INDEX, &|b| {
+                for (offset, length, name) in &metadata_indexes {
+                    record(b, op::METADATA_INDEX, |b| {
+                        u64le(b, *offset);
+                        u64le(b, *length);
+                        bytes32(b, name.as_bytes());
+                    });
+                }
+            }),
+        ];
+        let mut offsets: Vec<(u8, u64, u64)> = Vec::new();
+        for (opcode, body) in groups {
+            b.clear();
+            body(&mut b);
+            if !b.is_empty() {
+                offsets.push((opcode, out.pos, b.len() as u64));
+                out.put(&b)?;
             }
-        })?;
-        group(&mut self, op::METADATA_INDEX, &|me, b| {
-            for (offset, length, name) in &me.metadata_indexes {
-                record(b, op::METADATA_INDEX, |b| {
-                    u64le(b, *offset);
-                    u64le(b, *length);
-                    bytes32(b, name.as_bytes());
-                });
-            }
-        })?;
-        let summary_offset_start = self.out.pos;
-        for (opcode, start, length) in &groups {
-            record(&mut self.scratch, op::SUMMARY_OFFSET, |b| {
+        }
+        let summary_offset_start = out.pos;
+        b.clear();
+        for (opcode, start, length) in &offsets {
+            record(&mut b, op::SUMMARY_OFFSET, |b| {
                 b.push(*opcode);
                 u64le(b, *start);
                 u64le(b, *length);
             });
         }
-        self.put_scratch()?;
-        let b = &mut self.scratch;
         b.push(op::FOOTER);
-        u64le(b, 8 + 8 + 4);
-        u64le(b, summary_start);
-        u64le(b, summary_offset_start);
-        self.put_scratch()?;
-        let summary_crc = self.out.crc.clone().finalize();
-        self.out.put(&summary_crc.to_le_bytes())?;
-        self.out.put(MAGIC)?;
-        self.out.w.flush()?;
+        u64le(&mut b, 8 + 8 + 4);
+        u64le(&mut b, summary_start);
+        u64le(&mut b, summary_offset_start);
+        out.put(&b)?;
+        let summary_crc = out.crc.clone().finalize();
+        out.put(&summary_crc.to_le_bytes())?;
+        out.put(MAGIC)?;
+        out.w.flush()?;
         let written = Written {
             messages: self.messages,
-            chunks: self.chunk_indexes.len() as u32,
-            bytes: self.out.pos,
+            chunks: chunk_indexes.len() as u32,
+            bytes: out.pos,
         };
-        Ok((self.out.w, written))
+        Ok((out.w, written))
+    }
+}
+
+impl<W: Write + Send + 'static> McapWriter<W> {
+    /// As [`McapWriter::new`], but full chunks are compressed and written on a thread of
+    /// its own (named `thread_name`), so `write_message` only frames the message; the caller
+    /// waits only when that thread is [`QUEUED_CHUNKS`] chunks behind. A write error there
+    /// comes back from the next call after it (or from `finish`).
+    pub fn with_sealer_thread(
+        w: W,
+        library: &str,
+        chunk_size: usize,
+        level: i32,
+        thread_name: &str,
+    ) -> io::Result<Self> {
+        let mut sealer = Sealer::open(w, library, level)?;
+        let (jobs, rx) = mpsc::sync_channel::<Job>(QUEUED_CHUNKS);
+        let (back, spare) = mpsc::channel::<OpenChunk>();
+        let handle = std::thread::Builder::new()
+            .name(thread_name.into())
+            .spawn(move || {
+                for job in rx {
+                    if let Some(c) = sealer.run(job)? {
+                        // The writer may be gone already: then the buffers are dropped.
+                        let _ = back.send(c);
+                    }
+                }
+                Ok(sealer)
+            })?;
+        let back = Back::Thread {
+            jobs,
+            spare,
+            handle,
+        };
+        Ok(McapWriter::with_back(back, chunk_size))
     }
 }
 
@@ -583,6 +753,66 @@ mod tests {
             }
         }
         assert_eq!(messages, 500);
+    }
+
+    /// Fill a writer the same way whichever thread seals.
+    fn fill<W: Write>(w: &mut McapWriter<W>) -> io::Result<()> {
+        let s = w.add_schema("t.A", "jsonschema", b"{}")?;
+        let a = w.add_channel(s, "/a", "json")?;
+        w.write_metadata("run", &BTreeMap::new())?;
+        for i in 0..2000u64 {
+            let data = format!(
+                "{{\"i\":{i},\"pad\":\"{}\"}}",
+                "y".repeat((i % 50) as usize)
+            );
+            w.write_message(a, i as u32, i, i, data.as_bytes())?;
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn a_sealer_thread_writes_the_same_bytes() {
+        let mut here = McapWriter::new(Vec::new(), "test", 4096, 1).unwrap();
+        fill(&mut here).unwrap();
+        let (here, w1) = here.finish().unwrap();
+        let mut there =
+            McapWriter::with_sealer_thread(Vec::new(), "test", 4096, 1, "test-zstd").unwrap();
+        fill(&mut there).unwrap();
+        let (there, w2) = there.finish().unwrap();
+        assert!(w1.chunks > QUEUED_CHUNKS as u32 * 2, "{w1:?}");
+        assert_eq!(w1, w2);
+        assert!(here == there, "the files differ");
+    }
+
+    /// Accepts `room` bytes, then fails every write.
+    struct Full {
+        room: usize,
+    }
+
+    impl Write for Full {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            if b.len() > self.room {
+                return Err(io::Error::other("disk full"));
+            }
+            self.room -= b.len();
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_write_error_on_the_sealer_thread_comes_back() {
+        let mut w =
+            McapWriter::with_sealer_thread(Full { room: 5_000 }, "test", 4096, 1, "test-zstd")
+                .unwrap();
+        // The error surfaces from a later call or from finish, never as a panic.
+        let err = match fill(&mut w) {
+            Err(e) => e,
+            Ok(()) => w.finish().err().expect("finish fails"),
+        };
+        assert!(err.to_string().contains("disk full"), "{err}");
     }
 
     #[test]

@@ -691,8 +691,16 @@ impl McapSink {
         let library = format!("hfc-swarm {}", env!("CARGO_PKG_VERSION"));
         let io = |e| RecordError::io(path, e);
         let level = opts.compression_level as i32;
-        let mut w =
-            McapWriter::new(inner, &library, opts.chunk_size as usize, level).map_err(io)?;
+        let chunk = opts.chunk_size as usize;
+        // Inline (the caller's thread frames each tick): a full chunk's compression and write
+        // (about 1 ms every 170 ticks here) go to a thread of their own, so they never stall
+        // the caller's loop.
+        let mut w = if opts.inline {
+            McapWriter::with_sealer_thread(inner, &library, chunk, level, "recorder-zstd")
+        } else {
+            McapWriter::new(inner, &library, chunk, level)
+        }
+        .map_err(io)?;
         let mut ids = [None; Channel::ALL.len()];
         for c in Channel::ALL {
             if c == Channel::Scene && !opts.scene {

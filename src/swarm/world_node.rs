@@ -75,8 +75,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         _ => World::new(cfg, opts.seed)?,
     };
     // --- recording (issue 5): fed from the same World after each admission ---
-    // Written on this thread while it waits for the robots (see `pump` below): a writer
-    // thread would take time slices from the lock-step processes.
+    // Encoded on this thread while it waits for the robots (see `pump` below); only full
+    // chunks are compressed and written on a thread of the recorder's own, so the lock-step
+    // never stalls for a chunk (a writer thread doing all of it measured no better).
     let rec_opts = RecordOptions {
         inline: true,
         ..RecordOptions::default()
