@@ -7,16 +7,14 @@
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
-use hfc_swarm::ipc::{Flow, SwarmNode, WaitStrategy, monotonic_ns};
+use hfc_swarm::launch::control::{self, Answer, drops_by_name};
 use serde_json::json;
 use shm_layout::control::{
     PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
     REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
 };
-use shm_layout::header::SENDER_CONTROL;
-use shm_layout::{ControlReply, ControlRequest, Header, Service, WorldHealth};
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(
@@ -109,47 +107,16 @@ fn run(args: &Args) -> Result<u8> {
         );
         return Ok(0);
     }
-    let node = SwarmNode::create(&scope, &format!("ctl-{}", std::process::id()))?;
-    let replies = node.subscriber::<ControlReply>(Service::ControlReply)?;
-    // The world's counters arrive through the health service's history meanwhile.
-    let health = match args.command {
-        Cmd::Status { .. } => Some(node.subscriber::<WorldHealth>(Service::WorldHealth)?),
-        _ => None,
-    };
-    let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
     let (kind, robot_id) = match args.command {
         Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
         Cmd::Kill { id } => (REQUEST_KILL, id),
         Cmd::Restart { id } => (REQUEST_RESTART, id),
         Cmd::Stop | Cmd::Cleanup => (REQUEST_STOP, TARGET_ALL),
     };
-    let seq = monotonic_ns() ^ ((std::process::id() as u64) << 40);
-    let req = ControlRequest {
-        header: Header::new(SENDER_CONTROL, 0, seq, monotonic_ns()),
-        kind,
-        _pad: [0; 3],
-        robot_id,
-    };
-    let give_up = Instant::now() + Duration::from_millis(args.timeout_ms);
-    let mut reply: Option<ControlReply> = None;
-    while reply.is_none() && Instant::now() < give_up {
-        // Resent until answered: the launcher acts on a sequence number once.
-        requests.send(&req)?;
-        let until = (Instant::now() + Duration::from_millis(200)).min(give_up);
-        replies.receive_until(until, WaitStrategy::Block, |r| {
-            if r.request_sequence == seq {
-                reply = Some(*r);
-                Flow::Stop
-            } else {
-                Flow::Continue
-            }
-        })?;
-    }
-    let Some(reply) = reply else {
-        // Nobody answered: when no process of the swarm is left, also remove the node counter
-        // this call's own node made, so asking a stopped swarm leaves nothing behind.
-        drop((replies, health, requests, node));
-        let _ = scope.release_namespace();
+    let status = matches!(args.command, Cmd::Status { .. });
+    let timeout = Duration::from_millis(args.timeout_ms);
+    let Some(Answer { reply, health }) = control::request(&scope, kind, robot_id, timeout, status)?
+    else {
         anyhow::bail!(
             "no swarm-launch of swarm {:?} answered within {} ms (is it running?)",
             args.swarm.swarm_id,
@@ -159,10 +126,6 @@ fn run(args: &Args) -> Result<u8> {
     let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
     match args.command {
         Cmd::Status { json } => {
-            let health = match &health {
-                Some(sub) => newest_health(sub, Instant::now() + HEALTH_WAIT)?,
-                None => None,
-            };
             if json {
                 let procs: Vec<_> = entries
                     .iter()
@@ -241,35 +204,4 @@ fn run(args: &Args) -> Result<u8> {
         }
     }
     Ok(0)
-}
-
-/// How long `status` waits for the world's health report after the launcher answered.
-const HEALTH_WAIT: Duration = Duration::from_millis(1000);
-
-/// The newest health report: one already there, else the first to arrive before `until`.
-fn newest_health(
-    sub: &hfc_swarm::ipc::TopicSubscriber<WorldHealth>,
-    until: Instant,
-) -> Result<Option<WorldHealth>> {
-    let mut newest: Option<WorldHealth> = None;
-    sub.drain(|h| {
-        newest = Some(*h);
-        Flow::Continue
-    })?;
-    if newest.is_none() {
-        sub.receive_until(until, WaitStrategy::Block, |h| {
-            newest = Some(*h);
-            Flow::Stop
-        })?;
-    }
-    Ok(newest)
-}
-
-/// Non-zero drop counters by reason name (`NonFinite`, `WrongId`, …).
-fn drops_by_name(h: &WorldHealth) -> std::collections::BTreeMap<String, u64> {
-    hfc_swarm::lockstep::DropReason::ALL
-        .iter()
-        .filter(|r| h.drops[r.index()] > 0)
-        .map(|r| (format!("{r:?}"), h.drops[r.index()]))
-        .collect()
 }

@@ -1,6 +1,8 @@
 //! Supervision of a swarm's processes: the restart policy ([`restart`]) and the process
-//! table, wrapped by `swarm-launch`.
+//! table, wrapped by `swarm-launch`; [`control`] is the other end of its control service
+//! (`swarm-ctl`).
 
+pub mod control;
 pub mod restart;
 pub mod supervisor;
 
