@@ -39,9 +39,10 @@ pub fn request(
     let node = SwarmNode::create(scope, &format!("ctl-{}", std::process::id()))?;
     let replies = node.subscriber::<ControlReply>(Service::ControlReply)?;
     // The world's counters arrive through the health service's history meanwhile.
-    let health = match with_health {
-        true => Some(node.subscriber::<WorldHealth>(Service::WorldHealth)?),
-        false => None,
+    let health = if with_health {
+        Some(node.subscriber::<WorldHealth>(Service::WorldHealth)?)
+    } else {
+        None
     };
     let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
     let seq = monotonic_ns() ^ ((std::process::id() as u64) << 40);

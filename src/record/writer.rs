@@ -1,7 +1,8 @@
 //! The recorder: the hunt hands it each tick by value, a writer thread (or, for a loop that
-//! waits anyway, the caller in [`Recorder::pump`]) encodes them (protobuf for the per-tick
-//! channels, JSON for the rest), chunks and compresses (zstd) them into MCAP, so the hunt's
-//! own thread only copies a few hundred bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
+//! waits anyway, the caller in [`Recorder::pump`], with full chunks compressed and written on
+//! a sealer thread) encodes them (protobuf for the per-tick channels, JSON for the rest),
+//! chunks and compresses (zstd) them into MCAP, so the hunt's own thread only copies a few
+//! hundred bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
 //! the writer hands back for reuse, so after the first batches a tick costs the hunt no
 //! allocation.
 //!
@@ -35,13 +36,15 @@ use std::thread::JoinHandle;
 pub struct RecordOptions {
     /// Also write Foxglove `foxglove.SceneUpdate` messages on `/scene` (one per tick).
     pub scene: bool,
-    /// Target uncompressed chunk size, bytes: a kill loses at most the chunk being filled.
+    /// Target uncompressed chunk size, bytes: a kill loses at most the chunk being filled
+    /// (inline: also full chunks the sealer thread had not written yet; it keeps up, about
+    /// 1 ms per chunk, so normally none).
     pub chunk_size: u64,
     /// zstd level (1 fastest … 19 smallest; 0 the library default).
     pub compression_level: u32,
-    /// Encode and write on the caller's thread, in [`Recorder::pump`], instead of on a writer
-    /// thread: for a loop that waits anyway (the world process waits for the robots every
-    /// tick), where a writer thread would take time slices from the lock-step processes.
+    /// Encode on the caller's thread, in [`Recorder::pump`], instead of on a writer thread,
+    /// and compress and write full chunks on a sealer thread: for a loop that waits anyway
+    /// (the world process waits for the robots every tick) and must not stall for a chunk.
     pub inline: bool,
 }
 
