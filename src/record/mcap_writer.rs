@@ -1,7 +1,7 @@
 //! A streaming MCAP writer for recordings: message records are framed straight into the open
 //! chunk's buffer, and each chunk is compressed by one zstd call when it is full, either in
 //! the call that filled it or on a sealer thread of its own ([`McapWriter::with_sealer_thread`],
-//! for a caller whose loop must not stall for the ~1 ms a chunk takes).
+//! for a caller whose loop must not stall for the ≈ 0.5 ms a 256 kB chunk takes here).
 //!
 //! Why not the `mcap` crate's writer (the reader side still uses the crate): it pushes every
 //! field of every record through its streaming compressor as a separate small write. With it,
@@ -21,29 +21,15 @@
 //! entries are in write order, which is log-time order for a recording; the sealer does its
 //! jobs in the order they were given, so both ways write the same bytes.
 
+use mcap::MAGIC;
+use mcap::records::op;
 use std::collections::BTreeMap;
 use std::io::{self, Write};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 
-/// The MCAP magic, at both ends of the file.
-pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-
-mod op {
-    pub const HEADER: u8 = 0x01;
-    pub const FOOTER: u8 = 0x02;
-    pub const SCHEMA: u8 = 0x03;
-    pub const CHANNEL: u8 = 0x04;
-    pub const MESSAGE: u8 = 0x05;
-    pub const CHUNK: u8 = 0x06;
-    pub const MESSAGE_INDEX: u8 = 0x07;
-    pub const CHUNK_INDEX: u8 = 0x08;
-    pub const STATISTICS: u8 = 0x0B;
-    pub const METADATA: u8 = 0x0C;
-    pub const METADATA_INDEX: u8 = 0x0D;
-    pub const SUMMARY_OFFSET: u8 = 0x0E;
-    pub const DATA_END: u8 = 0x0F;
-}
+/// The chunk compression, as MCAP names it.
+const COMPRESSION: &[u8] = b"zstd";
 
 fn u16le(b: &mut Vec<u8>, v: u16) {
     b.extend_from_slice(&v.to_le_bytes());
@@ -63,7 +49,7 @@ fn bytes32(b: &mut Vec<u8>, v: &[u8]) {
     b.extend_from_slice(v);
 }
 
-/// An MCAP map: its byte length (u32), then the entries `entry` appends.
+/// An MCAP map: its byte length (u32), then the entries `entries` appends.
 fn map(b: &mut Vec<u8>, entries: impl FnOnce(&mut Vec<u8>)) {
     let at = b.len();
     u32le(b, 0);
@@ -142,11 +128,25 @@ pub struct Written {
 
 /// The open chunk: its records (uncompressed), its message index entries (log time, offset
 /// in `records`) by channel id, and its time range.
-#[derive(Default)]
 struct OpenChunk {
     records: Vec<u8>,
     index: Vec<Vec<(u64, u64)>>,
     times: Option<(u64, u64)>,
+}
+
+impl OpenChunk {
+    /// An empty chunk with room for `chunk_size` bytes of records and the one that fills it.
+    fn new(chunk_size: usize) -> Self {
+        OpenChunk {
+            records: Vec::with_capacity(chunk_size + 64 * 1024),
+            index: Vec::new(),
+            times: None,
+        }
+    }
+}
+
+fn failed_earlier() -> io::Error {
+    io::Error::other("this MCAP writer failed earlier")
 }
 
 /// What the front hands the sealer, in file order.
@@ -236,7 +236,7 @@ impl<W: Write> Sealer<W> {
         u64le(b, end);
         u64le(b, c.records.len() as u64);
         u32le(b, uncompressed_crc);
-        bytes32(b, b"zstd");
+        bytes32(b, COMPRESSION);
         u64le(b, self.compressed.len() as u64);
         self.out.put(&self.scratch)?;
         self.out.put(&self.compressed)?;
@@ -328,10 +328,7 @@ impl<W: Write> McapWriter<W> {
     fn with_back(back: Back<W>, chunk_size: usize) -> Self {
         McapWriter {
             back,
-            chunk: OpenChunk {
-                records: Vec::with_capacity(chunk_size + 64 * 1024),
-                ..OpenChunk::default()
-            },
+            chunk: OpenChunk::new(chunk_size),
             spare: None,
             chunk_size,
             schemas: Vec::new(),
@@ -440,10 +437,7 @@ impl<W: Write> McapWriter<W> {
             Back::Thread { spare, .. } => spare.try_recv().ok(),
             _ => self.spare.take(),
         };
-        let mut next = recycled.unwrap_or_else(|| OpenChunk {
-            records: Vec::with_capacity(self.chunk_size + 64 * 1024),
-            ..OpenChunk::default()
-        });
+        let mut next = recycled.unwrap_or_else(|| OpenChunk::new(self.chunk_size));
         next.index.resize_with(self.channels.len(), Vec::new);
         let full = std::mem::replace(&mut self.chunk, next);
         self.submit(Job::Chunk(full))
@@ -464,7 +458,7 @@ impl<W: Write> McapWriter<W> {
                     io::Error::other("the MCAP sealer thread stopped without an error")
                 })),
             },
-            Back::Gone => Err(io::Error::other("this MCAP writer failed earlier")),
+            Back::Gone => Err(failed_earlier()),
         }
     }
 
@@ -479,7 +473,7 @@ impl<W: Write> McapWriter<W> {
                     Err(_) => Err(io::Error::other("the MCAP sealer thread panicked")),
                 }
             }
-            Back::Gone => Err(io::Error::other("this MCAP writer failed earlier")),
+            Back::Gone => Err(failed_earlier()),
         }
     }
 
@@ -547,7 +541,7 @@ impl<W: Write> McapWriter<W> {
                             }
                         });
                         u64le(b, c.message_index_length);
-                        bytes32(b, b"zstd");
+                        bytes32(b, COMPRESSION);
                         u64le(b, c.compressed_size);
                         u64le(b, c.uncompressed_size);
                     });

@@ -11,7 +11,7 @@
 //! seed, the full config (TOML), the shared-memory layout version and the format version.
 //!
 //! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
-//! encoding), the final file name appears only when the file is complete ([`writer`]), and
+//! encoding; an inline recorder only encodes, and a sealer thread writes), the final file name appears only when the file is complete ([`writer`]), and
 //! [`read`] reads a cut-short or damaged file up to its last intact chunk with a warning,
 //! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
 //! still produces the recorded trajectory.

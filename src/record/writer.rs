@@ -2,8 +2,8 @@
 //! waits anyway, the caller in [`Recorder::pump`], with full chunks compressed and written on
 //! a sealer thread) encodes them (protobuf for the per-tick channels, JSON for the rest),
 //! chunks and compresses (zstd) them into MCAP, so the hunt's own thread only copies a few
-//! hundred bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays that
-//! the writer hands back for reuse, so after the first batches a tick costs the hunt no
+//! hundred bytes per tick and never waits for the disk. Ticks travel in batches of flat arrays
+//! that the writer hands back for reuse, so after the first batches a tick costs the hunt no
 //! allocation.
 //!
 //! Invariants: the recording is streamed to `FILE.partial` and renamed to `FILE` only after
@@ -26,7 +26,7 @@ use crate::seeding::{Owner, owner_rng};
 use crate::world::{World, WorldTick, mapgen};
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
@@ -38,7 +38,7 @@ pub struct RecordOptions {
     pub scene: bool,
     /// Target uncompressed chunk size, bytes: a kill loses at most the chunk being filled
     /// (inline: also full chunks the sealer thread had not written yet; it keeps up, about
-    /// 1 ms per chunk, so normally none).
+    /// 0.5 ms per chunk, so normally none).
     pub chunk_size: u64,
     /// zstd level (1 fastest … 19 smallest; 0 the library default).
     pub compression_level: u32,
@@ -696,8 +696,8 @@ impl McapSink {
         let level = opts.compression_level as i32;
         let chunk = opts.chunk_size as usize;
         // Inline (the caller's thread frames each tick): a full chunk's compression and write
-        // (about 1 ms every 170 ticks here) go to a thread of their own, so they never stall
-        // the caller's loop.
+        // (about 0.5 ms every ≈ 180 ticks here) go to a thread of their own, so they never
+        // stall the caller's loop.
         let mut w = if opts.inline {
             McapWriter::with_sealer_thread(inner, &library, chunk, level, "recorder-zstd")
         } else {
@@ -869,14 +869,13 @@ impl TickSink {
     fn close(self) -> Result<(u64, u64), RecordError> {
         let ticks = self.ticks;
         let s = self.sink;
-        let (mut inner, written) = s.w.finish().map_err(|e| RecordError::io(&s.path, e))?;
+        // finish() flushed the buffer; what is left is the sync.
+        let (inner, written) = s.w.finish().map_err(|e| RecordError::io(&s.path, e))?;
         let messages = written.messages;
-        let path = s.path.clone();
-        inner.flush().map_err(|e| RecordError::io(&path, e))?;
         inner
             .get_ref()
             .sync_all()
-            .map_err(|e| RecordError::io(&path, e))?;
+            .map_err(|e| RecordError::io(&s.path, e))?;
         Ok((messages, ticks))
     }
 }
