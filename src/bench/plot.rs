@@ -64,7 +64,10 @@ fn draw(
     if x0 > x1 {
         return Err(plot_err(path, "nothing to plot"));
     }
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    // Drawn in memory, then encoded and written atomically: a plot file is never half-written.
+    const SIZE: (u32, u32) = (900, 560);
+    let mut rgb = vec![0u8; SIZE.0 as usize * SIZE.1 as usize * 3];
+    let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
@@ -116,7 +119,10 @@ fn draw(
         .draw()
         .map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    let png = crate::plot::encode_png(&rgb, SIZE).map_err(|e| plot_err(path, e))?;
+    crate::persist::atomic_write(path, &png).map_err(|e| plot_err(path, e))
 }
 
 /// Fan-out round trip (p50, p99) against N, one line per transport.

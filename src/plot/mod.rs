@@ -111,6 +111,19 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
+/// An 8-bit RGB image of `size` (rows top to bottom, as plotters' bitmap backend draws it)
+/// as a PNG file's bytes.
+pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, ::png::EncodingError> {
+    let mut out = Vec::new();
+    let mut enc = ::png::Encoder::new(&mut out, size.0, size.1);
+    enc.set_color(::png::ColorType::Rgb);
+    enc.set_depth(::png::BitDepth::Eight);
+    let mut w = enc.write_header()?;
+    w.write_image_data(rgb)?;
+    w.finish()?;
+    Ok(out)
+}
+
 /// Draw `fig` into `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
 pub fn render(
     dir: &Path,
@@ -134,13 +147,7 @@ pub fn render(
         fig.draw(&root).map_err(|e| fail(&png, &e))?;
         root.present().map_err(|e| fail(&png, &e))?;
     }
-    let mut png_bytes = Vec::new();
-    {
-        use image::ImageEncoder;
-        image::codecs::png::PngEncoder::new(&mut png_bytes)
-            .write_image(&rgb, size.0, size.1, image::ColorType::Rgb8)
-            .map_err(|e| fail(&png, &e))?;
-    }
+    let png_bytes = encode_png(&rgb, size).map_err(|e| fail(&png, &e))?;
     let mut svg_text = String::new();
     {
         let root = SVGBackend::with_string(&mut svg_text, size).into_drawing_area();
