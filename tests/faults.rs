@@ -174,8 +174,13 @@ fn launcher_sigkill_takes_its_children_and_a_new_launch_cleans_up() {
         .iter()
         .filter_map(|p| p["pid"].as_i64())
         .collect();
-    signal(child.id() as i64, libc::SIGKILL);
+    let launcher = child.id();
+    // Its run directory (config, world snapshots), which a SIGKILLed launcher cannot remove.
+    let run_dir = std::env::temp_dir().join(format!("hfc-swarm-{id}-{launcher}"));
+    assert!(run_dir.is_dir(), "{}", run_dir.display());
+    signal(launcher as i64, libc::SIGKILL);
     let _ = wait_output(child, LONG);
+    assert!(run_dir.is_dir(), "still there after the kill");
     assert!(
         wait_until(Duration::from_secs(20), || pids
             .iter()
@@ -191,6 +196,10 @@ fn launcher_sigkill_takes_its_children_and_a_new_launch_cleans_up() {
     let v = json_of(&out);
     let reference = json_of(&run("swarm", &["sim", "--seed", "2", "--json"], LONG));
     assert_eq!(v["trajectory_hash"], reference["trajectory_hash"]);
+    assert!(
+        !run_dir.exists(),
+        "the new launch removed the killed one's run directory"
+    );
     // No shared-memory segment of the swarm's services survives. Known limit, seen only under
     // heavy load: a node of the SIGKILLed run can stay listed in a state iceoryx2 cannot clean
     // (its 3 node-monitor files and the 16-byte node counter stay); those are not data.

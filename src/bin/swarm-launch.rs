@@ -20,7 +20,7 @@ use clap::Parser;
 use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
 use hfc_swarm::launch::supervisor::{
     BridgeEndpoints, LaunchError, LaunchOptions, LaunchOutcome, LaunchRole, Supervisor,
-    TrainOptions, default_run_dir, sibling_bin_dir, stderr_is_terminal,
+    TrainOptions, default_run_dir, remove_stale_run_dirs, sibling_bin_dir, stderr_is_terminal,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -217,6 +217,10 @@ fn main() -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT as u8);
     }
     let temp_run_dir = args.run_dir.is_none();
+    if temp_run_dir {
+        // Those a SIGKILLed launcher of this swarm id left behind (it could not remove them).
+        remove_stale_run_dirs(&std::env::temp_dir(), &args.swarm.swarm_id);
+    }
     let run_dir = args
         .run_dir
         .clone()

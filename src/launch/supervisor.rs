@@ -963,10 +963,83 @@ pub fn default_run_dir(swarm_id: &str) -> PathBuf {
     std::env::temp_dir().join(format!("hfc-swarm-{swarm_id}-{}", std::process::id()))
 }
 
+/// Remove the run directories under `base` that [`default_run_dir`] made for `swarm_id` in a
+/// launcher that is gone (killed with SIGKILL, so it could not remove its own): names
+/// `hfc-swarm-<swarm_id>-<pid>` whose pid no longer exists. Returns how many were removed. A
+/// directory of a live launcher, of another swarm id or with any other name is left alone.
+pub fn remove_stale_run_dirs(base: &Path, swarm_id: &str) -> usize {
+    let prefix = format!("hfc-swarm-{swarm_id}-");
+    let Ok(entries) = std::fs::read_dir(base) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(&prefix))
+            .filter(|rest| !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|rest| rest.parse::<libc::pid_t>().ok())
+        else {
+            continue;
+        };
+        if pid > 0
+            && !process_exists(pid)
+            && entry.file_type().is_ok_and(|t| t.is_dir())
+            && std::fs::remove_dir_all(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Whether a process `pid` exists (a zombie counts; only "no such process" is false).
+fn process_exists(pid: libc::pid_t) -> bool {
+    // SAFETY: signal 0 only checks that the process exists; nothing is sent.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
 /// The directory holding the running executable (where its sibling binaries are).
 pub fn sibling_bin_dir() -> PathBuf {
     std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
         .unwrap_or_else(|| PathBuf::from("."))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_run_dirs_of_gone_launchers_of_this_swarm_are_removed() {
+        let base = tempfile::tempdir().unwrap();
+        // A pid that existed and is gone: a child that has been waited for.
+        let mut child = Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let me = std::process::id();
+        let dir = |name: String| {
+            let p = base.path().join(name);
+            std::fs::create_dir(&p).unwrap();
+            std::fs::write(p.join("world.snapshot"), b"x").unwrap();
+            p
+        };
+        let stale = dir(format!("hfc-swarm-s1-{dead}"));
+        let live = dir(format!("hfc-swarm-s1-{me}"));
+        let other_id = dir(format!("hfc-swarm-s1-x-{dead}"));
+        let not_a_pid = dir("hfc-swarm-s1-abc".to_string());
+        std::fs::write(
+            base.path().join(format!("hfc-swarm-s1-{}", dead + 1)),
+            b"file",
+        )
+        .unwrap();
+        assert_eq!(remove_stale_run_dirs(base.path(), "s1"), 1);
+        assert!(!stale.exists());
+        assert!(live.exists() && other_id.exists() && not_a_pid.exists());
+        assert_eq!(remove_stale_run_dirs(base.path(), "s1"), 0);
+        assert_eq!(remove_stale_run_dirs(&base.path().join("missing"), "s1"), 0);
+    }
 }
