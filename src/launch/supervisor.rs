@@ -958,9 +958,18 @@ pub fn stderr_is_terminal() -> bool {
     std::io::stderr().is_terminal()
 }
 
-/// A fresh run directory under the system's temp dir for `swarm_id`.
+/// A fresh run directory under the system's temp dir for `swarm_id`: `hfc-swarm-<id>-<pid>`.
 pub fn default_run_dir(swarm_id: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("hfc-swarm-{swarm_id}-{}", std::process::id()))
+    std::env::temp_dir().join(format!(
+        "{}{}",
+        run_dir_prefix(swarm_id),
+        std::process::id()
+    ))
+}
+
+/// The name of a default run directory of `swarm_id`, up to the launcher's pid.
+fn run_dir_prefix(swarm_id: &str) -> String {
+    format!("hfc-swarm-{swarm_id}-")
 }
 
 /// Remove the run directories under `base` that [`default_run_dir`] made for `swarm_id` in a
@@ -968,7 +977,7 @@ pub fn default_run_dir(swarm_id: &str) -> PathBuf {
 /// `hfc-swarm-<swarm_id>-<pid>` whose pid no longer exists. Returns how many were removed. A
 /// directory of a live launcher, of another swarm id or with any other name is left alone.
 pub fn remove_stale_run_dirs(base: &Path, swarm_id: &str) -> usize {
-    let prefix = format!("hfc-swarm-{swarm_id}-");
+    let prefix = run_dir_prefix(swarm_id);
     let Ok(entries) = std::fs::read_dir(base) else {
         return 0;
     };
@@ -978,7 +987,8 @@ pub fn remove_stale_run_dirs(base: &Path, swarm_id: &str) -> usize {
         let Some(pid) = name
             .to_str()
             .and_then(|n| n.strip_prefix(&prefix))
-            .filter(|rest| !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()))
+            // Digits only (`parse` alone would take a leading `+`).
+            .filter(|rest| rest.bytes().all(|b| b.is_ascii_digit()))
             .and_then(|rest| rest.parse::<libc::pid_t>().ok())
         else {
             continue;
