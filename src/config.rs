@@ -463,8 +463,8 @@ impl Default for ApfConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct MaddpgPlannerConfig {
     /// The policy's weights file (`.safetensors`, its `.json` sidecar beside it), as given
-    /// (a relative path is relative to the working directory). Default none: the policy
-    /// shipped in this source tree, `policies/planner.safetensors`.
+    /// (a relative path is relative to the working directory). Default none: the shipped
+    /// policy (`policies/planner.safetensors` of the source tree), embedded in the executable.
     pub policy: Option<PathBuf>,
 }
 
@@ -994,7 +994,8 @@ health_timeout_ms = 10000
 
 [maddpg]
 # The learned planner's policy file (.safetensors with its .json sidecar beside it); relative
-# paths are relative to the working directory. Unset: the shipped policies/planner.safetensors.
+# paths are relative to the working directory. Unset: the shipped policy, embedded in the
+# executable (policies/planner.safetensors of the source tree).
 # policy = "policies/planner.safetensors"
 
 [train]

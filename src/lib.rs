@@ -19,6 +19,7 @@ pub mod planner;
 pub mod plot;
 pub mod record;
 pub mod robot;
+pub mod roles;
 pub mod seeding;
 pub mod sim;
 pub mod strategy;

@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use hfc_swarm::planner::maddpg::SHIPPED_POLICY;
+use hfc_swarm::planner::maddpg::{SHIPPED_SIDECAR, SHIPPED_WEIGHTS};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -41,12 +41,11 @@ fn sim_and_launch_give_the_same_hunt_with_maddpg() {
     }
 }
 
-/// A copy of the shipped policy (weights and sidecar) in `dir`.
+/// A copy of the shipped policy (weights and sidecar, as embedded) in `dir`.
 fn copy_policy(dir: &Path) -> PathBuf {
-    let src = PathBuf::from(SHIPPED_POLICY);
     let dst = dir.join("copy.safetensors");
-    std::fs::copy(&src, &dst).unwrap();
-    std::fs::copy(src.with_extension("json"), dst.with_extension("json")).unwrap();
+    std::fs::write(&dst, SHIPPED_WEIGHTS).unwrap();
+    std::fs::write(dst.with_extension("json"), SHIPPED_SIDECAR).unwrap();
     dst
 }
 

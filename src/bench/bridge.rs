@@ -15,7 +15,7 @@ use super::sim::median;
 use crate::bridge::netns::Hosts;
 use serde::Serialize;
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 /// What to run.
@@ -24,8 +24,8 @@ pub struct BridgeBenchOptions {
     /// Seeds `seed..seed + runs`, each single-host and split.
     pub runs: usize,
     pub seed: u64,
-    /// Where `swarm-launch` (and its sibling binaries) are.
-    pub bin_dir: PathBuf,
+    /// The launcher (it must have the bridge).
+    pub launcher: super::swarm::Launcher,
 }
 
 impl Default for BridgeBenchOptions {
@@ -33,7 +33,7 @@ impl Default for BridgeBenchOptions {
         BridgeBenchOptions {
             runs: 5,
             seed: 0,
-            bin_dir: crate::launch::supervisor::sibling_bin_dir(),
+            launcher: super::swarm::Launcher::this_swarm_tool(),
         }
     }
 }
@@ -102,28 +102,29 @@ pub fn run(
     if opts.runs == 0 {
         return Err(BenchError::BadInput("--runs must be at least 1".into()));
     }
-    let launcher = opts.bin_dir.join("swarm-launch");
-    if !launcher.exists() {
+    let launcher = &opts.launcher;
+    if !launcher.program.is_file() {
         return Err(BenchError::BadInput(format!(
-            "no swarm-launch binary at {} (build it: cargo build --release)",
-            launcher.display()
+            "no launcher at {}",
+            launcher.program.display()
         )));
     }
     let hosts = Hosts::make("bb")
         .map_err(|e| BenchError::BadInput(format!("cannot make network namespaces: {e}")))?;
-    let launcher = launcher.to_string_lossy().into_owned();
-    // What the namespace hosts must still see under their private /tmp: the binaries and
-    // the shipped policy the robots load (both under /tmp when the checkout is).
-    let policies = std::path::Path::new(crate::planner::maddpg::SHIPPED_POLICY)
+    let program = launcher.program.to_string_lossy().into_owned();
+    // What the namespace hosts must still see under their private /tmp: the executable (under
+    // /tmp when the checkout is; the shipped policy is inside it).
+    let keep: Vec<PathBuf> = launcher
+        .program
         .parent()
-        .map(std::path::Path::to_path_buf);
-    let keep: Vec<PathBuf> = std::iter::once(opts.bin_dir.clone())
-        .chain(policies)
+        .map(std::path::Path::to_path_buf)
+        .into_iter()
         .collect();
     let mut runs = Vec::new();
     for k in 0..opts.runs as u64 {
         let seed = (opts.seed + k).to_string();
-        let single = Command::new(&launcher)
+        let single = launcher
+            .command()
             .args(["--hunters", "4", "--seed", &seed, "--json", "--quiet"])
             .arg("--swarm-id")
             .arg(super::unique_swarm_id("bridge1"))
@@ -131,12 +132,12 @@ pub fn run(
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .map_err(BenchError::io(format!("start {launcher}")))?;
+            .map_err(BenchError::io(format!("start {program}")))?;
         let (single, single_hash) = round_trip(&super::swarm::wait_json(single, LIMIT)?)?;
         let id = super::unique_swarm_id("bridge2");
         let endpoint = format!("tcp/{}:{PORT}", Hosts::ADDR_A);
         let args = |role: &str, ids: &str, zenoh: &str| -> Vec<String> {
-            [
+            let flags = [
                 "--role",
                 role,
                 "--hunters",
@@ -151,13 +152,16 @@ pub fn run(
                 &endpoint,
                 "--json",
                 "--quiet",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+            ];
+            launcher
+                .args
+                .iter()
+                .cloned()
+                .chain(flags.iter().map(|s| s.to_string()))
+                .collect()
         };
         let spawn = |ns: &str, args: Vec<String>| {
-            Hosts::command(ns, &keep, &launcher, &args)
+            Hosts::command(ns, &keep, &program, &args)
                 .stdin(Stdio::null())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::piped())

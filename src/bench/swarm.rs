@@ -46,12 +46,39 @@ pub struct SwarmBenchOptions {
     pub sim_repeats: usize,
     /// The processes' wait strategy.
     pub wait: WaitStrategy,
-    /// The `swarm-launch` binary.
-    pub launcher: PathBuf,
+    /// The launcher: a program and the arguments before the launcher's flags.
+    pub launcher: Launcher,
+}
+
+/// How a benchmark starts a launcher: by default this executable (the `swarm` tool) as
+/// `swarm launch`, so the benchmark needs no other binary.
+#[derive(Debug, Clone)]
+pub struct Launcher {
+    /// The program (a real path: namespace hosts start it through `ip netns exec`).
+    pub program: PathBuf,
+    /// The arguments before the launcher's own flags (`launch` for the `swarm` tool).
+    pub args: Vec<String>,
+}
+
+impl Launcher {
+    /// This executable run as `swarm launch`.
+    pub fn this_swarm_tool() -> Launcher {
+        Launcher {
+            program: std::env::current_exe().unwrap_or_else(|_| crate::roles::self_exe()),
+            args: vec!["launch".into()],
+        }
+    }
+
+    /// A command starting the launcher (its flags still to add).
+    pub fn command(&self) -> Command {
+        let mut cmd = Command::new(&self.program);
+        cmd.args(&self.args);
+        cmd
+    }
 }
 
 impl SwarmBenchOptions {
-    /// Defaults, with `swarm-launch` next to the running binary.
+    /// Defaults, with this executable as the launcher.
     pub fn new(hunters: Vec<usize>) -> SwarmBenchOptions {
         SwarmBenchOptions {
             hunters,
@@ -60,7 +87,7 @@ impl SwarmBenchOptions {
             swarm_repeats: 3,
             sim_repeats: 5,
             wait: WaitStrategy::default(),
-            launcher: crate::launch::supervisor::sibling_bin_dir().join("swarm-launch"),
+            launcher: Launcher::this_swarm_tool(),
         }
     }
 }
@@ -159,10 +186,10 @@ pub fn run(
             shm_layout::MAX_ROBOTS
         )));
     }
-    if !opts.launcher.is_file() {
+    if !opts.launcher.program.is_file() {
         return Err(BenchError::BadInput(format!(
-            "no swarm-launch binary at {} (build it: cargo build --release)",
-            opts.launcher.display()
+            "no launcher at {}",
+            opts.launcher.program.display()
         )));
     }
     let machine = MachineInfo::current();
@@ -333,7 +360,9 @@ fn launch(
     ticks: u64,
 ) -> Result<Launch, BenchError> {
     let swarm_id = super::unique_swarm_id("swarm");
-    let child = Command::new(&opts.launcher)
+    let child = opts
+        .launcher
+        .command()
         .arg("--swarm-id")
         .arg(&swarm_id)
         .arg("--wait")
@@ -349,7 +378,10 @@ fn launch(
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(BenchError::io(format!("start {}", opts.launcher.display())))?;
+        .map_err(BenchError::io(format!(
+            "start {}",
+            opts.launcher.program.display()
+        )))?;
     // Generous: a 64-robot tick on a loaded 2-core machine can take milliseconds.
     let limit = Duration::from_secs(120) + Duration::from_millis(20 * ticks);
     let v = wait_json(child, limit)?;

@@ -127,6 +127,9 @@ enum Command {
     /// Measure what recording costs the in-process hunt (ticks/s with and without it,
     /// bytes per 1000 ticks).
     BenchRecord(BenchRecordCmd),
+    /// Start and supervise a whole hunt, as `swarm-launch` (this tool also has the Zenoh
+    /// bridge for `--role`).
+    Launch(Box<hfc_swarm::roles::launch::LaunchArgs>),
     /// Show or check the configuration.
     Config {
         /// Print the full default configuration, one comment per key.
@@ -278,8 +281,15 @@ enum EvalMode {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    if matches!(cli.command, Command::Train { .. }) {
+    // Started by a launcher as one of the swarm's processes (`swarm launch`, `swarm bench`).
+    if let Some(code) = hfc_swarm::roles::run_named_role() {
+        return code;
+    }
+    let command = match Cli::parse().command {
+        Command::Launch(args) => return hfc_swarm::roles::launch::run(*args),
+        other => other,
+    };
+    if matches!(command, Command::Train { .. }) {
         // Training runs candle's matrix products: one thread each is fastest here (measured,
         // see README), and the environments already use every core. Set before any thread.
         if std::env::var_os("RAYON_NUM_THREADS").is_none() {
@@ -288,7 +298,7 @@ fn main() -> ExitCode {
         }
         hfc_swarm::maddpg::tune_allocator_for_training();
     }
-    match run(cli) {
+    match run(command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("swarm: {e:#}");
@@ -315,8 +325,13 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+fn run(command: Command) -> Result<()> {
+    match command {
+        // `main` runs it: its exit code is the launcher's own (130 on Ctrl-C).
+        Command::Launch(args) => {
+            let code = hfc_swarm::roles::launch::run(*args);
+            anyhow::ensure!(code == ExitCode::SUCCESS, "the launch failed");
+        }
         Command::Sim { hunt, json, record } => {
             let cfg = hunt.load_config()?;
             let summary = match &record {

@@ -14,6 +14,9 @@
 //! are then the world's remote members: they are neither started nor restarted here, and the
 //! status reports them alive as long as the world counts them in.
 //!
+//! Every child is this launcher's own executable again, started with the role's name as
+//! `argv[0]` ([`crate::roles`]), so a launcher needs no sibling binaries.
+//!
 //! Invariants: children live in their own process group and die with the launcher
 //! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
 //! the swarm is left in shared memory.
@@ -26,6 +29,7 @@ use crate::ipc::{
     Flow, IpcError, NodeLiveness, SignalHandlingMode, SwarmNode, SwarmScope, WaitStrategy,
 };
 use crate::persist;
+use crate::roles::Role;
 use crate::swarm::WorldResult;
 use crate::swarm::world_node::RESULT_KIND;
 use shm_layout::control::{
@@ -130,8 +134,9 @@ pub struct LaunchOptions {
     pub wait: WaitStrategy,
     /// Directory for the config, snapshot and result files (created if missing).
     pub run_dir: PathBuf,
-    /// Where `swarm-world` and `swarm-robot` are.
-    pub bin_dir: PathBuf,
+    /// The executable every child is started from, with its role as `argv[0]` (normally
+    /// [`crate::roles::self_exe`]: this launcher's own).
+    pub exe: PathBuf,
     /// Tick pacing for the world.
     pub rate_hz: Option<f64>,
     /// Show a live status line on stderr.
@@ -350,22 +355,21 @@ impl Supervisor {
         })
     }
 
-    fn binary(&self, name: &str) -> PathBuf {
-        self.opts.bin_dir.join(name)
-    }
-
     fn spawn(&mut self, kind: Kind) -> Result<(), LaunchError> {
-        let (name, path) = match kind {
-            Kind::World => ("swarm-world".to_string(), self.binary("swarm-world")),
-            Kind::Robot(i) => (format!("swarm-robot {i}"), self.binary("swarm-robot")),
-            Kind::Trainer => ("swarm-trainer".to_string(), self.binary("swarm-trainer")),
-            Kind::Bridge => ("swarm-bridge".to_string(), self.binary("swarm-bridge")),
+        let (name, role) = match kind {
+            Kind::World => ("swarm-world".to_string(), Role::World),
+            Kind::Robot(i) => (format!("swarm-robot {i}"), Role::Robot),
+            Kind::Trainer => ("swarm-trainer".to_string(), Role::Trainer),
+            Kind::Bridge => ("swarm-bridge".to_string(), Role::Bridge),
         };
+        let path = self.opts.exe.clone();
         let Some(child) = self.child(kind) else {
             return Ok(());
         };
+        // The child is this executable again, told its role by argv[0] (`crate::roles`).
         let mut cmd = Command::new(&path);
-        cmd.arg("--swarm-id")
+        cmd.arg0(role.exe_name())
+            .arg("--swarm-id")
             .arg(self.opts.scope.swarm_id())
             .arg("--wait")
             .arg(self.opts.wait.to_string())
@@ -1009,14 +1013,6 @@ fn process_exists(pid: libc::pid_t) -> bool {
     // SAFETY: signal 0 only checks that the process exists; nothing is sent.
     let r = unsafe { libc::kill(pid, 0) };
     r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
-}
-
-/// The directory holding the running executable (where its sibling binaries are).
-pub fn sibling_bin_dir() -> PathBuf {
-    std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from("."))
 }
 
 #[cfg(test)]

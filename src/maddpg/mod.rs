@@ -62,7 +62,8 @@ pub use layout::{ACTION_DIM, AgentLayout};
 pub use network::{Forward, Mlp, OutputActivation};
 pub use policy::{Actor, HostLayer};
 pub use policy_file::{
-    POLICY_FORMAT_VERSION, PolicyMeta, load_policy, policy_sidecar_path, save_policy,
+    POLICY_FORMAT_VERSION, PolicyMeta, load_policy, load_policy_bytes, policy_sidecar_path,
+    save_policy,
 };
 pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};

@@ -109,7 +109,20 @@ pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Res
 pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, PolicyMeta)> {
     let sc_path = policy_sidecar_path(weights_path);
     let json = read_file(&sc_path)?;
-    let sc: PolicySidecar = serde_json::from_slice(&json).map_err(|source| MaddpgError::Json {
+    let bytes = read_file(weights_path)?;
+    load_policy_bytes(&bytes, weights_path, &json, layout_version)
+}
+
+/// Loads a policy from its weights and sidecar bytes (e.g. one embedded in the executable),
+/// checked exactly like [`load_policy`]'s files; errors name `weights_path` and its sidecar.
+pub fn load_policy_bytes(
+    bytes: &[u8],
+    weights_path: &Path,
+    json: &[u8],
+    layout_version: u32,
+) -> Result<(Actor, PolicyMeta)> {
+    let sc_path = policy_sidecar_path(weights_path);
+    let sc: PolicySidecar = serde_json::from_slice(json).map_err(|source| MaddpgError::Json {
         path: sc_path.clone(),
         source,
     })?;
@@ -127,7 +140,6 @@ pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, P
             found: sc.meta.layout_version,
         });
     }
-    let bytes = read_file(weights_path)?;
     if bytes.len() as u64 != sc.weights_len {
         return Err(MaddpgError::corrupt(
             weights_path,
@@ -138,10 +150,10 @@ pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, P
             ),
         ));
     }
-    if fnv1a64(&bytes) != sc.weights_fnv1a64 {
+    if fnv1a64(bytes) != sc.weights_fnv1a64 {
         return Err(MaddpgError::corrupt(weights_path, "checksum mismatch"));
     }
-    let mut tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+    let mut tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
         .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
     if sc.sizes.len() < 2 {
         return Err(MaddpgError::corrupt(&sc_path, "fewer than two layer sizes"));

@@ -9,9 +9,10 @@
 //! summation order — so `swarm sim` and a robot process compute bit-identical commands from
 //! the same ticks.
 //!
-//! The policy file is `maddpg.policy` (default: the shipped `policies/planner.safetensors` of
-//! this source tree, found through the build's `CARGO_MANIFEST_DIR`, so `cargo run` and the
-//! test binaries find it from any directory). It is loaded once per process and shared
+//! The policy file is `maddpg.policy`; without one it is the shipped policy
+//! (`policies/planner.safetensors` and its sidecar), embedded in the executable at build time,
+//! so a binary that is installed or copied anywhere still has it. It is loaded once per
+//! process and shared
 //! ([`shared_policy`]); loading checks the format and observation-layout versions, the
 //! checksum, every tensor's shape and the stored observation spec, and every error names the
 //! file. `Config::validate` loads it when `planner = "maddpg"`, so a bad file is bad input
@@ -28,11 +29,14 @@ use crate::maddpg::task::{
     OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec, command_velocity, observe_into,
     observed_velocities,
 };
-use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy};
+use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
 
-/// The policy shipped with the source tree (produced by `swarm train`, see README).
-pub const SHIPPED_POLICY: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/policies/planner.safetensors");
+/// The shipped policy's weights (produced by `swarm train`, see README), embedded.
+pub const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../policies/planner.safetensors");
+/// The shipped policy's sidecar (`planner.json`), embedded.
+pub const SHIPPED_SIDECAR: &[u8] = include_bytes!("../../policies/planner.json");
+/// The name the shipped policy goes by in messages (it is no file of the running system).
+pub const SHIPPED_POLICY_NAME: &str = "(shipped) policies/planner.safetensors";
 
 /// Why a policy could not be used. The message always names the file.
 #[derive(Debug, thiserror::Error)]
@@ -100,11 +104,26 @@ impl Policy {
 
 /// Loads and checks the policy at `path` (no caching).
 pub fn load(path: &Path) -> Result<Policy, PolicyError> {
-    let (actor, meta) =
-        load_policy(path, OBS_LAYOUT_VERSION).map_err(|source| PolicyError::Load {
-            path: path.to_path_buf(),
-            source,
-        })?;
+    checked(path, load_policy(path, OBS_LAYOUT_VERSION))
+}
+
+/// The shipped policy, checked like a file (no caching).
+pub fn load_shipped() -> Result<Policy, PolicyError> {
+    let path = Path::new(SHIPPED_POLICY_NAME);
+    checked(
+        path,
+        load_policy_bytes(SHIPPED_WEIGHTS, path, SHIPPED_SIDECAR, OBS_LAYOUT_VERSION),
+    )
+}
+
+fn checked(
+    path: &Path,
+    loaded: Result<(Actor, PolicyMeta), MaddpgError>,
+) -> Result<Policy, PolicyError> {
+    let (actor, meta) = loaded.map_err(|source| PolicyError::Load {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let spec = meta
         .observation
         .clone()
@@ -115,28 +134,34 @@ pub fn load(path: &Path) -> Result<Policy, PolicyError> {
     Policy::from_actor(actor, spec, meta, path.to_path_buf())
 }
 
-/// The policy file `cfg` asks for.
+/// The policy file `cfg` asks for, or [`SHIPPED_POLICY_NAME`] for the shipped one (for
+/// messages).
 pub fn policy_path(cfg: &Config) -> PathBuf {
     cfg.maddpg
         .policy
         .clone()
-        .unwrap_or_else(|| PathBuf::from(SHIPPED_POLICY))
+        .unwrap_or_else(|| PathBuf::from(SHIPPED_POLICY_NAME))
 }
 
-/// Policies this process has loaded, by path (only successful loads are kept).
-static LOADED: Mutex<Vec<(PathBuf, Arc<Policy>)>> = Mutex::new(Vec::new());
+/// Policies this process has loaded, by file (`None`: the shipped one); only successful
+/// loads are kept.
+type LoadedPolicies = Vec<(Option<PathBuf>, Arc<Policy>)>;
+static LOADED: Mutex<LoadedPolicies> = Mutex::new(Vec::new());
 
 /// The policy of `cfg`, loaded once per process and shared by every robot.
 pub fn shared_policy(cfg: &Config) -> Result<Arc<Policy>, PolicyError> {
-    let path = policy_path(cfg);
+    let key = cfg.maddpg.policy.clone();
     if let Ok(cache) = LOADED.lock()
-        && let Some((_, p)) = cache.iter().find(|(k, _)| *k == path)
+        && let Some((_, p)) = cache.iter().find(|(k, _)| *k == key)
     {
         return Ok(p.clone());
     }
-    let policy = Arc::new(load(&path)?);
+    let policy = Arc::new(match &key {
+        Some(path) => load(path)?,
+        None => load_shipped()?,
+    });
     if let Ok(mut cache) = LOADED.lock() {
-        cache.push((path, policy.clone()));
+        cache.push((key, policy.clone()));
     }
     Ok(policy)
 }
