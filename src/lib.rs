@@ -2,11 +2,8 @@
 //!
 //! The library holds every concept of the paper as a pure state machine — [`world`], [`hfc`],
 //! [`strategy`], [`planner`], [`robot`] — driven in one process by [`sim`] and across
-//! processes by [`ipc`]; the binaries in `src/bin/` are thin wrappers.
+//! processes by [`ipc`]; the binaries (crates `swarm-launch`, `swarm-cli`) are thin wrappers.
 
-pub mod bench;
-#[cfg(feature = "bridge")]
-pub mod bridge;
 pub mod cli;
 pub mod config;
 pub mod hfc;
@@ -16,10 +13,8 @@ pub mod lockstep;
 pub mod maddpg;
 pub mod persist;
 pub mod planner;
-pub mod plot;
 pub mod record;
 pub mod robot;
-pub mod roles;
 pub mod seeding;
 pub mod sim;
 pub mod strategy;

@@ -2,7 +2,7 @@
 //! are admitted to tick t, which robots the world still waits for, who missed a deadline,
 //! who is lost, who (re)joins.
 //!
-//! Rules (ARCHITECTURE.md, "Generations and faults"):
+//! Rules (docs/ARCHITECTURE.md, "Generations and faults"):
 //! - A slot accepts commands only from its registered generation. A message of an older
 //!   generation is dropped and counted (`dropped_stale`); one of a newer generation is an
 //!   announcement: the new incarnation is registered at the start of the next tick, never in

@@ -3,7 +3,7 @@
 //! fitness, go back and try the next direction otherwise, and leave a spot it keeps
 //! revisiting (stuck, Figs. 5–6) even if that leads away from the target.
 //!
-//! Reading (see NOTES.md): the sector is tried from its centre outwards (centre, then
+//! Reading (docs/PAPER.md, eq 4 and Algorithm 2): the sector is tried from its centre outwards (centre, then
 //! alternating sides) rather than from its clockwise end; inaccessible candidates are skipped
 //! without correction (Algorithm 2, lines 5–6).
 

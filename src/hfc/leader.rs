@@ -1,4 +1,4 @@
-//! The leader's own motion, which the paper leaves open. Reading used here (NOTES.md): the
+//! The leader's own motion, which the paper leaves open. Reading used here (docs/PAPER.md): the
 //! leader *probes* — a trial-step climb of step β·probe_step. While its fitness improves it
 //! keeps its heading; otherwise it steps back to the last better position and turns.
 //!

@@ -16,23 +16,19 @@
 //!   [`SwarmScope::remove_dead_nodes`]), never by deleting files.
 //!
 //! Wait strategy: [`WaitStrategy::default`] is the fastest measured for one world fanning a
-//! tick out to four robot processes and waiting for all answers on a 2-core machine
-//! ([`bench_fanout`], driven by the ignored test `ipc::bench::tests::fanout_wait_strategies`).
+//! tick out to four robot processes and waiting for all answers on a 2-core machine (the
+//! fan-out benchmark of `hfc-bench`, `hfc_bench::fanout`; figures in BENCHMARKS.md).
 
-mod bench;
 mod error;
 mod node;
 mod scope;
+pub mod testing;
 mod topic;
 pub(crate) mod wait;
 
 #[cfg(test)]
 mod tests;
 
-pub use bench::{
-    BENCH_CHILD_ENV, FanoutBenchOptions, FanoutReport, LatencySummary, bench_fanout,
-    echo_robot_spec, run_echo_robot, run_echo_robot_from_spec,
-};
 pub use error::IpcError;
 pub use node::SwarmNode;
 pub use scope::{
@@ -43,7 +39,7 @@ pub use topic::{
     PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
     TopicSubscriber,
 };
-pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy};
+pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, wait_loop};
 
 pub use iceoryx2::prelude::SignalHandlingMode;
 

@@ -108,7 +108,9 @@ impl SwarmNode {
         self.scope.service_name(service)
     }
 
-    pub(crate) fn inner(&self) -> &iceoryx2::node::Node<ipc::Service> {
+    /// The iceoryx2 node itself, for ports this module does not wrap (the raw-iceoryx2
+    /// baselines of the benchmarks).
+    pub fn inner(&self) -> &iceoryx2::node::Node<ipc::Service> {
         &self.node
     }
 }

@@ -73,7 +73,7 @@ pub enum Flow {
 
 /// Polls with `poll` (which returns `true` when the caller is done) and waits between polls
 /// according to `strategy`, until done or `deadline`.
-pub(crate) fn wait_loop(
+pub fn wait_loop(
     listener: &Listener<ipc::Service>,
     service: &str,
     deadline: Instant,

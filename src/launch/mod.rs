@@ -4,6 +4,7 @@
 
 pub mod control;
 pub mod restart;
+pub mod role;
 pub mod supervisor;
 
 /// How long a launcher waits, once its part of the hunt is over, before it stops its

@@ -15,7 +15,7 @@
 //! status reports them alive as long as the world counts them in.
 //!
 //! Every child is this launcher's own executable again, started with the role's name as
-//! `argv[0]` ([`crate::roles`]), so a launcher needs no sibling binaries.
+//! `argv[0]` ([`super::role`]), so a launcher needs no sibling binaries.
 //!
 //! Invariants: children live in their own process group and die with the launcher
 //! (`PR_SET_PDEATHSIG`), so none outlives it; when `run` returns, no child runs and nothing of
@@ -24,12 +24,12 @@
 //! [`restart`]: super::restart
 
 use super::restart::{ExitKind, RestartDecision, RestartTracker};
+use super::role::Role;
 use crate::config::Config;
 use crate::ipc::{
     Flow, IpcError, NodeLiveness, SignalHandlingMode, SwarmNode, SwarmScope, WaitStrategy,
 };
 use crate::persist;
-use crate::roles::Role;
 use crate::swarm::WorldResult;
 use crate::swarm::world_node::RESULT_KIND;
 use shm_layout::control::{
@@ -135,7 +135,7 @@ pub struct LaunchOptions {
     /// Directory for the config, snapshot and result files (created if missing).
     pub run_dir: PathBuf,
     /// The executable every child is started from, with its role as `argv[0]` (normally
-    /// [`crate::roles::self_exe`]: this launcher's own).
+    /// [`super::role::self_exe`]: this launcher's own).
     pub exe: PathBuf,
     /// Tick pacing for the world.
     pub rate_hz: Option<f64>,
@@ -366,7 +366,7 @@ impl Supervisor {
         let Some(child) = self.child(kind) else {
             return Ok(());
         };
-        // The child is this executable again, told its role by argv[0] (`crate::roles`).
+        // The child is this executable again, told its role by argv[0] (`super::role`).
         let mut cmd = Command::new(&path);
         cmd.arg0(role.exe_name())
             .arg("--swarm-id")

@@ -7,7 +7,6 @@ use candle_core::{Device, Tensor};
 
 use super::adam::grads_from_store;
 use super::agent_step::{actor_loss_grad, critic_loss_grad, target_actions};
-use super::bench::random_replay;
 use super::config::{MaddpgConfig, Minibatch};
 use super::layout::{ACTION_DIM, AgentLayout};
 use super::replay::{Batch, ReplayBuffer};
@@ -117,7 +116,7 @@ fn small() -> (Maddpg, ReplayBuffer) {
         ..MaddpgConfig::default()
     };
     let layout = AgentLayout::new(vec![3, 4, 2]).unwrap();
-    let mut replay = random_replay(&layout, 64, 5).unwrap();
+    let mut replay = ReplayBuffer::random(&layout, 64, 5).unwrap();
     let mut m = Maddpg::new(cfg, layout, 11).unwrap();
     // A few updates, so targets differ from the online networks and biases are non-zero.
     for _ in 0..3 {

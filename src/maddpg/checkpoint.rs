@@ -453,7 +453,6 @@ pub fn load_latest(dir: &Path, layout_version: u32) -> Result<LoadedCheckpoint> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::bench::random_replay;
 
     fn learner() -> (Maddpg, ReplayBuffer) {
         let cfg = MaddpgConfig {
@@ -465,7 +464,7 @@ mod tests {
             ..MaddpgConfig::default()
         };
         let layout = AgentLayout::new(vec![3, 2]).unwrap();
-        let mut replay = random_replay(&layout, 32, 1).unwrap();
+        let mut replay = ReplayBuffer::random(&layout, 32, 1).unwrap();
         let mut m = Maddpg::new(cfg, layout, 2).unwrap();
         m.update(&mut replay).unwrap();
         (m, replay)

@@ -14,8 +14,8 @@
 //! Files: `config` (hyperparameters), `layout` (agents and observation sizes), `network`
 //! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
 //! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
-//! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing
-//! helpers); the hunters' planning task on top of it: `task` (observation, action, reward —
+//! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `allocator`
+//! (glibc tuning for training); the hunters' planning task on top of it: `task` (observation, action, reward —
 //! the task is documented there), `env` (episodes and the scenario pool from real hunts),
 //! `train` (`swarm train`: many environments, checkpoints, exact resume, the shipped policy),
 //! `planner_eval` (`swarm eval planner`); tests: `autodiff_check` (hand-written gradients
@@ -23,11 +23,11 @@
 
 mod adam;
 mod agent_step;
+mod allocator;
 mod atomic_file;
 #[cfg(test)]
 mod autodiff_check;
 mod backprop;
-mod bench;
 mod checkpoint;
 mod config;
 pub mod env;
@@ -48,10 +48,7 @@ mod training_tests;
 
 pub use adam::{Adam, AdamParams, Moments, StepInfo, grads_from_store};
 pub use agent_step::td_target;
-pub use bench::{
-    ActLatency, UpdateTiming, bench_act, bench_act_candle, bench_update, thread_cpu_ms,
-    tune_allocator_for_training,
-};
+pub use allocator::tune_allocator_for_training;
 pub use checkpoint::{
     CHECKPOINT_FORMAT_VERSION, LoadedCheckpoint, list_checkpoints, load_checkpoint, load_latest,
     save_checkpoint, save_checkpoint_with,

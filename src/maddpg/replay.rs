@@ -82,6 +82,29 @@ pub struct ReplayContents {
 }
 
 impl ReplayBuffer {
+    /// A buffer of `rows` random transitions for `layout` (values in [−1, 1]), seeded: the
+    /// workload of the learner's benchmarks and tests.
+    pub fn random(layout: &AgentLayout, rows: usize, seed: u64) -> Result<ReplayBuffer> {
+        let mut buf = ReplayBuffer::new(layout.clone(), rows.max(1), seed)?;
+        let mut rng = seeded_rng(seed, 7);
+        let (d, n) = (layout.joint_obs_dim(), layout.n_agents());
+        let mut draw =
+            |k: usize| -> Vec<f32> { (0..k).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect() };
+        for k in 0..rows {
+            let (obs, actions, rewards, next_obs) =
+                (draw(d), draw(n * ACTION_DIM), draw(n), draw(d));
+            let done: Vec<bool> = (0..n).map(|_| k % 25 == 24).collect();
+            buf.push(&Transition {
+                obs: &obs,
+                actions: &actions,
+                rewards: &rewards,
+                next_obs: &next_obs,
+                done: &done,
+            })?;
+        }
+        Ok(buf)
+    }
+
     /// An empty buffer of `capacity` rows (≥ 1) for `layout`, sampling from a generator
     /// seeded by `seed`.
     pub fn new(layout: AgentLayout, capacity: usize, seed: u64) -> Result<Self> {

@@ -340,7 +340,6 @@ impl Maddpg {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::bench::random_replay;
 
     fn small(minibatch: Minibatch) -> (Maddpg, ReplayBuffer) {
         let cfg = MaddpgConfig {
@@ -353,7 +352,7 @@ mod tests {
             ..MaddpgConfig::default()
         };
         let layout = AgentLayout::new(vec![3, 4, 2]).unwrap();
-        let replay = random_replay(&layout, 64, 5).unwrap();
+        let replay = ReplayBuffer::random(&layout, 64, 5).unwrap();
         (Maddpg::new(cfg, layout, 11).unwrap(), replay)
     }
 
@@ -402,7 +401,7 @@ mod tests {
     #[test]
     fn layout_mismatch_rejected() {
         let (mut m, _) = small(Minibatch::PerAgent);
-        let mut other = random_replay(&AgentLayout::uniform(3, 3).unwrap(), 32, 1).unwrap();
+        let mut other = ReplayBuffer::random(&AgentLayout::uniform(3, 3).unwrap(), 32, 1).unwrap();
         assert!(matches!(
             m.update(&mut other),
             Err(MaddpgError::InvalidLayout(_))

@@ -16,9 +16,9 @@
 //! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
 //! still produces the recorded trajectory.
 
-pub mod bench;
 pub mod mcap_writer;
 pub mod messages;
+pub mod palette;
 pub mod proto;
 pub mod reader;
 pub mod replay;

@@ -10,7 +10,7 @@
 use super::messages::{DecisionMsg, MapMsg, TargetMsg, WorldTickMsg};
 use super::proto::Writer;
 use crate::hfc::Role;
-use crate::plot::palette;
+use crate::record::palette;
 use crate::world::map::ObstacleShape;
 
 /// The frame every entity is drawn in.

@@ -1,4 +1,4 @@
-//! The hunt in one process: the lock-step loop of ARCHITECTURE.md with function calls
+//! The hunt in one process: the lock-step loop of docs/ARCHITECTURE.md with function calls
 //! instead of messages. Every robot decides from the same tick's snapshot; the world then
 //! applies all commands in slot order. Also [`eval`]: many seeded hunts over the cores, and
 //! [`compare`]: every strategy × planner on the same seeds.

@@ -4,7 +4,7 @@
 
 use super::state::{ProcessRow, ViewState};
 use crate::hfc::Role;
-use crate::plot::palette;
+use crate::record::palette;
 use crate::world::map::ObstacleShape;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};

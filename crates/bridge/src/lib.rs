@@ -1,0 +1,55 @@
+//! The multi-host bridge: forwards a swarm's services between the local iceoryx2 bus and
+//! Zenoh, so robots on other hosts take part in one lock-step hunt (`swarm-bridge`, started by
+//! `swarm-launch --role world|robots`).
+//!
+//! Every bridge forwards the same services ([`wire::FORWARDED`]) both ways: what a local
+//! process publishes goes out on the Zenoh key named like its iceoryx2 service
+//! (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`), and what another bridge put on such a key is
+//! injected on the local bus. Guarantees:
+//! - **No loops.** A sample the bridge injected itself is recognised by its publisher port and
+//!   never exported; a Zenoh message carrying this bridge's origin marker (or none) is never
+//!   injected; and the bridge's Zenoh subscriber takes remote publications only.
+//! - **Checked on arrival.** Key, length and header layout version must be this build's
+//!   ([`wire::Reject`] counts what was refused, by reason).
+//! - **The lock-step is untouched.** The bridge adds no logic to the world or the robots:
+//!   deadlines, lost/rejoin and generations work as on one host. A robot state injected on a
+//!   host carries [`PID_REMOTE`](shm_layout::robot_to_world::PID_REMOTE), since the sender's
+//!   pid means nothing there.
+//! - **Late joiners.** For the services with history (tick, map, oracle) the bridge puts the
+//!   newest sample again when nothing new came for [`RESEND_AFTER`], so a host that connects
+//!   (or reconnects after a cut link) gets the current tick and the map.
+//! - **Clean exit.** On a stop request every thread drops its ports and node; nothing is left
+//!   in shared memory.
+//! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
+//!   scouting is off, so traffic goes only to the endpoints given).
+
+pub mod netns;
+mod run;
+pub mod wire;
+
+pub use run::{BridgeOptions, BridgeStats, RESEND_AFTER, run_bridge};
+
+use hfc_swarm::ipc::IpcError;
+
+/// Why a bridge stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The Zenoh configuration (an endpoint) was refused.
+    #[error("zenoh configuration {key} = {value}: {reason}")]
+    Config {
+        key: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// The Zenoh session, a publisher or the subscriber could not be made.
+    #[error("zenoh: {what}: {reason}")]
+    Zenoh { what: String, reason: String },
+    /// A forwarding thread panicked or could not be started.
+    #[error("bridge thread {name}: {reason}")]
+    Thread { name: String, reason: String },
+    /// The swarm id cannot name Zenoh keys.
+    #[error(transparent)]
+    ServiceName(#[from] shm_layout::ServiceNameError),
+}

@@ -1,0 +1,443 @@
+//! The bridge's transport: one Zenoh session, one thread per forwarded service reading the
+//! local bus and putting on Zenoh, and one thread taking everything of the swarm from Zenoh
+//! and injecting it locally. iceoryx2 ports are not `Send`, so each thread has its own node.
+
+use std::collections::BTreeMap;
+use std::fmt::Debug;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::ZeroCopySend;
+use shm_layout::{MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick};
+use zenoh::Wait;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::Locality;
+
+use super::BridgeError;
+use super::wire::{self, FORWARDED, Reject, Wire};
+use hfc_swarm::ipc::{
+    Flow, IpcError, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode, SwarmScope,
+    TopicPublisher, TopicQos, WaitStrategy,
+};
+
+/// A service with history (tick, map, oracle) has its newest sample put on Zenoh again when
+/// nothing new came for this long: a host that (re)connects gets the current state.
+pub const RESEND_AFTER: Duration = Duration::from_millis(200);
+
+/// How long a thread waits for traffic before it looks at the stop flag again.
+const POLL: Duration = Duration::from_millis(50);
+
+/// How to run a bridge.
+#[derive(Debug, Clone)]
+pub struct BridgeOptions {
+    pub scope: SwarmScope,
+    /// Zenoh endpoints to listen on (`tcp/ADDR:PORT`).
+    pub listen: Vec<String>,
+    /// Zenoh endpoints of other bridges (or a router) to connect to, retried until they
+    /// answer.
+    pub connect: Vec<String>,
+    /// How the export threads wait for local samples.
+    pub wait: WaitStrategy,
+}
+
+/// What a bridge forwarded, by service name tail, and what it refused, by reason.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct BridgeStats {
+    /// Local samples put on Zenoh (first puts, not resends).
+    pub exported: BTreeMap<String, u64>,
+    /// Zenoh messages injected on the local bus.
+    pub injected: BTreeMap<String, u64>,
+    /// Zenoh messages refused, by [`Reject`] reason.
+    pub rejected: BTreeMap<String, u64>,
+    /// Local samples not exported because the bridge had injected them itself.
+    pub loops_prevented: u64,
+}
+
+struct Shared {
+    scope: SwarmScope,
+    session: zenoh::Session,
+    stop: Arc<AtomicBool>,
+    wait: WaitStrategy,
+    bridge_id: u64,
+    /// Per forwarded service, the origin of this bridge's injecting port, once it exists.
+    injectors: [OnceLock<PortOrigin>; FORWARDED.len()],
+    stats: Mutex<BridgeStats>,
+}
+
+impl Shared {
+    fn count(&self, f: impl FnOnce(&mut BridgeStats)) {
+        if let Ok(mut s) = self.stats.lock() {
+            f(&mut s);
+        }
+    }
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+}
+
+fn tail(service: Service) -> String {
+    shm_layout::service_name("x", service)
+        .map(|n| n.splitn(4, '/').nth(3).unwrap_or_default().to_string())
+        .unwrap_or_default()
+}
+
+fn index_of(service: Service) -> usize {
+    FORWARDED.iter().position(|s| *s == service).unwrap_or(0)
+}
+
+fn zenoh_err(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeError {
+    let what = what.into();
+    move |e| BridgeError::Zenoh {
+        what,
+        reason: e.to_string(),
+    }
+}
+
+fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
+    let mut c = zenoh::Config::default();
+    let mut set = |key: &'static str, value: String| {
+        c.insert_json5(key, &value)
+            .map_err(|e| BridgeError::Config {
+                key,
+                value: value.clone(),
+                reason: e.to_string(),
+            })
+    };
+    set("mode", "\"peer\"".into())?;
+    // Only the endpoints given: no multicast discovery on whatever network the host has.
+    set("scouting/multicast/enabled", "false".into())?;
+    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    set("listen/endpoints", list(&opts.listen))?;
+    set("connect/endpoints", list(&opts.connect))?;
+    // A peer that is not up yet, or a cut link, is retried forever (zenoh's peer default:
+    // every 1 s, backing off to 4 s).
+    Ok(c)
+}
+
+/// Run a bridge until `stop` is set (or a thread fails); returns what it forwarded.
+pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeStats, BridgeError> {
+    let session = zenoh::open(zenoh_config(opts)?)
+        .wait()
+        .map_err(zenoh_err("opening the session"))?;
+    let bridge_id = (u64::from(std::process::id()) << 32) ^ hfc_swarm::ipc::monotonic_ns();
+    let shared = Arc::new(Shared {
+        scope: opts.scope.clone(),
+        session: session.clone(),
+        stop,
+        wait: opts.wait,
+        bridge_id,
+        injectors: Default::default(),
+        stats: Mutex::new(BridgeStats::default()),
+    });
+    let mut threads = Vec::new();
+    for service in FORWARDED {
+        let s = shared.clone();
+        let name = format!("bridge-out-{}", index_of(service));
+        let spawned = std::thread::Builder::new()
+            .name(name.clone())
+            .spawn(move || match service {
+                Service::WorldTick => export_fixed::<WorldTick>(&s, service),
+                Service::RobotState => export_fixed::<RobotState>(&s, service),
+                Service::OracleTarget => export_fixed::<OracleTarget>(&s, service),
+                _ => export_map(&s),
+            });
+        threads.push((name, spawned));
+    }
+    {
+        let s = shared.clone();
+        let spawned = std::thread::Builder::new()
+            .name("bridge-in".into())
+            .spawn(move || import(&s));
+        threads.push(("bridge-in".into(), spawned));
+    }
+    let mut first_error = None;
+    let mut handles = Vec::new();
+    for (name, spawned) in threads {
+        match spawned {
+            Ok(h) => handles.push((name, h)),
+            Err(e) => {
+                shared.stop.store(true, Ordering::SeqCst);
+                first_error.get_or_insert(BridgeError::Thread {
+                    name,
+                    reason: e.to_string(),
+                });
+            }
+        }
+    }
+    for (name, h) in handles {
+        let outcome = h.join();
+        let failed = match outcome {
+            Ok(Ok(())) => None,
+            Ok(Err(e)) => Some(e),
+            Err(_) => Some(BridgeError::Thread {
+                name,
+                reason: "panicked".into(),
+            }),
+        };
+        if let Some(e) = failed {
+            // One direction down means the bridge is broken: stop the others too.
+            shared.stop.store(true, Ordering::SeqCst);
+            first_error.get_or_insert(e);
+        }
+    }
+    let _ = session.close().wait();
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    let stats = shared.stats.lock().map(|s| s.clone()).unwrap_or_default();
+    Ok(stats)
+}
+
+fn node(shared: &Shared, name: &str) -> Result<SwarmNode, BridgeError> {
+    Ok(SwarmNode::create_with_signal_handling(
+        &shared.scope,
+        name,
+        SignalHandlingMode::Disabled,
+    )?)
+}
+
+fn declare_publisher(
+    shared: &Shared,
+    service: Service,
+) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
+    let key = wire::key_of(shared.scope.swarm_id(), service)?;
+    shared
+        .session
+        .declare_publisher(key.clone())
+        // Never wait on a slow or cut link: a lost tick is resent, a lost state is a miss.
+        .congestion_control(CongestionControl::Drop)
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(zenoh_err(format!("publisher on {key}")))
+}
+
+/// Ignores a wait interrupted by a signal (the stop flag decides).
+fn tolerate_interrupt<T>(r: Result<T, IpcError>) -> Result<Option<T>, BridgeError> {
+    match r {
+        Ok(v) => Ok(Some(v)),
+        Err(IpcError::Interrupted { .. }) => Ok(None),
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn export_fixed<T>(shared: &Shared, service: Service) -> Result<(), BridgeError>
+where
+    T: Wire + Debug + ZeroCopySend + 'static,
+{
+    let idx = index_of(service);
+    let node = node(shared, &format!("bridge-out-{idx}"))?;
+    let sub = node.subscriber::<T>(service)?;
+    let publisher = declare_publisher(shared, service)?;
+    let marker = wire::origin_marker(shared.bridge_id);
+    let resend = TopicQos::for_service(service).history > 0;
+    let name = tail(service);
+    let mut latest: Option<T> = None;
+    let mut last_put = Instant::now();
+    let put = |v: &T| {
+        // A put fails only when the session is closing; the stop flag ends the loop then.
+        let _ = publisher
+            .put(wire::to_bytes(v).to_vec())
+            .attachment(&marker[..])
+            .wait();
+    };
+    while !shared.stopped() {
+        let mut fresh: Option<T> = None;
+        let mut looped = 0u64;
+        tolerate_interrupt(sub.receive_until_with_origin(
+            Instant::now() + POLL,
+            shared.wait,
+            |v, origin| {
+                // Read per sample: the injecting port may appear while this thread waits.
+                let own = shared.injectors[idx].get().copied();
+                if wire::export_local(origin, own) {
+                    fresh = Some(*v);
+                    Flow::Stop
+                } else {
+                    looped += 1;
+                    Flow::Continue
+                }
+            },
+        ))?;
+        if looped > 0 {
+            shared.count(|s| s.loops_prevented += looped);
+        }
+        if let Some(v) = fresh {
+            put(&v);
+            latest = Some(v);
+            last_put = Instant::now();
+            shared.count(|s| *s.exported.entry(name.clone()).or_default() += 1);
+        } else if resend
+            && let Some(v) = &latest
+            && last_put.elapsed() >= RESEND_AFTER
+        {
+            put(v);
+            last_put = Instant::now();
+        }
+    }
+    // The last tick (the hunt's `done`) must reach hosts that missed it.
+    if resend && let Some(v) = &latest {
+        put(v);
+    }
+    drop(sub);
+    drop(node);
+    Ok(())
+}
+
+fn export_map(shared: &Shared) -> Result<(), BridgeError> {
+    let idx = index_of(Service::Map);
+    let node = node(shared, &format!("bridge-out-{idx}"))?;
+    let sub = node.slice_subscriber::<Obstacle, MapInfo>(Service::Map)?;
+    let publisher = declare_publisher(shared, Service::Map)?;
+    let marker = wire::origin_marker(shared.bridge_id);
+    let mut latest: Option<Vec<u8>> = None;
+    let mut last_put = Instant::now();
+    while !shared.stopped() {
+        let got = tolerate_interrupt(sub.receive_latest_foreign_until(
+            Instant::now() + POLL,
+            shared.wait,
+            || shared.injectors[idx].get().copied(),
+        ))?
+        .flatten();
+        if let Some((info, obstacles)) = got {
+            latest = Some(wire::map_to_bytes(&info, &obstacles));
+            shared.count(|s| *s.exported.entry(tail(Service::Map)).or_default() += 1);
+        } else if last_put.elapsed() < RESEND_AFTER {
+            continue;
+        }
+        if let Some(bytes) = &latest {
+            let _ = publisher.put(bytes.clone()).attachment(&marker[..]).wait();
+            last_put = Instant::now();
+        }
+    }
+    Ok(())
+}
+
+/// The bus side of injection: one lazily made publisher per service (a host that never
+/// hears of a remote world never opens a tick publisher, so the world's capacity is intact).
+struct Injectors {
+    tick: Option<TopicPublisher<WorldTick>>,
+    state: Option<TopicPublisher<RobotState>>,
+    oracle: Option<TopicPublisher<OracleTarget>>,
+    map: Option<SlicePublisher<Obstacle, MapInfo>>,
+}
+
+fn inject_fixed<T>(
+    shared: &Shared,
+    node: &SwarmNode,
+    slot: &mut Option<TopicPublisher<T>>,
+    service: Service,
+    value: &T,
+) -> Result<(), BridgeError>
+where
+    T: Wire + Debug + ZeroCopySend + 'static,
+{
+    if slot.is_none() {
+        let p = node.publisher::<T>(service)?;
+        // Known to the export thread before the first injected sample can reach it.
+        let _ = shared.injectors[index_of(service)].set(p.origin());
+        *slot = Some(p);
+    }
+    if let Some(p) = slot {
+        p.send(value)?;
+    }
+    Ok(())
+}
+
+fn import(shared: &Shared) -> Result<(), BridgeError> {
+    let node = node(shared, "bridge-in")?;
+    let swarm_id = shared.scope.swarm_id().to_string();
+    let key_expr = wire::swarm_key_expr(&swarm_id)?;
+    let sub = shared
+        .session
+        .declare_subscriber(key_expr.clone())
+        .allowed_origin(Locality::Remote)
+        .wait()
+        .map_err(zenoh_err(format!("subscriber on {key_expr}")))?;
+    let mut inj = Injectors {
+        tick: None,
+        state: None,
+        oracle: None,
+        map: None,
+    };
+    let mut last_connect = Instant::now();
+    while !shared.stopped() {
+        if last_connect.elapsed() >= POLL {
+            // Late local joiners get the injected history (tick, map, oracle).
+            last_connect = Instant::now();
+            if let Some(p) = &inj.tick {
+                let _ = p.update_connections();
+            }
+            if let Some(p) = &inj.map {
+                let _ = p.update_connections();
+            }
+            if let Some(p) = &inj.oracle {
+                let _ = p.update_connections();
+            }
+        }
+        let sample = match sub.recv_timeout(POLL) {
+            Ok(Some(s)) => s,
+            Ok(None) => continue,
+            Err(e) => {
+                return Err(BridgeError::Zenoh {
+                    what: format!("receiving on {key_expr}"),
+                    reason: e.to_string(),
+                });
+            }
+        };
+        let outcome = inject_one(shared, &node, &mut inj, &swarm_id, &sample)?;
+        match outcome {
+            Ok(service) => shared.count(|s| *s.injected.entry(tail(service)).or_default() += 1),
+            Err(reject) => {
+                shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1)
+            }
+        }
+    }
+    drop(inj);
+    drop(node);
+    Ok(())
+}
+
+fn inject_one(
+    shared: &Shared,
+    node: &SwarmNode,
+    inj: &mut Injectors,
+    swarm_id: &str,
+    sample: &zenoh::sample::Sample,
+) -> Result<Result<Service, Reject>, BridgeError> {
+    let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
+        return Ok(Err(Reject::UnknownKey));
+    };
+    let attachment = sample.attachment().map(|a| a.to_bytes());
+    if let Err(r) = wire::accept_origin(attachment.as_deref(), shared.bridge_id) {
+        return Ok(Err(r));
+    }
+    let bytes = sample.payload().to_bytes();
+    let checked = match service {
+        Service::WorldTick => wire::from_bytes::<WorldTick>(&bytes)
+            .map(|v| inject_fixed(shared, node, &mut inj.tick, service, &v)),
+        Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
+            .map(|v| inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))),
+        Service::OracleTarget => wire::from_bytes::<OracleTarget>(&bytes)
+            .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v)),
+        _ => wire::map_from_bytes(&bytes).map(|(info, obstacles)| {
+            if inj.map.is_none() {
+                let p = node.slice_publisher::<Obstacle, MapInfo>(Service::Map)?;
+                let _ = shared.injectors[index_of(Service::Map)].set(p.origin());
+                inj.map = Some(p);
+            }
+            if let Some(p) = &inj.map {
+                p.send(&info, &obstacles)?;
+            }
+            Ok::<(), BridgeError>(())
+        }),
+    };
+    match checked {
+        Ok(sent) => {
+            sent?;
+            Ok(Ok(service))
+        }
+        Err(r) => Ok(Err(r)),
+    }
+}

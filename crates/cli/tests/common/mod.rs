@@ -1,0 +1,225 @@
+//! Helpers for the integration tests that run the real binaries: a unique swarm id per test,
+//! bounded waits, and a check that nothing of a swarm is left in shared memory.
+#![allow(dead_code)]
+
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// A swarm id no other test (or test run) uses.
+pub fn unique_id(test: &str) -> String {
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(20)
+        .collect();
+    format!("t{}-{n}-{short}", std::process::id())
+}
+
+/// The `swarm` tool. Every program the tests run is this one executable: the launcher as
+/// `swarm launch`, `swarm-ctl` as `swarm ctl`, and the swarm's processes by their role names as
+/// `argv[0]` (one executable runs every process kind, like `swarm-launch` does).
+pub const SWARM: &str = env!("CARGO_BIN_EXE_swarm");
+
+/// The program and leading arguments that run the workspace binary `name`.
+pub fn invocation(name: &str) -> (&'static str, &'static [&'static str]) {
+    match name {
+        "swarm" | "swarm-world" | "swarm-robot" | "swarm-trainer" => (SWARM, &[]),
+        "swarm-launch" => (SWARM, &["launch"]),
+        "swarm-ctl" => (SWARM, &["ctl"]),
+        other => panic!("unknown binary {other}"),
+    }
+}
+
+/// A command running the workspace binary `name` (its own arguments still to add).
+pub fn command(name: &str) -> Command {
+    let (program, lead) = invocation(name);
+    let mut cmd = Command::new(program);
+    if name != "swarm" && lead.is_empty() {
+        std::os::unix::process::CommandExt::arg0(&mut cmd, name);
+    }
+    cmd.args(lead);
+    cmd
+}
+
+/// `name`'s program followed by its leading arguments and `args`, as one argument list (for
+/// running it through another program: a shell, `ip netns exec`, `nsenter`).
+pub fn argv<S: AsRef<str>>(name: &str, args: &[S]) -> Vec<String> {
+    let (program, lead) = invocation(name);
+    std::iter::once(program)
+        .chain(lead.iter().copied())
+        .chain(args.iter().map(AsRef::as_ref))
+        .map(String::from)
+        .collect()
+}
+
+/// Run a command to completion (bounded by `timeout`; killed past it).
+pub fn run(name: &str, args: &[&str], timeout: Duration) -> Output {
+    let child = command(name)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    wait_output(child, timeout)
+}
+
+/// Start a command in the background with piped output.
+pub fn spawn(name: &str, args: &[&str]) -> Child {
+    command(name)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn")
+}
+
+/// Wait for `child` at most `timeout`, then kill it; returns its output.
+pub fn wait_output(mut child: Child, timeout: Duration) -> Output {
+    let start = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) if start.elapsed() > timeout => {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("output");
+                panic!(
+                    "timed out after {timeout:?}; stderr: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            _ => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
+    child.wait_with_output().expect("output")
+}
+
+/// The one JSON object a command printed.
+pub fn json_of(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() || out.status.code() == Some(130),
+        "status {:?}; stderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!(
+            "bad JSON {text:?}: {e}; stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+/// `swarm-ctl --swarm-id ID status --json`, retried until the launcher answers (a launcher
+/// still starting on a loaded machine may not have opened its control service yet; up to a
+/// minute in all).
+pub fn status(id: &str) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let out = run(
+            "swarm-ctl",
+            &["--swarm-id", id, "--timeout-ms", "5000", "status", "--json"],
+            Duration::from_secs(30),
+        );
+        let unanswered = !out.status.success()
+            && String::from_utf8_lossy(&out.stderr).contains("answered within");
+        if !unanswered || start.elapsed() > Duration::from_secs(60) {
+            return json_of(&out);
+        }
+    }
+}
+
+/// The process entry of `kind`/`id` in a status.
+pub fn entry(status: &serde_json::Value, kind: &str, id: u64) -> serde_json::Value {
+    status["processes"]
+        .as_array()
+        .and_then(|ps| {
+            ps.iter()
+                .find(|p| p["kind"] == kind && p["id"] == id)
+                .cloned()
+        })
+        .unwrap_or_else(|| panic!("no {kind} {id} in {status}"))
+}
+
+/// Poll `cond` every 20 ms until it holds or `timeout` passes.
+pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// Files of swarm `id` left in /dev/shm or under iceoryx2's directory.
+pub fn leftovers(id: &str) -> Vec<String> {
+    let prefix = format!("hfc.{id}.");
+    let mut out = Vec::new();
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        if let Ok(rd) = std::fs::read_dir(dir) {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(&prefix) {
+                    out.push(format!("{dir}/{name}"));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// SIGKILL / SIGINT a pid.
+pub fn signal(pid: i64, sig: i32) {
+    // SAFETY: kill(2) on a pid this test observed.
+    unsafe {
+        libc::kill(pid as i32, sig);
+    }
+}
+
+/// Start a command in the background with extra environment variables.
+pub fn spawn_env(name: &str, args: &[&str], env: &[(&str, &str)]) -> Child {
+    let mut cmd = command(name);
+    cmd.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.spawn().expect("spawn")
+}
+
+/// Write a config file into a fresh temp dir; returns the dir guard and the path.
+pub fn config_file(toml: &str) -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("config.toml");
+    std::fs::write(&path, toml).expect("write config");
+    let p = path.to_str().expect("utf8").to_string();
+    (dir, p)
+}
+
+/// Whether process `pid` still exists (a zombie counts as gone).
+pub fn process_exists(pid: i64) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            !s.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        })
+        .unwrap_or(false)
+}

@@ -1,0 +1,213 @@
+//! `swarm-ctl --swarm-id ID status | kill K | restart K | stop | cleanup`: control a running
+//! swarm from another terminal, through its launcher (`cleanup` works on a swarm that no longer
+//! runs).
+//!
+//! Exit codes: 0 done, 2 bad input (bad swarm id, unknown robot), 1 no launcher answered.
+
+use anyhow::{Result, bail};
+use clap::{Parser, Subcommand};
+use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
+use hfc_swarm::launch::control::{self, Answer, drops_by_name};
+use serde_json::json;
+use shm_layout::control::{
+    PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
+    REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
+};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// `swarm-ctl`'s flags (also `swarm ctl`).
+#[derive(Parser)]
+#[command(
+    name = "swarm-ctl",
+    version,
+    about = "Control a running hfc-swarm through its launcher"
+)]
+pub struct CtlArgs {
+    #[command(flatten)]
+    swarm: SwarmArgs,
+    /// How long to wait for the launcher's answer, ms.
+    #[arg(long, default_value_t = 5000)]
+    timeout_ms: u64,
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+pub enum Cmd {
+    /// List every process: kind, id, pid, generation, restarts, last tick, alive.
+    Status {
+        /// Print `{"processes": [...]}` as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// SIGKILL robot K (the launcher restarts it as after any crash).
+    Kill { id: u32 },
+    /// Restart robot K now (a new generation, not counted against the restart intensity).
+    Restart { id: u32 },
+    /// Stop the whole swarm gracefully; the launcher prints the hunt's summary.
+    Stop,
+    /// Remove what dead processes of a swarm that no longer runs left in shared memory
+    /// (iceoryx2's dead-node cleanup, then the swarm's node counter).
+    Cleanup,
+}
+
+fn kind_name(k: u8) -> &'static str {
+    match k {
+        PROCESS_WORLD => "world",
+        PROCESS_ROBOT => "robot",
+        PROCESS_TRAINER => "trainer",
+        PROCESS_RECORDER => "recorder",
+        PROCESS_LAUNCHER => "launcher",
+        _ => "unknown",
+    }
+}
+
+/// `swarm-ctl`'s entry point.
+pub fn main() -> ExitCode {
+    run(&CtlArgs::parse())
+}
+
+/// Runs one control command; the exit code is `swarm-ctl`'s.
+pub fn run(args: &CtlArgs) -> ExitCode {
+    match request(args) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("swarm-ctl: {e:#}");
+            ExitCode::from(EXIT_FAILURE as u8)
+        }
+    }
+}
+
+fn request(args: &CtlArgs) -> Result<u8> {
+    let scope = match args.swarm.scope() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("swarm-ctl: {e}");
+            return Ok(EXIT_BAD_INPUT as u8);
+        }
+    };
+    if let Cmd::Cleanup = args.command {
+        let report = scope.remove_dead_nodes()?;
+        let alive = scope
+            .list_nodes()?
+            .into_iter()
+            .filter(|n| n.liveness == hfc_swarm::ipc::NodeLiveness::Alive)
+            .count();
+        if alive > 0 {
+            eprintln!(
+                "swarm-ctl: swarm {:?} still has {alive} live processes; removed {} dead ones",
+                args.swarm.swarm_id, report.cleaned
+            );
+            return Ok(EXIT_BAD_INPUT as u8);
+        }
+        let released = scope.release_namespace()?;
+        println!(
+            "removed {} dead processes' resources{}",
+            report.cleaned,
+            if released {
+                " and the swarm's node counter"
+            } else {
+                ""
+            }
+        );
+        return Ok(0);
+    }
+    let (kind, robot_id) = match args.command {
+        Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
+        Cmd::Kill { id } => (REQUEST_KILL, id),
+        Cmd::Restart { id } => (REQUEST_RESTART, id),
+        Cmd::Stop | Cmd::Cleanup => (REQUEST_STOP, TARGET_ALL),
+    };
+    let status = matches!(args.command, Cmd::Status { .. });
+    let timeout = Duration::from_millis(args.timeout_ms);
+    let Some(Answer { reply, health }) = control::request(&scope, kind, robot_id, timeout, status)?
+    else {
+        anyhow::bail!(
+            "no swarm-launch of swarm {:?} answered within {} ms (is it running?)",
+            args.swarm.swarm_id,
+            args.timeout_ms
+        );
+    };
+    let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
+    match args.command {
+        Cmd::Status { json } => {
+            if json {
+                let procs: Vec<_> = entries
+                    .iter()
+                    .map(|e| {
+                        json!({
+                            "kind": kind_name(e.kind),
+                            "id": e.id,
+                            "pid": e.pid,
+                            "generation": e.generation,
+                            "restarts": e.restarts,
+                            "last_tick": e.last_tick,
+                            "alive": e.alive != 0,
+                        })
+                    })
+                    .collect();
+                let world = health.map(|h| {
+                    json!({
+                        "tick": h.tick,
+                        "deadline_misses": h.deadline_misses,
+                        "drops": drops_by_name(&h),
+                    })
+                });
+                println!("{}", json!({ "processes": procs, "world": world }));
+            } else {
+                println!(
+                    "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
+                    "kind", "id", "pid", "gen", "restarts", "last_tick", "alive"
+                );
+                for e in entries {
+                    println!(
+                        "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
+                        kind_name(e.kind),
+                        e.id,
+                        e.pid,
+                        e.generation,
+                        e.restarts,
+                        e.last_tick,
+                        if e.alive != 0 { "yes" } else { "no" }
+                    );
+                }
+                match health {
+                    Some(h) => {
+                        let drops = drops_by_name(&h);
+                        println!(
+                            "world at tick {}: {} deadline misses; messages dropped: {}",
+                            h.tick,
+                            h.deadline_misses,
+                            if drops.is_empty() {
+                                "none".to_string()
+                            } else {
+                                drops
+                                    .iter()
+                                    .map(|(k, v)| format!("{k} {v}"))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            }
+                        );
+                    }
+                    None => println!("world: no health report (not ticking?)"),
+                }
+            }
+        }
+        Cmd::Kill { id } | Cmd::Restart { id } => {
+            if reply.accepted == 0 {
+                eprintln!(
+                    "swarm-ctl: robot {id} is not running in swarm {:?}",
+                    args.swarm.swarm_id
+                );
+                return Ok(EXIT_BAD_INPUT as u8);
+            }
+        }
+        Cmd::Stop | Cmd::Cleanup => {
+            if reply.accepted == 0 {
+                bail!("the launcher refused to stop");
+            }
+        }
+    }
+    Ok(0)
+}

@@ -1,0 +1,60 @@
+//! `swarm-launch`: the launcher and every process kind of a swarm, in one executable (the
+//! crate's binaries are thin entry points over these modules; `swarm-ctl` is [`ctl`]).
+//!
+//! The process kinds of a swarm, all in one executable: the launcher starts the world, the
+//! robots, the trainer and the bridge by re-executing its own executable (`/proc/self/exe`)
+//! with the role's name as `argv[0]`, the way a multi-call binary works. So a launcher needs no
+//! sibling files, whatever built, installed or copied it.
+//!
+//! [`run_named_role`] is the first thing every entry point calls: when `argv[0]`'s file name
+//! is a role's executable name (`swarm-world`, `swarm-robot`, `swarm-trainer`, `swarm-bridge`,
+//! `swarm-launch`), it runs that role and returns its exit code. Each role names its process
+//! after itself ([`set_process_name`]), so `ps` and `top` show `swarm-robot 3` or
+//! `swarm-world`. The separate `swarm-world`, `swarm-robot`, ... binaries call the same role
+//! functions, for people who start processes by hand; nothing depends on them.
+
+pub mod ctl;
+pub mod launch;
+pub mod robot;
+pub mod trainer;
+pub mod world;
+
+#[cfg(feature = "bridge")]
+pub mod bridge;
+
+use std::process::ExitCode;
+
+pub use hfc_swarm::launch::role::{Role, SELF_EXE, self_exe, set_process_name};
+
+/// Whether this build can run `role` (the bridge needs the `bridge` feature).
+pub fn available(role: Role) -> bool {
+    role != Role::Bridge || cfg!(feature = "bridge")
+}
+
+/// Runs `role`'s entry point on this process's arguments.
+pub fn main_of(role: Role) -> ExitCode {
+    match role {
+        Role::Launch => launch::main(),
+        Role::World => world::main(),
+        Role::Robot => robot::main(),
+        Role::Trainer => trainer::main(),
+        #[cfg(feature = "bridge")]
+        Role::Bridge => bridge::main(),
+        #[cfg(not(feature = "bridge"))]
+        Role::Bridge => {
+            eprintln!("swarm-bridge: {}", NO_BRIDGE);
+            ExitCode::from(hfc_swarm::cli::EXIT_BAD_INPUT as u8)
+        }
+    }
+}
+
+/// What a build without the Zenoh bridge says when asked for it.
+pub const NO_BRIDGE: &str = "this executable was built without the Zenoh bridge (cargo \
+    feature `bridge`); the `swarm` tool has it (`swarm launch ...`), or build the launcher with \
+    `cargo build --release -p swarm-launch --features bridge`";
+
+/// Runs the role `argv[0]` names, if it names one; `None` lets the caller run its own main.
+pub fn run_named_role() -> Option<ExitCode> {
+    let argv0 = std::env::args_os().next()?;
+    Role::from_argv0(&argv0).map(main_of)
+}
