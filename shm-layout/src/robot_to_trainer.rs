@@ -36,8 +36,8 @@ pub struct Transition {
     pub action: [f32; 2],
     /// Reward received for the action.
     pub reward: f32,
-    /// Version of the actor weights the robot acted with ([`PolicyWeights::version`]
-    /// (crate::PolicyWeights::version), saturated to `u32::MAX`); 0 = the policy it started
+    /// Version of the actor weights the robot acted with ([`PolicyWeights::version`](crate::PolicyWeights::version),
+    /// saturated to `u32::MAX`); 0 = the policy it started
     /// with. The trainer reports it, so a test can see which weights reached which robot.
     pub policy_version: u32,
 }

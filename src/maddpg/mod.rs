@@ -41,6 +41,7 @@ mod replay;
 mod rng_state;
 pub mod task;
 pub mod train;
+mod train_config;
 mod update;
 
 #[cfg(test)]
@@ -65,5 +66,6 @@ pub use policy_file::{
 pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
 pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
-pub use train::{Progress, TrainConfig, TrainError, TrainReport, TrainRun, Trainer};
+pub use train::{Progress, TrainError, TrainReport, TrainRun, Trainer};
+pub use train_config::TrainConfig;
 pub use update::{AgentNets, Maddpg, UpdateStats};

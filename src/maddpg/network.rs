@@ -10,6 +10,7 @@ use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
 
 use super::error::{MaddpgError, Result};
+use super::policy::{Actor, HostLayer};
 use super::rng_state::MaddpgRng;
 
 /// What the last layer applies to its pre-activation.
@@ -47,6 +48,28 @@ pub struct Forward {
 }
 
 impl Mlp {
+    /// The batch-1 [`Actor`] of this network's current weights (it must have a tanh output).
+    pub fn to_actor(&self) -> Result<Actor> {
+        if self.output() != OutputActivation::Tanh {
+            return Err(MaddpgError::InvalidLayout(format!(
+                "`{}` is not an actor (linear output)",
+                self.prefix()
+            )));
+        }
+        let layers = self
+            .host_layers()?
+            .into_iter()
+            .zip(self.sizes().windows(2))
+            .map(|((weight, bias), w)| HostLayer {
+                fan_in: w[0],
+                fan_out: w[1],
+                weight,
+                bias,
+            })
+            .collect();
+        Actor::from_layers(layers)
+    }
+
     /// A network with layer widths `sizes` (input first, output last), Glorot-uniform weights
     /// from `rng` and zero biases.
     pub fn new(
@@ -242,6 +265,75 @@ impl Mlp {
 mod tests {
     use super::*;
     use crate::maddpg::rng_state::seeded_rng;
+
+    // The batch-1 actor (`policy`) computes what candle computes for the same weights.
+    #[test]
+    fn matches_candle_forward_and_is_repeatable() {
+        let dev = Device::Cpu;
+        let net = Mlp::new(
+            "a",
+            &[7, 64, 64, 2],
+            OutputActivation::Tanh,
+            &mut seeded_rng(4, 0),
+            &dev,
+        )
+        .unwrap();
+        let actor = net.to_actor().unwrap();
+        let obs: Vec<f32> = (0..7).map(|k| (k as f32 * 1.3).sin() * 3.0).collect();
+        let ours = actor.act(&obs).unwrap();
+        let x = Tensor::from_slice(&obs, (1, 7), &dev).unwrap();
+        let theirs = net
+            .forward(&x)
+            .unwrap()
+            .out
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        for (o, t) in ours.iter().zip(&theirs) {
+            assert!((o - t).abs() < 1e-5, "{ours:?} vs {theirs:?}");
+        }
+        for _ in 0..100 {
+            assert_eq!(
+                actor.act(&obs).unwrap().map(f32::to_bits),
+                ours.map(f32::to_bits)
+            );
+        }
+        assert!(actor.act(&obs[..6]).is_err());
+        let mut nan = obs.clone();
+        nan[3] = f32::NAN;
+        assert!(matches!(
+            actor.act(&nan),
+            Err(MaddpgError::NonFinite { index: 3, .. })
+        ));
+    }
+
+    #[test]
+    fn single_hidden_layer_and_three_layers_work() {
+        let dev = Device::Cpu;
+        for sizes in [vec![3, 5, 2], vec![3, 5, 6, 4, 2]] {
+            let net = Mlp::new(
+                "a",
+                &sizes,
+                OutputActivation::Tanh,
+                &mut seeded_rng(5, 0),
+                &dev,
+            )
+            .unwrap();
+            let actor = net.to_actor().unwrap();
+            let x = Tensor::from_slice(&[0.3f32, -0.2, 0.9], (1, 3), &dev).unwrap();
+            let want = net
+                .forward(&x)
+                .unwrap()
+                .out
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let got = actor.act(&[0.3, -0.2, 0.9]).unwrap();
+            assert!((got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5);
+        }
+    }
 
     #[test]
     fn init_is_seeded_and_names_sorted() {

@@ -10,7 +10,6 @@
 use super::config::MAX_ACTOR_WIDTH;
 use super::error::{MaddpgError, Result};
 use super::layout::{ACTION_DIM, check_input};
-use super::network::{Mlp, OutputActivation};
 
 /// One dense layer in host memory: `weight[i * out + j]` connects input i to output j.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,26 +64,38 @@ impl Actor {
         Ok(Self { layers })
     }
 
-    /// Copies the current weights of a trainable tanh-output network.
-    pub fn from_mlp(net: &Mlp) -> Result<Self> {
-        if net.output() != OutputActivation::Tanh {
-            return Err(MaddpgError::InvalidLayout(format!(
-                "`{}` is not an actor (linear output)",
-                net.prefix()
-            )));
-        }
-        let layers = net
-            .host_layers()?
-            .into_iter()
-            .zip(net.sizes().windows(2))
-            .map(|((weight, bias), w)| HostLayer {
-                fan_in: w[0],
-                fan_out: w[1],
-                weight,
-                bias,
+    /// An actor of layer widths `sizes` (input first, ending with [`ACTION_DIM`]) with weights
+    /// drawn uniformly from ±1/√fan_in by a generator seeded with `seed`: an untrained policy,
+    /// for tests and for learners that start from scratch.
+    pub fn random(sizes: &[usize], seed: u64) -> Result<Self> {
+        use rand::Rng;
+        let mut rng = super::rng_state::seeded_rng(seed, 0);
+        let layers = sizes
+            .windows(2)
+            .map(|w| {
+                let (fan_in, fan_out) = (w[0], w[1]);
+                let bound = 1.0 / (fan_in.max(1) as f32).sqrt();
+                let mut draw = |n: usize| -> Vec<f32> {
+                    (0..n)
+                        .map(|_| (rng.random::<f32>() * 2.0 - 1.0) * bound)
+                        .collect()
+                };
+                HostLayer {
+                    fan_in,
+                    fan_out,
+                    weight: draw(fan_in * fan_out),
+                    bias: draw(fan_out),
+                }
             })
             .collect();
         Self::from_layers(layers)
+    }
+
+    /// The layer widths, input first, ending with [`ACTION_DIM`].
+    pub fn layer_sizes(&self) -> Vec<usize> {
+        std::iter::once(self.obs_dim())
+            .chain(self.layers.iter().map(|l| l.fan_out))
+            .collect()
     }
 
     /// Length of the observation the actor expects.
@@ -146,74 +157,28 @@ fn dense(l: &HostLayer, input: &[f32], dst: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::rng_state::seeded_rng;
-    use candle_core::{Device, Tensor};
 
     #[test]
-    fn matches_candle_forward_and_is_repeatable() {
-        let dev = Device::Cpu;
-        let net = Mlp::new(
-            "a",
-            &[7, 64, 64, 2],
-            OutputActivation::Tanh,
-            &mut seeded_rng(4, 0),
-            &dev,
-        )
-        .unwrap();
-        let actor = Actor::from_mlp(&net).unwrap();
+    fn random_actors_are_seeded_and_act_repeatably() {
+        let a = Actor::random(&[7, 16, 2], 4).unwrap();
+        assert_eq!(a, Actor::random(&[7, 16, 2], 4).unwrap());
+        assert_ne!(a, Actor::random(&[7, 16, 2], 5).unwrap());
+        assert_eq!(a.layer_sizes(), vec![7, 16, 2]);
         let obs: Vec<f32> = (0..7).map(|k| (k as f32 * 1.3).sin() * 3.0).collect();
-        let ours = actor.act(&obs).unwrap();
-        let x = Tensor::from_slice(&obs, (1, 7), &dev).unwrap();
-        let theirs = net
-            .forward(&x)
-            .unwrap()
-            .out
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap();
-        for (o, t) in ours.iter().zip(&theirs) {
-            assert!((o - t).abs() < 1e-5, "{ours:?} vs {theirs:?}");
-        }
+        let first = a.act(&obs).unwrap();
         for _ in 0..100 {
             assert_eq!(
-                actor.act(&obs).unwrap().map(f32::to_bits),
-                ours.map(f32::to_bits)
+                a.act(&obs).unwrap().map(f32::to_bits),
+                first.map(f32::to_bits)
             );
         }
-        assert!(actor.act(&obs[..6]).is_err());
+        assert!(a.act(&obs[..6]).is_err());
         let mut nan = obs.clone();
         nan[3] = f32::NAN;
         assert!(matches!(
-            actor.act(&nan),
+            a.act(&nan),
             Err(MaddpgError::NonFinite { index: 3, .. })
         ));
-    }
-
-    #[test]
-    fn single_hidden_layer_and_three_layers_work() {
-        let dev = Device::Cpu;
-        for sizes in [vec![3, 5, 2], vec![3, 5, 6, 4, 2]] {
-            let net = Mlp::new(
-                "a",
-                &sizes,
-                OutputActivation::Tanh,
-                &mut seeded_rng(5, 0),
-                &dev,
-            )
-            .unwrap();
-            let actor = Actor::from_mlp(&net).unwrap();
-            let x = Tensor::from_slice(&[0.3f32, -0.2, 0.9], (1, 3), &dev).unwrap();
-            let want = net
-                .forward(&x)
-                .unwrap()
-                .out
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap();
-            let got = actor.act(&[0.3, -0.2, 0.9]).unwrap();
-            assert!((got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5);
-        }
+        assert!(Actor::random(&[7, 16, 3], 4).is_err());
     }
 }

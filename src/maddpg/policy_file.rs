@@ -6,15 +6,16 @@
 //! it came from (the training command) and the weights file's length and checksum. Both are
 //! written atomically, weights first. Loading verifies versions, checksum, every tensor's
 //! presence and shape, and rejects unknown tensors; errors name the file.
+//!
+//! The file is read and written through the `safetensors` crate itself (the format candle
+//! uses, and the crate candle reads it with), so a robot process needs no tensor library.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use candle_core::{Device, Tensor};
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use super::atomic_file::{fnv1a64, read_file, write_atomic, write_bytes_atomic};
-use super::checkpoint::{reject_leftovers, take_f32};
+use super::atomic_file::{fnv1a64, read_file, write_bytes_atomic};
 use super::error::{MaddpgError, Result};
 use super::policy::{Actor, HostLayer};
 use super::task::ObservationSpec;
@@ -62,27 +63,28 @@ pub fn policy_sidecar_path(weights_path: &Path) -> PathBuf {
 
 /// Saves `actor` to `weights_path` (conventionally `*.safetensors`) and its sidecar.
 pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Result<()> {
-    let dev = Device::Cpu;
-    let mut tensors = HashMap::new();
     let mut sizes = vec![actor.obs_dim()];
+    // Little-endian f32 bytes of every tensor, then views of them by name.
+    let mut buffers = Vec::new();
     for (k, l) in actor.layers().iter().enumerate() {
         sizes.push(l.fan_out);
-        tensors.insert(
+        buffers.push((
             format!("l{k}.weight"),
-            Tensor::from_slice(&l.weight, (l.fan_in, l.fan_out), &dev)?,
-        );
-        tensors.insert(
-            format!("l{k}.bias"),
-            Tensor::from_slice(&l.bias, l.fan_out, &dev)?,
-        );
+            vec![l.fan_in, l.fan_out],
+            le_bytes(&l.weight),
+        ));
+        buffers.push((format!("l{k}.bias"), vec![l.fan_out], le_bytes(&l.bias)));
     }
-    let mut digest = (0u64, String::new());
-    write_atomic(weights_path, |tmp| {
-        candle_core::safetensors::save(&tensors, tmp)?;
-        let bytes = read_file(tmp)?;
-        digest = (bytes.len() as u64, fnv1a64(&bytes));
-        Ok(())
-    })?;
+    let mut views = Vec::with_capacity(buffers.len());
+    for (name, shape, bytes) in &buffers {
+        let view = TensorView::new(Dtype::F32, shape.clone(), bytes)
+            .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
+        views.push((name.clone(), view));
+    }
+    let file = safetensors::serialize(views, None)
+        .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
+    let digest = (file.len() as u64, fnv1a64(&file));
+    write_bytes_atomic(weights_path, &file)?;
     let file_name = weights_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -153,7 +155,7 @@ pub fn load_policy_bytes(
     if fnv1a64(bytes) != sc.weights_fnv1a64 {
         return Err(MaddpgError::corrupt(weights_path, "checksum mismatch"));
     }
-    let mut tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
+    let tensors = SafeTensors::deserialize(bytes)
         .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
     if sc.sizes.len() < 2 {
         return Err(MaddpgError::corrupt(&sc_path, "fewer than two layer sizes"));
@@ -161,18 +163,13 @@ pub fn load_policy_bytes(
     let mut layers = Vec::with_capacity(sc.sizes.len() - 1);
     for (k, w) in sc.sizes.windows(2).enumerate() {
         let (fan_in, fan_out) = (w[0], w[1]);
-        let weight = take_f32(
-            &mut tensors,
+        let weight = f32_tensor(
+            &tensors,
             &format!("l{k}.weight"),
             &[fan_in, fan_out],
             weights_path,
         )?;
-        let bias = take_f32(
-            &mut tensors,
-            &format!("l{k}.bias"),
-            &[fan_out],
-            weights_path,
-        )?;
+        let bias = f32_tensor(&tensors, &format!("l{k}.bias"), &[fan_out], weights_path)?;
         layers.push(HostLayer {
             fan_in,
             fan_out,
@@ -180,29 +177,67 @@ pub fn load_policy_bytes(
             bias,
         });
     }
-    reject_leftovers(&tensors, weights_path)?;
+    let expected = 2 * (sc.sizes.len() - 1);
+    if tensors.len() != expected {
+        let mut names = tensors.names();
+        names.sort_unstable();
+        let unexpected = names
+            .into_iter()
+            .find(|n| !is_layer_tensor(n, sc.sizes.len() - 1))
+            .unwrap_or("?");
+        return Err(MaddpgError::corrupt(
+            weights_path,
+            format!("unexpected tensor `{unexpected}`"),
+        ));
+    }
     let actor = Actor::from_layers(layers)
         .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
     Ok((actor, sc.meta))
 }
 
+/// `values` as little-endian bytes (the safetensors encoding of f32).
+fn le_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// Whether `name` is `l{k}.weight` or `l{k}.bias` of one of `layers` layers.
+fn is_layer_tensor(name: &str, layers: usize) -> bool {
+    (0..layers).any(|k| name == format!("l{k}.weight") || name == format!("l{k}.bias"))
+}
+
+/// The f32 values of tensor `name`, which must have shape `expected`.
+fn f32_tensor(
+    tensors: &SafeTensors<'_>,
+    name: &str,
+    expected: &[usize],
+    file: &Path,
+) -> Result<Vec<f32>> {
+    let t = tensors
+        .tensor(name)
+        .map_err(|_| MaddpgError::MissingTensor {
+            path: file.to_path_buf(),
+            name: name.to_string(),
+        })?;
+    if t.shape() != expected || t.dtype() != Dtype::F32 {
+        return Err(MaddpgError::TensorShape {
+            path: file.to_path_buf(),
+            name: name.to_string(),
+            expected: expected.to_vec(),
+            got: t.shape().to_vec(),
+        });
+    }
+    Ok(t.data()
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::atomic_file::fnv1a64;
-    use crate::maddpg::network::{Mlp, OutputActivation};
-    use crate::maddpg::rng_state::seeded_rng;
 
     fn actor() -> Actor {
-        let net = Mlp::new(
-            "a",
-            &[5, 8, 8, 2],
-            OutputActivation::Tanh,
-            &mut seeded_rng(8, 0),
-            &Device::Cpu,
-        )
-        .unwrap();
-        Actor::from_mlp(&net).unwrap()
+        Actor::random(&[5, 8, 8, 2], 8).unwrap()
     }
 
     const META: PolicyMeta = PolicyMeta {
@@ -245,9 +280,13 @@ mod tests {
         );
 
         // A consistent file that lacks one tensor: rewrite it and fix the sidecar's checksum.
-        let mut tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).unwrap();
-        tensors.remove("l1.bias");
-        candle_core::safetensors::save(&tensors, &path).unwrap();
+        let file = SafeTensors::deserialize(&bytes).unwrap();
+        let kept: Vec<_> = file
+            .tensors()
+            .into_iter()
+            .filter(|(name, _)| name != "l1.bias")
+            .collect();
+        std::fs::write(&path, safetensors::serialize(kept, None).unwrap()).unwrap();
         let new = std::fs::read(&path).unwrap();
         let sc = policy_sidecar_path(&path);
         let mut v: serde_json::Value =

@@ -206,7 +206,7 @@ impl Maddpg {
     /// A host copy of actor i's current weights, for batch-1 inference.
     pub fn actor(&self, i: usize) -> Result<Actor> {
         self.layout.check_agent(i)?;
-        Actor::from_mlp(&self.agents[i].actor)
+        self.agents[i].actor.to_actor()
     }
 
     /// Sets actor i and its target copy to `actor`'s weights (e.g. an online trainer that

@@ -256,9 +256,7 @@ impl Planner for MaddpgPlanner {
     }
 
     fn actor_sizes(&self) -> Option<Vec<usize>> {
-        self.policy
-            .as_ref()
-            .map(|p| crate::trainer::weights::layer_sizes(&p.actor))
+        self.policy.as_ref().map(|p| p.actor.layer_sizes())
     }
 
     fn swap_actor(&mut self, actor: Actor) -> bool {
@@ -278,19 +276,12 @@ impl Planner for MaddpgPlanner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::{Mlp, OutputActivation, save_policy, seeded_rng};
+    use crate::maddpg::save_policy;
     use crate::world::map::Map;
 
     fn policy_in(dir: &Path) -> PathBuf {
         let spec = ObservationSpec::default();
-        let net = Mlp::new(
-            "a",
-            &[spec.obs_dim(), 16, 2],
-            OutputActivation::Tanh,
-            &mut seeded_rng(1, 0),
-            &candle_core::Device::Cpu,
-        )
-        .unwrap();
+        let actor = Actor::random(&[spec.obs_dim(), 16, 2], 1).unwrap();
         let path = dir.join("p.safetensors");
         let meta = PolicyMeta {
             agent: 0,
@@ -299,7 +290,7 @@ mod tests {
             observation: Some(spec),
             source: None,
         };
-        save_policy(&path, &Actor::from_mlp(&net).unwrap(), &meta).unwrap();
+        save_policy(&path, &actor, &meta).unwrap();
         path
     }
 

@@ -596,7 +596,7 @@ impl<W: Write> McapWriter<W> {
 impl<W: Write + Send + 'static> McapWriter<W> {
     /// As [`McapWriter::new`], but full chunks are compressed and written on a thread of
     /// its own (named `thread_name`), so `write_message` only frames the message; the caller
-    /// waits only when that thread is [`QUEUED_CHUNKS`] chunks behind. A write error there
+    /// waits only when that thread is `QUEUED_CHUNKS` chunks behind. A write error there
     /// comes back from the next call after it (or from `finish`).
     pub fn with_sealer_thread(
         w: W,

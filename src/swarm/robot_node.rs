@@ -8,7 +8,7 @@
 //! the world has registered that generation it acts on nothing.
 //!
 //! With a trainer in the swarm (`train`), the robot also publishes one `Transition` per
-//! tick it acted on (see [`Experience`]) and takes versioned actor weights from its weights
+//! tick it acted on (see `Experience`) and takes versioned actor weights from its weights
 //! service: newer versions only, swapped in at the first tick of an iteration only
 //! ([`WeightsGate`]), so an iteration is always driven by one policy. Without a trainer none of
 //! this runs and the robot is exactly the lock-step robot of `swarm sim`.

@@ -40,7 +40,7 @@ const VERSION_KIND: &str = "trainer-weights-version";
 /// The trainer's own counters, stored in every checkpoint's `extra`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct TrainerState {
-    /// [`STATE_VERSION`].
+    /// `STATE_VERSION`.
     pub version: u32,
     /// Seed of the learner.
     pub seed: u64,
@@ -291,7 +291,7 @@ mod tests {
             &candle_core::Device::Cpu,
         )
         .unwrap();
-        Actor::from_mlp(&net).unwrap()
+        net.to_actor().unwrap()
     }
 
     fn cfg(hunters: usize) -> Config {

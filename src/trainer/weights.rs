@@ -16,11 +16,7 @@ use super::TrainerError;
 
 /// The layer sizes of `actor`: input first, output last.
 pub fn layer_sizes(actor: &Actor) -> Vec<usize> {
-    let mut s: Vec<usize> = actor.layers().iter().map(|l| l.fan_in).collect();
-    if let Some(l) = actor.layers().last() {
-        s.push(l.fan_out);
-    }
-    s
+    actor.layer_sizes()
 }
 
 /// FNV-1a (32 bit) of the layer sizes: the network layout id of a weights message.
@@ -150,7 +146,7 @@ mod tests {
             &candle_core::Device::Cpu,
         )
         .unwrap();
-        Actor::from_mlp(&net).unwrap()
+        net.to_actor().unwrap()
     }
 
     #[test]

@@ -112,7 +112,7 @@ fn check_fps(fps: u32) -> Result<(), ViewError> {
     }
 }
 
-/// Why [`run_view`] returned.
+/// Why `run_view` returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ViewExit {
     /// The user quit (q, Esc, Ctrl-C in the view) or the process was asked to terminate.

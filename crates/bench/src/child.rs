@@ -3,7 +3,7 @@
 //!
 //! Invariants: a spec travels as one JSON argument, so a child needs nothing else from its
 //! parent; a child started by [`self_spawner`] gets `SIGKILL` when its parent dies; every
-//! child a benchmark started is reaped before the benchmark returns ([`Children`]).
+//! child a benchmark started is reaped before the benchmark returns (`Children`).
 
 use super::{BenchError, Transport};
 use serde::{Deserialize, Serialize};

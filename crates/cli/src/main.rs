@@ -9,6 +9,9 @@
 //! Exit codes: 0 success (whether or not the target was caught), 2 bad input (configuration,
 //! arguments, files), 1 any other failure.
 
+// The flags' doc comments are their `--help` text, where `<N>` is a placeholder, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use hfc_bench::{self as bench, BenchError};

@@ -1,0 +1,144 @@
+//! The `[train]` table of the configuration: how `swarm train` trains the planner (plain
+//! data and its validation; the training itself is `train`). Part of `Config`, so it is
+//! stored with every checkpoint and recording.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::MaddpgConfig;
+use super::error::MaddpgError;
+use super::task::{ObservationSpec, RewardConfig};
+use crate::config::ConfigError;
+
+/// The `[train]` table: how `swarm train` trains the planner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Environments played at once, one episode each per round. Range 1..=4096. Default 32.
+    pub envs: usize,
+    /// Hunts whose iteration starts make the scenario pool. Range 1..=100000. Default 200.
+    pub hunts: usize,
+    /// Probability that a robot's Dp is replaced by a random accessible point within one
+    /// iteration's reach. Range [0, 1]. Default 0.3.
+    pub random_dp_fraction: f32,
+    /// Standard deviation of the Gaussian exploration noise on each action component at the
+    /// start. Range [0, 2]. Default 0.5.
+    pub noise_start: f32,
+    /// Noise standard deviation after `noise_decay_steps` transitions. Range [0, 2].
+    /// Default 0.05.
+    pub noise_end: f32,
+    /// Transitions over which the noise decays linearly. Range ≥ 1. Default 400000.
+    pub noise_decay_steps: u64,
+    /// Rounds between checkpoints (one is always written at the end). Range ≥ 1. Default 1000.
+    pub checkpoint_every: u64,
+    /// Checkpoints kept (older ones are deleted). Range 1..=100. Default 2.
+    pub keep_checkpoints: usize,
+    /// Episodes each agent's actor plays when the shipped one is picked. Range 1..=100000.
+    /// Default 100.
+    pub select_episodes: usize,
+    /// The observation (stored with the policy).
+    pub observation: ObservationSpec,
+    /// The reward.
+    pub reward: RewardConfig,
+    /// MADDPG hyperparameters (defaults: the reference implementation's).
+    pub learner: MaddpgConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            envs: 32,
+            hunts: 200,
+            random_dp_fraction: 0.3,
+            noise_start: 0.5,
+            noise_end: 0.05,
+            noise_decay_steps: 400_000,
+            checkpoint_every: 1000,
+            keep_checkpoints: 2,
+            select_episodes: 100,
+            observation: ObservationSpec::default(),
+            reward: RewardConfig::default(),
+            learner: MaddpgConfig::default(),
+        }
+    }
+}
+
+fn invalid(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.to_string(),
+        value: value.to_string(),
+        rule: rule.into(),
+    }
+}
+
+fn count(key: &str, v: u64, lo: u64, hi: u64) -> Result<(), ConfigError> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid(key, v, format!("allowed range is {lo}..={hi}")))
+    }
+}
+
+fn unit(key: &str, v: f32, hi: f32) -> Result<(), ConfigError> {
+    if v.is_finite() && (0.0..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid(key, v, format!("allowed range is [0, {hi}]")))
+    }
+}
+
+/// A `MaddpgError::InvalidConfig` of a nested table as a config error under `prefix`.
+fn nested(prefix: &str, e: MaddpgError) -> ConfigError {
+    match e {
+        MaddpgError::InvalidConfig { key, reason } => ConfigError::Invalid {
+            key: format!("{prefix}.{key}"),
+            value: String::new(),
+            rule: reason,
+        },
+        other => invalid(prefix, "", other.to_string()),
+    }
+}
+
+impl TrainConfig {
+    /// Checks every value; the error names the key (`train.…`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        count("train.envs", self.envs as u64, 1, 4096)?;
+        count("train.hunts", self.hunts as u64, 1, 100_000)?;
+        unit("train.random_dp_fraction", self.random_dp_fraction, 1.0)?;
+        unit("train.noise_start", self.noise_start, 2.0)?;
+        unit("train.noise_end", self.noise_end, 2.0)?;
+        count(
+            "train.noise_decay_steps",
+            self.noise_decay_steps,
+            1,
+            u64::MAX,
+        )?;
+        count("train.checkpoint_every", self.checkpoint_every, 1, u64::MAX)?;
+        count(
+            "train.keep_checkpoints",
+            self.keep_checkpoints as u64,
+            1,
+            100,
+        )?;
+        count(
+            "train.select_episodes",
+            self.select_episodes as u64,
+            1,
+            100_000,
+        )?;
+        self.observation
+            .validate()
+            .map_err(|e| nested("train.observation", e))?;
+        self.reward
+            .validate()
+            .map_err(|e| nested("train.reward", e))?;
+        self.learner
+            .validate()
+            .map_err(|e| nested("train.learner", e))
+    }
+
+    /// Exploration noise after `env_steps` transitions.
+    pub fn noise(&self, env_steps: u64) -> f32 {
+        let frac = (env_steps as f64 / self.noise_decay_steps as f64).min(1.0) as f32;
+        self.noise_start + (self.noise_end - self.noise_start) * frac
+    }
+}
