@@ -1,7 +1,19 @@
-//! Files the system writes, written so that nothing is ever half-written: every file is
-//! framed (magic, kind, length, checksum) so a torn or corrupted file is detected on reading,
-//! and replaced atomically (temp file in the same directory, fsync, rename, fsync of the
-//! directory), so a reader sees either the old file or the new one, never a mix.
+//! The one home of the file primitives: atomic replacement, the FNV-1a checksum, and the
+//! framed files the system writes.
+//!
+//! [`atomic_write`] / [`atomic_write_with`] write into a temporary file in the destination's
+//! directory, fsync it, rename it over the destination and fsync the directory, so a reader
+//! (or a process started after a crash) sees either the old file or the complete new one,
+//! never a mix. The temporary file is a dot-file named after the destination and the writer's
+//! pid, so two processes replacing the same file never write into each other's temporary;
+//! a crash leaves at most that dot-file behind, which no reader lists.
+//!
+//! [`checksum`] is 64-bit FNV-1a, the one hash of the project: framed files, the weights
+//! files' sidecars ([`checksum_hex`]) and the world's `trajectory_hash`
+//! ([`fnv1a64_update`], streaming) all use it, so equal inputs give equal values everywhere.
+//!
+//! Framed files ([`frame`], [`write_json`]) carry magic, format, kind, length and checksum, so
+//! a torn or altered file is detected on reading rather than decoded.
 
 use std::fs::{self, File};
 use std::io::Write;
@@ -23,6 +35,9 @@ pub enum PersistError {
     /// The file is not one of ours, is of another kind, or was cut short or altered.
     #[error("{path}: {reason}")]
     Corrupt { path: PathBuf, reason: String },
+    /// A file was to be written at a path that names no file (`/`, `..`).
+    #[error("{path}: destination has no file name")]
+    NoFileName { path: PathBuf },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PersistError + '_ {
@@ -32,14 +47,29 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PersistError + '_ {
     }
 }
 
+/// FNV-1a 64's offset basis: the hash of no bytes.
+pub const FNV1A64_OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+const FNV1A64_PRIME: u64 = 0x0000_0100_0000_01B3;
+
+/// FNV-1a 64 of `hash`'s input followed by `bytes` (start from [`FNV1A64_OFFSET_BASIS`]).
+pub const fn fnv1a64_update(mut hash: u64, bytes: &[u8]) -> u64 {
+    let mut i = 0;
+    while i < bytes.len() {
+        hash ^= bytes[i] as u64;
+        hash = hash.wrapping_mul(FNV1A64_PRIME);
+        i += 1;
+    }
+    hash
+}
+
 /// FNV-1a 64 over `bytes`: detects truncation and any flipped byte.
 pub fn checksum(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01B3);
-    }
-    h
+    fnv1a64_update(FNV1A64_OFFSET_BASIS, bytes)
+}
+
+/// [`checksum`] as 16 lower-case hex digits (as sidecars record it).
+pub fn checksum_hex(bytes: &[u8]) -> String {
+    format!("{:016x}", checksum(bytes))
 }
 
 fn kind_tag(kind: &str) -> [u8; 8] {
@@ -50,28 +80,62 @@ fn kind_tag(kind: &str) -> [u8; 8] {
     tag
 }
 
+/// The directory holding `path` (`.` for a bare file name).
+pub fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Reads a whole file, naming it in the error.
+pub fn read(path: &Path) -> Result<Vec<u8>, PersistError> {
+    fs::read(path).map_err(io(path))
+}
+
 /// Replace `path` atomically with `bytes`.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), PersistError> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    {
-        let mut f = File::create(&tmp).map_err(io(&tmp))?;
-        f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
-    }
+    atomic_write_with(path, |tmp| {
+        let mut f = File::create(tmp).map_err(io(tmp))?;
+        f.write_all(bytes).map_err(io(tmp))?;
+        Ok(())
+    })
+}
+
+/// Replace `path` atomically with what `fill` writes into the temporary path it is given
+/// (for writers that only write to a path, e.g. candle's safetensors); `fill` may read the
+/// file back (to checksum it) before it is committed.
+pub fn atomic_write_with<E: From<PersistError>>(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let dir = parent_dir(path);
+    let name = path.file_name().ok_or_else(|| PersistError::NoFileName {
+        path: path.to_path_buf(),
+    })?;
+    let tmp = dir.join(format!(
+        ".{}.tmp.{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    fill(&tmp)?;
+    File::open(&tmp)
+        .and_then(|f| f.sync_all())
+        .map_err(io(&tmp))?;
     fs::rename(&tmp, path).map_err(io(path))?;
-    if let Ok(d) = File::open(dir) {
-        // Make the rename itself durable; not every file system supports it.
-        let _ = d.sync_all();
+    // The rename is durable only once the directory is synced. A file system that cannot
+    // sync a directory says so with EINVAL / ENOTSUP; anything else is a real failure.
+    match File::open(&dir).and_then(|d| d.sync_all()) {
+        Err(e)
+            if !matches!(
+                e.kind(),
+                std::io::ErrorKind::InvalidInput | std::io::ErrorKind::Unsupported
+            ) =>
+        {
+            Err(io(&dir)(e).into())
+        }
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// Frame `payload` as a file of `kind` (at most 8 ASCII bytes).
@@ -149,7 +213,7 @@ pub fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     kind: &str,
 ) -> Result<T, PersistError> {
-    let bytes = fs::read(path).map_err(io(path))?;
+    let bytes = read(path)?;
     let payload = unframe(path, kind, &bytes)?;
     serde_json::from_slice(payload).map_err(|e| PersistError::Corrupt {
         path: path.to_path_buf(),
@@ -192,5 +256,40 @@ mod tests {
         // No temp file is left behind.
         let names: Vec<_> = fs::read_dir(dir.path()).expect("dir").flatten().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temp() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.bin");
+        atomic_write(&p, b"old").unwrap();
+        atomic_write(&p, b"new").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"new");
+        let names: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(names.len(), 1);
+        // A writer that only writes to a path, reading its file back before the commit.
+        let mut len = 0;
+        atomic_write_with::<PersistError>(&p, |tmp| {
+            fs::write(tmp, b"newer").map_err(io(tmp))?;
+            len = read(tmp)?.len();
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!((fs::read(&p).unwrap(), len), (b"newer".to_vec(), 5));
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(matches!(
+            atomic_write(Path::new("/"), b"x"),
+            Err(PersistError::NoFileName { .. })
+        ));
+    }
+
+    #[test]
+    fn fnv1a64_matches_the_published_vectors() {
+        assert_eq!(checksum_hex(b""), "cbf29ce484222325");
+        assert_eq!(checksum_hex(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(checksum(b"foobar"), 0x85944171f73967e8);
+        // Streaming in pieces is hashing the concatenation.
+        let h = fnv1a64_update(fnv1a64_update(FNV1A64_OFFSET_BASIS, b"foo"), b"bar");
+        assert_eq!(h, checksum(b"foobar"));
     }
 }

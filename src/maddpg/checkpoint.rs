@@ -21,13 +21,13 @@ use candle_core::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::adam::Moments;
-use super::atomic_file::{fnv1a64, parent_dir, read_file, write_atomic, write_bytes_atomic};
 use super::config::MaddpgConfig;
 use super::error::{MaddpgError, Result};
 use super::layout::{ACTION_DIM, AgentLayout};
 use super::replay::{Batch, ReplayBuffer, ReplayContents};
 use super::rng_state::RngState;
 use super::update::Maddpg;
+use crate::persist::{self, atomic_write_with, checksum_hex, parent_dir};
 
 /// Version of the checkpoint file format this build writes and reads.
 pub const CHECKPOINT_FORMAT_VERSION: u32 = 1;
@@ -205,10 +205,10 @@ pub fn save_checkpoint_with(
 
     let weights_path = dir.join(weights_name(step));
     let mut digest = (0u64, String::new());
-    write_atomic(&weights_path, |tmp| {
+    atomic_write_with(&weights_path, |tmp| -> Result<()> {
         candle_core::safetensors::save(&tensors, tmp)?;
-        let bytes = read_file(tmp)?;
-        digest = (bytes.len() as u64, fnv1a64(&bytes));
+        let bytes = persist::read(tmp)?;
+        digest = (bytes.len() as u64, checksum_hex(&bytes));
         Ok(())
     })?;
     let sidecar = CheckpointSidecar {
@@ -232,7 +232,7 @@ pub fn save_checkpoint_with(
         path: sidecar_path.clone(),
         source,
     })?;
-    write_bytes_atomic(&sidecar_path, &json)?;
+    persist::atomic_write(&sidecar_path, &json)?;
     prune(dir, keep)?;
     Ok(sidecar_path)
 }
@@ -269,7 +269,7 @@ fn read_verified<T: for<'de> Deserialize<'de>>(
     sidecar_path: &Path,
     weights_of: impl Fn(&T) -> (&str, u64, &str),
 ) -> Result<(T, HashMap<String, Tensor>, PathBuf)> {
-    let json = read_file(sidecar_path)?;
+    let json = persist::read(sidecar_path)?;
     let sidecar: T = serde_json::from_slice(&json).map_err(|source| MaddpgError::Json {
         path: sidecar_path.to_path_buf(),
         source,
@@ -282,14 +282,14 @@ fn read_verified<T: for<'de> Deserialize<'de>>(
         ));
     }
     let weights_path = parent_dir(sidecar_path).join(file);
-    let bytes = read_file(&weights_path)?;
+    let bytes = persist::read(&weights_path)?;
     if bytes.len() as u64 != len {
         return Err(MaddpgError::corrupt(
             &weights_path,
             format!("{} bytes, sidecar says {len} (truncated?)", bytes.len()),
         ));
     }
-    if fnv1a64(&bytes) != hash {
+    if checksum_hex(&bytes) != hash {
         return Err(MaddpgError::corrupt(&weights_path, "checksum mismatch"));
     }
     let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)

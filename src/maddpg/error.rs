@@ -151,6 +151,21 @@ fn describe_failures(failures: &[String]) -> String {
     }
 }
 
+/// A file primitive's error, as the MADDPG files have always reported it: the same variant and
+/// the same path.
+impl From<crate::persist::PersistError> for MaddpgError {
+    fn from(e: crate::persist::PersistError) -> Self {
+        use crate::persist::PersistError;
+        match e {
+            PersistError::Io { path, source } => Self::Io { path, source },
+            PersistError::Corrupt { path, reason } => Self::Corrupt { path, reason },
+            PersistError::NoFileName { path } => {
+                Self::corrupt(path, "destination has no file name")
+            }
+        }
+    }
+}
+
 /// Result alias of the MADDPG module.
 pub type Result<T> = std::result::Result<T, MaddpgError>;
 

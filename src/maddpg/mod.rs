@@ -14,7 +14,8 @@
 //! Files: `config` (hyperparameters), `layout` (agents and observation sizes), `network`
 //! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
 //! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
-//! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `bench` (timing
+//! (batch-1 actor), `checkpoint`, `policy_file` (both replace files through
+//! `crate::persist`), `rng_state`, `bench` (timing
 //! helpers); the hunters' planning task on top of it: `task` (observation, action, reward —
 //! the task is documented there), `env` (episodes and the scenario pool from real hunts),
 //! `train` (`swarm train`: many environments, checkpoints, exact resume, the shipped policy),
@@ -23,7 +24,6 @@
 
 mod adam;
 mod agent_step;
-mod atomic_file;
 #[cfg(test)]
 mod autodiff_check;
 mod backprop;

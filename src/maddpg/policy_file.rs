@@ -13,11 +13,11 @@ use std::path::{Path, PathBuf};
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::atomic_file::{fnv1a64, read_file, write_atomic, write_bytes_atomic};
 use super::checkpoint::{reject_leftovers, take_f32};
 use super::error::{MaddpgError, Result};
 use super::policy::{Actor, HostLayer};
 use super::task::ObservationSpec;
+use crate::persist::{self, atomic_write_with, checksum_hex};
 
 /// Version of the policy file format this build writes and reads.
 pub const POLICY_FORMAT_VERSION: u32 = 1;
@@ -77,10 +77,10 @@ pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Res
         );
     }
     let mut digest = (0u64, String::new());
-    write_atomic(weights_path, |tmp| {
+    atomic_write_with(weights_path, |tmp| -> Result<()> {
         candle_core::safetensors::save(&tensors, tmp)?;
-        let bytes = read_file(tmp)?;
-        digest = (bytes.len() as u64, fnv1a64(&bytes));
+        let bytes = persist::read(tmp)?;
+        digest = (bytes.len() as u64, checksum_hex(&bytes));
         Ok(())
     })?;
     let file_name = weights_path
@@ -101,15 +101,15 @@ pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Res
         path: sc_path.clone(),
         source,
     })?;
-    write_bytes_atomic(&sc_path, &json)
+    Ok(persist::atomic_write(&sc_path, &json)?)
 }
 
 /// Loads the policy at `weights_path`; it must have been saved for observation-layout
 /// version `layout_version`.
 pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, PolicyMeta)> {
     let sc_path = policy_sidecar_path(weights_path);
-    let json = read_file(&sc_path)?;
-    let bytes = read_file(weights_path)?;
+    let json = persist::read(&sc_path)?;
+    let bytes = persist::read(weights_path)?;
     load_policy_bytes(&bytes, weights_path, &json, layout_version)
 }
 
@@ -150,7 +150,7 @@ pub fn load_policy_bytes(
             ),
         ));
     }
-    if fnv1a64(bytes) != sc.weights_fnv1a64 {
+    if checksum_hex(bytes) != sc.weights_fnv1a64 {
         return Err(MaddpgError::corrupt(weights_path, "checksum mismatch"));
     }
     let mut tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
@@ -189,7 +189,6 @@ pub fn load_policy_bytes(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::maddpg::atomic_file::fnv1a64;
     use crate::maddpg::network::{Mlp, OutputActivation};
     use crate::maddpg::rng_state::seeded_rng;
 
@@ -253,7 +252,7 @@ mod tests {
         let mut v: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&sc).unwrap()).unwrap();
         v["weights_len"] = serde_json::json!(new.len());
-        v["weights_fnv1a64"] = serde_json::json!(fnv1a64(&new));
+        v["weights_fnv1a64"] = serde_json::json!(checksum_hex(&new));
         std::fs::write(&sc, serde_json::to_vec(&v).unwrap()).unwrap();
         match load_policy(&path, 2) {
             Err(MaddpgError::MissingTensor { name, path: p }) => {

@@ -1,7 +1,10 @@
 //! `trajectory_hash`: FNV-1a (64 bit) over the bit patterns of the target's and every robot's
 //! position at every tick, in slot order. Both the in-process loop and the world process feed
-//! it identically, so equal hashes mean bit-identical trajectories.
+//! it identically, so equal hashes mean bit-identical trajectories. The hash function is the
+//! project's one FNV-1a ([`crate::persist::fnv1a64_update`]), fed each float's little-endian
+//! bit pattern.
 
+use crate::persist::{FNV1A64_OFFSET_BASIS, fnv1a64_update};
 use glam::Vec2;
 
 /// A running FNV-1a hash of positions.
@@ -10,7 +13,7 @@ pub struct TrajectoryHash(pub u64);
 
 impl Default for TrajectoryHash {
     fn default() -> Self {
-        TrajectoryHash(0xcbf2_9ce4_8422_2325)
+        TrajectoryHash(FNV1A64_OFFSET_BASIS)
     }
 }
 
@@ -18,10 +21,7 @@ impl TrajectoryHash {
     /// Mix in one position.
     pub fn push(&mut self, p: Vec2) {
         for v in [p.x, p.y] {
-            for b in v.to_bits().to_le_bytes() {
-                self.0 ^= b as u64;
-                self.0 = self.0.wrapping_mul(0x0000_0100_0000_01B3);
-            }
+            self.0 = fnv1a64_update(self.0, &v.to_bits().to_le_bytes());
         }
     }
 
