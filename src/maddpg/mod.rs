@@ -14,8 +14,9 @@
 //! Files: `config` (hyperparameters), `layout` (agents and observation sizes), `network`
 //! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
 //! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
-//! (batch-1 actor), `checkpoint`, `policy_file`, `atomic_file`, `rng_state`, `allocator`
-//! (glibc tuning for training); the hunters' planning task on top of it: `task` (observation, action, reward —
+//! (batch-1 actor), `checkpoint`, `policy_file` (both replace files through
+//! `crate::persist`), `rng_state`, `allocator` (glibc tuning for training); the hunters'
+//! planning task on top of it: `task` (observation, action, reward —
 //! the task is documented there), `env` (episodes and the scenario pool from real hunts),
 //! `train` (`swarm train`: many environments, checkpoints, exact resume, the shipped policy),
 //! `planner_eval` (`swarm eval planner`); tests: `autodiff_check` (hand-written gradients
@@ -24,7 +25,6 @@
 mod adam;
 mod agent_step;
 mod allocator;
-mod atomic_file;
 #[cfg(test)]
 mod autodiff_check;
 mod backprop;

@@ -15,10 +15,10 @@ use std::path::{Path, PathBuf};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use super::atomic_file::{fnv1a64, read_file, write_bytes_atomic};
 use super::error::{MaddpgError, Result};
 use super::policy::{Actor, HostLayer};
 use super::task::ObservationSpec;
+use crate::persist::{self, checksum_hex};
 
 /// Version of the policy file format this build writes and reads.
 pub const POLICY_FORMAT_VERSION: u32 = 1;
@@ -83,8 +83,8 @@ pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Res
     }
     let file = safetensors::serialize(views, None)
         .map_err(|e| MaddpgError::corrupt(weights_path, e.to_string()))?;
-    let digest = (file.len() as u64, fnv1a64(&file));
-    write_bytes_atomic(weights_path, &file)?;
+    let digest = (file.len() as u64, checksum_hex(&file));
+    persist::atomic_write(weights_path, &file)?;
     let file_name = weights_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -103,15 +103,15 @@ pub fn save_policy(weights_path: &Path, actor: &Actor, meta: &PolicyMeta) -> Res
         path: sc_path.clone(),
         source,
     })?;
-    write_bytes_atomic(&sc_path, &json)
+    Ok(persist::atomic_write(&sc_path, &json)?)
 }
 
 /// Loads the policy at `weights_path`; it must have been saved for observation-layout
 /// version `layout_version`.
 pub fn load_policy(weights_path: &Path, layout_version: u32) -> Result<(Actor, PolicyMeta)> {
     let sc_path = policy_sidecar_path(weights_path);
-    let json = read_file(&sc_path)?;
-    let bytes = read_file(weights_path)?;
+    let json = persist::read(&sc_path)?;
+    let bytes = persist::read(weights_path)?;
     load_policy_bytes(&bytes, weights_path, &json, layout_version)
 }
 
@@ -152,7 +152,7 @@ pub fn load_policy_bytes(
             ),
         ));
     }
-    if fnv1a64(bytes) != sc.weights_fnv1a64 {
+    if checksum_hex(bytes) != sc.weights_fnv1a64 {
         return Err(MaddpgError::corrupt(weights_path, "checksum mismatch"));
     }
     let tensors = SafeTensors::deserialize(bytes)
@@ -292,7 +292,7 @@ mod tests {
         let mut v: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&sc).unwrap()).unwrap();
         v["weights_len"] = serde_json::json!(new.len());
-        v["weights_fnv1a64"] = serde_json::json!(fnv1a64(&new));
+        v["weights_fnv1a64"] = serde_json::json!(checksum_hex(&new));
         std::fs::write(&sc, serde_json::to_vec(&v).unwrap()).unwrap();
         match load_policy(&path, 2) {
             Err(MaddpgError::MissingTensor { name, path: p }) => {
