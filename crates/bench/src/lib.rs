@@ -93,6 +93,12 @@ impl BenchError {
     }
 }
 
+impl hfc_swarm::cli::Failure for BenchError {
+    fn exit_code(&self) -> i32 {
+        hfc_swarm::cli::exit_code(self.is_bad_input())
+    }
+}
+
 /// Percentiles of a latency series in microseconds (nearest rank).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {

@@ -50,6 +50,12 @@ impl PlotError {
     }
 }
 
+impl hfc_swarm::cli::Failure for PlotError {
+    fn exit_code(&self) -> i32 {
+        hfc_swarm::cli::exit_code(self.is_bad_input())
+    }
+}
+
 /// The font family every figure uses (registered from the bundled font on first use).
 pub const FONT: &str = "sans-serif";
 
