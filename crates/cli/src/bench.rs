@@ -1,0 +1,317 @@
+//! `swarm bench ipc|payload|swarm|bridge|sim|report`: latency and throughput against the
+//! alternatives, measured in one invocation on one machine (see `BENCHMARKS.md`). The machine
+//! line and progress come first (progress on stderr), then the table, or with `--json` one
+//! JSON object instead. The hidden `bench child` is the far side of a benchmark, started by
+//! the benchmark itself from this executable.
+//!
+//! Exit codes: 0 measured; 2 for a bad flag (a list, a swarm id, a strategy), a bad config, or
+//! a report directory without results; 1 when a transport, a child or the swarm fails.
+
+use crate::failure::{CliError, ToolError};
+use crate::output::json_or_table;
+use hfc_bench::{self as bench, BenchError};
+use hfc_swarm::config::StrategyKind;
+use hfc_swarm::ipc::WaitStrategy;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    benchmark: Benchmark,
+}
+
+#[derive(clap::Subcommand)]
+enum Benchmark {
+    /// World → N robot processes → world rounds over iceoryx2, iceoryx2 busy-poll, Unix
+    /// sockets and TCP loopback: round-trip and one-way latency percentiles, rounds/s.
+    Ipc(IpcArgs),
+    /// One-way latency against payload size, 64 B … 4 MiB: iceoryx2 zero-copy slices vs sockets.
+    Payload(PayloadArgs),
+    /// The real lock-step swarm (swarm-launch) against the in-process loop on the same hunt:
+    /// ticks/s and a per-tick breakdown.
+    Swarm(SwarmArgs),
+    /// Tick round trip of a 4-hunter swarm split over two hosts (network namespaces, each
+    /// process with private /dev/shm and /tmp, everything between them over swarm-bridge)
+    /// against the same hunt on one host. Needs root.
+    Bridge(BridgeArgs),
+    /// In-process environment steps per second (4 hunters, 1 target, 4 obstacles), one
+    /// environment on one core and vectorized over every core.
+    Sim(SimArgs),
+    /// Merge the JSON of several runs (DIR/run*/*.json) into median tables and plots.
+    Report(ReportArgs),
+    /// (internal) The far side of a benchmark, started by the benchmark itself.
+    #[command(hide = true)]
+    Child(ChildArgs),
+}
+
+#[derive(clap::Args)]
+struct IpcArgs {
+    /// Swarm sizes N, comma-separated, each 1..=64.
+    #[arg(long, default_value = "1,4,16,64")]
+    hunters: String,
+    /// Transports, comma-separated: iceoryx2, iceoryx2-poll, uds, tcp.
+    #[arg(long, default_value = "iceoryx2,iceoryx2-poll,uds,tcp")]
+    transports: String,
+    /// Measured rounds per transport and N.
+    #[arg(long, default_value_t = bench::ipc::DEFAULT_ROUNDS)]
+    rounds: usize,
+    /// Measured rounds for N above 16 (at most --rounds).
+    #[arg(long, default_value_t = bench::ipc::DEFAULT_ROUNDS_LARGE)]
+    rounds_large: usize,
+    /// Unmeasured rounds first [default: a tenth of the rounds, 10..=2000].
+    #[arg(long)]
+    warmup: Option<usize>,
+    /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
+    #[arg(long)]
+    swarm_id: Option<String>,
+    /// Wait strategy of the iceoryx2 transport: spin, block, or spin-then-block:<µs>
+    /// [default: the swarm's].
+    #[arg(long)]
+    iceoryx2_wait: Option<WaitStrategy>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct PayloadArgs {
+    /// Payload sizes in bytes, comma-separated [default: 64, 256, … 4 MiB in steps of 4].
+    #[arg(long)]
+    sizes: Option<String>,
+    /// Measured messages per size and transport.
+    #[arg(long, default_value_t = bench::payload::DEFAULT_MESSAGES)]
+    messages: usize,
+    /// Transports, comma-separated: iceoryx2, iceoryx2-poll, uds, tcp.
+    #[arg(long, default_value = "iceoryx2,uds")]
+    transports: String,
+    /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
+    #[arg(long)]
+    swarm_id: Option<String>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct SwarmArgs {
+    /// Swarm sizes N, comma-separated, each 1..=64.
+    #[arg(long, default_value = "4,16,64")]
+    hunters: String,
+    /// HFC iterations per hunt (10 ticks each; capture is switched off).
+    #[arg(long, default_value_t = 100)]
+    iterations: u32,
+    /// The hunt's seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Multi-process runs per N (median reported).
+    #[arg(long, default_value_t = 3)]
+    swarm_repeats: usize,
+    /// In-process runs per N (median reported).
+    #[arg(long, default_value_t = 5)]
+    sim_repeats: usize,
+    /// How the processes wait: spin, block, or spin-then-block:<µs>.
+    #[arg(long, default_value_t = WaitStrategy::default())]
+    wait: WaitStrategy,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct BridgeArgs {
+    /// Seeds, each run single-host and split (medians reported).
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// The first seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct SimArgs {
+    /// Env steps per measurement.
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    /// Environment counts of the vectorized runs, comma-separated.
+    #[arg(long, default_value = "2,16,256")]
+    envs: String,
+    /// Threads of the vectorized runs [default: the number of cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Steps per episode before a reset.
+    #[arg(long, default_value_t = 100)]
+    episode_steps: u32,
+    /// Runs per measurement (median reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Action sources, comma-separated strategies (hfc, random, ...).
+    #[arg(long, default_value = "hfc,random")]
+    strategies: String,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct ReportArgs {
+    /// Directory holding run1/, run2/, ... with ipc.json, payload.json, swarm.json,
+    /// sim.json, peers.json.
+    #[arg(long, value_name = "DIR")]
+    dir: PathBuf,
+    /// Where tables.md and the PNG plots go [default: DIR].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct ChildArgs {
+    /// The child's JSON spec.
+    spec: String,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    match args.benchmark {
+        Benchmark::Ipc(a) => ipc(a),
+        Benchmark::Payload(a) => payload(a),
+        Benchmark::Swarm(a) => swarm(a),
+        Benchmark::Bridge(a) => bridge(a),
+        Benchmark::Sim(a) => sim(a),
+        Benchmark::Report(a) => report(a),
+        Benchmark::Child(a) => Ok(bench::run_child(&a.spec)?),
+    }
+}
+
+/// Starts the far side of a benchmark: this executable, as `swarm bench child SPEC`.
+fn spawner() -> Result<impl Fn(&bench::ChildSpec) -> std::io::Result<std::process::Child>, CliError>
+{
+    let exe = std::env::current_exe().map_err(ToolError::Io)?;
+    Ok(bench::self_spawner(
+        exe,
+        vec!["bench".into(), "child".into()],
+    ))
+}
+
+/// A benchmark's own swarm id, checked as the swarm's would be.
+fn checked_swarm_id(id: String) -> Result<String, CliError> {
+    hfc_swarm::ipc::swarm_prefix(&id).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    Ok(id)
+}
+
+fn ipc(a: IpcArgs) -> Result<(), CliError> {
+    let spawner = spawner()?;
+    let mut opts = bench::ipc::IpcBenchOptions::new(bench::parse_list("--hunters", &a.hunters)?);
+    opts.transports = bench::parse_list("--transports", &a.transports)?;
+    opts.rounds = a.rounds;
+    opts.rounds_large = a.rounds_large;
+    opts.warmup = a.warmup;
+    if let Some(w) = a.iceoryx2_wait {
+        opts.iceoryx2_wait = w;
+    }
+    if let Some(id) = a.swarm_id {
+        opts.swarm_id = checked_swarm_id(id)?;
+    }
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+        println!(
+            "{} rounds per transport and N (N > {}: {}), warm-up first; robots answer at once",
+            opts.rounds,
+            bench::ipc::LARGE_SWARM,
+            opts.rounds_for(u32::MAX)
+        );
+        eprint!("{}", bench::ipc::table_header());
+    }
+    // Progress on stderr, as each measurement ends; the final table has the ratios.
+    let report = bench::ipc::run(&opts, &spawner, &mut |r| {
+        if !a.json {
+            eprint!("{}", bench::ipc::table_row(r));
+        }
+    })?;
+    json_or_table(a.json, &report, || bench::ipc::table(&report.results))
+}
+
+fn payload(a: PayloadArgs) -> Result<(), CliError> {
+    let spawner = spawner()?;
+    let mut opts = bench::payload::PayloadBenchOptions::default();
+    if let Some(s) = a.sizes {
+        opts.sizes = bench::parse_list("--sizes", &s)?;
+    }
+    opts.messages = a.messages;
+    opts.transports = bench::parse_list("--transports", &a.transports)?;
+    if let Some(id) = a.swarm_id {
+        opts.swarm_id = checked_swarm_id(id)?;
+    }
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::payload::run(&opts, &spawner, &mut |_| {})?;
+    json_or_table(a.json, &report, || bench::payload::table(&report.results))
+}
+
+fn swarm(a: SwarmArgs) -> Result<(), CliError> {
+    let mut opts =
+        bench::swarm::SwarmBenchOptions::new(bench::parse_list("--hunters", &a.hunters)?);
+    opts.iterations = a.iterations;
+    opts.seed = a.seed;
+    opts.swarm_repeats = a.swarm_repeats;
+    opts.sim_repeats = a.sim_repeats;
+    opts.wait = a.wait;
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::swarm::run(&opts, &mut |_| {})?;
+    json_or_table(a.json, &report, || bench::swarm::table(&report.results))
+}
+
+fn bridge(a: BridgeArgs) -> Result<(), CliError> {
+    let opts = bench::bridge::BridgeBenchOptions {
+        runs: a.runs,
+        seed: a.seed,
+        ..Default::default()
+    };
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::bridge::run(&opts, &mut |r| {
+        if !a.json {
+            eprint!("{}", bench::bridge::row(r));
+        }
+    })?;
+    json_or_table(a.json, &report, || bench::bridge::summary(&report))
+}
+
+fn sim(a: SimArgs) -> Result<(), CliError> {
+    let mut opts = bench::sim::SimBenchOptions {
+        steps: a.steps,
+        envs: bench::parse_list("--envs", &a.envs)?,
+        episode_steps: a.episode_steps,
+        repeats: a.repeats,
+        ..Default::default()
+    };
+    if let Some(t) = a.threads {
+        opts.threads = t;
+    }
+    opts.strategies = a
+        .strategies
+        .split(',')
+        .map(|s| {
+            <StrategyKind as clap::ValueEnum>::from_str(s.trim(), false)
+                .map_err(|_| BenchError::BadInput(format!("--strategies: unknown strategy {s:?}")))
+        })
+        .collect::<Result<_, _>>()?;
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::sim::run(&opts, &mut |_| {})?;
+    json_or_table(a.json, &report, || bench::sim::table(&report.results))
+}
+
+fn report(a: ReportArgs) -> Result<(), CliError> {
+    let out = a.out.unwrap_or_else(|| a.dir.clone());
+    for path in bench::report::write_report(&a.dir, &out)? {
+        println!("{}", path.display());
+    }
+    Ok(())
+}
