@@ -70,12 +70,14 @@ impl Failure for crate::maddpg::TrainError {
     }
 }
 
-/// A file that cannot be written (or read back intact) is the system's failure.
+/// A file that cannot be written (or read back intact) is the system's failure; a path that
+/// names no file is bad input.
 impl Failure for crate::persist::PersistError {
     fn exit_code(&self) -> i32 {
         match self {
             crate::persist::PersistError::Io { .. }
             | crate::persist::PersistError::Corrupt { .. } => EXIT_FAILURE,
+            crate::persist::PersistError::NoFileName { .. } => EXIT_BAD_INPUT,
         }
     }
 }
