@@ -80,7 +80,7 @@ pub fn run_child(spec_json: &str) -> Result<(), BenchError> {
             let wait = if wait.is_empty() {
                 None
             } else {
-                Some(wait.parse::<hfc_swarm::ipc::WaitStrategy>()?)
+                Some(wait.parse::<hfc_runtime::ipc::WaitStrategy>()?)
             };
             super::ipc::run_robot(transport, wait, robot_id, &swarm_id, &address)
         }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use shm_layout::header::SENDER_WORLD;
 use shm_layout::{Header, MAX_ROBOTS, RobotState, Service, WorldTick};
 
-use hfc_swarm::ipc::{
+use hfc_runtime::ipc::{
     Flow, IpcError, SwarmNode, SwarmScope, TopicPublisher, TopicSubscriber, WaitOutcome,
     WaitStrategy, monotonic_ns,
 };
@@ -382,7 +382,7 @@ fn reap(children: &mut Vec<Child>, grace: Duration) {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use hfc_swarm::ipc::testing::TestSwarm;
+    use hfc_runtime::ipc::testing::TestSwarm;
     use std::process::{Command, Stdio};
 
     /// The child half of the fan-out tests: a no-op unless started by [`spawn_echo_child`].

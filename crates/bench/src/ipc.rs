@@ -20,7 +20,9 @@ use super::child::{ChildSpec, Children, Spawner};
 use super::transport::{SocketServer, Stream, connect};
 use super::wire::{read_value, write_value};
 use super::{BenchError, MachineInfo, Percentiles, Transport};
-use hfc_swarm::ipc::{Flow, SwarmNode, SwarmScope, TopicPublisher, TopicSubscriber, monotonic_ns};
+use hfc_runtime::ipc::{
+    Flow, SwarmNode, SwarmScope, TopicPublisher, TopicSubscriber, monotonic_ns,
+};
 use serde::{Deserialize, Serialize};
 use shm_layout::header::SENDER_WORLD;
 use shm_layout::{Header, MAX_ROBOTS, RobotState, Service, WorldTick};
@@ -56,8 +58,8 @@ pub struct IpcBenchOptions {
     /// iceoryx2 swarm id of the benchmark's services (a fresh one per invocation).
     pub swarm_id: String,
     /// Wait strategy of the `iceoryx2` transport (world and robots); default the swarm's
-    /// ([`hfc_swarm::ipc::WaitStrategy::default`]). `iceoryx2-poll` always spins.
-    pub iceoryx2_wait: hfc_swarm::ipc::WaitStrategy,
+    /// ([`hfc_runtime::ipc::WaitStrategy::default`]). `iceoryx2-poll` always spins.
+    pub iceoryx2_wait: hfc_runtime::ipc::WaitStrategy,
 }
 
 impl IpcBenchOptions {
@@ -71,12 +73,12 @@ impl IpcBenchOptions {
             warmup: None,
             round_timeout: Duration::from_secs(2),
             swarm_id: super::unique_swarm_id("ipc"),
-            iceoryx2_wait: hfc_swarm::ipc::WaitStrategy::default(),
+            iceoryx2_wait: hfc_runtime::ipc::WaitStrategy::default(),
         }
     }
 
     /// The wait strategy `transport` runs with (`None` for the sockets).
-    pub fn wait_of(&self, transport: Transport) -> Option<hfc_swarm::ipc::WaitStrategy> {
+    pub fn wait_of(&self, transport: Transport) -> Option<hfc_runtime::ipc::WaitStrategy> {
         match transport {
             Transport::Iceoryx2 => Some(self.iceoryx2_wait),
             other => other.wait_strategy(),
@@ -345,7 +347,7 @@ fn run_rounds(
 struct IceWorld {
     ticks: TopicPublisher<WorldTick>,
     states: TopicSubscriber<RobotState>,
-    strategy: hfc_swarm::ipc::WaitStrategy,
+    strategy: hfc_runtime::ipc::WaitStrategy,
     n: u32,
     timeout: Duration,
 }
@@ -389,7 +391,7 @@ impl IceWorld {
             self.publish(*tick, false)?;
             self.states.receive_until(
                 Instant::now() + Duration::from_millis(10),
-                hfc_swarm::ipc::WaitStrategy::Block,
+                hfc_runtime::ipc::WaitStrategy::Block,
                 |s| {
                     seen |= 1u64 << (s.header.robot_id % 64);
                     Flow::Continue
@@ -398,7 +400,7 @@ impl IceWorld {
         }
         self.states.receive_until(
             Instant::now() + Duration::from_millis(20),
-            hfc_swarm::ipc::WaitStrategy::Block,
+            hfc_runtime::ipc::WaitStrategy::Block,
             |_| Flow::Continue,
         )?;
         Ok(())
@@ -429,7 +431,7 @@ impl FanoutWorld for IceWorld {
                     }
                 })?;
         let end = monotonic_ns();
-        if outcome != hfc_swarm::ipc::WaitOutcome::Done {
+        if outcome != hfc_runtime::ipc::WaitOutcome::Done {
             out.one_way.truncate(mark);
             return Ok(false);
         }
@@ -535,7 +537,7 @@ impl FanoutWorld for SocketWorld {
 /// until a `done` tick or [`CHILD_IDLE`] of silence.
 pub(crate) fn run_robot(
     transport: Transport,
-    wait: Option<hfc_swarm::ipc::WaitStrategy>,
+    wait: Option<hfc_runtime::ipc::WaitStrategy>,
     robot_id: u32,
     swarm_id: &str,
     address: &str,

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use candle_core::{Device, Tensor};
 
-use hfc_swarm::maddpg::{Actor, AgentLayout, Maddpg, MaddpgConfig, Mlp, ReplayBuffer, Result};
+use hfc_learn::{Actor, AgentLayout, Maddpg, MaddpgConfig, Mlp, ReplayBuffer, Result};
 
 /// What one update benchmark measured, in milliseconds per full update (all agents' critic
 /// and actor steps and the soft updates).
@@ -172,15 +172,12 @@ mod tests {
     #[ignore]
     fn print_benchmarks() {
         let tuned = std::env::var_os("MADDPG_BENCH_NO_MALLOC_TUNE").is_none()
-            && hfc_swarm::maddpg::tune_allocator_for_training();
+            && hfc_learn::tune_allocator_for_training();
         let mut cfg = MaddpgConfig {
             critic_hidden: vec![128, 128],
             ..MaddpgConfig::default()
         };
-        for mb in [
-            hfc_swarm::maddpg::Minibatch::PerAgent,
-            hfc_swarm::maddpg::Minibatch::Shared,
-        ] {
+        for mb in [hfc_learn::Minibatch::PerAgent, hfc_learn::Minibatch::Shared] {
             cfg.minibatch = mb;
             let t = bench_update(&cfg, 4, 24, 3, 15).unwrap();
             println!(

@@ -12,7 +12,7 @@
 //!   between separate OS processes; the robot side runs in a child started by the caller's
 //!   [`Spawner`] (the `swarm` binary re-executes itself with the hidden `bench child` mode and
 //!   a [`ChildSpec`]).
-//! - **One clock.** Every timestamp is `CLOCK_MONOTONIC` ([`hfc_swarm::ipc::monotonic_ns`]),
+//! - **One clock.** Every timestamp is `CLOCK_MONOTONIC` ([`hfc_runtime::ipc::monotonic_ns`]),
 //!   comparable between the processes of one host, so one-way latencies are measured, not
 //!   halved round trips.
 //! - **No orphan.** Children are always reaped before a benchmark returns (killed after a
@@ -38,9 +38,9 @@ mod wire;
 pub use child::{ChildSpec, Spawner, run_child, self_spawner};
 pub use transport::Transport;
 
-use hfc_swarm::config::ConfigError;
-use hfc_swarm::ipc::IpcError;
-use hfc_swarm::sim::SimError;
+use hfc_core::config::ConfigError;
+use hfc_core::sim::SimError;
+use hfc_runtime::ipc::IpcError;
 use serde::{Deserialize, Serialize};
 
 /// Why a benchmark could not run.
@@ -93,9 +93,9 @@ impl BenchError {
     }
 }
 
-impl hfc_swarm::cli::Failure for BenchError {
+impl hfc_core::failure::Failure for BenchError {
     fn exit_code(&self) -> i32 {
-        hfc_swarm::cli::exit_code(self.is_bad_input())
+        hfc_core::failure::exit_code(self.is_bad_input())
     }
 }
 

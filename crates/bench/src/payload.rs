@@ -21,8 +21,8 @@ use super::child::{ChildSpec, Children, Spawner};
 use super::transport::{SocketServer, Stream, connect};
 use super::wire::{as_bytes, from_bytes, read_value, write_value};
 use super::{BenchError, MachineInfo, Percentiles, Transport};
-use hfc_swarm::ipc::wait_loop;
-use hfc_swarm::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use hfc_runtime::ipc::wait_loop;
+use hfc_runtime::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -363,7 +363,7 @@ fn port_error(service: &str, port: &'static str, e: impl std::fmt::Debug) -> Ben
 struct IceSender {
     publisher: Publisher<ipc::Service, [u8], Header>,
     notifier: Notifier<ipc::Service>,
-    acks: hfc_swarm::ipc::TopicSubscriber<RobotState>,
+    acks: hfc_runtime::ipc::TopicSubscriber<RobotState>,
     strategy: WaitStrategy,
     timeout: Duration,
 }

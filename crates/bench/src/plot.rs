@@ -122,7 +122,7 @@ fn draw(
     drop(chart);
     drop(root);
     let png = hfc_plot::encode_png(&rgb, SIZE).map_err(|e| plot_err(path, e))?;
-    hfc_swarm::persist::atomic_write(path, &png).map_err(|e| plot_err(path, e))
+    hfc_core::persist::atomic_write(path, &png).map_err(|e| plot_err(path, e))
 }
 
 /// Fan-out round trip (p50, p99) against N, one line per transport.

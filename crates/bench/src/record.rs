@@ -11,9 +11,9 @@
 //! (all threads, up to the finished file) is the whole cost of recording a tick.
 
 use crate::sim::median;
-use hfc_swarm::config::Config;
-use hfc_swarm::record::{RecordError, RecordOptions, Recorder, decisions_of};
-use hfc_swarm::sim::Hunt;
+use hfc_core::config::Config;
+use hfc_core::sim::Hunt;
+use hfc_record::{RecordError, RecordOptions, Recorder, decisions_of};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;

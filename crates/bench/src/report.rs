@@ -528,7 +528,7 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, BenchError> 
         .map_err(|e| BenchError::Report(format!("{}: {e}", out.display())))?;
     let mut written = Vec::new();
     let tables = out.join("tables.md");
-    hfc_swarm::persist::atomic_write(&tables, markdown(&runs).as_bytes())
+    hfc_core::persist::atomic_write(&tables, markdown(&runs).as_bytes())
         .map_err(|e| BenchError::Report(e.to_string()))?;
     written.push(tables);
     if !runs.ipc.is_empty() {

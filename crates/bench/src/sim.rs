@@ -4,7 +4,7 @@
 //!
 //! The environment is the peers' `simple_tag` size: 4 hunters, 1 target, 4 obstacles
 //! ([`env_config`]). One env step is one [`Hunt::step`]: the world's tick observation is built
-//! ([`hfc_swarm::world::World::observe`]), every robot acts once on it (strategy and planner),
+//! ([`hfc_core::world::World::observe`]), every robot acts once on it (strategy and planner),
 //! and the world applies the moves (swept contacts), senses every robot's fitness φ (the
 //! paper's reward signal; MADDPG's own reward module does not exist yet), hashes the poses and
 //! tests capture. Episodes have a fixed length (`episode_steps`, capture switched off so that
@@ -14,14 +14,14 @@
 //! Two action sources: `hfc` (the paper's strategy with the straight planner: the real
 //! robot brains) and `random` (random desired positions, the closest to the peers' random
 //! actions). Each is measured as is and with the MADDPG observation of every robot built
-//! after every step (`maddpg_obs`: [`hfc_swarm::maddpg::task::observe_into`], observation v1 —
+//! after every step (`maddpg_obs`: [`hfc_learn::task::observe_into`], observation v1 —
 //! Dp direction and distance, own velocity, a 16-ray range ring, the 3 nearest robots — what
 //! a learning planner would consume, like the peers' per-agent observations). Every number is
 //! the median over `repeats` runs.
 
 use super::{BenchError, MachineInfo};
-use hfc_swarm::config::{Config, StrategyKind};
-use hfc_swarm::sim::Hunt;
+use hfc_core::config::{Config, StrategyKind};
+use hfc_core::sim::Hunt;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -222,8 +222,8 @@ fn step_envs(
     per_env: u64,
     obs: bool,
 ) -> Result<u64, BenchError> {
-    let spec = hfc_swarm::maddpg::ObservationSpec::default();
-    let mut scratch = hfc_swarm::maddpg::task::ObsScratch::default();
+    let spec = hfc_learn::ObservationSpec::default();
+    let mut scratch = hfc_learn::task::ObsScratch::default();
     let mut out: Vec<f32> = Vec::with_capacity(spec.obs_dim());
     let mut checksum = 0.0f32;
     let env_seed =
@@ -239,7 +239,7 @@ fn step_envs(
             if obs {
                 let world = hunt.world();
                 for (i, c) in hunt.last_commands().iter().enumerate() {
-                    let view = hfc_swarm::maddpg::task::ObsView {
+                    let view = hfc_learn::task::ObsView {
                         pose: world.poses()[i],
                         velocity: c.velocity,
                         dp: c.dp,
@@ -249,7 +249,7 @@ fn step_envs(
                         radius: cfg.world.robot_radius,
                         max_speed: cfg.world.max_speed,
                     };
-                    hfc_swarm::maddpg::task::observe_into(&spec, &view, &mut scratch, &mut out);
+                    hfc_learn::task::observe_into(&spec, &view, &mut scratch, &mut out);
                     checksum += out[0];
                 }
             }

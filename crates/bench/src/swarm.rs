@@ -21,11 +21,11 @@
 //! `World::observe` (no snapshot, no messages).
 
 use super::{BenchError, MachineInfo};
-use hfc_swarm::config::Config;
-use hfc_swarm::ipc::WaitStrategy;
-use hfc_swarm::robot::Robot;
-use hfc_swarm::sim::Hunt;
-use hfc_swarm::world::World;
+use hfc_core::config::Config;
+use hfc_core::robot::Robot;
+use hfc_core::sim::Hunt;
+use hfc_core::world::World;
+use hfc_runtime::ipc::WaitStrategy;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -65,7 +65,7 @@ impl Launcher {
     pub fn this_swarm_tool() -> Launcher {
         Launcher {
             program: std::env::current_exe()
-                .unwrap_or_else(|_| hfc_swarm::launch::role::self_exe()),
+                .unwrap_or_else(|_| hfc_runtime::launch::role::self_exe()),
             args: vec!["launch".into()],
         }
     }
@@ -238,7 +238,7 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
         let config_path = run_dir.join("bench.toml");
         let text = toml::to_string(&cfg)
             .map_err(|e| BenchError::Swarm(format!("cannot encode the config: {e}")))?;
-        hfc_swarm::persist::atomic_write(&config_path, text.as_bytes())
+        hfc_core::persist::atomic_write(&config_path, text.as_bytes())
             .map_err(|e| BenchError::Swarm(e.to_string()))?;
         let mut launches = Vec::with_capacity(opts.swarm_repeats);
         for _ in 0..opts.swarm_repeats {
@@ -304,7 +304,7 @@ struct Timed {
 /// robot's `act`.
 fn timed_hunt(cfg: &Config, seed: u64) -> Result<Timed, BenchError> {
     let mut world =
-        World::new(cfg, seed).map_err(|e| BenchError::Sim(hfc_swarm::sim::SimError::World(e)))?;
+        World::new(cfg, seed).map_err(|e| BenchError::Sim(hfc_core::sim::SimError::World(e)))?;
     let mut robots: Vec<Robot> = (0..cfg.hunters)
         .map(|i| Robot::new(cfg, seed, i, 0))
         .collect();
@@ -401,9 +401,9 @@ fn launch(
             "the hunt did not finish: {text}"
         )));
     }
-    let world: Option<hfc_swarm::swarm::WorldResult> = hfc_swarm::persist::read_json(
+    let world: Option<hfc_runtime::swarm::WorldResult> = hfc_core::persist::read_json(
         &run_dir.join("world.result"),
-        hfc_swarm::swarm::world_node::RESULT_KIND,
+        hfc_runtime::swarm::world_node::RESULT_KIND,
     )
     .ok();
     Ok(Launch {

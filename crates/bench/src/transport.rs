@@ -1,12 +1,12 @@
 //! The transports a benchmark compares, and the socket plumbing of the two baselines.
 //!
-//! iceoryx2 runs through the swarm's own [`hfc_swarm::ipc`] ports (the `iceoryx2` variant with the
+//! iceoryx2 runs through the swarm's own [`hfc_runtime::ipc`] ports (the `iceoryx2` variant with the
 //! swarm's default [`WaitStrategy`], `iceoryx2-poll` with [`WaitStrategy::Spin`]). The
 //! baselines are what a user would write instead: one blocking `SOCK_STREAM` connection per
 //! robot, Unix domain or TCP over loopback with `TCP_NODELAY` on both ends.
 
 use super::BenchError;
-use hfc_swarm::ipc::WaitStrategy;
+use hfc_runtime::ipc::WaitStrategy;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};

@@ -29,7 +29,7 @@ pub mod wire;
 
 pub use run::{BridgeOptions, BridgeStats, RESEND_AFTER, run_bridge};
 
-use hfc_swarm::ipc::IpcError;
+use hfc_runtime::ipc::IpcError;
 
 /// Why a bridge stopped with an error.
 #[derive(Debug, thiserror::Error)]

@@ -16,7 +16,7 @@ use zenoh::sample::Locality;
 
 use super::BridgeError;
 use super::wire::{self, FORWARDED, Reject, Wire};
-use hfc_swarm::ipc::{
+use hfc_runtime::ipc::{
     Flow, IpcError, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode, SwarmScope,
     TopicPublisher, TopicQos, WaitStrategy,
 };
@@ -120,7 +120,7 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
     let session = zenoh::open(zenoh_config(opts)?)
         .wait()
         .map_err(zenoh_err("opening the session"))?;
-    let bridge_id = (u64::from(std::process::id()) << 32) ^ hfc_swarm::ipc::monotonic_ns();
+    let bridge_id = (u64::from(std::process::id()) << 32) ^ hfc_runtime::ipc::monotonic_ns();
     let shared = Arc::new(Shared {
         scope: opts.scope.clone(),
         session: session.clone(),

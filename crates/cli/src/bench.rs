@@ -10,8 +10,8 @@
 use crate::failure::{CliError, ToolError};
 use crate::output::json_or_table;
 use hfc_bench::{self as bench, BenchError};
-use hfc_swarm::config::StrategyKind;
-use hfc_swarm::ipc::WaitStrategy;
+use hfc_core::config::StrategyKind;
+use hfc_runtime::ipc::WaitStrategy;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -196,7 +196,7 @@ fn spawner() -> Result<impl Fn(&bench::ChildSpec) -> std::io::Result<std::proces
 
 /// A benchmark's own swarm id, checked as the swarm's would be.
 fn checked_swarm_id(id: String) -> Result<String, CliError> {
-    hfc_swarm::ipc::swarm_prefix(&id).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    hfc_runtime::ipc::swarm_prefix(&id).map_err(|e| BenchError::BadInput(e.to_string()))?;
     Ok(id)
 }
 

@@ -9,7 +9,7 @@
 use crate::failure::{CliError, ToolError};
 use crate::output::json_or_table;
 use hfc_bench as bench;
-use hfc_swarm::config::Config;
+use hfc_core::config::Config;
 
 #[derive(clap::Args)]
 pub struct Args {

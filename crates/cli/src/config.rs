@@ -5,7 +5,7 @@
 //! or when neither flag is given.
 
 use crate::failure::CliError;
-use hfc_swarm::config::{Config, ConfigError, DEFAULT_CONFIG_TOML};
+use hfc_core::config::{Config, ConfigError, DEFAULT_CONFIG_TOML};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -11,10 +11,10 @@
 use crate::failure::CliError;
 use crate::output::print_json;
 use crate::threads::threads_or_cores;
-use hfc_swarm::cli::HuntArgs;
-use hfc_swarm::config::{PlannerKind, StrategyKind};
-use hfc_swarm::maddpg::planner_eval::{self, PlannerEvalReport};
-use hfc_swarm::sim::{compare, eval::EvalReport, eval::evaluate};
+use hfc_core::config::{PlannerKind, StrategyKind};
+use hfc_core::sim::{compare, eval::EvalReport, eval::evaluate};
+use hfc_learn::planner_eval::{self, PlannerEvalReport};
+use hfc_runtime::cli::HuntArgs;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
@@ -88,7 +88,7 @@ fn record(args: &Args, dir: &Path) -> Result<(), CliError> {
     let bar = ProgressBar::new(args.episodes).with_style(bar_style());
     bar.set_message("recorded hunts");
     let (report, _) =
-        hfc_swarm::record::record_eval(&cfg, args.hunt.seed, args.episodes, threads, dir, &|_| {
+        hfc_record::record_eval(&cfg, args.hunt.seed, args.episodes, threads, dir, &|_| {
             bar.inc(1)
         })?;
     bar.finish_and_clear();

@@ -5,7 +5,7 @@
 //! The tool's own failures (writing JSON, the file system around a command, a replay that does
 //! not reproduce) are [`ToolError`]s: exit 1.
 
-use hfc_swarm::cli::{EXIT_FAILURE, Failure};
+use hfc_runtime::cli::{EXIT_FAILURE, Failure};
 use std::fmt;
 use std::process::ExitCode;
 
@@ -68,8 +68,8 @@ impl Failure for ToolError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hfc_swarm::cli::EXIT_BAD_INPUT;
-    use hfc_swarm::record::RecordError;
+    use hfc_record::RecordError;
+    use hfc_runtime::cli::EXIT_BAD_INPUT;
     use std::io::{Error, ErrorKind};
 
     #[test]

@@ -2,7 +2,7 @@
 //! people. The hunt summary's text is shared by `swarm sim` and `swarm replay`.
 
 use crate::failure::{CliError, ToolError};
-use hfc_swarm::world::HuntSummary;
+use hfc_core::world::HuntSummary;
 
 /// Prints `report` as one JSON object on one line.
 pub fn print_json<T: serde::Serialize>(report: &T) -> Result<(), CliError> {

@@ -6,8 +6,8 @@
 //! comparison), or one with nothing to draw; 1 when a figure cannot be drawn or written.
 
 use crate::failure::CliError;
+use hfc_core::sim::compare::{CompareReport, markdown_table};
 use hfc_plot::PlotError;
-use hfc_swarm::sim::compare::{CompareReport, markdown_table};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
 
 /// The figures of one recording.
 fn recording(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let rec = hfc_swarm::record::read(file)?;
+    let rec = hfc_record::read(file)?;
     for w in &rec.warnings {
         eprintln!("swarm plot: warning: {w}");
     }
@@ -68,7 +68,7 @@ fn comparison(results: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
         }
     );
     let md = out.join("compare.md");
-    hfc_swarm::persist::atomic_write(&md, markdown_table(&report, &command).as_bytes())?;
+    hfc_core::persist::atomic_write(&md, markdown_table(&report, &command).as_bytes())?;
     files.push(md);
     Ok(files)
 }

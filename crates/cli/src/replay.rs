@@ -8,7 +8,7 @@
 
 use crate::failure::{CliError, ToolError};
 use crate::output::{print_summary, to_json};
-use hfc_swarm::record::{self, RecordError};
+use hfc_record::{self as record, RecordError};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -6,11 +6,11 @@
 
 use crate::failure::CliError;
 use crate::output::{print_json, print_summary};
-use hfc_swarm::cli::HuntArgs;
-use hfc_swarm::config::Config;
-use hfc_swarm::record::{RecordOptions, record_hunt};
-use hfc_swarm::sim::run_hunt;
-use hfc_swarm::world::HuntSummary;
+use hfc_core::config::Config;
+use hfc_core::sim::run_hunt;
+use hfc_core::world::HuntSummary;
+use hfc_record::{RecordOptions, record_hunt};
+use hfc_runtime::cli::HuntArgs;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]

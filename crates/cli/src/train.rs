@@ -8,8 +8,8 @@
 use crate::failure::CliError;
 use crate::output::print_json;
 use crate::threads::threads_or_cores;
-use hfc_swarm::config::{Config, PlannerKind};
-use hfc_swarm::maddpg::{Progress, TrainReport, TrainRun, train};
+use hfc_core::config::{Config, PlannerKind};
+use hfc_learn::{Progress, TrainReport, TrainRun, train};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -56,7 +56,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         // nothing reads the environment concurrently.
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
-    hfc_swarm::maddpg::tune_allocator_for_training();
+    hfc_learn::tune_allocator_for_training();
 
     let run = TrainRun {
         cfg: config(&args)?,

@@ -1,5 +1,5 @@
 //! The fault suite: real processes misbehaving on purpose (switched on by the HFC_FAULT_*
-//! environment knobs of `hfc_swarm::swarm::fault`), rogue messages from a process that opens
+//! environment knobs of `hfc_runtime::swarm::fault`), rogue messages from a process that opens
 //! the swarm's services directly, and bad files. Every test ends by checking that nothing of
 //! its swarm id is left in shared memory.
 
@@ -255,7 +255,7 @@ fn a_second_robot_with_a_live_id_refuses_to_start() {
 
 #[test]
 fn rogue_messages_are_dropped_by_reason_and_change_nothing() {
-    use hfc_swarm::ipc::{SwarmNode, SwarmScope};
+    use hfc_runtime::ipc::{SwarmNode, SwarmScope};
     use shm_layout::{Header, RobotState, Service};
     let id = unique_id("frogue");
     let child = launch_env(&base_args(&id, "0"), &[]);
@@ -353,7 +353,7 @@ fn a_bad_newest_snapshot_falls_back_to_the_previous_one() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let prev = hfc_swarm::swarm::world_node::previous(&snap);
+    let prev = hfc_runtime::swarm::world_node::previous(&snap);
     assert!(snap.exists() && prev.exists());
     // Flip a byte in the newest: the world resumes from the previous one and says so.
     let mut bytes = std::fs::read(&snap).expect("read");

@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use hfc_swarm::planner::maddpg::{SHIPPED_SIDECAR, SHIPPED_WEIGHTS};
+use hfc_core::planner::maddpg::{SHIPPED_SIDECAR, SHIPPED_WEIGHTS};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -116,7 +116,7 @@ fn missing_truncated_or_mismatched_policy_files_are_bad_input_naming_the_file() 
     refused("swarm", &cfg, &["copy.json", "layout version 999"]);
 
     // A policy trained on another observation (fewer rays) than its weights take.
-    v["meta"]["layout_version"] = serde_json::json!(hfc_swarm::maddpg::OBS_LAYOUT_VERSION);
+    v["meta"]["layout_version"] = serde_json::json!(hfc_learn::OBS_LAYOUT_VERSION);
     v["meta"]["observation"]["rays"] = serde_json::json!(8);
     std::fs::write(&sidecar, serde_json::to_vec(&v).unwrap()).unwrap();
     refused("swarm", &cfg, &["copy.safetensors", "observation"]);

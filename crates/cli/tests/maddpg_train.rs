@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use hfc_swarm::maddpg::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
+use hfc_learn::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
 use std::path::Path;
 use std::time::Duration;
 
@@ -110,8 +110,8 @@ fn n_updates_then_resume_to_n_plus_m_equals_n_plus_m_in_one_go() {
     }
     assert_eq!(state_bits(&a), state_bits(&b), "weights or replay differ");
     // The policy file loads and matches across the two runs.
-    let pa = hfc_swarm::planner::maddpg::load(&a.join("planner.safetensors")).unwrap();
-    let pb = hfc_swarm::planner::maddpg::load(&b.join("planner.safetensors")).unwrap();
+    let pa = hfc_core::planner::maddpg::load(&a.join("planner.safetensors")).unwrap();
+    let pb = hfc_core::planner::maddpg::load(&b.join("planner.safetensors")).unwrap();
     assert_eq!(pa.actor, pb.actor);
     assert!(pb.meta.source.unwrap().contains("--resume"));
 }

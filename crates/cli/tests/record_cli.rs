@@ -6,7 +6,7 @@
 mod common;
 
 use common::{json_of, run};
-use hfc_swarm::record::{self, RecordOptions};
+use hfc_record::{self as record, RecordOptions};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
@@ -60,7 +60,7 @@ fn replay_prints_the_same_summary_as_sim_and_verify_passes() {
 }
 
 /// Rewrite a recording with `edit` applied to its config (everything else as recorded).
-fn with_edited_config(src: &Path, dst: &Path, edit: impl Fn(&mut hfc_swarm::config::Config)) {
+fn with_edited_config(src: &Path, dst: &Path, edit: impl Fn(&mut hfc_core::config::Config)) {
     let rec = record::read(src).expect("read");
     let mut cfg = rec.config.clone();
     edit(&mut cfg);

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{leftovers, run, unique_id};
-use hfc_swarm::record::{self, EventKind};
+use hfc_record::{self as record, EventKind};
 use std::process::Stdio;
 use std::time::Duration;
 

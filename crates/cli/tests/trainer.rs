@@ -7,8 +7,8 @@
 mod common;
 
 use common::*;
-use hfc_swarm::maddpg::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
-use hfc_swarm::trainer::node::{TrainerStatus, read_status};
+use hfc_learn::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
+use hfc_runtime::trainer::node::{TrainerStatus, read_status};
 use std::path::Path;
 use std::time::Duration;
 

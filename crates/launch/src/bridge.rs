@@ -7,7 +7,7 @@
 
 use clap::Parser;
 use hfc_bridge::{BridgeError, BridgeOptions, run_bridge};
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -6,8 +6,8 @@
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
-use hfc_swarm::launch::control::{self, Answer, drops_by_name};
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
+use hfc_runtime::launch::control::{self, Answer, drops_by_name};
 use serde_json::json;
 use shm_layout::control::{
     PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
@@ -92,7 +92,7 @@ fn request(args: &CtlArgs) -> Result<u8> {
         let alive = scope
             .list_nodes()?
             .into_iter()
-            .filter(|n| n.liveness == hfc_swarm::ipc::NodeLiveness::Alive)
+            .filter(|n| n.liveness == hfc_runtime::ipc::NodeLiveness::Alive)
             .count();
         if alive > 0 {
             eprintln!(

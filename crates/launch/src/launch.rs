@@ -17,8 +17,8 @@
 //! 1 any other failure (e.g. the world kept crashing).
 
 use clap::Parser;
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
-use hfc_swarm::launch::supervisor::{
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
+use hfc_runtime::launch::supervisor::{
     BridgeEndpoints, LaunchError, LaunchOptions, LaunchOutcome, LaunchRole, Supervisor,
     TrainOptions, default_run_dir, remove_stale_run_dirs, stderr_is_terminal,
 };
@@ -190,7 +190,7 @@ pub fn run(args: LaunchArgs) -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
-    if args.train && cfg.planner != hfc_swarm::config::PlannerKind::Maddpg {
+    if args.train && cfg.planner != hfc_core::config::PlannerKind::Maddpg {
         eprintln!("swarm-launch: --train needs planner = \"maddpg\"");
         return ExitCode::from(EXIT_BAD_INPUT as u8);
     }
@@ -273,8 +273,8 @@ pub fn run(args: LaunchArgs) -> ExitCode {
         let view = {
             let (done, interrupt) = (done.clone(), interrupt.clone());
             std::thread::spawn(move || {
-                let r = hfc_swarm::view::run_embedded(&view_scope, 10, &done);
-                if !matches!(r, Ok(hfc_swarm::view::ViewExit::Done)) {
+                let r = hfc_runtime::view::run_embedded(&view_scope, 10, &done);
+                if !matches!(r, Ok(hfc_runtime::view::ViewExit::Done)) {
                     interrupt.store(true, Ordering::SeqCst);
                 }
                 r

@@ -24,7 +24,7 @@ pub mod bridge;
 
 use std::process::ExitCode;
 
-pub use hfc_swarm::launch::role::{Role, SELF_EXE, self_exe, set_process_name};
+pub use hfc_runtime::launch::role::{Role, SELF_EXE, self_exe, set_process_name};
 
 /// Whether this build can run `role` (the bridge needs the `bridge` feature).
 pub fn available(role: Role) -> bool {
@@ -43,7 +43,7 @@ pub fn main_of(role: Role) -> ExitCode {
         #[cfg(not(feature = "bridge"))]
         Role::Bridge => {
             eprintln!("swarm-bridge: {}", NO_BRIDGE);
-            ExitCode::from(hfc_swarm::cli::EXIT_BAD_INPUT as u8)
+            ExitCode::from(hfc_runtime::cli::EXIT_BAD_INPUT as u8)
         }
     }
 }

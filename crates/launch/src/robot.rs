@@ -5,9 +5,9 @@
 //! process for a robot id that is already running), 1 any other failure.
 
 use clap::Parser;
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
-use hfc_swarm::swarm::SwarmError;
-use hfc_swarm::swarm::robot_node::{RobotOptions, run_robot};
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
+use hfc_runtime::swarm::SwarmError;
+use hfc_runtime::swarm::robot_node::{RobotOptions, run_robot};
 use std::process::ExitCode;
 
 #[derive(Parser)]

@@ -8,9 +8,9 @@
 //! loads), 1 any other failure.
 
 use clap::Parser;
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
-use hfc_swarm::trainer::TrainerError;
-use hfc_swarm::trainer::node::{TrainerOptions, run_trainer};
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
+use hfc_runtime::trainer::TrainerError;
+use hfc_runtime::trainer::node::{TrainerOptions, run_trainer};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -63,7 +63,7 @@ pub fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
-    hfc_swarm::maddpg::tune_allocator_for_training();
+    hfc_learn::tune_allocator_for_training();
     let opts = TrainerOptions {
         scope,
         cfg,

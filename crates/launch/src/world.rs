@@ -5,8 +5,8 @@
 //! way), 2 bad input, 1 any other failure.
 
 use clap::Parser;
-use hfc_swarm::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
-use hfc_swarm::swarm::world_node::{WorldOptions, run_world};
+use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
+use hfc_runtime::swarm::world_node::{WorldOptions, run_world};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -98,9 +98,9 @@ pub fn main() -> ExitCode {
             eprintln!("swarm-world: {e}");
             let bad = matches!(
                 e,
-                hfc_swarm::swarm::SwarmError::World(_)
-                    | hfc_swarm::swarm::SwarmError::Sim(_)
-                    | hfc_swarm::swarm::SwarmError::Persist(_)
+                hfc_runtime::swarm::SwarmError::World(_)
+                    | hfc_runtime::swarm::SwarmError::Sim(_)
+                    | hfc_runtime::swarm::SwarmError::Persist(_)
             );
             ExitCode::from(if bad { EXIT_BAD_INPUT } else { EXIT_FAILURE } as u8)
         }

@@ -3,7 +3,7 @@
 //! executable (the shipped policy inside it), names them by role, and hunts exactly like
 //! `swarm sim`.
 
-use hfc_swarm::config::Config;
+use hfc_core::config::Config;
 use std::collections::BTreeSet;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 fn sim_summary(seed: u64) -> serde_json::Value {
     let cfg = Config::default();
     cfg.validate().unwrap();
-    let summary = hfc_swarm::sim::run_hunt(&cfg, seed).unwrap();
+    let summary = hfc_core::sim::run_hunt(&cfg, seed).unwrap();
     serde_json::to_value(summary).unwrap()
 }
 

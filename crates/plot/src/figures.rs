@@ -9,10 +9,10 @@
 
 use super::{CHART_SIZE, DrawResult, FONT, Figure, MAP_SIZE, PlotError, palette, render};
 use glam::Vec2;
-use hfc_swarm::hfc::Role;
-use hfc_swarm::record::messages::EventKind;
-use hfc_swarm::record::{Frame, Recording};
-use hfc_swarm::world::map::ObstacleShape;
+use hfc_core::hfc::Role;
+use hfc_core::world::map::ObstacleShape;
+use hfc_record::messages::EventKind;
+use hfc_record::{Frame, Recording};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

@@ -3,7 +3,7 @@
 //! hunts not captured counted in the caption of their panel.
 
 use super::{DrawResult, FONT, Figure, PlotError, palette, render};
-use hfc_swarm::sim::compare::CompareReport;
+use hfc_core::sim::compare::CompareReport;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

@@ -12,7 +12,7 @@
 
 pub mod figures;
 pub mod histogram;
-pub use hfc_swarm::record::palette;
+pub use hfc_record::palette;
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -50,9 +50,9 @@ impl PlotError {
     }
 }
 
-impl hfc_swarm::cli::Failure for PlotError {
+impl hfc_core::failure::Failure for PlotError {
     fn exit_code(&self) -> i32 {
-        hfc_swarm::cli::exit_code(self.is_bad_input())
+        hfc_core::failure::exit_code(self.is_bad_input())
     }
 }
 
@@ -162,7 +162,7 @@ pub fn render(
         root.present().map_err(|e| fail(&svg, &e))?;
     }
     let write = |path: &Path, bytes: &[u8]| {
-        hfc_swarm::persist::atomic_write(path, bytes).map_err(|e| PlotError::Draw {
+        hfc_core::persist::atomic_write(path, bytes).map_err(|e| PlotError::Draw {
             path: path.to_path_buf(),
             message: e.to_string(),
         })

@@ -6,7 +6,7 @@
 //! failure (the Zenoh session or a local port could not be made).
 //!
 //! A thin entry point for starting the process by hand: the launcher runs the same role from
-//! its own executable (`hfc_swarm::roles`).
+//! its own executable (`swarm_launch`).
 
 fn main() -> std::process::ExitCode {
     swarm_launch::bridge::main()

@@ -17,7 +17,7 @@
 //! 1 any other failure (e.g. the world kept crashing).
 //!
 //! The world, robot, trainer and bridge processes are this executable again, started with the
-//! role's name as `argv[0]` (`hfc_swarm::roles`): it needs no other file.
+//! role's name as `argv[0]` (`swarm_launch`): it needs no other file.
 
 fn main() -> std::process::ExitCode {
     swarm_launch::run_named_role().unwrap_or_else(swarm_launch::launch::main)

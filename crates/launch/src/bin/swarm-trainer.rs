@@ -8,7 +8,7 @@
 //! loads), 1 any other failure.
 //!
 //! A thin entry point for starting the process by hand: the launcher runs the same role from
-//! its own executable (`hfc_swarm::roles`).
+//! its own executable (`swarm_launch`).
 
 fn main() -> std::process::ExitCode {
     swarm_launch::trainer::main()

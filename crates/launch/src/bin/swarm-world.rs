@@ -5,7 +5,7 @@
 //! way), 2 bad input, 1 any other failure.
 //!
 //! A thin entry point for starting the process by hand: the launcher runs the same role from
-//! its own executable (`hfc_swarm::roles`).
+//! its own executable (`swarm_launch`).
 
 fn main() -> std::process::ExitCode {
     swarm_launch::world::main()

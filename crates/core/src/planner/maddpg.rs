@@ -1,0 +1,348 @@
+//! `maddpg`: the learned planner — the shipped MADDPG actor μ(o) drives the robot, one
+//! batch-1 forward per tick (paper §3.2, decentralized execution).
+//!
+//! Each tick it builds the planning task's observation (`maddpg::task`: Dp, own velocity, a
+//! ring of range readings, the nearest robots with their velocities as observed between the
+//! last two ticks) and turns the actor's action into a velocity (`task::command_velocity`:
+//! bounded, no overshoot, and the same contact-free slide as the baseline planners).
+//! Inference is [`crate::maddpg::Actor::act`]: single-threaded, allocation-free, fixed
+//! summation order — so `swarm sim` and a robot process compute bit-identical commands from
+//! the same ticks.
+//!
+//! The policy file is `maddpg.policy`; without one it is the shipped policy
+//! (`policies/planner.safetensors` and its sidecar), embedded in the executable at build time,
+//! so a binary that is installed or copied anywhere still has it. It is loaded once per
+//! process and shared
+//! ([`shared_policy`]); loading checks the format and observation-layout versions, the
+//! checksum, every tensor's shape and the stored observation spec, and every error names the
+//! file. `Config::validate` loads it when `planner = "maddpg"`, so a bad file is bad input
+//! (exit 2) before any hunt starts.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use glam::Vec2;
+
+use super::{Experience, Planner, PlannerInput};
+use crate::config::Config;
+use crate::maddpg::task::{
+    OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec, command_velocity, observe_into,
+    observed_velocities,
+};
+use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
+
+/// The shipped policy's weights (produced by `swarm train`, see README), embedded.
+pub const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../../policies/planner.safetensors");
+/// The shipped policy's sidecar (`planner.json`), embedded.
+pub const SHIPPED_SIDECAR: &[u8] = include_bytes!("../../../../policies/planner.json");
+/// The name the shipped policy goes by in messages (it is no file of the running system).
+pub const SHIPPED_POLICY_NAME: &str = "(shipped) policies/planner.safetensors";
+
+/// Why a policy could not be used. The message always names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// The file is missing, damaged, of another format or layout version, or has wrong shapes.
+    #[error("policy {path}: {source}")]
+    Load {
+        /// The policy's weights file.
+        path: PathBuf,
+        /// What the loader found.
+        source: MaddpgError,
+    },
+    /// The file loads but does not fit this build's observation.
+    #[error("policy {path}: {reason}")]
+    Mismatch {
+        /// The policy's weights file.
+        path: PathBuf,
+        /// What does not fit.
+        reason: String,
+    },
+}
+
+/// A loaded policy: the actor and the observation it was trained on.
+#[derive(Debug)]
+pub struct Policy {
+    /// The actor.
+    pub actor: Actor,
+    /// The observation spec stored with it.
+    pub spec: ObservationSpec,
+    /// The sidecar's metadata.
+    pub meta: PolicyMeta,
+    /// Where it was loaded from.
+    pub path: PathBuf,
+}
+
+impl Policy {
+    /// A policy from an actor in memory (training, tests), checked like a loaded one.
+    pub fn from_actor(
+        actor: Actor,
+        spec: ObservationSpec,
+        meta: PolicyMeta,
+        path: PathBuf,
+    ) -> Result<Self, PolicyError> {
+        let mismatch = |reason: String| PolicyError::Mismatch {
+            path: path.clone(),
+            reason,
+        };
+        spec.validate()
+            .map_err(|e| mismatch(format!("stored observation spec: {e}")))?;
+        if actor.obs_dim() != spec.obs_dim() {
+            return Err(mismatch(format!(
+                "the actor takes {} observation values, its observation spec makes {}",
+                actor.obs_dim(),
+                spec.obs_dim()
+            )));
+        }
+        Ok(Self {
+            actor,
+            spec,
+            meta,
+            path,
+        })
+    }
+}
+
+/// Loads and checks the policy at `path` (no caching).
+pub fn load(path: &Path) -> Result<Policy, PolicyError> {
+    checked(path, load_policy(path, OBS_LAYOUT_VERSION))
+}
+
+/// The shipped policy, checked like a file (no caching).
+pub fn load_shipped() -> Result<Policy, PolicyError> {
+    let path = Path::new(SHIPPED_POLICY_NAME);
+    checked(
+        path,
+        load_policy_bytes(SHIPPED_WEIGHTS, path, SHIPPED_SIDECAR, OBS_LAYOUT_VERSION),
+    )
+}
+
+fn checked(
+    path: &Path,
+    loaded: Result<(Actor, PolicyMeta), MaddpgError>,
+) -> Result<Policy, PolicyError> {
+    let (actor, meta) = loaded.map_err(|source| PolicyError::Load {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let spec = meta
+        .observation
+        .clone()
+        .ok_or_else(|| PolicyError::Mismatch {
+            path: path.to_path_buf(),
+            reason: "the sidecar stores no observation spec".into(),
+        })?;
+    Policy::from_actor(actor, spec, meta, path.to_path_buf())
+}
+
+/// The policy file `cfg` asks for, or [`SHIPPED_POLICY_NAME`] for the shipped one (for
+/// messages).
+pub fn policy_path(cfg: &Config) -> PathBuf {
+    cfg.maddpg
+        .policy
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(SHIPPED_POLICY_NAME))
+}
+
+/// Policies this process has loaded, by file (`None`: the shipped one); only successful
+/// loads are kept.
+type LoadedPolicies = Vec<(Option<PathBuf>, Arc<Policy>)>;
+static LOADED: Mutex<LoadedPolicies> = Mutex::new(Vec::new());
+
+/// The policy of `cfg`, loaded once per process and shared by every robot.
+pub fn shared_policy(cfg: &Config) -> Result<Arc<Policy>, PolicyError> {
+    let key = cfg.maddpg.policy.clone();
+    if let Ok(cache) = LOADED.lock()
+        && let Some((_, p)) = cache.iter().find(|(k, _)| *k == key)
+    {
+        return Ok(p.clone());
+    }
+    let policy = Arc::new(match &key {
+        Some(path) => load(path)?,
+        None => load_shipped()?,
+    });
+    if let Ok(mut cache) = LOADED.lock() {
+        cache.push((key, policy.clone()));
+    }
+    Ok(policy)
+}
+
+/// The learned planner of one robot.
+#[derive(Debug)]
+pub struct MaddpgPlanner {
+    policy: Option<Arc<Policy>>,
+    prev_bodies: Vec<Vec2>,
+    body_vel: Vec<Vec2>,
+    obs: Vec<f32>,
+    scratch: ObsScratch,
+    /// The action of the last tick, `None` before the first or when the actor failed.
+    last_action: Option<[f32; 2]>,
+}
+
+impl MaddpgPlanner {
+    /// A planner driven by `policy`.
+    pub fn new(policy: Arc<Policy>) -> Self {
+        Self {
+            obs: Vec::with_capacity(policy.spec.obs_dim()),
+            policy: Some(policy),
+            prev_bodies: Vec::new(),
+            body_vel: Vec::new(),
+            scratch: ObsScratch::default(),
+            last_action: None,
+        }
+    }
+
+    /// The planner of `cfg`'s policy. If the policy does not load — which `Config::validate`
+    /// rules out for every config the binaries run — the robot holds still rather than panic,
+    /// and the error is printed once.
+    pub fn from_config(cfg: &Config) -> Self {
+        match shared_policy(cfg) {
+            Ok(p) => Self::new(p),
+            Err(e) => {
+                eprintln!("maddpg planner: {e}; this robot holds still");
+                Self {
+                    policy: None,
+                    prev_bodies: Vec::new(),
+                    body_vel: Vec::new(),
+                    obs: Vec::new(),
+                    scratch: ObsScratch::default(),
+                    last_action: None,
+                }
+            }
+        }
+    }
+}
+
+impl Planner for MaddpgPlanner {
+    fn velocity(&mut self, input: &PlannerInput<'_>) -> Vec2 {
+        let Some(policy) = &self.policy else {
+            return Vec2::ZERO;
+        };
+        observed_velocities(
+            &self.prev_bodies,
+            input.bodies,
+            input.dt,
+            &mut self.body_vel,
+        );
+        self.prev_bodies.clear();
+        self.prev_bodies.extend_from_slice(input.bodies);
+        let view = ObsView {
+            pose: input.pose,
+            velocity: input.velocity,
+            dp: input.dp,
+            bodies: input.bodies,
+            body_velocities: &self.body_vel,
+            map: input.map,
+            radius: input.radius,
+            max_speed: input.max_speed,
+        };
+        observe_into(&policy.spec, &view, &mut self.scratch, &mut self.obs);
+        match policy.actor.act(&self.obs) {
+            Ok(a) => {
+                self.last_action = Some(a);
+                command_velocity(a, input)
+            }
+            Err(_) => {
+                self.last_action = None;
+                Vec2::ZERO
+            }
+        }
+    }
+
+    fn experience(&self) -> Option<Experience<'_>> {
+        self.last_action.map(|action| Experience {
+            obs: &self.obs,
+            action,
+        })
+    }
+
+    fn actor_sizes(&self) -> Option<Vec<usize>> {
+        self.policy.as_ref().map(|p| p.actor.layer_sizes())
+    }
+
+    fn swap_actor(&mut self, actor: Actor) -> bool {
+        let Some(old) = &self.policy else {
+            return false;
+        };
+        match Policy::from_actor(actor, old.spec.clone(), old.meta.clone(), old.path.clone()) {
+            Ok(p) => {
+                self.policy = Some(Arc::new(p));
+                true
+            }
+            Err(_) => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::maddpg::save_policy;
+    use crate::world::map::Map;
+
+    fn policy_in(dir: &Path) -> PathBuf {
+        let spec = ObservationSpec::default();
+        let actor = Actor::random(&[spec.obs_dim(), 16, 2], 1).unwrap();
+        let path = dir.join("p.safetensors");
+        let meta = PolicyMeta {
+            agent: 0,
+            step: 1,
+            layout_version: OBS_LAYOUT_VERSION,
+            observation: Some(spec),
+            source: None,
+        };
+        save_policy(&path, &actor, &meta).unwrap();
+        path
+    }
+
+    #[test]
+    fn same_ticks_give_bit_identical_commands() {
+        let dir = tempfile::tempdir().unwrap();
+        let policy = Arc::new(load(&policy_in(dir.path())).unwrap());
+        let map = Map {
+            width: 20.0,
+            height: 20.0,
+            obstacles: vec![],
+        };
+        let run = || {
+            let mut p = MaddpgPlanner::new(policy.clone());
+            let mut bodies = vec![Vec2::new(3.0, 3.0), Vec2::new(4.0, 3.5)];
+            let mut out = Vec::new();
+            for t in 0..5 {
+                let input = PlannerInput {
+                    pose: bodies[0],
+                    velocity: Vec2::ZERO,
+                    dp: Vec2::new(8.0, 6.0),
+                    bodies: &bodies,
+                    map: &map,
+                    radius: 0.25,
+                    max_speed: 4.0,
+                    dt: 0.1,
+                    new_goal: t == 0,
+                };
+                let v = p.velocity(&input);
+                assert!(v.length() <= 4.0 + 1e-5);
+                out.push(v.to_array().map(f32::to_bits));
+                bodies[0] += v * 0.1;
+                bodies[1] += Vec2::new(0.1, 0.0);
+            }
+            out
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn bad_files_are_refused_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("nothing.safetensors");
+        let e = load(&missing).unwrap_err().to_string();
+        assert!(e.contains("nothing.safetensors"), "{e}");
+        let path = policy_in(dir.path());
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let e = load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("p.safetensors") && e.contains("truncated"),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,871 @@
+//! `swarm train`: MADDPG on the planning task (`task`), many environments at once, with
+//! checkpoints that resume exactly.
+//!
+//! One **round**: every one of `train.envs` environments plays one episode (one HFC
+//! iteration, `world.ticks_per_iteration` ticks) from a situation drawn from the scenario pool
+//! (real HFC hunts' Dps mixed with random reachable points, `env::ScenarioPool`), each robot
+//! acting with its agent's actor (batch-1 [`Actor::act`], the same forward the planner runs)
+//! plus Gaussian exploration noise; environments run in parallel on std threads, each with its
+//! own seeded generator and read-only copies of the actors, so results do not depend on the
+//! thread count or scheduling. Then the main thread pushes the round's joint transitions into
+//! the replay buffer in (environment, tick) order, and after every push runs an update when
+//! the reference schedule says so (`MaddpgConfig::should_update`: after `learning_starts`
+//! transitions, every `update_every` transitions).
+//!
+//! Exploration noise decays linearly from `noise_start` to `noise_end` over
+//! `noise_decay_steps` transitions — a function of the transition count only, never of the
+//! run's target length, so a run stopped and resumed explores exactly as one that was not.
+//!
+//! **Checkpoints** are taken at round boundaries only, where every environment is between
+//! episodes, so the whole trainer state is: the learner and its Adam state, the replay buffer
+//! with its sampling generator (`checkpoint`), and — in the sidecar's `extra` — the round and
+//! transition counters, each environment's generator position, the seed and the whole
+//! configuration. The scenario pool is rebuilt from the seed. Hence N updates, a checkpoint,
+//! a resume and M more give bit-identical weights to N + M updates in one go.
+//!
+//! At the end, every agent's actor is scored as the planner of all robots on
+//! `select_episodes` held-out episodes, and the best (highest success, then fewest contacts,
+//! then lowest agent index) is saved as the policy file with its observation spec.
+
+// A TrainError is returned at most once per run (it ends the command), so its size on the
+// error path costs nothing; boxing every variant would only obscure the code.
+#![allow(clippy::result_large_err)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::env::{Episode, ScenarioPool};
+use super::layout::{ACTION_DIM, AgentLayout};
+use super::planner_eval::{EvalSet, score_planner};
+use super::replay::{ReplayBuffer, Transition};
+use super::rng_state::{MaddpgRng, RngState, seeded_rng};
+use super::task::{OBS_LAYOUT_VERSION, command_velocity};
+use super::{Actor, MaddpgError, PolicyMeta, load_latest, save_checkpoint_with, save_policy};
+use hfc_core::config::{Config, ConfigError};
+use hfc_core::planner::Planner;
+use hfc_core::planner::maddpg::{MaddpgPlanner, Policy, PolicyError};
+use hfc_core::seeding::standard_normal;
+use hfc_core::sim::SimError;
+
+/// Version of the trainer state stored in a checkpoint's `extra`.
+const TRAIN_STATE_VERSION: u32 = 1;
+/// First generator stream of the environments (streams 0 and 1 are the learner's).
+const ENV_STREAM: u64 = 100;
+/// Salt of the selection episodes' generators (held out from training draws).
+const SELECT_SALT: u64 = 0x5e1e_c7ed;
+
+/// Why training could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// A learner, checkpoint or policy file operation failed.
+    #[error(transparent)]
+    Maddpg(#[from] MaddpgError),
+    /// The scenario hunts could not run.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A trained actor does not make a valid policy.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// A fresh run was asked for in a directory that already holds checkpoints.
+    #[error(
+        "{dir} already holds checkpoints: pass --resume to continue them, or choose another --out"
+    )]
+    AlreadyStarted {
+        /// The checkpoint directory.
+        dir: PathBuf,
+    },
+    /// `--resume` with settings that differ from the checkpoint's.
+    #[error("cannot resume from {path}: {what} differs (checkpoint: {stored}, now: {given})")]
+    ResumeMismatch {
+        /// The checkpoint sidecar.
+        path: PathBuf,
+        /// Which setting.
+        what: String,
+        /// The checkpoint's value.
+        stored: String,
+        /// The value asked for now.
+        given: String,
+    },
+    /// A checkpoint lacks what a trainer needs (its state or its replay buffer).
+    #[error("checkpoint {path} cannot resume training: {reason}")]
+    BadState {
+        /// The checkpoint sidecar.
+        path: PathBuf,
+        /// What is missing or wrong.
+        reason: String,
+    },
+}
+
+impl TrainError {
+    /// Whether the error is the caller's input (config, flags, files): exit code 2.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            TrainError::Maddpg(e) => !matches!(
+                e,
+                MaddpgError::Tensor(_) | MaddpgError::MissingGradient(_) | MaddpgError::EmptyReplay
+            ),
+            TrainError::Sim(_) => true,
+            TrainError::Config(_) | TrainError::Policy(_) => true,
+            TrainError::AlreadyStarted { .. }
+            | TrainError::ResumeMismatch { .. }
+            | TrainError::BadState { .. } => true,
+        }
+    }
+}
+
+/// The trainer's own state, stored in each checkpoint's `extra`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrainState {
+    version: u32,
+    seed: u64,
+    round: u64,
+    env_steps: u64,
+    env_rngs: Vec<RngState>,
+    config: Config,
+}
+
+/// One environment's episode: its joint transitions and what happened.
+struct EpisodeRecord {
+    /// Joint observations at ticks 0..=T, row-major `[T + 1, D]`.
+    obs: Vec<f32>,
+    /// Joint actions `[T, 2N]` (noisy, clipped to [−1, 1]).
+    actions: Vec<f32>,
+    /// Rewards `[T, N]`.
+    rewards: Vec<f32>,
+    ticks: usize,
+    returns: Vec<f32>,
+    arrived: usize,
+    contacts: u64,
+}
+
+/// What the rounds since the last report did.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Progress {
+    /// Rounds done in total.
+    pub round: u64,
+    /// Transitions collected in total.
+    pub env_steps: u64,
+    /// Updates done in total.
+    pub updates: u64,
+    /// Mean return of one robot's episode.
+    pub mean_return: f64,
+    /// Fraction of robot episodes that arrived at Dp.
+    pub success_rate: f64,
+    /// Contacts per robot episode.
+    pub contacts_per_trip: f64,
+    /// Mean critic loss of the updates (None before learning starts).
+    pub critic_loss: Option<f64>,
+    /// Updates per second of wall time.
+    pub updates_per_s: f64,
+    /// Transitions per second of wall time.
+    pub env_steps_per_s: f64,
+    /// Exploration noise now.
+    pub noise: f32,
+}
+
+#[derive(Default)]
+struct Window {
+    trips: u64,
+    return_sum: f64,
+    arrived: u64,
+    contacts: u64,
+    loss_sum: f64,
+    loss_n: u64,
+    updates: u64,
+    env_steps: u64,
+}
+
+/// The trainer: learner, replay buffer, environments and their counters.
+pub struct Trainer {
+    cfg: Config,
+    seed: u64,
+    threads: usize,
+    learner: super::Maddpg,
+    replay: ReplayBuffer,
+    env_rngs: Vec<MaddpgRng>,
+    pool: Arc<ScenarioPool>,
+    round: u64,
+    env_steps: u64,
+    window: Window,
+}
+
+impl Trainer {
+    /// A fresh trainer for `cfg` (its `[train]` table) and `seed`, acting on `threads` threads.
+    pub fn new(cfg: &Config, seed: u64, threads: usize) -> Result<Self, TrainError> {
+        cfg.train.validate()?;
+        let t = &cfg.train;
+        let layout = AgentLayout::uniform(cfg.hunters, t.observation.obs_dim())?;
+        let learner = super::Maddpg::new(t.learner.clone(), layout.clone(), seed)?;
+        let replay = ReplayBuffer::new(layout, t.learner.buffer_capacity, seed)?;
+        let env_rngs = (0..t.envs)
+            .map(|e| seeded_rng(seed, ENV_STREAM + e as u64))
+            .collect();
+        let pool = Arc::new(ScenarioPool::from_hunts(cfg, seed, t.hunts, threads)?);
+        Ok(Self {
+            cfg: cfg.clone(),
+            seed,
+            threads: threads.max(1),
+            learner,
+            replay,
+            env_rngs,
+            pool,
+            round: 0,
+            env_steps: 0,
+            window: Window::default(),
+        })
+    }
+
+    /// Continues the newest loadable checkpoint in `dir`. `cfg` and `seed`, when given, must
+    /// equal the checkpoint's (otherwise the checkpoint's are used). Returns the trainer and
+    /// the newer checkpoints that were skipped as unloadable.
+    pub fn resume(
+        dir: &Path,
+        cfg: Option<&Config>,
+        seed: Option<u64>,
+        threads: usize,
+    ) -> Result<(Self, Vec<String>), TrainError> {
+        let loaded = load_latest(dir, OBS_LAYOUT_VERSION)?;
+        let path = loaded.path.clone();
+        let state: TrainState =
+            serde_json::from_value(loaded.extra.clone()).map_err(|e| TrainError::BadState {
+                path: path.clone(),
+                reason: format!("no trainer state ({e})"),
+            })?;
+        if state.version != TRAIN_STATE_VERSION {
+            return Err(TrainError::BadState {
+                path,
+                reason: format!(
+                    "trainer state version {}, this build reads {TRAIN_STATE_VERSION}",
+                    state.version
+                ),
+            });
+        }
+        if let Some(s) = seed
+            && s != state.seed
+        {
+            return Err(TrainError::ResumeMismatch {
+                path,
+                what: "--seed".into(),
+                stored: state.seed.to_string(),
+                given: s.to_string(),
+            });
+        }
+        if let Some(c) = cfg
+            && *c != state.config
+        {
+            let (what, stored, given) = first_difference(&state.config, c);
+            return Err(TrainError::ResumeMismatch {
+                path,
+                what: format!("config key `{what}`"),
+                stored,
+                given,
+            });
+        }
+        let cfg = state.config.clone();
+        cfg.train.validate()?;
+        let replay = loaded.replay.ok_or_else(|| TrainError::BadState {
+            path: path.clone(),
+            reason: "it holds no replay buffer".into(),
+        })?;
+        if state.env_rngs.len() != cfg.train.envs {
+            return Err(TrainError::BadState {
+                path,
+                reason: format!(
+                    "{} environment generators for {} environments",
+                    state.env_rngs.len(),
+                    cfg.train.envs
+                ),
+            });
+        }
+        let env_rngs = state
+            .env_rngs
+            .iter()
+            .map(RngState::restore)
+            .collect::<Result<Vec<_>, _>>()?;
+        if *loaded.learner.config() != cfg.train.learner {
+            return Err(TrainError::BadState {
+                path,
+                reason: "the learner's hyperparameters differ from the stored config".into(),
+            });
+        }
+        let pool = Arc::new(ScenarioPool::from_hunts(
+            &cfg,
+            state.seed,
+            cfg.train.hunts,
+            threads,
+        )?);
+        Ok((
+            Self {
+                cfg,
+                seed: state.seed,
+                threads: threads.max(1),
+                learner: loaded.learner,
+                replay,
+                env_rngs,
+                pool,
+                round: state.round,
+                env_steps: state.env_steps,
+                window: Window::default(),
+            },
+            loaded.skipped,
+        ))
+    }
+
+    /// The configuration being trained.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The run's seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Updates done so far.
+    pub fn updates(&self) -> u64 {
+        self.learner.updates()
+    }
+
+    /// Transitions collected so far.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// Rounds done so far.
+    pub fn rounds(&self) -> u64 {
+        self.round
+    }
+
+    /// The learner.
+    pub fn learner(&self) -> &super::Maddpg {
+        &self.learner
+    }
+
+    /// Plays one round and runs the updates it makes due (see the module doc).
+    pub fn round(&mut self) -> Result<(), TrainError> {
+        let n = self.learner.layout().n_agents();
+        let actors = (0..n)
+            .map(|i| self.learner.actor(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let noise = self.cfg.train.noise(self.env_steps);
+        let records = self.play(&actors, noise)?;
+        let d = self.learner.layout().joint_obs_dim();
+        let done = vec![false; n];
+        let learner_cfg = self.cfg.train.learner.clone();
+        for rec in &records {
+            for t in 0..rec.ticks {
+                self.replay.push(&Transition {
+                    obs: &rec.obs[t * d..(t + 1) * d],
+                    actions: &rec.actions[t * n * ACTION_DIM..(t + 1) * n * ACTION_DIM],
+                    rewards: &rec.rewards[t * n..(t + 1) * n],
+                    next_obs: &rec.obs[(t + 1) * d..(t + 2) * d],
+                    // Time-limit ends are truncations: bootstrap (see the `task` module doc).
+                    done: &done,
+                })?;
+                self.env_steps += 1;
+                self.window.env_steps += 1;
+                if learner_cfg.should_update(self.env_steps, self.replay.len()) {
+                    let stats = self.learner.update(&mut self.replay)?;
+                    let mean = stats.critic_loss.iter().map(|&l| l as f64).sum::<f64>()
+                        / stats.critic_loss.len().max(1) as f64;
+                    self.window.loss_sum += mean;
+                    self.window.loss_n += 1;
+                    self.window.updates += 1;
+                }
+            }
+            self.window.trips += rec.returns.len() as u64;
+            self.window.return_sum += rec.returns.iter().map(|&r| r as f64).sum::<f64>();
+            self.window.arrived += rec.arrived as u64;
+            self.window.contacts += rec.contacts;
+        }
+        self.round += 1;
+        Ok(())
+    }
+
+    /// Every environment's episode, in environment order, played on the worker threads.
+    fn play(&mut self, actors: &[Actor], noise: f32) -> Result<Vec<EpisodeRecord>, TrainError> {
+        let envs = self.env_rngs.len();
+        let per = envs.div_ceil(self.threads);
+        let pool = &*self.pool;
+        let cfg = &self.cfg;
+        let results: Vec<Result<Vec<EpisodeRecord>, TrainError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = self
+                .env_rngs
+                .chunks_mut(per)
+                .map(|chunk| {
+                    s.spawn(move || {
+                        chunk
+                            .iter_mut()
+                            .map(|rng| play_episode(cfg, pool, actors, noise, rng))
+                            .collect::<Result<Vec<_>, _>>()
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(TrainError::BadState {
+                            path: PathBuf::new(),
+                            reason: "an environment thread panicked".into(),
+                        })
+                    })
+                })
+                .collect()
+        });
+        let mut out = Vec::with_capacity(envs);
+        for r in results {
+            out.extend(r?);
+        }
+        Ok(out)
+    }
+
+    /// What the rounds since the last call did; `elapsed_s` is their wall time.
+    pub fn take_progress(&mut self, elapsed_s: f64) -> Progress {
+        let w = std::mem::take(&mut self.window);
+        let per = |v: f64, n: u64| if n == 0 { 0.0 } else { v / n as f64 };
+        let rate = |v: u64| {
+            if elapsed_s > 0.0 {
+                v as f64 / elapsed_s
+            } else {
+                0.0
+            }
+        };
+        Progress {
+            round: self.round,
+            env_steps: self.env_steps,
+            updates: self.learner.updates(),
+            mean_return: per(w.return_sum, w.trips),
+            success_rate: per(w.arrived as f64, w.trips),
+            contacts_per_trip: per(w.contacts as f64, w.trips),
+            critic_loss: (w.loss_n > 0).then(|| w.loss_sum / w.loss_n as f64),
+            updates_per_s: rate(w.updates),
+            env_steps_per_s: rate(w.env_steps),
+            noise: self.cfg.train.noise(self.env_steps),
+        }
+    }
+
+    /// Writes a checkpoint of the whole trainer into `dir` (keeping the newest
+    /// `train.keep_checkpoints`); returns the sidecar's path.
+    pub fn checkpoint(&self, dir: &Path) -> Result<PathBuf, TrainError> {
+        let state = TrainState {
+            version: TRAIN_STATE_VERSION,
+            seed: self.seed,
+            round: self.round,
+            env_steps: self.env_steps,
+            env_rngs: self.env_rngs.iter().map(RngState::capture).collect(),
+            config: self.cfg.clone(),
+        };
+        let extra = serde_json::to_value(&state).map_err(|source| MaddpgError::Json {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        Ok(save_checkpoint_with(
+            dir,
+            &self.learner,
+            Some(&self.replay),
+            self.env_steps,
+            OBS_LAYOUT_VERSION,
+            self.cfg.train.keep_checkpoints,
+            &extra,
+        )?)
+    }
+
+    /// Scores every agent's actor as the planner of all robots on the held-out selection
+    /// episodes; returns each agent's success rate and contacts per episode.
+    pub fn score_agents(&self) -> Result<Vec<(f64, f64)>, TrainError> {
+        let spec = &self.cfg.train.observation;
+        let set = EvalSet::new(
+            &self.pool,
+            self.seed ^ SELECT_SALT,
+            &self.cfg,
+            self.cfg.train.random_dp_fraction,
+            false,
+        );
+        let mut out = Vec::new();
+        for i in 0..self.learner.layout().n_agents() {
+            let policy = Arc::new(Policy::from_actor(
+                self.learner.actor(i)?,
+                spec.clone(),
+                self.meta(i, None),
+                PathBuf::from("<in memory>"),
+            )?);
+            let make = || -> Box<dyn Planner> { Box::new(MaddpgPlanner::new(policy.clone())) };
+            let s = score_planner(
+                &set,
+                &self.cfg,
+                self.cfg.train.select_episodes as u64,
+                self.threads,
+                "maddpg",
+                &make,
+            );
+            out.push((s.success_rate, s.contacts_per_episode));
+        }
+        Ok(out)
+    }
+
+    fn meta(&self, agent: usize, source: Option<String>) -> PolicyMeta {
+        PolicyMeta {
+            agent,
+            step: self.env_steps,
+            layout_version: OBS_LAYOUT_VERSION,
+            observation: Some(self.cfg.train.observation.clone()),
+            source,
+        }
+    }
+
+    /// Picks the best agent's actor ([`Trainer::score_agents`]) and saves it as the policy
+    /// file `path` (+ sidecar), recording `source` (how it was made). Returns the agent and
+    /// every agent's score.
+    pub fn save_best_policy(
+        &self,
+        path: &Path,
+        source: &str,
+    ) -> Result<(usize, Vec<(f64, f64)>), TrainError> {
+        let scores = self.score_agents()?;
+        let mut best = 0;
+        for (i, s) in scores.iter().enumerate() {
+            let b = scores[best];
+            if s.0 > b.0 || (s.0 == b.0 && s.1 < b.1) {
+                best = i;
+            }
+        }
+        if let Some(parent) = path.parent()
+            && !parent.as_os_str().is_empty()
+        {
+            std::fs::create_dir_all(parent).map_err(|e| MaddpgError::Io {
+                path: parent.to_path_buf(),
+                source: e,
+            })?;
+        }
+        save_policy(
+            path,
+            &self.learner.actor(best)?,
+            &self.meta(best, Some(source.to_string())),
+        )?;
+        Ok((best, scores))
+    }
+}
+
+/// What `swarm train` asks for.
+#[derive(Debug, Clone)]
+pub struct TrainRun {
+    /// The configuration; `None` on `--resume` without `--config`/`--envs` (the checkpoint's
+    /// is used). A fresh run without one trains `Config::default()`.
+    pub cfg: Option<Config>,
+    /// The seed; `None`: 0 for a fresh run, the checkpoint's on resume.
+    pub seed: Option<u64>,
+    /// Train until at least this many updates are done (checked at round boundaries).
+    pub updates: u64,
+    /// Checkpoint directory.
+    pub out: PathBuf,
+    /// Where the policy goes [default: `out/planner.safetensors`].
+    pub policy_out: Option<PathBuf>,
+    /// Continue the newest checkpoint in `out`.
+    pub resume: bool,
+    /// Threads that play the environments.
+    pub threads: usize,
+    /// How the run was started (stored in the policy sidecar).
+    pub source: String,
+    /// Seconds between progress reports.
+    pub progress_every_s: f64,
+}
+
+/// What a finished `swarm train` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainReport {
+    /// The run's seed.
+    pub seed: u64,
+    /// Rounds played in total.
+    pub rounds: u64,
+    /// Transitions collected in total.
+    pub env_steps: u64,
+    /// Updates done in total.
+    pub updates: u64,
+    /// Wall time of this invocation, seconds (pool building, training, selection, saving).
+    pub wall_time_s: f64,
+    /// Wall time of this invocation's rounds alone, seconds.
+    pub train_time_s: f64,
+    /// The checkpoint written last.
+    pub checkpoint: PathBuf,
+    /// Checkpoints skipped on resume because they did not load.
+    pub skipped: Vec<String>,
+    /// The policy file written.
+    pub policy: PathBuf,
+    /// The agent whose actor was shipped.
+    pub agent: usize,
+    /// Each agent's selection score: success rate, contacts per episode.
+    pub agent_scores: Vec<(f64, f64)>,
+    /// The last progress report.
+    pub last: Progress,
+}
+
+/// Runs `swarm train`: a fresh run or a resumed one, up to `run.updates` updates, with a
+/// checkpoint every `train.checkpoint_every` rounds and at the end, then the policy file.
+/// `on_progress` is called every `run.progress_every_s` seconds and once at the end.
+pub fn run(
+    run: &TrainRun,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<TrainReport, TrainError> {
+    let start = Instant::now();
+    let has_checkpoints = run.out.is_dir()
+        && !super::list_checkpoints(&run.out)
+            .map(|v| v.is_empty())
+            .unwrap_or(true);
+    let (mut trainer, skipped) = if run.resume {
+        Trainer::resume(&run.out, run.cfg.as_ref(), run.seed, run.threads)?
+    } else {
+        if has_checkpoints {
+            return Err(TrainError::AlreadyStarted {
+                dir: run.out.clone(),
+            });
+        }
+        let cfg = run.cfg.clone().unwrap_or_default();
+        (
+            Trainer::new(&cfg, run.seed.unwrap_or(0), run.threads)?,
+            Vec::new(),
+        )
+    };
+    let mut last_print = Instant::now();
+    let mut train_time = 0.0;
+    let every = trainer.cfg.train.checkpoint_every;
+    let mut checkpoint = None;
+    while trainer.updates() < run.updates {
+        let t0 = Instant::now();
+        trainer.round()?;
+        train_time += t0.elapsed().as_secs_f64();
+        if trainer.rounds().is_multiple_of(every) {
+            checkpoint = Some(trainer.checkpoint(&run.out)?);
+        }
+        if last_print.elapsed().as_secs_f64() >= run.progress_every_s {
+            let p = trainer.take_progress(last_print.elapsed().as_secs_f64());
+            on_progress(&p);
+            last_print = Instant::now();
+        }
+    }
+    let checkpoint = match checkpoint {
+        Some(c) if trainer.rounds().is_multiple_of(every) => c,
+        _ => trainer.checkpoint(&run.out)?,
+    };
+    let last = trainer.take_progress(last_print.elapsed().as_secs_f64());
+    on_progress(&last);
+    let policy = run
+        .policy_out
+        .clone()
+        .unwrap_or_else(|| run.out.join("planner.safetensors"));
+    let (agent, agent_scores) = trainer.save_best_policy(&policy, &run.source)?;
+    Ok(TrainReport {
+        seed: trainer.seed(),
+        rounds: trainer.rounds(),
+        env_steps: trainer.env_steps(),
+        updates: trainer.updates(),
+        wall_time_s: start.elapsed().as_secs_f64(),
+        train_time_s: train_time,
+        checkpoint,
+        skipped,
+        policy,
+        agent,
+        agent_scores,
+        last,
+    })
+}
+
+/// One environment's episode with the current actors and exploration noise `noise`.
+fn play_episode(
+    cfg: &Config,
+    pool: &ScenarioPool,
+    actors: &[Actor],
+    noise: f32,
+    rng: &mut MaddpgRng,
+) -> Result<EpisodeRecord, TrainError> {
+    let t = &cfg.train;
+    let w = &cfg.world;
+    let reach = w.max_speed * w.tick_dt * w.ticks_per_iteration as f32;
+    let sc = pool.draw(rng, t.random_dp_fraction, reach, cfg.hfc.clearance);
+    let mut ep = Episode::new(&pool.maps()[sc.map], &sc, w);
+    let n = ep.robots();
+    let ticks = w.ticks_per_iteration as usize;
+    let d = t.observation.obs_dim();
+    let mut rec = EpisodeRecord {
+        obs: Vec::with_capacity((ticks + 1) * n * d),
+        actions: Vec::with_capacity(ticks * n * ACTION_DIM),
+        rewards: Vec::with_capacity(ticks * n),
+        ticks,
+        returns: Vec::new(),
+        arrived: 0,
+        contacts: 0,
+    };
+    let mut one = Vec::with_capacity(d);
+    let observe_all = |ep: &mut Episode<'_>, rec: &mut EpisodeRecord, one: &mut Vec<f32>| {
+        for i in 0..n {
+            ep.observe(&t.observation, i, one);
+            rec.obs.extend_from_slice(one);
+        }
+    };
+    observe_all(&mut ep, &mut rec, &mut one);
+    let mut velocities = vec![Vec2::ZERO; n];
+    for tick in 0..ticks {
+        let base = tick * n * d;
+        for i in 0..n {
+            let o = &rec.obs[base + i * d..base + (i + 1) * d];
+            let mut a = actors[i].act(o)?;
+            for v in &mut a {
+                *v = (*v + noise * standard_normal(rng)).clamp(-1.0, 1.0);
+            }
+            rec.actions.extend_from_slice(&a);
+            velocities[i] = command_velocity(a, &ep.planner_input(i));
+        }
+        let out = ep.step(&velocities, &t.reward);
+        rec.rewards.extend_from_slice(&out.rewards);
+        observe_all(&mut ep, &mut rec, &mut one);
+    }
+    rec.returns = ep.returns().to_vec();
+    rec.arrived = ep.arrived_at().iter().filter(|a| a.is_some()).count();
+    rec.contacts = ep.contacts().iter().map(|&c| c as u64).sum();
+    Ok(rec)
+}
+
+/// The first key (dotted path) where two configs differ, with both values as JSON.
+fn first_difference(a: &Config, b: &Config) -> (String, String, String) {
+    fn walk(
+        path: &str,
+        a: &serde_json::Value,
+        b: &serde_json::Value,
+    ) -> Option<(String, String, String)> {
+        match (a, b) {
+            (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                for k in keys {
+                    let null = serde_json::Value::Null;
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    if let Some(d) = walk(&p, x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null))
+                    {
+                        return Some(d);
+                    }
+                }
+                None
+            }
+            _ if a != b => Some((path.to_string(), a.to_string(), b.to_string())),
+            _ => None,
+        }
+    }
+    let (va, vb) = (
+        serde_json::to_value(a).unwrap_or_default(),
+        serde_json::to_value(b).unwrap_or_default(),
+    );
+    walk("", &va, &vb).unwrap_or_else(|| ("?".into(), String::new(), String::new()))
+}
+
+impl hfc_core::failure::Failure for TrainError {
+    fn exit_code(&self) -> i32 {
+        hfc_core::failure::exit_code(self.is_bad_input())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TrainConfig;
+
+    /// A tiny config: two envs, small networks, learning after 64 transitions.
+    pub(crate) fn tiny() -> Config {
+        let mut cfg = Config::default();
+        cfg.world.max_iterations = 20;
+        let t = &mut cfg.train;
+        t.envs = 2;
+        t.hunts = 2;
+        t.select_episodes = 4;
+        t.learner.batch_size = 16;
+        t.learner.buffer_capacity = 500;
+        t.learner.learning_starts = 64;
+        t.learner.update_every = 10;
+        t.learner.actor_hidden = vec![16];
+        t.learner.critic_hidden = vec![16];
+        cfg
+    }
+
+    fn bits(t: &Trainer) -> Vec<(String, Vec<u32>)> {
+        t.learner()
+            .all_vars()
+            .into_iter()
+            .map(|(n, v)| {
+                let vals: Vec<f32> = v.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+                (n, vals.into_iter().map(f32::to_bits).collect())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn resume_continues_exactly_and_threads_do_not_matter() {
+        let cfg = tiny();
+        let mut a = Trainer::new(&cfg, 5, 1).unwrap();
+        for _ in 0..8 {
+            a.round().unwrap();
+        }
+        assert!(a.updates() > 0, "learning never started");
+        let mut b = Trainer::new(&cfg, 5, 2).unwrap();
+        for _ in 0..5 {
+            b.round().unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        b.checkpoint(dir.path()).unwrap();
+        drop(b);
+        let (mut b, skipped) = Trainer::resume(dir.path(), Some(&cfg), Some(5), 2).unwrap();
+        assert!(skipped.is_empty());
+        assert_eq!(b.rounds(), 5);
+        for _ in 0..3 {
+            b.round().unwrap();
+        }
+        assert_eq!(a.env_steps(), b.env_steps());
+        assert_eq!(a.updates(), b.updates());
+        assert_eq!(bits(&a), bits(&b));
+
+        let mut other = cfg.clone();
+        other.train.reward.contact = 0.7;
+        match Trainer::resume(dir.path(), Some(&other), None, 1) {
+            Err(TrainError::ResumeMismatch { what, .. }) => {
+                assert!(what.contains("train.reward.contact"), "{what}")
+            }
+            Err(e) => panic!("expected a mismatch, got {e}"),
+            Ok(_) => panic!("expected a mismatch"),
+        }
+        assert!(matches!(
+            Trainer::resume(dir.path(), None, Some(6), 1),
+            Err(TrainError::ResumeMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn noise_decays_by_transitions_and_config_is_checked() {
+        let t = TrainConfig::default();
+        assert_eq!(t.noise(0), 0.5);
+        assert!((t.noise(200_000) - 0.275).abs() < 1e-6);
+        assert!((t.noise(10_000_000) - 0.05).abs() < 1e-6);
+        t.validate().unwrap();
+        let mut bad = t.clone();
+        bad.learner.gamma = 2.0;
+        match bad.validate() {
+            Err(ConfigError::Invalid { key, .. }) => assert_eq!(key, "train.learner.gamma"),
+            other => panic!("{other:?}"),
+        }
+        let mut bad = t;
+        bad.envs = 0;
+        assert!(
+            matches!(bad.validate(), Err(ConfigError::Invalid { key, .. }) if key == "train.envs")
+        );
+    }
+}

@@ -1,0 +1,317 @@
+//! Foxglove's well-known `foxglove.SceneUpdate` (protobuf encoding, the descriptor in
+//! [`super::proto::SCENE_FILE`]), so a recording opens in Foxglove's 3-D panel as a flat 2-D
+//! scene: the floor and obstacles once (entity `map`, kept until replaced), then per tick
+//! (entity `hunt`) the robots coloured by role (black when lost), their desired positions
+//! and the target.
+//!
+//! The field numbers are those of Foxglove's published `.proto` files; the messages are
+//! written straight from the tick, without building a message tree.
+
+use super::messages::{DecisionMsg, MapMsg, TargetMsg, WorldTickMsg};
+use super::proto::Writer;
+use crate::palette;
+use hfc_core::hfc::Role;
+use hfc_core::world::map::ObstacleShape;
+
+/// The frame every entity is drawn in.
+pub const FRAME: &str = "world";
+
+/// A sphere or cube: centre, size along x/y/z and colour (RGBA in 0..1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prim {
+    pub center: [f32; 3],
+    pub size: [f32; 3],
+    pub color: [f32; 4],
+}
+
+fn color(rgb: (u8, u8, u8), a: f32) -> [f32; 4] {
+    [
+        rgb.0 as f32 / 255.0,
+        rgb.1 as f32 / 255.0,
+        rgb.2 as f32 / 255.0,
+        a,
+    ]
+}
+
+fn prim(x: f32, y: f32, z: f32, size: (f32, f32, f32), color: [f32; 4]) -> Prim {
+    Prim {
+        center: [x, y, z],
+        size: [size.0, size.1, size.2],
+        color,
+    }
+}
+
+/// The floor and the obstacles: (spheres, cubes).
+pub fn map_prims(map: &MapMsg) -> (Vec<Prim>, Vec<Prim>) {
+    let mut spheres = Vec::new();
+    let mut cubes = vec![prim(
+        map.width / 2.0,
+        map.height / 2.0,
+        -0.01,
+        (map.width, map.height, 0.01),
+        color((240, 240, 240), 1.0),
+    )];
+    for o in &map.obstacles {
+        match o.shape {
+            ObstacleShape::Disc { radius } => spheres.push(prim(
+                o.center.x,
+                o.center.y,
+                0.0,
+                (2.0 * radius, 2.0 * radius, 0.2),
+                color(palette::OBSTACLE, 1.0),
+            )),
+            ObstacleShape::Box { half_extents } => cubes.push(prim(
+                o.center.x,
+                o.center.y,
+                0.0,
+                (2.0 * half_extents[0], 2.0 * half_extents[1], 0.2),
+                color(palette::OBSTACLE, 1.0),
+            )),
+        }
+    }
+    (spheres, cubes)
+}
+
+/// The spheres of one tick: the robots (coloured by role, black when lost), their Dp and the
+/// target, in this order.
+pub fn tick_spheres<'a>(
+    map: &'a MapMsg,
+    tick: &'a WorldTickMsg,
+    decisions: &'a [DecisionMsg],
+    target: &'a TargetMsg,
+) -> impl Iterator<Item = Prim> + 'a {
+    let d = 2.0 * map.robot_radius;
+    let robots = tick.slots.iter().enumerate().flat_map(move |(i, s)| {
+        let dec = decisions.iter().find(|x| x.id == i);
+        let role = dec.map_or(Role::None, |x| x.role);
+        let rgb = if s.alive {
+            palette::role(role)
+        } else {
+            palette::LOST
+        };
+        let body = prim(s.pose.x, s.pose.y, 0.1, (d, d, d), color(rgb, 1.0));
+        let dp = dec
+            .and_then(|x| x.dp)
+            .map(|dp| prim(dp.x, dp.y, 0.05, (0.15, 0.15, 0.05), color(rgb, 0.6)));
+        std::iter::once(body).chain(dp)
+    });
+    let t = 2.0 * map.target_radius.max(0.1);
+    robots.chain(std::iter::once(prim(
+        target.position.x,
+        target.position.y,
+        0.1,
+        (t, t, t),
+        color(palette::TARGET, 1.0),
+    )))
+}
+
+fn write_xyz(w: &mut Writer<'_>, field: u32, v: [f32; 3]) {
+    w.message(field, |w| {
+        w.double(1, v[0] as f64);
+        w.double(2, v[1] as f64);
+        w.double(3, v[2] as f64);
+    });
+}
+
+/// `foxglove.SpherePrimitive` / `foxglove.CubePrimitive` (same fields).
+fn write_prim(w: &mut Writer<'_>, field: u32, p: &Prim) {
+    w.message(field, |w| {
+        w.message(1, |w| {
+            write_xyz(w, 1, p.center);
+            // The identity orientation: x = y = z = 0 (defaults), w = 1.
+            w.message(2, |w| w.double(4, 1.0));
+        });
+        write_xyz(w, 2, p.size);
+        w.message(3, |w| {
+            for (i, c) in p.color.iter().enumerate() {
+                w.double(i as u32 + 1, *c as f64);
+            }
+        });
+    });
+}
+
+/// Append a `foxglove.SceneUpdate` that adds or replaces the entity `id` (stamped `ns`,
+/// kept until replaced) made of these cubes and spheres.
+pub fn write_update(
+    buf: &mut Vec<u8>,
+    id: &str,
+    ns: u64,
+    cubes: impl IntoIterator<Item = Prim>,
+    spheres: impl IntoIterator<Item = Prim>,
+) {
+    Writer(buf).message(2, |w| {
+        w.message(1, |w| {
+            w.uint(1, ns / 1_000_000_000);
+            w.uint(2, ns % 1_000_000_000);
+        });
+        w.bytes(2, FRAME.as_bytes());
+        w.bytes(3, id.as_bytes());
+        // Lifetime zero: kept until replaced.
+        w.message(4, |_| {});
+        for c in cubes {
+            write_prim(w, 8, &c);
+        }
+        for s in spheres {
+            write_prim(w, 9, &s);
+        }
+    });
+}
+
+/// Append the scene's `map` entity: the floor and the obstacles.
+pub fn write_map(buf: &mut Vec<u8>, map: &MapMsg, ns: u64) {
+    let (spheres, cubes) = map_prims(map);
+    write_update(buf, "map", ns, cubes, spheres);
+}
+
+/// Append the scene's `hunt` entity at one tick: robots, their Dp and the target.
+pub fn write_tick(
+    buf: &mut Vec<u8>,
+    map: &MapMsg,
+    tick: &WorldTickMsg,
+    decisions: &[DecisionMsg],
+    target: &TargetMsg,
+    ns: u64,
+) {
+    let spheres = tick_spheres(map, tick, decisions, target);
+    write_update(buf, "hunt", ns, std::iter::empty(), spheres);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::SlotMsg;
+    use crate::proto::Fields;
+    use glam::Vec2;
+
+    fn doubles(data: &[u8]) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for f in Fields::new(data) {
+            let (n, v) = f.unwrap();
+            out[n as usize - 1] = v.as_f64(n).unwrap();
+        }
+        out
+    }
+
+    /// Decodes the update with the field numbers of Foxglove's schema: (entity id, seconds,
+    /// nanos, spheres as (centre, size, colour)).
+    fn decode(data: &[u8]) -> (String, u64, u64, Vec<Prim>) {
+        let mut fields = Fields::new(data);
+        let (n, entity) = fields.next().unwrap().unwrap();
+        assert_eq!(n, 2, "SceneUpdate.entities");
+        assert!(fields.next().is_none(), "one entity");
+        let (mut id, mut sec, mut nsec, mut spheres) = (String::new(), 0, 0, Vec::new());
+        for f in Fields::new(entity.as_bytes(2).unwrap()) {
+            match f.unwrap() {
+                (1, v) => {
+                    for f in Fields::new(v.as_bytes(1).unwrap()) {
+                        match f.unwrap() {
+                            (1, v) => sec = v.as_u64(1).unwrap(),
+                            (2, v) => nsec = v.as_u64(2).unwrap(),
+                            _ => panic!("Timestamp has two fields"),
+                        }
+                    }
+                }
+                (2, v) => assert_eq!(v.as_bytes(2).unwrap(), FRAME.as_bytes()),
+                (3, v) => id = String::from_utf8(v.as_bytes(3).unwrap().to_vec()).unwrap(),
+                (4, v) => assert!(v.as_bytes(4).unwrap().is_empty(), "zero lifetime"),
+                (9, v) => {
+                    let mut p = prim(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), [0.0; 4]);
+                    for f in Fields::new(v.as_bytes(9).unwrap()) {
+                        match f.unwrap() {
+                            (1, pose) => {
+                                for f in Fields::new(pose.as_bytes(1).unwrap()) {
+                                    match f.unwrap() {
+                                        (1, v) => {
+                                            let d = doubles(v.as_bytes(1).unwrap());
+                                            p.center = [d[0] as f32, d[1] as f32, d[2] as f32];
+                                        }
+                                        (2, v) => {
+                                            assert_eq!(
+                                                doubles(v.as_bytes(2).unwrap()),
+                                                [0.0, 0.0, 0.0, 1.0]
+                                            )
+                                        }
+                                        _ => panic!("Pose has two fields"),
+                                    }
+                                }
+                            }
+                            (2, v) => {
+                                let d = doubles(v.as_bytes(2).unwrap());
+                                p.size = [d[0] as f32, d[1] as f32, d[2] as f32];
+                            }
+                            (3, v) => p.color = doubles(v.as_bytes(3).unwrap()).map(|c| c as f32),
+                            _ => panic!("a primitive has three fields"),
+                        }
+                    }
+                    spheres.push(p);
+                }
+                (n, _) => panic!("unexpected SceneEntity field {n}"),
+            }
+        }
+        (id, sec, nsec, spheres)
+    }
+
+    #[test]
+    fn a_tick_decodes_to_its_robots_dp_and_target() {
+        let map = MapMsg {
+            width: 20.0,
+            height: 20.0,
+            robot_radius: 0.25,
+            target_radius: 0.05,
+            capture_radius: 1.5,
+            obstacles: Vec::new(),
+        };
+        let slot = |x: f32, alive| SlotMsg {
+            pose: Vec2::new(x, -x),
+            fitness: 0.0,
+            alive,
+            generation: 0,
+        };
+        let tick = WorldTickMsg {
+            tick: 3,
+            iteration: 1,
+            tick_in_iteration: 3,
+            captured: false,
+            done: false,
+            leader: Some(0),
+            slots: vec![slot(1.5, true), slot(2.5, true), slot(-0.0, false)],
+        };
+        let decisions = [
+            DecisionMsg {
+                id: 0,
+                generation: 0,
+                role: Role::Leader,
+                dp: Some(Vec2::new(4.0, 5.0)),
+                velocity: Vec2::ZERO,
+            },
+            DecisionMsg {
+                id: 1,
+                generation: 0,
+                role: Role::Follower,
+                dp: None,
+                velocity: Vec2::ZERO,
+            },
+        ];
+        let target = TargetMsg {
+            tick: 3,
+            iteration: 1,
+            position: Vec2::new(7.25, 8.5),
+        };
+        let ns = 12_345_678_901;
+        let mut buf = Vec::new();
+        write_tick(&mut buf, &map, &tick, &decisions, &target, ns);
+        let (id, sec, nsec, spheres) = decode(&buf);
+        assert_eq!((id.as_str(), sec, nsec), ("hunt", 12, 345_678_901));
+        let want: Vec<Prim> = tick_spheres(&map, &tick, &decisions, &target).collect();
+        assert_eq!(spheres.len(), 5, "3 robots, the leader's Dp, the target");
+        for (got, want) in spheres.iter().zip(&want) {
+            assert_eq!(got.center.map(f32::to_bits), want.center.map(f32::to_bits));
+            assert_eq!(got.size, want.size);
+            assert_eq!(got.color, want.color);
+        }
+        assert_eq!(spheres[0].color, color(palette::LEADER, 1.0));
+        assert_eq!(spheres[1].center, [4.0, 5.0, 0.05]);
+        assert_eq!(spheres[3].color, color(palette::LOST, 1.0));
+        assert_eq!(spheres[4].center, [7.25, 8.5, 0.1]);
+    }
+}

@@ -1,0 +1,80 @@
+//! Command-line arguments shared by the binaries, turned into a validated [`Config`] in one
+//! place: the config file (if any) first, then each flag given on the command line; and the
+//! exit codes, decided for every error by one trait, [`Failure`].
+
+use hfc_core::config::{Config, ConfigError, PlannerKind, ScenarioKind, StrategyKind};
+use std::path::PathBuf;
+
+pub use hfc_core::failure::{EXIT_BAD_INPUT, EXIT_FAILURE, Failure, exit_code};
+
+impl Failure for crate::view::ViewError {
+    fn exit_code(&self) -> i32 {
+        exit_code(self.is_bad_input())
+    }
+}
+
+/// The flags that choose a hunt.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct HuntArgs {
+    /// The run's seed: every random choice flows from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// TOML config file (`swarm config --print-default` shows every key).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Start positions: random, or the paper's Table 1 on a seeded random map.
+    #[arg(long, value_enum)]
+    pub scenario: Option<ScenarioKind>,
+    /// Strategy computing each robot's desired position [default: hfc].
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyKind>,
+    /// Planner driving each robot toward it [default: maddpg, the shipped policy].
+    #[arg(long, value_enum)]
+    pub planner: Option<PlannerKind>,
+    /// Number of hunters, 1..=64 [default: 4].
+    #[arg(long)]
+    pub hunters: Option<usize>,
+}
+
+impl HuntArgs {
+    /// The config file (or the default) with the flags applied, validated.
+    pub fn load_config(&self) -> Result<Config, ConfigError> {
+        let mut cfg = match &self.config {
+            Some(path) => Config::from_file(path)?,
+            None => Config::default(),
+        };
+        if let Some(s) = self.scenario {
+            cfg.scenario = s;
+        }
+        if let Some(s) = self.strategy {
+            cfg.strategy = s;
+        }
+        if let Some(p) = self.planner {
+            cfg.planner = p;
+        }
+        if let Some(h) = self.hunters {
+            cfg.hunters = h;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+/// The flags that name a swarm.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SwarmArgs {
+    /// The swarm's id: its services and shared memory are named after it, so swarms with
+    /// different ids never see each other. [A-Za-z0-9_-], at most 64 characters.
+    #[arg(long, default_value = "default")]
+    pub swarm_id: String,
+    /// How processes wait for messages: spin, block, or spin-then-block:<µs>.
+    #[arg(long, default_value_t = crate::ipc::WaitStrategy::default())]
+    pub wait: crate::ipc::WaitStrategy,
+}
+
+impl SwarmArgs {
+    /// The iceoryx2 scope of the swarm (fails on a bad swarm id).
+    pub fn scope(&self) -> Result<crate::ipc::SwarmScope, crate::ipc::IpcError> {
+        crate::ipc::SwarmScope::new(&self.swarm_id)
+    }
+}

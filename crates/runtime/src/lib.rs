@@ -1,0 +1,17 @@
+//! hfc-runtime: the swarm as processes over iceoryx2 shared memory. [`ipc`] is the transport
+//! (nodes, typed topics, bounded waits, the swarm's namespace); [`swarm`] the world and robot
+//! processes around the pure core (`hfc-core`); [`trainer`] the online MADDPG trainer
+//! (`hfc-learn`); [`launch`] the supervisor, its control service and the process roles;
+//! [`view`] the live terminal view; [`cli`] the flags every binary shares.
+
+// The core's hunter limit is the tick's slot count.
+const _: () = assert!(hfc_core::config::MAX_HUNTERS == shm_layout::MAX_ROBOTS);
+// Every drop reason has a counter in the world's health report.
+const _: () = assert!(hfc_core::lockstep::DropReason::ALL.len() <= shm_layout::MAX_DROP_REASONS);
+
+pub mod cli;
+pub mod ipc;
+pub mod launch;
+pub mod swarm;
+pub mod trainer;
+pub mod view;

@@ -1,0 +1,119 @@
+//! Conversions between the library's types and the shared-memory layouts. Floats are copied
+//! as they are (f32 to f32), so both sides compute with identical bits.
+
+use glam::Vec2;
+use hfc_core::world::map::{Map, Obstacle, ObstacleShape};
+use hfc_core::world::{Slot, WorldTick};
+use shm_layout::world_to_robot::{OBSTACLE_BOX, OBSTACLE_DISC};
+
+/// The library's world tick as its shared-memory layout (header filled by the caller).
+pub fn tick_to_shm(t: &WorldTick, out: &mut shm_layout::WorldTick) {
+    out.tick = t.tick;
+    out.iteration = t.iteration;
+    out.tick_in_iteration = t.tick_in_iteration;
+    out.robot_count = t.slots.len().min(shm_layout::MAX_ROBOTS) as u32;
+    out.captured = t.captured as u8;
+    out.done = t.done as u8;
+    for (dst, src) in out.slots.iter_mut().zip(&t.slots) {
+        *dst = shm_layout::RobotSlot {
+            pose: src.pose.to_array(),
+            fitness: src.fitness,
+            generation: src.generation,
+            alive: src.alive as u8,
+            lost: (!src.alive) as u8,
+            _pad: [0; 2],
+        };
+    }
+}
+
+/// The shared-memory world tick as the library's type.
+pub fn tick_from_shm(t: &shm_layout::WorldTick) -> WorldTick {
+    let n = (t.robot_count as usize).min(shm_layout::MAX_ROBOTS);
+    WorldTick {
+        iteration: t.iteration,
+        tick: t.tick,
+        tick_in_iteration: t.tick_in_iteration,
+        slots: t.slots[..n]
+            .iter()
+            .map(|s| Slot {
+                pose: Vec2::from(s.pose),
+                fitness: s.fitness,
+                alive: s.alive != 0,
+                generation: s.generation,
+            })
+            .collect(),
+        captured: t.captured != 0,
+        done: t.done != 0,
+    }
+}
+
+/// The map's obstacles as the shared-memory slice.
+pub fn obstacles_to_shm(map: &Map) -> Vec<shm_layout::Obstacle> {
+    map.obstacles
+        .iter()
+        .map(|o| match o.shape {
+            ObstacleShape::Disc { radius } => shm_layout::Obstacle {
+                kind: OBSTACLE_DISC,
+                _pad: [0; 3],
+                center: o.center.to_array(),
+                size: [radius, 0.0],
+            },
+            ObstacleShape::Box { half_extents } => shm_layout::Obstacle {
+                kind: OBSTACLE_BOX,
+                _pad: [0; 3],
+                center: o.center.to_array(),
+                size: half_extents,
+            },
+        })
+        .collect()
+}
+
+/// The shared-memory map as the library's type; None for an unknown obstacle kind or
+/// non-finite numbers.
+pub fn map_from_shm(info: &shm_layout::MapInfo, obstacles: &[shm_layout::Obstacle]) -> Option<Map> {
+    let mut out = Vec::with_capacity(obstacles.len());
+    for o in obstacles {
+        let center = Vec2::from(o.center);
+        if !center.is_finite() || !o.size.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let shape = match o.kind {
+            OBSTACLE_DISC => ObstacleShape::Disc { radius: o.size[0] },
+            OBSTACLE_BOX => ObstacleShape::Box {
+                half_extents: o.size,
+            },
+            _ => return None,
+        };
+        out.push(Obstacle { center, shape });
+    }
+    (info.width.is_finite() && info.height.is_finite()).then_some(Map {
+        width: info.width,
+        height: info.height,
+        obstacles: out,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hfc_core::config::Config;
+    use hfc_core::world::World;
+
+    #[test]
+    fn tick_and_map_round_trip_bit_for_bit() {
+        let cfg = Config::default();
+        let w = World::new(&cfg, 11).expect("world");
+        let t = w.observe();
+        let mut shm = shm_layout::WorldTick::default();
+        tick_to_shm(&t, &mut shm);
+        assert_eq!(tick_from_shm(&shm), t);
+        let info = shm_layout::MapInfo {
+            width: w.map().width,
+            height: w.map().height,
+            obstacle_count: w.map().obstacles.len() as u32,
+            ..Default::default()
+        };
+        let back = map_from_shm(&info, &obstacles_to_shm(w.map())).expect("map");
+        assert_eq!(&back, w.map());
+    }
+}

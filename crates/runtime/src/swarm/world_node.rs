@@ -1,0 +1,506 @@
+//! The world process: owns the [`World`], publishes each tick, waits for every live robot's
+//! state for that tick (deadline and lost rule through [`Admission`]), steps, and repeats.
+//!
+//! Invariants: the target is published only on the target (trainer, recorder) and oracle
+//! services, never in a world tick; a snapshot is taken at the start of every iteration and
+//! written atomically off the tick path ([`super::snapshot_writer`]), so a restarted world
+//! resumes from the newest complete one (the iteration it had reached, or one before when the
+//! disk lagged); a robot that is
+//! slow but running is waited for (up to `stall_timeout_ms`), a dead, zombie or stopped one
+//! misses the deadline at once.
+
+use super::convert::{obstacles_to_shm, tick_to_shm};
+use super::fault::Faults;
+use super::snapshot_writer::SnapshotWriter;
+use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
+use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use glam::Vec2;
+use hfc_core::config::{Config, StrategyKind};
+use hfc_core::lockstep::{Admission, RobotReport};
+use hfc_core::persist;
+use hfc_core::world::{World, WorldSnapshot};
+use hfc_record::messages::{DecisionMsg, EventKind, EventMsg};
+use hfc_record::{RecordOptions, Recorder};
+use shm_layout::header::SENDER_WORLD;
+use shm_layout::{Header, LAYOUT_VERSION, MapInfo, Service};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Snapshot file kind tag.
+pub const SNAPSHOT_KIND: &str = "snapshot";
+/// Result file kind tag.
+pub const RESULT_KIND: &str = "result";
+
+/// How to run a world process.
+#[derive(Debug, Clone)]
+pub struct WorldOptions {
+    pub scope: SwarmScope,
+    pub cfg: Config,
+    pub seed: u64,
+    /// Where the per-iteration snapshot lives (None: no snapshots).
+    pub snapshot: Option<PathBuf>,
+    /// Resume from the snapshot if one exists.
+    pub resume: bool,
+    /// Where the result is written at the end (None: not written).
+    pub result: Option<PathBuf>,
+    /// Pace ticks to this rate (None: as fast as the robots answer).
+    pub rate_hz: Option<f64>,
+    /// How to wait for robot states.
+    pub wait: WaitStrategy,
+    /// How long to wait at most for a robot that never spoke yet (start-up), ms.
+    pub startup_timeout_ms: u64,
+    /// This start's generation (carried in every world tick's header, so robots tell a
+    /// restarted world's ticks from the old one's).
+    pub generation: u32,
+    /// Record the hunt to this MCAP file (a resumed world continues the recording).
+    pub record: Option<PathBuf>,
+}
+
+/// A snapshot and the registrations it had, in one file.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct SnapshotFile {
+    seed: u64,
+    world: WorldSnapshot,
+}
+
+/// Run the world until the hunt ends or a termination request; returns the result (also
+/// written to `opts.result`).
+pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
+    let cfg = &opts.cfg;
+    let mut world = match (&opts.snapshot, opts.resume) {
+        (Some(path), true) if path.exists() || previous(path).exists() => {
+            let snap = load_snapshot(path, opts.seed)?;
+            World::restore(cfg, opts.seed, &snap.world)?
+        }
+        _ => World::new(cfg, opts.seed)?,
+    };
+    // --- recording (issue 5): fed from the same World after each admission ---
+    // Encoded on this thread while it waits for the robots (see `pump` below); only full
+    // chunks are compressed and written on a thread of the recorder's own, so the lock-step
+    // never stalls for a chunk (a writer thread doing all of it measured no better).
+    let rec_opts = RecordOptions {
+        inline: true,
+        ..RecordOptions::default()
+    };
+    let mut recorder = match &opts.record {
+        Some(path) if opts.resume => {
+            Some(Recorder::resume(path, &world, opts.generation, rec_opts)?)
+        }
+        Some(path) => Some(Recorder::create(path, &world, rec_opts)?),
+        None => None,
+    };
+    let mut seen: Vec<Option<shm_layout::RobotState>> = vec![None; cfg.hunters];
+    let mut was_alive: Vec<bool> = vec![true; cfg.hunters];
+    // --- end recording ---
+    let node = SwarmNode::create(&opts.scope, "world")?;
+    let tick_pub = node.publisher::<shm_layout::WorldTick>(Service::WorldTick)?;
+    let map_pub = node.slice_publisher::<shm_layout::Obstacle, MapInfo>(Service::Map)?;
+    let target_pub = node.publisher::<shm_layout::TargetState>(Service::TargetState)?;
+    let health_pub = node.publisher::<shm_layout::WorldHealth>(Service::WorldHealth)?;
+    let mut health_sent: Option<(u64, u64)> = None;
+    let oracle_pub = if cfg.strategy == StrategyKind::GreedyOracle {
+        Some(node.publisher::<shm_layout::OracleTarget>(Service::OracleTarget)?)
+    } else {
+        None
+    };
+    let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+    let term = Termination::new(&node);
+    let faults = Faults::for_world(opts.generation);
+
+    let obstacles = obstacles_to_shm(world.map());
+    let info = MapInfo {
+        header: Header::new(SENDER_WORLD, 0, 0, monotonic_ns()),
+        width: world.map().width,
+        height: world.map().height,
+        obstacle_count: obstacles.len() as u32,
+        _pad: 0,
+    };
+    map_pub.send(&info, &obstacles)?;
+
+    let n = cfg.hunters;
+    let mut admission = Admission::new(
+        n,
+        LAYOUT_VERSION,
+        Vec2::new(cfg.world.width, cfg.world.height),
+        cfg.world.max_speed,
+        cfg.swarm.lost_after,
+    );
+    let snap = world.snapshot();
+    admission.restore(&snap.generations, &snap.alive);
+
+    let mut snapshots = opts
+        .snapshot
+        .as_ref()
+        .map(|p| SnapshotWriter::<SnapshotFile>::start(p.clone(), previous(p), SNAPSHOT_KIND));
+    let mut seq = 0u64;
+    let mut latencies: Vec<f64> = Vec::new();
+    // Throughput and latency are measured from the end of the first tick: the first one
+    // waits for every process to start and connect.
+    let mut started: Option<(Instant, u64)> = None;
+    // The world's own share of each measured tick (for `swarm bench swarm`'s breakdown).
+    let (mut busy_s, mut snapshot_s, mut states_in) = (0.0f64, 0.0f64, None::<Instant>);
+    let mut next_due = Instant::now();
+    let mut stopped = false;
+    loop {
+        if term.requested() {
+            stopped = true;
+            break;
+        }
+        let regs = admission.begin_tick(world.observe().tick);
+        for r in regs {
+            world.set_generation(r.slot, r.generation);
+            if let Some(rec) = &mut recorder
+                && r.generation > 0
+            {
+                rec.event(robot_event(
+                    &world,
+                    EventKind::RobotRestarted,
+                    r.slot,
+                    r.generation,
+                ));
+            }
+        }
+        for (i, alive) in admission.alive().into_iter().enumerate() {
+            world.set_alive(i, alive);
+            if let Some(rec) = &mut recorder
+                && was_alive[i]
+                && !alive
+            {
+                let g = world.observe().slots[i].generation;
+                rec.event(robot_event(&world, EventKind::RobotLost, i, g));
+            }
+            was_alive[i] = alive;
+        }
+        let tick = world.observe();
+        let snapshot_started = Instant::now();
+        if tick.tick_in_iteration == 0
+            && let Some(path) = &opts.snapshot
+        {
+            let file = SnapshotFile {
+                seed: opts.seed,
+                world: world.snapshot(),
+            };
+            if faults.crash_in_snapshot == Some(tick.iteration) {
+                if let Some(w) = &snapshots {
+                    w.flush();
+                }
+                crash_mid_write(path, &file);
+            }
+            // Written by the writer thread, which keeps the last good snapshot as `.prev`
+            // until the new one is complete.
+            if let Some(w) = &mut snapshots {
+                w.submit(file)?;
+            }
+        }
+        if started.is_some() {
+            snapshot_s += snapshot_started.elapsed().as_secs_f64();
+        }
+        if let Some(hz) = opts.rate_hz {
+            let now = Instant::now();
+            if next_due > now {
+                std::thread::sleep(next_due - now);
+            }
+            next_due = Instant::now().max(next_due) + Duration::from_secs_f64(1.0 / hz);
+        }
+        seq += 1;
+        let header = Header::new(SENDER_WORLD, opts.generation, seq, monotonic_ns());
+        // Health for observers: at each iteration's start and when a count changed.
+        let counts = (
+            admission.drops().values().sum::<u64>(),
+            admission.deadline_misses(),
+        );
+        if tick.tick_in_iteration == 0 || health_sent != Some(counts) {
+            health_sent = Some(counts);
+            health_pub.send_with(|h| {
+                h.header = header;
+                h.tick = tick.tick;
+                h.deadline_misses = admission.deadline_misses();
+                h.drops = [0; shm_layout::MAX_DROP_REASONS];
+                for (reason, n) in admission.drops() {
+                    h.drops[reason.index()] = *n;
+                }
+            })?;
+        }
+        let target = world.target_position().to_array();
+        target_pub.send(&shm_layout::TargetState {
+            header,
+            tick: tick.tick,
+            iteration: tick.iteration,
+            _pad: 0,
+            position: target,
+        })?;
+        if let Some(p) = &oracle_pub {
+            p.send(&shm_layout::OracleTarget {
+                header,
+                tick: tick.tick,
+                iteration: tick.iteration,
+                _pad: 0,
+                position: target,
+            })?;
+        }
+        let sent_at = Instant::now();
+        if let Some(t) = states_in.take() {
+            busy_s += (sent_at - t).as_secs_f64();
+        }
+        tick_pub.send_with(|m| {
+            m.header = header;
+            tick_to_shm(&tick, m);
+        })?;
+        // The robots are computing this tick now: write the previous one meanwhile.
+        if let Some(rec) = &mut recorder {
+            rec.pump();
+        }
+        if tick.done {
+            break;
+        }
+        let connect = || {
+            // Late joiners (a robot started after this tick was sent, or restarted) get the
+            // history: the map and the current tick.
+            let _ = map_pub.update_connections();
+            let _ = tick_pub.update_connections();
+            if let Some(p) = &oracle_pub {
+                let _ = p.update_connections();
+            }
+        };
+        match wait_for_states(
+            opts,
+            &node,
+            &term,
+            &states,
+            &mut admission,
+            sent_at,
+            &connect,
+            &mut seen,
+        ) {
+            Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
+                stopped = true;
+                break;
+            }
+            other => other?,
+        }
+        match started {
+            None => started = Some((Instant::now(), tick.tick + 1)),
+            Some(_) => {
+                latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                states_in = Some(Instant::now());
+            }
+        }
+        let commands = admission.commands();
+        if let Some(rec) = &mut recorder {
+            rec.tick(&world, &tick, decisions_of_states(&tick, &seen, &commands));
+        }
+        world.step(&commands);
+    }
+    // The newest snapshot reaches the disk before the result does.
+    if let Some(w) = snapshots.take() {
+        w.finish()?;
+    }
+    // Let late joiners and robots see the final tick, then report.
+    let _ = tick_pub.update_connections();
+    let (elapsed, ticks) = match started {
+        Some((t0, tick0)) => (
+            t0.elapsed().as_secs_f64(),
+            world.observe().tick.saturating_sub(tick0),
+        ),
+        None => (0.0, 0),
+    };
+    let result = WorldResult {
+        summary: world.summary(),
+        dropped_stale: admission.dropped_stale(),
+        deadline_misses: admission.deadline_misses(),
+        sequence_gaps: admission.sequence_gaps(),
+        drops: admission
+            .drops()
+            .iter()
+            .map(|(k, v)| (format!("{k:?}"), *v))
+            .collect(),
+        finished: world.is_done() && !stopped,
+        tick_latency_us: LatencyStats::of(&mut latencies),
+        ticks_per_s: if elapsed > 0.0 {
+            ticks as f64 / elapsed
+        } else {
+            0.0
+        },
+        world_busy_us: 1e6 * busy_s / latencies.len().max(1) as f64,
+        snapshot_us: 1e6 * snapshot_s / latencies.len().max(1) as f64,
+    };
+    if let Some(path) = &opts.result {
+        persist::write_json(path, RESULT_KIND, &result)?;
+    }
+    if let Some(rec) = recorder {
+        rec.finish(&world)?;
+    }
+    Ok(result)
+}
+
+/// A robot event for the recording, at the world's current tick.
+fn robot_event(world: &World, kind: EventKind, slot: usize, generation: u32) -> EventMsg {
+    let t = world.observe();
+    EventMsg {
+        tick: t.tick,
+        iteration: t.iteration,
+        kind,
+        robot: Some(slot),
+        generation: Some(generation),
+        detail: String::new(),
+    }
+}
+
+/// The robots' decisions of `tick` for the recording: the state each admitted robot sent
+/// for this tick (role, Dp) with the velocity the world accepted.
+fn decisions_of_states(
+    tick: &hfc_core::world::WorldTick,
+    seen: &[Option<shm_layout::RobotState>],
+    commands: &[Option<Vec2>],
+) -> Vec<DecisionMsg> {
+    use shm_layout::robot_to_world::flags::DP_VALID;
+    (0..tick.slots.len())
+        .filter_map(|i| {
+            let v = commands.get(i).copied().flatten()?;
+            let s = seen.get(i).copied().flatten()?;
+            (s.tick == tick.tick && s.header.generation == tick.slots[i].generation).then(|| {
+                DecisionMsg {
+                    id: i,
+                    generation: s.header.generation,
+                    role: crate::view::live::role_of(s.role),
+                    dp: (s.flags & DP_VALID != 0).then(|| Vec2::from(s.dp)),
+                    velocity: v,
+                }
+            })
+        })
+        .collect()
+}
+
+/// The previous snapshot's path (`<snapshot>.prev`).
+pub fn previous(path: &std::path::Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".prev");
+    PathBuf::from(p)
+}
+
+/// The newest complete snapshot: `path`, else its `.prev`. A snapshot of another seed, or two
+/// unreadable files, is an error naming the files — never a silent fresh start.
+fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<SnapshotFile, SwarmError> {
+    let mut errors = Vec::new();
+    for p in [path.to_path_buf(), previous(path)] {
+        if !p.exists() {
+            continue;
+        }
+        match persist::read_json::<SnapshotFile>(&p, SNAPSHOT_KIND) {
+            Ok(s) if s.seed == seed => {
+                if !errors.is_empty() {
+                    eprintln!(
+                        "swarm-world: {}; resuming from the previous snapshot {}",
+                        errors.join("; "),
+                        p.display()
+                    );
+                }
+                return Ok(s);
+            }
+            Ok(s) => errors.push(format!(
+                "{}: snapshot of seed {}, not {seed}",
+                p.display(),
+                s.seed
+            )),
+            Err(e) => errors.push(e.to_string()),
+        }
+    }
+    Err(SwarmError::Persist(persist::PersistError::Corrupt {
+        path: path.to_path_buf(),
+        reason: format!("no usable snapshot: {}", errors.join("; ")),
+    }))
+}
+
+/// Fault fixture: die like a process killed in the middle of writing its snapshot (half the
+/// bytes in the temp file, no rename).
+fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
+    let bytes = serde_json::to_vec(file).unwrap_or_default();
+    let tmp = path.with_extension("partial");
+    let _ = std::fs::write(&tmp, &bytes[..bytes.len() / 2]);
+    std::process::abort();
+}
+
+/// Wait until every live robot's state for this tick is admitted, or its deadline passed.
+#[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
+fn wait_for_states(
+    opts: &WorldOptions,
+    node: &SwarmNode,
+    term: &Termination<'_>,
+    states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
+    admission: &mut Admission,
+    sent_at: Instant,
+    connect: &dyn Fn(),
+    seen: &mut [Option<shm_layout::RobotState>],
+) -> Result<(), SwarmError> {
+    let sw = &opts.cfg.swarm;
+    let soft = Duration::from_millis(sw.deadline_ms);
+    let hard = Duration::from_millis(sw.stall_timeout_ms);
+    let startup = Duration::from_millis(opts.startup_timeout_ms);
+    loop {
+        if admission.waiting().is_empty() {
+            return Ok(());
+        }
+        let until = Instant::now() + soft.min(Duration::from_millis(20));
+        states.receive_until(until, opts.wait, |s| {
+            if let Some(slot) = seen.get_mut(s.header.robot_id as usize) {
+                *slot = Some(*s);
+            }
+            admission.offer(s.header.robot_id as usize, &report_of(s));
+            if admission.waiting().is_empty() {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        })?;
+        if term.requested() {
+            return Ok(());
+        }
+        connect();
+        let waited = sent_at.elapsed();
+        if waited < soft {
+            continue;
+        }
+        for slot in admission.waiting() {
+            let reason = match admission.pid(slot) {
+                // Never spoke: a (re)starting process gets the start-up allowance.
+                None => (waited >= startup).then_some("never answered"),
+                // A robot on another host: its process cannot be probed, so it is treated as
+                // running (slow robots and a cut link alike miss at the stall timeout).
+                Some(shm_layout::robot_to_world::PID_REMOTE) => (waited >= hard)
+                    .then_some("it stalled past stall_timeout_ms (remote, via a bridge)"),
+                Some(pid) if !process_running(pid) => Some("its process is not running"),
+                Some(_) => (waited >= hard).then_some("it stalled past stall_timeout_ms"),
+            };
+            if let Some(reason) = reason {
+                eprintln!(
+                    "swarm-world: robot {slot} missed tick {} after {} ms: {reason}",
+                    admission.tick(),
+                    waited.as_millis()
+                );
+                admission.miss(slot);
+                // A missed tick is not waited for again.
+                admission.skip(slot);
+            }
+        }
+        if admission.waiting().is_empty() {
+            // Free the ports of robots that died, so their restarts can connect.
+            node.cleanup_dead_nodes();
+            return Ok(());
+        }
+    }
+}
+
+/// The transport-independent view of a robot state.
+pub fn report_of(s: &shm_layout::RobotState) -> RobotReport {
+    RobotReport {
+        layout_version: s.header.layout_version,
+        robot_id: s.header.robot_id,
+        generation: s.header.generation,
+        sequence: s.header.sequence,
+        tick: s.tick,
+        pose: Vec2::from(s.pose),
+        velocity: Vec2::from(s.velocity),
+        fitness: s.fitness,
+        pid: s.pid,
+    }
+}

@@ -1,0 +1,309 @@
+//! The trainer process's iceoryx2 loop: transitions in, joined ([`super::joiner`]), learned
+//! from ([`super::learner`]), versioned actor weights out — one `PolicyWeights` service per
+//! robot, whose history holds the newest weights for a (re)started robot.
+//!
+//! Weights are published every `publish_every` updates (never right after a resume: the robots
+//! keep the weights they run until the resumed learner has made newer ones); a checkpoint is
+//! written every `checkpoint_every` updates and on a termination request (SIGINT/SIGTERM). A
+//! status file (`trainer.status`, framed JSON, atomic) is rewritten about twice a second and at
+//! the end, for the launcher's summary and for tests.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use shm_layout::{Header, OBS_MAX, PolicyWeights, Service};
+
+use super::TrainerError;
+use super::joiner::{JoinStats, Joiner, Part};
+use super::learner::{OnlineLearner, StartInfo};
+use super::weights::{encode_actor, layer_sizes, network_layout};
+use crate::ipc::{Flow, IpcError, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy};
+use crate::swarm::Termination;
+use crate::swarm::fault::Faults;
+use hfc_core::config::{Config, PlannerKind};
+use hfc_core::persist;
+use hfc_core::planner::maddpg::{policy_path, shared_policy};
+
+/// Name of the status file in the trainer's directory.
+pub const STATUS_FILE: &str = "trainer.status";
+/// Kind tag of the status file.
+pub const STATUS_KIND: &str = "trainer-status";
+/// Ticks the joiner keeps waiting for their missing parts.
+const JOIN_WINDOW: usize = 64;
+
+/// How to run the trainer.
+#[derive(Debug, Clone)]
+pub struct TrainerOptions {
+    pub scope: SwarmScope,
+    pub cfg: Config,
+    pub seed: u64,
+    pub generation: u32,
+    /// Checkpoints, the version file and the status file.
+    pub dir: PathBuf,
+    /// Updates between two weights publications (≥ 1).
+    pub publish_every: u64,
+    /// Updates between two checkpoints (≥ 1).
+    pub checkpoint_every: u64,
+    pub wait: WaitStrategy,
+}
+
+/// What the status file holds.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct TrainerStatus {
+    pub generation: u32,
+    pub pid: u32,
+    /// Where this run began (resumed checkpoint, skipped ones).
+    pub start: StartInfo,
+    /// Joiner counters over all runs of this directory.
+    pub join: JoinStats,
+    /// Updates over all runs.
+    pub updates: u64,
+    /// Joint transitions stored over all runs.
+    pub joints: u64,
+    pub updates_this_run: u64,
+    pub joints_this_run: u64,
+    /// Seconds since the first transition of this run arrived.
+    pub elapsed_s: f64,
+    /// `joints_this_run / elapsed_s`.
+    pub joints_per_s: f64,
+    /// `updates_this_run / elapsed_s`.
+    pub updates_per_s: f64,
+    /// Updates per second since the first update of this run (excludes the wait for
+    /// `learning_starts` transitions).
+    pub updates_per_s_learning: f64,
+    /// Newest weights version published (all runs).
+    pub weights_version: u64,
+    pub published_this_run: u64,
+    /// Per robot: the weights version of its latest transition (0 = its start policy).
+    pub robot_versions: Vec<u32>,
+    /// Transitions lost on the way (gaps in a robot's sequence numbers within one
+    /// generation: a full subscriber buffer while the trainer was busy updating). Ticks all of
+    /// whose parts were lost never reach the joiner, so they are counted here, not as dropped.
+    pub lost_parts: u64,
+    /// Per robot: the generation of its latest transition (None: none yet).
+    pub robot_generations: Vec<Option<u32>>,
+    pub checkpoints_this_run: u64,
+    pub replay_len: usize,
+    /// The run ended on a termination request, with a final checkpoint.
+    pub finished: bool,
+}
+
+fn part_of(t: &shm_layout::Transition) -> Part {
+    let n = (t.obs_len as usize).min(OBS_MAX);
+    Part {
+        robot: t.header.robot_id as usize,
+        generation: t.header.generation,
+        tick: t.tick,
+        obs: t.obs[..n].to_vec(),
+        action: t.action,
+        reward: t.reward,
+        next_obs: t.next_obs[..n].to_vec(),
+        done: t.done != 0,
+        policy_version: t.policy_version,
+        sequence: t.header.sequence,
+    }
+}
+
+/// Runs the trainer until SIGINT/SIGTERM (then checkpoints and returns).
+pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError> {
+    let cfg = &opts.cfg;
+    if cfg.planner != PlannerKind::Maddpg {
+        return Err(TrainerError::NotMaddpg(cfg.planner.name().to_string()));
+    }
+    let policy = shared_policy(cfg).map_err(|e| TrainerError::Policy {
+        path: policy_path(cfg),
+        reason: e.to_string(),
+    })?;
+    let faults = Faults::for_trainer(opts.generation);
+    let mut learner = OnlineLearner::open(&opts.dir, cfg, opts.seed, &policy.actor)?;
+    if let Some(from) = &learner.start_info().resumed_from {
+        eprintln!(
+            "swarm-trainer: resumed from {} ({} updates, {} joint transitions){}",
+            from.display(),
+            learner.updates(),
+            learner.joints(),
+            if learner.start_info().skipped.is_empty() {
+                String::new()
+            } else {
+                format!("; skipped: {}", learner.start_info().skipped.join("; "))
+            }
+        );
+    }
+    let node = SwarmNode::create(&opts.scope, "trainer")?;
+    let term = Termination::new(&node);
+    let transitions = node.subscriber::<shm_layout::Transition>(Service::Transition)?;
+    let weights: Vec<SlicePublisher<f32, PolicyWeights>> = (0..cfg.hunters)
+        .map(|i| node.slice_publisher(Service::PolicyWeights { robot_id: i as u32 }))
+        .collect::<Result<_, _>>()?;
+    let sizes = layer_sizes(&policy.actor);
+    let layout_id = network_layout(&sizes);
+
+    let mut joiner = Joiner::new(cfg.hunters, policy.actor.obs_dim(), JOIN_WINDOW);
+    joiner.set_stats(learner.resumed_join_stats());
+    let (updates0, joints0) = (learner.updates(), learner.joints());
+    let mut status = TrainerStatus {
+        generation: opts.generation,
+        pid: std::process::id(),
+        start: learner.start_info().clone(),
+        ..TrainerStatus::default()
+    };
+    let status_path = opts.dir.join(STATUS_FILE);
+    let mut first_part: Option<Instant> = None;
+    let mut last_status = Instant::now() - Duration::from_secs(1);
+    let (mut since_publish, mut since_checkpoint) = (0u64, 0u64);
+    let mut seq = 0u64;
+    let mut parts: Vec<Part> = Vec::with_capacity(64);
+    // (generation, sequence) of each robot's latest transition, for `lost_parts`.
+    let mut last_seq: Vec<Option<(u32, u64)>> = vec![None; cfg.hunters];
+    let mut lost_parts = 0u64;
+    let mut first_update: Option<Instant> = None;
+    let fill_status = |status: &mut TrainerStatus,
+                       learner: &OnlineLearner,
+                       joiner: &Joiner,
+                       first: Option<Instant>,
+                       first_update: Option<Instant>| {
+        status.join = joiner.stats();
+        status.updates = learner.updates();
+        status.joints = learner.joints();
+        status.updates_this_run = learner.updates() - updates0;
+        status.joints_this_run = learner.joints() - joints0;
+        status.elapsed_s = first.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let rate = |v: u64| {
+            if status.elapsed_s > 0.0 {
+                v as f64 / status.elapsed_s
+            } else {
+                0.0
+            }
+        };
+        status.joints_per_s = rate(status.joints_this_run);
+        status.updates_per_s = rate(status.updates_this_run);
+        status.updates_per_s_learning = match first_update {
+            Some(t) if t.elapsed().as_secs_f64() > 0.0 => {
+                status.updates_this_run.saturating_sub(1) as f64 / t.elapsed().as_secs_f64()
+            }
+            _ => 0.0,
+        };
+        status.weights_version = learner.weights_version();
+        status.robot_versions = joiner.robot_versions().to_vec();
+        status.robot_generations = joiner.robot_generations().to_vec();
+        status.checkpoints_this_run = learner.checkpoints();
+        status.replay_len = learner.replay_len();
+    };
+    loop {
+        if term.requested() {
+            break;
+        }
+        parts.clear();
+        let got = transitions.drain(|t| {
+            parts.push(part_of(t));
+            if parts.len() >= 64 {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        })?;
+        if got == 0 {
+            match transitions.receive_until(
+                Instant::now() + Duration::from_millis(20),
+                opts.wait,
+                |t| {
+                    parts.push(part_of(t));
+                    Flow::Stop
+                },
+            ) {
+                Err(IpcError::Interrupted { .. }) => {
+                    term.set();
+                    break;
+                }
+                other => {
+                    other?;
+                }
+            }
+        }
+        if !parts.is_empty() && first_part.is_none() {
+            first_part = Some(Instant::now());
+        }
+        for p in &parts {
+            if let Some(last) = last_seq.get_mut(p.robot) {
+                if let Some((g, s)) = *last
+                    && g == p.generation
+                    && p.sequence > s
+                {
+                    lost_parts += p.sequence - s - 1;
+                }
+                *last = Some((p.generation, p.sequence));
+            }
+        }
+        status.lost_parts = lost_parts;
+        for p in parts.drain(..) {
+            let Some(joint) = joiner.push(p) else {
+                continue;
+            };
+            if !learner.push(&joint)? {
+                continue;
+            }
+            first_update.get_or_insert_with(Instant::now);
+            since_publish += 1;
+            since_checkpoint += 1;
+            if since_publish >= opts.publish_every {
+                since_publish = 0;
+                let version = learner.next_version()?;
+                for (i, publisher) in weights.iter().enumerate() {
+                    let flat = encode_actor(&learner.actor(i)?);
+                    seq += 1;
+                    let header = PolicyWeights {
+                        header: Header::new(
+                            i as u32,
+                            opts.generation,
+                            seq,
+                            crate::ipc::monotonic_ns(),
+                        ),
+                        version,
+                        byte_len: (flat.len() * 4) as u64,
+                        network_layout: layout_id,
+                        _pad: 0,
+                    };
+                    publisher.send(&header, &flat)?;
+                }
+                status.published_this_run += 1;
+            }
+            if since_checkpoint >= opts.checkpoint_every {
+                since_checkpoint = 0;
+                let k = learner.checkpoints() + 1;
+                if faults
+                    .crash_in_checkpoint
+                    .is_some_and(|c| u64::from(c) == k)
+                {
+                    // Fault fixture: die in the middle of writing checkpoint k.
+                    learner.write_partial_checkpoint()?;
+                    eprintln!(
+                        "swarm-trainer: fault: killed writing the checkpoint of step {}",
+                        learner.joints()
+                    );
+                    std::process::abort();
+                }
+                learner.checkpoint(joiner.stats())?;
+            }
+        }
+        if last_status.elapsed() >= Duration::from_millis(500) {
+            last_status = Instant::now();
+            // Late-joining (restarted) robots get the history: the newest weights.
+            for p in &weights {
+                p.update_connections()?;
+            }
+            fill_status(&mut status, &learner, &joiner, first_part, first_update);
+            persist::write_json(&status_path, STATUS_KIND, &status)?;
+        }
+    }
+    learner.checkpoint(joiner.stats())?;
+    fill_status(&mut status, &learner, &joiner, first_part, first_update);
+    status.finished = true;
+    persist::write_json(&status_path, STATUS_KIND, &status)?;
+    Ok(status)
+}
+
+/// Reads a trainer's status file from `dir`.
+pub fn read_status(dir: &std::path::Path) -> Result<TrainerStatus, TrainerError> {
+    Ok(persist::read_json(&dir.join(STATUS_FILE), STATUS_KIND)?)
+}
