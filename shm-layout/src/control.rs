@@ -3,6 +3,7 @@
 //! A request names one process (or all); the reply echoes the request's `header.sequence` in
 //! `request_sequence` so a client can match it, and lists the launcher's process table.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::MAX_ROBOTS;
@@ -36,7 +37,7 @@ pub const MAX_PROCESSES: usize = MAX_ROBOTS + 4;
 
 /// A control request.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.ControlRequest.v1")]
 pub struct ControlRequest {
     /// `robot_id` is [`SENDER_CONTROL`](crate::header::SENDER_CONTROL); `sequence` identifies
@@ -55,7 +56,7 @@ const _: () = assert!(align_of::<ControlRequest>() == 8);
 
 /// One row of the launcher's process table.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.ProcessStatus.v1")]
 pub struct ProcessStatus {
     /// One of the `PROCESS_*` constants.
@@ -83,7 +84,7 @@ const _: () = assert!(align_of::<ProcessStatus>() == 8);
 
 /// The launcher's reply to a [`ControlRequest`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.ControlReply.v1")]
 pub struct ControlReply {
     /// `robot_id` is [`SENDER_LAUNCHER`](crate::header::SENDER_LAUNCHER).

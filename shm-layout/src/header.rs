@@ -4,6 +4,7 @@
 //! (`layout_version`), of a previous incarnation of its sender (`generation`), or an old or
 //! duplicated one (`sequence`). It carries no meaning of its own beyond that.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::LAYOUT_VERSION;
@@ -19,7 +20,7 @@ pub const SENDER_CONTROL: u32 = u32::MAX - 3;
 
 /// Common header of every message.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.Header.v1")]
 pub struct Header {
     /// [`LAYOUT_VERSION`] of the sender's build.

@@ -4,6 +4,7 @@
 //! meaningful; the rest are 0. The observation's meaning is the planner's business, not this
 //! crate's.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::header::Header;
@@ -13,7 +14,7 @@ pub const OBS_MAX: usize = 64;
 
 /// One transition `(obs, action, reward, next_obs, done)` of one robot.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.Transition.v1")]
 pub struct Transition {
     /// `robot_id` is the robot's id; `generation` its process generation.

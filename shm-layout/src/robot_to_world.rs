@@ -4,6 +4,7 @@
 //! tick's contents alone. The world applies it only if `header.generation` is the generation it
 //! registered for the robot's slot and `tick` is the tick it is waiting for.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::header::Header;
@@ -37,7 +38,7 @@ pub const PID_REMOTE: u32 = 0;
 
 /// A robot's state for one tick: its commanded move and what it decided.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.RobotState.v1")]
 pub struct RobotState {
     /// `robot_id` is the robot's id; `generation` its process generation.

@@ -4,13 +4,14 @@
 //! its own service (the MADDPG actors are per agent), and the service keeps the newest sample
 //! in its history so a (re)started robot gets the current weights at once.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::header::Header;
 
 /// User header of a weights sample (`[f32]` slice).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.PolicyWeights.v1")]
 pub struct PolicyWeights {
     /// `robot_id` is the robot the weights are for; sender is the trainer.

@@ -3,6 +3,7 @@
 //! start of every iteration and whenever a count changes; the service keeps the newest sample
 //! in its history, so a fresh observer has the current counts at once.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::header::Header;
@@ -13,7 +14,7 @@ pub const MAX_DROP_REASONS: usize = 16;
 
 /// The world's counters since it (re)started.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.WorldHealth.v1")]
 pub struct WorldHealth {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).

@@ -5,6 +5,7 @@
 //! ([`MapInfo`] as the user header of an `[Obstacle]` slice) is published once and kept in the
 //! service's history for late joiners.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::MAX_ROBOTS;
@@ -12,7 +13,7 @@ use crate::header::Header;
 
 /// One robot's slot in a [`WorldTick`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.RobotSlot.v1")]
 pub struct RobotSlot {
     /// Accepted pose after the world applied the previous tick's moves, metres.
@@ -35,7 +36,7 @@ const _: () = assert!(align_of::<RobotSlot>() == 4);
 
 /// The world's tick `tick`: everything a robot needs to compute its action for it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.WorldTick.v1")]
 pub struct WorldTick {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
@@ -85,7 +86,7 @@ pub const OBSTACLE_BOX: u8 = 1;
 
 /// One static obstacle; the map is sent as a `[Obstacle]` slice.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.Obstacle.v1")]
 pub struct Obstacle {
     /// [`OBSTACLE_DISC`] or [`OBSTACLE_BOX`].
@@ -103,7 +104,7 @@ const _: () = assert!(align_of::<Obstacle>() == 4);
 
 /// User header of the map sample (`[Obstacle]` slice): the world's bounds.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.MapInfo.v1")]
 pub struct MapInfo {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).

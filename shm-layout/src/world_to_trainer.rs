@@ -5,13 +5,14 @@
 //! services, so a robot process that subscribes to the target can only do so by naming the
 //! oracle explicitly (and a review can grep for it).
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::header::Header;
 
 /// The target's position at a tick (world → trainer / recorder only).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.TargetState.v1")]
 pub struct TargetState {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
@@ -33,7 +34,7 @@ const _: () = assert!(align_of::<TargetState>() == 8);
 /// allowed to know where the target is (a baseline, not a hunter). Published by the world only
 /// when a run uses that strategy.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("hfc.OracleTarget.v1")]
 pub struct OracleTarget {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).

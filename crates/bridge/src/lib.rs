@@ -24,6 +24,7 @@
 //!   scouting is off, so traffic goes only to the endpoints given).
 
 pub mod netns;
+pub mod role;
 mod run;
 pub mod wire;
 

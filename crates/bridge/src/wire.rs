@@ -8,6 +8,7 @@
 //! `layout_version` is this build's, and its origin marker names another bridge. Nothing here
 //! does I/O.
 
+use bytemuck::Pod;
 use shm_layout::{
     Header, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick,
     service_name,
@@ -59,37 +60,29 @@ pub enum Reject {
     BadMap,
 }
 
-/// Plain-old-data payloads that may be copied to and from bytes.
-///
-/// # Safety
-/// Implementors are `#[repr(C)]`, made only of integers, floats and arrays of them, with every
-/// padding byte an explicit field: every byte pattern of `size_of::<Self>()` bytes is a valid
-/// value and no byte of a value is uninitialised.
-pub unsafe trait Wire: Copy {
+/// The fixed-size payloads the bridge carries: plain data (`Pod`: `#[repr(C)]`, no padding,
+/// every bit pattern valid, checked by the derive in `shm-layout`) with a header.
+pub trait Wire: Pod {
     /// The header, for the layout check.
     fn header(&self) -> &Header;
 }
 
-// SAFETY: each is `#[repr(C)]` plain data with explicit padding (see `shm_layout`).
-unsafe impl Wire for WorldTick {
+impl Wire for WorldTick {
     fn header(&self) -> &Header {
         &self.header
     }
 }
-// SAFETY: as above.
-unsafe impl Wire for RobotState {
+impl Wire for RobotState {
     fn header(&self) -> &Header {
         &self.header
     }
 }
-// SAFETY: as above.
-unsafe impl Wire for OracleTarget {
+impl Wire for OracleTarget {
     fn header(&self) -> &Header {
         &self.header
     }
 }
-// SAFETY: as above.
-unsafe impl Wire for MapInfo {
+impl Wire for MapInfo {
     fn header(&self) -> &Header {
         &self.header
     }
@@ -97,15 +90,7 @@ unsafe impl Wire for MapInfo {
 
 /// The bytes of `value`.
 pub fn to_bytes<T: Wire>(value: &T) -> &[u8] {
-    // SAFETY: `T: Wire` has no uninitialised bytes; the slice borrows `value`.
-    unsafe { std::slice::from_raw_parts((value as *const T).cast::<u8>(), size_of::<T>()) }
-}
-
-fn read<T: Copy>(bytes: &[u8]) -> T {
-    debug_assert_eq!(bytes.len(), size_of::<T>());
-    // SAFETY: the caller checked the length; `T` is plain data valid for any bytes (`Wire`,
-    // or `Obstacle`, which is plain data too); the read is unaligned-safe.
-    unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) }
+    bytemuck::bytes_of(value)
 }
 
 /// A fixed-size message back from its bytes, if its length and layout version are right.
@@ -113,7 +98,7 @@ pub fn from_bytes<T: Wire>(bytes: &[u8]) -> Result<T, Reject> {
     if bytes.len() != size_of::<T>() {
         return Err(Reject::WrongSize);
     }
-    let value: T = read(bytes);
+    let value: T = bytemuck::pod_read_unaligned(bytes);
     if value.header().layout_version != LAYOUT_VERSION {
         return Err(Reject::WrongLayout);
     }
@@ -124,13 +109,7 @@ pub fn from_bytes<T: Wire>(bytes: &[u8]) -> Result<T, Reject> {
 pub fn map_to_bytes(info: &MapInfo, obstacles: &[Obstacle]) -> Vec<u8> {
     let mut out = Vec::with_capacity(size_of::<MapInfo>() + size_of_val(obstacles));
     out.extend_from_slice(to_bytes(info));
-    for o in obstacles {
-        // SAFETY: `Obstacle` is `#[repr(C)]` plain data with explicit padding.
-        let b = unsafe {
-            std::slice::from_raw_parts((o as *const Obstacle).cast::<u8>(), size_of::<Obstacle>())
-        };
-        out.extend_from_slice(b);
-    }
+    out.extend_from_slice(bytemuck::cast_slice(obstacles));
     out
 }
 
@@ -143,7 +122,7 @@ pub fn map_from_bytes(bytes: &[u8]) -> Result<(MapInfo, Vec<Obstacle>), Reject> 
     let info: MapInfo = from_bytes(&bytes[..head])?;
     let obstacles: Vec<Obstacle> = bytes[head..]
         .chunks_exact(size_of::<Obstacle>())
-        .map(read::<Obstacle>)
+        .map(bytemuck::pod_read_unaligned::<Obstacle>)
         .collect();
     if info.obstacle_count as usize != obstacles.len() {
         return Err(Reject::BadMap);

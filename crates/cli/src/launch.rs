@@ -11,5 +11,5 @@ use std::process::ExitCode;
 pub use swarm_launch::launch::LaunchArgs as Args;
 
 pub fn run(args: Args) -> ExitCode {
-    swarm_launch::launch::run(args)
+    swarm_launch::launch::run(args, Some(hfc_bridge::role::main))
 }

@@ -79,7 +79,7 @@ enum Command {
 
 fn main() -> ExitCode {
     // Started by a launcher as one of the swarm's processes (`swarm launch`, `swarm bench`).
-    if let Some(code) = swarm_launch::run_named_role() {
+    if let Some(code) = swarm_launch::run_named_role(Some(hfc_bridge::role::main)) {
         return code;
     }
     let result = match Cli::parse().command {

@@ -133,7 +133,7 @@ fn parse_robot_ids(text: &str, hunters: usize) -> Result<Vec<usize>, String> {
 }
 
 /// The launch role from the flags, or why they do not fit together.
-fn role_of(args: &LaunchArgs, hunters: usize) -> Result<LaunchRole, String> {
+fn role_of(args: &LaunchArgs, hunters: usize, has_bridge: bool) -> Result<LaunchRole, String> {
     let bridge = BridgeEndpoints {
         listen: args.zenoh_listen.clone(),
         connect: args.zenoh_connect.clone(),
@@ -146,9 +146,7 @@ fn role_of(args: &LaunchArgs, hunters: usize) -> Result<LaunchRole, String> {
             }
             Ok(LaunchRole::All)
         }
-        Some(_) if !super::available(super::Role::Bridge) => {
-            Err(format!("--role: {}", super::NO_BRIDGE))
-        }
+        Some(_) if !has_bridge => Err(format!("--role: {}", super::NO_BRIDGE)),
         Some(_) if !has_endpoints => {
             Err("--role needs at least one --zenoh-listen or --zenoh-connect endpoint".into())
         }
@@ -177,11 +175,13 @@ fn role_of(args: &LaunchArgs, hunters: usize) -> Result<LaunchRole, String> {
 
 /// The launcher's entry point (`swarm-launch`, and `swarm launch`).
 pub fn main() -> ExitCode {
-    run(LaunchArgs::parse())
+    run(LaunchArgs::parse(), None)
 }
 
-/// Runs a launch with these flags to its end; the exit code is the launcher's.
-pub fn run(args: LaunchArgs) -> ExitCode {
+/// Runs a launch with these flags to its end; the exit code is the launcher's. `bridge` is the
+/// bridge role's entry point where this executable has one (`--role` needs it: the bridge
+/// child is this executable again).
+pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
     super::set_process_name("swarm-launch");
     let cfg = match args.hunt.load_config() {
         Ok(c) => c,
@@ -200,7 +200,7 @@ pub fn run(args: LaunchArgs) -> ExitCode {
         eprintln!("swarm-launch: --rate must be a positive number of ticks per second");
         return ExitCode::from(EXIT_BAD_INPUT as u8);
     }
-    let role = match role_of(&args, cfg.hunters) {
+    let role = match role_of(&args, cfg.hunters, bridge.is_some()) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("swarm-launch: {e}");

@@ -19,42 +19,38 @@ pub mod robot;
 pub mod trainer;
 pub mod world;
 
-#[cfg(feature = "bridge")]
-pub mod bridge;
-
+use clap::Parser;
 use std::process::ExitCode;
 
 pub use hfc_runtime::launch::role::{Role, SELF_EXE, self_exe, set_process_name};
 
-/// Whether this build can run `role` (the bridge needs the `bridge` feature).
-pub fn available(role: Role) -> bool {
-    role != Role::Bridge || cfg!(feature = "bridge")
-}
+/// The entry point of a role that lives in another crate (the bridge, in `hfc-bridge`).
+pub type RoleMain = fn() -> ExitCode;
 
-/// Runs `role`'s entry point on this process's arguments.
-pub fn main_of(role: Role) -> ExitCode {
+/// Runs `role`'s entry point on this process's arguments; `bridge` is the bridge's, in an
+/// executable that has it (the `swarm` tool), `None` in one without (this crate's launcher).
+pub fn main_of(role: Role, bridge: Option<RoleMain>) -> ExitCode {
     match role {
-        Role::Launch => launch::main(),
+        Role::Launch => launch::run(launch::LaunchArgs::parse(), bridge),
         Role::World => world::main(),
         Role::Robot => robot::main(),
         Role::Trainer => trainer::main(),
-        #[cfg(feature = "bridge")]
-        Role::Bridge => bridge::main(),
-        #[cfg(not(feature = "bridge"))]
-        Role::Bridge => {
-            eprintln!("swarm-bridge: {}", NO_BRIDGE);
-            ExitCode::from(hfc_runtime::cli::EXIT_BAD_INPUT as u8)
-        }
+        Role::Bridge => match bridge {
+            Some(main) => main(),
+            None => {
+                eprintln!("swarm-bridge: {NO_BRIDGE}");
+                ExitCode::from(hfc_runtime::cli::EXIT_BAD_INPUT as u8)
+            }
+        },
     }
 }
 
-/// What a build without the Zenoh bridge says when asked for it.
-pub const NO_BRIDGE: &str = "this executable was built without the Zenoh bridge (cargo \
-    feature `bridge`); the `swarm` tool has it (`swarm launch ...`), or build the launcher with \
-    `cargo build --release -p swarm-launch --features bridge`";
+/// What an executable without the Zenoh bridge says when asked for it.
+pub const NO_BRIDGE: &str = "this executable has no Zenoh bridge (it keeps the launcher small);     the `swarm` tool has it: `swarm launch --role ...`";
 
-/// Runs the role `argv[0]` names, if it names one; `None` lets the caller run its own main.
-pub fn run_named_role() -> Option<ExitCode> {
+/// Runs the role `argv[0]` names, if it names one (`bridge` as for [`main_of`]); `None` lets
+/// the caller run its own main.
+pub fn run_named_role(bridge: Option<RoleMain>) -> Option<ExitCode> {
     let argv0 = std::env::args_os().next()?;
-    Role::from_argv0(&argv0).map(main_of)
+    Role::from_argv0(&argv0).map(|role| main_of(role, bridge))
 }

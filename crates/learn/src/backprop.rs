@@ -3,9 +3,8 @@
 //!
 //! Why not candle's autodiff: at MADDPG sizes its backward computes a gradient for both sides
 //! of every product (critic weights during the actor loss, the data during the critic loss),
-//! and its elementwise and reduction ops cost as much as the products (measured: ReLU mask
-//! 0.33 ms, bias-gradient `sum_keepdim` 0.55–0.66 ms, strided `hᵀ·g` 0.8 ms vs 0.42 ms
-//! contiguous, for one 1024×128 layer). Here each pass computes exactly the products asked
+//! and at these sizes its elementwise and reduction ops cost as much as the products
+//! themselves (BENCHMARKS.md, "Hand-written backward passes against candle's ops"). Here each pass computes exactly the products asked
 //! for. Invariants: matrices are row-major `[rows, cols]` host vectors; a [`Tape`] holds each
 //! layer's input (after ReLU), which is all the backward pass needs (ReLU′ = 1 where the output
 //! is > 0); gradients come back in the network's sorted parameter order. Results agree with
@@ -17,8 +16,8 @@ use super::error::Result;
 use super::network::Mlp;
 
 /// Row-major `[rows, cols]` → row-major `[cols, rows]`, in 32×32 blocks written row by row
-/// (reads strided, writes contiguous: measured 85 µs for 1024×128, 7× faster than the
-/// write-strided order, whose 4 KB stride thrashes one cache set).
+/// (reads strided, writes contiguous: the write-strided order's 4 KB stride thrashes one
+/// cache set; BENCHMARKS.md, "Hand-written backward passes against candle's ops").
 pub(crate) fn transpose(src: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     const BLOCK: usize = 32;
     let mut dst = vec![0.0f32; rows * cols];
@@ -151,7 +150,7 @@ pub(crate) fn backward(
         }
         let gt = tensor(g, batch, fan_out)?;
         if params {
-            // dW = hᵀ·g with hᵀ made contiguous on the host (candle's strided product is 2× slower).
+            // dW = hᵀ·g with hᵀ made contiguous on the host (candle's product on a strided operand is slower).
             let ht = tensor(
                 with_host(h, |hs| transpose(hs, batch, fan_in))?,
                 fan_in,

@@ -20,5 +20,5 @@
 //! role's name as `argv[0]` (`swarm_launch`): it needs no other file.
 
 fn main() -> std::process::ExitCode {
-    swarm_launch::run_named_role().unwrap_or_else(swarm_launch::launch::main)
+    swarm_launch::run_named_role(None).unwrap_or_else(swarm_launch::launch::main)
 }

@@ -30,19 +30,13 @@ pub enum WaitStrategy {
 }
 
 impl Default for WaitStrategy {
-    /// Spin-then-block with a 50 µs spin: the best measured for one world and four robot
-    /// processes on two cores (`bench_fanout`, 10 000 rounds per cell, p50 / p99 µs):
-    ///
-    /// | robot work | spin | block | s-t-b 20 | s-t-b 50 | s-t-b 100 | s-t-b 200 |
-    /// |---|---|---|---|---|---|---|
-    /// | 0 µs, idle host | 7.6–9.5 / 11–15 | 24–37 / 37–67 | 7.6–9.6 / 12–16 | 9.3–10.1 / 15–17 | 7.6–9.3 / 13 | 7.3–8.0 / 11–13 |
-    /// | 20 µs, idle host | 48–49 / 74–82 | 66–79 / 105–126 | 51–56 / 79–93 | 48–53 / 55–89 | 48–52 / 74–80 | 48–56 / 72–75 |
-    /// | 5 µs, one CPU hog | 37 / 4020 (p90 3975) | 61 / 146 | 36–37 / 51–4000 | 36–38 / 50–63 | 37–44 / 63–85 | 37 / 86 |
-    /// | 20 µs, one CPU hog | – | – | 97–105 / 223–530 | 99–104 / 200–202 | 99–103 / 976–3993 | – |
-    ///
-    /// Pure spinning is as fast on an idle host but collapses to the 4 ms scheduler quantum
-    /// as soon as anything else wants a core; blocking costs ~25–50 µs of wake-ups per round;
-    /// a short spin keeps the idle-host latency and the best tail under contention.
+    /// Spin-then-block with a 50 µs spin: pure spinning is as fast on an idle host, but its
+    /// tail collapses to the scheduler quantum as soon as another process wants a core;
+    /// blocking pays a kernel wake-up every round; a short spin keeps the idle-host latency
+    /// with the best tail under contention (one world and four robot processes on two cores:
+    /// `cargo test --release -p hfc-bench --lib fanout::tests::fanout_wait_strategies --
+    /// --ignored --nocapture`; the table is in BENCHMARKS.md, "Choosing the default wait
+    /// strategy").
     fn default() -> Self {
         WaitStrategy::SpinThenBlock {
             spin: Duration::from_micros(DEFAULT_SPIN_MICROS),

@@ -5,8 +5,8 @@
 //! Exit codes: 0 stopped (SIGINT/SIGTERM); 2 bad input (swarm id, endpoint); 1 any other
 //! failure (the Zenoh session or a local port could not be made).
 
+use crate::{BridgeError, BridgeOptions, run_bridge};
 use clap::Parser;
-use hfc_bridge::{BridgeError, BridgeOptions, run_bridge};
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -35,7 +35,7 @@ struct Args {
 
 /// The bridge role's entry point (`swarm-bridge` and the launcher's bridge child).
 pub fn main() -> ExitCode {
-    super::set_process_name("swarm-bridge");
+    hfc_runtime::launch::role::set_process_name("swarm-bridge");
     let args = Args::parse();
     if args.listen.is_empty() && args.connect.is_empty() {
         eprintln!("swarm-bridge: give at least one --listen or --connect endpoint");

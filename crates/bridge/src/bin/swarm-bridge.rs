@@ -9,5 +9,5 @@
 //! its own executable (`swarm_launch`).
 
 fn main() -> std::process::ExitCode {
-    swarm_launch::bridge::main()
+    hfc_bridge::role::main()
 }
