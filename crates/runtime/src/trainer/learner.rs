@@ -141,7 +141,7 @@ impl OnlineLearner {
             });
         }
         let mut learner_cfg = cfg.train.learner.clone();
-        let sizes = super::weights::layer_sizes(initial);
+        let sizes = initial.layer_sizes();
         learner_cfg.actor_hidden = sizes[1..sizes.len() - 1].to_vec();
         let mut learner = Maddpg::new(learner_cfg.clone(), layout.clone(), seed)?;
         for i in 0..cfg.hunters {

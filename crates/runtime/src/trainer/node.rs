@@ -17,7 +17,7 @@ use shm_layout::{Header, OBS_MAX, PolicyWeights, Service};
 use super::TrainerError;
 use super::joiner::{JoinStats, Joiner, Part};
 use super::learner::{OnlineLearner, StartInfo};
-use super::weights::{encode_actor, layer_sizes, network_layout};
+use super::weights::{encode_actor, network_layout};
 use crate::ipc::{Flow, IpcError, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy};
 use crate::swarm::Termination;
 use crate::swarm::fault::Faults;
@@ -136,7 +136,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
     let weights: Vec<SlicePublisher<f32, PolicyWeights>> = (0..cfg.hunters)
         .map(|i| node.slice_publisher(Service::PolicyWeights { robot_id: i as u32 }))
         .collect::<Result<_, _>>()?;
-    let sizes = layer_sizes(&policy.actor);
+    let sizes = policy.actor.layer_sizes();
     let layout_id = network_layout(&sizes);
 
     let mut joiner = Joiner::new(cfg.hunters, policy.actor.obs_dim(), JOIN_WINDOW);

@@ -14,11 +14,6 @@ use hfc_learn::{Actor, HostLayer};
 
 use super::TrainerError;
 
-/// The layer sizes of `actor`: input first, output last.
-pub fn layer_sizes(actor: &Actor) -> Vec<usize> {
-    actor.layer_sizes()
-}
-
 /// FNV-1a (32 bit) of the layer sizes: the network layout id of a weights message.
 pub fn network_layout(sizes: &[usize]) -> u32 {
     let mut h: u32 = 0x811c_9dc5;
@@ -152,7 +147,7 @@ mod tests {
     #[test]
     fn encode_decode_round_trips_and_refuses_other_shapes() {
         let a = actor(1);
-        let sizes = layer_sizes(&a);
+        let sizes = a.layer_sizes();
         assert_eq!(sizes, vec![5, 4, 2]);
         let flat = encode_actor(&a);
         let b = decode_actor(&sizes, network_layout(&sizes), &flat).unwrap();
