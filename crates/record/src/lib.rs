@@ -6,9 +6,10 @@
 //! robots' decisions (role, Dp, velocity), the target, Foxglove's `foxglove.SceneUpdate` (a
 //! flat scene), the events (hunt started, robot lost / restarted, world restarted, capture,
 //! hunt ended) and the summary so far at every iteration start. The per-tick messages are
-//! protobuf with their descriptors as schemas ([`proto`]), the others JSON with a JSON Schema
-//! ([`schema`]); chunks are zstd-compressed; the MCAP metadata record `hfc-swarm` carries the
-//! seed, the full config (TOML), the shared-memory layout version and the format version.
+//! protobuf, each message declared once with its descriptor as the schema ([`proto`],
+//! Foxglove's in [`foxglove`]), the others JSON with a JSON Schema ([`schema`]); chunks are
+//! zstd-compressed; the MCAP metadata record `hfc-swarm` carries the seed, the full config
+//! (TOML), the shared-memory layout version and the format version.
 //!
 //! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
 //! encoding; an inline recorder only encodes, and a sealer thread writes), the final file name appears only when the file is complete ([`writer`]), and
@@ -16,6 +17,7 @@
 //! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
 //! still produces the recorded trajectory.
 
+pub mod foxglove;
 pub mod mcap_writer;
 pub mod messages;
 pub mod palette;

@@ -1,130 +1,471 @@
-//! Protobuf, the binary encoding of the per-tick channels: the wire format (written and read
-//! here, without code generation) and the descriptors that MCAP carries as the channels'
-//! schemas, so Foxglove, `mcap cat` and the Python `mcap-protobuf-support` decode every
-//! message without this program.
+//! Protobuf, the binary encoding of the per-tick channels: every message declared once, as a
+//! Rust struct with prost's derive (the wire format, no code generator) whose declaration also
+//! yields the descriptor MCAP carries as the channel's schema, so Foxglove, `mcap cat` and the
+//! Python `mcap-protobuf-support` decode every message without this program.
 //!
 //! A tick is written four times over (world tick, robot states, target, scene), so its
 //! encoding is most of what recording costs the hunt; protobuf is a few byte copies per
 //! number where JSON formats every float as text, and gives zstd a third of the bytes.
 //!
-//! Invariants: every schema's data is a `google.protobuf.FileDescriptorSet` holding the file
-//! that defines the schema's message and every file it depends on; schema names are the
-//! messages' full names (`hfc.v2.WorldTick`, `foxglove.SceneUpdate`). Floats are `float`
-//! (the exact `f32`) in the hfc messages and `double` where Foxglove's schema says so; a
-//! scalar equal to its default is not written (proto3), so a decoder that does not know a
-//! field gets its default. The Foxglove file declares only the message types this program
-//! writes with their full fields; the primitive types it never writes (arrows, lines, …)
-//! are declared without fields, which decodes the same for the empty lists written here.
+//! The crate-internal macro `proto_file!` declares one `.proto` file: its messages (fields
+//! with their numbers, prost kinds and Rust types) and enums become prost structs and enums,
+//! and the same tokens build the file's [`FileDef`], which [`descriptor_set`] encodes as a
+//! `google.protobuf.FileDescriptorSet` (through `prost-types`), and a module of the field
+//! numbers as constants. A field number is therefore written once. The hfc messages are
+//! encoded by prost ([`TickEncoder`], which keeps its messages from tick to tick) and every
+//! per-tick message is decoded by prost; the Foxglove scene is written by its own one-pass
+//! writer with the declared numbers ([`super::scene`] says why and how it is checked).
+//! [`Fields`] is an independent reader of the raw wire format, for tests and for the framing
+//! check in front of every decode.
+//!
+//! Invariants: every schema's data is a `FileDescriptorSet` holding the file that defines the
+//! schema's message and every file it depends on; schema names are the messages' full names
+//! (`hfc.v2.WorldTick`, `foxglove.SceneUpdate`). Floats are `float` (the exact `f32`) in the
+//! hfc messages and `double` where Foxglove's schema says so; a scalar equal to its default is
+//! not written (proto3), so a decoder that does not know a field gets its default — except
+//! that floats are held as their bits (`fixed32`/`fixed64`, the same wire type and bytes, the
+//! descriptor says `float`/`double`), because prost compares floats by value and would drop
+//! -0.0: the bits are zero only for +0.0, so every float reads back bit for bit.
 
 use super::messages::{DecisionMsg, RobotStatesMsg, SlotMsg, TargetMsg, WorldTickMsg};
-use glam::Vec2;
-use hfc_core::hfc::Role;
+use prost::Message;
+
+/// Foxglove's file (declared in [`super::foxglove`]), beside [`HUNT_FILE`].
+pub use super::foxglove::SCENE_FILE;
 
 // ---------------------------------------------------------------------------------------
-// Writing
+// Declaring messages and their descriptors once
+
+/// A message or enum of a `proto_file!`, by its full protobuf name.
+pub trait Described {
+    /// The full name with a leading dot (`.hfc.v2.Vec2`), as a field's `type_name` says it.
+    const PROTO_NAME: &'static str;
+}
+
+impl<T: Described> Described for Option<T> {
+    const PROTO_NAME: &'static str = T::PROTO_NAME;
+}
+
+impl<T: Described> Described for Vec<T> {
+    const PROTO_NAME: &'static str = T::PROTO_NAME;
+}
+
+/// A field's type in a descriptor (`google.protobuf.FieldDescriptorProto.Type`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ty {
+    Double,
+    Float,
+    Int64,
+    Uint64,
+    Int32,
+    Fixed64,
+    Fixed32,
+    Bool,
+    String,
+    Bytes,
+    Uint32,
+    /// A message, by full name with a leading dot (`.hfc.v2.Vec2`).
+    Message(&'static str),
+    /// An enum, by full name with a leading dot.
+    Enum(&'static str),
+}
+
+impl Ty {
+    /// `google.protobuf.FieldDescriptorProto.Type`.
+    fn code(self) -> i32 {
+        match self {
+            Ty::Double => 1,
+            Ty::Float => 2,
+            Ty::Int64 => 3,
+            Ty::Uint64 => 4,
+            Ty::Int32 => 5,
+            Ty::Fixed64 => 6,
+            Ty::Fixed32 => 7,
+            Ty::Bool => 8,
+            Ty::String => 9,
+            Ty::Message(_) => 11,
+            Ty::Bytes => 12,
+            Ty::Uint32 => 13,
+            Ty::Enum(_) => 14,
+        }
+    }
+}
+
+/// How often a field occurs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Card {
+    /// Once (proto3 implicit presence: absent means the default; a message may be absent).
+    One,
+    /// proto3 `optional`: absent and the default differ.
+    Optional,
+    Repeated,
+}
+
+/// A field of a message descriptor.
+#[derive(Debug, Clone, Copy)]
+pub struct FieldDef {
+    pub name: &'static str,
+    pub number: u32,
+    pub ty: Ty,
+    pub card: Card,
+}
+
+impl FieldDef {
+    #[doc(hidden)]
+    pub const fn new(name: &'static str, number: u32, ty: Ty, card: Card) -> FieldDef {
+        // A field named after a keyword is declared `r#type`; its protobuf name is `type`.
+        let name = match name.as_bytes() {
+            [b'r', b'#', ..] => name.split_at(2).1,
+            _ => name,
+        };
+        FieldDef {
+            name,
+            number,
+            ty,
+            card,
+        }
+    }
+}
+
+/// A message descriptor (short name; the file gives the package).
+#[derive(Debug, Clone, Copy)]
+pub struct MessageDef {
+    pub name: &'static str,
+    pub fields: &'static [FieldDef],
+}
+
+/// An enum descriptor. `name` is relative to the package: `Role` at file level,
+/// `SceneEntityDeletion.Type` nested in a message (one level of nesting).
+#[derive(Debug, Clone, Copy)]
+pub struct EnumDef {
+    pub name: &'static str,
+    pub values: &'static [(&'static str, i32)],
+}
+
+/// A `.proto` file's descriptor.
+#[derive(Debug, Clone, Copy)]
+pub struct FileDef {
+    pub name: &'static str,
+    pub package: &'static str,
+    pub dependencies: &'static [&'static FileDef],
+    pub messages: &'static [MessageDef],
+    pub enums: &'static [EnumDef],
+}
+
+/// Declares one `.proto` file: a `static` [`FileDef`] and, for each message, a struct with
+/// `#[derive(prost::Message)]`; for each enum, a `#[derive(prost::Enumeration)]` enum.
+///
+/// A message is `message Name (numbers) { fields }`: `numbers` names a module of the field
+/// numbers as constants (`numbers::field`), for writers that do not go through prost.
+/// A field is `name: RustType = NUMBER [prost kind] (as DESCRIPTOR_TYPE)?;`, where the kind is
+/// what prost's attribute takes before the tag (`uint32`, `uint32, optional`,
+/// `message, optional`, `message, repeated`, `enumeration = "E"`, `bytes = "vec"`, …). The
+/// descriptor's type follows from the kind; `as float` / `as double` describes a
+/// `fixed32`/`fixed64` bit field as the float it holds, and an enumeration field names its
+/// enum's Rust type (`as E`). The enums follow in one `enums { … }` block, each
+/// `enum E = "Name" { Variant = N as "PROTO_NAME", … }`, `Name` relative to the package
+/// (`Parent.Type` when Foxglove nests it in a message).
+macro_rules! proto_file {
+    (
+        $(#[$file_attr:meta])*
+        $vis:vis static $FILE:ident = $fname:literal, package $pkg:literal,
+            imports [$($dep:ident),* $(,)?];
+        $(
+            $(#[$msg_attr:meta])*
+            message $Msg:ident ($numbers:ident) {
+                $(
+                    $(#[$field_attr:meta])*
+                    $field:ident: $rty:ty = $tag:tt [$($prost:tt)*] $(as $over:ident)?;
+                )*
+            }
+        )*
+        $(enums {
+            $(
+                $(#[$enum_attr:meta])*
+                enum $Enum:ident = $ename:literal {
+                    $( $Var:ident = $num:tt as $vname:literal, )*
+                }
+            )*
+        })?
+    ) => {
+        $(
+            $(#[$msg_attr])*
+            #[derive(Clone, PartialEq, ::prost::Message)]
+            pub struct $Msg {
+                $(
+                    $(#[$field_attr])*
+                    #[prost($($prost)*, tag = $tag)]
+                    pub $field: $rty,
+                )*
+            }
+
+            impl $crate::proto::Described for $Msg {
+                const PROTO_NAME: &'static str = concat!(".", $pkg, ".", stringify!($Msg));
+            }
+
+            #[doc = concat!("The field numbers of [`", stringify!($Msg), "`], by field name.")]
+            #[allow(non_upper_case_globals)]
+            pub mod $numbers {
+                $(
+                    #[doc = concat!("`", stringify!($field), "`")]
+                    pub const $field: u32 = $tag;
+                )*
+            }
+        )*
+        $($(
+            $(#[$enum_attr])*
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, ::prost::Enumeration)]
+            #[repr(i32)]
+            pub enum $Enum {
+                $( $Var = $num, )*
+            }
+
+            impl $crate::proto::Described for $Enum {
+                const PROTO_NAME: &'static str = concat!(".", $pkg, ".", $ename);
+            }
+        )*)?
+
+        $(#[$file_attr])*
+        $vis static $FILE: $crate::proto::FileDef = $crate::proto::FileDef {
+            name: $fname,
+            package: $pkg,
+            dependencies: &[$(&$dep),*],
+            messages: &[$(
+                $crate::proto::MessageDef {
+                    name: stringify!($Msg),
+                    fields: &[$(
+                        $crate::proto::field_def!(
+                            $field, $tag, $rty, [$($prost)*] $(, $over)?
+                        ),
+                    )*],
+                },
+            )*],
+            enums: &[$($(
+                $crate::proto::EnumDef {
+                    name: $ename,
+                    values: &[$(($vname, $num)),*],
+                },
+            )*)?],
+        };
+    };
+}
+pub(crate) use proto_file;
+
+/// The [`FieldDef`] of one [`proto_file!`] field, from its prost kind.
+#[doc(hidden)]
+macro_rules! field_def {
+    (@def $f:ident, $tag:tt, $ty:expr, $card:ident) => {
+        $crate::proto::FieldDef::new(
+            stringify!($f),
+            $tag,
+            $ty,
+            $crate::proto::Card::$card,
+        )
+    };
+    ($f:ident, $tag:tt, $rty:ty, [message, optional]) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::Ty::Message(
+                <$rty as $crate::proto::Described>::PROTO_NAME
+            ), One)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [message, repeated]) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::Ty::Message(
+                <$rty as $crate::proto::Described>::PROTO_NAME
+            ), Repeated)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [enumeration = $e:literal], $E:ident) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::Ty::Enum(
+                <$E as $crate::proto::Described>::PROTO_NAME
+            ), One)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [bytes = $b:literal]) => {
+        $crate::proto::field_def!(@def $f, $tag, $crate::proto::Ty::Bytes, One)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [$k:ident], $as:ident) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::scalar_ty!($as), One)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [$k:ident, optional]) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::scalar_ty!($k), Optional)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [$k:ident, repeated]) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::scalar_ty!($k), Repeated)
+    };
+    ($f:ident, $tag:tt, $rty:ty, [$k:ident]) => {
+        $crate::proto::field_def!(@def $f, $tag,
+            $crate::proto::scalar_ty!($k), One)
+    };
+}
+pub(crate) use field_def;
+
+/// The descriptor [`Ty`] of a prost scalar kind.
+#[doc(hidden)]
+macro_rules! scalar_ty {
+    (double) => {
+        $crate::proto::Ty::Double
+    };
+    (float) => {
+        $crate::proto::Ty::Float
+    };
+    (int64) => {
+        $crate::proto::Ty::Int64
+    };
+    (uint64) => {
+        $crate::proto::Ty::Uint64
+    };
+    (int32) => {
+        $crate::proto::Ty::Int32
+    };
+    (fixed64) => {
+        $crate::proto::Ty::Fixed64
+    };
+    (fixed32) => {
+        $crate::proto::Ty::Fixed32
+    };
+    (bool) => {
+        $crate::proto::Ty::Bool
+    };
+    (string) => {
+        $crate::proto::Ty::String
+    };
+    (uint32) => {
+        $crate::proto::Ty::Uint32
+    };
+}
+pub(crate) use scalar_ty;
+
+/// protoc's `json_name`: lowerCamelCase of the field name.
+fn json_name(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    let mut upper = false;
+    for c in name.chars() {
+        if c == '_' {
+            upper = true;
+        } else if upper {
+            out.extend(c.to_uppercase());
+            upper = false;
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn enum_proto(local_name: &str, e: &EnumDef) -> prost_types::EnumDescriptorProto {
+    prost_types::EnumDescriptorProto {
+        name: Some(local_name.into()),
+        value: e
+            .values
+            .iter()
+            .map(|&(name, number)| prost_types::EnumValueDescriptorProto {
+                name: Some(name.into()),
+                number: Some(number),
+                options: None,
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+fn message_proto(m: &MessageDef, enums: &[EnumDef]) -> prost_types::DescriptorProto {
+    use prost_types::field_descriptor_proto::Label;
+    let mut out = prost_types::DescriptorProto {
+        name: Some(m.name.into()),
+        ..Default::default()
+    };
+    for f in m.fields {
+        // proto3 `optional` fields each get a synthetic oneof named `_field`, declared in order.
+        let oneof_index = (f.card == Card::Optional).then(|| {
+            out.oneof_decl.push(prost_types::OneofDescriptorProto {
+                name: Some(format!("_{}", f.name)),
+                options: None,
+            });
+            out.oneof_decl.len() as i32 - 1
+        });
+        let type_name = match f.ty {
+            Ty::Message(t) | Ty::Enum(t) => Some(t.into()),
+            _ => None,
+        };
+        out.field.push(prost_types::FieldDescriptorProto {
+            name: Some(f.name.into()),
+            number: Some(f.number as i32),
+            // proto3 singular fields are "optional" in descriptors.
+            label: Some(if f.card == Card::Repeated {
+                Label::Repeated
+            } else {
+                Label::Optional
+            } as i32),
+            r#type: Some(f.ty.code()),
+            type_name,
+            oneof_index,
+            json_name: Some(json_name(f.name)),
+            proto3_optional: (f.card == Card::Optional).then_some(true),
+            ..Default::default()
+        });
+    }
+    for e in enums {
+        if let Some(local) = e
+            .name
+            .strip_prefix(m.name)
+            .and_then(|r| r.strip_prefix('.'))
+        {
+            out.enum_type.push(enum_proto(local, e));
+        }
+    }
+    out
+}
+
+fn file_proto(f: &FileDef) -> prost_types::FileDescriptorProto {
+    prost_types::FileDescriptorProto {
+        name: Some(f.name.into()),
+        package: Some(f.package.into()),
+        dependency: f.dependencies.iter().map(|d| d.name.into()).collect(),
+        message_type: f
+            .messages
+            .iter()
+            .map(|m| message_proto(m, f.enums))
+            .collect(),
+        enum_type: f
+            .enums
+            .iter()
+            .filter(|e| !e.name.contains('.'))
+            .map(|e| enum_proto(e.name, e))
+            .collect(),
+        syntax: Some("proto3".into()),
+        ..Default::default()
+    }
+}
+
+/// The `google.protobuf.FileDescriptorSet` of `file` and its dependencies (dependencies
+/// first, each once), as MCAP's protobuf schema data.
+pub fn descriptor_set(file: &FileDef) -> Vec<u8> {
+    fn add<'f>(f: &'f FileDef, order: &mut Vec<&'f FileDef>) {
+        for d in f.dependencies {
+            add(d, order);
+        }
+        if !order.iter().any(|o| o.name == f.name) {
+            order.push(f);
+        }
+    }
+    let mut order = Vec::new();
+    add(file, &mut order);
+    prost_types::FileDescriptorSet {
+        file: order.into_iter().map(file_proto).collect(),
+    }
+    .encode_to_vec()
+}
+
+// ---------------------------------------------------------------------------------------
+// Reading the raw wire format
 
 const VARINT: u8 = 0;
 const FIXED64: u8 = 1;
 const LEN: u8 = 2;
 const FIXED32: u8 = 5;
-
-/// `v` as a base-128 varint into `out`; returns its length.
-fn varint(mut v: u64, out: &mut [u8; 10]) -> usize {
-    let mut n = 0;
-    while v >= 0x80 {
-        out[n] = v as u8 | 0x80;
-        v >>= 7;
-        n += 1;
-    }
-    out[n] = v as u8;
-    n + 1
-}
-
-/// Appends protobuf fields to a buffer.
-pub struct Writer<'a>(pub &'a mut Vec<u8>);
-
-impl Writer<'_> {
-    fn varint(&mut self, v: u64) {
-        let mut b = [0u8; 10];
-        let n = varint(v, &mut b);
-        self.0.extend_from_slice(&b[..n]);
-    }
-
-    fn key(&mut self, field: u32, wire: u8) {
-        self.varint(((field as u64) << 3) | wire as u64);
-    }
-
-    /// A `uint64`/`uint32`/`int32 ≥ 0`/enum field, always written.
-    pub fn uint_always(&mut self, field: u32, v: u64) {
-        self.key(field, VARINT);
-        self.varint(v);
-    }
-
-    /// A `uint64`/`uint32`/`int64 ≥ 0`/enum field (not written when 0).
-    pub fn uint(&mut self, field: u32, v: u64) {
-        if v != 0 {
-            self.uint_always(field, v);
-        }
-    }
-
-    /// A `bool` field (not written when false).
-    pub fn boolean(&mut self, field: u32, v: bool) {
-        self.uint(field, v as u64);
-    }
-
-    /// A `float` field (not written when +0.0).
-    pub fn float(&mut self, field: u32, v: f32) {
-        if v.to_bits() != 0 {
-            self.key(field, FIXED32);
-            self.0.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-
-    /// A `double` field (not written when +0.0).
-    pub fn double(&mut self, field: u32, v: f64) {
-        if v.to_bits() != 0 {
-            self.key(field, FIXED64);
-            self.0.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-
-    /// A `string` or `bytes` field (not written when empty).
-    pub fn bytes(&mut self, field: u32, v: &[u8]) {
-        if !v.is_empty() {
-            self.key(field, LEN);
-            self.varint(v.len() as u64);
-            self.0.extend_from_slice(v);
-        }
-    }
-
-    /// An embedded message field (always written, so an empty message is present).
-    pub fn message(&mut self, field: u32, body: impl FnOnce(&mut Writer<'_>)) {
-        self.key(field, LEN);
-        let at = self.0.len();
-        self.0.push(0);
-        body(&mut Writer(self.0));
-        let len = self.0.len() - at - 1;
-        if len < 0x80 {
-            self.0[at] = len as u8;
-        } else {
-            // A longer length prefix (a scene entity, descriptors): make room for it.
-            let mut prefix = [0u8; 10];
-            let n = varint(len as u64, &mut prefix);
-            self.0.splice(at..at + 1, prefix[..n].iter().copied());
-        }
-    }
-
-    /// A `Vec2 {float x = 1; float y = 2;}` message field.
-    pub fn vec2(&mut self, field: u32, v: Vec2) {
-        self.message(field, |w| {
-            w.float(1, v.x);
-            w.float(2, v.y);
-        });
-    }
-}
-
-// ---------------------------------------------------------------------------------------
-// Reading
 
 /// Why a protobuf message could not be decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -139,6 +480,10 @@ pub enum DecodeError {
     WrongType { field: u32, want: u8, got: u8 },
     #[error("protobuf field {field}: value {value} out of range")]
     Range { field: u32, value: u64 },
+    /// prost found the message inside well-formed framing invalid (a nested message torn,
+    /// a field of the wrong wire type).
+    #[error("protobuf: {0}")]
+    Invalid(prost::DecodeError),
 }
 
 /// A field's value as it is on the wire.
@@ -276,20 +621,21 @@ impl<'a> Iterator for Fields<'a> {
     }
 }
 
-fn read_vec2(data: &[u8]) -> Result<Vec2, DecodeError> {
-    let mut v = Vec2::ZERO;
+/// Decode a message, checking its framing first: a damaged top level is reported as the
+/// wire walker's typed error ([`DecodeError::Truncated`], [`DecodeError::WireType`], …);
+/// what prost finds wrong inside is [`DecodeError::Invalid`].
+fn decode<M: Message + Default>(data: &[u8]) -> Result<M, DecodeError> {
     for f in Fields::new(data) {
-        match f? {
-            (1, x) => v.x = x.as_f32(1)?,
-            (2, y) => v.y = y.as_f32(2)?,
-            _ => {}
-        }
+        f?;
     }
-    Ok(v)
+    M::decode(data).map_err(DecodeError::Invalid)
 }
 
-fn usize_of(field: u32, v: u64) -> Result<usize, DecodeError> {
-    usize::try_from(v).map_err(|_| DecodeError::Range { field, value: v })
+/// Appends `m`'s encoding to `buf`.
+fn append(m: &impl Message, buf: &mut Vec<u8>) {
+    // prost refuses only a buffer that cannot grow; a Vec always can (its remaining capacity
+    // is isize::MAX - len).
+    let _ = m.encode(buf);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -298,554 +644,260 @@ fn usize_of(field: u32, v: u64) -> Result<usize, DecodeError> {
 /// The protobuf package of the hfc messages (versioned with the recording format).
 pub const PACKAGE: &str = "hfc.v2";
 
-fn role_code(r: Role) -> u64 {
-    match r {
-        Role::None => 0,
-        Role::Leader => 1,
-        Role::Follower => 2,
-        Role::Antagonist => 3,
+/// The hfc messages as prost structs (`hfc/v2/hunt.proto`). Floats are held as their bits
+/// (see the module doc); [`TickEncoder`] fills them from the recording's messages.
+pub mod hunt {
+    proto_file! {
+        /// `hfc/v2/hunt.proto`: the per-tick hfc channels.
+        pub static HUNT_FILE = "hfc/v2/hunt.proto", package "hfc.v2", imports [];
+
+        /// A point or velocity in the plane (metres, m/s); floats as bits.
+        message Vec2 (vec2) {
+            x: u32 = 1 [fixed32] as float;
+            y: u32 = 2 [fixed32] as float;
+        }
+
+        /// One robot slot of a world tick.
+        message Slot (slot) {
+            /// Accepted pose.
+            pose: Option<Vec2> = 1 [message, optional];
+            /// Sensed fitness φ at that pose, as bits.
+            fitness: u32 = 2 [fixed32] as float;
+            alive: bool = 3 [bool];
+            generation: u32 = 4 [uint32];
+        }
+
+        /// `/hfc/world_tick`: what the world published at a tick.
+        message WorldTick (world_tick) {
+            tick: u64 = 1 [uint64];
+            iteration: u32 = 2 [uint32];
+            tick_in_iteration: u32 = 3 [uint32];
+            captured: bool = 4 [bool];
+            done: bool = 5 [bool];
+            /// The slot whose robot reported the leader role, if any.
+            leader: Option<u32> = 6 [uint32, optional];
+            slots: Vec<Slot> = 7 [message, repeated];
+        }
+
+        /// One robot's decision at a tick.
+        message Decision (decision) {
+            id: u32 = 1 [uint32];
+            generation: u32 = 2 [uint32];
+            role: i32 = 3 [enumeration = "Role"] as Role;
+            /// Desired position Dp (after correction), if the robot had one.
+            dp: Option<Vec2> = 4 [message, optional];
+            velocity: Option<Vec2> = 5 [message, optional];
+        }
+
+        /// `/hfc/robot_state`: every robot's decision for a tick.
+        message RobotStates (robot_states) {
+            tick: u64 = 1 [uint64];
+            iteration: u32 = 2 [uint32];
+            robots: Vec<Decision> = 3 [message, repeated];
+        }
+
+        /// `/hfc/target`: the target at a tick.
+        message Target (target) {
+            tick: u64 = 1 [uint64];
+            iteration: u32 = 2 [uint32];
+            position: Option<Vec2> = 3 [message, optional];
+        }
+
+        enums {
+            /// A robot's role (paper §2.2).
+            enum Role = "Role" {
+                None = 0 as "ROLE_NONE",
+                Leader = 1 as "ROLE_LEADER",
+                Follower = 2 as "ROLE_FOLLOWER",
+                Antagonist = 3 as "ROLE_ANTAGONIST",
+            }
+        }
     }
 }
 
-fn role_of(field: u32, v: u64) -> Result<Role, DecodeError> {
-    Ok(match v {
-        0 => Role::None,
-        1 => Role::Leader,
-        2 => Role::Follower,
-        3 => Role::Antagonist,
-        _ => return Err(DecodeError::Range { field, value: v }),
+pub use hunt::HUNT_FILE;
+
+impl hunt::Vec2 {
+    fn of(v: glam::Vec2) -> Self {
+        hunt::Vec2 {
+            x: v.x.to_bits(),
+            y: v.y.to_bits(),
+        }
+    }
+
+    fn get(&self) -> glam::Vec2 {
+        glam::Vec2::new(f32::from_bits(self.x), f32::from_bits(self.y))
+    }
+}
+
+fn vec2_of(v: &Option<hunt::Vec2>) -> glam::Vec2 {
+    v.as_ref().map_or(glam::Vec2::ZERO, hunt::Vec2::get)
+}
+
+fn role_code(r: hfc_core::hfc::Role) -> hunt::Role {
+    use hfc_core::hfc::Role;
+    match r {
+        Role::None => hunt::Role::None,
+        Role::Leader => hunt::Role::Leader,
+        Role::Follower => hunt::Role::Follower,
+        Role::Antagonist => hunt::Role::Antagonist,
+    }
+}
+
+fn role_of(field: u32, v: i32) -> Result<hfc_core::hfc::Role, DecodeError> {
+    use hfc_core::hfc::Role;
+    Ok(match hunt::Role::try_from(v) {
+        Ok(hunt::Role::None) => Role::None,
+        Ok(hunt::Role::Leader) => Role::Leader,
+        Ok(hunt::Role::Follower) => Role::Follower,
+        Ok(hunt::Role::Antagonist) => Role::Antagonist,
+        Err(_) => {
+            return Err(DecodeError::Range {
+                field,
+                value: v as u64,
+            });
+        }
     })
 }
 
-fn write_slot(w: &mut Writer<'_>, s: &SlotMsg) {
-    w.vec2(1, s.pose);
-    w.float(2, s.fitness);
-    w.boolean(3, s.alive);
-    w.uint(4, s.generation as u64);
+fn slot_of(s: &SlotMsg) -> hunt::Slot {
+    hunt::Slot {
+        pose: Some(hunt::Vec2::of(s.pose)),
+        fitness: s.fitness.to_bits(),
+        alive: s.alive,
+        generation: s.generation,
+    }
+}
+
+fn decision_of(d: &DecisionMsg) -> hunt::Decision {
+    hunt::Decision {
+        // A slot index: below the swarm's 64 robots.
+        id: d.id as u32,
+        generation: d.generation,
+        role: role_code(d.role) as i32,
+        dp: d.dp.map(hunt::Vec2::of),
+        velocity: Some(hunt::Vec2::of(d.velocity)),
+    }
+}
+
+/// The hfc messages of a tick, kept from tick to tick: once their lists have grown to the
+/// swarm's size, encoding a tick allocates nothing.
+#[derive(Debug, Default)]
+pub struct TickEncoder {
+    world: hunt::WorldTick,
+    robots: hunt::RobotStates,
+}
+
+impl TickEncoder {
+    /// Append `hfc.v2.WorldTick`.
+    pub fn world_tick(&mut self, buf: &mut Vec<u8>, m: &WorldTickMsg) {
+        let w = &mut self.world;
+        w.tick = m.tick;
+        w.iteration = m.iteration;
+        w.tick_in_iteration = m.tick_in_iteration;
+        w.captured = m.captured;
+        w.done = m.done;
+        // A slot index: below the swarm's 64 robots.
+        w.leader = m.leader.map(|l| l as u32);
+        w.slots.clear();
+        w.slots.extend(m.slots.iter().map(slot_of));
+        append(w, buf);
+    }
+
+    /// Append `hfc.v2.RobotStates`.
+    pub fn robot_states(&mut self, buf: &mut Vec<u8>, m: &RobotStatesMsg) {
+        let r = &mut self.robots;
+        r.tick = m.tick;
+        r.iteration = m.iteration;
+        r.robots.clear();
+        r.robots.extend(m.robots.iter().map(decision_of));
+        append(r, buf);
+    }
+
+    /// Append `hfc.v2.Target`.
+    pub fn target(&mut self, buf: &mut Vec<u8>, m: &TargetMsg) {
+        let t = hunt::Target {
+            tick: m.tick,
+            iteration: m.iteration,
+            position: Some(hunt::Vec2::of(m.position)),
+        };
+        append(&t, buf);
+    }
 }
 
 /// Append `hfc.v2.WorldTick`.
 pub fn write_world_tick(buf: &mut Vec<u8>, m: &WorldTickMsg) {
-    let mut w = Writer(buf);
-    w.uint(1, m.tick);
-    w.uint(2, m.iteration as u64);
-    w.uint(3, m.tick_in_iteration as u64);
-    w.boolean(4, m.captured);
-    w.boolean(5, m.done);
-    if let Some(l) = m.leader {
-        w.uint_always(6, l as u64);
-    }
-    for s in &m.slots {
-        w.message(7, |w| write_slot(w, s));
-    }
-}
-
-fn read_slot(data: &[u8]) -> Result<SlotMsg, DecodeError> {
-    let mut s = SlotMsg::default();
-    for f in Fields::new(data) {
-        match f? {
-            (1, v) => s.pose = read_vec2(v.as_bytes(1)?)?,
-            (2, v) => s.fitness = v.as_f32(2)?,
-            (3, v) => s.alive = v.as_bool(3)?,
-            (4, v) => s.generation = v.as_u32(4)?,
-            _ => {}
-        }
-    }
-    Ok(s)
+    TickEncoder::default().world_tick(buf, m);
 }
 
 /// Decode `hfc.v2.WorldTick`.
 pub fn read_world_tick(data: &[u8]) -> Result<WorldTickMsg, DecodeError> {
-    let mut m = WorldTickMsg::default();
-    for f in Fields::new(data) {
-        match f? {
-            (1, v) => m.tick = v.as_u64(1)?,
-            (2, v) => m.iteration = v.as_u32(2)?,
-            (3, v) => m.tick_in_iteration = v.as_u32(3)?,
-            (4, v) => m.captured = v.as_bool(4)?,
-            (5, v) => m.done = v.as_bool(5)?,
-            (6, v) => m.leader = Some(usize_of(6, v.as_u64(6)?)?),
-            (7, v) => m.slots.push(read_slot(v.as_bytes(7)?)?),
-            _ => {}
-        }
-    }
-    Ok(m)
-}
-
-fn write_decision(w: &mut Writer<'_>, d: &DecisionMsg) {
-    w.uint(1, d.id as u64);
-    w.uint(2, d.generation as u64);
-    w.uint(3, role_code(d.role));
-    if let Some(dp) = d.dp {
-        w.vec2(4, dp);
-    }
-    w.vec2(5, d.velocity);
+    let w: hunt::WorldTick = decode(data)?;
+    Ok(WorldTickMsg {
+        tick: w.tick,
+        iteration: w.iteration,
+        tick_in_iteration: w.tick_in_iteration,
+        captured: w.captured,
+        done: w.done,
+        leader: w.leader.map(|l| l as usize),
+        slots: w
+            .slots
+            .iter()
+            .map(|s| SlotMsg {
+                pose: vec2_of(&s.pose),
+                fitness: f32::from_bits(s.fitness),
+                alive: s.alive,
+                generation: s.generation,
+            })
+            .collect(),
+    })
 }
 
 /// Append `hfc.v2.RobotStates`.
 pub fn write_robot_states(buf: &mut Vec<u8>, m: &RobotStatesMsg) {
-    let mut w = Writer(buf);
-    w.uint(1, m.tick);
-    w.uint(2, m.iteration as u64);
-    for d in &m.robots {
-        w.message(3, |w| write_decision(w, d));
-    }
-}
-
-fn read_decision(data: &[u8]) -> Result<DecisionMsg, DecodeError> {
-    let mut d = DecisionMsg {
-        id: 0,
-        generation: 0,
-        role: Role::None,
-        dp: None,
-        velocity: Vec2::ZERO,
-    };
-    for f in Fields::new(data) {
-        match f? {
-            (1, v) => d.id = usize_of(1, v.as_u64(1)?)?,
-            (2, v) => d.generation = v.as_u32(2)?,
-            (3, v) => d.role = role_of(3, v.as_u64(3)?)?,
-            (4, v) => d.dp = Some(read_vec2(v.as_bytes(4)?)?),
-            (5, v) => d.velocity = read_vec2(v.as_bytes(5)?)?,
-            _ => {}
-        }
-    }
-    Ok(d)
+    TickEncoder::default().robot_states(buf, m);
 }
 
 /// Decode `hfc.v2.RobotStates`.
 pub fn read_robot_states(data: &[u8]) -> Result<RobotStatesMsg, DecodeError> {
-    let mut m = RobotStatesMsg::default();
-    for f in Fields::new(data) {
-        match f? {
-            (1, v) => m.tick = v.as_u64(1)?,
-            (2, v) => m.iteration = v.as_u32(2)?,
-            (3, v) => m.robots.push(read_decision(v.as_bytes(3)?)?),
-            _ => {}
-        }
+    let r: hunt::RobotStates = decode(data)?;
+    let mut robots = Vec::with_capacity(r.robots.len());
+    for d in &r.robots {
+        robots.push(DecisionMsg {
+            id: d.id as usize,
+            generation: d.generation,
+            role: role_of(3, d.role)?,
+            dp: d.dp.as_ref().map(hunt::Vec2::get),
+            velocity: vec2_of(&d.velocity),
+        });
     }
-    Ok(m)
+    Ok(RobotStatesMsg {
+        tick: r.tick,
+        iteration: r.iteration,
+        robots,
+    })
 }
 
 /// Append `hfc.v2.Target`.
 pub fn write_target(buf: &mut Vec<u8>, m: &TargetMsg) {
-    let mut w = Writer(buf);
-    w.uint(1, m.tick);
-    w.uint(2, m.iteration as u64);
-    w.vec2(3, m.position);
+    TickEncoder::default().target(buf, m);
 }
 
 /// Decode `hfc.v2.Target`.
 pub fn read_target(data: &[u8]) -> Result<TargetMsg, DecodeError> {
-    let mut m = TargetMsg::default();
-    for f in Fields::new(data) {
-        match f? {
-            (1, v) => m.tick = v.as_u64(1)?,
-            (2, v) => m.iteration = v.as_u32(2)?,
-            (3, v) => m.position = read_vec2(v.as_bytes(3)?)?,
-            _ => {}
-        }
-    }
-    Ok(m)
-}
-
-// ---------------------------------------------------------------------------------------
-// Descriptors
-
-/// A field's type in a descriptor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Ty {
-    Double,
-    Float,
-    Int64,
-    Uint64,
-    Int32,
-    Bool,
-    String,
-    Uint32,
-    /// A message, by full name with a leading dot (`.hfc.v2.Vec2`).
-    Message(&'static str),
-    /// An enum, by full name with a leading dot.
-    Enum(&'static str),
-}
-
-impl Ty {
-    /// `google.protobuf.FieldDescriptorProto.Type`.
-    fn code(self) -> u64 {
-        match self {
-            Ty::Double => 1,
-            Ty::Float => 2,
-            Ty::Int64 => 3,
-            Ty::Uint64 => 4,
-            Ty::Int32 => 5,
-            Ty::Bool => 8,
-            Ty::String => 9,
-            Ty::Message(_) => 11,
-            Ty::Uint32 => 13,
-            Ty::Enum(_) => 14,
-        }
-    }
-}
-
-/// How often a field occurs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Card {
-    /// Once (proto3 implicit presence: absent means the default).
-    One,
-    /// proto3 `optional`: absent and the default differ.
-    Optional,
-    Repeated,
-}
-
-/// A field of a message descriptor.
-#[derive(Debug, Clone, Copy)]
-pub struct FieldDef {
-    pub name: &'static str,
-    pub number: u32,
-    pub ty: Ty,
-    pub card: Card,
-}
-
-const fn field(name: &'static str, number: u32, ty: Ty) -> FieldDef {
-    FieldDef {
-        name,
-        number,
-        ty,
-        card: Card::One,
-    }
-}
-
-const fn optional(name: &'static str, number: u32, ty: Ty) -> FieldDef {
-    FieldDef {
-        name,
-        number,
-        ty,
-        card: Card::Optional,
-    }
-}
-
-const fn repeated(name: &'static str, number: u32, ty: Ty) -> FieldDef {
-    FieldDef {
-        name,
-        number,
-        ty,
-        card: Card::Repeated,
-    }
-}
-
-/// A message descriptor (short name; the file gives the package).
-#[derive(Debug, Clone, Copy)]
-pub struct MessageDef {
-    pub name: &'static str,
-    pub fields: &'static [FieldDef],
-}
-
-/// An enum descriptor.
-#[derive(Debug, Clone, Copy)]
-pub struct EnumDef {
-    pub name: &'static str,
-    pub values: &'static [(&'static str, i32)],
-}
-
-/// A `.proto` file's descriptor.
-#[derive(Debug, Clone, Copy)]
-pub struct FileDef {
-    pub name: &'static str,
-    pub package: &'static str,
-    pub dependencies: &'static [&'static FileDef],
-    pub messages: &'static [MessageDef],
-    pub enums: &'static [EnumDef],
-}
-
-/// `hfc/v2/hunt.proto`: the per-tick hfc channels.
-pub static HUNT_FILE: FileDef = FileDef {
-    name: "hfc/v2/hunt.proto",
-    package: PACKAGE,
-    dependencies: &[],
-    messages: &[
-        MessageDef {
-            name: "Vec2",
-            fields: &[field("x", 1, Ty::Float), field("y", 2, Ty::Float)],
-        },
-        MessageDef {
-            name: "Slot",
-            fields: &[
-                field("pose", 1, Ty::Message(".hfc.v2.Vec2")),
-                field("fitness", 2, Ty::Float),
-                field("alive", 3, Ty::Bool),
-                field("generation", 4, Ty::Uint32),
-            ],
-        },
-        MessageDef {
-            name: "WorldTick",
-            fields: &[
-                field("tick", 1, Ty::Uint64),
-                field("iteration", 2, Ty::Uint32),
-                field("tick_in_iteration", 3, Ty::Uint32),
-                field("captured", 4, Ty::Bool),
-                field("done", 5, Ty::Bool),
-                optional("leader", 6, Ty::Uint32),
-                repeated("slots", 7, Ty::Message(".hfc.v2.Slot")),
-            ],
-        },
-        MessageDef {
-            name: "Decision",
-            fields: &[
-                field("id", 1, Ty::Uint32),
-                field("generation", 2, Ty::Uint32),
-                field("role", 3, Ty::Enum(".hfc.v2.Role")),
-                field("dp", 4, Ty::Message(".hfc.v2.Vec2")),
-                field("velocity", 5, Ty::Message(".hfc.v2.Vec2")),
-            ],
-        },
-        MessageDef {
-            name: "RobotStates",
-            fields: &[
-                field("tick", 1, Ty::Uint64),
-                field("iteration", 2, Ty::Uint32),
-                repeated("robots", 3, Ty::Message(".hfc.v2.Decision")),
-            ],
-        },
-        MessageDef {
-            name: "Target",
-            fields: &[
-                field("tick", 1, Ty::Uint64),
-                field("iteration", 2, Ty::Uint32),
-                field("position", 3, Ty::Message(".hfc.v2.Vec2")),
-            ],
-        },
-    ],
-    enums: &[EnumDef {
-        name: "Role",
-        values: &[
-            ("ROLE_NONE", 0),
-            ("ROLE_LEADER", 1),
-            ("ROLE_FOLLOWER", 2),
-            ("ROLE_ANTAGONIST", 3),
-        ],
-    }],
-};
-
-static TIMESTAMP_FILE: FileDef = FileDef {
-    name: "google/protobuf/timestamp.proto",
-    package: "google.protobuf",
-    dependencies: &[],
-    messages: &[MessageDef {
-        name: "Timestamp",
-        fields: &[field("seconds", 1, Ty::Int64), field("nanos", 2, Ty::Int32)],
-    }],
-    enums: &[],
-};
-
-static DURATION_FILE: FileDef = FileDef {
-    name: "google/protobuf/duration.proto",
-    package: "google.protobuf",
-    dependencies: &[],
-    messages: &[MessageDef {
-        name: "Duration",
-        fields: &[field("seconds", 1, Ty::Int64), field("nanos", 2, Ty::Int32)],
-    }],
-    enums: &[],
-};
-
-const fn placeholder(name: &'static str) -> MessageDef {
-    MessageDef { name, fields: &[] }
-}
-
-/// `foxglove/SceneUpdate.proto`: Foxglove's `foxglove.SceneUpdate` and the types it uses,
-/// with the field numbers of Foxglove's published schemas.
-pub static SCENE_FILE: FileDef = FileDef {
-    name: "foxglove/SceneUpdate.proto",
-    package: "foxglove",
-    dependencies: &[&TIMESTAMP_FILE, &DURATION_FILE],
-    messages: &[
-        MessageDef {
-            name: "Vector3",
-            fields: &[
-                field("x", 1, Ty::Double),
-                field("y", 2, Ty::Double),
-                field("z", 3, Ty::Double),
-            ],
-        },
-        MessageDef {
-            name: "Quaternion",
-            fields: &[
-                field("x", 1, Ty::Double),
-                field("y", 2, Ty::Double),
-                field("z", 3, Ty::Double),
-                field("w", 4, Ty::Double),
-            ],
-        },
-        MessageDef {
-            name: "Pose",
-            fields: &[
-                field("position", 1, Ty::Message(".foxglove.Vector3")),
-                field("orientation", 2, Ty::Message(".foxglove.Quaternion")),
-            ],
-        },
-        MessageDef {
-            name: "Color",
-            fields: &[
-                field("r", 1, Ty::Double),
-                field("g", 2, Ty::Double),
-                field("b", 3, Ty::Double),
-                field("a", 4, Ty::Double),
-            ],
-        },
-        MessageDef {
-            name: "SpherePrimitive",
-            fields: PRIMITIVE_FIELDS,
-        },
-        MessageDef {
-            name: "CubePrimitive",
-            fields: PRIMITIVE_FIELDS,
-        },
-        placeholder("KeyValuePair"),
-        placeholder("ArrowPrimitive"),
-        placeholder("CylinderPrimitive"),
-        placeholder("LinePrimitive"),
-        placeholder("TriangleListPrimitive"),
-        placeholder("TextPrimitive"),
-        placeholder("ModelPrimitive"),
-        placeholder("SceneEntityDeletion"),
-        MessageDef {
-            name: "SceneEntity",
-            fields: &[
-                field("timestamp", 1, Ty::Message(".google.protobuf.Timestamp")),
-                field("frame_id", 2, Ty::String),
-                field("id", 3, Ty::String),
-                field("lifetime", 4, Ty::Message(".google.protobuf.Duration")),
-                field("frame_locked", 5, Ty::Bool),
-                repeated("metadata", 6, Ty::Message(".foxglove.KeyValuePair")),
-                repeated("arrows", 7, Ty::Message(".foxglove.ArrowPrimitive")),
-                repeated("cubes", 8, Ty::Message(".foxglove.CubePrimitive")),
-                repeated("spheres", 9, Ty::Message(".foxglove.SpherePrimitive")),
-                repeated("cylinders", 10, Ty::Message(".foxglove.CylinderPrimitive")),
-                repeated("lines", 11, Ty::Message(".foxglove.LinePrimitive")),
-                repeated(
-                    "triangles",
-                    12,
-                    Ty::Message(".foxglove.TriangleListPrimitive"),
-                ),
-                repeated("texts", 13, Ty::Message(".foxglove.TextPrimitive")),
-                repeated("models", 14, Ty::Message(".foxglove.ModelPrimitive")),
-            ],
-        },
-        MessageDef {
-            name: "SceneUpdate",
-            fields: &[
-                repeated("deletions", 1, Ty::Message(".foxglove.SceneEntityDeletion")),
-                repeated("entities", 2, Ty::Message(".foxglove.SceneEntity")),
-            ],
-        },
-    ],
-    enums: &[],
-};
-
-const PRIMITIVE_FIELDS: &[FieldDef] = &[
-    field("pose", 1, Ty::Message(".foxglove.Pose")),
-    field("size", 2, Ty::Message(".foxglove.Vector3")),
-    field("color", 3, Ty::Message(".foxglove.Color")),
-];
-
-fn write_field_def(w: &mut Writer<'_>, f: &FieldDef, oneof: Option<u64>) {
-    w.bytes(1, f.name.as_bytes());
-    w.uint(3, f.number as u64);
-    // Label: 1 optional, 3 repeated (proto3 singular fields are "optional" in descriptors).
-    w.uint(4, if f.card == Card::Repeated { 3 } else { 1 });
-    w.uint(5, f.ty.code());
-    if let Ty::Message(t) | Ty::Enum(t) = f.ty {
-        w.bytes(6, t.as_bytes());
-    }
-    if let Some(i) = oneof {
-        w.uint_always(9, i);
-    }
-    w.bytes(10, json_name(f.name).as_bytes());
-    if f.card == Card::Optional {
-        w.boolean(17, true);
-    }
-}
-
-/// protoc's `json_name`: lowerCamelCase of the field name.
-fn json_name(name: &str) -> String {
-    let mut out = String::with_capacity(name.len());
-    let mut upper = false;
-    for c in name.chars() {
-        if c == '_' {
-            upper = true;
-        } else if upper {
-            out.extend(c.to_uppercase());
-            upper = false;
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
-
-fn write_message_def(w: &mut Writer<'_>, m: &MessageDef) {
-    w.bytes(1, m.name.as_bytes());
-    // proto3 `optional` fields each get a synthetic oneof named `_field`, declared in order.
-    let mut oneofs = Vec::new();
-    for f in m.fields {
-        let oneof = (f.card == Card::Optional).then(|| {
-            oneofs.push(format!("_{}", f.name));
-            (oneofs.len() - 1) as u64
-        });
-        w.message(2, |w| write_field_def(w, f, oneof));
-    }
-    for o in &oneofs {
-        w.message(8, |w| w.bytes(1, o.as_bytes()));
-    }
-}
-
-fn write_file_def(w: &mut Writer<'_>, f: &FileDef) {
-    w.bytes(1, f.name.as_bytes());
-    w.bytes(2, f.package.as_bytes());
-    for d in f.dependencies {
-        w.bytes(3, d.name.as_bytes());
-    }
-    for m in f.messages {
-        w.message(4, |w| write_message_def(w, m));
-    }
-    for e in f.enums {
-        w.message(5, |w| {
-            w.bytes(1, e.name.as_bytes());
-            for (name, number) in e.values {
-                w.message(2, |w| {
-                    w.bytes(1, name.as_bytes());
-                    w.uint(2, *number as u64);
-                });
-            }
-        });
-    }
-    w.bytes(12, b"proto3");
-}
-
-/// The `google.protobuf.FileDescriptorSet` of `file` and its dependencies (dependencies
-/// first, each once), as MCAP's protobuf schema data.
-pub fn descriptor_set(file: &FileDef) -> Vec<u8> {
-    fn add<'f>(f: &'f FileDef, order: &mut Vec<&'f FileDef>) {
-        for d in f.dependencies {
-            add(d, order);
-        }
-        if !order.iter().any(|o| o.name == f.name) {
-            order.push(f);
-        }
-    }
-    let mut order = Vec::new();
-    add(file, &mut order);
-    let mut out = Vec::new();
-    let mut w = Writer(&mut out);
-    for f in order {
-        w.message(1, |w| write_file_def(w, f));
-    }
-    out
+    let t: hunt::Target = decode(data)?;
+    Ok(TargetMsg {
+        tick: t.tick,
+        iteration: t.iteration,
+        position: vec2_of(&t.position),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Vec2;
+    use hfc_core::hfc::Role;
     use rand::{Rng, SeedableRng};
 
     fn f32_any(rng: &mut rand_chacha::ChaCha8Rng) -> f32 {
@@ -1018,12 +1070,26 @@ mod tests {
                     ));
                 }
                 for m in messages {
+                    let mut message = String::new();
                     for f in Fields::new(m) {
                         match f.expect("message field") {
-                            (1, v) => defined.push(format!(
-                                ".{package}.{}",
-                                std::str::from_utf8(v.as_bytes(1).unwrap()).unwrap()
-                            )),
+                            (1, v) => {
+                                message = format!(
+                                    ".{package}.{}",
+                                    std::str::from_utf8(v.as_bytes(1).unwrap()).unwrap()
+                                );
+                                defined.push(message.clone());
+                            }
+                            // A nested enum (DescriptorProto.enum_type; name first).
+                            (4, v) => {
+                                let (n, name) =
+                                    Fields::new(v.as_bytes(4).unwrap()).next().unwrap().unwrap();
+                                assert_eq!(n, 1, "EnumDescriptorProto.name");
+                                defined.push(format!(
+                                    "{message}.{}",
+                                    std::str::from_utf8(name.as_bytes(1).unwrap()).unwrap()
+                                ));
+                            }
                             (2, v) => {
                                 let mut number = 0;
                                 for f in Fields::new(v.as_bytes(2).unwrap()) {
@@ -1050,18 +1116,101 @@ mod tests {
         }
     }
 
+    fn hex(b: &[u8]) -> String {
+        b.iter().map(|x| format!("{x:02x}")).collect()
+    }
+
+    /// The bytes format 2's hand-written writer produced for these messages (before the
+    /// messages were prost derives): recordings stay byte-compatible, -0.0 and NaN included.
+    #[test]
+    fn the_encoding_is_the_format_2_writers_bytes() {
+        let slot = |x, y, fitness, alive, generation| SlotMsg {
+            pose: Vec2::new(x, y),
+            fitness,
+            alive,
+            generation,
+        };
+        let world = WorldTickMsg {
+            tick: 1234,
+            iteration: 7,
+            tick_in_iteration: 3,
+            captured: false,
+            done: true,
+            leader: Some(0),
+            slots: vec![
+                slot(1.5, -0.0, 0.25, true, 2),
+                slot(0.0, f32::NAN, 0.0, false, 0),
+            ],
+        };
+        let robots = RobotStatesMsg {
+            tick: 1234,
+            iteration: 7,
+            robots: vec![
+                DecisionMsg {
+                    id: 0,
+                    generation: 2,
+                    role: Role::Leader,
+                    dp: Some(Vec2::new(4.0, -0.0)),
+                    velocity: Vec2::new(0.5, 0.0),
+                },
+                DecisionMsg {
+                    id: 1,
+                    generation: 0,
+                    role: Role::None,
+                    dp: None,
+                    velocity: Vec2::ZERO,
+                },
+            ],
+        };
+        let target = TargetMsg {
+            tick: 1234,
+            iteration: 7,
+            position: Vec2::new(-0.0, 8.5),
+        };
+        let mut buf = Vec::new();
+        write_world_tick(&mut buf, &world);
+        assert_eq!(
+            hex(&buf),
+            "08d20910071803280130003a150a0a0d0000c03f1500000080150000803e180120023a070a05150000c07f"
+        );
+        buf.clear();
+        write_robot_states(&mut buf, &robots);
+        assert_eq!(
+            hex(&buf),
+            "08d20910071a1710021801220a0d0000804015000000802a050d0000003f1a0408012a00"
+        );
+        buf.clear();
+        write_target(&mut buf, &target);
+        assert_eq!(hex(&buf), "08d20910071a0a0d000000801500000841");
+        // The reused encoder writes the same bytes as a fresh one, tick after tick.
+        let mut enc = TickEncoder::default();
+        for m in [&world, &WorldTickMsg::default(), &world] {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            write_world_tick(&mut a, m);
+            enc.world_tick(&mut b, m);
+            assert_eq!(a, b);
+        }
+    }
+
     #[test]
     fn long_nested_messages_get_a_multi_byte_length() {
+        use crate::foxglove::{SceneEntity, SceneUpdate};
+        let update = SceneUpdate {
+            entities: vec![SceneEntity {
+                id: "7".repeat(300),
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
         let mut buf = Vec::new();
-        let mut w = Writer(&mut buf);
-        w.message(1, |w| w.bytes(2, &[7u8; 300]));
+        append(&update, &mut buf);
         let mut fields = Fields::new(&buf);
         let (n, v) = fields.next().unwrap().unwrap();
-        assert_eq!(n, 1);
-        let inner = v.as_bytes(1).unwrap();
+        assert_eq!(n, 2);
+        let inner = v.as_bytes(2).unwrap();
         let (m, v) = Fields::new(inner).next().unwrap().unwrap();
-        assert_eq!(m, 2);
-        assert_eq!(v.as_bytes(2).unwrap(), &[7u8; 300][..]);
+        assert_eq!(m, 3);
+        assert_eq!(v.as_bytes(3).unwrap(), &[b'7'; 300][..]);
         assert!(fields.next().is_none());
     }
 }

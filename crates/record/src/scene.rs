@@ -1,14 +1,20 @@
-//! Foxglove's well-known `foxglove.SceneUpdate` (protobuf encoding, the descriptor in
-//! [`super::proto::SCENE_FILE`]), so a recording opens in Foxglove's 3-D panel as a flat 2-D
-//! scene: the floor and obstacles once (entity `map`, kept until replaced), then per tick
-//! (entity `hunt`) the robots coloured by role (black when lost), their desired positions
-//! and the target.
+//! Foxglove's well-known `foxglove.SceneUpdate` (protobuf encoding; the messages, their field
+//! numbers and their descriptor declared in [`super::foxglove`]), so a recording opens in
+//! Foxglove's 3-D panel as a flat 2-D scene: the floor and obstacles once (entity `map`, kept
+//! until replaced), then per tick (entity `hunt`) the robots coloured by role (black when
+//! lost), their desired positions and the target.
 //!
-//! The field numbers are those of Foxglove's published `.proto` files; the messages are
-//! written straight from the tick, without building a message tree.
+//! The update is the largest message of a tick (a dozen primitives, each five nested messages
+//! of doubles), so it is written in one pass straight from the tick by a small writer that
+//! back-patches length prefixes, with the field numbers of the declarations
+//! (`foxglove::scene_entity::spheres`, …): prost's encoder computes every nested message's
+//! length again at each level above it, and on this message that cost the recorder more than
+//! its budget per tick (`swarm bench-record`; BENCHMARKS.md § Recording, "declared with
+//! prost"). Invariant, checked by a test on random scenes: the bytes are exactly prost's
+//! encoding of the same `foxglove::SceneUpdate`.
 
+use super::foxglove as fg;
 use super::messages::{DecisionMsg, MapMsg, TargetMsg, WorldTickMsg};
-use super::proto::Writer;
 use crate::palette;
 use hfc_core::hfc::Role;
 use hfc_core::world::map::ObstacleShape;
@@ -105,27 +111,104 @@ pub fn tick_spheres<'a>(
     )))
 }
 
+// Cubes and spheres are written by one function: their fields must have the same numbers.
+const _: () = assert!(
+    fg::cube_primitive::pose == fg::sphere_primitive::pose
+        && fg::cube_primitive::size == fg::sphere_primitive::size
+        && fg::cube_primitive::color == fg::sphere_primitive::color
+);
+
+/// Appends protobuf fields to a buffer in one pass.
+struct Writer<'a>(&'a mut Vec<u8>);
+
+/// `v` as a base-128 varint into `out`; returns its length.
+fn varint(mut v: u64, out: &mut [u8; 10]) -> usize {
+    let mut n = 0;
+    while v >= 0x80 {
+        out[n] = v as u8 | 0x80;
+        v >>= 7;
+        n += 1;
+    }
+    out[n] = v as u8;
+    n + 1
+}
+
+impl Writer<'_> {
+    fn varint(&mut self, v: u64) {
+        let mut b = [0u8; 10];
+        let n = varint(v, &mut b);
+        self.0.extend_from_slice(&b[..n]);
+    }
+
+    fn key(&mut self, field: u32, wire: u8) {
+        self.varint(((field as u64) << 3) | wire as u64);
+    }
+
+    /// A varint field (not written when 0).
+    fn uint(&mut self, field: u32, v: u64) {
+        if v != 0 {
+            self.key(field, 0);
+            self.varint(v);
+        }
+    }
+
+    /// A `double` field (not written when +0.0; -0.0 is).
+    fn double(&mut self, field: u32, v: f64) {
+        if v.to_bits() != 0 {
+            self.key(field, 1);
+            self.0.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    /// A `string` field (not written when empty).
+    fn bytes(&mut self, field: u32, v: &[u8]) {
+        if !v.is_empty() {
+            self.key(field, 2);
+            self.varint(v.len() as u64);
+            self.0.extend_from_slice(v);
+        }
+    }
+
+    /// An embedded message field (always written, so an empty message is present).
+    fn message(&mut self, field: u32, body: impl FnOnce(&mut Writer<'_>)) {
+        self.key(field, 2);
+        let at = self.0.len();
+        self.0.push(0);
+        body(&mut Writer(self.0));
+        let len = self.0.len() - at - 1;
+        if len < 0x80 {
+            self.0[at] = len as u8;
+        } else {
+            // A longer length prefix (an entity): make room for it.
+            let mut prefix = [0u8; 10];
+            let n = varint(len as u64, &mut prefix);
+            self.0.splice(at..at + 1, prefix[..n].iter().copied());
+        }
+    }
+}
+
 fn write_xyz(w: &mut Writer<'_>, field: u32, v: [f32; 3]) {
     w.message(field, |w| {
-        w.double(1, v[0] as f64);
-        w.double(2, v[1] as f64);
-        w.double(3, v[2] as f64);
+        w.double(fg::vector3::x, v[0] as f64);
+        w.double(fg::vector3::y, v[1] as f64);
+        w.double(fg::vector3::z, v[2] as f64);
     });
 }
 
 /// `foxglove.SpherePrimitive` / `foxglove.CubePrimitive` (same fields).
 fn write_prim(w: &mut Writer<'_>, field: u32, p: &Prim) {
     w.message(field, |w| {
-        w.message(1, |w| {
-            write_xyz(w, 1, p.center);
+        w.message(fg::sphere_primitive::pose, |w| {
+            write_xyz(w, fg::pose::position, p.center);
             // The identity orientation: x = y = z = 0 (defaults), w = 1.
-            w.message(2, |w| w.double(4, 1.0));
+            w.message(fg::pose::orientation, |w| w.double(fg::quaternion::w, 1.0));
         });
-        write_xyz(w, 2, p.size);
-        w.message(3, |w| {
-            for (i, c) in p.color.iter().enumerate() {
-                w.double(i as u32 + 1, *c as f64);
-            }
+        write_xyz(w, fg::sphere_primitive::size, p.size);
+        w.message(fg::sphere_primitive::color, |w| {
+            w.double(fg::color::r, p.color[0] as f64);
+            w.double(fg::color::g, p.color[1] as f64);
+            w.double(fg::color::b, p.color[2] as f64);
+            w.double(fg::color::a, p.color[3] as f64);
         });
     });
 }
@@ -139,20 +222,20 @@ pub fn write_update(
     cubes: impl IntoIterator<Item = Prim>,
     spheres: impl IntoIterator<Item = Prim>,
 ) {
-    Writer(buf).message(2, |w| {
-        w.message(1, |w| {
-            w.uint(1, ns / 1_000_000_000);
-            w.uint(2, ns % 1_000_000_000);
+    Writer(buf).message(fg::scene_update::entities, |w| {
+        w.message(fg::scene_entity::timestamp, |w| {
+            w.uint(fg::timestamp::seconds, ns / 1_000_000_000);
+            w.uint(fg::timestamp::nanos, ns % 1_000_000_000);
         });
-        w.bytes(2, FRAME.as_bytes());
-        w.bytes(3, id.as_bytes());
+        w.bytes(fg::scene_entity::frame_id, FRAME.as_bytes());
+        w.bytes(fg::scene_entity::id, id.as_bytes());
         // Lifetime zero: kept until replaced.
-        w.message(4, |_| {});
+        w.message(fg::scene_entity::lifetime, |_| {});
         for c in cubes {
-            write_prim(w, 8, &c);
+            write_prim(w, fg::scene_entity::cubes, &c);
         }
         for s in spheres {
-            write_prim(w, 9, &s);
+            write_prim(w, fg::scene_entity::spheres, &s);
         }
     });
 }
@@ -249,6 +332,132 @@ mod tests {
             }
         }
         (id, sec, nsec, spheres)
+    }
+
+    /// The bytes format 2's writer produced for this update (before the messages were
+    /// declared with prost): recordings stay byte-compatible.
+    #[test]
+    fn an_update_is_the_format_2_writers_bytes() {
+        let p = |center, size, color| Prim {
+            center,
+            size,
+            color,
+        };
+        let cubes = [p(
+            [10.0, 10.0, -0.01],
+            [20.0, 20.0, 0.01],
+            [0.9, 0.9, 0.9, 1.0],
+        )];
+        let spheres = [
+            p([1.5, -0.0, 0.1], [0.5, 0.5, 0.5], [1.0, 0.0, 0.0, 1.0]),
+            p([0.0, 8.5, 0.05], [0.15, 0.15, 0.05], [0.0, 0.5, 1.0, 0.6]),
+        ];
+        let want = "12c1020a08080c10b5c8eaa4011205776f726c641a036d61702200426d0a280a1b0900000000\
+            000024401100000000000024401900000040e17a84bf120921000000000000f03f121b090000000000\
+            0034401100000000000034401900000040e17a843f1a2409000000c0ccccec3f11000000c0ccccec3f\
+            19000000c0ccccec3f21000000000000f03f4a5b0a280a1b09000000000000f83f1100000000000000\
+            8019000000a09999b93f120921000000000000f03f121b09000000000000e03f11000000000000e03f\
+            19000000000000e03f1a1209000000000000f03f21000000000000f03f4a5b0a1f0a12110000000000\
+            00214019000000a09999a93f120921000000000000f03f121b09000000403333c33f11000000403333\
+            c33f19000000a09999a93f1a1b11000000000000e03f19000000000000f03f21000000403333e33f";
+        let mut buf = Vec::new();
+        write_update(&mut buf, "map", 12_345_678_901, cubes, spheres);
+        let hex: String = buf.iter().map(|x| format!("{x:02x}")).collect();
+        assert_eq!(hex, want);
+    }
+
+    /// The update as prost builds it from the declarations in `foxglove`.
+    fn prost_update(id: &str, ns: u64, cubes: &[Prim], spheres: &[Prim]) -> fg::SceneUpdate {
+        let v3 = |v: [f32; 3]| fg::Vector3 {
+            x: fg::bits(v[0] as f64),
+            y: fg::bits(v[1] as f64),
+            z: fg::bits(v[2] as f64),
+        };
+        let pose = |c| fg::Pose {
+            position: Some(v3(c)),
+            orientation: Some(fg::Quaternion {
+                w: fg::bits(1.0),
+                ..Default::default()
+            }),
+        };
+        let rgba = |c: [f32; 4]| fg::Color {
+            r: fg::bits(c[0] as f64),
+            g: fg::bits(c[1] as f64),
+            b: fg::bits(c[2] as f64),
+            a: fg::bits(c[3] as f64),
+        };
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![fg::SceneEntity {
+                timestamp: Some(fg::Timestamp {
+                    seconds: (ns / 1_000_000_000) as i64,
+                    nanos: (ns % 1_000_000_000) as i32,
+                }),
+                frame_id: FRAME.into(),
+                id: id.into(),
+                lifetime: Some(fg::Duration::default()),
+                cubes: cubes
+                    .iter()
+                    .map(|p| fg::CubePrimitive {
+                        pose: Some(pose(p.center)),
+                        size: Some(v3(p.size)),
+                        color: Some(rgba(p.color)),
+                    })
+                    .collect(),
+                spheres: spheres
+                    .iter()
+                    .map(|p| fg::SpherePrimitive {
+                        pose: Some(pose(p.center)),
+                        size: Some(v3(p.size)),
+                        color: Some(rgba(p.color)),
+                    })
+                    .collect(),
+                ..Default::default()
+            }],
+        }
+    }
+
+    #[test]
+    fn the_writer_writes_prosts_encoding_of_the_same_update() {
+        use prost::Message;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let any = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..10) {
+            0 => f32::NAN,
+            1 => -0.0,
+            2 => 0.0,
+            3 => f32::INFINITY,
+            _ => rng.random_range(-30.0f32..30.0),
+        };
+        for round in 0..500 {
+            let mut prims = |n| -> Vec<Prim> {
+                (0..n)
+                    .map(|_| Prim {
+                        center: [any(&mut rng), any(&mut rng), any(&mut rng)],
+                        size: [any(&mut rng), any(&mut rng), any(&mut rng)],
+                        color: [any(&mut rng), any(&mut rng), any(&mut rng), any(&mut rng)],
+                    })
+                    .collect()
+            };
+            let (cubes, spheres) = (prims(round % 4), prims(round % 13));
+            let ns = if round % 5 == 0 {
+                0
+            } else {
+                round as u64 * 987_654_321_123
+            };
+            let id = ["hunt", "map", ""][round % 3];
+            let mut buf = Vec::new();
+            write_update(
+                &mut buf,
+                id,
+                ns,
+                cubes.iter().copied(),
+                spheres.iter().copied(),
+            );
+            let want = prost_update(id, ns, &cubes, &spheres);
+            assert_eq!(buf, want.encode_to_vec(), "round {round}");
+            assert_eq!(fg::SceneUpdate::decode(&buf[..]).expect("decodes"), want);
+        }
     }
 
     #[test]

@@ -786,9 +786,11 @@ struct TickSink {
     tick_ns: f64,
     scene: bool,
     ticks: u64,
-    // The messages of a tick, refilled from each batch (no allocation per tick).
+    // The messages of a tick, refilled from each batch, and their encoders (no allocation
+    // per tick).
     world: WorldTickMsg,
     robots: RobotStatesMsg,
+    encoder: proto::TickEncoder,
 }
 
 impl TickSink {
@@ -801,6 +803,7 @@ impl TickSink {
             ticks: 0,
             world: WorldTickMsg::default(),
             robots: RobotStatesMsg::default(),
+            encoder: proto::TickEncoder::default(),
         }
     }
 
@@ -837,16 +840,17 @@ impl TickSink {
                         position: h.target,
                     };
                     let (map, world, robots) = (&self.map, &self.world, &self.robots);
+                    let enc = &mut self.encoder;
                     self.sink.put_with(Channel::WorldTick, ns, |buf| {
-                        proto::write_world_tick(buf, world);
+                        enc.world_tick(buf, world);
                         Ok(())
                     })?;
                     self.sink.put_with(Channel::RobotState, ns, |buf| {
-                        proto::write_robot_states(buf, robots);
+                        enc.robot_states(buf, robots);
                         Ok(())
                     })?;
                     self.sink.put_with(Channel::Target, ns, |buf| {
-                        proto::write_target(buf, &target);
+                        enc.target(buf, &target);
                         Ok(())
                     })?;
                     if self.scene {
