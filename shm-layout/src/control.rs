@@ -38,7 +38,7 @@ pub const MAX_PROCESSES: usize = MAX_ROBOTS + 4;
 /// A control request.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ControlRequest.v1")]
+#[type_name("hfc.ControlRequest.v2")]
 pub struct ControlRequest {
     /// `robot_id` is [`SENDER_CONTROL`](crate::header::SENDER_CONTROL); `sequence` identifies
     /// the request.
@@ -49,15 +49,19 @@ pub struct ControlRequest {
     pub _pad: [u8; 3],
     /// Robot the request is for, or [`TARGET_ALL`].
     pub robot_id: u32,
+    /// The launcher's control token (from its token file, readable only by its user); a
+    /// request that changes the swarm (kill, restart, stop) without it is refused. A status
+    /// request needs none.
+    pub token: [u64; 2],
 }
 
-const _: () = assert!(size_of::<ControlRequest>() == 40);
+const _: () = assert!(size_of::<ControlRequest>() == 56);
 const _: () = assert!(align_of::<ControlRequest>() == 8);
 
 /// One row of the launcher's process table.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ProcessStatus.v1")]
+#[type_name("hfc.ProcessStatus.v2")]
 pub struct ProcessStatus {
     /// One of the `PROCESS_*` constants.
     pub kind: u8,
@@ -85,7 +89,7 @@ const _: () = assert!(align_of::<ProcessStatus>() == 8);
 /// The launcher's reply to a [`ControlRequest`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ControlReply.v1")]
+#[type_name("hfc.ControlReply.v2")]
 pub struct ControlReply {
     /// `robot_id` is [`SENDER_LAUNCHER`](crate::header::SENDER_LAUNCHER).
     pub header: Header,
@@ -131,6 +135,7 @@ mod tests {
         assert_eq!(offset_of!(ControlRequest, kind), 32);
         assert_eq!(offset_of!(ControlRequest, _pad), 33);
         assert_eq!(offset_of!(ControlRequest, robot_id), 36);
+        assert_eq!(offset_of!(ControlRequest, token), 40);
     }
 
     #[test]

@@ -21,7 +21,7 @@ pub const SENDER_CONTROL: u32 = u32::MAX - 3;
 /// Common header of every message.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Header.v1")]
+#[type_name("hfc.Header.v2")]
 pub struct Header {
     /// [`LAYOUT_VERSION`] of the sender's build.
     pub layout_version: u32,

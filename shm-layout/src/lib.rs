@@ -16,6 +16,7 @@
 
 pub mod control;
 pub mod header;
+pub mod process_to_observers;
 pub mod robot_to_trainer;
 pub mod robot_to_world;
 pub mod services;
@@ -26,6 +27,7 @@ pub mod world_to_trainer;
 
 pub use control::{ControlReply, ControlRequest, MAX_PROCESSES, ProcessStatus};
 pub use header::Header;
+pub use process_to_observers::Refusals;
 pub use robot_to_trainer::{OBS_MAX, Transition};
 pub use robot_to_world::RobotState;
 pub use services::{Service, ServiceNameError, service_name, validate_swarm_id};
@@ -37,7 +39,7 @@ pub use world_to_trainer::{OracleTarget, TargetState};
 /// Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 /// added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 /// the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 /// Largest number of robots a swarm can have; the size of [`WorldTick::slots`] and the number
 /// every per-robot transport capacity is sized for.
@@ -71,6 +73,7 @@ mod tests {
             (type_name_of::<ProcessStatus>(), "ProcessStatus"),
             (type_name_of::<ControlReply>(), "ControlReply"),
             (type_name_of::<WorldHealth>(), "WorldHealth"),
+            (type_name_of::<Refusals>(), "Refusals"),
         ];
         for (name, ty) in names {
             assert_eq!(name, format!("hfc.{ty}.v{LAYOUT_VERSION}"));

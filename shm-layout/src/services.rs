@@ -46,11 +46,14 @@ pub enum Service {
     ControlReply,
     /// world → observers: [`WorldHealth`](crate::WorldHealth), newest kept in history.
     WorldHealth,
+    /// every process → observers: [`Refusals`](crate::Refusals), each publisher's newest
+    /// kept in history.
+    Refusals,
 }
 
 impl Service {
     /// Every service that exists once per swarm (all but the per-robot ones).
-    pub const SWARM_WIDE: [Service; 9] = [
+    pub const SWARM_WIDE: [Service; 10] = [
         Service::WorldTick,
         Service::RobotState,
         Service::Map,
@@ -60,6 +63,7 @@ impl Service {
         Service::ControlRequest,
         Service::ControlReply,
         Service::WorldHealth,
+        Service::Refusals,
     ];
 }
 
@@ -148,6 +152,7 @@ pub fn service_name(swarm_id: &str, service: Service) -> Result<String, ServiceN
         Service::ControlRequest => "control/request".to_string(),
         Service::ControlReply => "control/reply".to_string(),
         Service::WorldHealth => "world/health".to_string(),
+        Service::Refusals => "refusals".to_string(),
     };
     Ok(format!("hfc/{swarm_id}/v{LAYOUT_VERSION}/{tail}"))
 }

@@ -14,7 +14,7 @@ use crate::header::Header;
 /// One robot's slot in a [`WorldTick`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.RobotSlot.v1")]
+#[type_name("hfc.RobotSlot.v2")]
 pub struct RobotSlot {
     /// Accepted pose after the world applied the previous tick's moves, metres.
     pub pose: [f32; 2],
@@ -37,7 +37,7 @@ const _: () = assert!(align_of::<RobotSlot>() == 4);
 /// The world's tick `tick`: everything a robot needs to compute its action for it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.WorldTick.v1")]
+#[type_name("hfc.WorldTick.v2")]
 pub struct WorldTick {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -87,7 +87,7 @@ pub const OBSTACLE_BOX: u8 = 1;
 /// One static obstacle; the map is sent as a `[Obstacle]` slice.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Obstacle.v1")]
+#[type_name("hfc.Obstacle.v2")]
 pub struct Obstacle {
     /// [`OBSTACLE_DISC`] or [`OBSTACLE_BOX`].
     pub kind: u8,
@@ -105,7 +105,7 @@ const _: () = assert!(align_of::<Obstacle>() == 4);
 /// User header of the map sample (`[Obstacle]` slice): the world's bounds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.MapInfo.v1")]
+#[type_name("hfc.MapInfo.v2")]
 pub struct MapInfo {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,

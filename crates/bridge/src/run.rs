@@ -16,9 +16,10 @@ use zenoh::sample::Locality;
 
 use super::BridgeError;
 use super::wire::{self, FORWARDED, Reject, Wire};
+use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
-    Flow, IpcError, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode, SwarmScope,
-    TopicPublisher, TopicQos, WaitStrategy,
+    Flow, IpcError, OsProcesses, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode,
+    SwarmScope, TopicPublisher, TopicQos, WaitStrategy,
 };
 
 /// A service with history (tick, map, oracle) has its newest sample put on Zenoh again when
@@ -52,6 +53,8 @@ pub struct BridgeStats {
     pub rejected: BTreeMap<String, u64>,
     /// Local samples not exported because the bridge had injected them itself.
     pub loops_prevented: u64,
+    /// Local samples not exported because a process outside the swarm published them.
+    pub strangers_not_exported: u64,
 }
 
 struct Shared {
@@ -235,6 +238,9 @@ where
     let name = tail(service);
     let mut latest: Option<T> = None;
     let mut last_put = Instant::now();
+    // Only what this swarm's own processes publish leaves the host: under a launcher, its
+    // children (`hfc_runtime::ipc::OsProcesses`); a stranger's sample is not exported.
+    let procs = OsProcesses::of_this_process();
     let put = |v: &T| {
         // A put fails only when the session is closing; the stop flag ends the loop then.
         let _ = publisher
@@ -245,13 +251,17 @@ where
     while !shared.stopped() {
         let mut fresh: Option<T> = None;
         let mut looped = 0u64;
-        tolerate_interrupt(sub.receive_until_with_origin(
+        tolerate_interrupt(sub.receive_until_from(
             Instant::now() + POLL,
             shared.wait,
-            |v, origin| {
+            |v, from| {
+                if !from.pid.is_some_and(|p| procs.eligible(p)) {
+                    shared.count(|s| s.strangers_not_exported += 1);
+                    return Flow::Continue;
+                }
                 // Read per sample: the injecting port may appear while this thread waits.
                 let own = shared.injectors[idx].get().copied();
-                if wire::export_local(origin, own) {
+                if wire::export_local(from.origin, own) {
                     fresh = Some(*v);
                     Flow::Stop
                 } else {
@@ -293,11 +303,15 @@ fn export_map(shared: &Shared) -> Result<(), BridgeError> {
     let marker = wire::origin_marker(shared.bridge_id);
     let mut latest: Option<Vec<u8>> = None;
     let mut last_put = Instant::now();
+    let procs = OsProcesses::of_this_process();
     while !shared.stopped() {
-        let got = tolerate_interrupt(sub.receive_latest_foreign_until(
+        let got = tolerate_interrupt(sub.receive_latest_admitted_until(
             Instant::now() + POLL,
             shared.wait,
-            || shared.injectors[idx].get().copied(),
+            |_, _, from| {
+                from.pid.is_some_and(|p| procs.eligible(p))
+                    && shared.injectors[idx].get().copied() != Some(from.origin)
+            },
         ))?
         .flatten();
         if let Some((info, obstacles)) = got {

@@ -254,7 +254,7 @@ fn a_second_robot_with_a_live_id_refuses_to_start() {
 }
 
 #[test]
-fn rogue_messages_are_dropped_by_reason_and_change_nothing() {
+fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
     use hfc_runtime::ipc::{SwarmNode, SwarmScope};
     use shm_layout::{Header, RobotState, Service};
     let id = unique_id("frogue");
@@ -305,22 +305,28 @@ fn rogue_messages_are_dropped_by_reason_and_change_nothing() {
     // While the hunt runs, `swarm-ctl status` shows the world's counts by reason.
     let live = status(&id);
     assert!(
-        live["world"]["drops"]["NonFinite"].as_u64() > Some(0),
+        live["world"]["drops"]["Impostor"].as_u64() > Some(0),
         "drops visible in swarm-ctl status: {live}"
     );
     let (v, _) = finish(child, &id);
+    // This process is not the robot's (nor the launcher's child): every message it sent for
+    // robot 0 is an impostor's, refused before any of its fields (NaN, outside the world, too
+    // fast, a wrong layout, an old sequence number) was read; the 3 for robot 70 name no slot
+    // at all. The content checks are the real robots' (the HFC_FAULT_* tests above) and the
+    // unit tests' of `hfc_core::lockstep`.
     let drops = &v["drops"];
+    assert_eq!(drops["Impostor"].as_u64(), Some(18), "{drops}");
+    assert_eq!(drops["WrongId"].as_u64(), Some(3), "{drops}");
     for reason in [
         "NonFinite",
         "OutOfWorld",
         "TooFast",
-        "WrongId",
         "WrongLayout",
         "RepeatedSequence",
     ] {
         assert!(
-            drops[reason].as_u64() > Some(0),
-            "{reason} not counted: {drops}"
+            drops[reason].is_null(),
+            "{reason} read from a stranger: {drops}"
         );
     }
     let reference = json_of(&run("swarm", &["sim", "--seed", "0", "--json"], LONG));

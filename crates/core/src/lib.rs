@@ -5,7 +5,8 @@
 //! [`world`] (obstacles, target, sensing, capture, the trajectory hash), [`hfc`] (roles and one
 //! function per equation), [`strategy`] (desired positions), [`planner`] (straight, APF, the
 //! learned MADDPG actor), [`robot`] (one robot's decision from one tick), [`lockstep`] (the
-//! rules the world process applies to messages), [`sim`] (the in-process hunt, evaluation and
+//! rules the world process applies to messages), [`sender`] (which process may speak for a
+//! sender), [`tick_gate`] (which world ticks a robot acts on), [`sim`] (the in-process hunt, evaluation and
 //! comparison), [`maddpg`] (the planning task and the batch-1 actor), [`config`], [`seeding`]
 //! (one generator per owner) and [`persist`] (atomic files, checksums). The multi-process
 //! swarm (`hfc-runtime`) and the in-process hunt drive this same code.
@@ -19,6 +20,8 @@ pub mod persist;
 pub mod planner;
 pub mod robot;
 pub mod seeding;
+pub mod sender;
 pub mod sim;
 pub mod strategy;
+pub mod tick_gate;
 pub mod world;

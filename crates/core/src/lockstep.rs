@@ -11,13 +11,26 @@
 //!   number, a non-finite or out-of-world pose, a velocity above the speed limit, a wrong
 //!   layout version or a robot id that does not match its slot is dropped and counted by
 //!   reason; the slot's state is unaffected.
+//! - Only the process that owns a slot speaks for it ([`crate::sender`]): a message published
+//!   by any other process while the owner lives is dropped as `Impostor` before any field is
+//!   read, so no header it writes (generation, sequence, tick) can change the slot. A slot
+//!   changes owner only when its owner has ended: at a new generation's registration, or when
+//!   the first message after a world restart arrives. A state's `pid` must be its publisher's
+//!   (or [`PID_REMOTE`], from a bridge).
+//! - A state whose role or flags a robot never sends is dropped as `BadField`, as is one of
+//!   another iteration than the tick's.
 //! - `lost_after` missed deadlines in a row mark a robot lost: it takes no role and its body
 //!   stays as an obstacle. A lost robot that speaks again (same generation, current tick)
 //!   rejoins at the next tick.
 
+use crate::sender::{Processes, Rejection, SenderGate};
 use glam::Vec2;
 use serde::Serialize;
 use std::collections::BTreeMap;
+
+/// [`RobotReport::pid`] of a state that reached this host through a bridge: its process runs
+/// on another host and cannot be probed here (no process has pid 0).
+pub const PID_REMOTE: u32 = 0;
 
 /// Why a robot message was not admitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -41,11 +54,28 @@ pub enum DropReason {
     TooFast,
     /// A second state for a tick that already has one.
     Duplicate,
+    /// Published by another process than the slot's live owner, or by one that may not own
+    /// it ([`crate::sender`]).
+    Impostor,
+    /// The transport could not name the publishing process.
+    UnknownSender,
+    /// A field holds a value its sender never sends (an unknown flag or role, another
+    /// iteration than the tick's).
+    BadField,
+}
+
+impl From<Rejection> for DropReason {
+    fn from(r: Rejection) -> Self {
+        match r {
+            Rejection::Impostor => DropReason::Impostor,
+            Rejection::UnknownSender => DropReason::UnknownSender,
+        }
+    }
 }
 
 impl DropReason {
     /// Every reason, in the order of their indices in `WorldHealth::drops`.
-    pub const ALL: [DropReason; 9] = [
+    pub const ALL: [DropReason; 12] = [
         DropReason::StaleGeneration,
         DropReason::WrongTick,
         DropReason::RepeatedSequence,
@@ -55,6 +85,9 @@ impl DropReason {
         DropReason::OutOfWorld,
         DropReason::TooFast,
         DropReason::Duplicate,
+        DropReason::Impostor,
+        DropReason::UnknownSender,
+        DropReason::BadField,
     ];
 
     /// This reason's index in `WorldHealth::drops`: its declaration order, which `ALL`
@@ -83,10 +116,17 @@ pub struct RobotReport {
     pub generation: u32,
     pub sequence: u64,
     pub tick: u64,
+    pub iteration: u32,
     pub pose: Vec2,
     pub velocity: Vec2,
     pub fitness: f32,
+    /// The pid the state claims (its own, or [`PID_REMOTE`]).
     pub pid: u32,
+    /// The process that published the state, as the transport knows it (None: unknown).
+    pub sender: Option<u32>,
+    /// Role and flags hold only values a robot sends (checked by the layer that knows the
+    /// layout).
+    pub well_formed: bool,
 }
 
 /// What became of an offered message.
@@ -116,7 +156,11 @@ struct SlotState {
     command: Option<Vec2>,
     joining: Option<u32>,
     joining_pid: Option<u32>,
+    /// The process that asked to join (it owns the slot from its registration on).
+    joining_sender: Option<u32>,
     pid: Option<u32>,
+    /// The process that speaks for the slot.
+    sender: SenderGate,
     /// Given up on for this tick (deadline missed).
     skipped: bool,
     /// Sequence numbers skipped by this incarnation (messages lost in transport).
@@ -132,6 +176,7 @@ pub struct Admission {
     max_speed: f32,
     lost_after: u32,
     tick: u64,
+    iteration: u32,
     drops: BTreeMap<DropReason, u64>,
     deadline_misses: u64,
 }
@@ -157,6 +202,7 @@ impl Admission {
             max_speed,
             lost_after,
             tick: 0,
+            iteration: 0,
             drops: BTreeMap::new(),
             deadline_misses: 0,
         }
@@ -170,11 +216,12 @@ impl Admission {
         }
     }
 
-    /// Start tick `tick`: clear last tick's commands and register the robots that asked to
-    /// join. Returns the registrations (the world marks those slots alive with the
-    /// generation).
-    pub fn begin_tick(&mut self, tick: u64) -> Vec<Registration> {
+    /// Start tick `tick` of iteration `iteration`: clear last tick's commands and register
+    /// the robots that asked to join. Returns the registrations (the world marks those slots
+    /// alive with the generation).
+    pub fn begin_tick(&mut self, tick: u64, iteration: u32) -> Vec<Registration> {
         self.tick = tick;
+        self.iteration = iteration;
         let mut out = Vec::new();
         for (i, s) in self.slots.iter_mut().enumerate() {
             s.command = None;
@@ -190,6 +237,9 @@ impl Admission {
                 if let Some(pid) = s.joining_pid.take() {
                     s.pid = Some(pid);
                 }
+                if let Some(sender) = s.joining_sender.take() {
+                    s.sender = SenderGate::owned_by(sender);
+                }
                 out.push(Registration {
                     slot: i,
                     generation: g,
@@ -199,17 +249,18 @@ impl Admission {
         out
     }
 
-    /// Offer a message that arrived on slot `slot`'s service.
-    pub fn offer(&mut self, slot: usize, r: &RobotReport) -> Verdict {
-        let verdict = self.judge(slot, r);
+    /// Offer a message that arrived on slot `slot`'s service; `procs` says which processes
+    /// exist and may own a slot.
+    pub fn offer(&mut self, slot: usize, r: &RobotReport, procs: &dyn Processes) -> Verdict {
+        let verdict = self.judge(slot, r, procs);
         if let Verdict::Dropped(reason) = verdict {
             *self.drops.entry(reason).or_insert(0) += 1;
         }
         verdict
     }
 
-    fn judge(&mut self, slot: usize, r: &RobotReport) -> Verdict {
-        let verdict = self.judge_message(slot, r);
+    fn judge(&mut self, slot: usize, r: &RobotReport, procs: &dyn Processes) -> Verdict {
+        let verdict = self.judge_message(slot, r, procs);
         // A registered robot that answered this tick with a state that cannot be admitted
         // (NaN, outside the world, too fast) has answered: it is not waited for until the
         // deadline, and the tick counts towards the lost rule like a miss.
@@ -232,16 +283,30 @@ impl Admission {
         verdict
     }
 
-    fn judge_message(&mut self, slot: usize, r: &RobotReport) -> Verdict {
+    fn judge_message(&mut self, slot: usize, r: &RobotReport, procs: &dyn Processes) -> Verdict {
         use DropReason::*;
+        if slot >= self.slots.len() {
+            return Verdict::Dropped(WrongId);
+        }
+        // Who published it comes first: nothing another process wrote is read any further.
+        if let Err(rejection) = self.slots[slot].sender.would_admit(r.sender, procs) {
+            return Verdict::Dropped(rejection.into());
+        }
+        if r.sender.is_some_and(|p| r.pid != p && r.pid != PID_REMOTE) {
+            return Verdict::Dropped(Impostor);
+        }
         if r.layout_version != self.layout_version {
             return Verdict::Dropped(WrongLayout);
         }
-        if slot >= self.slots.len() || r.robot_id as usize != slot {
+        if r.robot_id as usize != slot {
             return Verdict::Dropped(WrongId);
         }
-        let (world, max_speed, tick) = (self.world, self.max_speed, self.tick);
+        let (world, max_speed, tick, iteration) =
+            (self.world, self.max_speed, self.tick, self.iteration);
         let s = &mut self.slots[slot];
+        if !r.well_formed {
+            return Verdict::Dropped(BadField);
+        }
         if r.generation < s.generation {
             return Verdict::Dropped(StaleGeneration);
         }
@@ -257,6 +322,7 @@ impl Admission {
         if r.generation > s.generation {
             s.joining = Some(s.joining.map_or(r.generation, |g| g.max(r.generation)));
             s.joining_pid = Some(r.pid);
+            s.joining_sender = r.sender;
             // The registered incarnation is superseded: do not wait for it any more.
             s.skipped = true;
             return Verdict::Joining;
@@ -275,8 +341,17 @@ impl Admission {
             s.last_sequence = Some(r.sequence);
             return Verdict::Dropped(WrongTick);
         }
+        if r.iteration != iteration {
+            s.last_sequence = Some(r.sequence);
+            return Verdict::Dropped(BadField);
+        }
         s.last_sequence = Some(r.sequence);
         s.pid = Some(r.pid);
+        // The owner already, or the first process to speak for the slot at its registered
+        // generation (first start, world restart, its owner ended).
+        if let Some(sender) = r.sender {
+            s.sender = SenderGate::owned_by(sender);
+        }
         if !s.alive {
             s.joining = Some(s.generation);
             return Verdict::Joining;
@@ -384,6 +459,7 @@ impl Admission {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sender::TrustAll;
 
     fn report(id: u32, generation: u32, seq: u64, tick: u64) -> RobotReport {
         RobotReport {
@@ -392,27 +468,33 @@ mod tests {
             generation,
             sequence: seq,
             tick,
+            iteration: 0,
             pose: Vec2::new(1.0, 1.0),
             velocity: Vec2::new(1.0, 0.0),
             fitness: -3.0,
             pid: 42,
+            sender: Some(42),
+            well_formed: true,
         }
     }
 
     #[test]
     fn generations_stale_and_joining() {
         let mut a = Admission::new(2, 1, Vec2::splat(20.0), 4.0, 3);
-        a.begin_tick(0);
-        assert_eq!(a.offer(0, &report(0, 0, 1, 0)), Verdict::Accepted);
+        a.begin_tick(0, 0);
+        assert_eq!(
+            a.offer(0, &report(0, 0, 1, 0), &TrustAll),
+            Verdict::Accepted
+        );
         assert_eq!(a.waiting(), vec![1]);
         // Robot 1 restarted as generation 1: it joins at the next tick, not this one.
-        assert_eq!(a.offer(1, &report(1, 1, 1, 0)), Verdict::Joining);
+        assert_eq!(a.offer(1, &report(1, 1, 1, 0), &TrustAll), Verdict::Joining);
         assert_eq!(a.commands()[1], None);
         assert!(
             a.waiting().is_empty(),
             "the superseded incarnation is not waited for"
         );
-        let regs = a.begin_tick(1);
+        let regs = a.begin_tick(1, 0);
         assert_eq!(
             regs,
             vec![Registration {
@@ -422,44 +504,62 @@ mod tests {
         );
         // The old incarnation's late message is stale.
         assert_eq!(
-            a.offer(1, &report(1, 0, 9, 1)),
+            a.offer(1, &report(1, 0, 9, 1), &TrustAll),
             Verdict::Dropped(DropReason::StaleGeneration)
         );
-        assert_eq!(a.offer(1, &report(1, 1, 2, 1)), Verdict::Accepted);
+        assert_eq!(
+            a.offer(1, &report(1, 1, 2, 1), &TrustAll),
+            Verdict::Accepted
+        );
         assert_eq!(a.dropped_stale(), 1);
     }
 
     #[test]
     fn bad_messages_are_dropped_by_reason() {
         let mut a = Admission::new(2, 1, Vec2::splat(20.0), 4.0, 3);
-        a.begin_tick(5);
+        a.begin_tick(5, 0);
         let mut r = report(0, 0, 1, 5);
         r.layout_version = 2;
-        assert_eq!(a.offer(0, &r), Verdict::Dropped(DropReason::WrongLayout));
         assert_eq!(
-            a.offer(1, &report(0, 0, 1, 5)),
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::WrongLayout)
+        );
+        assert_eq!(
+            a.offer(1, &report(0, 0, 1, 5), &TrustAll),
             Verdict::Dropped(DropReason::WrongId)
         );
         let mut r = report(0, 0, 1, 5);
         r.velocity.x = f32::NAN;
-        assert_eq!(a.offer(0, &r), Verdict::Dropped(DropReason::NonFinite));
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::NonFinite)
+        );
         let mut r = report(0, 0, 1, 5);
         r.pose.x = 25.0;
-        assert_eq!(a.offer(0, &r), Verdict::Dropped(DropReason::OutOfWorld));
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::OutOfWorld)
+        );
         let mut r = report(0, 0, 1, 5);
         r.velocity.x = 9.0;
-        assert_eq!(a.offer(0, &r), Verdict::Dropped(DropReason::TooFast));
         assert_eq!(
-            a.offer(0, &report(0, 0, 1, 4)),
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::TooFast)
+        );
+        assert_eq!(
+            a.offer(0, &report(0, 0, 1, 4), &TrustAll),
             Verdict::Dropped(DropReason::WrongTick)
         );
         assert_eq!(
-            a.offer(0, &report(0, 0, 1, 5)),
+            a.offer(0, &report(0, 0, 1, 5), &TrustAll),
             Verdict::Dropped(DropReason::RepeatedSequence)
         );
-        assert_eq!(a.offer(0, &report(0, 0, 2, 5)), Verdict::Accepted);
         assert_eq!(
-            a.offer(0, &report(0, 0, 3, 5)),
+            a.offer(0, &report(0, 0, 2, 5), &TrustAll),
+            Verdict::Accepted
+        );
+        assert_eq!(
+            a.offer(0, &report(0, 0, 3, 5), &TrustAll),
             Verdict::Dropped(DropReason::Duplicate)
         );
         assert_eq!(a.commands()[0], Some(Vec2::new(1.0, 0.0)));
@@ -469,10 +569,13 @@ mod tests {
     fn a_robot_answering_with_bad_states_is_not_waited_for_and_goes_lost() {
         let mut a = Admission::new(2, 1, Vec2::new(20.0, 20.0), 4.0, 3);
         for tick in 0..3u64 {
-            a.begin_tick(tick);
+            a.begin_tick(tick, 0);
             let mut bad = report(1, 0, tick + 1, tick);
             bad.velocity = Vec2::new(f32::NAN, 0.0);
-            assert_eq!(a.offer(1, &bad), Verdict::Dropped(DropReason::NonFinite));
+            assert_eq!(
+                a.offer(1, &bad, &TrustAll),
+                Verdict::Dropped(DropReason::NonFinite)
+            );
             assert_eq!(
                 a.waiting(),
                 vec![0],
@@ -481,30 +584,179 @@ mod tests {
             assert_eq!(a.alive()[1], tick < 2, "lost after 3 bad ticks");
         }
         // Lost: further bad states do not rejoin it, a good one does.
-        a.begin_tick(3);
+        a.begin_tick(3, 0);
         let mut bad = report(1, 0, 4, 3);
         bad.pose = Vec2::new(-1.0, 5.0);
-        assert_eq!(a.offer(1, &bad), Verdict::Dropped(DropReason::OutOfWorld));
+        assert_eq!(
+            a.offer(1, &bad, &TrustAll),
+            Verdict::Dropped(DropReason::OutOfWorld)
+        );
         assert!(!a.alive()[1]);
-        assert_eq!(a.offer(1, &report(1, 0, 5, 3)), Verdict::Joining);
-        a.begin_tick(4);
+        assert_eq!(a.offer(1, &report(1, 0, 5, 3), &TrustAll), Verdict::Joining);
+        a.begin_tick(4, 0);
         assert!(a.alive()[1]);
     }
 
     #[test]
     fn misses_make_a_robot_lost_and_speaking_again_rejoins() {
         let mut a = Admission::new(1, 1, Vec2::splat(20.0), 4.0, 2);
-        a.begin_tick(0);
+        a.begin_tick(0, 0);
         assert!(!a.miss(0));
-        a.begin_tick(1);
+        a.begin_tick(1, 0);
         assert!(a.miss(0));
         assert_eq!(a.alive(), vec![false]);
-        a.begin_tick(2);
+        a.begin_tick(2, 0);
         assert!(a.waiting().is_empty());
-        assert_eq!(a.offer(0, &report(0, 0, 7, 2)), Verdict::Joining);
-        assert_eq!(a.begin_tick(3).len(), 1);
+        assert_eq!(a.offer(0, &report(0, 0, 7, 2), &TrustAll), Verdict::Joining);
+        assert_eq!(a.begin_tick(3, 0).len(), 1);
         assert_eq!(a.alive(), vec![true]);
         assert_eq!(a.deadline_misses(), 2);
+    }
+
+    /// A process table for the sender rules: which pids exist, which may own a slot.
+    struct Procs {
+        alive: Vec<u32>,
+        eligible: Vec<u32>,
+    }
+
+    impl Processes for Procs {
+        fn exists(&self, pid: u32) -> bool {
+            self.alive.contains(&pid)
+        }
+        fn eligible(&self, pid: u32) -> bool {
+            self.eligible.contains(&pid)
+        }
+    }
+
+    fn from(mut r: RobotReport, pid: u32) -> RobotReport {
+        r.pid = pid;
+        r.sender = Some(pid);
+        r
+    }
+
+    #[test]
+    fn only_the_owner_speaks_for_a_slot() {
+        let procs = Procs {
+            alive: vec![42, 66],
+            eligible: vec![42, 66],
+        };
+        let mut a = Admission::new(2, 1, Vec2::splat(20.0), 4.0, 3);
+        a.begin_tick(0, 0);
+        assert_eq!(a.offer(1, &report(1, 0, 1, 0), &procs), Verdict::Accepted);
+        a.begin_tick(1, 0);
+        // A stranger claiming robot 1 with a huge sequence, a newer generation, or the real
+        // robot's pid: dropped before any field is read; the real robot is unaffected.
+        let mut rogue = from(report(1, 0, u64::MAX - 1, 1), 66);
+        assert_eq!(
+            a.offer(1, &rogue, &procs),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+        rogue.generation = 7;
+        assert_eq!(
+            a.offer(1, &rogue, &procs),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+        rogue.pid = 42;
+        assert_eq!(
+            a.offer(1, &rogue, &procs),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+        assert!(a.begin_tick(2, 0).is_empty(), "nobody registered");
+        assert_eq!(a.offer(1, &report(1, 0, 2, 2), &procs), Verdict::Accepted);
+        assert_eq!(a.generations(), vec![0, 0]);
+        assert_eq!(a.drops()[&DropReason::Impostor], 3);
+    }
+
+    #[test]
+    fn a_state_must_carry_its_publishers_pid() {
+        let mut a = Admission::new(1, 1, Vec2::splat(20.0), 4.0, 3);
+        a.begin_tick(0, 0);
+        let mut r = report(0, 0, 1, 0);
+        r.pid = 41;
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+        r.pid = PID_REMOTE;
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Accepted,
+            "a bridge's state"
+        );
+    }
+
+    #[test]
+    fn a_slot_changes_owner_only_when_its_owner_ended() {
+        let mut procs = Procs {
+            alive: vec![42, 43],
+            eligible: vec![42, 43],
+        };
+        let mut a = Admission::new(1, 1, Vec2::splat(20.0), 4.0, 3);
+        a.begin_tick(0, 0);
+        assert_eq!(a.offer(0, &report(0, 0, 1, 0), &procs), Verdict::Accepted);
+        let restart = from(report(0, 1, 1, 0), 43);
+        assert_eq!(
+            a.offer(0, &restart, &procs),
+            Verdict::Dropped(DropReason::Impostor),
+            "a second live process cannot take over"
+        );
+        procs.alive.retain(|&p| p != 42);
+        assert_eq!(a.offer(0, &restart, &procs), Verdict::Joining);
+        assert_eq!(a.begin_tick(1, 0).len(), 1);
+        assert_eq!(
+            a.offer(0, &from(report(0, 1, 2, 1), 43), &procs),
+            Verdict::Accepted
+        );
+        // The old pid, were it reused, is now a stranger.
+        procs.alive.push(42);
+        a.begin_tick(2, 0);
+        assert_eq!(
+            a.offer(0, &report(0, 1, 3, 2), &procs),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+    }
+
+    #[test]
+    fn an_ineligible_process_never_owns_a_slot() {
+        let procs = Procs {
+            alive: vec![42, 66],
+            eligible: vec![42],
+        };
+        let mut a = Admission::new(1, 1, Vec2::splat(20.0), 4.0, 3);
+        a.begin_tick(0, 0);
+        assert_eq!(
+            a.offer(0, &from(report(0, 0, 1, 0), 66), &procs),
+            Verdict::Dropped(DropReason::Impostor)
+        );
+        assert_eq!(a.offer(0, &report(0, 0, 1, 0), &procs), Verdict::Accepted);
+    }
+
+    #[test]
+    fn unknown_senders_and_bad_fields_are_dropped() {
+        let mut a = Admission::new(1, 1, Vec2::splat(20.0), 4.0, 3);
+        a.begin_tick(4, 1);
+        let mut r = report(0, 0, 1, 4);
+        r.iteration = 1;
+        r.sender = None;
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::UnknownSender)
+        );
+        r.sender = Some(42);
+        r.well_formed = false;
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::BadField)
+        );
+        r.well_formed = true;
+        r.iteration = 2;
+        assert_eq!(
+            a.offer(0, &r, &TrustAll),
+            Verdict::Dropped(DropReason::BadField)
+        );
+        r.iteration = 1;
+        r.sequence = 2;
+        assert_eq!(a.offer(0, &r, &TrustAll), Verdict::Accepted);
     }
 
     proptest::proptest! {
@@ -518,14 +770,17 @@ mod tests {
                 generation: words[2] % 2,
                 sequence: words[3] as u64,
                 tick: (words[4] % 2) as u64,
+                iteration: 0,
                 pose: Vec2::new(f(words[5]), f(words[6])),
                 velocity: Vec2::new(f(words[7]), f(words[8])),
                 fitness: f(words[8].rotate_left(7)),
                 pid: 1,
+                sender: Some(1),
+                well_formed: true,
             };
             let mut a = Admission::new(4, 1, Vec2::splat(20.0), 4.0, 3);
-            a.begin_tick(0);
-            if a.offer(r.robot_id as usize, &r) == Verdict::Accepted {
+            a.begin_tick(0, 0);
+            if a.offer(r.robot_id as usize, &r, &TrustAll) == Verdict::Accepted {
                 let cmd = a.commands()[r.robot_id as usize].expect("command");
                 proptest::prop_assert!(cmd.is_finite() && cmd.length() <= 4.0 * 1.0001);
                 proptest::prop_assert!(r.pose.is_finite());

@@ -8,6 +8,8 @@ use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use hfc_runtime::launch::control::{self, Answer, drops_by_name};
+use hfc_runtime::launch::token::{ControlToken, token_path};
+use hfc_runtime::swarm::refusals;
 use serde_json::json;
 use shm_layout::control::{
     PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
@@ -60,6 +62,18 @@ fn kind_name(k: u8) -> &'static str {
         PROCESS_RECORDER => "recorder",
         PROCESS_LAUNCHER => "launcher",
         _ => "unknown",
+    }
+}
+
+/// The process a header's sender id names.
+fn sender_name(id: u32) -> String {
+    use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_TRAINER, SENDER_WORLD};
+    match id {
+        SENDER_WORLD => "world".into(),
+        SENDER_TRAINER => "trainer".into(),
+        SENDER_LAUNCHER => "launcher".into(),
+        SENDER_CONTROL => "control".into(),
+        robot => format!("robot {robot}"),
     }
 }
 
@@ -120,8 +134,21 @@ fn request(args: &CtlArgs) -> Result<u8> {
         Cmd::Stop | Cmd::Cleanup => (REQUEST_STOP, TARGET_ALL),
     };
     let status = matches!(args.command, Cmd::Status { .. });
+    if !status && ControlToken::read(&scope).is_none() {
+        eprintln!(
+            "swarm-ctl: no control token of swarm {:?} at {} (a launcher of this user writes it \
+             there; without it the launcher refuses to kill, restart or stop)",
+            args.swarm.swarm_id,
+            token_path(&scope).display()
+        );
+        return Ok(EXIT_BAD_INPUT as u8);
+    }
     let timeout = Duration::from_millis(args.timeout_ms);
-    let Some(Answer { reply, health }) = control::request(&scope, kind, robot_id, timeout, status)?
+    let Some(Answer {
+        reply,
+        health,
+        refusals,
+    }) = control::request(&scope, kind, robot_id, timeout, status)?
     else {
         anyhow::bail!(
             "no swarm-launch of swarm {:?} answered within {} ms (is it running?)",
@@ -154,7 +181,20 @@ fn request(args: &CtlArgs) -> Result<u8> {
                         "drops": drops_by_name(&h),
                     })
                 });
-                println!("{}", json!({ "processes": procs, "world": world }));
+                let refused: Vec<_> = refusals
+                    .iter()
+                    .map(|r| {
+                        json!({
+                            "sender": sender_name(r.header.robot_id),
+                            "pid": r.pid,
+                            "drops": refusals::by_name(&r.drops),
+                        })
+                    })
+                    .collect();
+                println!(
+                    "{}",
+                    json!({ "processes": procs, "world": world, "refused": refused })
+                );
             } else {
                 println!(
                     "{:<8} {:>3} {:>8} {:>4} {:>8} {:>10} {:>6}",
@@ -191,6 +231,19 @@ fn request(args: &CtlArgs) -> Result<u8> {
                         );
                     }
                     None => println!("world: no health report (not ticking?)"),
+                }
+                for r in &refusals {
+                    let drops = refusals::by_name(&r.drops);
+                    println!(
+                        "{} (pid {}) refused: {}",
+                        sender_name(r.header.robot_id),
+                        r.pid,
+                        drops
+                            .iter()
+                            .map(|(k, v)| format!("{k} {v}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    );
                 }
             }
         }

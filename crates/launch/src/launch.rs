@@ -339,6 +339,7 @@ fn report(o: &LaunchOutcome, as_json: bool) {
             "tick_latency_us": r.tick_latency_us,
             "recovery_ms": o.recovery_ms,
             "sequence_gaps": r.sequence_gaps,
+            "early_exits": o.early_exits,
         });
         if let Some(restarts) = o.trainer_restarts {
             extras["trainer_restarts"] = json!(restarts);
@@ -378,6 +379,12 @@ fn report(o: &LaunchOutcome, as_json: bool) {
         "restarts per robot {:?} · world restarts {} · stale messages dropped {} · deadline misses {}",
         o.restarts, o.world_restarts, r.dropped_stale, r.deadline_misses
     );
+    if o.early_exits.iter().any(|&n| n > 0) {
+        println!(
+            "exited while the hunt went on (restarted like a crash), per robot {:?}",
+            o.early_exits
+        );
+    }
     if !o.given_up.is_empty() {
         println!(
             "given up (restart intensity exceeded): robots {:?}",

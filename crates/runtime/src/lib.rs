@@ -8,6 +8,8 @@
 const _: () = assert!(hfc_core::config::MAX_HUNTERS == shm_layout::MAX_ROBOTS);
 // Every drop reason has a counter in the world's health report.
 const _: () = assert!(hfc_core::lockstep::DropReason::ALL.len() <= shm_layout::MAX_DROP_REASONS);
+// A bridged state's pid means the same to both.
+const _: () = assert!(hfc_core::lockstep::PID_REMOTE == shm_layout::robot_to_world::PID_REMOTE);
 
 pub mod cli;
 pub mod ipc;

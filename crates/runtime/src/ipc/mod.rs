@@ -22,6 +22,7 @@
 mod error;
 mod node;
 mod scope;
+mod sender;
 pub mod testing;
 mod topic;
 pub(crate) mod wait;
@@ -35,6 +36,7 @@ pub use scope::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, quiet_iceoryx2_logs,
     swarm_prefix,
 };
+pub use sender::{LAUNCHER_PID_ENV, OsProcesses, Sender};
 pub use topic::{
     PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
     TopicSubscriber,

@@ -222,11 +222,11 @@ fn two_swarms_in_parallel_do_not_see_each_other() {
     b.assert_empty();
 }
 
-/// The same struct as [`RobotState`] but pinned to another layout version.
+/// The same struct as [`RobotState`] but pinned to another (future) layout version.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("hfc.RobotState.v2")]
-struct RobotStateOfLayout2 {
+#[type_name("hfc.RobotState.v99")]
+struct RobotStateOfLayout99 {
     inner: [u8; 80],
     _align: [u64; 0],
 }
@@ -240,10 +240,10 @@ fn a_publisher_of_one_layout_version_cannot_be_subscribed_with_another() {
             .publisher::<RobotState>(Service::RobotState)
             .expect("pub");
         let err = node
-            .subscriber::<RobotStateOfLayout2>(Service::RobotState)
+            .subscriber::<RobotStateOfLayout99>(Service::RobotState)
             .expect_err("another layout must not connect");
         assert!(
-            matches!(&err, IpcError::IncompatibleLayout { type_name, .. } if type_name == "hfc.RobotState.v2"),
+            matches!(&err, IpcError::IncompatibleLayout { type_name, .. } if type_name == "hfc.RobotState.v99"),
             "{err}"
         );
         assert!(

@@ -16,16 +16,19 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::PortFactory as _;
 use iceoryx2::prelude::{AllocationStrategy, BackpressureStrategy, ServiceName, ZeroCopySend, ipc};
 use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use shm_layout::{MAX_ROBOTS, Service};
 
 use super::IpcError;
 use super::node::SwarmNode;
+use super::sender::{Sender, Senders};
 use super::wait::{Flow, WaitOutcome, WaitStrategy, wait_loop};
 
 /// Processes beyond the robots that may attach to a topic: world, trainer, recorder,
@@ -85,6 +88,9 @@ impl TopicQos {
             Service::ControlReply => (2, S, 8, 0, 8, 0),
             // Newest counts in history: an observer has them as soon as it connects.
             Service::WorldHealth => (2, S, 2, 1, 2, 0),
+            // Every process (robots twice) publishes its own; each publisher's newest is in
+            // history, and every publisher has its own queue to a subscriber.
+            Service::Refusals => (2 * R + S, S, 2, 1, 2, 0),
         };
         Self {
             max_publishers: publishers,
@@ -252,7 +258,7 @@ macro_rules! pubsub_builder {
 /// Which publisher port sent a sample: lets a process that both publishes and subscribes a
 /// topic (the multi-host bridge) recognise, and skip, the samples it sent itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PortOrigin(iceoryx2::identifiers::UniquePublisherId);
+pub struct PortOrigin(pub(crate) iceoryx2::identifiers::UniquePublisherId);
 
 /// Sends fixed-size `T` samples on one topic and wakes its receivers.
 #[derive(Debug)]
@@ -337,8 +343,10 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicPublisher<T> {
 #[derive(Debug)]
 pub struct TopicSubscriber<T: Debug + ZeroCopySend + 'static> {
     name: String,
+    factory: PubSubFactory<ipc::Service, T, ()>,
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
+    senders: Senders,
 }
 
 impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
@@ -380,23 +388,66 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
         })
     }
 
-    /// As [`TopicSubscriber::receive_until`], also handing over which publisher sent each
-    /// sample.
-    pub fn receive_until_with_origin(
+    /// As [`TopicSubscriber::receive_until`], also handing over the process that published
+    /// each sample ([`Sender`]).
+    pub fn receive_until_from(
         &self,
         deadline: Instant,
         strategy: WaitStrategy,
-        mut on_sample: impl FnMut(&T, PortOrigin) -> Flow,
+        mut on_sample: impl FnMut(&T, Sender) -> Flow,
     ) -> Result<WaitOutcome, IpcError> {
         wait_loop(&self.listener, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
-                let origin = PortOrigin(sample.header().publisher_id());
-                if on_sample(sample.payload(), origin) == Flow::Stop {
+                let from = self.sender_of(sample.header().publisher_id());
+                if on_sample(sample.payload(), from) == Flow::Stop {
                     return Ok(true);
                 }
             }
             Ok(false)
         })
+    }
+
+    /// As [`TopicSubscriber::drain`], also handing over each sample's [`Sender`].
+    pub fn drain_from(
+        &self,
+        mut on_sample: impl FnMut(&T, Sender) -> Flow,
+    ) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(sample) = self.take()? {
+            n += 1;
+            let from = self.sender_of(sample.header().publisher_id());
+            if on_sample(sample.payload(), from) == Flow::Stop {
+                break;
+            }
+        }
+        Ok(n)
+    }
+
+    /// Waits until a sample that `admit` accepts is queued (or `deadline`), drains the queue
+    /// and returns the newest accepted one; every sample is offered to `admit`, oldest first,
+    /// so a flood of refused samples never hides an accepted one.
+    pub fn receive_latest_admitted_until(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        mut admit: impl FnMut(&T, Sender) -> bool,
+    ) -> Result<Option<T>, IpcError> {
+        let mut latest = None;
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                let from = self.sender_of(sample.header().publisher_id());
+                if admit(sample.payload(), from) {
+                    latest = Some(*sample.payload());
+                }
+            }
+            Ok(latest.is_some())
+        })?;
+        Ok(latest)
+    }
+
+    fn sender_of(&self, id: iceoryx2::identifiers::UniquePublisherId) -> Sender {
+        self.senders
+            .of(id, |f| self.factory.dynamic_config().list_publishers(f))
     }
 
     /// Waits until at least one sample is queued, then drains the queue and returns the
@@ -509,8 +560,10 @@ where
     H: Debug + ZeroCopySend + 'static,
 {
     name: String,
+    factory: PubSubFactory<ipc::Service, [T], H>,
     subscriber: Subscriber<ipc::Service, [T], H>,
     listener: Listener<ipc::Service>,
+    senders: Senders,
 }
 
 impl<T, H> SliceSubscriber<T, H>
@@ -531,21 +584,41 @@ where
         Ok(n)
     }
 
-    /// Waits until a sample from a publisher other than `skip()` (asked per sample) is queued
-    /// (or `deadline`), drains the queue and returns a copy of the newest such sample.
-    pub fn receive_latest_foreign_until(
+    /// As [`SliceSubscriber::drain`], also handing over each sample's [`Sender`].
+    pub fn drain_from(
+        &self,
+        mut on_sample: impl FnMut(&H, &[T], Sender) -> Flow,
+    ) -> Result<usize, IpcError> {
+        let mut n = 0;
+        while let Some(sample) = self.take()? {
+            n += 1;
+            let from = self.senders.of(sample.header().publisher_id(), |f| {
+                self.factory.dynamic_config().list_publishers(f)
+            });
+            if on_sample(sample.user_header(), sample.payload(), from) == Flow::Stop {
+                break;
+            }
+        }
+        Ok(n)
+    }
+
+    /// Waits until a sample that `admit` accepts is queued (or `deadline`), drains the queue
+    /// and returns a copy of the newest accepted one.
+    pub fn receive_latest_admitted_until(
         &self,
         deadline: Instant,
         strategy: WaitStrategy,
-        skip: impl Fn() -> Option<PortOrigin>,
+        mut admit: impl FnMut(&H, &[T], Sender) -> bool,
     ) -> Result<Option<(H, Vec<T>)>, IpcError> {
         let mut latest = None;
         wait_loop(&self.listener, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
-                if skip() == Some(PortOrigin(sample.header().publisher_id())) {
-                    continue;
+                let from = self.senders.of(sample.header().publisher_id(), |f| {
+                    self.factory.dynamic_config().list_publishers(f)
+                });
+                if admit(sample.user_header(), sample.payload(), from) {
+                    latest = Some((*sample.user_header(), sample.payload().to_vec()));
                 }
-                latest = Some((*sample.user_header(), sample.payload().to_vec()));
             }
             Ok(latest.is_some())
         })?;
@@ -666,8 +739,10 @@ impl SwarmNode {
             .map_err(|e| port_error(name.as_str(), "listener", e))?;
         Ok(TopicSubscriber {
             name: name.as_str().to_string(),
+            factory,
             subscriber,
             listener,
+            senders: Senders::default(),
         })
     }
 
@@ -758,8 +833,10 @@ impl SwarmNode {
             .map_err(|e| port_error(name.as_str(), "listener", e))?;
         Ok(SliceSubscriber {
             name: name.as_str().to_string(),
+            factory,
             subscriber,
             listener,
+            senders: Senders::default(),
         })
     }
 }

@@ -6,11 +6,12 @@
 //! When nobody answers, the node counter this client's own node made is released again, so
 //! asking a stopped swarm leaves nothing behind in shared memory.
 
+use super::token::ControlToken;
 use crate::ipc::monotonic_ns;
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, TopicSubscriber, WaitStrategy};
 use hfc_core::lockstep::DropReason;
 use shm_layout::header::SENDER_CONTROL;
-use shm_layout::{ControlReply, ControlRequest, Header, Service, WorldHealth};
+use shm_layout::{ControlReply, ControlRequest, Header, Refusals, Service, WorldHealth};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
@@ -19,11 +20,14 @@ use std::time::{Duration, Instant};
 pub const HEALTH_WAIT: Duration = Duration::from_millis(1000);
 
 /// What the launcher answered.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Answer {
     pub reply: ControlReply,
     /// The world's newest health report (asked for with `with_health`; None if none came).
     pub health: Option<WorldHealth>,
+    /// With `with_health`: each process's newest refusal report, from the processes the
+    /// launcher lists (checked against the publisher's pid).
+    pub refusals: Vec<Refusals>,
 }
 
 /// Send request `kind` (a `shm_layout::control::REQUEST_*`) for `robot_id` to the launcher
@@ -44,22 +48,34 @@ pub fn request(
     } else {
         None
     };
+    let refusals = if with_health {
+        Some(node.subscriber::<Refusals>(Service::Refusals)?)
+    } else {
+        None
+    };
     let requests = node.publisher::<ControlRequest>(Service::ControlRequest)?;
     let seq = monotonic_ns() ^ ((std::process::id() as u64) << 40);
+    // Without the launcher's token file a status can still be asked; anything else is
+    // refused by the launcher (`super::token`).
+    let token = ControlToken::read(scope);
     let req = ControlRequest {
         header: Header::new(SENDER_CONTROL, 0, seq, monotonic_ns()),
         kind,
         _pad: [0; 3],
         robot_id,
+        token: token.map_or([0; 2], |t| t.value),
     };
+    // Replies are taken only from the launcher the token names (any launcher without it).
+    let launcher = token.map(|t| t.launcher_pid);
     let give_up = Instant::now() + timeout;
     let mut reply: Option<ControlReply> = None;
     while reply.is_none() && Instant::now() < give_up {
         // Resent until answered: the launcher acts on a sequence number once.
         requests.send(&req)?;
         let until = (Instant::now() + Duration::from_millis(200)).min(give_up);
-        replies.receive_until(until, WaitStrategy::Block, |r| {
-            if r.request_sequence == seq {
+        replies.receive_until_from(until, WaitStrategy::Block, |r, from| {
+            let from_launcher = launcher.is_none_or(|pid| from.pid == Some(pid));
+            if from_launcher && r.request_sequence == seq {
                 reply = Some(*r);
                 Flow::Stop
             } else {
@@ -68,31 +84,74 @@ pub fn request(
         })?;
     }
     let Some(reply) = reply else {
-        drop((replies, health, requests, node));
+        drop((replies, health, refusals, requests, node));
         let _ = scope.release_namespace();
         return Ok(None);
     };
+    // The world's health only from the world the launcher reports.
+    let world_pid = reply.entries[..(reply.entry_count as usize).min(reply.entries.len())]
+        .iter()
+        .find(|e| e.kind == shm_layout::control::PROCESS_WORLD && e.alive != 0)
+        .map(|e| e.pid);
     let health = match &health {
-        Some(sub) => newest_health(sub, Instant::now() + HEALTH_WAIT)?,
+        Some(sub) => newest_health(sub, Instant::now() + HEALTH_WAIT, world_pid)?,
         None => None,
     };
-    Ok(Some(Answer { reply, health }))
+    let refusals = match &refusals {
+        Some(sub) => newest_refusals(sub, &reply, launcher)?,
+        None => Vec::new(),
+    };
+    Ok(Some(Answer {
+        reply,
+        health,
+        refusals,
+    }))
+}
+
+/// The newest refusal report of every process in `reply`'s table and of the launcher, each
+/// taken only from that process's own publisher. Processes hand their newest report to a new
+/// observer within [`REPORT_EVERY`](crate::swarm::refusals::REPORT_EVERY), so this listens
+/// for twice that.
+fn newest_refusals(
+    sub: &TopicSubscriber<Refusals>,
+    reply: &ControlReply,
+    launcher: Option<u32>,
+) -> Result<Vec<Refusals>, IpcError> {
+    let entries = &reply.entries[..(reply.entry_count as usize).min(reply.entries.len())];
+    let mut newest: BTreeMap<u32, Refusals> = BTreeMap::new();
+    let until = Instant::now() + 2 * crate::swarm::refusals::REPORT_EVERY;
+    sub.receive_until_from(until, WaitStrategy::Block, |r, from| {
+        let listed = entries.iter().any(|e| e.pid == r.pid && e.pid != 0);
+        if (listed || launcher == Some(r.pid)) && from.pid == Some(r.pid) {
+            newest.insert(r.pid, *r);
+        }
+        Flow::Continue
+    })?;
+    Ok(newest.into_values().collect())
 }
 
 /// The newest health report: one already there, else the first to arrive before `until`.
 fn newest_health(
     sub: &TopicSubscriber<WorldHealth>,
     until: Instant,
+    world_pid: Option<u32>,
 ) -> Result<Option<WorldHealth>, IpcError> {
     let mut newest: Option<WorldHealth> = None;
-    sub.drain(|h| {
-        newest = Some(*h);
+    let from_world = |from: crate::ipc::Sender| world_pid.is_none_or(|p| from.pid == Some(p));
+    sub.drain_from(|h, from| {
+        if from_world(from) {
+            newest = Some(*h);
+        }
         Flow::Continue
     })?;
     if newest.is_none() {
-        sub.receive_until(until, WaitStrategy::Block, |h| {
-            newest = Some(*h);
-            Flow::Stop
+        sub.receive_until_from(until, WaitStrategy::Block, |h, from| {
+            if from_world(from) {
+                newest = Some(*h);
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
         })?;
     }
     Ok(newest)

@@ -6,6 +6,7 @@ pub mod control;
 pub mod restart;
 pub mod role;
 pub mod supervisor;
+pub mod token;
 
 /// How long a launcher waits, once its part of the hunt is over, before it stops its
 /// `swarm-bridge`: longer than the bridge's resend period, so the hunt's last tick reaches the

@@ -25,12 +25,15 @@
 
 use super::restart::{ExitKind, RestartDecision, RestartTracker};
 use super::role::Role;
+use super::token::ControlToken;
 use crate::ipc::{
     Flow, IpcError, NodeLiveness, SignalHandlingMode, SwarmNode, SwarmScope, WaitStrategy,
 };
 use crate::swarm::WorldResult;
+use crate::swarm::refusals::RefusalReport;
 use crate::swarm::world_node::RESULT_KIND;
 use hfc_core::config::Config;
+use hfc_core::lockstep::DropReason;
 use hfc_core::persist;
 use shm_layout::control::{
     PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS,
@@ -185,6 +188,9 @@ pub struct LaunchOutcome {
     pub trainer_restarts: Option<u32>,
     /// The trainer's last status file (None without `--train` or if it wrote none).
     pub trainer: Option<crate::trainer::node::TrainerStatus>,
+    /// Per robot: exits that said "the hunt is over" while it went on; each was restarted
+    /// like a crash.
+    pub early_exits: Vec<u32>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -215,7 +221,17 @@ struct ChildProc {
     last_tick: u64,
     /// Since when the world has marked this incarnation lost (health timeout).
     lost_since: Option<Instant>,
+    /// A robot exited saying the hunt is over: when, until the world's final tick confirms
+    /// it (else it is restarted, [`EARLY_EXIT_GRACE`]).
+    exited_done: Option<Instant>,
+    /// Exits that said the hunt is over while it went on.
+    early_exits: u32,
 }
+
+/// How long a robot's "the hunt is over" exit waits for the world's final tick before it
+/// counts as an early exit: the world publishes that tick before it exits, and the robots
+/// see it at once, so this only covers the launcher's own polling.
+const EARLY_EXIT_GRACE: Duration = Duration::from_millis(1000);
 
 impl ChildProc {
     fn restarts(&self) -> u32 {
@@ -238,6 +254,8 @@ impl ChildProc {
             died_at: None,
             last_tick: 0,
             lost_since: None,
+            exited_done: None,
+            early_exits: 0,
         }
     }
 }
@@ -254,6 +272,12 @@ pub struct Supervisor {
     bridge: ChildProc,
     started: Instant,
     recovery_ms: Vec<f64>,
+    /// The world's final tick (`done`) was seen from this launcher's own world or bridge.
+    hunt_over: bool,
+    /// What a control request that changes the swarm must carry ([`super::token`]).
+    token: ControlToken,
+    /// Control requests refused for a missing or wrong token.
+    refused_requests: u64,
 }
 
 fn send_signal(pid: i32, sig: i32) {
@@ -341,6 +365,10 @@ impl Supervisor {
             let _ = std::fs::remove_file(t.dir.join(crate::trainer::node::STATUS_FILE));
             ChildProc::new()
         });
+        let token = ControlToken::generate().map_err(|e| LaunchError::RunDir {
+            path: super::token::token_path(&opts.scope),
+            message: e.to_string(),
+        })?;
         Ok(Supervisor {
             opts,
             config_path,
@@ -352,6 +380,9 @@ impl Supervisor {
             bridge: ChildProc::new(),
             started: Instant::now(),
             recovery_ms: Vec::new(),
+            hunt_over: false,
+            token,
+            refused_requests: 0,
         })
     }
 
@@ -374,7 +405,10 @@ impl Supervisor {
             .arg("--wait")
             .arg(self.opts.wait.to_string())
             .stdin(Stdio::null())
-            .stdout(Stdio::null());
+            .stdout(Stdio::null())
+            // Only this launcher's children may then speak for a robot, the world or the
+            // trainer (`ipc::OsProcesses`).
+            .env(crate::ipc::LAUNCHER_PID_ENV, std::process::id().to_string());
         if kind != Kind::Bridge {
             cmd.arg("--config")
                 .arg(&self.config_path)
@@ -499,6 +533,8 @@ impl Supervisor {
     fn on_exit(&mut self, pid: i32, code: Option<i32>, shutting_down: bool) {
         let now = self.started.elapsed().as_secs_f64();
         let cfg = self.opts.cfg.swarm.clone();
+        let is_robot = self.robots.iter().any(|r| r.pid == Some(pid));
+        let hunt_over = self.hunt_over;
         let Some(child) = self.child_by_pid(pid) else {
             return;
         };
@@ -509,6 +545,11 @@ impl Supervisor {
             return;
         }
         let kind = ExitKind::from_code(code);
+        if is_robot && kind == ExitKind::Done && !hunt_over {
+            // Decided once the world's final tick is seen, or the grace has passed.
+            child.exited_done = Some(Instant::now());
+            return;
+        }
         if child.restart_now {
             child.restart_now = false;
             child.manual_restarts += 1;
@@ -574,10 +615,17 @@ impl Supervisor {
             "launcher",
             SignalHandlingMode::Disabled,
         )?;
+        self.token
+            .write(&self.opts.scope)
+            .map_err(|e| LaunchError::RunDir {
+                path: super::token::token_path(&self.opts.scope),
+                message: e.to_string(),
+            })?;
         let requests = node.subscriber::<ControlRequest>(Service::ControlRequest)?;
         let replies = node.publisher::<ControlReply>(Service::ControlReply)?;
         let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
         let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+        let mut refusals = RefusalReport::open(&node, SENDER_LAUNCHER, 0)?;
 
         if self.opts.role.bridge().is_some() {
             self.spawn(Kind::Bridge)?;
@@ -658,7 +706,21 @@ impl Supervisor {
                 self.spawn(Kind::Trainer)?;
             }
             // Observe the hunt for status and `swarm-ctl status`.
-            ticks.drain(|t| {
+            // Only from this launcher's own world (or, without one, its bridge), and from each
+            // robot's own process: a stranger's tick must not make it kill robots.
+            let world_pid = if self.opts.role.runs_world() {
+                self.world.pid
+            } else {
+                self.bridge.pid
+            };
+            let mut hunt_over = self.hunt_over;
+            ticks.drain_from(|t, from| {
+                if world_pid.is_none() || from.pid != world_pid.map(|p| p as u32) {
+                    return Flow::Continue;
+                }
+                if t.done != 0 {
+                    hunt_over = true;
+                }
                 iteration = t.iteration;
                 self.world.last_tick = t.tick;
                 let n = (t.robot_count as usize).min(world_alive.len());
@@ -667,12 +729,17 @@ impl Supervisor {
                 }
                 Flow::Continue
             })?;
+            self.hunt_over = hunt_over;
+            self.settle_done_exits();
             self.enforce_health_timeout(&world_alive);
             let mut recoveries: Vec<f64> = Vec::new();
-            states.drain(|s| {
+            let bridge_pid = self.bridge.pid.map(|p| p as u32);
+            states.drain_from(|s, from| {
                 let id = s.header.robot_id as usize;
                 if let Some(r) = self.robots.get_mut(id)
                     && s.header.generation == r.generation
+                    && from.pid.is_some()
+                    && (from.pid == r.pid.map(|p| p as u32) || from.pid == bridge_pid)
                 {
                     r.last_tick = r.last_tick.max(s.tick);
                     roles[id] = s.role;
@@ -725,6 +792,10 @@ impl Supervisor {
                     }
                 })?;
             }
+            if self.refused_requests > 0 {
+                let drops = [(DropReason::Impostor, self.refused_requests)].into();
+                refusals.update(&drops, false)?;
+            }
             if stopped {
                 outcome_err = None;
                 break;
@@ -741,7 +812,7 @@ impl Supervisor {
         let result = persist::read_json::<WorldResult>(&self.result_path, RESULT_KIND)
             .ok()
             .or_else(|| self.result_from_snapshot());
-        drop((requests, replies, ticks, states));
+        drop((requests, replies, ticks, states, refusals));
         drop(node);
         // Nothing of the swarm may stay behind: dead nodes, then the node counter segment.
         // A node whose process died while creating it can need a few passes (iceoryx2 lets
@@ -755,6 +826,7 @@ impl Supervisor {
             std::thread::sleep(Duration::from_millis(20));
         }
         let _ = scope.release_namespace();
+        self.token.remove(scope);
         if let Some(e) = outcome_err {
             return Err(e);
         }
@@ -772,6 +844,7 @@ impl Supervisor {
             interrupted: interrupt.load(Ordering::SeqCst),
             stopped,
             recovery_ms: self.recovery_ms.clone(),
+            early_exits: self.robots.iter().map(|r| r.early_exits).collect(),
             trainer_restarts: self.trainer.as_ref().map(ChildProc::restarts),
             trainer: self
                 .opts
@@ -779,6 +852,40 @@ impl Supervisor {
                 .as_ref()
                 .and_then(|t| crate::trainer::node::read_status(&t.dir).ok()),
         })
+    }
+
+    /// Decide the robots that exited saying the hunt is over: finished once the world's final
+    /// tick was seen; restarted like a crash (and counted) when the grace passed without it.
+    fn settle_done_exits(&mut self) {
+        let (hunt_over, cfg) = (self.hunt_over, self.opts.cfg.swarm.clone());
+        let now_s = self.started.elapsed().as_secs_f64();
+        for (i, r) in self.robots.iter_mut().enumerate() {
+            let Some(at) = r.exited_done else {
+                continue;
+            };
+            if hunt_over {
+                r.exited_done = None;
+                r.down = true;
+                r.finished = true;
+            } else if at.elapsed() >= EARLY_EXIT_GRACE {
+                r.exited_done = None;
+                r.early_exits += 1;
+                eprintln!(
+                    "swarm-launch: robot {i} exited saying the hunt is over while it goes on; \
+                     restarting it"
+                );
+                match r.tracker.on_exit(now_s, ExitKind::Crashed, &cfg) {
+                    RestartDecision::RestartAfter(ms) => {
+                        r.generation += 1;
+                        r.restart_at = Some(Instant::now() + Duration::from_millis(ms));
+                    }
+                    _ => {
+                        r.down = true;
+                        r.given_up = true;
+                    }
+                }
+            }
+        }
     }
 
     /// Kill a robot the world has had marked lost for longer than the health timeout while
@@ -833,6 +940,18 @@ impl Supervisor {
     }
 
     fn handle_request(&mut self, req: &ControlRequest, stopped: &mut bool) -> bool {
+        // Changing the swarm takes the token only this launcher's user can read.
+        if req.kind != REQUEST_STATUS && req.token != self.token.value {
+            self.refused_requests += 1;
+            if self.refused_requests == 1 {
+                eprintln!(
+                    "swarm-launch: refused a control request without this launcher's token \
+                     (kind {}, robot {})",
+                    req.kind, req.robot_id
+                );
+            }
+            return false;
+        }
         match req.kind {
             REQUEST_STATUS => true,
             REQUEST_STOP => {

@@ -2,6 +2,7 @@
 //! as they are (f32 to f32), so both sides compute with identical bits.
 
 use glam::Vec2;
+use hfc_core::tick_gate::TickView;
 use hfc_core::world::map::{Map, Obstacle, ObstacleShape};
 use hfc_core::world::{Slot, WorldTick};
 use shm_layout::world_to_robot::{OBSTACLE_BOX, OBSTACLE_DISC};
@@ -45,6 +46,41 @@ pub fn tick_from_shm(t: &shm_layout::WorldTick) -> WorldTick {
         captured: t.captured != 0,
         done: t.done != 0,
     }
+}
+
+/// The gate's view of a world tick published by process `sender`; `world` is the world's
+/// size (a slot's pose lies inside it).
+pub fn tick_view(t: &shm_layout::WorldTick, sender: Option<u32>, world: Vec2) -> TickView {
+    TickView {
+        layout_version: t.header.layout_version,
+        sender_id: t.header.robot_id,
+        generation: t.header.generation,
+        tick: t.tick,
+        iteration: t.iteration,
+        tick_in_iteration: t.tick_in_iteration,
+        robot_count: t.robot_count,
+        captured: t.captured,
+        done: t.done,
+        slots_well_formed: slots_well_formed(t, world),
+        sender,
+    }
+}
+
+/// The tick's slots hold what a world sends: finite poses inside the world, a fitness that is
+/// a number, and 0/1 flags that agree (alive is not lost).
+pub fn slots_well_formed(t: &shm_layout::WorldTick, world: Vec2) -> bool {
+    let n = (t.robot_count as usize).min(shm_layout::MAX_ROBOTS);
+    t.slots[..n].iter().all(|s| {
+        let p = Vec2::from(s.pose);
+        p.is_finite()
+            && p.x >= 0.0
+            && p.y >= 0.0
+            && p.x <= world.x
+            && p.y <= world.y
+            && !s.fitness.is_nan()
+            && s.alive <= 1
+            && s.lost == 1 - s.alive
+    })
 }
 
 /// The map's obstacles as the shared-memory slice.
@@ -115,5 +151,21 @@ mod tests {
         };
         let back = map_from_shm(&info, &obstacles_to_shm(w.map())).expect("map");
         assert_eq!(&back, w.map());
+    }
+
+    #[test]
+    fn a_worlds_own_tick_is_well_formed_and_a_random_one_is_not() {
+        let cfg = Config::default();
+        let w = World::new(&cfg, 11).expect("world");
+        let size = Vec2::new(cfg.world.width, cfg.world.height);
+        let mut shm = shm_layout::WorldTick::default();
+        tick_to_shm(&w.observe(), &mut shm);
+        assert!(slots_well_formed(&shm, size));
+        shm.slots[1].pose[0] = f32::NAN;
+        assert!(!slots_well_formed(&shm, size));
+        shm.slots[1].pose[0] = 1.0;
+        shm.slots[2].alive = 1;
+        shm.slots[2].lost = 1;
+        assert!(!slots_well_formed(&shm, size));
     }
 }

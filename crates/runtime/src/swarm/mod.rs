@@ -7,6 +7,7 @@
 
 pub mod convert;
 pub mod fault;
+pub mod refusals;
 pub mod robot_node;
 pub mod snapshot_writer;
 pub mod world_node;

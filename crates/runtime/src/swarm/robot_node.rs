@@ -13,17 +13,24 @@
 //! ([`WeightsGate`]), so an iteration is always driven by one policy. Without a trainer none of
 //! this runs and the robot is exactly the lock-step robot of `swarm sim`.
 
-use super::convert::{map_from_shm, tick_from_shm};
+use super::convert::{map_from_shm, tick_from_shm, tick_view};
 use super::fault::Faults;
+use super::refusals::RefusalReport;
 use super::{SwarmError, Termination};
-use crate::ipc::{Flow, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::ipc::{Flow, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use crate::trainer::weights::{WeightsGate, decode_actor};
+use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
+use hfc_core::lockstep::DropReason;
 use hfc_core::robot::Robot;
+use hfc_core::sender::SenderGate;
+use hfc_core::tick_gate::{TickGate, TickShape};
 use hfc_core::world::OracleTarget;
 use hfc_core::world::map::Map;
+use shm_layout::header::SENDER_WORLD;
 use shm_layout::robot_to_world::flags;
-use shm_layout::{Header, Service};
+use shm_layout::{Header, LAYOUT_VERSION, Service};
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 /// How to run a robot process.
@@ -113,7 +120,19 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     };
 
     let term = Termination::new(&node);
-    let map = wait_for_map(opts, &term, &map_sub)?;
+    // What the robot accepts from the world: only the world's process speaks, and only
+    // messages a world could send (`hfc_core::tick_gate`).
+    let procs = OsProcesses::of_this_process();
+    let mut gate = TickGate::new(TickShape {
+        layout_version: LAYOUT_VERSION,
+        world_id: SENDER_WORLD,
+        robots: cfg.hunters as u32,
+        ticks_per_iteration: cfg.world.ticks_per_iteration,
+        max_iterations: cfg.world.max_iterations,
+    });
+    let world_size = glam::Vec2::new(cfg.world.width, cfg.world.height);
+    let mut refusals = RefusalReport::open(&node, opts.id as u32, opts.generation)?;
+    let map = wait_for_map(opts, &term, &map_sub, &mut gate, &procs)?;
     let Some(map) = map else {
         return Ok(RobotExit::Terminated);
     };
@@ -133,11 +152,24 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         if term.requested() {
             return Ok(RobotExit::Terminated);
         }
-        let Some(t) =
-            ticks.receive_latest_until(Instant::now() + Duration::from_millis(100), opts.wait)?
+        let until = Instant::now() + Duration::from_millis(100);
+        let Some(t) = ticks.receive_latest_admitted_until(until, opts.wait, |t, from| {
+            gate.admit(&tick_view(t, from.pid, world_size), &procs)
+                .is_ok()
+        })?
         else {
             continue;
         };
+        if refusals.is_due() {
+            let mut all = gate.drops().clone();
+            if let Some(l) = &learning {
+                for (reason, n) in &l.refused {
+                    *all.entry(*reason).or_insert(0) += n;
+                }
+            }
+            refusals.update(&all, false)?;
+        }
+        // Only a tick that passed every check of the gate ends the robot.
         if t.done != 0 {
             return Ok(RobotExit::HuntOver);
         }
@@ -176,7 +208,15 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         }
         let oracle_target = match &oracle_sub {
             Some(sub) => {
-                let found = wait_for_oracle(&term, sub, &mut oracle, t.tick, opts.wait)?;
+                let found = wait_for_oracle(
+                    &term,
+                    sub,
+                    &mut oracle,
+                    t.tick,
+                    opts.wait,
+                    &mut gate,
+                    &procs,
+                )?;
                 if !found {
                     continue;
                 }
@@ -185,7 +225,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             None => None,
         };
         if let Some(l) = &mut learning {
-            l.before_act(&mut robot, t.tick_in_iteration == 0)?;
+            l.before_act(&mut robot, t.tick_in_iteration == 0, &procs)?;
         }
         let cmd = robot.act(&tick, &map, oracle_target);
         if let Some(l) = &mut learning {
@@ -227,6 +267,10 @@ struct Experience {
     transitions: crate::ipc::TopicPublisher<shm_layout::Transition>,
     weights: crate::ipc::SliceSubscriber<f32, shm_layout::PolicyWeights>,
     gate: WeightsGate,
+    /// Only the trainer's process speaks for the trainer.
+    trainer: SenderGate,
+    /// Weights messages refused, by reason.
+    refused: BTreeMap<DropReason, u64>,
     sizes: Option<Vec<usize>>,
     seq: u64,
     /// What the robot did at its previous acted tick, waiting for the next observation.
@@ -262,6 +306,8 @@ impl Experience {
             transitions: node.publisher(Service::Transition)?,
             weights: node.slice_subscriber(service)?,
             gate: WeightsGate::new(),
+            trainer: SenderGate::new(),
+            refused: BTreeMap::new(),
             sizes: robot.planner().actor_sizes(),
             seq: 0,
             pending: None,
@@ -272,16 +318,40 @@ impl Experience {
     }
 
     /// Takes in weights the trainer sent; swaps the newest in at an iteration's first tick.
-    fn before_act(&mut self, robot: &mut Robot, iteration_start: bool) -> Result<(), SwarmError> {
+    fn before_act(
+        &mut self,
+        robot: &mut Robot,
+        iteration_start: bool,
+        procs: &OsProcesses,
+    ) -> Result<(), SwarmError> {
         let Some(sizes) = &self.sizes else {
             return Ok(());
         };
         let (gate, errors, id) = (&mut self.gate, &mut self.weights_errors, self.id);
-        self.weights.drain(|h, flat| {
-            if h.header.robot_id as usize == id && gate.wants(h.version) {
+        let (trainer, refused) = (&mut self.trainer, &mut self.refused);
+        self.weights.drain_from(|h, flat, from| {
+            // The trainer's header names the robot the weights are for.
+            let check = if let Err(r) = trainer.would_admit(from.pid, procs) {
+                Err(DropReason::from(r))
+            } else if h.header.layout_version != LAYOUT_VERSION {
+                Err(DropReason::WrongLayout)
+            } else if h.header.robot_id as usize != id {
+                Err(DropReason::WrongId)
+            } else {
+                Ok(())
+            };
+            if let Err(reason) = check {
+                *refused.entry(reason).or_insert(0) += 1;
+                return Flow::Continue;
+            }
+            if gate.wants(h.version) {
                 match decode_actor(sizes, h.network_layout, flat) {
-                    Ok(actor) => gate.offer(h.version, actor),
+                    Ok(actor) => {
+                        let _ = trainer.admit(from.pid, procs);
+                        gate.offer(h.version, actor)
+                    }
                     Err(e) => {
+                        *refused.entry(DropReason::BadField).or_insert(0) += 1;
                         *errors += 1;
                         if *errors == 1 {
                             eprintln!(
@@ -379,26 +449,34 @@ impl Experience {
     }
 }
 
+/// The world's map: the newest map message from the world's process that is a map of this
+/// swarm's world (its size, finite obstacles of known kinds). Anything else is dropped and
+/// counted, never a reason to exit.
 fn wait_for_map(
     opts: &RobotOptions,
     term: &Termination<'_>,
     sub: &crate::ipc::SliceSubscriber<shm_layout::Obstacle, shm_layout::MapInfo>,
+    gate: &mut TickGate,
+    procs: &OsProcesses,
 ) -> Result<Option<Map>, SwarmError> {
+    let w = &opts.cfg.world;
     let give_up = Instant::now() + Duration::from_millis(opts.map_timeout_ms);
     while Instant::now() < give_up {
         if term.requested() {
             return Ok(None);
         }
         let until = (Instant::now() + Duration::from_millis(100)).min(give_up);
-        if let Some((h, obs)) = sub.receive_latest_until(until, opts.wait)? {
-            match map_from_shm(&h, &obs) {
-                Some(map) => return Ok(Some(map)),
-                None => {
-                    return Err(SwarmError::Timeout(
-                        "the world's map message holds an unknown or non-finite obstacle".into(),
-                    ));
-                }
-            }
+        let found = sub.receive_latest_admitted_until(until, opts.wait, |h, obs, from| {
+            let fits = h.header.layout_version == LAYOUT_VERSION
+                && h.header.robot_id == SENDER_WORLD
+                && h.obstacle_count as usize == obs.len()
+                && h.width == w.width
+                && h.height == w.height
+                && map_from_shm(h, obs).is_some();
+            fits && gate.admit_sender(from.pid, procs).is_ok()
+        })?;
+        if let Some(map) = found.and_then(|(h, obs)| map_from_shm(&h, &obs)) {
+            return Ok(Some(map));
         }
     }
     Err(SwarmError::Timeout(format!(
@@ -415,6 +493,8 @@ fn wait_for_oracle(
     latest: &mut Option<shm_layout::OracleTarget>,
     tick: u64,
     wait: WaitStrategy,
+    gate: &mut TickGate,
+    procs: &OsProcesses,
 ) -> Result<bool, SwarmError> {
     loop {
         if latest.is_some_and(|o| o.tick == tick) {
@@ -423,14 +503,24 @@ fn wait_for_oracle(
         if term.requested() {
             return Ok(false);
         }
-        sub.receive_until(Instant::now() + Duration::from_millis(50), wait, |o| {
-            *latest = Some(*o);
-            if o.tick >= tick {
-                Flow::Stop
-            } else {
-                Flow::Continue
-            }
-        })?;
+        sub.receive_until_from(
+            Instant::now() + Duration::from_millis(50),
+            wait,
+            |o, from| {
+                let fits = o.header.layout_version == LAYOUT_VERSION
+                    && o.header.robot_id == SENDER_WORLD
+                    && Vec2::from(o.position).is_finite();
+                if !fits || gate.admit_sender(from.pid, procs).is_err() {
+                    return Flow::Continue;
+                }
+                *latest = Some(*o);
+                if o.tick >= tick {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                }
+            },
+        )?;
         if latest.is_some_and(|o| o.tick > tick) {
             return Ok(false);
         }

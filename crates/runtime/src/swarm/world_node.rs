@@ -13,10 +13,10 @@ use super::convert::{obstacles_to_shm, tick_to_shm};
 use super::fault::Faults;
 use super::snapshot_writer::SnapshotWriter;
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
-use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::ipc::{Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
-use hfc_core::lockstep::{Admission, RobotReport};
+use hfc_core::lockstep::{Admission, RobotReport, Verdict};
 use hfc_core::persist;
 use hfc_core::world::{World, WorldSnapshot};
 use hfc_record::messages::{DecisionMsg, EventKind, EventMsg};
@@ -146,7 +146,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             stopped = true;
             break;
         }
-        let regs = admission.begin_tick(world.observe().tick);
+        let now = world.observe();
+        let regs = admission.begin_tick(now.tick, now.iteration);
         for r in regs {
             world.set_generation(r.slot, r.generation);
             if let Some(rec) = &mut recorder
@@ -433,6 +434,7 @@ fn wait_for_states(
     seen: &mut [Option<shm_layout::RobotState>],
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
+    let procs = OsProcesses::of_this_process();
     let soft = Duration::from_millis(sw.deadline_ms);
     let hard = Duration::from_millis(sw.stall_timeout_ms);
     let startup = Duration::from_millis(opts.startup_timeout_ms);
@@ -441,11 +443,14 @@ fn wait_for_states(
             return Ok(());
         }
         let until = Instant::now() + soft.min(Duration::from_millis(20));
-        states.receive_until(until, opts.wait, |s| {
-            if let Some(slot) = seen.get_mut(s.header.robot_id as usize) {
-                *slot = Some(*s);
+        states.receive_until_from(until, opts.wait, |s, from| {
+            let slot = s.header.robot_id as usize;
+            let verdict = admission.offer(slot, &report_of(s, from.pid), &procs);
+            if verdict == Verdict::Accepted
+                && let Some(seen) = seen.get_mut(slot)
+            {
+                *seen = Some(*s);
             }
-            admission.offer(s.header.robot_id as usize, &report_of(s));
             if admission.waiting().is_empty() {
                 Flow::Stop
             } else {
@@ -490,17 +495,30 @@ fn wait_for_states(
     }
 }
 
-/// The transport-independent view of a robot state.
-pub fn report_of(s: &shm_layout::RobotState) -> RobotReport {
+/// The transport-independent view of a robot state published by process `sender`.
+pub fn report_of(s: &shm_layout::RobotState, sender: Option<u32>) -> RobotReport {
     RobotReport {
         layout_version: s.header.layout_version,
         robot_id: s.header.robot_id,
         generation: s.header.generation,
         sequence: s.header.sequence,
         tick: s.tick,
+        iteration: s.iteration,
         pose: Vec2::from(s.pose),
         velocity: Vec2::from(s.velocity),
         fitness: s.fitness,
         pid: s.pid,
+        sender,
+        well_formed: well_formed(s),
     }
+}
+
+/// Role and flags hold only values a robot sends, and a desired position marked valid is
+/// finite (the recorder stores it).
+pub fn well_formed(s: &shm_layout::RobotState) -> bool {
+    use shm_layout::robot_to_world::{flags, role};
+    const KNOWN: u16 = flags::ANNOUNCE | flags::DP_VALID | flags::LEAVING;
+    s.role <= role::NONE
+        && s.flags & !KNOWN == 0
+        && (s.flags & flags::DP_VALID == 0 || Vec2::from(s.dp).is_finite())
 }

@@ -8,6 +8,7 @@
 //! status file (`trainer.status`, framed JSON, atomic) is rewritten about twice a second and at
 //! the end, for the launcher's summary and for tests.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -18,12 +19,18 @@ use super::TrainerError;
 use super::joiner::{JoinStats, Joiner, Part};
 use super::learner::{OnlineLearner, StartInfo};
 use super::weights::{encode_actor, network_layout};
-use crate::ipc::{Flow, IpcError, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy};
+use crate::ipc::{
+    Flow, IpcError, OsProcesses, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy,
+};
 use crate::swarm::Termination;
 use crate::swarm::fault::Faults;
+use crate::swarm::refusals::RefusalReport;
 use hfc_core::config::{Config, PlannerKind};
+use hfc_core::lockstep::DropReason;
 use hfc_core::persist;
 use hfc_core::planner::maddpg::{policy_path, shared_policy};
+use hfc_core::sender::{Processes, SenderGate};
+use shm_layout::header::SENDER_TRAINER;
 
 /// Name of the status file in the trainer's directory.
 pub const STATUS_FILE: &str = "trainer.status";
@@ -87,6 +94,43 @@ pub struct TrainerStatus {
     pub replay_len: usize,
     /// The run ended on a termination request, with a final checkpoint.
     pub finished: bool,
+    /// Transitions refused, by reason (another process than the robot's, bad fields).
+    #[serde(default)]
+    pub drops: BTreeMap<String, u64>,
+}
+
+/// Admits a robot's transition: published by the process that speaks for that robot
+/// (`senders`, one gate per robot), of this layout, for a robot of the swarm, with an
+/// observation of the actor's size and only finite numbers.
+fn admit_transition(
+    t: &shm_layout::Transition,
+    sender: Option<u32>,
+    senders: &mut [SenderGate],
+    procs: &dyn Processes,
+    obs_dim: usize,
+) -> Result<(), DropReason> {
+    let Some(gate) = senders.get_mut(t.header.robot_id as usize) else {
+        return Err(DropReason::WrongId);
+    };
+    gate.would_admit(sender, procs)?;
+    if t.header.layout_version != shm_layout::LAYOUT_VERSION {
+        return Err(DropReason::WrongLayout);
+    }
+    let n = t.obs_len as usize;
+    if n != obs_dim || n > OBS_MAX || t.done > 1 {
+        return Err(DropReason::BadField);
+    }
+    let finite = t.obs[..n]
+        .iter()
+        .chain(&t.next_obs[..n])
+        .chain(&t.action)
+        .all(|v| v.is_finite())
+        && t.reward.is_finite();
+    if !finite {
+        return Err(DropReason::NonFinite);
+    }
+    gate.admit(sender, procs)?;
+    Ok(())
 }
 
 fn part_of(t: &shm_layout::Transition) -> Part {
@@ -139,7 +183,13 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
     let sizes = policy.actor.layer_sizes();
     let layout_id = network_layout(&sizes);
 
-    let mut joiner = Joiner::new(cfg.hunters, policy.actor.obs_dim(), JOIN_WINDOW);
+    let obs_dim = policy.actor.obs_dim();
+    let mut joiner = Joiner::new(cfg.hunters, obs_dim, JOIN_WINDOW);
+    // Who speaks for each robot's transitions, and what was refused.
+    let procs = OsProcesses::of_this_process();
+    let mut senders = vec![SenderGate::new(); cfg.hunters];
+    let mut drops: BTreeMap<DropReason, u64> = BTreeMap::new();
+    let mut refusals = RefusalReport::open(&node, SENDER_TRAINER, opts.generation)?;
     joiner.set_stats(learner.resumed_join_stats());
     let (updates0, joints0) = (learner.updates(), learner.joints());
     let mut status = TrainerStatus {
@@ -195,8 +245,24 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             break;
         }
         parts.clear();
-        let got = transitions.drain(|t| {
-            parts.push(part_of(t));
+        let mut admit =
+            |t: &shm_layout::Transition, from: crate::ipc::Sender| match admit_transition(
+                t,
+                from.pid,
+                &mut senders,
+                &procs,
+                obs_dim,
+            ) {
+                Ok(()) => true,
+                Err(reason) => {
+                    *drops.entry(reason).or_insert(0) += 1;
+                    false
+                }
+            };
+        let got = transitions.drain_from(|t, from| {
+            if admit(t, from) {
+                parts.push(part_of(t));
+            }
             if parts.len() >= 64 {
                 Flow::Stop
             } else {
@@ -204,12 +270,16 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             }
         })?;
         if got == 0 {
-            match transitions.receive_until(
+            match transitions.receive_until_from(
                 Instant::now() + Duration::from_millis(20),
                 opts.wait,
-                |t| {
-                    parts.push(part_of(t));
-                    Flow::Stop
+                |t, from| {
+                    if admit(t, from) {
+                        parts.push(part_of(t));
+                        Flow::Stop
+                    } else {
+                        Flow::Continue
+                    }
                 },
             ) {
                 Err(IpcError::Interrupted { .. }) => {
@@ -236,6 +306,8 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             }
         }
         status.lost_parts = lost_parts;
+        status.drops = drops.iter().map(|(r, n)| (format!("{r:?}"), *n)).collect();
+        refusals.update(&drops, false)?;
         for p in parts.drain(..) {
             let Some(joint) = joiner.push(p) else {
                 continue;

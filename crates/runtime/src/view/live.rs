@@ -44,6 +44,7 @@ pub struct LiveSwarm {
     started: Instant,
     recent: VecDeque<(Instant, u64)>,
     seq: u64,
+    scope: SwarmScope,
 }
 
 impl LiveSwarm {
@@ -77,12 +78,19 @@ impl LiveSwarm {
             started: Instant::now(),
             recent: VecDeque::new(),
             seq: monotonic_ns() ^ ((std::process::id() as u64) << 40),
+            scope: scope.clone(),
         })
     }
 
     /// Whether SIGINT/SIGTERM asked this process to stop.
     pub fn termination_requested(&self) -> bool {
         self.node.termination_requested()
+    }
+
+    /// The launcher's control token, read when a request is sent (the launcher may have
+    /// written it after the view attached); zeros without one (only status is answered).
+    fn token(&self) -> [u64; 2] {
+        crate::launch::token::ControlToken::read(&self.scope).map_or([0; 2], |t| t.value)
     }
 
     fn request(&mut self, kind: u8, robot: u32) -> Result<(), ViewError> {
@@ -92,6 +100,7 @@ impl LiveSwarm {
             kind,
             _pad: [0; 3],
             robot_id: robot,
+            token: self.token(),
         };
         self.requests.send(&req)?;
         self.pending.push((self.seq, kind, robot, Instant::now()));
@@ -195,6 +204,7 @@ impl LiveSwarm {
                     kind: p.1,
                     _pad: [0; 3],
                     robot_id: p.2,
+                    token: self.token(),
                 };
                 self.requests.send(&req)?;
             }
