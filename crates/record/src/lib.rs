@@ -21,6 +21,7 @@ pub mod foxglove;
 pub mod mcap_writer;
 pub mod messages;
 pub mod palette;
+pub mod pb_writer;
 pub mod proto;
 pub mod reader;
 pub mod replay;

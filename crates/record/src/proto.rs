@@ -11,10 +11,10 @@
 //! with their numbers, prost kinds and Rust types) and enums become prost structs and enums,
 //! and the same tokens build the file's [`FileDef`], which [`descriptor_set`] encodes as a
 //! `google.protobuf.FileDescriptorSet` (through `prost-types`), and a module of the field
-//! numbers as constants. A field number is therefore written once. The hfc messages are
-//! encoded by prost ([`TickEncoder`], which keeps its messages from tick to tick) and every
-//! per-tick message is decoded by prost; the Foxglove scene is written by its own one-pass
-//! writer with the declared numbers ([`super::scene`] says why and how it is checked).
+//! numbers as constants. A field number is therefore written once. Every per-tick message is
+//! decoded by prost; the recorder writes them in one pass on the declared numbers
+//! ([`TickEncoder`] for the hfc messages, [`super::scene`] for Foxglove's;
+//! [`super::pb_writer`] says why), and tests check the bytes are prost's encoding.
 //! [`Fields`] is an independent reader of the raw wire format, for tests and for the framing
 //! check in front of every decode.
 //!
@@ -28,6 +28,7 @@
 //! -0.0: the bits are zero only for +0.0, so every float reads back bit for bit.
 
 use super::messages::{DecisionMsg, RobotStatesMsg, SlotMsg, TargetMsg, WorldTickMsg};
+use super::pb_writer::Writer;
 use prost::Message;
 
 /// Foxglove's file (declared in [`super::foxglove`]), beside [`HUNT_FILE`].
@@ -631,13 +632,6 @@ fn decode<M: Message + Default>(data: &[u8]) -> Result<M, DecodeError> {
     M::decode(data).map_err(DecodeError::Invalid)
 }
 
-/// Appends `m`'s encoding to `buf`.
-fn append(m: &impl Message, buf: &mut Vec<u8>) {
-    // prost refuses only a buffer that cannot grow; a Vec always can (its remaining capacity
-    // is isize::MAX - len).
-    let _ = m.encode(buf);
-}
-
 // ---------------------------------------------------------------------------------------
 // The hfc messages
 
@@ -645,7 +639,7 @@ fn append(m: &impl Message, buf: &mut Vec<u8>) {
 pub const PACKAGE: &str = "hfc.v2";
 
 /// The hfc messages as prost structs (`hfc/v2/hunt.proto`). Floats are held as their bits
-/// (see the module doc); [`TickEncoder`] fills them from the recording's messages.
+/// (see the module doc).
 pub mod hunt {
     proto_file! {
         /// `hfc/v2/hunt.proto`: the per-tick hfc channels.
@@ -718,6 +712,7 @@ pub mod hunt {
 pub use hunt::HUNT_FILE;
 
 impl hunt::Vec2 {
+    #[cfg(test)]
     fn of(v: glam::Vec2) -> Self {
         hunt::Vec2 {
             x: v.x.to_bits(),
@@ -760,6 +755,7 @@ fn role_of(field: u32, v: i32) -> Result<hfc_core::hfc::Role, DecodeError> {
     })
 }
 
+#[cfg(test)]
 fn slot_of(s: &SlotMsg) -> hunt::Slot {
     hunt::Slot {
         pose: Some(hunt::Vec2::of(s.pose)),
@@ -769,6 +765,7 @@ fn slot_of(s: &SlotMsg) -> hunt::Slot {
     }
 }
 
+#[cfg(test)]
 fn decision_of(d: &DecisionMsg) -> hunt::Decision {
     hunt::Decision {
         // A slot index: below the swarm's 64 robots.
@@ -780,54 +777,77 @@ fn decision_of(d: &DecisionMsg) -> hunt::Decision {
     }
 }
 
-/// The hfc messages of a tick, kept from tick to tick: once their lists have grown to the
-/// swarm's size, encoding a tick allocates nothing.
+/// The encoder of a tick's hfc messages: one pass each, on the declared field numbers
+/// ([`super::pb_writer`] says why not prost's encoder); the bytes are prost's encoding of the
+/// same message (checked on random messages by `the_tick_encoder_writes_prosts_encoding`).
 #[derive(Debug, Default)]
-pub struct TickEncoder {
-    world: hunt::WorldTick,
-    robots: hunt::RobotStates,
+pub struct TickEncoder;
+
+fn write_vec2(w: &mut Writer<'_>, field: u32, v: glam::Vec2) {
+    use hunt::vec2 as n;
+    w.message(field, |w| {
+        w.fixed32(n::x, v.x.to_bits());
+        w.fixed32(n::y, v.y.to_bits());
+    });
 }
 
 impl TickEncoder {
     /// Append `hfc.v2.WorldTick`.
     pub fn world_tick(&mut self, buf: &mut Vec<u8>, m: &WorldTickMsg) {
-        let w = &mut self.world;
-        w.tick = m.tick;
-        w.iteration = m.iteration;
-        w.tick_in_iteration = m.tick_in_iteration;
-        w.captured = m.captured;
-        w.done = m.done;
-        // A slot index: below the swarm's 64 robots.
-        w.leader = m.leader.map(|l| l as u32);
-        w.slots.clear();
-        w.slots.extend(m.slots.iter().map(slot_of));
-        append(w, buf);
+        use hunt::{slot as s, world_tick as n};
+        let mut w = Writer(buf);
+        w.uint(n::tick, m.tick);
+        w.uint(n::iteration, u64::from(m.iteration));
+        w.uint(n::tick_in_iteration, u64::from(m.tick_in_iteration));
+        w.boolean(n::captured, m.captured);
+        w.boolean(n::done, m.done);
+        if let Some(l) = m.leader {
+            // A slot index: below the swarm's 64 robots.
+            w.uint_always(n::leader, u64::from(l as u32));
+        }
+        for slot in &m.slots {
+            w.message(n::slots, |w| {
+                write_vec2(w, s::pose, slot.pose);
+                w.fixed32(s::fitness, slot.fitness.to_bits());
+                w.boolean(s::alive, slot.alive);
+                w.uint(s::generation, u64::from(slot.generation));
+            });
+        }
     }
 
     /// Append `hfc.v2.RobotStates`.
     pub fn robot_states(&mut self, buf: &mut Vec<u8>, m: &RobotStatesMsg) {
-        let r = &mut self.robots;
-        r.tick = m.tick;
-        r.iteration = m.iteration;
-        r.robots.clear();
-        r.robots.extend(m.robots.iter().map(decision_of));
-        append(r, buf);
+        use hunt::{decision as d, robot_states as n};
+        let mut w = Writer(buf);
+        w.uint(n::tick, m.tick);
+        w.uint(n::iteration, u64::from(m.iteration));
+        for r in &m.robots {
+            w.message(n::robots, |w| {
+                w.uint(d::id, u64::from(r.id as u32));
+                w.uint(d::generation, u64::from(r.generation));
+                // An enum is an int32 varint (sign-extended, as prost writes it).
+                w.uint(d::role, i64::from(role_code(r.role) as i32) as u64);
+                if let Some(dp) = r.dp {
+                    write_vec2(w, d::dp, dp);
+                }
+                write_vec2(w, d::velocity, r.velocity);
+            });
+        }
     }
 
     /// Append `hfc.v2.Target`.
     pub fn target(&mut self, buf: &mut Vec<u8>, m: &TargetMsg) {
-        let t = hunt::Target {
-            tick: m.tick,
-            iteration: m.iteration,
-            position: Some(hunt::Vec2::of(m.position)),
-        };
-        append(&t, buf);
+        use hunt::target as n;
+        let mut w = Writer(buf);
+        w.uint(n::tick, m.tick);
+        w.uint(n::iteration, u64::from(m.iteration));
+        write_vec2(&mut w, n::position, m.position);
     }
 }
 
 /// Append `hfc.v2.WorldTick`.
 pub fn write_world_tick(buf: &mut Vec<u8>, m: &WorldTickMsg) {
-    TickEncoder::default().world_tick(buf, m);
+    TickEncoder.world_tick(buf, m);
 }
 
 /// Decode `hfc.v2.WorldTick`.
@@ -855,7 +875,7 @@ pub fn read_world_tick(data: &[u8]) -> Result<WorldTickMsg, DecodeError> {
 
 /// Append `hfc.v2.RobotStates`.
 pub fn write_robot_states(buf: &mut Vec<u8>, m: &RobotStatesMsg) {
-    TickEncoder::default().robot_states(buf, m);
+    TickEncoder.robot_states(buf, m);
 }
 
 /// Decode `hfc.v2.RobotStates`.
@@ -880,7 +900,7 @@ pub fn read_robot_states(data: &[u8]) -> Result<RobotStatesMsg, DecodeError> {
 
 /// Append `hfc.v2.Target`.
 pub fn write_target(buf: &mut Vec<u8>, m: &TargetMsg) {
-    TickEncoder::default().target(buf, m);
+    TickEncoder.target(buf, m);
 }
 
 /// Decode `hfc.v2.Target`.
@@ -912,6 +932,82 @@ mod tests {
 
     fn same_bits(a: Vec2, b: Vec2) -> bool {
         a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits()
+    }
+
+    #[test]
+    fn the_tick_encoder_writes_prosts_encoding() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let roles = [Role::Leader, Role::Follower, Role::Antagonist, Role::None];
+        let mut enc = TickEncoder;
+        for round in 0..500u64 {
+            let n = rng.random_range(0..9);
+            let world = WorldTickMsg {
+                tick: if round % 7 == 0 { u64::MAX } else { round % 3 },
+                iteration: rng.random_range(0..3),
+                tick_in_iteration: rng.random_range(0..3),
+                captured: rng.random(),
+                done: rng.random(),
+                leader: rng.random_bool(0.7).then(|| rng.random_range(0..n.max(1))),
+                slots: (0..n)
+                    .map(|_| SlotMsg {
+                        pose: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                        fitness: f32_any(&mut rng),
+                        alive: rng.random(),
+                        generation: rng.random_range(0..4),
+                    })
+                    .collect(),
+            };
+            let reference = hunt::WorldTick {
+                tick: world.tick,
+                iteration: world.iteration,
+                tick_in_iteration: world.tick_in_iteration,
+                captured: world.captured,
+                done: world.done,
+                leader: world.leader.map(|l| l as u32),
+                slots: world.slots.iter().map(slot_of).collect(),
+            };
+            let mut ours = Vec::new();
+            enc.world_tick(&mut ours, &world);
+            assert_eq!(ours, reference.encode_to_vec(), "world tick {round}");
+
+            let robots = RobotStatesMsg {
+                tick: round % 2,
+                iteration: world.iteration,
+                robots: (0..n)
+                    .map(|id| DecisionMsg {
+                        id,
+                        generation: rng.random_range(0..4),
+                        role: roles[rng.random_range(0..4)],
+                        dp: rng
+                            .random_bool(0.8)
+                            .then(|| Vec2::new(f32_any(&mut rng), f32_any(&mut rng))),
+                        velocity: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                    })
+                    .collect(),
+            };
+            let reference = hunt::RobotStates {
+                tick: robots.tick,
+                iteration: robots.iteration,
+                robots: robots.robots.iter().map(decision_of).collect(),
+            };
+            ours.clear();
+            enc.robot_states(&mut ours, &robots);
+            assert_eq!(ours, reference.encode_to_vec(), "robot states {round}");
+
+            let target = TargetMsg {
+                tick: round % 2,
+                iteration: world.iteration,
+                position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+            };
+            let reference = hunt::Target {
+                tick: target.tick,
+                iteration: target.iteration,
+                position: Some(hunt::Vec2::of(target.position)),
+            };
+            ours.clear();
+            enc.target(&mut ours, &target);
+            assert_eq!(ours, reference.encode_to_vec(), "target {round}");
+        }
     }
 
     #[test]
@@ -1183,7 +1279,7 @@ mod tests {
         write_target(&mut buf, &target);
         assert_eq!(hex(&buf), "08d20910071a0a0d000000801500000841");
         // The reused encoder writes the same bytes as a fresh one, tick after tick.
-        let mut enc = TickEncoder::default();
+        let mut enc = TickEncoder;
         for m in [&world, &WorldTickMsg::default(), &world] {
             let (mut a, mut b) = (Vec::new(), Vec::new());
             write_world_tick(&mut a, m);
@@ -1203,7 +1299,7 @@ mod tests {
             ..Default::default()
         };
         let mut buf = Vec::new();
-        append(&update, &mut buf);
+        update.encode(&mut buf).expect("a Vec grows");
         let mut fields = Fields::new(&buf);
         let (n, v) = fields.next().unwrap().unwrap();
         assert_eq!(n, 2);

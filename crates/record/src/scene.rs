@@ -15,6 +15,7 @@
 
 use super::foxglove as fg;
 use super::messages::{DecisionMsg, MapMsg, TargetMsg, WorldTickMsg};
+use super::pb_writer::Writer;
 use crate::palette;
 use hfc_core::hfc::Role;
 use hfc_core::world::map::ObstacleShape;
@@ -117,75 +118,6 @@ const _: () = assert!(
         && fg::cube_primitive::size == fg::sphere_primitive::size
         && fg::cube_primitive::color == fg::sphere_primitive::color
 );
-
-/// Appends protobuf fields to a buffer in one pass.
-struct Writer<'a>(&'a mut Vec<u8>);
-
-/// `v` as a base-128 varint into `out`; returns its length.
-fn varint(mut v: u64, out: &mut [u8; 10]) -> usize {
-    let mut n = 0;
-    while v >= 0x80 {
-        out[n] = v as u8 | 0x80;
-        v >>= 7;
-        n += 1;
-    }
-    out[n] = v as u8;
-    n + 1
-}
-
-impl Writer<'_> {
-    fn varint(&mut self, v: u64) {
-        let mut b = [0u8; 10];
-        let n = varint(v, &mut b);
-        self.0.extend_from_slice(&b[..n]);
-    }
-
-    fn key(&mut self, field: u32, wire: u8) {
-        self.varint(((field as u64) << 3) | wire as u64);
-    }
-
-    /// A varint field (not written when 0).
-    fn uint(&mut self, field: u32, v: u64) {
-        if v != 0 {
-            self.key(field, 0);
-            self.varint(v);
-        }
-    }
-
-    /// A `double` field (not written when +0.0; -0.0 is).
-    fn double(&mut self, field: u32, v: f64) {
-        if v.to_bits() != 0 {
-            self.key(field, 1);
-            self.0.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-
-    /// A `string` field (not written when empty).
-    fn bytes(&mut self, field: u32, v: &[u8]) {
-        if !v.is_empty() {
-            self.key(field, 2);
-            self.varint(v.len() as u64);
-            self.0.extend_from_slice(v);
-        }
-    }
-
-    /// An embedded message field (always written, so an empty message is present).
-    fn message(&mut self, field: u32, body: impl FnOnce(&mut Writer<'_>)) {
-        self.key(field, 2);
-        let at = self.0.len();
-        self.0.push(0);
-        body(&mut Writer(self.0));
-        let len = self.0.len() - at - 1;
-        if len < 0x80 {
-            self.0[at] = len as u8;
-        } else {
-            // A longer length prefix (an entity): make room for it.
-            let mut prefix = [0u8; 10];
-            let n = varint(len as u64, &mut prefix);
-            self.0.splice(at..at + 1, prefix[..n].iter().copied());
-        }
-    }
-}
 
 fn write_xyz(w: &mut Writer<'_>, field: u32, v: [f32; 3]) {
     w.message(field, |w| {

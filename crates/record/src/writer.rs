@@ -803,7 +803,7 @@ impl TickSink {
             ticks: 0,
             world: WorldTickMsg::default(),
             robots: RobotStatesMsg::default(),
-            encoder: proto::TickEncoder::default(),
+            encoder: proto::TickEncoder,
         }
     }
 
