@@ -1,13 +1,13 @@
 //! A streaming MCAP writer for recordings: message records are framed straight into the open
 //! chunk's buffer, and each chunk is compressed by one zstd call when it is full, either in
 //! the call that filled it or on a sealer thread of its own ([`McapWriter::with_sealer_thread`],
-//! for a caller whose loop must not stall for the ≈ 0.5 ms a 256 kB chunk takes here).
+//! for a caller whose loop must not stall while a full chunk is compressed and written).
 //!
 //! Why not the `mcap` crate's writer (the reader side still uses the crate): it pushes every
-//! field of every record through its streaming compressor as a separate small write. With it,
-//! recording a tick (four messages) cost the hunt's thread 10–11 µs of CPU here, and still
-//! 7.5 µs with compression off; with this writer 6–7 µs, most of it the zstd compression
-//! itself (`swarm bench-record`, the inline variant). The files it writes are checked with the
+//! field of every record through its streaming compressor as a separate small write, which
+//! made recording a tick cost the hunt's thread more than this writer does even with
+//! compression off (`swarm bench-record`, the inline variant; figures in BENCHMARKS.md §
+//! Recording). The files it writes are checked with the
 //! `mcap` crate's own readers (indexed, streaming, CRCs) in the tests.
 //!
 //! Layout (MCAP v0): magic, Header, then in the data section Schema and Channel records (as

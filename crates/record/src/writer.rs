@@ -37,8 +37,8 @@ pub struct RecordOptions {
     /// Also write Foxglove `foxglove.SceneUpdate` messages on `/scene` (one per tick).
     pub scene: bool,
     /// Target uncompressed chunk size, bytes: a kill loses at most the chunk being filled
-    /// (inline: also full chunks the sealer thread had not written yet; it keeps up, about
-    /// 0.5 ms per chunk, so normally none).
+    /// (inline: also full chunks the sealer thread had not written yet; it keeps up with a
+    /// hunt, so normally none: `swarm bench-record`).
     pub chunk_size: u64,
     /// zstd level (1 fastest … 19 smallest; 0 the library default).
     pub compression_level: u32,
@@ -696,8 +696,8 @@ impl McapSink {
         let level = opts.compression_level as i32;
         let chunk = opts.chunk_size as usize;
         // Inline (the caller's thread frames each tick): a full chunk's compression and write
-        // (about 0.5 ms every ≈ 180 ticks here) go to a thread of their own, so they never
-        // stall the caller's loop.
+        // (every few hundred ticks; `swarm bench-record`) go to a thread of their own, so they
+        // never stall the caller's loop.
         let mut w = if opts.inline {
             McapWriter::with_sealer_thread(inner, &library, chunk, level, "recorder-zstd")
         } else {
