@@ -39,11 +39,7 @@ fn launch_env(args: &[String], env: &[(&str, &str)]) -> std::process::Child {
 }
 
 fn finish(child: std::process::Child, id: &str) -> (serde_json::Value, String) {
-    let out = wait_output(child, LONG);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let v = json_of(&out);
-    assert!(leftovers(id).is_empty(), "left behind: {:?}", leftovers(id));
-    (v, stderr)
+    finish_launch(child, id, LONG)
 }
 
 #[test]

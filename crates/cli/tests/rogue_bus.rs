@@ -201,11 +201,7 @@ fn wait_for_tick(id: &str, n: u64) {
 }
 
 fn finish(child: std::process::Child, id: &str) -> (serde_json::Value, String) {
-    let out = wait_output(child, LONG);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let v = json_of(&out);
-    assert!(leftovers(id).is_empty(), "left behind: {:?}", leftovers(id));
-    (v, stderr)
+    finish_launch(child, id, LONG)
 }
 
 fn assert_nothing_lost(v: &serde_json::Value, stderr: &str) {

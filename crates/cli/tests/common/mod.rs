@@ -99,6 +99,16 @@ pub fn wait_output(mut child: Child, timeout: Duration) -> Output {
     child.wait_with_output().expect("output")
 }
 
+/// Waits (up to `timeout`) for a launch of swarm `id` to end; returns its JSON summary and its
+/// stderr, after checking that nothing of the swarm is left in shared memory.
+pub fn finish_launch(child: Child, id: &str, timeout: Duration) -> (serde_json::Value, String) {
+    let out = wait_output(child, timeout);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = json_of(&out);
+    assert!(leftovers(id).is_empty(), "left behind: {:?}", leftovers(id));
+    (v, stderr)
+}
+
 /// The one JSON object a command printed.
 pub fn json_of(out: &Output) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
