@@ -36,7 +36,7 @@ pub use scope::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, quiet_iceoryx2_logs,
     swarm_prefix,
 };
-pub use sender::{LAUNCHER_PID_ENV, OsProcesses, Sender};
+pub use sender::{LAUNCHER_PID_ENV, OsProcesses, Sender, process_state};
 pub use topic::{
     PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
     TopicSubscriber,

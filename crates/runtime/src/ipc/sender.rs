@@ -122,6 +122,12 @@ impl Processes for OsProcesses {
     }
 }
 
+/// The state letter `/proc/<pid>/stat` gives process `pid` (`R`, `S`, `Z`, …); None when
+/// there is no such process.
+pub fn process_state(pid: u32) -> Option<char> {
+    stat_of(pid).map(|s| s.state)
+}
+
 /// What `/proc/<pid>/stat` says of a process.
 struct Stat {
     state: char,

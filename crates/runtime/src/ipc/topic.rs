@@ -592,9 +592,7 @@ where
         let mut n = 0;
         while let Some(sample) = self.take()? {
             n += 1;
-            let from = self.senders.of(sample.header().publisher_id(), |f| {
-                self.factory.dynamic_config().list_publishers(f)
-            });
+            let from = self.sender_of(sample.header().publisher_id());
             if on_sample(sample.user_header(), sample.payload(), from) == Flow::Stop {
                 break;
             }
@@ -613,9 +611,7 @@ where
         let mut latest = None;
         wait_loop(&self.listener, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
-                let from = self.senders.of(sample.header().publisher_id(), |f| {
-                    self.factory.dynamic_config().list_publishers(f)
-                });
+                let from = self.sender_of(sample.header().publisher_id());
                 if admit(sample.user_header(), sample.payload(), from) {
                     latest = Some((*sample.user_header(), sample.payload().to_vec()));
                 }
@@ -645,6 +641,11 @@ where
     /// The service name.
     pub fn service_name(&self) -> &str {
         &self.name
+    }
+
+    fn sender_of(&self, id: iceoryx2::identifiers::UniquePublisherId) -> Sender {
+        self.senders
+            .of(id, |f| self.factory.dynamic_config().list_publishers(f))
     }
 
     #[allow(clippy::type_complexity)]

@@ -9,7 +9,6 @@
 use super::token::ControlToken;
 use crate::ipc::monotonic_ns;
 use crate::ipc::{Flow, IpcError, SwarmNode, SwarmScope, TopicSubscriber, WaitStrategy};
-use hfc_core::lockstep::DropReason;
 use shm_layout::header::SENDER_CONTROL;
 use shm_layout::{ControlReply, ControlRequest, Header, Refusals, Service, WorldHealth};
 use std::collections::BTreeMap;
@@ -159,9 +158,5 @@ fn newest_health(
 
 /// A health report's non-zero drop counters by reason name (`NonFinite`, `WrongId`, …).
 pub fn drops_by_name(h: &WorldHealth) -> BTreeMap<String, u64> {
-    DropReason::ALL
-        .iter()
-        .filter(|r| h.drops[r.index()] > 0)
-        .map(|r| (format!("{r:?}"), h.drops[r.index()]))
-        .collect()
+    crate::swarm::refusals::by_name(&h.drops)
 }

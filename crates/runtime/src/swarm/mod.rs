@@ -132,15 +132,5 @@ impl<'a> Termination<'a> {
 
 /// Whether process `pid` runs (R, S, D, I states), as opposed to dead, zombie or stopped.
 pub fn process_running(pid: u32) -> bool {
-    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-        return false;
-    };
-    // The state follows the parenthesised command name, which may itself hold spaces.
-    let Some(close) = stat.rfind(')') else {
-        return false;
-    };
-    matches!(
-        stat[close + 1..].trim_start().chars().next(),
-        Some('R' | 'S' | 'D' | 'I' | 'W')
-    )
+    crate::ipc::process_state(pid).is_some_and(|c| matches!(c, 'R' | 'S' | 'D' | 'I' | 'W'))
 }

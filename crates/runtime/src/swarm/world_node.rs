@@ -106,6 +106,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
     let term = Termination::new(&node);
     let faults = Faults::for_world(opts.generation);
+    // Which processes may speak for a robot's slot (read once: the parent does not change).
+    let procs = OsProcesses::of_this_process();
 
     let obstacles = obstacles_to_shm(world.map());
     let info = MapInfo {
@@ -216,10 +218,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 h.header = header;
                 h.tick = tick.tick;
                 h.deadline_misses = admission.deadline_misses();
-                h.drops = [0; shm_layout::MAX_DROP_REASONS];
-                for (reason, n) in admission.drops() {
-                    h.drops[reason.index()] = *n;
-                }
+                h.drops = super::refusals::counts_of(admission.drops());
             })?;
         }
         let target = world.target_position().to_array();
@@ -272,6 +271,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             sent_at,
             &connect,
             &mut seen,
+            &procs,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -432,9 +432,9 @@ fn wait_for_states(
     sent_at: Instant,
     connect: &dyn Fn(),
     seen: &mut [Option<shm_layout::RobotState>],
+    procs: &OsProcesses,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
-    let procs = OsProcesses::of_this_process();
     let soft = Duration::from_millis(sw.deadline_ms);
     let hard = Duration::from_millis(sw.stall_timeout_ms);
     let startup = Duration::from_millis(opts.startup_timeout_ms);
@@ -445,7 +445,7 @@ fn wait_for_states(
         let until = Instant::now() + soft.min(Duration::from_millis(20));
         states.receive_until_from(until, opts.wait, |s, from| {
             let slot = s.header.robot_id as usize;
-            let verdict = admission.offer(slot, &report_of(s, from.pid), &procs);
+            let verdict = admission.offer(slot, &report_of(s, from.pid), procs);
             if verdict == Verdict::Accepted
                 && let Some(seen) = seen.get_mut(slot)
             {
