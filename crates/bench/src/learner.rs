@@ -9,7 +9,9 @@ use std::time::Instant;
 
 use candle_core::{Device, Tensor};
 
-use hfc_learn::{Actor, AgentLayout, Maddpg, MaddpgConfig, Mlp, ReplayBuffer, Result};
+use hfc_learn::{
+    Actor, AgentLayout, Maddpg, MaddpgConfig, Mlp, ReplayBuffer, Result, TensorResult,
+};
 
 /// What one update benchmark measured, in milliseconds per full update (all agents' critic
 /// and actor steps and the soft updates).
@@ -149,12 +151,14 @@ pub fn bench_act_candle(net: &Mlp, obs: &[f32], iters: usize) -> Result<ActLaten
     let mut sink = 0.0f32;
     for _ in 0..iters {
         let t0 = Instant::now();
-        let x = Tensor::from_slice(std::hint::black_box(obs), (1, obs.len()), &dev)?;
+        let x = Tensor::from_slice(std::hint::black_box(obs), (1, obs.len()), &dev).tensor()?;
         let a = net
             .forward_detached(&x)?
             .out
-            .flatten_all()?
-            .to_vec1::<f32>()?;
+            .flatten_all()
+            .tensor()?
+            .to_vec1::<f32>()
+            .tensor()?;
         ns.push(t0.elapsed().as_nanos() as f64);
         sink += a[0];
     }

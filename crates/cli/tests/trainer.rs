@@ -8,7 +8,7 @@ mod common;
 
 use common::*;
 use hfc_learn::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
-use hfc_runtime::trainer::node::{TrainerStatus, read_status};
+use hfc_runtime::trainer::status::{TrainerStatus, read_status};
 use std::path::Path;
 use std::time::Duration;
 

@@ -10,7 +10,7 @@
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
 use hfc_runtime::trainer::TrainerError;
-use hfc_runtime::trainer::node::{TrainerOptions, run_trainer};
+use hfc_trainer::{TrainerOptions, run_trainer};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

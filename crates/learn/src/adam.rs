@@ -8,6 +8,7 @@
 //! most `clip` (as `torch.nn.utils.clip_grad_norm_`). Arithmetic runs in a fixed order on the
 //! host, so the same state and gradient always give bit-identical parameters.
 
+use crate::tensor::TensorResult;
 use std::collections::BTreeMap;
 
 use candle_core::backprop::GradStore;
@@ -150,7 +151,12 @@ impl Adam {
                 .moments
                 .get_mut(name)
                 .ok_or_else(|| MaddpgError::MissingGradient(name.clone()))?;
-            let mut values = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let mut values = var
+                .as_tensor()
+                .flatten_all()
+                .tensor()?
+                .to_vec1::<f32>()
+                .tensor()?;
             for (((x, &gi), m), v) in values.iter_mut().zip(g).zip(&mut mom.m).zip(&mut mom.v) {
                 let gi = gi * scale;
                 *m = b1 * *m + (1.0 - b1) * gi;
@@ -158,11 +164,8 @@ impl Adam {
                 let denom = v.sqrt() * inv_bias2_sqrt + eps;
                 *x -= step_size * *m / denom;
             }
-            var.set(&Tensor::from_vec(
-                values,
-                var.as_tensor().shape(),
-                var.device(),
-            )?)?;
+            var.set(&Tensor::from_vec(values, var.as_tensor().shape(), var.device()).tensor()?)
+                .tensor()?;
         }
         Ok(StepInfo { grad_norm })
     }
@@ -179,7 +182,10 @@ pub fn grads_from_store(
             let g = store
                 .get(var.as_tensor())
                 .ok_or_else(|| MaddpgError::MissingGradient(name.clone()))?;
-            Ok((name.clone(), g.flatten_all()?.to_vec1::<f32>()?))
+            Ok((
+                name.clone(),
+                g.flatten_all().tensor()?.to_vec1::<f32>().tensor()?,
+            ))
         })
         .collect()
 }

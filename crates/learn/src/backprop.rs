@@ -10,6 +10,7 @@
 //! is > 0); gradients come back in the network's sorted parameter order. Results agree with
 //! candle's autodiff to rounding (tested in `autodiff_check`).
 
+use crate::tensor::TensorResult;
 use candle_core::{Device, Storage, Tensor};
 
 use super::error::Result;
@@ -41,17 +42,17 @@ pub(crate) fn with_host<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> R) -> Result<R>
     {
         let (storage, layout) = t.storage_and_layout();
         if let (Storage::Cpu(cpu), Some((start, end))) = (&*storage, layout.contiguous_offsets()) {
-            let all = cpu.as_slice::<f32>()?;
+            let all = cpu.as_slice::<f32>().tensor()?;
             return Ok(f(&all[start..end]));
         }
     }
-    let v = t.flatten_all()?.to_vec1::<f32>()?;
+    let v = t.flatten_all().tensor()?.to_vec1::<f32>().tensor()?;
     Ok(f(&v))
 }
 
 /// A host matrix handed to candle without a copy.
 fn tensor(data: Vec<f32>, rows: usize, cols: usize) -> Result<Tensor> {
-    Ok(Tensor::from_vec(data, (rows, cols), &Device::Cpu)?)
+    Tensor::from_vec(data, (rows, cols), &Device::Cpu).tensor()
 }
 
 /// What a forward pass keeps for the backward pass.
@@ -90,7 +91,7 @@ pub(crate) fn forward(
     for k in 0..n_layers {
         let fan_out = sizes[k + 1];
         let (w, b) = net.layer(k);
-        let z = h.matmul(&w.as_detached_tensor())?;
+        let z = h.matmul(&w.as_detached_tensor()).tensor()?;
         let hidden = k + 1 < n_layers;
         // Bias and ReLU fused into the one copy out of candle's buffer.
         let next = with_host(b.as_tensor(), |bias| {
@@ -156,7 +157,13 @@ pub(crate) fn backward(
                 fan_in,
                 batch,
             )?;
-            let weight = ht.matmul(&gt)?.flatten_all()?.to_vec1::<f32>()?;
+            let weight = ht
+                .matmul(&gt)
+                .tensor()?
+                .flatten_all()
+                .tensor()?
+                .to_vec1::<f32>()
+                .tensor()?;
             layer_grads.push(LayerGrad { weight, bias });
         }
         if k > 0 {
@@ -166,7 +173,7 @@ pub(crate) fn backward(
                 fan_out,
                 fan_in,
             )?;
-            let dh = gt.matmul(&wt)?;
+            let dh = gt.matmul(&wt).tensor()?;
             // A select, not a conditional store, so the loop vectorises.
             g = with_host(&dh, |ds| {
                 with_host(h, |hs| {
@@ -186,7 +193,14 @@ pub(crate) fn backward(
                 )
             })?;
             let wt = tensor(wt, fan_out, cols.len())?;
-            input = Some(gt.matmul(&wt)?.flatten_all()?.to_vec1::<f32>()?);
+            input = Some(
+                gt.matmul(&wt)
+                    .tensor()?
+                    .flatten_all()
+                    .tensor()?
+                    .to_vec1::<f32>()
+                    .tensor()?,
+            );
             break;
         } else {
             break;

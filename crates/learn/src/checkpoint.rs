@@ -14,6 +14,7 @@
 //! checkpoints. Resuming is bit-exact only when the replay buffer was saved with the learner:
 //! its rows and its sampling RNG position are not reconstructible otherwise.
 
+use crate::tensor::TensorResult;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -172,11 +173,11 @@ pub fn save_checkpoint_with(
             for (name, m) in opt.moments() {
                 tensors.insert(
                     format!("adam.m.{name}"),
-                    Tensor::from_slice(&m.m, m.m.len(), &dev)?,
+                    Tensor::from_slice(&m.m, m.m.len(), &dev).tensor()?,
                 );
                 tensors.insert(
                     format!("adam.v.{name}"),
-                    Tensor::from_slice(&m.v, m.v.len(), &dev)?,
+                    Tensor::from_slice(&m.v, m.v.len(), &dev).tensor()?,
                 );
             }
         }
@@ -189,7 +190,7 @@ pub fn save_checkpoint_with(
                     let width = data.len() / len;
                     tensors.insert(
                         format!("replay.{field}"),
-                        Tensor::from_slice(data, (c.rows.len, width), &dev)?,
+                        Tensor::from_slice(data, (c.rows.len, width), &dev).tensor()?,
                     );
                 }
             }
@@ -206,7 +207,7 @@ pub fn save_checkpoint_with(
     let weights_path = dir.join(weights_name(step));
     let mut digest = (0u64, String::new());
     atomic_write_with(&weights_path, |tmp| -> Result<()> {
-        candle_core::safetensors::save(&tensors, tmp)?;
+        candle_core::safetensors::save(&tensors, tmp).tensor()?;
         let bytes = persist::read(tmp)?;
         digest = (bytes.len() as u64, checksum_hex(&bytes));
         Ok(())
@@ -318,7 +319,7 @@ pub(crate) fn take_f32(
             got: t.dims().to_vec(),
         });
     }
-    Ok(t.flatten_all()?.to_vec1::<f32>()?)
+    t.flatten_all().tensor()?.to_vec1::<f32>().tensor()
 }
 
 /// Errors if any tensor was not consumed by the loader (the file is not of this layout).
@@ -369,7 +370,8 @@ pub fn load_checkpoint(sidecar_path: &Path, layout_version: u32) -> Result<Loade
             for (name, var) in net.named_vars() {
                 let shape = var.as_tensor().dims().to_vec();
                 let values = take_f32(&mut tensors, &name, &shape, &wpath)?;
-                var.set(&Tensor::from_vec(values, shape, &Device::Cpu)?)?;
+                var.set(&Tensor::from_vec(values, shape, &Device::Cpu).tensor()?)
+                    .tensor()?;
             }
         }
         let (a_opt, c_opt) = ag.optimizers_mut();

@@ -18,7 +18,7 @@
 //! (trainable MLP), `backprop` (hand-written forward/backward passes), `adam`, `replay`,
 //! `agent_step` (one agent's TD target and loss gradients), `update` (the learner), `policy`
 //! (batch-1 actor), `checkpoint`, `policy_file`, `rng_state`, `allocator`
-//! (glibc tuning for training); the hunters' planning task on top of it: `task` (observation, action, reward —
+//! (glibc tuning for training), `tensor` (candle's errors as `MaddpgError::Tensor`); the hunters' planning task on top of it: `task` (observation, action, reward —
 //! the task is documented there), `env` (episodes and the scenario pool from real hunts),
 //! `train` (`swarm train`: many environments, checkpoints, exact resume, the shipped policy),
 //! `planner_eval` (`swarm eval planner`); tests: `autodiff_check` (hand-written gradients
@@ -34,6 +34,7 @@ mod checkpoint;
 mod network;
 pub mod planner_eval;
 mod replay;
+mod tensor;
 pub mod train;
 mod update;
 
@@ -64,6 +65,7 @@ pub use policy_file::{
 pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
 pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
+pub use tensor::TensorResult;
 pub use train::{Progress, TrainError, TrainReport, TrainRun, Trainer};
 pub use train_config::TrainConfig;
 pub use update::{AgentNets, Maddpg, UpdateStats};

@@ -6,6 +6,7 @@
 //! and biases zero, as in the reference implementation, drawn from the caller's seeded RNG.
 //! Parameters are always listed sorted by name, so iteration order never depends on a hash.
 
+use crate::tensor::TensorResult;
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
 
@@ -91,8 +92,8 @@ impl Mlp {
             let values: Vec<f32> = (0..fan_in * fan_out)
                 .map(|_| (rng.random::<f32>() * 2.0 - 1.0) * limit)
                 .collect();
-            let weight = Var::from_vec(values, (fan_in, fan_out), device)?;
-            let bias = Var::zeros(fan_out, DType::F32, device)?;
+            let weight = Var::from_vec(values, (fan_in, fan_out), device).tensor()?;
+            let bias = Var::zeros(fan_out, DType::F32, device).tensor()?;
             layers.push(Dense { weight, bias });
         }
         Ok(Self {
@@ -109,8 +110,8 @@ impl Mlp {
         let mut layers = Vec::with_capacity(self.layers.len());
         for l in &self.layers {
             layers.push(Dense {
-                weight: Var::from_tensor(&l.weight.as_tensor().copy()?)?,
-                bias: Var::from_tensor(&l.bias.as_tensor().copy()?)?,
+                weight: Var::from_tensor(&l.weight.as_tensor().copy().tensor()?).tensor()?,
+                bias: Var::from_tensor(&l.bias.as_tensor().copy().tensor()?).tensor()?,
             });
         }
         Ok(Self {
@@ -156,13 +157,13 @@ impl Mlp {
             } else {
                 (l.weight.as_tensor().clone(), l.bias.as_tensor().clone())
             };
-            h = h.matmul(&w)?.broadcast_add(&b)?;
+            h = h.matmul(&w).tensor()?.broadcast_add(&b).tensor()?;
             if k < last {
-                h = h.relu()?;
+                h = h.relu().tensor()?;
             }
         }
         let out = match self.output {
-            OutputActivation::Tanh => h.tanh()?,
+            OutputActivation::Tanh => h.tanh().tensor()?,
             OutputActivation::Linear => h.clone(),
         };
         Ok(Forward { pre: h, out })
@@ -208,8 +209,13 @@ impl Mlp {
             .iter()
             .map(|l| {
                 Ok((
-                    l.weight.as_tensor().flatten_all()?.to_vec1::<f32>()?,
-                    l.bias.as_tensor().to_vec1::<f32>()?,
+                    l.weight
+                        .as_tensor()
+                        .flatten_all()
+                        .tensor()?
+                        .to_vec1::<f32>()
+                        .tensor()?,
+                    l.bias.as_tensor().to_vec1::<f32>().tensor()?,
                 ))
             })
             .collect()
@@ -236,18 +242,26 @@ impl Mlp {
                 .ok_or_else(|| {
                     MaddpgError::InvalidLayout(format!("`{}{suffix}` not found", source.prefix))
                 })?;
-            let t_vals = target.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            let s_vals = s.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let t_vals = target
+                .as_tensor()
+                .flatten_all()
+                .tensor()?
+                .to_vec1::<f32>()
+                .tensor()?;
+            let s_vals = s
+                .as_tensor()
+                .flatten_all()
+                .tensor()?
+                .to_vec1::<f32>()
+                .tensor()?;
             let new: Vec<f32> = t_vals
                 .iter()
                 .zip(&s_vals)
                 .map(|(&t, &s)| t + tau * (s - t))
                 .collect();
-            target.set(&Tensor::from_vec(
-                new,
-                target.as_tensor().shape(),
-                target.device(),
-            )?)?;
+            target
+                .set(&Tensor::from_vec(new, target.as_tensor().shape(), target.device()).tensor()?)
+                .tensor()?;
         }
         Ok(())
     }

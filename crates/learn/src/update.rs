@@ -20,6 +20,7 @@
 //! Everything random comes from seeded generators; the learner holds no hidden state besides
 //! parameters, Adam state and the update counter, all of which a checkpoint stores.
 
+use crate::tensor::TensorResult;
 use candle_core::{D, Device, Tensor, Var};
 
 use super::adam::{Adam, AdamParams};
@@ -230,12 +231,13 @@ impl Maddpg {
         for net in [&ag.actor, &ag.target_actor] {
             for (k, l) in layers.iter().enumerate() {
                 let (w, b) = net.layer(k);
-                w.set(&Tensor::from_vec(
-                    l.weight.clone(),
-                    (l.fan_in, l.fan_out),
-                    &Device::Cpu,
-                )?)?;
-                b.set(&Tensor::from_vec(l.bias.clone(), l.fan_out, &Device::Cpu)?)?;
+                w.set(
+                    &Tensor::from_vec(l.weight.clone(), (l.fan_in, l.fan_out), &Device::Cpu)
+                        .tensor()?,
+                )
+                .tensor()?;
+                b.set(&Tensor::from_vec(l.bias.clone(), l.fan_out, &Device::Cpu).tensor()?)
+                    .tensor()?;
             }
         }
         Ok(())
@@ -332,7 +334,7 @@ impl Maddpg {
     /// Critic i's Q for joint observations `[B, D]` and joint actions `[B, 2N]`.
     pub fn q_values(&self, i: usize, x: &Tensor, a: &Tensor) -> Result<Tensor> {
         self.layout.check_agent(i)?;
-        let input = Tensor::cat(&[x, a], D::Minus1)?;
+        let input = Tensor::cat(&[x, a], D::Minus1).tensor()?;
         Ok(self.agents[i].critic.forward_detached(&input)?.out)
     }
 }

@@ -8,7 +8,7 @@
 //! hunt ended) and the summary so far at every iteration start. The per-tick messages are
 //! protobuf, each message declared once with its descriptor as the schema ([`proto`],
 //! Foxglove's in [`foxglove`]), the others JSON with a JSON Schema ([`schema`]); chunks are
-//! zstd-compressed; the MCAP metadata record `hfc-swarm` carries the seed, the full config
+//! zstd-compressed (read back through [`zstd_chunks`]); the MCAP metadata record `hfc-swarm` carries the seed, the full config
 //! (TOML), the shared-memory layout version and the format version.
 //!
 //! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
@@ -28,6 +28,7 @@ pub mod replay;
 pub mod scene;
 pub mod schema;
 pub mod writer;
+pub mod zstd_chunks;
 
 pub use messages::{EventKind, EventMsg};
 pub use reader::{Frame, Recording, read, read_bytes};

@@ -679,15 +679,15 @@ mod tests {
         assert!(written.chunks > 3, "{written:?}");
         assert_eq!(written.bytes, bytes.len() as u64);
 
-        let got: Vec<_> = mcap::MessageStream::new(&bytes)
-            .unwrap()
-            .map(|m| {
-                let m = m.unwrap();
-                (
-                    m.channel.id,
-                    m.log_time,
-                    String::from_utf8(m.data.to_vec()).unwrap(),
-                )
+        let got: Vec<_> = stream_records(&bytes)
+            .into_iter()
+            .filter_map(|r| match r {
+                mcap::records::Record::Message { header, data } => Some((
+                    header.channel_id,
+                    header.log_time,
+                    String::from_utf8(data.to_vec()).unwrap(),
+                )),
+                _ => None,
             })
             .collect();
         assert_eq!(got, sent);
@@ -703,24 +703,39 @@ mod tests {
         assert_eq!(stats.channel_message_counts[&b], 167);
         assert_eq!(summary.channels.len(), 2);
         assert_eq!(summary.schemas[&s].name, "t.A");
-        let mut indexed = 0;
+        // The message indexes list every message of its chunk, by channel...
+        let mut listed = Vec::new();
         for ci in &summary.chunk_indexes {
             assert_eq!(ci.compression, "zstd");
-            for m in summary.stream_chunk(&bytes, ci).unwrap() {
-                m.unwrap();
-                indexed += 1;
-            }
-            // The message indexes point at the messages of the chunk, by channel.
             let idx = summary.read_message_indexes(&bytes, ci).unwrap();
             assert!(!idx.is_empty());
             for (channel, entries) in &idx {
-                for e in entries {
-                    let m = summary.seek_message(&bytes, ci, e).unwrap();
-                    assert_eq!((m.channel.id, m.log_time), (channel.id, e.log_time));
+                listed.extend(entries.iter().map(|e| (channel.id, e.log_time)));
+            }
+        }
+        // ...and the indexed reader, which opens the chunks they point to, finds them all.
+        let mut indexed = Vec::new();
+        let mut by_index = mcap::sans_io::IndexedReader::new(&summary).unwrap();
+        by_index
+            .add_decompressor(crate::zstd_chunks::ZstdChunks::default())
+            .unwrap();
+        while let Some(event) = by_index.next_event() {
+            match event.unwrap() {
+                mcap::sans_io::IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                    let at = offset as usize;
+                    by_index
+                        .insert_chunk_record_data(offset, &bytes[at..at + length])
+                        .unwrap();
+                }
+                mcap::sans_io::IndexedReadEvent::Message { header, .. } => {
+                    indexed.push((header.channel_id, header.log_time))
                 }
             }
         }
-        assert_eq!(indexed, 500);
+        assert_eq!(indexed.len(), 500);
+        listed.sort();
+        indexed.sort();
+        assert_eq!(listed, indexed);
         let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
         assert_eq!(
             (md.name.as_str(), md.metadata["seed"].as_str()),
@@ -728,12 +743,12 @@ mod tests {
         );
 
         // The streaming reader with every CRC checked sees the same records.
-        use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+        use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
         let opts = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true);
-        let mut r = LinearReader::new_with_options(opts);
+        let mut r = crate::zstd_chunks::linear_reader(opts);
         let (mut fed, mut messages) = (0, 0);
         while let Some(e) = r.next_event() {
             match e.expect("valid file") {
@@ -747,6 +762,28 @@ mod tests {
             }
         }
         assert_eq!(messages, 500);
+    }
+
+    /// Every record of the file, chunks opened, through the `mcap` crate's streaming reader
+    /// (default checks: chunk CRCs, magic at both ends).
+    fn stream_records(bytes: &[u8]) -> Vec<mcap::records::Record<'static>> {
+        use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
+        let mut r = crate::zstd_chunks::linear_reader(LinearReaderOptions::default());
+        let (mut fed, mut out) = (0, Vec::new());
+        while let Some(e) = r.next_event() {
+            match e.expect("valid file") {
+                LinearReadEvent::ReadRequest(n) => {
+                    let n = n.min(bytes.len() - fed);
+                    r.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                    r.notify_read(n);
+                    fed += n;
+                }
+                LinearReadEvent::Record { opcode, data } => {
+                    out.push(mcap::parse_record(opcode, data).unwrap().into_owned())
+                }
+            }
+        }
+        out
     }
 
     /// Fill a writer the same way whichever thread seals.
@@ -816,6 +853,10 @@ mod tests {
         assert_eq!(written.messages, 0);
         let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
         assert_eq!(summary.stats.unwrap().message_count, 0);
-        assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 0);
+        let messages = stream_records(&bytes)
+            .into_iter()
+            .filter(|r| matches!(r, mcap::records::Record::Message { .. }))
+            .count();
+        assert_eq!(messages, 0);
     }
 }

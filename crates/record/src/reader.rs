@@ -12,9 +12,10 @@ use super::messages::{
     EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SummaryMsg, TargetMsg, WorldTickMsg,
 };
 use super::schema::{Channel, Encoding};
+use super::zstd_chunks::linear_reader;
 use super::{FORMAT_VERSION, METADATA_NAME, OLDEST_READABLE_FORMAT, RecordError, proto};
 use hfc_core::config::Config;
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -216,7 +217,7 @@ pub fn read_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, RecordError> {
         // Bounds what a damaged length field can make the reader allocate; far above any
         // chunk this program writes.
         .with_record_length_limit(bytes.len().max(RECORD_LIMIT));
-    let mut reader = LinearReader::new_with_options(opts);
+    let mut reader = linear_reader(opts);
     let mut acc = Acc::default();
     let mut fed = 0usize;
     let mut stop: Option<String> = None;

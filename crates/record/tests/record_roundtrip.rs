@@ -144,10 +144,25 @@ fn the_mcap_crates_own_readers_accept_the_file() {
     let (_d, path) = tmp("hunt.mcap");
     record_seen(&long_config(), 1, &path, small_chunks());
     let bytes = std::fs::read(&path).unwrap();
-    // Streaming reader with its default checks (chunk CRCs, magic at both ends).
+    // Streaming reader with its default checks (chunk CRCs, magic at both ends), chunks
+    // opened by the recorder's zstd decompressor (the `mcap` crate's own is not compiled in).
     let mut per_topic = std::collections::BTreeMap::<String, u64>::new();
-    for m in mcap::MessageStream::new(&bytes).expect("stream") {
-        let m = m.expect("message");
+    let mut stream = mcap::sans_io::MessageReader::new();
+    stream
+        .add_decompressor(record::zstd_chunks::ZstdChunks::default())
+        .expect("registered");
+    let mut fed = 0;
+    while let Some(event) = stream.next_event() {
+        let m = match event.expect("message") {
+            mcap::sans_io::MessageReadEvent::ReadRequest(n) => {
+                let n = n.min(bytes.len() - fed);
+                stream.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                stream.notify_read(n);
+                fed += n;
+                continue;
+            }
+            mcap::sans_io::MessageReadEvent::Message(m) => m,
+        };
         let ch = &m.channel;
         let c = Channel::from_topic(&ch.topic).expect("a known topic");
         let schema = ch.schema.as_ref().expect("schema");
@@ -191,10 +206,19 @@ fn the_mcap_crates_own_readers_accept_the_file() {
     }
     // Indexed reading of every chunk gives the same messages.
     let mut indexed = 0u64;
-    for ci in &summary.chunk_indexes {
-        for m in summary.stream_chunk(&bytes, ci).expect("chunk") {
-            m.expect("message");
-            indexed += 1;
+    let mut by_index = mcap::sans_io::IndexedReader::new(&summary).expect("indexed reader");
+    by_index
+        .add_decompressor(record::zstd_chunks::ZstdChunks::default())
+        .expect("registered");
+    while let Some(event) = by_index.next_event() {
+        match event.expect("message") {
+            mcap::sans_io::IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                let at = offset as usize;
+                by_index
+                    .insert_chunk_record_data(offset, &bytes[at..at + length])
+                    .expect("chunk");
+            }
+            mcap::sans_io::IndexedReadEvent::Message { .. } => indexed += 1,
         }
     }
     assert_eq!(indexed, stats.message_count);
@@ -250,18 +274,15 @@ fn a_flipped_byte_inside_a_chunk_stops_reading_at_that_chunk() {
         "{:?}",
         rec.warnings
     );
-    // The frames of the first two chunks survive.
+    // The frames of the first two chunks survive (their world ticks, by the message indexes).
     let before: u64 = summary.chunk_indexes[..2]
         .iter()
         .map(|c| {
-            summary
-                .stream_chunk(&bytes, c)
-                .unwrap()
-                .filter(|m| {
-                    m.as_ref()
-                        .is_ok_and(|m| m.channel.topic == Channel::WorldTick.topic())
-                })
-                .count() as u64
+            let idx = summary.read_message_indexes(&bytes, c).unwrap();
+            idx.iter()
+                .filter(|(ch, _)| ch.topic == Channel::WorldTick.topic())
+                .map(|(_, entries)| entries.len() as u64)
+                .sum::<u64>()
         })
         .sum();
     // A tick whose messages straddle into the damaged chunk is dropped whole.

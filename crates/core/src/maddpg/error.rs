@@ -8,11 +8,10 @@ use std::path::PathBuf;
 /// Everything that can go wrong while building, training, saving or loading MADDPG networks.
 #[derive(Debug, thiserror::Error)]
 pub enum MaddpgError {
-    /// A candle tensor operation of the learner failed (shape bug, out of memory, ...). Only
-    /// with the feature `candle`, which the learner (`hfc-learn`) turns on.
-    #[cfg(feature = "candle")]
+    /// A tensor operation of the learner failed (shape bug, out of memory, ...): candle's
+    /// error, boxed by `hfc-learn` so that this crate compiles without candle.
     #[error("tensor operation failed: {0}")]
-    Tensor(#[from] candle_core::Error),
+    Tensor(#[source] Box<dyn std::error::Error + Send + Sync>),
 
     /// A configuration value is out of range; `key` is the field name in `MaddpgConfig`.
     #[error("invalid MADDPG config `{key}`: {reason}")]

@@ -187,7 +187,7 @@ pub struct LaunchOutcome {
     /// Restarts of the trainer (None without `--train`).
     pub trainer_restarts: Option<u32>,
     /// The trainer's last status file (None without `--train` or if it wrote none).
-    pub trainer: Option<crate::trainer::node::TrainerStatus>,
+    pub trainer: Option<crate::trainer::status::TrainerStatus>,
     /// Per robot: exits that said "the hunt is over" while it went on; each was restarted
     /// like a crash.
     pub early_exits: Vec<u32>,
@@ -362,7 +362,7 @@ impl Supervisor {
         let n = opts.cfg.hunters;
         let trainer = opts.train.as_ref().map(|t| {
             // A status left by an earlier launch must not pass for this one's.
-            let _ = std::fs::remove_file(t.dir.join(crate::trainer::node::STATUS_FILE));
+            let _ = std::fs::remove_file(t.dir.join(crate::trainer::status::STATUS_FILE));
             ChildProc::new()
         });
         let token = ControlToken::generate().map_err(|e| LaunchError::RunDir {
@@ -850,7 +850,7 @@ impl Supervisor {
                 .opts
                 .train
                 .as_ref()
-                .and_then(|t| crate::trainer::node::read_status(&t.dir).ok()),
+                .and_then(|t| crate::trainer::status::read_status(&t.dir).ok()),
         })
     }
 

@@ -1,32 +1,26 @@
-//! The online MADDPG trainer of a running swarm (`swarm-trainer`): centralized training of
-//! the actors the robot processes execute.
+//! The online MADDPG trainer's parts that need no tensor library: what the robots, the
+//! launcher and the trainer process (the `hfc-trainer` crate, which adds the candle learner
+//! and the trainer's loop) share.
 //!
-//! Parts, from pure to transport:
 //! - [`joiner`]: per-robot transitions → joint transitions (same tick, every robot, one
 //!   generation per robot; incomplete ticks dropped and counted, never padded);
 //! - [`weights`]: the actor on the wire, and the robot's versioning rule (swap in only newer
 //!   weights, only at an iteration boundary);
-//! - [`learner`]: the joint transitions feed the existing learner ([`hfc_learn::Maddpg`],
-//!   its replay buffer and update schedule), checkpoints through
-//!   [`hfc_learn::save_checkpoint_with`] (atomic, newest K kept) and resume from the newest
-//!   complete one — never a partial one, and never from scratch when a checkpoint exists;
-//! - [`node`]: the iceoryx2 loop around them (transitions in, versioned weights out, one
-//!   weights service per robot whose history keeps the newest for a restarted robot).
+//! - [`status`]: the trainer's status file, which the launcher reads for its summary;
+//! - [`TrainerError`]: why a trainer stops.
 //!
-//! Invariants: weights versions only grow, across restarts too (the newest version published
-//! is written to `weights.version` before it is sent, and a restarted trainer continues above
-//! it); nothing non-finite reaches the replay buffer; every file is replaced atomically.
+//! Kept out of `hfc-trainer` so that the runtime (robots, world, launcher) compiles while
+//! candle does, instead of after it: the first command's build (BENCHMARKS.md § Build).
 
 pub mod joiner;
-pub mod learner;
-pub mod node;
+pub mod status;
 pub mod weights;
 
 use std::path::PathBuf;
 
 use crate::ipc::IpcError;
+use hfc_core::maddpg::MaddpgError;
 use hfc_core::persist::PersistError;
-use hfc_learn::MaddpgError;
 
 /// Why the trainer stopped with an error.
 #[derive(Debug, thiserror::Error)]

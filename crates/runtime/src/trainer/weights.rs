@@ -10,7 +10,7 @@
 //! at an iteration boundary — so a robot never runs an older version than before and never
 //! changes its policy in the middle of an iteration.
 
-use hfc_learn::{Actor, HostLayer};
+use hfc_core::maddpg::{Actor, HostLayer};
 
 use super::TrainerError;
 

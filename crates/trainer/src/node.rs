@@ -1,5 +1,5 @@
-//! The trainer process's iceoryx2 loop: transitions in, joined ([`super::joiner`]), learned
-//! from ([`super::learner`]), versioned actor weights out — one `PolicyWeights` service per
+//! The trainer process's iceoryx2 loop: transitions in, joined ([`hfc_runtime::trainer::joiner`]), learned
+//! from ([`crate::learner`]), versioned actor weights out — one `PolicyWeights` service per
 //! robot, whose history holds the newest weights for a (re)started robot.
 //!
 //! Weights are published every `publish_every` updates (never right after a resume: the robots
@@ -12,30 +12,26 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use serde::{Deserialize, Serialize};
 use shm_layout::{Header, OBS_MAX, PolicyWeights, Service};
 
-use super::TrainerError;
-use super::joiner::{JoinStats, Joiner, Part};
-use super::learner::{OnlineLearner, StartInfo};
-use super::weights::{encode_actor, network_layout};
-use crate::ipc::{
-    Flow, IpcError, OsProcesses, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy,
-};
-use crate::swarm::Termination;
-use crate::swarm::fault::Faults;
-use crate::swarm::refusals::RefusalReport;
+use crate::learner::OnlineLearner;
 use hfc_core::config::{Config, PlannerKind};
 use hfc_core::lockstep::DropReason;
 use hfc_core::persist;
 use hfc_core::planner::maddpg::{policy_path, shared_policy};
 use hfc_core::sender::{Processes, SenderGate};
+use hfc_runtime::ipc::{
+    Flow, IpcError, OsProcesses, SlicePublisher, SwarmNode, SwarmScope, WaitStrategy,
+};
+use hfc_runtime::swarm::Termination;
+use hfc_runtime::swarm::fault::Faults;
+use hfc_runtime::swarm::refusals::RefusalReport;
+use hfc_runtime::trainer::TrainerError;
+use hfc_runtime::trainer::joiner::{Joiner, Part};
+use hfc_runtime::trainer::status::{STATUS_FILE, STATUS_KIND, TrainerStatus};
+use hfc_runtime::trainer::weights::{encode_actor, network_layout};
 use shm_layout::header::SENDER_TRAINER;
 
-/// Name of the status file in the trainer's directory.
-pub const STATUS_FILE: &str = "trainer.status";
-/// Kind tag of the status file.
-pub const STATUS_KIND: &str = "trainer-status";
 /// Ticks the joiner keeps waiting for their missing parts.
 const JOIN_WINDOW: usize = 64;
 
@@ -53,50 +49,6 @@ pub struct TrainerOptions {
     /// Updates between two checkpoints (≥ 1).
     pub checkpoint_every: u64,
     pub wait: WaitStrategy,
-}
-
-/// What the status file holds.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-pub struct TrainerStatus {
-    pub generation: u32,
-    pub pid: u32,
-    /// Where this run began (resumed checkpoint, skipped ones).
-    pub start: StartInfo,
-    /// Joiner counters over all runs of this directory.
-    pub join: JoinStats,
-    /// Updates over all runs.
-    pub updates: u64,
-    /// Joint transitions stored over all runs.
-    pub joints: u64,
-    pub updates_this_run: u64,
-    pub joints_this_run: u64,
-    /// Seconds since the first transition of this run arrived.
-    pub elapsed_s: f64,
-    /// `joints_this_run / elapsed_s`.
-    pub joints_per_s: f64,
-    /// `updates_this_run / elapsed_s`.
-    pub updates_per_s: f64,
-    /// Updates per second since the first update of this run (excludes the wait for
-    /// `learning_starts` transitions).
-    pub updates_per_s_learning: f64,
-    /// Newest weights version published (all runs).
-    pub weights_version: u64,
-    pub published_this_run: u64,
-    /// Per robot: the weights version of its latest transition (0 = its start policy).
-    pub robot_versions: Vec<u32>,
-    /// Transitions lost on the way (gaps in a robot's sequence numbers within one
-    /// generation: a full subscriber buffer while the trainer was busy updating). Ticks all of
-    /// whose parts were lost never reach the joiner, so they are counted here, not as dropped.
-    pub lost_parts: u64,
-    /// Per robot: the generation of its latest transition (None: none yet).
-    pub robot_generations: Vec<Option<u32>>,
-    pub checkpoints_this_run: u64,
-    pub replay_len: usize,
-    /// The run ended on a termination request, with a final checkpoint.
-    pub finished: bool,
-    /// Transitions refused, by reason (another process than the robot's, bad fields).
-    #[serde(default)]
-    pub drops: BTreeMap<String, u64>,
 }
 
 /// Admits a robot's transition: published by the process that speaks for that robot
@@ -246,7 +198,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         }
         parts.clear();
         let mut admit =
-            |t: &shm_layout::Transition, from: crate::ipc::Sender| match admit_transition(
+            |t: &shm_layout::Transition, from: hfc_runtime::ipc::Sender| match admit_transition(
                 t,
                 from.pid,
                 &mut senders,
@@ -329,7 +281,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
                             i as u32,
                             opts.generation,
                             seq,
-                            crate::ipc::monotonic_ns(),
+                            hfc_runtime::ipc::monotonic_ns(),
                         ),
                         version,
                         byte_len: (flat.len() * 4) as u64,
@@ -373,9 +325,4 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
     status.finished = true;
     persist::write_json(&status_path, STATUS_KIND, &status)?;
     Ok(status)
-}
-
-/// Reads a trainer's status file from `dir`.
-pub fn read_status(dir: &std::path::Path) -> Result<TrainerStatus, TrainerError> {
-    Ok(persist::read_json(&dir.join(STATUS_FILE), STATUS_KIND)?)
 }

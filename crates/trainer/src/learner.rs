@@ -22,8 +22,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::TrainerError;
-use super::joiner::{JoinStats, JointTransition};
 use hfc_core::config::Config;
 use hfc_core::persist;
 use hfc_learn::task::OBS_LAYOUT_VERSION;
@@ -31,6 +29,9 @@ use hfc_learn::{
     Actor, AgentLayout, Maddpg, ReplayBuffer, Transition, list_checkpoints, load_latest,
     save_checkpoint_with,
 };
+use hfc_runtime::trainer::TrainerError;
+use hfc_runtime::trainer::joiner::{JoinStats, JointTransition};
+use hfc_runtime::trainer::status::StartInfo;
 
 /// Version of [`TrainerState`].
 const STATE_VERSION: u32 = 1;
@@ -48,19 +49,6 @@ pub struct TrainerState {
     pub join: JoinStats,
     /// Newest weights version published before the checkpoint.
     pub weights_version: u64,
-}
-
-/// Where a trainer began.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-pub struct StartInfo {
-    /// The checkpoint resumed from (its sidecar), if any.
-    pub resumed_from: Option<PathBuf>,
-    /// Updates done when the run began.
-    pub resumed_updates: u64,
-    /// Joint transitions stored when the run began.
-    pub resumed_joints: u64,
-    /// Newer checkpoints that did not load, with the reason.
-    pub skipped: Vec<String>,
 }
 
 /// Learner, replay buffer, counters.

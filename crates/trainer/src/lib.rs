@@ -1,0 +1,23 @@
+//! hfc-trainer: the trainer process of a running swarm (`swarm-trainer`, or the launcher's
+//! trainer child): centralized training of the actors the robot processes execute.
+//!
+//! - [`learner`]: the joint transitions feed the existing learner ([`hfc_learn::Maddpg`], its
+//!   replay buffer and update schedule), checkpoints through
+//!   [`hfc_learn::save_checkpoint_with`] (atomic, newest K kept) and resume from the newest
+//!   complete one — never a partial one, and never from scratch when a checkpoint exists;
+//! - [`node`]: the iceoryx2 loop around it (transitions in, joined by
+//!   [`hfc_runtime::trainer::joiner`], versioned weights out, one weights service per robot
+//!   whose history keeps the newest for a restarted robot).
+//!
+//! The parts the robots and the launcher share with it (weights wire format, joiner, status
+//! file, error) live in [`hfc_runtime::trainer`], which needs no tensor library; this crate is
+//! the only part of the runtime that waits for candle to compile.
+//!
+//! Invariants: weights versions only grow, across restarts too (the newest version published
+//! is written to `weights.version` before it is sent, and a restarted trainer continues above
+//! it); nothing non-finite reaches the replay buffer; every file is replaced atomically.
+
+pub mod learner;
+pub mod node;
+
+pub use node::{TrainerOptions, run_trainer};
