@@ -31,8 +31,10 @@ pub const PROCESS_TRAINER: u8 = 2;
 pub const PROCESS_RECORDER: u8 = 3;
 /// The launcher itself.
 pub const PROCESS_LAUNCHER: u8 = 4;
+/// A `swarm-bridge` process (split launches).
+pub const PROCESS_BRIDGE: u8 = 5;
 
-/// Entries of a [`ControlReply`]: every robot plus world, trainer, recorder and launcher.
+/// Entries of a [`ControlReply`]: every robot plus world, trainer and bridge, and one spare.
 pub const MAX_PROCESSES: usize = MAX_ROBOTS + 4;
 
 /// A control request.

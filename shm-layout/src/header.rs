@@ -17,6 +17,8 @@ pub const SENDER_TRAINER: u32 = u32::MAX - 1;
 pub const SENDER_LAUNCHER: u32 = u32::MAX - 2;
 /// Sender id of a control client (`swarm-ctl`) in [`Header::robot_id`].
 pub const SENDER_CONTROL: u32 = u32::MAX - 3;
+/// Sender id of a Zenoh bridge (`swarm-bridge`) in [`Header::robot_id`].
+pub const SENDER_BRIDGE: u32 = u32::MAX - 4;
 
 /// Common header of every message.
 #[repr(C)]

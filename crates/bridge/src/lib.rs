@@ -2,15 +2,18 @@
 //! Zenoh, so robots on other hosts take part in one lock-step hunt (`swarm-bridge`, started by
 //! `swarm-launch --role world|robots`).
 //!
-//! Every bridge forwards the same services ([`wire::FORWARDED`]) both ways: what a local
-//! process publishes goes out on the Zenoh key named like its iceoryx2 service
-//! (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`), and what another bridge put on such a key is
-//! injected on the local bus. Guarantees:
+//! A bridge forwards the services of [`wire::FORWARDED`] that cross hosts: the world's host
+//! sends the world's tick, map and oracle and takes the remote robots' states; a robots' host
+//! sends its robots' states and takes the world's services. What a local process publishes goes
+//! out on the Zenoh key named like its iceoryx2 service (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`),
+//! and what another bridge put on such a key is injected on the local bus. Guarantees:
 //! - **No loops.** A sample the bridge injected itself is recognised by its publisher port and
 //!   never exported; a Zenoh message carrying this bridge's origin marker (or none) is never
 //!   injected; and the bridge's Zenoh subscriber takes remote publications only.
-//! - **Checked on arrival.** Key, length and header layout version must be this build's
-//!   ([`wire::Reject`] counts what was refused, by reason).
+//! - **Checked on arrival.** Key, length and header layout version must be this build's; a
+//!   host takes from the network only what it does not run itself, and each remote sender
+//!   only from the one bridge bound to it ([`inbound`]). What was refused is counted by
+//!   reason and reported like every process's refusals (`swarm-ctl status`).
 //! - **The lock-step is untouched.** The bridge adds no logic to the world or the robots:
 //!   deadlines, lost/rejoin and generations work as on one host. A robot state injected on a
 //!   host carries [`PID_REMOTE`](shm_layout::robot_to_world::PID_REMOTE), since the sender's
@@ -23,6 +26,7 @@
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
+pub mod inbound;
 pub mod netns;
 pub mod role;
 mod run;

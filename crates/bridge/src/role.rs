@@ -5,6 +5,7 @@
 //! Exit codes: 0 stopped (SIGINT/SIGTERM); 2 bad input (swarm id, endpoint); 1 any other
 //! failure (the Zenoh session or a local port could not be made).
 
+use crate::inbound::LocalParts;
 use crate::{BridgeError, BridgeOptions, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
@@ -28,9 +29,27 @@ struct Args {
     /// retried until it answers.
     #[arg(long, value_name = "ENDPOINT")]
     connect: Vec<String>,
+    /// What this host runs: `world` (the world, and the robots of --robot-ids) or `robots`
+    /// (only the robots of --robot-ids). The bridge takes from the network only what this
+    /// host lacks: robot states of the other hosts' robots, or the world's services.
+    #[arg(long, value_enum)]
+    host: Host,
+    /// The robots that run on this host, e.g. `0,1` (their states are never taken from the
+    /// network).
+    #[arg(long, value_name = "IDS", value_delimiter = ',')]
+    robot_ids: Vec<u32>,
     /// Print what was forwarded as JSON on stdout at the end.
     #[arg(long)]
     json: bool,
+}
+
+/// What a host runs (`--host`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Host {
+    /// The world (and possibly some robots).
+    World,
+    /// Only robots.
+    Robots,
 }
 
 /// The bridge role's entry point (`swarm-bridge` and the launcher's bridge child).
@@ -61,6 +80,10 @@ pub fn main() -> ExitCode {
         listen: args.listen,
         connect: args.connect,
         wait: args.swarm.wait,
+        local: LocalParts {
+            world: args.host == Host::World,
+            robots: args.robot_ids,
+        },
     };
     match run_bridge(&opts, stop) {
         Ok(stats) => {

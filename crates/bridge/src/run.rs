@@ -15,12 +15,16 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Locality;
 
 use super::BridgeError;
+use super::inbound::{Inbound, LocalParts};
 use super::wire::{self, FORWARDED, Reject, Wire};
+use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
     Flow, IpcError, OsProcesses, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode,
     SwarmScope, TopicPublisher, TopicQos, WaitStrategy,
 };
+use hfc_runtime::swarm::refusals::RefusalReport;
+use shm_layout::header::SENDER_BRIDGE;
 
 /// A service with history (tick, map, oracle) has its newest sample put on Zenoh again when
 /// nothing new came for this long: a host that (re)connects gets the current state.
@@ -40,6 +44,8 @@ pub struct BridgeOptions {
     pub connect: Vec<String>,
     /// How the export threads wait for local samples.
     pub wait: WaitStrategy,
+    /// What runs on this host: decides what is taken from the network ([`crate::inbound`]).
+    pub local: LocalParts,
 }
 
 /// What a bridge forwarded, by service name tail, and what it refused, by reason.
@@ -62,6 +68,7 @@ struct Shared {
     session: zenoh::Session,
     stop: Arc<AtomicBool>,
     wait: WaitStrategy,
+    local: LocalParts,
     bridge_id: u64,
     /// Per forwarded service, the origin of this bridge's injecting port, once it exists.
     injectors: [OnceLock<PortOrigin>; FORWARDED.len()],
@@ -129,12 +136,18 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         session: session.clone(),
         stop,
         wait: opts.wait,
+        local: opts.local.clone(),
         bridge_id,
         injectors: Default::default(),
         stats: Mutex::new(BridgeStats::default()),
     });
     let mut threads = Vec::new();
-    for service in FORWARDED {
+    // Out goes only what another host takes (`crate::inbound`): from the world's host the
+    // world's services, from a robots' host its robots' states.
+    let exported = FORWARDED
+        .into_iter()
+        .filter(|s| (*s == Service::RobotState) != opts.local.world);
+    for service in exported {
         let s = shared.clone();
         let name = format!("bridge-out-{}", index_of(service));
         let spawned = std::thread::Builder::new()
@@ -375,8 +388,25 @@ fn import(shared: &Shared) -> Result<(), BridgeError> {
         oracle: None,
         map: None,
     };
+    let mut inbound = Inbound::new(shared.local.clone());
+    // Refused messages by reason, for `swarm-ctl status`; a local stranger's sample the
+    // export threads did not send out counts as an impostor's.
+    let mut refusals = RefusalReport::open(&node, SENDER_BRIDGE, 0)?;
+    let mut drops: BTreeMap<DropReason, u64> = BTreeMap::new();
     let mut last_connect = Instant::now();
     while !shared.stopped() {
+        if refusals.is_due() {
+            let strangers = shared
+                .stats
+                .lock()
+                .map(|s| s.strangers_not_exported)
+                .unwrap_or(0);
+            let mut all = drops.clone();
+            if strangers > 0 {
+                *all.entry(DropReason::Impostor).or_default() += strangers;
+            }
+            refusals.update(&all, false)?;
+        }
         if last_connect.elapsed() >= POLL {
             // Late local joiners get the injected history (tick, map, oracle).
             last_connect = Instant::now();
@@ -400,15 +430,16 @@ fn import(shared: &Shared) -> Result<(), BridgeError> {
                 });
             }
         };
-        let outcome = inject_one(shared, &node, &mut inj, &swarm_id, &sample)?;
+        let outcome = inject_one(shared, &node, &mut inj, &mut inbound, &swarm_id, &sample)?;
         match outcome {
             Ok(service) => shared.count(|s| *s.injected.entry(tail(service)).or_default() += 1),
             Err(reject) => {
+                *drops.entry(reject).or_default() += 1;
                 shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1)
             }
         }
     }
-    drop(inj);
+    drop((inj, refusals));
     drop(node);
     Ok(())
 }
@@ -417,35 +448,44 @@ fn inject_one(
     shared: &Shared,
     node: &SwarmNode,
     inj: &mut Injectors,
+    inbound: &mut Inbound,
     swarm_id: &str,
     sample: &zenoh::sample::Sample,
 ) -> Result<Result<Service, Reject>, BridgeError> {
     let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
-        return Ok(Err(Reject::UnknownKey));
+        return Ok(Err(Reject::NotForwarded));
     };
     let attachment = sample.attachment().map(|a| a.to_bytes());
-    if let Err(r) = wire::accept_origin(attachment.as_deref(), shared.bridge_id) {
-        return Ok(Err(r));
-    }
+    let origin = match wire::accept_origin(attachment.as_deref(), shared.bridge_id) {
+        Ok(o) => o,
+        Err(r) => return Ok(Err(r)),
+    };
     let bytes = sample.payload().to_bytes();
+    // Well formed, then wanted here and from the bridge bound to its sender, then injected.
+    let mut admit = |robot: u32| inbound.admit(service, robot, origin, Instant::now());
     let checked = match service {
         Service::WorldTick => wire::from_bytes::<WorldTick>(&bytes)
+            .and_then(|v| admit(0).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.tick, service, &v)),
         Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
+            .and_then(|v| admit(v.header.robot_id).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))),
         Service::OracleTarget => wire::from_bytes::<OracleTarget>(&bytes)
+            .and_then(|v| admit(0).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v)),
-        _ => wire::map_from_bytes(&bytes).map(|(info, obstacles)| {
-            if inj.map.is_none() {
-                let p = node.slice_publisher::<Obstacle, MapInfo>(Service::Map)?;
-                let _ = shared.injectors[index_of(Service::Map)].set(p.origin());
-                inj.map = Some(p);
-            }
-            if let Some(p) = &inj.map {
-                p.send(&info, &obstacles)?;
-            }
-            Ok::<(), BridgeError>(())
-        }),
+        _ => wire::map_from_bytes(&bytes)
+            .and_then(|m| admit(0).map(|()| m))
+            .map(|(info, obstacles)| {
+                if inj.map.is_none() {
+                    let p = node.slice_publisher::<Obstacle, MapInfo>(Service::Map)?;
+                    let _ = shared.injectors[index_of(Service::Map)].set(p.origin());
+                    inj.map = Some(p);
+                }
+                if let Some(p) = &inj.map {
+                    p.send(&info, &obstacles)?;
+                }
+                Ok::<(), BridgeError>(())
+            }),
     };
     match checked {
         Ok(sent) => {

@@ -6,9 +6,10 @@
 //! is one of this build's keys (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`, so another layout's
 //! traffic never matches), its length is exactly the payload's size, its header's
 //! `layout_version` is this build's, and its origin marker names another bridge. Nothing here
-//! does I/O.
+//! does I/O; which bridge may speak for which sender is [`crate::inbound`]'s job.
 
 use bytemuck::Pod;
+use hfc_core::lockstep::DropReason;
 use shm_layout::{
     Header, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick,
     service_name,
@@ -44,21 +45,11 @@ pub fn service_of_key(swarm_id: &str, key: &str) -> Option<Service> {
         .find(|s| key_of(swarm_id, *s).is_ok_and(|k| k == key))
 }
 
-/// Why an arriving message was not injected.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Reject {
-    /// Its key is of this swarm but not one of this build's (another layout version's, or a
-    /// service this build does not forward).
-    UnknownKey,
-    /// Its length is not the payload's size.
-    WrongSize,
-    /// Its header carries another layout version.
-    WrongLayout,
-    /// It carries no origin marker, or this bridge's own: it must not be sent back.
-    OwnOrUnmarked,
-    /// The map's obstacle count does not match its length.
-    BadMap,
-}
+/// Why an arriving message was not injected: the bus's own drop reasons
+/// ([`DropReason::NotForwarded`], [`DropReason::WrongSize`], [`DropReason::WrongLayout`],
+/// [`DropReason::Unmarked`] here, [`DropReason::Impostor`] in [`crate::inbound`]), so the
+/// bridge's refusals read like every other process's in `swarm-ctl status`.
+pub type Reject = DropReason;
 
 /// The fixed-size payloads the bridge carries: plain data (`Pod`: `#[repr(C)]`, no padding,
 /// every bit pattern valid, checked by the derive in `shm-layout`) with a header.
@@ -125,7 +116,7 @@ pub fn map_from_bytes(bytes: &[u8]) -> Result<(MapInfo, Vec<Obstacle>), Reject> 
         .map(bytemuck::pod_read_unaligned::<Obstacle>)
         .collect();
     if info.obstacle_count as usize != obstacles.len() {
-        return Err(Reject::BadMap);
+        return Err(Reject::WrongSize);
     }
     Ok((info, obstacles))
 }
@@ -138,21 +129,22 @@ pub fn origin_marker(bridge_id: u64) -> [u8; 12] {
     m
 }
 
-/// Whether a message with `attachment` may be injected by bridge `own_id`: it must carry
-/// another bridge's marker (a message without one did not come from a bridge and one with
-/// ours is our own coming back).
-pub fn accept_origin(attachment: Option<&[u8]>, own_id: u64) -> Result<(), Reject> {
+/// The bridge that sent a message with `attachment`, if bridge `own_id` may inject it: it
+/// must carry another bridge's marker (a message without one did not come from a bridge and
+/// one with ours is our own coming back).
+pub fn accept_origin(attachment: Option<&[u8]>, own_id: u64) -> Result<u64, Reject> {
     match attachment {
         Some(a) if a.len() == 12 && &a[..4] == b"HFCB" => {
             let mut id = [0u8; 8];
             id.copy_from_slice(&a[4..]);
-            if u64::from_le_bytes(id) == own_id {
-                Err(Reject::OwnOrUnmarked)
+            let id = u64::from_le_bytes(id);
+            if id == own_id {
+                Err(Reject::Unmarked)
             } else {
-                Ok(())
+                Ok(id)
             }
         }
-        _ => Err(Reject::OwnOrUnmarked),
+        _ => Err(Reject::Unmarked),
     }
 }
 
@@ -245,7 +237,7 @@ mod tests {
         assert_eq!(map_from_bytes(&bytes), Ok((info, obs.to_vec())));
         assert_eq!(
             map_from_bytes(&bytes[..bytes.len() - 20]),
-            Err(Reject::BadMap)
+            Err(Reject::WrongSize)
         );
         assert_eq!(
             map_from_bytes(&bytes[..bytes.len() - 3]),
@@ -256,10 +248,10 @@ mod tests {
     #[test]
     fn own_and_unmarked_messages_are_not_injected() {
         let mine = origin_marker(7);
-        assert_eq!(accept_origin(Some(&mine), 7), Err(Reject::OwnOrUnmarked));
-        assert_eq!(accept_origin(Some(&origin_marker(8)), 7), Ok(()));
-        assert_eq!(accept_origin(None, 7), Err(Reject::OwnOrUnmarked));
-        assert_eq!(accept_origin(Some(b"HFCB"), 7), Err(Reject::OwnOrUnmarked));
+        assert_eq!(accept_origin(Some(&mine), 7), Err(Reject::Unmarked));
+        assert_eq!(accept_origin(Some(&origin_marker(8)), 7), Ok(8));
+        assert_eq!(accept_origin(None, 7), Err(Reject::Unmarked));
+        assert_eq!(accept_origin(Some(b"HFCB"), 7), Err(Reject::Unmarked));
     }
 
     #[test]

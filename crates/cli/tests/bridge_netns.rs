@@ -2,16 +2,25 @@
 //! started in its own mount namespace with private tmpfs `/dev/shm` and `/tmp`, so the world's
 //! host and the robots' host can only talk through `swarm-bridge` over Zenoh (TCP on the veth
 //! pair's addresses, which exist nowhere else). Needs root (CI runs as root); elsewhere every
-//! test prints why it skipped. Namespaces are removed by a guard even when a test fails. The
-//! last test runs `swarm bench bridge` once (it makes its own namespaces).
+//! test prints why it skipped. Namespaces are removed by a guard even when a test fails. One
+//! test lets a foreign Zenoh peer (this test process, on host b's network) flood the bridges'
+//! keys during a split hunt; the last runs `swarm bench bridge` once (it makes its own
+//! namespaces).
 
 mod common;
 
+use bytemuck::Pod;
 use common::*;
 use hfc_bridge::netns::Hosts;
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use shm_layout::header::SENDER_WORLD;
+use shm_layout::{LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
 
 const LONG: Duration = Duration::from_secs(180);
 const PORT: u16 = 7447;
@@ -205,6 +214,196 @@ fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
         "rejoined, not restarted"
     );
     let _ = std::fs::remove_file(&cfg);
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+}
+
+/// How long the foreign peer floods, and how often (one message per key per round).
+const ROGUE_FOR: Duration = Duration::from_secs(3);
+const ROUND: Duration = Duration::from_millis(4);
+/// Host b's bridge also listens (so the foreign peer can reach it too).
+const PORT_B: u16 = 7448;
+
+/// A value of `T` with every byte random.
+fn random<T: Pod>(rng: &mut ChaCha8Rng) -> T {
+    let mut v = T::zeroed();
+    rng.fill_bytes(bytemuck::bytes_of_mut(&mut v));
+    v
+}
+
+/// Sets a header that claims sender `id` of generation 0, this layout, a random sequence.
+fn claim(h: &mut shm_layout::Header, id: u32, rng: &mut ChaCha8Rng) {
+    h.layout_version = LAYOUT_VERSION;
+    h.robot_id = id;
+    h.generation = 0;
+    h.sequence = rng.random();
+}
+
+/// A Zenoh peer that is no bridge of the swarm: from a thread moved into network namespace
+/// `ns`, it connects to `endpoints` and, for [`ROGUE_FOR`], puts on every key the bridges
+/// forward, and on keys of the swarm they do not: odd rounds fully random bytes (random length,
+/// random or no attachment), even rounds a well-formed message whose header claims a live
+/// sender (robot `round % 4`, or the world) under an origin marker of its own. Returns the
+/// messages put per key.
+fn foreign_peer(ns: &str, endpoints: Vec<String>, id: &str, seed: u64) -> BTreeMap<String, u64> {
+    use std::os::fd::AsRawFd;
+    let (ns, id) = (ns.to_string(), id.to_string());
+    let peer = std::thread::spawn(move || {
+        let netns = std::fs::File::open(format!("/run/netns/{ns}")).expect("netns file");
+        // SAFETY: moves this thread only (the fd is open for the call); the Zenoh runtime's
+        // threads, made from here, inherit its network namespace.
+        let moved = unsafe { libc::setns(netns.as_raw_fd(), libc::CLONE_NEWNET) };
+        assert_eq!(moved, 0, "setns: {}", std::io::Error::last_os_error());
+        let mut c = zenoh::Config::default();
+        c.insert_json5("mode", "\"peer\"").expect("mode");
+        c.insert_json5("scouting/multicast/enabled", "false")
+            .expect("scouting");
+        c.insert_json5(
+            "connect/endpoints",
+            &serde_json::to_string(&endpoints).unwrap(),
+        )
+        .expect("endpoints");
+        let session = zenoh::open(c).wait().expect("zenoh session");
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let key = |s| hfc_bridge::wire::key_of(&id, s).expect("key");
+        let keys = [
+            key(Service::WorldTick),
+            key(Service::RobotState),
+            key(Service::Map),
+            key(Service::OracleTarget),
+            // Of the swarm, but forwarded by no bridge: another layout's tick, transitions.
+            format!("hfc/{id}/v{}/world/tick", LAYOUT_VERSION + 1),
+            key(Service::Transition),
+        ];
+        let marker = hfc_bridge::wire::origin_marker(rng.random());
+        let mut sent: BTreeMap<String, u64> = BTreeMap::new();
+        let start = Instant::now();
+        let mut round = 0u64;
+        // Give the connections a moment: a put before them goes nowhere.
+        std::thread::sleep(Duration::from_millis(300));
+        while start.elapsed() < ROGUE_FOR {
+            round += 1;
+            let claims = round.is_multiple_of(2);
+            for (k, key) in keys.iter().enumerate() {
+                let (bytes, attachment): (Vec<u8>, Option<Vec<u8>>) = if claims {
+                    let robot = (round / 2 % 4) as u32;
+                    let bytes = match k {
+                        0 | 4 => {
+                            let mut t: WorldTick = random(&mut rng);
+                            claim(&mut t.header, SENDER_WORLD, &mut rng);
+                            bytemuck::bytes_of(&t).to_vec()
+                        }
+                        1 | 5 => {
+                            let mut r: RobotState = random(&mut rng);
+                            claim(&mut r.header, robot, &mut rng);
+                            bytemuck::bytes_of(&r).to_vec()
+                        }
+                        2 => {
+                            let mut m: MapInfo = random(&mut rng);
+                            claim(&mut m.header, SENDER_WORLD, &mut rng);
+                            let obstacles: Vec<Obstacle> =
+                                (0..3).map(|_| random(&mut rng)).collect();
+                            m.obstacle_count = obstacles.len() as u32;
+                            hfc_bridge::wire::map_to_bytes(&m, &obstacles)
+                        }
+                        _ => {
+                            let mut o: OracleTarget = random(&mut rng);
+                            claim(&mut o.header, SENDER_WORLD, &mut rng);
+                            bytemuck::bytes_of(&o).to_vec()
+                        }
+                    };
+                    (bytes, Some(marker.to_vec()))
+                } else {
+                    let mut bytes = vec![0u8; rng.random_range(0..2048)];
+                    rng.fill_bytes(&mut bytes);
+                    let attachment = rng.random_bool(0.5).then(|| {
+                        let mut a = vec![0u8; 12];
+                        rng.fill_bytes(&mut a);
+                        a
+                    });
+                    (bytes, attachment)
+                };
+                let mut put = session.put(key.as_str(), bytes);
+                if let Some(a) = attachment {
+                    put = put.attachment(a);
+                }
+                put.wait().expect("put");
+                *sent.entry(key.clone()).or_default() += 1;
+            }
+            std::thread::sleep(ROUND);
+        }
+        let _ = session.close().wait();
+        sent
+    });
+    peer.join().expect("foreign peer")
+}
+
+/// The refusals of this host's bridge in a `swarm-ctl status`.
+fn bridge_drops(status: &serde_json::Value) -> serde_json::Value {
+    status["refused"]
+        .as_array()
+        .and_then(|r| r.iter().find(|r| r["sender"] == "bridge").cloned())
+        .map(|r| r["drops"].clone())
+        .unwrap_or_else(|| panic!("no refusals of the bridge in {status}"))
+}
+
+#[test]
+fn a_foreign_zenoh_peer_cannot_stop_or_bend_a_split_hunt() {
+    let Some(hosts) = hosts_or_skip("a_foreign_zenoh_peer", "z") else {
+        return;
+    };
+    let id = unique_id("netnsrogue");
+    let seed = "3";
+    let sim = run(
+        "swarm",
+        &["sim", "--json", "--seed", seed, "--hunters", "4"],
+        LONG,
+    );
+    let expected = json_of(&sim)["trajectory_hash"].clone();
+    // Paced so that the hunt outlasts the flood.
+    let extra = ["--seed", seed, "--rate", "20"];
+    let world = on_host(
+        &hosts.a,
+        &argv("swarm-launch", &host_args(&id, true, &extra)),
+    );
+    let listen_b = format!("tcp/{}:{PORT_B}", Hosts::ADDR_B);
+    let mut b_extra = extra.to_vec();
+    b_extra.extend(["--zenoh-listen", listen_b.as_str()]);
+    let robots = on_host(
+        &hosts.b,
+        &argv("swarm-launch", &host_args(&id, false, &b_extra)),
+    );
+    let (wpid, rpid) = (world.id(), robots.id());
+    let tick = || {
+        entry(&status_in(wpid, &id), "world", 0)["last_tick"]
+            .as_u64()
+            .unwrap_or(0)
+    };
+    assert!(wait_until(LONG, || tick() > 10), "the split hunt runs");
+    let endpoints = vec![format!("tcp/{}:{PORT}", Hosts::ADDR_A), listen_b.clone()];
+    let sent = foreign_peer(&hosts.b, endpoints, &id, 21);
+    eprintln!("foreign peer's messages per key: {sent:?}");
+    let on_a = bridge_drops(&status_in(wpid, &id));
+    let on_b = bridge_drops(&status_in(rpid, &id));
+    eprintln!("refused by the world host's bridge: {on_a}");
+    eprintln!("refused by the robots host's bridge: {on_b}");
+    // Each host refused what it runs itself, what came without a bridge's marker, and what
+    // claimed a remote sender bound to the real bridge.
+    for (host, drops) in [("world", &on_a), ("robots", &on_b)] {
+        for reason in ["NotForwarded", "Unmarked", "Impostor"] {
+            assert!(
+                drops[reason].as_u64() > Some(0),
+                "{host} host's bridge refused nothing as {reason}: {drops}"
+            );
+        }
+    }
+    let v = finish(world, robots);
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+    assert_eq!(v["restarts"], serde_json::json!([0, 0, 0, 0]), "{v}");
+    assert_eq!(
+        v["trajectory_hash"], expected,
+        "the foreign peer changed the split hunt: {v}"
+    );
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
 

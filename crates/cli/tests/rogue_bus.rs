@@ -25,6 +25,11 @@ const LONG: Duration = Duration::from_secs(180);
 /// How long the rogue publishes, and how often (one sample per service per round).
 const ROGUE_FOR: Duration = Duration::from_secs(3);
 const ROUND: Duration = Duration::from_millis(4);
+/// How long the rogue of the long runs (`--ignored`) publishes.
+const LONG_ROGUE_FOR: Duration = Duration::from_secs(120);
+/// The long runs' hunt: 1500 iterations (15,000 ticks) without a capture, which at 100 ticks/s
+/// outlasts [`LONG_ROGUE_FOR`].
+const LONG_HUNT: &str = "[world]\nmax_iterations = 1500\n[capture]\nradius = 0.001\n";
 
 /// A hunt of `seed` paced at `rate` ticks per second, with `extra` flags.
 fn launch(id: &str, seed: &str, rate: &str, extra: &[&str]) -> std::process::Child {
@@ -65,9 +70,9 @@ struct Targets {
     training: bool,
 }
 
-/// Publishes random samples on the chosen services of swarm `id` for [`ROGUE_FOR`]; returns
+/// Publishes random samples on the chosen services of swarm `id` for `duration`; returns
 /// the number sent per service.
-fn flood(id: &str, targets: Targets, seed: u64) -> Vec<(&'static str, u64)> {
+fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'static str, u64)> {
     let scope = SwarmScope::new(id).expect("scope");
     let node = SwarmNode::create(&scope, "rogue").expect("rogue node");
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -114,7 +119,7 @@ fn flood(id: &str, targets: Targets, seed: u64) -> Vec<(&'static str, u64)> {
     });
     let start = Instant::now();
     let mut round = 0u64;
-    while start.elapsed() < ROGUE_FOR {
+    while start.elapsed() < duration {
         round += 1;
         // Odd rounds: all bytes random; even rounds: a header claiming a live sender.
         let claims = round.is_multiple_of(2);
@@ -225,6 +230,7 @@ fn random_samples_on_every_hunt_service_change_nothing() {
             training: false,
         },
         1,
+        ROGUE_FOR,
     );
     eprintln!("rogue samples sent per service: {sent:?}");
     // While the hunt goes on, status shows what the world refused.
@@ -269,6 +275,7 @@ fn random_oracle_messages_do_not_bend_the_reference_strategy() {
             training: false,
         },
         2,
+        ROGUE_FOR,
     );
     let (v, stderr) = finish(child, &id);
     assert_nothing_lost(&v, &stderr);
@@ -307,6 +314,7 @@ fn random_transitions_and_weights_reach_neither_trainer_nor_robot() {
             training: true,
         },
         3,
+        ROGUE_FOR,
     );
     let (v, stderr) = finish(child, &id);
     assert_nothing_lost(&v, &stderr);
@@ -316,6 +324,104 @@ fn random_transitions_and_weights_reach_neither_trainer_nor_robot() {
         drops["Impostor"].as_u64() > Some(0),
         "trainer drops: {drops}"
     );
+    assert!(
+        !stderr.contains("weights version"),
+        "a robot looked at the rogue's weights: {stderr}"
+    );
+}
+
+/// The long-run config in the test's temporary directory.
+fn long_hunt_config(id: &str) -> std::path::PathBuf {
+    let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{id}.toml"));
+    std::fs::write(&path, LONG_HUNT).expect("config");
+    path
+}
+
+/// Minutes of every hunt service and the oracle at once, on a hunt of the reference strategy
+/// paced at 100 ticks/s (`cargo test --release --test rogue_bus -- --ignored`; figures in
+/// RELIABILITY.md).
+#[test]
+#[ignore = "two and a half minutes; run for RELIABILITY.md"]
+fn a_long_flood_of_every_hunt_service_changes_nothing() {
+    let id = unique_id("rogue-long");
+    let cfg = long_hunt_config(&id);
+    let cfg = cfg.to_str().expect("utf8");
+    let strategy = ["--strategy", "greedy-oracle", "--config", cfg];
+    let started = Instant::now();
+    let child = launch(&id, "4", "100", &strategy);
+    wait_for_tick(&id, 10);
+    let sent = flood(
+        &id,
+        Targets {
+            hunt: true,
+            oracle: true,
+            training: false,
+        },
+        4,
+        LONG_ROGUE_FOR,
+    );
+    eprintln!("rogue samples sent per service: {sent:?}");
+    let live = status(&id);
+    eprintln!("world drops: {}", live["world"]["drops"]);
+    eprintln!("refused: {}", live["refused"]);
+    let (v, stderr) = finish(child, &id);
+    eprintln!(
+        "hunt of {} ticks in {:.1} s",
+        v["ticks"],
+        started.elapsed().as_secs_f64()
+    );
+    assert_nothing_lost(&v, &stderr);
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+    let mut args = vec!["sim", "--seed", "4", "--json"];
+    args.extend(strategy);
+    let reference = json_of(&run("swarm", &args, LONG));
+    assert_eq!(
+        v["trajectory_hash"], reference["trajectory_hash"],
+        "the rogue changed the hunt"
+    );
+}
+
+/// Minutes of transitions and weights from a stranger during online training.
+#[test]
+#[ignore = "two and a half minutes; run for RELIABILITY.md"]
+fn a_long_flood_of_the_training_services_reaches_neither_trainer_nor_robot() {
+    let id = unique_id("rogue-longtrain");
+    let cfg = long_hunt_config(&id);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let train_dir = dir.path().join("train");
+    let child = launch(
+        &id,
+        "4",
+        "100",
+        &[
+            "--config",
+            cfg.to_str().expect("utf8"),
+            "--train",
+            "--train-dir",
+            train_dir.to_str().expect("utf8"),
+        ],
+    );
+    wait_for_tick(&id, 10);
+    let sent = flood(
+        &id,
+        Targets {
+            hunt: false,
+            oracle: false,
+            training: true,
+        },
+        5,
+        LONG_ROGUE_FOR,
+    );
+    eprintln!("rogue samples sent per service: {sent:?}");
+    let (v, stderr) = finish(child, &id);
+    assert_nothing_lost(&v, &stderr);
+    assert_eq!(v["trainer_restarts"], 0, "{v}");
+    eprintln!("trainer drops: {}", v["trainer"]["drops"]);
+    eprintln!(
+        "trainer: {} updates, {} joint transitions",
+        v["trainer"]["updates"], v["trainer"]["joints"]
+    );
+    assert!(v["trainer"]["drops"]["Impostor"].as_u64() > Some(0), "{v}");
     assert!(
         !stderr.contains("weights version"),
         "a robot looked at the rogue's weights: {stderr}"

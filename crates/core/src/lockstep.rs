@@ -62,6 +62,14 @@ pub enum DropReason {
     /// A field holds a value its sender never sends (an unknown flag or role, another
     /// iteration than the tick's).
     BadField,
+    /// Bridge: a Zenoh message this host does not take from the network (its key is not a
+    /// forwarded service of this layout, or this host publishes that service itself: the
+    /// world's services where the world runs, the states of its own robots).
+    NotForwarded,
+    /// Bridge: a Zenoh message whose length does not fit its payload's layout.
+    WrongSize,
+    /// Bridge: a Zenoh message without another bridge's origin marker.
+    Unmarked,
 }
 
 impl From<Rejection> for DropReason {
@@ -75,7 +83,7 @@ impl From<Rejection> for DropReason {
 
 impl DropReason {
     /// Every reason, in the order of their indices in `WorldHealth::drops`.
-    pub const ALL: [DropReason; 12] = [
+    pub const ALL: [DropReason; 15] = [
         DropReason::StaleGeneration,
         DropReason::WrongTick,
         DropReason::RepeatedSequence,
@@ -88,6 +96,9 @@ impl DropReason {
         DropReason::Impostor,
         DropReason::UnknownSender,
         DropReason::BadField,
+        DropReason::NotForwarded,
+        DropReason::WrongSize,
+        DropReason::Unmarked,
     ];
 
     /// This reason's index in `WorldHealth::drops`: its declaration order, which `ALL`

@@ -12,8 +12,8 @@ use hfc_runtime::launch::token::{ControlToken, token_path};
 use hfc_runtime::swarm::refusals;
 use serde_json::json;
 use shm_layout::control::{
-    PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD,
-    REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
+    PROCESS_BRIDGE, PROCESS_LAUNCHER, PROCESS_RECORDER, PROCESS_ROBOT, PROCESS_TRAINER,
+    PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS, REQUEST_STOP, TARGET_ALL,
 };
 use std::process::ExitCode;
 use std::time::Duration;
@@ -61,14 +61,18 @@ fn kind_name(k: u8) -> &'static str {
         PROCESS_TRAINER => "trainer",
         PROCESS_RECORDER => "recorder",
         PROCESS_LAUNCHER => "launcher",
+        PROCESS_BRIDGE => "bridge",
         _ => "unknown",
     }
 }
 
 /// The process a header's sender id names.
 fn sender_name(id: u32) -> String {
-    use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_TRAINER, SENDER_WORLD};
+    use shm_layout::header::{
+        SENDER_BRIDGE, SENDER_CONTROL, SENDER_LAUNCHER, SENDER_TRAINER, SENDER_WORLD,
+    };
     match id {
+        SENDER_BRIDGE => "bridge".into(),
         SENDER_WORLD => "world".into(),
         SENDER_TRAINER => "trainer".into(),
         SENDER_LAUNCHER => "launcher".into(),

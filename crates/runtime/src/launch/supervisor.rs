@@ -36,8 +36,8 @@ use hfc_core::config::Config;
 use hfc_core::lockstep::DropReason;
 use hfc_core::persist;
 use shm_layout::control::{
-    PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART, REQUEST_STATUS,
-    REQUEST_STOP,
+    PROCESS_BRIDGE, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART,
+    REQUEST_STATUS, REQUEST_STOP,
 };
 use shm_layout::header::SENDER_LAUNCHER;
 use shm_layout::{ControlReply, ControlRequest, Header, MAX_PROCESSES, ProcessStatus, Service};
@@ -462,6 +462,19 @@ impl Supervisor {
             }
             Kind::Bridge => {
                 if let Some(b) = self.opts.role.bridge() {
+                    let host = if self.opts.role.runs_world() {
+                        "world"
+                    } else {
+                        "robots"
+                    };
+                    cmd.arg("--host").arg(host);
+                    let ids: Vec<String> = (0..self.robots.len())
+                        .filter(|&i| self.opts.role.runs_robot(i))
+                        .map(|i| i.to_string())
+                        .collect();
+                    if !ids.is_empty() {
+                        cmd.arg("--robot-ids").arg(ids.join(","));
+                    }
                     for e in &b.listen {
                         cmd.arg("--listen").arg(e);
                     }
@@ -604,6 +617,14 @@ impl Supervisor {
         }
         if let Some(t) = &self.trainer {
             out.push(entry(PROCESS_TRAINER, 0, t, t.pid.is_some()));
+        }
+        if self.opts.role.bridge().is_some() {
+            out.push(entry(
+                PROCESS_BRIDGE,
+                0,
+                &self.bridge,
+                self.bridge.pid.is_some(),
+            ));
         }
         out
     }

@@ -27,6 +27,7 @@ pub enum ProcessKind {
     Trainer,
     Recorder,
     Launcher,
+    Bridge,
     Other,
 }
 
@@ -40,6 +41,7 @@ impl ProcessKind {
             PROCESS_TRAINER => ProcessKind::Trainer,
             PROCESS_RECORDER => ProcessKind::Recorder,
             PROCESS_LAUNCHER => ProcessKind::Launcher,
+            PROCESS_BRIDGE => ProcessKind::Bridge,
             _ => ProcessKind::Other,
         }
     }
@@ -52,6 +54,7 @@ impl ProcessKind {
             ProcessKind::Trainer => "trainer",
             ProcessKind::Recorder => "recorder",
             ProcessKind::Launcher => "launch",
+            ProcessKind::Bridge => "bridge",
             ProcessKind::Other => "?",
         }
     }
