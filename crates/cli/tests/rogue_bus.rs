@@ -330,10 +330,10 @@ fn random_transitions_and_weights_reach_neither_trainer_nor_robot() {
     );
 }
 
-/// The long-run config in the test's temporary directory.
-fn long_hunt_config(id: &str) -> std::path::PathBuf {
+/// The long-run config, then `extra`, in the test's temporary directory.
+fn long_hunt_config(id: &str, extra: &str) -> std::path::PathBuf {
     let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{id}.toml"));
-    std::fs::write(&path, LONG_HUNT).expect("config");
+    std::fs::write(&path, format!("{LONG_HUNT}{extra}")).expect("config");
     path
 }
 
@@ -344,7 +344,7 @@ fn long_hunt_config(id: &str) -> std::path::PathBuf {
 #[ignore = "two and a half minutes; run for RELIABILITY.md"]
 fn a_long_flood_of_every_hunt_service_changes_nothing() {
     let id = unique_id("rogue-long");
-    let cfg = long_hunt_config(&id);
+    let cfg = long_hunt_config(&id, "");
     let cfg = cfg.to_str().expect("utf8");
     let strategy = ["--strategy", "greedy-oracle", "--config", cfg];
     let started = Instant::now();
@@ -386,7 +386,9 @@ fn a_long_flood_of_every_hunt_service_changes_nothing() {
 #[ignore = "two and a half minutes; run for RELIABILITY.md"]
 fn a_long_flood_of_the_training_services_reaches_neither_trainer_nor_robot() {
     let id = unique_id("rogue-longtrain");
-    let cfg = long_hunt_config(&id);
+    // A learner small enough to update, and so to publish weights, within seconds.
+    let learner = "[train.learner]\nbatch_size = 32\nlearning_starts = 64\nupdate_every = 2\n";
+    let cfg = long_hunt_config(&id, learner);
     let dir = tempfile::tempdir().expect("tempdir");
     let train_dir = dir.path().join("train");
     let child = launch(
@@ -418,10 +420,12 @@ fn a_long_flood_of_the_training_services_reaches_neither_trainer_nor_robot() {
     assert_eq!(v["trainer_restarts"], 0, "{v}");
     eprintln!("trainer drops: {}", v["trainer"]["drops"]);
     eprintln!(
-        "trainer: {} updates, {} joint transitions",
-        v["trainer"]["updates"], v["trainer"]["joints"]
+        "trainer: {} updates, {} joint transitions, weights version {}",
+        v["trainer"]["updates"], v["trainer"]["joints"], v["trainer"]["weights_version"]
     );
     assert!(v["trainer"]["drops"]["Impostor"].as_u64() > Some(0), "{v}");
+    // The real trainer's weights kept flowing meanwhile.
+    assert!(v["trainer"]["weights_version"].as_u64() > Some(0), "{v}");
     assert!(
         !stderr.contains("weights version"),
         "a robot looked at the rogue's weights: {stderr}"
