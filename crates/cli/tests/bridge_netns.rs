@@ -9,7 +9,6 @@
 
 mod common;
 
-use bytemuck::Pod;
 use common::*;
 use hfc_bridge::netns::Hosts;
 use rand::{Rng, RngCore, SeedableRng};
@@ -115,6 +114,16 @@ fn host_args(id: &str, world: bool, extra: &[&str]) -> Vec<String> {
     a
 }
 
+/// The `trajectory_hash` of `swarm sim` for a 4-hunter hunt of `seed` on one process.
+fn sim_hash(seed: &str) -> serde_json::Value {
+    let sim = run(
+        "swarm",
+        &["sim", "--json", "--seed", seed, "--hunters", "4"],
+        LONG,
+    );
+    json_of(&sim)["trajectory_hash"].clone()
+}
+
 /// Wait for both hosts' launchers; the robots' host must succeed. Returns the world's JSON.
 fn finish(world: Child, robots: Child) -> serde_json::Value {
     let w = wait_output(world, LONG);
@@ -135,12 +144,7 @@ fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
     };
     let id = unique_id("netnshash");
     let seed = "3";
-    let sim = run(
-        "swarm",
-        &["sim", "--json", "--seed", seed, "--hunters", "4"],
-        LONG,
-    );
-    let expected = json_of(&sim)["trajectory_hash"].clone();
+    let expected = sim_hash(seed);
     let world = on_host(
         &hosts.a,
         &argv("swarm-launch", &host_args(&id, true, &["--seed", seed])),
@@ -222,21 +226,6 @@ const ROGUE_FOR: Duration = Duration::from_secs(3);
 const ROUND: Duration = Duration::from_millis(4);
 /// Host b's bridge also listens (so the foreign peer can reach it too).
 const PORT_B: u16 = 7448;
-
-/// A value of `T` with every byte random.
-fn random<T: Pod>(rng: &mut ChaCha8Rng) -> T {
-    let mut v = T::zeroed();
-    rng.fill_bytes(bytemuck::bytes_of_mut(&mut v));
-    v
-}
-
-/// Sets a header that claims sender `id` of generation 0, this layout, a random sequence.
-fn claim(h: &mut shm_layout::Header, id: u32, rng: &mut ChaCha8Rng) {
-    h.layout_version = LAYOUT_VERSION;
-    h.robot_id = id;
-    h.generation = 0;
-    h.sequence = rng.random();
-}
 
 /// A Zenoh peer that is no bridge of the swarm: from a thread moved into network namespace
 /// `ns`, it connects to `endpoints` and, for [`ROGUE_FOR`], puts on every key the bridges
@@ -353,12 +342,7 @@ fn a_foreign_zenoh_peer_cannot_stop_or_bend_a_split_hunt() {
     };
     let id = unique_id("netnsrogue");
     let seed = "3";
-    let sim = run(
-        "swarm",
-        &["sim", "--json", "--seed", seed, "--hunters", "4"],
-        LONG,
-    );
-    let expected = json_of(&sim)["trajectory_hash"].clone();
+    let expected = sim_hash(seed);
     // Paced so that the hunt outlasts the flood.
     let extra = ["--seed", seed, "--rate", "20"];
     let world = on_host(

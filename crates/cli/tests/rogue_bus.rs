@@ -8,15 +8,14 @@
 
 mod common;
 
-use bytemuck::Pod;
 use common::*;
 use hfc_runtime::ipc::{SwarmNode, SwarmScope};
-use rand::{Rng, RngCore, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_WORLD};
 use shm_layout::{
-    ControlReply, ControlRequest, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, PolicyWeights,
-    RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
+    ControlReply, ControlRequest, MapInfo, Obstacle, OracleTarget, PolicyWeights, RobotState,
+    Service, TargetState, Transition, WorldHealth, WorldTick,
 };
 use std::time::{Duration, Instant};
 
@@ -45,21 +44,6 @@ fn launch(id: &str, seed: &str, rate: &str, extra: &[&str]) -> std::process::Chi
     ];
     a.extend_from_slice(extra);
     spawn("swarm-launch", &a)
-}
-
-/// A value of `T` with every byte random.
-fn random<T: Pod>(rng: &mut ChaCha8Rng) -> T {
-    let mut v = T::zeroed();
-    rng.fill_bytes(bytemuck::bytes_of_mut(&mut v));
-    v
-}
-
-/// Sets a header that claims sender `id` of generation 0, this layout, a random sequence.
-fn claim(h: &mut shm_layout::Header, id: u32, rng: &mut ChaCha8Rng) {
-    h.layout_version = LAYOUT_VERSION;
-    h.robot_id = id;
-    h.generation = 0;
-    h.sequence = rng.random();
 }
 
 /// Which services the rogue floods.

@@ -743,32 +743,30 @@ mod tests {
         );
 
         // The streaming reader with every CRC checked sees the same records.
-        use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
-        let opts = LinearReaderOptions::default()
+        let opts = mcap::sans_io::LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true);
-        let mut r = crate::zstd_chunks::linear_reader(opts);
-        let (mut fed, mut messages) = (0, 0);
-        while let Some(e) = r.next_event() {
-            match e.expect("valid file") {
-                LinearReadEvent::ReadRequest(n) => {
-                    let n = n.min(bytes.len() - fed);
-                    r.insert(n).copy_from_slice(&bytes[fed..fed + n]);
-                    r.notify_read(n);
-                    fed += n;
-                }
-                LinearReadEvent::Record { opcode, .. } => messages += (opcode == 0x05) as u32,
-            }
-        }
+        let messages = stream_records_with(&bytes, opts)
+            .into_iter()
+            .filter(|r| matches!(r, mcap::records::Record::Message { .. }))
+            .count();
         assert_eq!(messages, 500);
     }
 
     /// Every record of the file, chunks opened, through the `mcap` crate's streaming reader
-    /// (default checks: chunk CRCs, magic at both ends).
+    /// with its default checks (chunk CRCs, magic at both ends).
     fn stream_records(bytes: &[u8]) -> Vec<mcap::records::Record<'static>> {
-        use mcap::sans_io::{LinearReadEvent, LinearReaderOptions};
-        let mut r = crate::zstd_chunks::linear_reader(LinearReaderOptions::default());
+        stream_records_with(bytes, mcap::sans_io::LinearReaderOptions::default())
+    }
+
+    /// Every record of the file through the streaming reader with `opts`.
+    fn stream_records_with(
+        bytes: &[u8],
+        opts: mcap::sans_io::LinearReaderOptions,
+    ) -> Vec<mcap::records::Record<'static>> {
+        use mcap::sans_io::LinearReadEvent;
+        let mut r = crate::zstd_chunks::linear_reader(opts);
         let (mut fed, mut out) = (0, Vec::new());
         while let Some(e) = r.next_event() {
             match e.expect("valid file") {

@@ -1,5 +1,6 @@
 //! Helpers for the integration tests that run the real binaries: a unique swarm id per test,
-//! bounded waits, and a check that nothing of a swarm is left in shared memory.
+//! bounded waits, a check that nothing of a swarm is left in shared memory, and the rogue's
+//! random messages.
 #![allow(dead_code)]
 
 use std::process::{Child, Command, Output, Stdio};
@@ -232,4 +233,21 @@ pub fn process_exists(pid: i64) -> bool {
                 .starts_with('Z')
         })
         .unwrap_or(false)
+}
+
+/// A value of `T` with every byte random (a rogue's message).
+pub fn random<T: bytemuck::Pod>(rng: &mut rand_chacha::ChaCha8Rng) -> T {
+    use rand::RngCore;
+    let mut v = T::zeroed();
+    rng.fill_bytes(bytemuck::bytes_of_mut(&mut v));
+    v
+}
+
+/// Sets a header that claims sender `id` of generation 0, this layout, a random sequence.
+pub fn claim(h: &mut shm_layout::Header, id: u32, rng: &mut rand_chacha::ChaCha8Rng) {
+    use rand::Rng;
+    h.layout_version = shm_layout::LAYOUT_VERSION;
+    h.robot_id = id;
+    h.generation = 0;
+    h.sequence = rng.random();
 }
