@@ -1,6 +1,6 @@
 //! `swarm-ctl --swarm-id ID status | kill K | restart K | stop | cleanup`: control a running
 //! swarm from another terminal, through its launcher (`cleanup` works on a swarm that no longer
-//! runs).
+//! runs); `list | echo TOPIC | hz TOPIC` watch its topics directly ([`crate::observe`]).
 //!
 //! Exit codes: 0 done, 2 bad input (bad swarm id, unknown robot), 1 no launcher answered.
 
@@ -52,6 +52,32 @@ pub enum Cmd {
     /// Remove what dead processes of a swarm that no longer runs left in shared memory
     /// (iceoryx2's dead-node cleanup, then the swarm's node counter).
     Cleanup,
+    /// The swarm's topics: payload type, publishers, nodes attached.
+    List {
+        /// Print `{"topics": [...]}` as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print every message of TOPIC (e.g. `world/tick`) as a JSON line.
+    Echo {
+        topic: String,
+        /// Stop after N messages.
+        #[arg(long, value_name = "N")]
+        count: Option<u64>,
+        /// Stop after S seconds (0: run until Ctrl-C).
+        #[arg(long, value_name = "S", default_value_t = 0)]
+        seconds: u64,
+    },
+    /// Print TOPIC's message rate and latency once a second.
+    Hz {
+        topic: String,
+        /// Stop after S seconds (0: run until Ctrl-C).
+        #[arg(long, value_name = "S", default_value_t = 0)]
+        seconds: u64,
+        /// One JSON object per second.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn kind_name(k: u8) -> &'static str {
@@ -81,6 +107,35 @@ fn sender_name(id: u32) -> String {
     }
 }
 
+/// `cleanup`: iceoryx2's dead-node cleanup, then the swarm's node counter, only when no
+/// process of the swarm is alive.
+fn cleanup(scope: &hfc_runtime::ipc::SwarmScope, swarm_id: &str) -> Result<u8> {
+    let report = scope.remove_dead_nodes()?;
+    let alive = scope
+        .list_nodes()?
+        .into_iter()
+        .filter(|n| n.liveness == hfc_runtime::ipc::NodeLiveness::Alive)
+        .count();
+    if alive > 0 {
+        eprintln!(
+            "swarm-ctl: swarm {:?} still has {alive} live processes; removed {} dead ones",
+            swarm_id, report.cleaned
+        );
+        return Ok(EXIT_BAD_INPUT as u8);
+    }
+    let released = scope.release_namespace()?;
+    println!(
+        "removed {} dead processes' resources{}",
+        report.cleaned,
+        if released {
+            " and the swarm's node counter"
+        } else {
+            ""
+        }
+    );
+    Ok(0)
+}
+
 /// `swarm-ctl`'s entry point.
 pub fn main() -> ExitCode {
     run(&CtlArgs::parse())
@@ -105,37 +160,23 @@ fn request(args: &CtlArgs) -> Result<u8> {
             return Ok(EXIT_BAD_INPUT as u8);
         }
     };
-    if let Cmd::Cleanup = args.command {
-        let report = scope.remove_dead_nodes()?;
-        let alive = scope
-            .list_nodes()?
-            .into_iter()
-            .filter(|n| n.liveness == hfc_runtime::ipc::NodeLiveness::Alive)
-            .count();
-        if alive > 0 {
-            eprintln!(
-                "swarm-ctl: swarm {:?} still has {alive} live processes; removed {} dead ones",
-                args.swarm.swarm_id, report.cleaned
-            );
-            return Ok(EXIT_BAD_INPUT as u8);
-        }
-        let released = scope.release_namespace()?;
-        println!(
-            "removed {} dead processes' resources{}",
-            report.cleaned,
-            if released {
-                " and the swarm's node counter"
-            } else {
-                ""
-            }
-        );
-        return Ok(0);
-    }
-    let (kind, robot_id) = match args.command {
+    let (kind, robot_id) = match &args.command {
+        Cmd::Cleanup => return cleanup(&scope, &args.swarm.swarm_id),
+        Cmd::List { json } => return crate::observe::list(&scope, *json),
+        Cmd::Echo {
+            topic,
+            count,
+            seconds,
+        } => return crate::observe::echo(&scope, topic, *count, *seconds),
+        Cmd::Hz {
+            topic,
+            seconds,
+            json,
+        } => return crate::observe::hz(&scope, topic, *seconds, *json),
         Cmd::Status { .. } => (REQUEST_STATUS, TARGET_ALL),
-        Cmd::Kill { id } => (REQUEST_KILL, id),
-        Cmd::Restart { id } => (REQUEST_RESTART, id),
-        Cmd::Stop | Cmd::Cleanup => (REQUEST_STOP, TARGET_ALL),
+        Cmd::Kill { id } => (REQUEST_KILL, *id),
+        Cmd::Restart { id } => (REQUEST_RESTART, *id),
+        Cmd::Stop => (REQUEST_STOP, TARGET_ALL),
     };
     let status = matches!(args.command, Cmd::Status { .. });
     if !status && ControlToken::read(&scope).is_none() {
@@ -260,11 +301,13 @@ fn request(args: &CtlArgs) -> Result<u8> {
                 return Ok(EXIT_BAD_INPUT as u8);
             }
         }
-        Cmd::Stop | Cmd::Cleanup => {
+        Cmd::Stop => {
             if reply.accepted == 0 {
                 bail!("the launcher refused to stop");
             }
         }
+        // Answered before any request was sent.
+        Cmd::Cleanup | Cmd::List { .. } | Cmd::Echo { .. } | Cmd::Hz { .. } => {}
     }
     Ok(0)
 }

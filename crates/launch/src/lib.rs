@@ -15,6 +15,7 @@
 
 pub mod ctl;
 pub mod launch;
+pub mod observe;
 pub mod robot;
 pub mod trainer;
 pub mod world;

@@ -1,8 +1,9 @@
 //! hfc-runtime: the swarm as processes over iceoryx2 shared memory. [`ipc`] is the transport
 //! (nodes, typed topics, bounded waits, the swarm's namespace); [`swarm`] the world and robot
-//! processes around the pure core (`hfc-core`); [`trainer`] the online MADDPG trainer
-//! (`hfc-learn`); [`launch`] the supervisor, its control service and the process roles;
-//! [`view`] the live terminal view; [`cli`] the flags every binary shares.
+//! processes around the pure core (`hfc-core`); [`trainer`] what the trainer process
+//! (`hfc-trainer`) shares with robots and launcher; [`launch`] the supervisor, its control
+//! service and the process roles; [`topics`] the swarm's topics for observers (`swarm-ctl
+//! list | echo | hz`); [`view`] the live terminal view; [`cli`] the flags every binary shares.
 
 // The core's hunter limit is the tick's slot count.
 const _: () = assert!(hfc_core::config::MAX_HUNTERS == shm_layout::MAX_ROBOTS);
@@ -15,5 +16,6 @@ pub mod cli;
 pub mod ipc;
 pub mod launch;
 pub mod swarm;
+pub mod topics;
 pub mod trainer;
 pub mod view;

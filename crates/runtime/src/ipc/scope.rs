@@ -126,10 +126,22 @@ impl SwarmScope {
     pub fn list_services(&self) -> Result<Vec<ServiceInfo>, IpcError> {
         let mut services = Vec::new();
         ipc::Service::list(&self.config, |details| {
+            let types = match details.static_details.messaging_pattern() {
+                iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(c) => {
+                    let t = c.message_type_details();
+                    Some((
+                        t.payload.type_name().to_string(),
+                        t.user_header.type_name().to_string(),
+                    ))
+                }
+                _ => None,
+            };
             services.push(ServiceInfo {
                 name: details.static_details.name().as_str().to_string(),
                 pattern: details.static_details.messaging_pattern().to_string(),
                 nodes: details.dynamic_details.as_ref().map(|d| d.nodes.len()),
+                payload_type: types.as_ref().map(|t| t.0.clone()),
+                user_header_type: types.map(|t| t.1),
             });
             CallbackProgression::Continue
         })
@@ -267,6 +279,11 @@ pub struct ServiceInfo {
     pub pattern: String,
     /// Number of nodes attached, if the service's dynamic state was readable.
     pub nodes: Option<usize>,
+    /// Publish-subscribe: the payload's type name (`hfc.WorldTick.v2`, or the element type of
+    /// a slice).
+    pub payload_type: Option<String>,
+    /// Publish-subscribe: the user header's type name (`()` when there is none).
+    pub user_header_type: Option<String>,
 }
 
 /// Outcome of a dead-node cleanup.

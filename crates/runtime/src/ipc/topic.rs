@@ -388,6 +388,11 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
         })
     }
 
+    /// How many publishers the service has now.
+    pub fn publishers(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
+    }
+
     /// As [`TopicSubscriber::receive_until`], also handing over the process that published
     /// each sample ([`Sender`]).
     pub fn receive_until_from(
@@ -598,6 +603,31 @@ where
             }
         }
         Ok(n)
+    }
+
+    /// How many publishers the service has now.
+    pub fn publishers(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
+    }
+
+    /// Hands samples (header, items, [`Sender`]), oldest first, to `on_sample` as they arrive
+    /// until it returns [`Flow::Stop`] or `deadline` passes, as
+    /// [`TopicSubscriber::receive_until_from`] does.
+    pub fn receive_until_from(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        mut on_sample: impl FnMut(&H, &[T], Sender) -> Flow,
+    ) -> Result<WaitOutcome, IpcError> {
+        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+            while let Some(sample) = self.take()? {
+                let from = self.sender_of(sample.header().publisher_id());
+                if on_sample(sample.user_header(), sample.payload(), from) == Flow::Stop {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        })
     }
 
     /// Waits until a sample that `admit` accepts is queued (or `deadline`), drains the queue

@@ -1,0 +1,108 @@
+//! `swarm-ctl list | echo | hz` against a real paced swarm: the topics are listed with their
+//! iceoryx2 type names and publishers, messages come out as decodable JSON lines, the rate is
+//! the pace's, an unknown topic is exit 2 naming the valid ones, and watching leaves nothing
+//! behind in shared memory.
+
+mod common;
+
+use common::*;
+use std::time::Duration;
+
+const LONG: Duration = Duration::from_secs(180);
+
+fn ctl(id: &str, args: &[&str]) -> std::process::Output {
+    let mut a = vec!["--swarm-id", id];
+    a.extend_from_slice(args);
+    run("swarm-ctl", &a, LONG)
+}
+
+fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
+        .collect()
+}
+
+#[test]
+fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
+    let id = unique_id("observe");
+    // 20 ticks/s: the hunt (about 200 ticks) outlasts the looking.
+    let child = spawn(
+        "swarm-launch",
+        &["--swarm-id", &id, "--json", "--quiet", "--rate", "20"],
+    );
+    assert!(
+        wait_until(LONG, || entry(&status(&id), "world", 0)["last_tick"]
+            .as_u64()
+            > Some(2)),
+        "the hunt runs"
+    );
+
+    let list = json_of(&ctl(&id, &["list", "--json"]));
+    let topic = |name: &str| {
+        list["topics"]
+            .as_array()
+            .and_then(|t| t.iter().find(|t| t["topic"] == name).cloned())
+            .unwrap_or_else(|| panic!("no {name} in {list}"))
+    };
+    assert_eq!(topic("world/tick")["type"], "hfc.WorldTick.v2", "{list}");
+    assert_eq!(topic("world/tick")["publishers"], 1, "{list}");
+    assert_eq!(topic("robot/state")["publishers"], 4, "{list}");
+    assert_eq!(
+        topic("world/map")["type"],
+        "hfc.MapInfo.v2 + [hfc.Obstacle.v2]",
+        "{list}"
+    );
+
+    let ticks = json_lines(&ctl(&id, &["echo", "/world/tick", "--count", "3"]));
+    assert_eq!(ticks.len(), 3);
+    let numbers: Vec<u64> = ticks
+        .iter()
+        .map(|t| t["message"]["tick"].as_u64().expect("tick"))
+        .collect();
+    assert!(numbers.windows(2).all(|w| w[0] < w[1]), "{numbers:?}");
+    for t in &ticks {
+        assert_eq!(t["message"]["robot_count"], 4, "{t}");
+        assert_eq!(
+            t["message"]["slots"].as_array().map(Vec::len),
+            Some(4),
+            "{t}"
+        );
+        assert!(t["pid"].as_u64() > Some(0), "{t}");
+    }
+    let map = json_lines(&ctl(&id, &["echo", "world/map", "--count", "1"]));
+    let m = &map[0]["message"];
+    assert_eq!(
+        m["obstacles"].as_array().map(Vec::len),
+        m["obstacle_count"].as_u64().map(|n| n as usize),
+        "{m}"
+    );
+
+    // Four robots, one state each per tick, at 20 ticks/s.
+    let hz = json_lines(&ctl(
+        &id,
+        &["hz", "robot/state", "--seconds", "2", "--json"],
+    ));
+    let rate = hz.last().and_then(|h| h["per_s"].as_f64()).expect("rate");
+    assert!((40.0..=120.0).contains(&rate), "{hz:?}");
+
+    let unknown = ctl(&id, &["echo", "world/ticks"]);
+    assert_eq!(unknown.status.code(), Some(2));
+    let why = String::from_utf8_lossy(&unknown.stderr);
+    assert!(
+        why.contains("unknown topic") && why.contains("world/tick,"),
+        "{why}"
+    );
+
+    assert_eq!(ctl(&id, &["stop"]).status.code(), Some(0));
+    // Watching changed nothing: no process was restarted or lost.
+    let (v, _) = finish_launch(child, &id, LONG);
+    assert_eq!(v["restarts"], serde_json::json!([0, 0, 0, 0]), "{v}");
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+}
