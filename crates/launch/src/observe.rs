@@ -76,12 +76,8 @@ pub fn list(scope: &SwarmScope, json_out: bool) -> Result<u8> {
 
 /// `echo`: JSON lines of `topic` until `count` messages or `seconds` passed (0: forever).
 pub fn echo(scope: &SwarmScope, topic: &str, count: Option<u64>, seconds: u64) -> Result<u8> {
-    let service = match find(topic) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("swarm-ctl: {e}");
-            return Ok(hfc_runtime::cli::EXIT_BAD_INPUT as u8);
-        }
+    let Some(service) = topic_or_say(topic) else {
+        return Ok(hfc_runtime::cli::EXIT_BAD_INPUT as u8);
     };
     let node = node(scope)?;
     let deadline = deadline_after(seconds);
@@ -110,12 +106,8 @@ fn until_interrupted(watched: Result<u64, IpcError>) -> Result<()> {
 
 /// `hz`: a line per second with the rate and latency of `topic`, for `seconds` (0: forever).
 pub fn hz(scope: &SwarmScope, topic: &str, seconds: u64, json_out: bool) -> Result<u8> {
-    let service = match find(topic) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("swarm-ctl: {e}");
-            return Ok(hfc_runtime::cli::EXIT_BAD_INPUT as u8);
-        }
+    let Some(service) = topic_or_say(topic) else {
+        return Ok(hfc_runtime::cli::EXIT_BAD_INPUT as u8);
     };
     let node = node(scope)?;
     let end = deadline_after(seconds);
@@ -154,6 +146,11 @@ pub fn hz(scope: &SwarmScope, topic: &str, seconds: u64, json_out: bool) -> Resu
             return Ok(0);
         }
     }
+}
+
+/// The service `topic` names, or `None` after saying which topics there are.
+fn topic_or_say(topic: &str) -> Option<shm_layout::Service> {
+    find(topic).map_err(|e| eprintln!("swarm-ctl: {e}")).ok()
 }
 
 /// `seconds` from now, or (0) far enough to be forever.
