@@ -24,6 +24,7 @@ use hfc_runtime::ipc::{
     SwarmScope, TopicPublisher, TopicQos, WaitStrategy,
 };
 use hfc_runtime::swarm::refusals::RefusalReport;
+use hfc_runtime::topics::topic_name;
 use shm_layout::header::SENDER_BRIDGE;
 
 /// A service with history (tick, map, oracle) has its newest sample put on Zenoh again when
@@ -84,12 +85,6 @@ impl Shared {
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::SeqCst)
     }
-}
-
-fn tail(service: Service) -> String {
-    shm_layout::service_name("x", service)
-        .map(|n| n.splitn(4, '/').nth(3).unwrap_or_default().to_string())
-        .unwrap_or_default()
 }
 
 fn index_of(service: Service) -> usize {
@@ -248,7 +243,7 @@ where
     let publisher = declare_publisher(shared, service)?;
     let marker = wire::origin_marker(shared.bridge_id);
     let resend = TopicQos::for_service(service).history > 0;
-    let name = tail(service);
+    let name = topic_name(service);
     let mut latest: Option<T> = None;
     let mut last_put = Instant::now();
     // Only what this swarm's own processes publish leaves the host: under a launcher, its
@@ -329,7 +324,7 @@ fn export_map(shared: &Shared) -> Result<(), BridgeError> {
         .flatten();
         if let Some((info, obstacles)) = got {
             latest = Some(wire::map_to_bytes(&info, &obstacles));
-            shared.count(|s| *s.exported.entry(tail(Service::Map)).or_default() += 1);
+            shared.count(|s| *s.exported.entry(topic_name(Service::Map)).or_default() += 1);
         } else if last_put.elapsed() < RESEND_AFTER {
             continue;
         }
@@ -432,7 +427,9 @@ fn import(shared: &Shared) -> Result<(), BridgeError> {
         };
         let outcome = inject_one(shared, &node, &mut inj, &mut inbound, &swarm_id, &sample)?;
         match outcome {
-            Ok(service) => shared.count(|s| *s.injected.entry(tail(service)).or_default() += 1),
+            Ok(service) => {
+                shared.count(|s| *s.injected.entry(topic_name(service)).or_default() += 1)
+            }
             Err(reject) => {
                 *drops.entry(reject).or_default() += 1;
                 shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1)

@@ -114,16 +114,6 @@ fn host_args(id: &str, world: bool, extra: &[&str]) -> Vec<String> {
     a
 }
 
-/// The `trajectory_hash` of `swarm sim` for a 4-hunter hunt of `seed` on one process.
-fn sim_hash(seed: &str) -> serde_json::Value {
-    let sim = run(
-        "swarm",
-        &["sim", "--json", "--seed", seed, "--hunters", "4"],
-        LONG,
-    );
-    json_of(&sim)["trajectory_hash"].clone()
-}
-
 /// Wait for both hosts' launchers; the robots' host must succeed. Returns the world's JSON.
 fn finish(world: Child, robots: Child) -> serde_json::Value {
     let w = wait_output(world, LONG);
@@ -144,7 +134,7 @@ fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
     };
     let id = unique_id("netnshash");
     let seed = "3";
-    let expected = sim_hash(seed);
+    let expected = sim_hash(seed, &["--hunters", "4"]);
     let world = on_host(
         &hosts.a,
         &argv("swarm-launch", &host_args(&id, true, &["--seed", seed])),
@@ -342,7 +332,7 @@ fn a_foreign_zenoh_peer_cannot_stop_or_bend_a_split_hunt() {
     };
     let id = unique_id("netnsrogue");
     let seed = "3";
-    let expected = sim_hash(seed);
+    let expected = sim_hash(seed, &["--hunters", "4"]);
     // Paced so that the hunt outlasts the flood.
     let extra = ["--seed", seed, "--rate", "20"];
     let world = on_host(

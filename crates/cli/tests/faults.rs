@@ -190,8 +190,7 @@ fn launcher_sigkill_takes_its_children_and_a_new_launch_cleans_up() {
         LONG,
     );
     let v = json_of(&out);
-    let reference = json_of(&run("swarm", &["sim", "--seed", "2", "--json"], LONG));
-    assert_eq!(v["trajectory_hash"], reference["trajectory_hash"]);
+    assert_eq!(v["trajectory_hash"], sim_hash("2", &[]));
     assert!(
         !run_dir.exists(),
         "the new launch removed the killed one's run directory"
@@ -325,9 +324,9 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
             "{reason} read from a stranger: {drops}"
         );
     }
-    let reference = json_of(&run("swarm", &["sim", "--seed", "0", "--json"], LONG));
     assert_eq!(
-        v["trajectory_hash"], reference["trajectory_hash"],
+        v["trajectory_hash"],
+        sim_hash("0", &[]),
         "the rogue changed nothing"
     );
 }

@@ -239,9 +239,9 @@ fn random_samples_on_every_hunt_service_change_nothing() {
         stderr.contains("refused a control request without this launcher's token"),
         "{stderr}"
     );
-    let reference = json_of(&run("swarm", &["sim", "--seed", "0", "--json"], LONG));
     assert_eq!(
-        v["trajectory_hash"], reference["trajectory_hash"],
+        v["trajectory_hash"],
+        sim_hash("0", &[]),
         "the rogue changed the hunt"
     );
 }
@@ -263,19 +263,10 @@ fn random_oracle_messages_do_not_bend_the_reference_strategy() {
     );
     let (v, stderr) = finish(child, &id);
     assert_nothing_lost(&v, &stderr);
-    let reference = json_of(&run(
-        "swarm",
-        &[
-            "sim",
-            "--seed",
-            "3",
-            "--strategy",
-            "greedy-oracle",
-            "--json",
-        ],
-        LONG,
-    ));
-    assert_eq!(v["trajectory_hash"], reference["trajectory_hash"]);
+    assert_eq!(
+        v["trajectory_hash"],
+        sim_hash("3", &["--strategy", "greedy-oracle"])
+    );
 }
 
 #[test]
@@ -356,11 +347,9 @@ fn a_long_flood_of_every_hunt_service_changes_nothing() {
     );
     assert_nothing_lost(&v, &stderr);
     assert_eq!(v["deadline_misses"], 0, "{v}");
-    let mut args = vec!["sim", "--seed", "4", "--json"];
-    args.extend(strategy);
-    let reference = json_of(&run("swarm", &args, LONG));
     assert_eq!(
-        v["trajectory_hash"], reference["trajectory_hash"],
+        v["trajectory_hash"],
+        sim_hash("4", &strategy),
         "the rogue changed the hunt"
     );
 }

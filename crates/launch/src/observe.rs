@@ -97,9 +97,9 @@ pub fn echo(scope: &SwarmScope, topic: &str, count: Option<u64>, seconds: u64) -
 }
 
 /// Ctrl-C (SIGINT, SIGTERM) ends a watch normally: the node is dropped on the way out.
-fn until_interrupted(watched: Result<u64, IpcError>) -> Result<()> {
+fn until_interrupted(watched: Result<(), IpcError>) -> Result<()> {
     match watched {
-        Ok(_) | Err(IpcError::Interrupted { .. }) => Ok(()),
+        Ok(()) | Err(IpcError::Interrupted { .. }) => Ok(()),
         Err(e) => Err(e.into()),
     }
 }

@@ -194,16 +194,14 @@ pub struct Seen {
 }
 
 /// Subscribes to `service` and hands every message to `on_message` until it returns
-/// [`Flow::Stop`] or `deadline` passes. Returns how many messages were seen.
+/// [`Flow::Stop`] or `deadline` passes.
 pub fn watch(
     node: &SwarmNode,
     service: Service,
     deadline: Instant,
     mut on_message: impl FnMut(Seen) -> Flow,
-) -> Result<u64, IpcError> {
-    let mut seen = 0u64;
+) -> Result<(), IpcError> {
     let mut hand = |json: Value, h: &Header, from: Sender| {
-        seen += 1;
         on_message(Seen {
             json,
             timestamp_ns: h.timestamp_ns,
@@ -240,7 +238,7 @@ pub fn watch(
             })?;
         }
     }
-    Ok(seen)
+    Ok(())
 }
 
 /// How many publishers `service` has now (opens a subscriber for a moment; call it only on

@@ -251,3 +251,11 @@ pub fn claim(h: &mut shm_layout::Header, id: u32, rng: &mut rand_chacha::ChaCha8
     h.generation = 0;
     h.sequence = rng.random();
 }
+
+/// The `trajectory_hash` of `swarm sim --seed SEED` with `extra` flags: the in-process
+/// reference a multi-process hunt must reproduce.
+pub fn sim_hash(seed: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["sim", "--json", "--seed", seed];
+    args.extend_from_slice(extra);
+    json_of(&run("swarm", &args, Duration::from_secs(180)))["trajectory_hash"].clone()
+}
