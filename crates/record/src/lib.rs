@@ -9,7 +9,8 @@
 //! protobuf, each message declared once with its descriptor as the schema ([`proto`],
 //! Foxglove's in [`foxglove`]), the others JSON with a JSON Schema ([`schema`]); chunks are
 //! zstd-compressed (read back through [`zstd_chunks`]); the MCAP metadata record `hfc-swarm` carries the seed, the full config
-//! (TOML), the shared-memory layout version and the format version.
+//! (TOML), the shared-memory layout version and the format version. Each channel's messages
+//! are encoded in one place, [`encode`], for the recorder and the live Foxglove server alike.
 //!
 //! Guarantees: [`Recorder`] never blocks the hunt on the disk (a writer thread does the
 //! encoding; an inline recorder only encodes, and a sealer thread writes), the final file name appears only when the file is complete ([`writer`]), and
@@ -17,6 +18,7 @@
 //! never a panic ([`reader`]). [`replay`] re-runs a recorded seed to check the algorithm
 //! still produces the recorded trajectory.
 
+pub mod encode;
 pub mod foxglove;
 pub mod mcap_writer;
 pub mod messages;

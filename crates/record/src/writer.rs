@@ -13,14 +13,14 @@
 //! so even a recording cut short after one chunk says what run it was. Message times are
 //! simulated time (tick × tick_dt), so the same seed writes the same bytes.
 
+use super::encode::{self, StartMessages, TickMessages};
 use super::mcap_writer::McapWriter;
 use super::messages::{
     DecisionMsg, EventKind, EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SlotMsg, SummaryMsg,
     TargetMsg, WorldTickMsg,
 };
 use super::schema::Channel;
-use super::{FORMAT_VERSION, METADATA_NAME, RecordError, proto, scene};
-use hfc_core::hfc::Role;
+use super::{FORMAT_VERSION, METADATA_NAME, RecordError};
 use hfc_core::robot::RobotCommand;
 use hfc_core::seeding::{Owner, owner_rng};
 use hfc_core::world::{World, WorldTick, mapgen};
@@ -117,10 +117,7 @@ impl Batch {
         let (s, d) = (self.slots.len(), self.decisions.len());
         self.slots.extend(slots);
         self.decisions.extend(decisions);
-        let leader = self.decisions[d..]
-            .iter()
-            .find(|x| x.role == Role::Leader)
-            .map(|x| x.id);
+        let leader = encode::leader_of(&self.decisions[d..]);
         self.items.push(Item::Tick(TickHead {
             leader,
             slots: (s, self.slots.len() - s),
@@ -357,12 +354,13 @@ impl Recorder {
     ) -> Result<Recorder, RecordError> {
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
-        let tick_ns = (tick_dt as f64 * 1e9).max(1.0);
+        let tick_ns = encode::ns_per_tick(tick_dt);
         let open = move |at: &Path| -> Result<TickSink, RecordError> {
             let (metadata, map, scenario) = source.build()?;
             let mut sink = McapSink::open(BufWriter::new(file), &opts, at)?;
-            sink.start(&metadata, &map, &scenario)?;
-            Ok(TickSink::new(sink, map, tick_ns, opts.scene))
+            let start = StartMessages { map, scenario };
+            sink.start(&metadata, &start)?;
+            Ok(TickSink::new(sink, start.map, tick_ns))
         };
         let out = if opts.inline {
             match open(&partial) {
@@ -730,19 +728,13 @@ impl McapSink {
     fn start(
         &mut self,
         metadata: &BTreeMap<String, String>,
-        map: &MapMsg,
-        scenario: &ScenarioMsg,
+        start: &StartMessages,
     ) -> Result<(), RecordError> {
         self.w
             .write_metadata(METADATA_NAME, metadata)
             .map_err(|e| RecordError::io(&self.path, e))?;
-        self.put(Channel::Map, 0, map)?;
-        self.put(Channel::Scenario, 0, scenario)?;
-        if self.ids[Channel::Scene as usize].is_some() {
-            self.put_with(Channel::Scene, 0, |buf| {
-                scene::write_map(buf, map, 0);
-                Ok(())
-            })?;
+        for c in encode::START_CHANNELS {
+            self.put_with(c, 0, |buf| encode::start(c, start, buf).map(|_| ()))?;
         }
         Ok(())
     }
@@ -754,9 +746,7 @@ impl McapSink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        self.put_with(c, ns, |buf| {
-            serde_json::to_writer(buf, msg).map_err(|e| RecordError::Encode(e.to_string()))
-        })
+        self.put_with(c, ns, |buf| encode::json(buf, msg))
     }
 
     /// Write a message whose encoding `encode` appends to the (cleared) buffer.
@@ -784,31 +774,24 @@ struct TickSink {
     sink: McapSink,
     map: MapMsg,
     tick_ns: f64,
-    scene: bool,
     ticks: u64,
-    // The messages of a tick, refilled from each batch, and their encoders (no allocation
-    // per tick).
-    world: WorldTickMsg,
-    robots: RobotStatesMsg,
-    encoder: proto::TickEncoder,
+    // The messages of a tick, refilled from each batch (no allocation per tick).
+    msgs: TickMessages,
 }
 
 impl TickSink {
-    fn new(sink: McapSink, map: MapMsg, tick_ns: f64, scene: bool) -> Self {
+    fn new(sink: McapSink, map: MapMsg, tick_ns: f64) -> Self {
         TickSink {
             sink,
             map,
             tick_ns,
-            scene,
             ticks: 0,
-            world: WorldTickMsg::default(),
-            robots: RobotStatesMsg::default(),
-            encoder: proto::TickEncoder,
+            msgs: TickMessages::default(),
         }
     }
 
     fn ns_of(&self, tick: u64) -> u64 {
-        (tick as f64 * self.tick_ns).round() as u64
+        encode::tick_ns(tick, self.tick_ns)
     }
 
     /// Write a batch's items (and empty them).
@@ -817,7 +800,11 @@ impl TickSink {
             match item {
                 Item::Tick(h) => {
                     let ns = self.ns_of(h.tick);
-                    let (world, robots) = (&mut self.world, &mut self.robots);
+                    let TickMessages {
+                        world,
+                        robots,
+                        target,
+                    } = &mut self.msgs;
                     world.tick = h.tick;
                     world.iteration = h.iteration;
                     world.tick_in_iteration = h.tick_in_iteration;
@@ -834,28 +821,17 @@ impl TickSink {
                     robots.robots.extend_from_slice(
                         &batch.decisions[h.decisions.0..h.decisions.0 + h.decisions.1],
                     );
-                    let target = TargetMsg {
+                    *target = TargetMsg {
                         tick: h.tick,
                         iteration: h.iteration,
                         position: h.target,
                     };
-                    let (map, world, robots) = (&self.map, &self.world, &self.robots);
-                    let enc = &mut self.encoder;
-                    self.sink.put_with(Channel::WorldTick, ns, |buf| {
-                        enc.world_tick(buf, world);
-                        Ok(())
-                    })?;
-                    self.sink.put_with(Channel::RobotState, ns, |buf| {
-                        enc.robot_states(buf, robots);
-                        Ok(())
-                    })?;
-                    self.sink.put_with(Channel::Target, ns, |buf| {
-                        enc.target(buf, &target);
-                        Ok(())
-                    })?;
-                    if self.scene {
-                        self.sink.put_with(Channel::Scene, ns, |buf| {
-                            scene::write_tick(buf, map, world, &robots.robots, &target, ns);
+                    let (map, msgs) = (&self.map, &self.msgs);
+                    // A channel the sink does not write (the scene, unless asked) is skipped
+                    // before encoding.
+                    for c in encode::TICK_CHANNELS {
+                        self.sink.put_with(c, ns, |buf| {
+                            encode::tick(c, map, msgs, ns, buf);
                             Ok(())
                         })?;
                     }
