@@ -63,6 +63,13 @@ pub struct LaunchArgs {
     /// runs; the processes' messages go to `children.log` in the run directory meanwhile.
     #[arg(long)]
     view: bool,
+    /// Serve the hunt live to Foxglove over its WebSocket protocol (subprotocol
+    /// `foxglove.sdk.v1`) on HOST:PORT, default 127.0.0.1:8765: a recording's channels and
+    /// schemas (`/scene`, the per-tick channels), so `docs/foxglove-layout.json` shows both.
+    /// Costs the hunt nothing while no client is subscribed.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
+          default_missing_value = super::foxglove::DEFAULT_ADDRESS)]
+    foxglove: Option<String>,
     /// Also run `swarm-trainer`: robots publish their transitions, the trainer learns online
     /// from the joint transitions and sends versioned actor weights that robots swap in
     /// between iterations. Needs planner = "maddpg".
@@ -165,6 +172,9 @@ fn role_of(args: &LaunchArgs, hunters: usize, has_bridge: bool) -> Result<Launch
             if args.record.is_some() {
                 return Err("--record goes with the world's host".into());
             }
+            if args.foxglove.is_some() {
+                return Err("--foxglove goes with the world's host".into());
+            }
             Ok(LaunchRole::Robots {
                 ids: parse_robot_ids(text, hunters)?,
                 bridge,
@@ -213,6 +223,25 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             eprintln!("swarm-launch: {e}");
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
+    };
+    // Bound before any process starts: a port in use ends the launch here.
+    let live = match &args.foxglove {
+        Some(addr) => match super::foxglove::LiveServer::start(addr, &cfg, args.hunt.seed) {
+            Ok(l) => {
+                eprintln!("swarm-launch: Foxglove live on ws://{}", l.address());
+                Some(l)
+            }
+            Err(e) => {
+                eprintln!("swarm-launch: {e}");
+                let code = if e.is_bad_input() {
+                    EXIT_BAD_INPUT
+                } else {
+                    EXIT_FAILURE
+                };
+                return ExitCode::from(code as u8);
+            }
+        },
+        None => None,
     };
     let interrupt = Arc::new(AtomicBool::new(false));
     {
@@ -263,9 +292,11 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
     };
     let view_scope = opts.scope.clone();
     let release_scope = opts.scope.clone();
+    let live_scope = opts.scope.clone();
     let outcome = Supervisor::new(opts).and_then(|s| {
+        let live = live.as_ref();
         if !args.view {
-            return s.run(interrupt);
+            return super::foxglove::while_serving(live, &live_scope, || s.run(interrupt));
         }
         // The view draws from a thread; quitting it stops the hunt like Ctrl-C, and the end
         // of the hunt closes it (restoring the terminal) before the summary is printed.
@@ -280,7 +311,7 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
                 r
             })
         };
-        let outcome = s.run(interrupt);
+        let outcome = super::foxglove::while_serving(live, &live_scope, || s.run(interrupt));
         done.store(true, Ordering::SeqCst);
         match view.join() {
             Ok(Err(e)) => eprintln!("swarm-launch: live view: {e}"),
@@ -292,6 +323,9 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         let _ = release_scope.release_namespace();
         outcome
     });
+    if let Some(l) = live {
+        l.stop();
+    }
     if temp_run_dir {
         let _ = std::fs::remove_dir_all(&run_dir);
     }

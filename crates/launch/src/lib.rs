@@ -14,6 +14,7 @@
 //! functions, for people who start processes by hand; nothing depends on them.
 
 pub mod ctl;
+pub mod foxglove;
 pub mod launch;
 pub mod observe;
 pub mod robot;

@@ -8,6 +8,7 @@
 //! terminal and works over SSH (plain ANSI through crossterm), and it always gives the
 //! terminal back as it found it — on quit, on Ctrl-C, on SIGTERM, on an error and on a panic.
 
+pub mod frames;
 pub mod live;
 pub mod render;
 pub mod state;
