@@ -272,3 +272,133 @@ fn a_port_in_use_is_bad_input_naming_the_address() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(common::leftovers(&id).is_empty());
 }
+
+/// The unpaced 4-hunter hunt of the measurement (capture off: every run the same length).
+fn unpaced_config(dir: &std::path::Path, iterations: u32) -> std::path::PathBuf {
+    let config = dir.join("unpaced.toml");
+    std::fs::write(
+        &config,
+        format!("[world]\nmax_iterations = {iterations}\n[capture]\nradius = 0.001\n"),
+    )
+    .unwrap();
+    config
+}
+
+/// One unpaced launch (with `--foxglove ADDR` if given): its JSON summary.
+fn unpaced_launch(config: &std::path::Path, foxglove: Option<&str>) -> Value {
+    let id = common::unique_id("foxglove-bench");
+    let mut args = vec![
+        "--hunters",
+        "4",
+        "--config",
+        config.to_str().unwrap(),
+        "--json",
+        "--quiet",
+        "--swarm-id",
+        &id,
+    ];
+    if let Some(a) = foxglove {
+        args.extend(["--foxglove", a]);
+    }
+    let child = common::spawn("swarm-launch", &args);
+    common::finish_launch(child, &id, Duration::from_secs(300)).0
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The figures of BENCHMARKS.md § "Live in Foxglove", in one invocation:
+/// `cargo test --release -p swarm-cli --test foxglove_live -- --ignored --nocapture`.
+/// Unpaced hunts (4 hunters, 2000 iterations = 20000 ticks, capture off) alternate without
+/// and with `--foxglove` and no client, 7 runs each: median ticks/s and their ratio. Then the
+/// same hunt with one client subscribed to `/scene`: its messages per second (over the hunt,
+/// from the first message to the last) and the hunt's ticks/s meanwhile, 3 runs (medians).
+#[test]
+#[ignore = "a measurement (about a minute and a half); run it by name"]
+fn measure_the_live_servers_cost_and_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = unpaced_config(dir.path(), 2000);
+    let (mut without, mut idle) = (Vec::new(), Vec::new());
+    for _ in 0..7 {
+        without.push(
+            unpaced_launch(&config, None)["ticks_per_s"]
+                .as_f64()
+                .unwrap(),
+        );
+        let addr = format!("127.0.0.1:{}", free_port());
+        idle.push(
+            unpaced_launch(&config, Some(&addr))["ticks_per_s"]
+                .as_f64()
+                .unwrap(),
+        );
+    }
+    let (mut rates, mut watched) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        let port = free_port();
+        let id = common::unique_id("foxglove-rate");
+        let addr = format!("127.0.0.1:{port}");
+        let child = common::spawn(
+            "swarm-launch",
+            &[
+                "--hunters",
+                "4",
+                "--config",
+                config.to_str().unwrap(),
+                "--json",
+                "--quiet",
+                "--swarm-id",
+                &id,
+                "--foxglove",
+                &addr,
+            ],
+        );
+        let mut ws = connect(port, Duration::from_secs(60));
+        let _info = next_json(&mut ws);
+        let advertise = next_json(&mut ws);
+        let scene = advertise["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == "/scene")
+            .unwrap()
+            .clone();
+        ws.send(Ws::text(
+            json!({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": scene["id"]}]})
+                .to_string(),
+        ))
+        .unwrap();
+        let (mut first, mut last, mut n) = (None, Instant::now(), 0u64);
+        // Until the server closes the connection at the end of the hunt.
+        while let Ok(m) = ws.read() {
+            if let Ws::Binary(frame) = m
+                && message_data(&frame).is_some()
+            {
+                let now = Instant::now();
+                first.get_or_insert(now);
+                last = now;
+                n += 1;
+            }
+        }
+        let summary = common::finish_launch(child, &id, Duration::from_secs(300)).0;
+        let span = first.map_or(0.0, |f| (last - f).as_secs_f64());
+        rates.push(if span > 0.0 {
+            (n - 1) as f64 / span
+        } else {
+            0.0
+        });
+        watched.push(summary["ticks_per_s"].as_f64().unwrap());
+    }
+    let (w, i) = (median(&mut without.clone()), median(&mut idle.clone()));
+    println!(
+        "{}",
+        json!({
+            "ticks_per_s_without": w, "runs_without": without,
+            "ticks_per_s_foxglove_no_client": i, "runs_foxglove_no_client": idle,
+            "ratio_no_client_over_without": i / w,
+            "scene_messages_per_s_one_client": median(&mut rates.clone()), "runs_scene_rate": rates,
+            "ticks_per_s_one_client": median(&mut watched.clone()), "runs_one_client": watched,
+        })
+    );
+}
