@@ -39,7 +39,7 @@ pub use world_to_trainer::{OracleTarget, TargetState};
 /// Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 /// added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 /// the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// Largest number of robots a swarm can have; the size of [`WorldTick::slots`] and the number
 /// every per-robot transport capacity is sized for.

@@ -14,7 +14,7 @@ use crate::header::Header;
 /// One robot's slot in a [`WorldTick`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.RobotSlot.v2")]
+#[type_name("hfc.RobotSlot.v3")]
 pub struct RobotSlot {
     /// Accepted pose after the world applied the previous tick's moves, metres.
     pub pose: [f32; 2],
@@ -37,7 +37,7 @@ const _: () = assert!(align_of::<RobotSlot>() == 4);
 /// The world's tick `tick`: everything a robot needs to compute its action for it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.WorldTick.v2")]
+#[type_name("hfc.WorldTick.v3")]
 pub struct WorldTick {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -87,7 +87,7 @@ pub const OBSTACLE_BOX: u8 = 1;
 /// One static obstacle; the map is sent as a `[Obstacle]` slice.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Obstacle.v2")]
+#[type_name("hfc.Obstacle.v3")]
 pub struct Obstacle {
     /// [`OBSTACLE_DISC`] or [`OBSTACLE_BOX`].
     pub kind: u8,
@@ -102,10 +102,13 @@ pub struct Obstacle {
 const _: () = assert!(size_of::<Obstacle>() == 20);
 const _: () = assert!(align_of::<Obstacle>() == 4);
 
-/// User header of the map sample (`[Obstacle]` slice): the world's bounds.
+/// User header of the map sample (`[Obstacle]` slice): the world's bounds and the hunt's
+/// identity. A robot compares the identity with its own flags before it takes part: a robot
+/// started with another seed, team size or config would play a different hunt, so it refuses
+/// to start (exit 2) naming the flag that differs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.MapInfo.v2")]
+#[type_name("hfc.MapInfo.v3")]
 pub struct MapInfo {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -115,11 +118,16 @@ pub struct MapInfo {
     pub height: f32,
     /// Number of obstacles in the slice (equals the slice length).
     pub obstacle_count: u32,
-    /// Always 0.
-    pub _pad: u32,
+    /// The hunt's team size (`--hunters`).
+    pub hunters: u32,
+    /// The hunt's seed (`--seed`).
+    pub seed: u64,
+    /// Digest of the hunt's config (`hfc_core::config::Config::digest`: everything but the
+    /// host-local `[swarm]` supervision section).
+    pub config_digest: u64,
 }
 
-const _: () = assert!(size_of::<MapInfo>() == 48);
+const _: () = assert!(size_of::<MapInfo>() == 64);
 const _: () = assert!(align_of::<MapInfo>() == 8);
 
 #[cfg(test)]
@@ -160,6 +168,8 @@ mod tests {
         assert_eq!(offset_of!(MapInfo, width), 32);
         assert_eq!(offset_of!(MapInfo, height), 36);
         assert_eq!(offset_of!(MapInfo, obstacle_count), 40);
-        assert_eq!(offset_of!(MapInfo, _pad), 44);
+        assert_eq!(offset_of!(MapInfo, hunters), 44);
+        assert_eq!(offset_of!(MapInfo, seed), 48);
+        assert_eq!(offset_of!(MapInfo, config_digest), 56);
     }
 }

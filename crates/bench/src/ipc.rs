@@ -183,7 +183,6 @@ pub fn run(
         // Every node is gone (ports dropped, children reaped): free the namespace.
         let scope = SwarmScope::new(&opts.swarm_id)?;
         let _ = scope.remove_dead_nodes();
-        let _ = scope.release_namespace();
     }
     outcome?;
     add_ratios(&mut results);

@@ -154,7 +154,6 @@ pub fn run(
     if opts.transports.iter().any(|t| t.wait_strategy().is_some()) {
         let scope = SwarmScope::new(&opts.swarm_id)?;
         let _ = scope.remove_dead_nodes();
-        let _ = scope.release_namespace();
     }
     outcome?;
     let base: Vec<(usize, f64)> = results

@@ -217,7 +217,7 @@ mod tests {
             width: 10.0,
             height: 8.0,
             obstacle_count: 2,
-            _pad: 0,
+            ..MapInfo::default()
         };
         let obs = [
             Obstacle {

@@ -196,7 +196,7 @@ fn spawner() -> Result<impl Fn(&bench::ChildSpec) -> std::io::Result<std::proces
 
 /// A benchmark's own swarm id, checked as the swarm's would be.
 fn checked_swarm_id(id: String) -> Result<String, CliError> {
-    hfc_runtime::ipc::swarm_prefix(&id).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    hfc_runtime::ipc::node_name_prefix(&id).map_err(|e| BenchError::BadInput(e.to_string()))?;
     Ok(id)
 }
 

@@ -155,6 +155,49 @@ fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
 }
 
 #[test]
+fn a_robots_host_with_another_seed_or_config_refuses_with_exit_2_naming_the_flag() {
+    let Some(hosts) = hosts_or_skip("a_robots_host_with_another_seed", "m") else {
+        return;
+    };
+    let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("temp dir");
+    let other_config = dir.path().join("other.toml");
+    std::fs::write(&other_config, "[hfc]\nlambda = 3.0\n").expect("config");
+    let other_config = other_config.display().to_string();
+    for (extra, flag) in [
+        (vec!["--seed", "4"], "--seed"),
+        (
+            vec!["--seed", "3", "--config", other_config.as_str()],
+            "--config",
+        ),
+    ] {
+        let id = unique_id("netnsmismatch");
+        // The world paced so that it is still there when the refusal comes.
+        let world = on_host(
+            &hosts.a,
+            &argv(
+                "swarm-launch",
+                &host_args(&id, true, &["--seed", "3", "--rate", "50"]),
+            ),
+        );
+        let robots = on_host(
+            &hosts.b,
+            &argv("swarm-launch", &host_args(&id, false, &extra)),
+        );
+        let r = wait_output(robots, LONG);
+        let why = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{flag}: {why}");
+        assert!(
+            why.contains(&format!("runs {flag} ")) && why.contains("refused to join"),
+            "{flag}: {why}"
+        );
+        // SIGINT: the world's launcher stops its hunt and cleans up.
+        signal(world.id() as i64, libc::SIGINT);
+        let w = wait_output(world, LONG);
+        assert!(matches!(w.status.code(), Some(0 | 130)), "{:?}", w.status);
+    }
+}
+
+#[test]
 fn a_cut_link_marks_the_remote_robots_lost_and_they_rejoin_when_it_is_back() {
     let Some(hosts) = hosts_or_skip("a_cut_link_marks_the_remote_robots_lost", "l") else {
         return;

@@ -383,21 +383,37 @@ fn a_bad_newest_snapshot_falls_back_to_the_previous_one() {
 }
 
 #[test]
-fn shared_memory_of_a_swarm_is_owner_only() {
+fn shared_memory_of_a_swarm_is_owner_only_and_gone_after_the_hunt() {
     use std::os::unix::fs::PermissionsExt;
     let id = unique_id("fperm");
-    let child = launch_env(&base_args(&id, "0"), &[]);
-    assert!(wait_until(
-        LONG,
-        || entry(&status(&id), "world", 0)["last_tick"].as_u64() > Some(5)
-    ));
-    let prefix = format!("hfc.{id}.");
+    let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("temp dir");
+    let listing = dir.path().join("left");
+    // A /dev/shm and an iceoryx2 root of its own: every file in them is this swarm's.
+    let Some(child) = in_private_shm(&argv("swarm-launch", &base_args(&id, "0")), &listing) else {
+        return;
+    };
+    let shm = std::path::PathBuf::from(format!("/proc/{}/root/dev/shm", child.id()));
+    let data_segments = || {
+        std::fs::read_dir(&shm)
+            .map(|rd| {
+                rd.flatten()
+                    .filter(|e| e.file_name().to_string_lossy().ends_with(".data"))
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    // The world's five publishers and one per robot.
+    assert!(
+        wait_until(LONG, || data_segments() >= 9),
+        "the swarm's segments appear"
+    );
     let mut checked = 0;
-    for e in std::fs::read_dir("/dev/shm").expect("shm").flatten() {
+    for e in std::fs::read_dir(&shm).expect("shm").flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         // iceoryx2's node-id counter is created world-writable by design (its ids also carry
-        // pid and time); every segment that holds swarm data is owner-only.
-        if !name.starts_with(&prefix) || name.ends_with("global_mgmt") {
+        // pid and time; every iceoryx2 application on a machine shares it); every segment
+        // that holds swarm data is owner-only.
+        if name.ends_with("global_mgmt") {
             continue;
         }
         let Ok(meta) = e.metadata() else { continue };
@@ -406,6 +422,20 @@ fn shared_memory_of_a_swarm_is_owner_only() {
         checked += 1;
     }
     assert!(checked > 5, "found the swarm's segments ({checked})");
-    let _ = run("swarm-ctl", &["--swarm-id", &id, "stop"], LONG);
-    let _ = finish(child, &id);
+    let out = wait_output(child, LONG);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(json_of(&out)["finished"], true);
+    // After the hunt: only the shared node-id counter, nothing under iceoryx2's root.
+    let left = std::fs::read_to_string(&listing).expect("listing");
+    let left: Vec<&str> = left.lines().collect();
+    assert!(
+        left.len() == 1
+            && left[0].starts_with("/dev/shm/iox2_")
+            && left[0].ends_with("global_mgmt"),
+        "left behind: {left:?}"
+    );
 }

@@ -1,7 +1,8 @@
 //! `swarm-ctl list | echo | hz` against a real paced swarm: the topics are listed with their
 //! iceoryx2 type names and publishers, messages come out as decodable JSON lines, the rate is
 //! the pace's, an unknown topic is exit 2 naming the valid ones, and watching leaves nothing
-//! behind in shared memory.
+//! behind in shared memory. iceoryx2's own listings with its default config (what `iox2
+//! service list` and `iox2 node list` use) show the swarm's services and nodes.
 
 mod common;
 
@@ -29,6 +30,43 @@ fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The services (name, payload type) and node names of swarm `id`, listed through
+/// iceoryx2's own API with `Config::default()` — what `iox2 service list` / `node list` use.
+fn iceoryx2_default_listing(id: &str) -> (Vec<(String, Option<String>)>, Vec<String>) {
+    use iceoryx2::node::NodeView as _;
+    use iceoryx2::prelude::*;
+    use iceoryx2::service::static_config::messaging_pattern::MessagingPattern;
+    let config = iceoryx2::config::Config::default();
+    let mine = format!("hfc/{id}/");
+    let mut services = Vec::new();
+    ipc::Service::list(&config, |s| {
+        let name = s.static_details.name().as_str().to_string();
+        if name.starts_with(&mine) {
+            let ty = match s.static_details.messaging_pattern() {
+                MessagingPattern::PublishSubscribe(c) => {
+                    Some(c.message_type_details().payload.type_name().to_string())
+                }
+                _ => None,
+            };
+            services.push((name, ty));
+        }
+        CallbackProgression::Continue
+    })
+    .expect("iceoryx2 service list");
+    let mut nodes = Vec::new();
+    Node::<ipc::Service>::list(&config, |n| {
+        if let NodeState::Alive(v) = &n
+            && let Some(d) = v.details()
+            && d.name().as_str().starts_with(&mine)
+        {
+            nodes.push(d.name().as_str().to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .expect("iceoryx2 node list");
+    (services, nodes)
+}
+
 #[test]
 fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
     let id = unique_id("observe");
@@ -44,6 +82,28 @@ fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
         "the hunt runs"
     );
 
+    // What iceoryx2's own tools see, with iceoryx2's default config and no config file.
+    let (services, nodes) = iceoryx2_default_listing(&id);
+    let v = shm_layout::LAYOUT_VERSION;
+    for (name, ty) in [
+        ("world/tick", "hfc.WorldTick"),
+        ("robot/state", "hfc.RobotState"),
+        ("world/map", "hfc.Obstacle"),
+    ] {
+        let name = format!("hfc/{id}/v{v}/{name}");
+        let ty = format!("{ty}.v{v}");
+        assert!(
+            services.contains(&(name.clone(), Some(ty.clone()))),
+            "{name} of {ty} not in {services:?}"
+        );
+    }
+    for role in [
+        "launcher", "world", "robot-0", "robot-1", "robot-2", "robot-3",
+    ] {
+        let name = format!("hfc/{id}/{role}");
+        assert!(nodes.contains(&name), "{name} not in {nodes:?}");
+    }
+
     let list = json_of(&ctl(&id, &["list", "--json"]));
     let topic = |name: &str| {
         list["topics"]
@@ -51,12 +111,16 @@ fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
             .and_then(|t| t.iter().find(|t| t["topic"] == name).cloned())
             .unwrap_or_else(|| panic!("no {name} in {list}"))
     };
-    assert_eq!(topic("world/tick")["type"], "hfc.WorldTick.v2", "{list}");
+    assert_eq!(
+        topic("world/tick")["type"],
+        format!("hfc.WorldTick.v{v}"),
+        "{list}"
+    );
     assert_eq!(topic("world/tick")["publishers"], 1, "{list}");
     assert_eq!(topic("robot/state")["publishers"], 4, "{list}");
     assert_eq!(
         topic("world/map")["type"],
-        "hfc.MapInfo.v2 + [hfc.Obstacle.v2]",
+        format!("hfc.MapInfo.v{v} + [hfc.Obstacle.v{v}]"),
         "{list}"
     );
 

@@ -177,6 +177,21 @@ pub struct Config {
     pub train: crate::maddpg::TrainConfig,
 }
 
+impl Config {
+    /// The digest of everything that shapes the hunt: the whole config except `[swarm]`
+    /// (supervision, deadlines and restarts, which each host may set for itself). Two hosts
+    /// of one swarm must agree on it; the world publishes it with the map (64-bit FNV-1a of
+    /// the config's JSON form, [`crate::persist::checksum`]).
+    pub fn digest(&self) -> u64 {
+        let shaping = Config {
+            swarm: SwarmConfig::default(),
+            ..self.clone()
+        };
+        let json = serde_json::to_vec(&shaping).expect("a config always serializes");
+        crate::persist::checksum(&json)
+    }
+}
+
 impl Default for Config {
     fn default() -> Self {
         Config {

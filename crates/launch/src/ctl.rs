@@ -107,8 +107,8 @@ fn sender_name(id: u32) -> String {
     }
 }
 
-/// `cleanup`: iceoryx2's dead-node cleanup, then the swarm's node counter, only when no
-/// process of the swarm is alive.
+/// `cleanup`: iceoryx2's dead-node cleanup of the swarm's dead processes; exit 2 when some
+/// process of the swarm is still alive.
 fn cleanup(scope: &hfc_runtime::ipc::SwarmScope, swarm_id: &str) -> Result<u8> {
     let report = scope.remove_dead_nodes()?;
     let alive = scope
@@ -123,16 +123,7 @@ fn cleanup(scope: &hfc_runtime::ipc::SwarmScope, swarm_id: &str) -> Result<u8> {
         );
         return Ok(EXIT_BAD_INPUT as u8);
     }
-    let released = scope.release_namespace()?;
-    println!(
-        "removed {} dead processes' resources{}",
-        report.cleaned,
-        if released {
-            " and the swarm's node counter"
-        } else {
-            ""
-        }
-    );
+    println!("removed {} dead processes' resources", report.cleaned);
     Ok(0)
 }
 

@@ -291,7 +291,6 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         role: role.clone(),
     };
     let view_scope = opts.scope.clone();
-    let release_scope = opts.scope.clone();
     let live_scope = opts.scope.clone();
     let outcome = Supervisor::new(opts).and_then(|s| {
         let live = live.as_ref();
@@ -318,9 +317,6 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             Err(_) => eprintln!("swarm-launch: the live view panicked"),
             Ok(Ok(_)) => {}
         }
-        // The view's node outlived the supervisor's final clean-up: release the swarm's
-        // node counter now that nothing of this process uses it.
-        let _ = release_scope.release_namespace();
         outcome
     });
     if let Some(l) = live {
@@ -345,7 +341,9 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         Err(e) => {
             eprintln!("swarm-launch: {e}");
             let code = match e {
-                LaunchError::AlreadyRunning { .. } | LaunchError::Ipc(_) => EXIT_BAD_INPUT,
+                LaunchError::AlreadyRunning { .. }
+                | LaunchError::Ipc(_)
+                | LaunchError::RobotRefused { .. } => EXIT_BAD_INPUT,
                 _ => EXIT_FAILURE,
             };
             ExitCode::from(code as u8)

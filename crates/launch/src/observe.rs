@@ -17,11 +17,13 @@ use hfc_runtime::topics::{self, find, publishers_of, topic_name, watch};
 use serde_json::json;
 use shm_layout::MAX_ROBOTS;
 
-/// The node name of an observer.
-const NODE: &str = "swarm-ctl";
-
+/// The observer's node, `ctl-<pid>` like every `swarm-ctl` (the launcher does not count it
+/// as a process of the swarm).
 fn node(scope: &SwarmScope) -> Result<SwarmNode> {
-    Ok(SwarmNode::create(scope, NODE)?)
+    Ok(SwarmNode::create(
+        scope,
+        &format!("ctl-{}", std::process::id()),
+    )?)
 }
 
 /// `list`: prints one line (or, with `json`, one JSON object) per existing topic.

@@ -2,7 +2,8 @@
 //! planning from the world ticks it receives. Normally started by `swarm-launch`.
 //!
 //! Exit codes: 0 the hunt ended or a stop was requested, 2 bad input (including a second
-//! process for a robot id that is already running), 1 any other failure.
+//! process for a robot id that is already running, and a world that plays another hunt:
+//! another `--seed`, `--hunters` or `--config`, named in the message), 1 any other failure.
 
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, HuntArgs, SwarmArgs};
@@ -71,7 +72,9 @@ pub fn main() -> ExitCode {
             eprintln!("swarm-robot {}: {e}", args.id);
             let bad = matches!(
                 e,
-                SwarmError::BadRobotId { .. } | SwarmError::AlreadyRunning { .. }
+                SwarmError::BadRobotId { .. }
+                    | SwarmError::AlreadyRunning { .. }
+                    | SwarmError::HuntMismatch { .. }
             );
             ExitCode::from(if bad { EXIT_BAD_INPUT } else { EXIT_FAILURE } as u8)
         }

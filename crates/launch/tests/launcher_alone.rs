@@ -16,16 +16,10 @@ fn sim_summary(seed: u64) -> serde_json::Value {
     serde_json::to_value(summary).unwrap()
 }
 
-/// Files of swarm `id` left in /dev/shm or under iceoryx2's directory.
+/// What of swarm `id` is left: its iceoryx2 nodes and services, a control token.
 fn leftovers(id: &str) -> Vec<String> {
-    let prefix = format!("hfc.{id}.");
-    ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"]
-        .iter()
-        .filter_map(|d| std::fs::read_dir(d).ok())
-        .flat_map(|rd| rd.flatten())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect()
+    let scope = hfc_runtime::ipc::SwarmScope::new(id).expect("scope");
+    hfc_runtime::launch::token::swarm_residue(&scope).expect("iceoryx2 listing")
 }
 
 /// The names (`comm`, what `ps` and `top` show) of the children of `parent`.

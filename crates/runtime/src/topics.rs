@@ -107,7 +107,8 @@ pub fn map(m: &MapInfo, obstacles: &[Obstacle]) -> Value {
         .collect();
     json!({
         "header": header(&m.header), "width": m.width, "height": m.height,
-        "obstacle_count": m.obstacle_count, "obstacles": obstacles,
+        "obstacle_count": m.obstacle_count, "hunters": m.hunters, "seed": m.seed,
+        "config_digest": format!("{:016x}", m.config_digest), "obstacles": obstacles,
     })
 }
 

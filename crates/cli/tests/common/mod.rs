@@ -170,26 +170,51 @@ pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     false
 }
 
-/// Files of swarm `id` left in /dev/shm or under iceoryx2's directory.
+/// What of swarm `id` is left: its iceoryx2 nodes and services, a control token.
 pub fn leftovers(id: &str) -> Vec<String> {
-    let prefix = format!("hfc.{id}.");
-    let mut out = Vec::new();
-    for dir in [
-        "/dev/shm",
-        "/tmp/iceoryx2",
-        "/tmp/iceoryx2/nodes",
-        "/tmp/iceoryx2/services",
-    ] {
-        if let Ok(rd) = std::fs::read_dir(dir) {
-            for e in rd.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(&prefix) {
-                    out.push(format!("{dir}/{name}"));
-                }
-            }
-        }
+    let scope = hfc_runtime::ipc::SwarmScope::new(id).expect("scope");
+    hfc_runtime::launch::token::swarm_residue(&scope).expect("iceoryx2 listing")
+}
+
+/// Runs `argv` in a mount namespace of its own with private tmpfs `/dev/shm` and
+/// `/tmp/iceoryx2`, so that every iceoryx2 file there is the program's; once it exits, the
+/// files left there are listed, one path per line, into `listing` (outside both mounts).
+/// Needs root (CI runs as root): `None`, after printing why, where mounting is refused. The
+/// child's pid is the namespace's shell, so `/proc/<pid>/root/dev/shm` shows its segments.
+pub fn in_private_shm(argv: &[String], listing: &std::path::Path) -> Option<Child> {
+    const SCRIPT: &str = "mount -t tmpfs -o mode=1777 tmpfs /dev/shm || exit 97
+mkdir -p /tmp/iceoryx2 && mount -t tmpfs -o mode=1777 tmpfs /tmp/iceoryx2 || exit 97
+\"$@\"; code=$?
+find /dev/shm /tmp/iceoryx2 -type f > \"$HFC_TEST_LISTING\"
+exit $code";
+    let probe = Command::new("unshare")
+        .args(["--mount", "--propagation", "private"])
+        .args(["sh", "-c", "mount -t tmpfs tmpfs /dev/shm"])
+        .stderr(Stdio::null())
+        .status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("SKIPPED: cannot mount a private /dev/shm here (needs root and unshare)");
+        return None;
     }
-    out
+    Some(
+        Command::new("unshare")
+            .args([
+                "--mount",
+                "--propagation",
+                "private",
+                "sh",
+                "-c",
+                SCRIPT,
+                "sh",
+            ])
+            .args(argv)
+            .env("HFC_TEST_LISTING", listing)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn unshare"),
+    )
 }
 
 /// SIGKILL / SIGINT a pid.

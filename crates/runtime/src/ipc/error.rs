@@ -13,7 +13,7 @@ use shm_layout::ServiceNameError;
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {
     /// A swarm id (or a per-robot service's robot id) was refused while building a service name
-    /// or the swarm's iceoryx2 prefix.
+    /// or a node name.
     #[error("invalid swarm or service name: {0}")]
     InvalidName(#[from] ServiceNameError),
 
@@ -27,7 +27,7 @@ pub enum IpcError {
         reason: String,
     },
 
-    /// A name built by this module (node name, iceoryx2 prefix, service name) was refused by
+    /// A name built by this module (node name, service name) was refused by
     /// iceoryx2's own naming rules.
     #[error("iceoryx2 refused the {what} {value:?}: {reason}")]
     Iceoryx2Name {
@@ -170,26 +170,6 @@ pub enum IpcError {
         swarm_id: String,
         /// iceoryx2's failure.
         source: ServiceListError,
-    },
-
-    /// [`SwarmScope::release_namespace`](crate::ipc::SwarmScope::release_namespace) was
-    /// called while nodes of the swarm (alive, or dead and not yet cleaned) still exist.
-    #[error("swarm {swarm_id:?} still has {nodes} node(s); stop them (and remove dead ones) first")]
-    SwarmInUse {
-        /// Swarm id.
-        swarm_id: String,
-        /// Nodes listed.
-        nodes: usize,
-    },
-
-    /// [`SwarmScope::release_namespace`](crate::ipc::SwarmScope::release_namespace) could
-    /// not remove the swarm's node-id counter segment (permissions).
-    #[error("cannot release the iceoryx2 namespace of swarm {swarm_id:?}: {reason}")]
-    ReleaseNamespace {
-        /// Swarm id.
-        swarm_id: String,
-        /// iceoryx2's error.
-        reason: String,
     },
 
     /// A wait strategy's text form is not `spin`, `block` or `spin-then-block:<µs>`.

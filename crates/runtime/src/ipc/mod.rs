@@ -3,9 +3,10 @@
 //! algorithm.
 //!
 //! Guarantees:
-//! - **Isolation.** Every resource of a swarm carries the prefix `hfc.<swarm-id>.` and every
-//!   service name `hfc/<swarm-id>/v<LAYOUT_VERSION>/…`: two swarms on one machine never see
-//!   each other, and binaries of different message layouts never connect (a type mismatch on a
+//! - **Isolation.** Every swarm lives in iceoryx2's default configuration (so iceoryx2's own
+//!   tools see it); every node is named `hfc/<swarm-id>/<role>` and every service
+//!   `hfc/<swarm-id>/v<LAYOUT_VERSION>/…`: two swarms on one machine never see or clean each
+//!   other's resources, and binaries of different message layouts never connect (a type mismatch on a
 //!   shared name is [`IpcError::IncompatibleLayout`]).
 //! - **No blocking backpressure.** A full subscriber buffer drops its oldest sample; a sender
 //!   never waits for a receiver, dead or alive.
@@ -33,8 +34,8 @@ mod tests;
 pub use error::IpcError;
 pub use node::SwarmNode;
 pub use scope::{
-    CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, quiet_iceoryx2_logs,
-    swarm_prefix,
+    CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, node_name_prefix,
+    quiet_iceoryx2_logs,
 };
 pub use sender::{LAUNCHER_PID_ENV, OsProcesses, Sender, process_state};
 pub use topic::{

@@ -7,7 +7,7 @@ use iceoryx2::prelude::{NodeBuilder, NodeName, SignalHandlingMode, ipc};
 use shm_layout::Service;
 
 use super::IpcError;
-use super::scope::{CLEANUP_WAIT, CleanupReport, SwarmScope};
+use super::scope::{CleanupReport, SwarmScope};
 
 /// A process's node in a swarm. Every port of the process is created through it; dropping
 /// the node and all its ports removes everything the process created in shared memory.
@@ -23,9 +23,9 @@ pub struct SwarmNode {
 }
 
 impl SwarmNode {
-    /// Creates the node `name` (e.g. `world`, `robot-3`) in `scope`. iceoryx2 removes the
-    /// stale resources of the swarm's dead nodes while creating it; the count is in
-    /// [`SwarmNode::startup_cleanup`]. SIGINT/SIGTERM are caught by iceoryx2 and reported by
+    /// Creates the node of role `name` (e.g. `world`, `robot-3`) in `scope`; iceoryx2 lists
+    /// it as `hfc/<swarm-id>/<name>`. The stale resources of the swarm's dead nodes (and of no
+    /// other node) are removed right after; the count is in [`SwarmNode::startup_cleanup`]. SIGINT/SIGTERM are caught by iceoryx2 and reported by
     /// [`SwarmNode::termination_requested`] and as [`IpcError::Interrupted`] from a blocking
     /// wait, so that the process can drop its ports and leave nothing behind.
     pub fn create(scope: &SwarmScope, name: &str) -> Result<Self, IpcError> {
@@ -43,9 +43,10 @@ impl SwarmNode {
         name: &str,
         signals: SignalHandlingMode,
     ) -> Result<Self, IpcError> {
-        let node_name = NodeName::new(name).map_err(|e| IpcError::Iceoryx2Name {
+        let full_name = scope.node_name(name);
+        let node_name = NodeName::new(&full_name).map_err(|e| IpcError::Iceoryx2Name {
             what: "node name",
-            value: name.to_string(),
+            value: full_name.clone(),
             reason: format!("{e:?}"),
         })?;
         let node = NodeBuilder::new()
@@ -58,17 +59,11 @@ impl SwarmNode {
                 node: name.to_string(),
                 source,
             })?;
-        // Node creation has already tried once (config default) without waiting; this pass
-        // waits briefly for nodes another thread or process was cleaning at that moment.
-        let state = node.blocking_cleanup_dead_nodes(CLEANUP_WAIT);
+        let startup_cleanup = scope.remove_dead_nodes()?;
         Ok(Self {
             scope: scope.clone(),
             node,
-            startup_cleanup: CleanupReport {
-                cleaned: state.cleanups,
-                skipped: 0,
-                failed: state.failed_cleanups,
-            },
+            startup_cleanup,
         })
     }
 
@@ -90,12 +85,7 @@ impl SwarmNode {
     /// Removes the stale resources of the swarm's dead nodes now (e.g. the world after a
     /// robot's deadline misses, to free its ports and detect the death).
     pub fn cleanup_dead_nodes(&self) -> CleanupReport {
-        let state = self.node.blocking_cleanup_dead_nodes(CLEANUP_WAIT);
-        CleanupReport {
-            cleaned: state.cleanups,
-            skipped: 0,
-            failed: state.failed_cleanups,
-        }
+        self.scope.remove_dead_nodes().unwrap_or_default()
     }
 
     /// True once SIGINT or SIGTERM was received (with iceoryx2's signal handling enabled).

@@ -1,10 +1,19 @@
 //! A swarm's namespace in iceoryx2: its config, its nodes, its services.
 //!
-//! Every iceoryx2 resource of a swarm carries the prefix `hfc.<swarm-id>.` (shared memory in
-//! `/dev/shm`, node and service files under the root directory). Because a swarm id never
-//! contains `.`, no swarm's prefix is a prefix of another's, so listing the nodes or services
-//! of one swarm never shows another's. Nothing here deletes files by hand: stale resources are
-//! removed only through iceoryx2's dead-node cleanup.
+//! Every swarm uses iceoryx2's default configuration (resource prefix `iox2_`, root
+//! `/tmp/iceoryx2/`), the one every iceoryx2 tool and binding starts with, so `iox2 service
+//! list` and `iox2 node list` show a running swarm without a config file. Swarms stay apart
+//! by name: every service is `hfc/<swarm-id>/v<layout>/…` and every node `hfc/<swarm-id>/<role>`
+//! (e.g. `hfc/s1/robot-3`). Because a swarm id never contains `/`, the name prefix
+//! `hfc/<swarm-id>/` of one swarm is never a prefix of another's.
+//!
+//! Invariants: listing and cleanup only ever see this swarm's nodes (by name) — a dead node
+//! of another swarm or of a foreign iceoryx2 application is never touched, which is why
+//! iceoryx2's own "clean every dead node on node creation" is switched off in the config and
+//! replaced by [`SwarmScope::remove_dead_nodes`]. Nothing here deletes files by hand: stale
+//! resources are removed only through iceoryx2's dead-node cleanup. The one file iceoryx2
+//! keeps per prefix after its nodes are gone (the node-id counter) is shared by every
+//! iceoryx2 application on the machine and is left alone.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -13,8 +22,7 @@ use std::time::Duration;
 use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCleanupFailure, NodeState, NodeView};
 use iceoryx2::prelude::{
-    CallbackProgression, FileName, LogLevel, Node, SemanticString, ServiceName, ipc,
-    set_log_level_from_env_or,
+    CallbackProgression, LogLevel, Node, ServiceName, ipc, set_log_level_from_env_or,
 };
 use iceoryx2::service::Service as _;
 use iceoryx2_path::to_iceoryx_path;
@@ -22,10 +30,10 @@ use shm_layout::{Service, service_name, validate_swarm_id};
 
 use super::IpcError;
 
-/// Prefix of every iceoryx2 resource of swarm `swarm_id`: `hfc.<swarm-id>.`.
-pub fn swarm_prefix(swarm_id: &str) -> Result<String, IpcError> {
+/// Prefix of the iceoryx2 node names of swarm `swarm_id`: `hfc/<swarm-id>/`.
+pub fn node_name_prefix(swarm_id: &str) -> Result<String, IpcError> {
     validate_swarm_id(swarm_id)?;
-    Ok(format!("hfc.{swarm_id}."))
+    Ok(format!("hfc/{swarm_id}/"))
 }
 
 /// Raises iceoryx2's log level to `Error` (unless `IOX2_LOG_LEVEL` says otherwise), so that a
@@ -36,35 +44,37 @@ pub fn quiet_iceoryx2_logs() {
     ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
 }
 
-/// The namespace of one swarm: its id, the iceoryx2 config (prefix, root directory) every
-/// process of the swarm must use, and the queries over what exists in it.
+/// The namespace of one swarm: its id, the iceoryx2 config every process of the swarm uses
+/// (iceoryx2's default, with cleanup of foreign dead nodes switched off), and the queries over
+/// what exists in it.
 #[derive(Debug, Clone)]
 pub struct SwarmScope {
     swarm_id: String,
+    node_prefix: String,
     config: Config,
 }
 
 impl SwarmScope {
-    /// The scope of `swarm_id` under iceoryx2's default root directory (`/tmp/iceoryx2/`).
+    /// The scope of `swarm_id` in iceoryx2's default configuration (root `/tmp/iceoryx2/`).
     pub fn new(swarm_id: &str) -> Result<Self, IpcError> {
         quiet_iceoryx2_logs();
-        let prefix = swarm_prefix(swarm_id)?;
+        let node_prefix = node_name_prefix(swarm_id)?;
         let mut config = Config::default();
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Iceoryx2Name {
-                what: "prefix",
-                value: prefix.clone(),
-                reason: format!("{e:?}"),
-            })?;
+        // iceoryx2 would clean every dead node on the machine on node creation and
+        // destruction; a swarm cleans only its own (`remove_dead_nodes`).
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
         Ok(Self {
             swarm_id: swarm_id.to_string(),
+            node_prefix,
             config,
         })
     }
 
     /// The scope of `swarm_id` with iceoryx2's node and service files under `root` (an
-    /// absolute directory; created on first use). Shared memory still lives in `/dev/shm`,
-    /// separated by the swarm's prefix. Tests use a temporary directory here.
+    /// absolute directory; created on first use) instead of the default root. Shared memory
+    /// still lives in `/dev/shm`, named by iceoryx2 after port ids. Tests and benchmarks use a
+    /// temporary directory here; iceoryx2's tools see such a swarm only with that root.
     pub fn with_root(swarm_id: &str, root: &Path) -> Result<Self, IpcError> {
         let mut scope = Self::new(swarm_id)?;
         let path = to_iceoryx_path(root)?;
@@ -77,14 +87,21 @@ impl SwarmScope {
         &self.swarm_id
     }
 
-    /// The iceoryx2 config of the swarm (prefix and root set, defaults otherwise).
+    /// The iceoryx2 config of the swarm.
     pub fn config(&self) -> &Config {
         &self.config
     }
 
-    /// The resource prefix `hfc.<swarm-id>.`.
-    pub fn prefix(&self) -> &str {
-        self.config.global.prefix.as_str()
+    /// The iceoryx2 node name of this swarm's process `role` (`world`, `robot-3`, …):
+    /// `hfc/<swarm-id>/<role>`.
+    pub fn node_name(&self, role: &str) -> String {
+        format!("{}{role}", self.node_prefix)
+    }
+
+    /// The role of an iceoryx2 node name of this swarm (`hfc/<id>/robot-3` → `robot-3`),
+    /// `None` for a node of another swarm or application.
+    pub fn role_of<'a>(&self, node_name: &'a str) -> Option<&'a str> {
+        node_name.strip_prefix(self.node_prefix.as_str())
     }
 
     /// The directory under which iceoryx2 keeps the swarm's node and service files.
@@ -106,11 +123,24 @@ impl SwarmScope {
         })
     }
 
-    /// Every iceoryx2 node of this swarm on this machine, alive or dead.
+    /// The name prefix every service of this swarm has: `hfc/<swarm-id>/`.
+    fn service_prefix(&self) -> String {
+        format!("hfc/{}/", self.swarm_id)
+    }
+
+    /// Every iceoryx2 node of this swarm on this machine, alive or dead (a node whose name
+    /// cannot be read — being created, removed, or another user's — is not listed: it cannot
+    /// be told apart from a foreign one).
     pub fn list_nodes(&self) -> Result<Vec<NodeInfo>, IpcError> {
         let mut nodes = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
-            nodes.push(NodeInfo::from_state(&state));
+            let info = NodeInfo::from_state(&state);
+            if let Some(role) = self.role_of(&info.full_name) {
+                nodes.push(NodeInfo {
+                    name: role.to_string(),
+                    ..info
+                });
+            }
             CallbackProgression::Continue
         })
         .map_err(|source| IpcError::ListNodes {
@@ -124,8 +154,13 @@ impl SwarmScope {
     /// Every iceoryx2 service of this swarm on this machine (each topic appears twice: once
     /// as publish-subscribe, once as its paired event service).
     pub fn list_services(&self) -> Result<Vec<ServiceInfo>, IpcError> {
+        let prefix = self.service_prefix();
         let mut services = Vec::new();
         ipc::Service::list(&self.config, |details| {
+            let name = details.static_details.name().as_str();
+            if !name.starts_with(&prefix) {
+                return CallbackProgression::Continue;
+            }
             let types = match details.static_details.messaging_pattern() {
                 iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(c) => {
                     let t = c.message_type_details();
@@ -137,7 +172,7 @@ impl SwarmScope {
                 _ => None,
             };
             services.push(ServiceInfo {
-                name: details.static_details.name().as_str().to_string(),
+                name: name.to_string(),
                 pattern: details.static_details.messaging_pattern().to_string(),
                 nodes: details.dynamic_details.as_ref().map(|d| d.nodes.len()),
                 payload_type: types.as_ref().map(|t| t.0.clone()),
@@ -153,15 +188,46 @@ impl SwarmScope {
         Ok(services)
     }
 
+    /// What of the swarm exists right now, one line per node (alive or dead) and service, as
+    /// iceoryx2 lists them: empty once every process of the swarm is gone and cleaned up.
+    /// Tests check it after a hunt; with iceoryx2 naming its shared memory after port ids,
+    /// this listing (not a file name pattern) is what attributes resources to a swarm.
+    pub fn residue(&self) -> Result<Vec<String>, IpcError> {
+        let mut out: Vec<String> = self
+            .list_nodes()?
+            .into_iter()
+            .map(|n| {
+                format!(
+                    "node {} ({:?}, pid {})",
+                    n.full_name,
+                    n.liveness,
+                    n.pid.map_or("?".into(), |p| p.to_string())
+                )
+            })
+            .collect();
+        out.extend(
+            self.list_services()?
+                .into_iter()
+                .map(|s| format!("service {} ({})", s.name, s.pattern)),
+        );
+        Ok(out)
+    }
+
     /// Removes the stale resources of every dead node of the swarm (a process that died
-    /// without dropping its node). Needs no node of its own, so `swarm-ctl` can call it. A node
-    /// another process is already cleaning counts as skipped, not as an error. A crashed child
-    /// that its parent has not reaped still counts as alive.
+    /// without dropping its node), and of no other node. Needs no node of its own, so
+    /// `swarm-ctl` can call it. A node another process is already cleaning counts as skipped,
+    /// not as an error. A crashed child that its parent has not reaped still counts as alive.
     pub fn remove_dead_nodes(&self) -> Result<CleanupReport, IpcError> {
         let mut dead = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
             if let NodeState::Dead(view) = state {
-                dead.push(view);
+                let ours = view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| self.role_of(d.name().as_str()).is_some());
+                if ours {
+                    dead.push(view);
+                }
             }
             CallbackProgression::Continue
         })
@@ -189,36 +255,6 @@ impl SwarmScope {
 /// node (iceoryx2 lets only one thread per process clean at a time).
 pub(crate) const CLEANUP_WAIT: Duration = Duration::from_millis(100);
 
-impl SwarmScope {
-    /// Removes the one resource iceoryx2 keeps for a prefix after all its nodes are gone: the
-    /// 4-byte node-id counter segment (`/dev/shm/<prefix>…_node.<version>.global_mgmt`),
-    /// which iceoryx2 creates without owner and never removes by itself. Call it when a swarm
-    /// is over (the launcher at the end of a run, a test at its end); afterwards nothing of the
-    /// swarm is left in shared memory. Refuses with [`IpcError::SwarmInUse`] while any node of
-    /// the swarm, alive or dead, is listed. Returns whether the segment existed.
-    ///
-    /// Uses iceoryx2's own removal routine (from its `testing` module, whose precondition —
-    /// no process of this prefix running — is what the node check establishes); a process that
-    /// starts concurrently gets a fresh counter, and node ids stay unique because they also
-    /// contain the pid and the creation time.
-    pub fn release_namespace(&self) -> Result<bool, IpcError> {
-        let nodes = self.list_nodes()?;
-        if !nodes.is_empty() {
-            return Err(IpcError::SwarmInUse {
-                swarm_id: self.swarm_id.clone(),
-                nodes: nodes.len(),
-            });
-        }
-        // SAFETY: no node of this prefix exists (checked just above), which is the documented
-        // precondition of removing the global management segment.
-        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&self.config) }
-            .map_err(|e| IpcError::ReleaseNamespace {
-                swarm_id: self.swarm_id.clone(),
-                reason: format!("{e:?}"),
-            })
-    }
-}
-
 /// Liveness of a node as iceoryx2 sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NodeLiveness {
@@ -237,8 +273,10 @@ pub enum NodeLiveness {
 pub struct NodeInfo {
     /// iceoryx2's unique node id.
     pub id: String,
-    /// The node name given at creation (empty if unknown).
+    /// The node's role in the swarm, as given at creation (`world`, `robot-3`, `ctl-PID`).
     pub name: String,
+    /// The full iceoryx2 node name, `hfc/<swarm-id>/<role>`.
+    pub full_name: String,
     /// Process id of the owner, if readable.
     pub pid: Option<i32>,
     /// Executable file name of the owner, if readable.
@@ -255,12 +293,14 @@ impl NodeInfo {
             NodeState::Inaccessible(_) => (NodeLiveness::Inaccessible, None),
             NodeState::Undefined(_) => (NodeLiveness::Undefined, None),
         };
+        let full_name = details
+            .as_ref()
+            .map(|d| d.name().as_str().to_string())
+            .unwrap_or_default();
         Self {
             id: state.node_id().to_string(),
-            name: details
-                .as_ref()
-                .map(|d| d.name().as_str().to_string())
-                .unwrap_or_default(),
+            name: full_name.clone(),
+            full_name,
             pid: details.as_ref().map(|d| d.process_id().value()),
             executable: details
                 .as_ref()
@@ -279,7 +319,7 @@ pub struct ServiceInfo {
     pub pattern: String,
     /// Number of nodes attached, if the service's dynamic state was readable.
     pub nodes: Option<usize>,
-    /// Publish-subscribe: the payload's type name (`hfc.WorldTick.v2`, or the element type of
+    /// Publish-subscribe: the payload's type name (`hfc.WorldTick.v3`, or the element type of
     /// a slice).
     pub payload_type: Option<String>,
     /// Publish-subscribe: the user header's type name (`()` when there is none).

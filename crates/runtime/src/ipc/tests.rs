@@ -155,8 +155,9 @@ fn clean_drop_leaves_nothing_of_the_swarm() {
 
 #[test]
 fn two_swarms_in_parallel_do_not_see_each_other() {
+    // Both under one iceoryx2 root, as every swarm on a machine is: apart only by name.
     let a = TestSwarm::new("pair-a");
-    let b = TestSwarm::new("pair-b");
+    let b = a.beside("pair-b");
     {
         let node_a = SwarmNode::create(&a.scope, "world").expect("node a");
         let node_b = SwarmNode::create(&b.scope, "world").expect("node b");
@@ -218,8 +219,9 @@ fn two_swarms_in_parallel_do_not_see_each_other() {
             assert!(!services.iter().any(|s| s.name.starts_with(&foreign)));
         }
     }
-    a.assert_empty();
     b.assert_empty();
+    drop(b);
+    a.assert_empty();
 }
 
 /// The same struct as [`RobotState`] but pinned to another (future) layout version.
@@ -401,6 +403,31 @@ fn doomed_child() {
         .collect::<Vec<_>>()
         .try_into()
         .expect("spec");
+    if let Some(name) = id.strip_prefix(FOREIGN) {
+        // A foreign iceoryx2 application: its own node name, a service of its own.
+        let mut config = iceoryx2::config::Config::default();
+        config.global.set_root_path(
+            &<iceoryx2::prelude::Path as iceoryx2::prelude::SemanticString<_>>::new(
+                format!("{root}/").as_bytes(),
+            )
+            .expect("root"),
+        );
+        let node = iceoryx2::prelude::NodeBuilder::new()
+            .name(&iceoryx2::prelude::NodeName::new(name).expect("name"))
+            .config(&config)
+            .create::<iceoryx2::prelude::ipc::Service>()
+            .expect("node");
+        let service = node
+            .service_builder(&"foreign/app/topic".try_into().expect("service name"))
+            .publish_subscribe::<u64>()
+            .open_or_create()
+            .expect("service");
+        let publisher = service.publisher_builder().create().expect("pub");
+        publisher.send_copy(7).expect("send");
+        std::fs::write(ready, b"ready").expect("ready marker");
+        std::thread::sleep(Duration::from_secs(30));
+        return;
+    }
     let scope = SwarmScope::with_root(id, Path::new(root)).expect("scope");
     let node = SwarmNode::create(&scope, "doomed").expect("node");
     let states = node
@@ -411,14 +438,22 @@ fn doomed_child() {
     std::thread::sleep(Duration::from_secs(30));
 }
 
+/// Swarm-id field of the doomed child's spec that makes it a foreign application's node.
+const FOREIGN: &str = "foreign:";
+
 /// Starts the doomed child, waits until it has all its ports, SIGKILLs and reaps it.
 /// Returns its pid.
 fn kill_a_child_with_open_ports(swarm: &TestSwarm) -> i32 {
+    kill_a_child_named(swarm, swarm.scope.swarm_id())
+}
+
+/// As [`kill_a_child_with_open_ports`], in `swarm`'s root, with the spec's id field `id`.
+fn kill_a_child_named(swarm: &TestSwarm, id: &str) -> i32 {
     let marker_dir = tempfile::tempdir().expect("temp dir");
     let ready = marker_dir.path().join("ready");
     let spec = format!(
         "{}\t{}\t{}",
-        swarm.scope.swarm_id(),
+        id,
         swarm.scope.root_path().display(),
         ready.display()
     );
@@ -502,6 +537,76 @@ fn a_new_node_cleans_up_the_dead_nodes_of_its_swarm() {
     swarm.assert_empty();
 }
 
+/// Every iceoryx2 node under `scope`'s root, of any swarm or application: (name, dead).
+fn all_nodes(scope: &SwarmScope) -> Vec<(String, bool)> {
+    use iceoryx2::node::NodeView as _;
+    let mut all = Vec::new();
+    iceoryx2::prelude::Node::<iceoryx2::prelude::ipc::Service>::list(scope.config(), |state| {
+        let (name, dead) = match &state {
+            iceoryx2::node::NodeState::Alive(v) => (v.details().clone(), false),
+            iceoryx2::node::NodeState::Dead(v) => (v.details().clone(), true),
+            _ => (None, false),
+        };
+        all.push((
+            name.map(|d| d.name().as_str().to_string())
+                .unwrap_or_default(),
+            dead,
+        ));
+        iceoryx2::prelude::CallbackProgression::Continue
+    })
+    .expect("list");
+    all.sort();
+    all
+}
+
+#[test]
+fn cleanup_never_touches_another_swarms_or_a_foreign_applications_dead_nodes() {
+    let ours = TestSwarm::new("mine");
+    let other = ours.beside("other");
+    // The foreign application first: with iceoryx2's default config its node creation
+    // cleans every dead node it finds, whoever's.
+    kill_a_child_named(&ours, &format!("{FOREIGN}foreign-app"));
+    kill_a_child_with_open_ports(&other);
+    let theirs = [
+        (format!("hfc/{}/doomed", other.scope.swarm_id()), true),
+        ("foreign-app".to_string(), true),
+    ];
+    let mut expected = theirs.to_vec();
+    expected.sort();
+    assert_eq!(all_nodes(&ours.scope), expected);
+    assert!(ours.scope.list_nodes().expect("nodes").is_empty());
+    // Neither a cleanup of our swarm nor a new node of it touches the two dead nodes.
+    assert_eq!(
+        ours.scope.remove_dead_nodes().expect("cleanup"),
+        CleanupReport::default()
+    );
+    {
+        let node = SwarmNode::create(&ours.scope, "world").expect("node");
+        assert_eq!(node.startup_cleanup(), CleanupReport::default());
+        let mut with_ours = expected.clone();
+        with_ours.push((format!("hfc/{}/world", ours.scope.swarm_id()), false));
+        with_ours.sort();
+        assert_eq!(all_nodes(&ours.scope), with_ours);
+    }
+    // The other swarm's cleanup removes its own dead node and leaves the foreign one.
+    assert_eq!(other.scope.remove_dead_nodes().expect("cleanup").cleaned, 1);
+    assert_eq!(all_nodes(&ours.scope), [("foreign-app".to_string(), true)]);
+    other.assert_empty();
+    ours.assert_empty();
+    // The foreign application's leftovers are its own business; remove them so that the
+    // temporary root is empty when it is dropped.
+    iceoryx2::prelude::Node::<iceoryx2::prelude::ipc::Service>::list(
+        ours.scope.config(),
+        |state| {
+            if let iceoryx2::node::NodeState::Dead(view) = state {
+                let _ = view.try_remove_stale_resources();
+            }
+            iceoryx2::prelude::CallbackProgression::Continue
+        },
+    )
+    .expect("list");
+}
+
 fn valid_swarm_id() -> impl Strategy<Value = String> {
     "[A-Za-z0-9_-]{1,64}"
 }
@@ -526,9 +631,9 @@ proptest! {
     }
 
     #[test]
-    fn no_swarm_prefix_is_a_prefix_of_another(a in valid_swarm_id(), b in valid_swarm_id()) {
+    fn no_node_name_prefix_is_a_prefix_of_another(a in valid_swarm_id(), b in valid_swarm_id()) {
         prop_assume!(a != b);
-        let (pa, pb) = (swarm_prefix(&a).unwrap(), swarm_prefix(&b).unwrap());
+        let (pa, pb) = (node_name_prefix(&a).unwrap(), node_name_prefix(&b).unwrap());
         prop_assert!(!pa.starts_with(&pb) && !pb.starts_with(&pa));
     }
 

@@ -3,8 +3,8 @@
 //!
 //! Invariants: a request is resent until its reply (matched by sequence number) arrives or
 //! the timeout passes; the launcher acts on a sequence number once, so resending is safe.
-//! When nobody answers, the node counter this client's own node made is released again, so
-//! asking a stopped swarm leaves nothing behind in shared memory.
+//! Asking a stopped swarm leaves nothing behind: the client's node and ports go when it
+//! returns.
 
 use super::token::ControlToken;
 use crate::ipc::monotonic_ns;
@@ -84,7 +84,6 @@ pub fn request(
     }
     let Some(reply) = reply else {
         drop((replies, health, refusals, requests, node));
-        let _ = scope.release_namespace();
         return Ok(None);
     };
     // The world's health only from the world the launcher reports.

@@ -73,6 +73,10 @@ pub enum LaunchError {
     /// The run directory could not be prepared.
     #[error("run directory {path}: {message}")]
     RunDir { path: PathBuf, message: String },
+    /// A robot of a robots host refused to join with the bad-input code (it says why on
+    /// stderr, e.g. the world runs another `--seed`): this host's flags do not fit the swarm.
+    #[error("robot {id} refused to join the swarm (exit 2, its message above says why)")]
+    RobotRefused { id: usize },
     /// The world was restarted too often and left down: the hunt cannot go on.
     #[error("the world process kept crashing and was given up after {restarts} restarts")]
     WorldGivenUp { restarts: u32 },
@@ -211,6 +215,8 @@ struct ChildProc {
     down: bool,
     /// Left down because its restart intensity was exceeded (not merely stopped at the end).
     given_up: bool,
+    /// Exited with the bad-input code (never restarted).
+    refused: bool,
     finished: bool,
     /// A restart was asked for by `swarm-ctl restart`: restart at once when it exits.
     restart_now: bool,
@@ -248,6 +254,7 @@ impl ChildProc {
             restart_at: None,
             down: false,
             given_up: false,
+            refused: false,
             finished: false,
             restart_now: false,
             manual_restarts: 0,
@@ -558,6 +565,7 @@ impl Supervisor {
             return;
         }
         let kind = ExitKind::from_code(code);
+        child.refused |= kind == ExitKind::BadInput;
         if is_robot && kind == ExitKind::Done && !hunt_over {
             // Decided once the world's final tick is seen, or the grace has passed.
             child.exited_done = Some(Instant::now());
@@ -689,6 +697,12 @@ impl Supervisor {
             }
             if !self.opts.role.runs_world() {
                 let mine = (0..self.robots.len()).filter(|i| self.opts.role.runs_robot(*i));
+                // A robots host whose robot refused the world's hunt has flags that do not
+                // fit the swarm: stop it with the bad-input code instead of idling.
+                if let Some(id) = mine.clone().find(|&i| self.robots[i].refused) {
+                    outcome_err = Some(LaunchError::RobotRefused { id });
+                    break;
+                }
                 if mine.clone().all(|i| self.robots[i].down) {
                     outcome_err = None;
                     break;
@@ -835,7 +849,7 @@ impl Supervisor {
             .or_else(|| self.result_from_snapshot());
         drop((requests, replies, ticks, states, refusals));
         drop(node);
-        // Nothing of the swarm may stay behind: dead nodes, then the node counter segment.
+        // Nothing of the swarm may stay behind: its dead nodes.
         // A node whose process died while creating it can need a few passes (iceoryx2 lets
         // one cleaner per process work at a time), so retry for a bounded while.
         let scope = &self.opts.scope;
@@ -846,7 +860,6 @@ impl Supervisor {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-        let _ = scope.release_namespace();
         self.token.remove(scope);
         if let Some(e) = outcome_err {
             return Err(e);

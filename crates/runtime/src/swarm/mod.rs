@@ -47,6 +47,19 @@ pub enum SwarmError {
         swarm_id: String,
         pid: i32,
     },
+    /// The world plays another hunt than this robot's flags describe (its map carries the
+    /// hunt's identity): joining would silently run a different trajectory.
+    #[error(
+        "the world of swarm {swarm_id:?} runs {flag} {world}, this robot was started with \
+         {flag} {here}: start it with the world's {flag}"
+    )]
+    HuntMismatch {
+        swarm_id: String,
+        /// The flag that differs: `--seed`, `--hunters` or `--config`.
+        flag: &'static str,
+        here: String,
+        world: String,
+    },
 }
 
 /// What the world process writes at the end (and on a stop) for the launcher.

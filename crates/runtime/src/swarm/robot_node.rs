@@ -461,20 +461,32 @@ fn wait_for_map(
 ) -> Result<Option<Map>, SwarmError> {
     let w = &opts.cfg.world;
     let give_up = Instant::now() + Duration::from_millis(opts.map_timeout_ms);
+    let mut mismatch = None;
     while Instant::now() < give_up {
         if term.requested() {
             return Ok(None);
         }
         let until = (Instant::now() + Duration::from_millis(100)).min(give_up);
         let found = sub.receive_latest_admitted_until(until, opts.wait, |h, obs, from| {
-            let fits = h.header.layout_version == LAYOUT_VERSION
+            let from_world = h.header.layout_version == LAYOUT_VERSION
                 && h.header.robot_id == SENDER_WORLD
-                && h.obstacle_count as usize == obs.len()
+                && gate.admit_sender(from.pid, procs).is_ok();
+            if !from_world {
+                return false;
+            }
+            // The world's own map: a hunt other than ours is a reason to stop, not noise.
+            if let Some(e) = hunt_mismatch(opts, h) {
+                mismatch = Some(e);
+                return false;
+            }
+            h.obstacle_count as usize == obs.len()
                 && h.width == w.width
                 && h.height == w.height
-                && map_from_shm(h, obs).is_some();
-            fits && gate.admit_sender(from.pid, procs).is_ok()
+                && map_from_shm(h, obs).is_some()
         })?;
+        if let Some(e) = mismatch {
+            return Err(e);
+        }
         if let Some(map) = found.and_then(|(h, obs)| map_from_shm(&h, &obs)) {
             return Ok(Some(map));
         }
@@ -484,6 +496,35 @@ fn wait_for_map(
         opts.scope.swarm_id(),
         opts.map_timeout_ms
     )))
+}
+
+/// Why the world's map describes another hunt than this robot's flags, if it does: the seed,
+/// the team size, then the config digest (which covers the team size too, so it comes last).
+fn hunt_mismatch(opts: &RobotOptions, h: &shm_layout::MapInfo) -> Option<SwarmError> {
+    let differ = |flag, here: String, world: String| SwarmError::HuntMismatch {
+        swarm_id: opts.scope.swarm_id().to_string(),
+        flag,
+        here,
+        world,
+    };
+    let digest = opts.cfg.digest();
+    if h.seed != opts.seed {
+        Some(differ("--seed", opts.seed.to_string(), h.seed.to_string()))
+    } else if h.hunters as usize != opts.cfg.hunters {
+        Some(differ(
+            "--hunters",
+            opts.cfg.hunters.to_string(),
+            h.hunters.to_string(),
+        ))
+    } else if h.config_digest != digest {
+        Some(differ(
+            "--config",
+            format!("(digest {digest:016x})"),
+            format!("(digest {:016x})", h.config_digest),
+        ))
+    } else {
+        None
+    }
 }
 
 /// Wait (briefly) until the oracle message of `tick` is at hand; false on termination.

@@ -115,7 +115,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         width: world.map().width,
         height: world.map().height,
         obstacle_count: obstacles.len() as u32,
-        _pad: 0,
+        hunters: cfg.hunters as u32,
+        seed: opts.seed,
+        config_digest: cfg.digest(),
     };
     map_pub.send(&info, &obstacles)?;
 
