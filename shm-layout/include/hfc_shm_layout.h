@@ -8,7 +8,7 @@
 // Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 // added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 // the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-#define LAYOUT_VERSION 2
+#define LAYOUT_VERSION 3
 
 // Largest number of robots a swarm can have; the size of [`WorldTick::slots`] and the number
 // every per-robot transport capacity is sized for.
@@ -177,7 +177,10 @@ typedef struct Obstacle {
   float size[2];
 } Obstacle;
 
-// User header of the map sample (`[Obstacle]` slice): the world's bounds.
+// User header of the map sample (`[Obstacle]` slice): the world's bounds and the hunt's
+// identity. A robot compares the identity with its own flags before it takes part: a robot
+// started with another seed, team size or config would play a different hunt, so it refuses
+// to start (exit 2) naming the flag that differs.
 typedef struct MapInfo {
   // `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
   struct Header header;
@@ -187,8 +190,13 @@ typedef struct MapInfo {
   float height;
   // Number of obstacles in the slice (equals the slice length).
   uint32_t obstacle_count;
-  // Always 0.
-  uint32_t _pad;
+  // The hunt's team size (`--hunters`).
+  uint32_t hunters;
+  // The hunt's seed (`--seed`).
+  uint64_t seed;
+  // Digest of the hunt's config (`hfc_core::config::Config::digest`: everything but the
+  // host-local `[swarm]` supervision section).
+  uint64_t config_digest;
 } MapInfo;
 
 // A robot's state for one tick: its commanded move and what it decided.
@@ -382,26 +390,26 @@ typedef struct Refusals {
 /* The iceoryx2 type name of each payload (its Rust #[type_name]): a C or C++ port
  * must give iceoryx2 this name with the struct's size and alignment to open the
  * swarm's services. */
-#define HEADER_TYPE_NAME "hfc.Header.v2"
-#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v2"
-#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v2"
-#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v2"
-#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v2"
-#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v2"
-#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v2"
-#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v2"
-#define TRANSITION_TYPE_NAME "hfc.Transition.v2"
-#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v2"
-#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v2"
-#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v2"
-#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v2"
-#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v2"
-#define REFUSALS_TYPE_NAME "hfc.Refusals.v2"
+#define HEADER_TYPE_NAME "hfc.Header.v3"
+#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v3"
+#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v3"
+#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v3"
+#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v3"
+#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v3"
+#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v3"
+#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v3"
+#define TRANSITION_TYPE_NAME "hfc.Transition.v3"
+#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v3"
+#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v3"
+#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v3"
+#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v3"
+#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v3"
+#define REFUSALS_TYPE_NAME "hfc.Refusals.v3"
 
 /* Service names: SERVICE_NAME_FORMAT with the swarm id (1 to MAX_SWARM_ID_LEN of
  * A-Z, a-z, 0-9, '_', '-') and a topic; a robot's weights topic is
  * TOPIC_POLICY_WEIGHTS_PREFIX followed by the robot id in decimal. */
-#define SERVICE_NAME_FORMAT "hfc/%s/v2/%s"
+#define SERVICE_NAME_FORMAT "hfc/%s/v3/%s"
 #define TOPIC_WORLD_TICK "world/tick"
 #define TOPIC_ROBOT_STATE "robot/state"
 #define TOPIC_MAP "world/map"

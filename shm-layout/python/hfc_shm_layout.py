@@ -13,7 +13,7 @@ host's, as in shared memory. ``check_layout.py`` compares this module with ``lay
 import ctypes
 import re
 
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 MAX_ROBOTS = 64
 MAX_PROCESSES = 68
 OBS_MAX = 64
@@ -50,7 +50,7 @@ FLAG_LEAVING = 4
 class Header(ctypes.Structure):
     """Common header of every message.
 
-    ``hfc.Header.v2``, from ``shm-layout/src/header.rs``.
+    ``hfc.Header.v3``, from ``shm-layout/src/header.rs``.
     """
 
     _fields_ = [
@@ -65,13 +65,13 @@ class Header(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Header.v2"
+        return "hfc.Header.v3"
 
 
 class RobotSlot(ctypes.Structure):
     """One robot's slot in a [`WorldTick`].
 
-    ``hfc.RobotSlot.v2``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.RobotSlot.v3``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -86,13 +86,13 @@ class RobotSlot(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotSlot.v2"
+        return "hfc.RobotSlot.v3"
 
 
 class WorldTick(ctypes.Structure):
     """The world's tick `tick`: everything a robot needs to compute its action for it.
 
-    ``hfc.WorldTick.v2``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.WorldTick.v3``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -110,13 +110,13 @@ class WorldTick(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldTick.v2"
+        return "hfc.WorldTick.v3"
 
 
 class Obstacle(ctypes.Structure):
     """One static obstacle; the map is sent as a `[Obstacle]` slice.
 
-    ``hfc.Obstacle.v2``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.Obstacle.v3``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -129,13 +129,13 @@ class Obstacle(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Obstacle.v2"
+        return "hfc.Obstacle.v3"
 
 
 class MapInfo(ctypes.Structure):
-    """User header of the map sample (`[Obstacle]` slice): the world's bounds.
+    """User header of the map sample (`[Obstacle]` slice): the world's bounds and the hunt's identity. A robot compares the identity with its own flags before it takes part: a robot started with another seed, team size or config would play a different hunt, so it refuses to start (exit 2) naming the flag that differs.
 
-    ``hfc.MapInfo.v2``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.MapInfo.v3``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -143,19 +143,21 @@ class MapInfo(ctypes.Structure):
         ("width", ctypes.c_float),
         ("height", ctypes.c_float),
         ("obstacle_count", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        ("hunters", ctypes.c_uint32),
+        ("seed", ctypes.c_uint64),
+        ("config_digest", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.MapInfo.v2"
+        return "hfc.MapInfo.v3"
 
 
 class RobotState(ctypes.Structure):
     """A robot's state for one tick: its commanded move and what it decided.
 
-    ``hfc.RobotState.v2``, from ``shm-layout/src/robot_to_world.rs``.
+    ``hfc.RobotState.v3``, from ``shm-layout/src/robot_to_world.rs``.
     """
 
     _fields_ = [
@@ -175,13 +177,13 @@ class RobotState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotState.v2"
+        return "hfc.RobotState.v3"
 
 
 class TargetState(ctypes.Structure):
     """The target's position at a tick (world → trainer / recorder only).
 
-    ``hfc.TargetState.v2``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.TargetState.v3``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -195,13 +197,13 @@ class TargetState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.TargetState.v2"
+        return "hfc.TargetState.v3"
 
 
 class OracleTarget(ctypes.Structure):
     """The target's position for the reference strategy `greedy-oracle`, the only robot strategy allowed to know where the target is (a baseline, not a hunter). Published by the world only when a run uses that strategy.
 
-    ``hfc.OracleTarget.v2``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.OracleTarget.v3``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -215,13 +217,13 @@ class OracleTarget(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.OracleTarget.v2"
+        return "hfc.OracleTarget.v3"
 
 
 class Transition(ctypes.Structure):
     """One transition `(obs, action, reward, next_obs, done)` of one robot.
 
-    ``hfc.Transition.v2``, from ``shm-layout/src/robot_to_trainer.rs``.
+    ``hfc.Transition.v3``, from ``shm-layout/src/robot_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -241,13 +243,13 @@ class Transition(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Transition.v2"
+        return "hfc.Transition.v3"
 
 
 class PolicyWeights(ctypes.Structure):
     """User header of a weights sample (`[f32]` slice).
 
-    ``hfc.PolicyWeights.v2``, from ``shm-layout/src/trainer_to_robot.rs``.
+    ``hfc.PolicyWeights.v3``, from ``shm-layout/src/trainer_to_robot.rs``.
     """
 
     _fields_ = [
@@ -261,13 +263,13 @@ class PolicyWeights(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.PolicyWeights.v2"
+        return "hfc.PolicyWeights.v3"
 
 
 class ControlRequest(ctypes.Structure):
     """A control request.
 
-    ``hfc.ControlRequest.v2``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlRequest.v3``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -281,13 +283,13 @@ class ControlRequest(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlRequest.v2"
+        return "hfc.ControlRequest.v3"
 
 
 class ProcessStatus(ctypes.Structure):
     """One row of the launcher's process table.
 
-    ``hfc.ProcessStatus.v2``, from ``shm-layout/src/control.rs``.
+    ``hfc.ProcessStatus.v3``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -305,13 +307,13 @@ class ProcessStatus(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ProcessStatus.v2"
+        return "hfc.ProcessStatus.v3"
 
 
 class ControlReply(ctypes.Structure):
     """The launcher's reply to a [`ControlRequest`].
 
-    ``hfc.ControlReply.v2``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlReply.v3``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -327,13 +329,13 @@ class ControlReply(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlReply.v2"
+        return "hfc.ControlReply.v3"
 
 
 class WorldHealth(ctypes.Structure):
     """The world's counters since it (re)started.
 
-    ``hfc.WorldHealth.v2``, from ``shm-layout/src/world_to_observers.rs``.
+    ``hfc.WorldHealth.v3``, from ``shm-layout/src/world_to_observers.rs``.
     """
 
     _fields_ = [
@@ -346,13 +348,13 @@ class WorldHealth(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldHealth.v2"
+        return "hfc.WorldHealth.v3"
 
 
 class Refusals(ctypes.Structure):
     """One process's refused messages since it started.
 
-    ``hfc.Refusals.v2``, from ``shm-layout/src/process_to_observers.rs``.
+    ``hfc.Refusals.v3``, from ``shm-layout/src/process_to_observers.rs``.
     """
 
     _fields_ = [
@@ -365,7 +367,7 @@ class Refusals(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Refusals.v2"
+        return "hfc.Refusals.v3"
 
 
 PAYLOADS = (

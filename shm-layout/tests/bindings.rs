@@ -208,7 +208,9 @@ payloads! {
         width: f32,
         height: f32,
         obstacle_count: u32,
-        _pad: u32,
+        hunters: u32,
+        seed: u64,
+        config_digest: u64,
     }
     RobotState {
         header: Header,
