@@ -377,6 +377,35 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_layout_reads_only_served_channels() {
+        let layout: serde_json::Value =
+            serde_json::from_str(include_str!("../../../docs/foxglove-layout.json")).unwrap();
+        let served: Vec<_> = live_channels().iter().map(|c| c.topic()).collect();
+        let mut seen = 0;
+        let mut check = |path: &str| {
+            let topic = path.split('.').next().unwrap();
+            assert!(served.contains(&topic), "{path}: {topic} is not served");
+            seen += 1;
+        };
+        for panel in layout["configById"].as_object().unwrap().values() {
+            for p in panel["paths"].as_array().into_iter().flatten() {
+                check(p["value"].as_str().unwrap());
+            }
+            for t in panel["topics"]
+                .as_object()
+                .into_iter()
+                .flat_map(|o| o.keys())
+            {
+                check(t);
+            }
+            if let Some(t) = panel["topicPath"].as_str() {
+                check(t);
+            }
+        }
+        assert!(seen >= 4, "{seen} topics read");
+    }
+
+    #[test]
     fn a_port_in_use_is_a_bind_error_naming_the_address() {
         let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         let addr = taken.local_addr().unwrap().to_string();
