@@ -103,6 +103,15 @@ pub struct LaunchArgs {
     /// (repeatable).
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_connect: Vec<String>,
+    /// Robot ids not to start, e.g. `3` or `2-3`: the world waits for robots started by
+    /// someone else on this host to take them (a robot in Python, `examples/python/robot.py`).
+    /// Any process of this host may take such a slot; the first to speak owns it.
+    #[arg(long, value_name = "IDS")]
+    external: Option<String>,
+    /// How long the world waits at most for a robot that never spoke, ms (default 30000):
+    /// the time an --external robot has to join.
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    join_timeout_ms: Option<u64>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -113,10 +122,15 @@ enum Role {
 
 /// `0-1,5` as the sorted, distinct ids 0, 1, 5 (each below `hunters`).
 fn parse_robot_ids(text: &str, hunters: usize) -> Result<Vec<usize>, String> {
+    parse_ids("--robot-ids", text, hunters)
+}
+
+/// `0-1,5` given to `flag` as the sorted, distinct ids 0, 1, 5 (each below `hunters`).
+fn parse_ids(flag: &str, text: &str, hunters: usize) -> Result<Vec<usize>, String> {
     let mut ids = Vec::new();
     for part in text.split(',') {
         let part = part.trim();
-        let bad = || format!("--robot-ids: {part:?} is not an id or a range a-b");
+        let bad = || format!("{flag}: {part:?} is not an id or a range a-b");
         let (a, b) = match part.split_once('-') {
             Some((a, b)) => (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?),
             None => {
@@ -129,7 +143,7 @@ fn parse_robot_ids(text: &str, hunters: usize) -> Result<Vec<usize>, String> {
         }
         if b >= hunters {
             return Err(format!(
-                "--robot-ids: robot {b} is outside the swarm of {hunters} hunters"
+                "{flag}: robot {b} is outside the swarm of {hunters} hunters"
             ));
         }
         ids.extend(a..=b);
@@ -137,6 +151,23 @@ fn parse_robot_ids(text: &str, hunters: usize) -> Result<Vec<usize>, String> {
     ids.sort_unstable();
     ids.dedup();
     Ok(ids)
+}
+
+/// The robot slots of `--external`, or why they do not fit (with `--role` every slot this
+/// host does not run is already someone else's; `--train` needs every robot's transitions).
+fn external_of(args: &LaunchArgs, hunters: usize) -> Result<Vec<usize>, String> {
+    let Some(text) = args.external.as_deref() else {
+        return Ok(Vec::new());
+    };
+    if args.role.is_some() {
+        return Err("--external: with --role, the robots not in --robot-ids are external".into());
+    }
+    if args.train {
+        return Err(
+            "--external: --train needs the transitions of robots this launcher runs".into(),
+        );
+    }
+    parse_ids("--external", text, hunters)
 }
 
 /// The launch role from the flags, or why they do not fit together.
@@ -218,6 +249,13 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         }
     };
     let scope = match args.swarm.scope() {
+    let external = match external_of(&args, cfg.hunters) {
+        Ok(ids) => ids,
+        Err(e) => {
+            eprintln!("swarm-launch: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
         Ok(s) => s,
         Err(e) => {
             eprintln!("swarm-launch: {e}");
@@ -290,6 +328,8 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         train,
         role: role.clone(),
     };
+        external,
+        join_timeout_ms: args.join_timeout_ms,
     let view_scope = opts.scope.clone();
     let live_scope = opts.scope.clone();
     let outcome = Supervisor::new(opts).and_then(|s| {

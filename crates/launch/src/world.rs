@@ -45,6 +45,10 @@ struct Args {
     /// Print the result as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Robot slots that no launcher starts, e.g. `3` or `2,3` (a robot written in another
+    /// language): any process of this host may take them.
+    #[arg(long, value_name = "IDS", value_delimiter = ',')]
+    external_robots: Vec<usize>,
 }
 
 /// The world role's entry point (`swarm-world` and the launcher's world child).
@@ -84,6 +88,7 @@ pub fn main() -> ExitCode {
         generation: args.generation,
         record: args.record,
     };
+        external: args.external_robots,
     match run_world(&opts) {
         Ok(result) => {
             if args.json {

@@ -3,6 +3,8 @@
 //! random messages.
 #![allow(dead_code)]
 
+pub mod python;
+
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};

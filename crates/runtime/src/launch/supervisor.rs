@@ -157,6 +157,13 @@ pub struct LaunchOptions {
     pub train: Option<TrainOptions>,
     /// Which part of the swarm runs here.
     pub role: LaunchRole,
+    /// Robot slots this launcher does not start: robots started by someone else on this
+    /// host (e.g. written in Python) take them; like robots of another host, they are
+    /// neither started nor restarted here and count as alive while the world counts them in.
+    pub external: Vec<usize>,
+    /// How long the world waits at most for a robot that never spoke (its start-up), ms;
+    /// the world's default when None.
+    pub join_timeout_ms: Option<u64>,
 }
 
 /// How the launcher runs the trainer.
@@ -331,6 +338,12 @@ impl Supervisor {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+    /// Whether robot `i` is started (and restarted) by this launcher: its role runs it here
+    /// and it is not an external slot.
+    fn starts_robot(&self, i: usize) -> bool {
+        self.opts.role.runs_robot(i) && !self.opts.external.contains(&i)
+    }
+
         for n in opts.scope.list_nodes()? {
             // Observers (`swarm-ctl`, `swarm top`) come and go on their own: one that asks
             // for the status of a swarm about to start does not make the swarm id taken.
@@ -463,6 +476,14 @@ impl Supervisor {
                         .arg(&t.dir)
                         .arg("--publish-every")
                         .arg(t.publish_every.to_string())
+                if !self.opts.external.is_empty() {
+                    let ids: Vec<String> =
+                        self.opts.external.iter().map(usize::to_string).collect();
+                    cmd.arg("--external-robots").arg(ids.join(","));
+                }
+                if let Some(ms) = self.opts.join_timeout_ms {
+                    cmd.arg("--startup-timeout-ms").arg(ms.to_string());
+                }
                         .arg("--checkpoint-every")
                         .arg(t.checkpoint_every.to_string());
                 }
@@ -476,7 +497,7 @@ impl Supervisor {
                     };
                     cmd.arg("--host").arg(host);
                     let ids: Vec<String> = (0..self.robots.len())
-                        .filter(|&i| self.opts.role.runs_robot(i))
+                        .filter(|&i| self.starts_robot(i))
                         .map(|i| i.to_string())
                         .collect();
                     if !ids.is_empty() {
@@ -615,7 +636,7 @@ impl Supervisor {
         for (i, r) in self.robots.iter().enumerate() {
             let in_world = world_alive.get(i).copied().unwrap_or(true);
             // A robot of another host is alive as far as the world counts it in.
-            let here = self.opts.role.runs_robot(i);
+            let here = self.starts_robot(i);
             out.push(entry(
                 PROCESS_ROBOT,
                 i as u32,
@@ -663,7 +684,7 @@ impl Supervisor {
             self.spawn(Kind::World)?;
         }
         for i in 0..self.robots.len() {
-            if self.opts.role.runs_robot(i) {
+            if self.starts_robot(i) {
                 self.spawn(Kind::Robot(i))?;
             }
         }
@@ -696,7 +717,7 @@ impl Supervisor {
                 break;
             }
             if !self.opts.role.runs_world() {
-                let mine = (0..self.robots.len()).filter(|i| self.opts.role.runs_robot(*i));
+                let mine = (0..self.robots.len()).filter(|i| self.starts_robot(*i));
                 // A robots host whose robot refused the world's hunt has flags that do not
                 // fit the swarm: stop it with the bad-input code instead of idling.
                 if let Some(id) = mine.clone().find(|&i| self.robots[i].refused) {

@@ -54,6 +54,10 @@ pub struct WorldOptions {
     pub generation: u32,
     /// Record the hunt to this MCAP file (a resumed world continues the recording).
     pub record: Option<PathBuf>,
+    /// Robot slots no launcher starts (`swarm-launch --external`): any process of this host
+    /// may take such a slot, the first to speak owns it while it lives. The other slots are
+    /// the launcher's children's only.
+    pub external: Vec<usize>,
 }
 
 /// A snapshot and the registrations it had, in one file.
@@ -447,7 +451,12 @@ fn wait_for_states(
         let until = Instant::now() + soft.min(Duration::from_millis(20));
         states.receive_until_from(until, opts.wait, |s, from| {
             let slot = s.header.robot_id as usize;
-            let verdict = admission.offer(slot, &report_of(s, from.pid), procs);
+            let rules = if opts.external.contains(&slot) {
+                &anyone
+            } else {
+                procs
+            };
+            let verdict = admission.offer(slot, &report_of(s, from.pid), rules);
             if verdict == Verdict::Accepted
                 && let Some(seen) = seen.get_mut(slot)
             {
@@ -455,6 +464,8 @@ fn wait_for_states(
             }
             if admission.waiting().is_empty() {
                 Flow::Stop
+    // An external slot's robot is nobody's child: any live local process is eligible.
+    let anyone = OsProcesses { launcher: None };
             } else {
                 Flow::Continue
             }

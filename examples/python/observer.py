@@ -1,0 +1,88 @@
+"""Watch a running hunt from Python: print every world tick until the hunt is over.
+
+    python examples/python/observer.py --swarm-id demo            # one line per tick
+    python examples/python/observer.py --swarm-id demo --json     # JSON lines
+
+Only reads: it opens the swarm's `world/tick` topic with iceoryx2's official Python binding
+and the generated ctypes layout `WorldTick`, and drops a message whose layout version or sender
+is not the world's. Exit 0 when the world's final tick (`done`) was seen, 1 when no tick came
+for `--timeout` seconds, 2 for bad input (no such swarm).
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from swarm_bus import Bus, hfc, iox2, wait
+
+ROLE_NAMES = {
+    hfc.ROLE_LEADER: "leader",
+    hfc.ROLE_FOLLOWER: "follower",
+    hfc.ROLE_ANTAGONIST: "antagonist",
+    hfc.ROLE_NONE: "-",
+}
+
+
+def tick_record(t):
+    """A world tick as a plain dict."""
+    return {
+        "tick": t.tick,
+        "iteration": t.iteration,
+        "captured": bool(t.captured),
+        "done": bool(t.done),
+        "robots": [
+            {
+                "pose": [round(t.slots[i].pose[0], 3), round(t.slots[i].pose[1], 3)],
+                "fitness": round(t.slots[i].fitness, 3),
+                "alive": bool(t.slots[i].alive),
+            }
+            for i in range(min(t.robot_count, hfc.MAX_ROBOTS))
+        ],
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--swarm-id", required=True)
+    ap.add_argument("--json", action="store_true", help="one JSON object per tick")
+    ap.add_argument("--count", type=int, default=0, help="stop after this many ticks")
+    ap.add_argument("--timeout", type=float, default=30.0, help="seconds without a tick")
+    args = ap.parse_args()
+
+    try:
+        bus = Bus(args.swarm_id, f"py-observer-{os.getpid()}")
+        ticks, listener = bus.subscriber(hfc.TOPIC_WORLD_TICK, hfc.WorldTick)
+    except (ValueError, iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
+        print(f"observer.py: cannot open the swarm {args.swarm_id!r}: {e}", file=sys.stderr)
+        return 2
+    seen = 0
+    last = time.monotonic()
+    while True:
+        wait(listener, 100)
+        while True:
+            sample = ticks.receive()
+            if sample is None:
+                break
+            t = sample.payload().contents
+            if t.header.layout_version != hfc.LAYOUT_VERSION or t.header.robot_id != hfc.SENDER_WORLD:
+                continue
+            last = time.monotonic()
+            seen += 1
+            r = tick_record(t)
+            if args.json:
+                print(json.dumps(r), flush=True)
+            else:
+                poses = " ".join(f"({p['pose'][0]:6.2f},{p['pose'][1]:6.2f})" for p in r["robots"])
+                print(f"tick {r['tick']:5} it {r['iteration']:4} {poses}"
+                      f"{'  CAPTURED' if r['captured'] else ''}", flush=True)
+            if r["done"] or (args.count and seen >= args.count):
+                return 0
+        if time.monotonic() - last > args.timeout:
+            print(f"observer.py: no tick for {args.timeout} s", file=sys.stderr)
+            return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

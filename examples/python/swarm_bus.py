@@ -1,0 +1,63 @@
+"""The swarm's topics from Python: iceoryx2's official binding plus the generated layouts.
+
+Every topic of a swarm is a publish-subscribe service `hfc/<swarm-id>/v<layout>/<topic>` and
+an event service of the same name; a sender notifies after sending, and a receiver waits on
+the event with a timeout, as the Rust processes do. The ctypes structures come from
+`shm-layout/python/hfc_shm_layout.py` (generated from the Rust layouts; a test keeps it
+current), so a type mismatch is refused by iceoryx2 when a service is opened.
+
+Node names follow the swarm's: `hfc/<swarm-id>/<role>`, so `iox2 node list` and
+`swarm-ctl list` show what a Python process is.
+"""
+
+import os
+import sys
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(_HERE, "..", "..", "shm-layout", "python"))
+
+import iceoryx2 as iox2  # noqa: E402
+import hfc_shm_layout as hfc  # noqa: E402
+
+__all__ = ["iox2", "hfc", "Bus"]
+
+
+class Bus:
+    """One iceoryx2 node of a swarm and the topics it opens through it."""
+
+    def __init__(self, swarm_id, role):
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+        self.swarm_id = swarm_id
+        name = iox2.NodeName.new(f"hfc/{swarm_id}/{role}")
+        self.node = iox2.NodeBuilder.new().name(name).create(iox2.ServiceType.Ipc)
+
+    def _name(self, topic):
+        return iox2.ServiceName.new(hfc.service_name(self.swarm_id, topic))
+
+    def _pubsub(self, topic, payload, user_header=None):
+        builder = self.node.service_builder(self._name(topic)).publish_subscribe(payload)
+        if user_header is not None:
+            builder = builder.user_header(user_header)
+        # The Rust processes create the services; a process of another language only
+        # opens them, so that a typo'd swarm id fails instead of waiting forever.
+        return builder.open()
+
+    def _event(self, topic):
+        return self.node.service_builder(self._name(topic)).event().open()
+
+    def subscriber(self, topic, payload, user_header=None):
+        """A subscriber of `topic` and the listener of its event service."""
+        service = self._pubsub(topic, payload, user_header)
+        listener = self._event(topic).listener_builder().create()
+        return service.subscriber_builder().create(), listener
+
+    def publisher(self, topic, payload):
+        """A publisher of `topic` and the notifier of its event service."""
+        service = self._pubsub(topic, payload)
+        notifier = self._event(topic).notifier_builder().create()
+        return service.publisher_builder().create(), notifier
+
+
+def wait(listener, ms):
+    """Wait up to `ms` milliseconds for a notification (and take all pending ones)."""
+    listener.timed_wait(iox2.Duration.from_millis(ms))
