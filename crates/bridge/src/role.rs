@@ -56,6 +56,7 @@ enum Host {
 pub fn main() -> ExitCode {
     hfc_runtime::launch::role::set_process_name("swarm-bridge");
     let args = Args::parse();
+    let _log = args.swarm.init_logs("bridge", 0);
     if args.listen.is_empty() && args.connect.is_empty() {
         eprintln!("swarm-bridge: give at least one --listen or --connect endpoint");
         return ExitCode::from(EXIT_BAD_INPUT as u8);

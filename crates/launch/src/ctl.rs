@@ -134,6 +134,9 @@ pub fn main() -> ExitCode {
 
 /// Runs one control command; the exit code is `swarm-ctl`'s.
 pub fn run(args: &CtlArgs) -> ExitCode {
+    let _log = args
+        .swarm
+        .init_logs(&format!("ctl-{}", std::process::id()), 0);
     match request(args) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {

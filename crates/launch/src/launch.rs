@@ -224,6 +224,7 @@ pub fn main() -> ExitCode {
 /// child is this executable again).
 pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
     super::set_process_name("swarm-launch");
+    let _log = args.swarm.init_logs("launcher", 0);
     let cfg = match args.hunt.load_config() {
         Ok(c) => c,
         Err(e) => {

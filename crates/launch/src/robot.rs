@@ -42,6 +42,9 @@ struct Args {
 pub fn main() -> ExitCode {
     let args = Args::parse();
     super::set_process_name(&format!("swarm-robot {}", args.id));
+    let _log = args
+        .swarm
+        .init_logs(&format!("robot-{}", args.id), args.generation);
     let cfg = match args.hunt.load_config() {
         Ok(c) => c,
         Err(e) => {

@@ -49,6 +49,7 @@ pub fn main() -> ExitCode {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     let args = Args::parse();
+    let _log = args.swarm.init_logs("trainer", args.generation);
     let cfg = match args.hunt.load_config() {
         Ok(c) => c,
         Err(e) => {

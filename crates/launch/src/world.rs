@@ -55,6 +55,7 @@ struct Args {
 pub fn main() -> ExitCode {
     super::set_process_name("swarm-world");
     let args = Args::parse();
+    let _log = args.swarm.init_logs("world", args.generation);
     let cfg = match args.hunt.load_config() {
         Ok(c) => c,
         Err(e) => {

@@ -70,11 +70,27 @@ pub struct SwarmArgs {
     /// How processes wait for messages: spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = crate::ipc::WaitStrategy::default())]
     pub wait: crate::ipc::WaitStrategy,
+    /// Log lines on stderr as text or JSON (one object a line); which ones: RUST_LOG
+    /// (e.g. `info`; by default only warnings and errors).
+    #[arg(long, value_enum, default_value_t = crate::logging::LogFormat::Text)]
+    pub log_format: crate::logging::LogFormat,
 }
 
 impl SwarmArgs {
     /// The iceoryx2 scope of the swarm (fails on a bad swarm id).
     pub fn scope(&self) -> Result<crate::ipc::SwarmScope, crate::ipc::IpcError> {
         crate::ipc::SwarmScope::new(&self.swarm_id)
+    }
+
+    /// Installs this process's logs ([`crate::logging::init`]) as `role` of this swarm.
+    pub fn init_logs(&self, role: &str, generation: u32) -> crate::logging::ProcessLog {
+        crate::logging::init(
+            self.log_format,
+            crate::logging::Process {
+                swarm_id: &self.swarm_id,
+                role,
+                generation,
+            },
+        )
     }
 }

@@ -3,7 +3,8 @@
 //! processes around the pure core (`hfc-core`); [`trainer`] what the trainer process
 //! (`hfc-trainer`) shares with robots and launcher; [`launch`] the supervisor, its control
 //! service and the process roles; [`topics`] the swarm's topics for observers (`swarm-ctl
-//! list | echo | hz`); [`view`] the live terminal view; [`cli`] the flags every binary shares.
+//! list | echo | hz`); [`view`] the live terminal view; [`cli`] the flags every binary shares;
+//! [`logging`] the one subscriber a process's `main` installs.
 
 // The core's hunter limit is the tick's slot count.
 const _: () = assert!(hfc_core::config::MAX_HUNTERS == shm_layout::MAX_ROBOTS);
@@ -15,6 +16,7 @@ const _: () = assert!(hfc_core::lockstep::PID_REMOTE == shm_layout::robot_to_wor
 pub mod cli;
 pub mod ipc;
 pub mod launch;
+pub mod logging;
 pub mod swarm;
 pub mod topics;
 pub mod trainer;

@@ -21,9 +21,7 @@ use std::time::Duration;
 
 use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCleanupFailure, NodeState, NodeView};
-use iceoryx2::prelude::{
-    CallbackProgression, LogLevel, Node, ServiceName, ipc, set_log_level_from_env_or,
-};
+use iceoryx2::prelude::{CallbackProgression, Node, ServiceName, ipc, set_log_level_from_env_or};
 use iceoryx2::service::Service as _;
 use iceoryx2_path::to_iceoryx_path;
 use shm_layout::{Service, service_name, validate_swarm_id};
@@ -36,12 +34,13 @@ pub fn node_name_prefix(swarm_id: &str) -> Result<String, IpcError> {
     Ok(format!("hfc/{swarm_id}/"))
 }
 
-/// Raises iceoryx2's log level to `Error` (unless `IOX2_LOG_LEVEL` says otherwise), so that a
-/// process does not print iceoryx2's "No config file was loaded" warning or the debug trail of
-/// every handled failure. Called once by [`SwarmScope::new`]; calling it again is harmless.
+/// Raises iceoryx2's log level to `Error` (unless `IOX2_LOG_LEVEL` says otherwise, or
+/// `RUST_LOG` asks for more: [`crate::logging::iceoryx2_level`]), so that a process does not
+/// print iceoryx2's "No config file was loaded" warning or the debug trail of every handled
+/// failure. Called once by [`SwarmScope::new`]; calling it again is harmless.
 pub fn quiet_iceoryx2_logs() {
     static ONCE: Once = Once::new();
-    ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+    ONCE.call_once(|| set_log_level_from_env_or(crate::logging::iceoryx2_level()));
 }
 
 /// The namespace of one swarm: its id, the iceoryx2 config every process of the swarm uses

@@ -424,6 +424,9 @@ impl Supervisor {
             .arg(self.opts.scope.swarm_id())
             .arg("--wait")
             .arg(self.opts.wait.to_string())
+            // Its logs as the launcher's (RUST_LOG is inherited with the environment).
+            .arg("--log-format")
+            .arg(crate::logging::format().as_str())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             // Only this launcher's children may then speak for a robot, the world or the
