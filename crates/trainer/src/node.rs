@@ -307,7 +307,8 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
                     );
                     std::process::abort();
                 }
-                learner.checkpoint(joiner.stats())?;
+                let path = learner.checkpoint(joiner.stats())?;
+                log_checkpoint(&path, &learner);
             }
         }
         if last_status.elapsed() >= Duration::from_millis(500) {
@@ -320,9 +321,20 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             persist::write_json(&status_path, STATUS_KIND, &status)?;
         }
     }
-    learner.checkpoint(joiner.stats())?;
+    let path = learner.checkpoint(joiner.stats())?;
+    log_checkpoint(&path, &learner);
     fill_status(&mut status, &learner, &joiner, first_part, first_update);
     status.finished = true;
     persist::write_json(&status_path, STATUS_KIND, &status)?;
     Ok(status)
+}
+
+/// The log event of a checkpoint written (`hfc_runtime::logging`).
+fn log_checkpoint(path: &std::path::Path, learner: &OnlineLearner) {
+    tracing::info!(
+        path = %path.display(),
+        joints = learner.joints(),
+        checkpoints = learner.checkpoints(),
+        "checkpoint written"
+    );
 }

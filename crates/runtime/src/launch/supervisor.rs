@@ -294,6 +294,16 @@ pub struct Supervisor {
     refused_requests: u64,
 }
 
+/// A child's role as in its iceoryx2 node name (`world`, `robot-3`, …), for the logs.
+fn role_name(kind: Kind) -> String {
+    match kind {
+        Kind::World => "world".into(),
+        Kind::Robot(i) => format!("robot-{i}"),
+        Kind::Trainer => "trainer".into(),
+        Kind::Bridge => "bridge".into(),
+    }
+}
+
 fn send_signal(pid: i32, sig: i32) {
     // SAFETY: kill(2) with a pid we spawned and have not yet reaped.
     unsafe {
@@ -328,6 +338,12 @@ pub fn is_observer(node_name: &str) -> bool {
 }
 
 impl Supervisor {
+    /// Whether robot `i` is started (and restarted) by this launcher: its role runs it here
+    /// and it is not an external slot.
+    fn starts_robot(&self, i: usize) -> bool {
+        self.opts.role.runs_robot(i) && !self.opts.external.contains(&i)
+    }
+
     /// Prepare the run directory and refuse when the swarm id is in use.
     pub fn new(opts: LaunchOptions) -> Result<Supervisor, LaunchError> {
         // Remove what dead processes of an earlier run of this swarm id left behind.
@@ -338,12 +354,6 @@ impl Supervisor {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-    /// Whether robot `i` is started (and restarted) by this launcher: its role runs it here
-    /// and it is not an external slot.
-    fn starts_robot(&self, i: usize) -> bool {
-        self.opts.role.runs_robot(i) && !self.opts.external.contains(&i)
-    }
-
         for n in opts.scope.list_nodes()? {
             // Observers (`swarm-ctl`, `swarm top`) come and go on their own: one that asks
             // for the status of a swarm about to start does not make the swarm id taken.
@@ -466,6 +476,14 @@ impl Supervisor {
                 if let Some(path) = &self.opts.record {
                     cmd.arg("--record").arg(path);
                 }
+                if !self.opts.external.is_empty() {
+                    let ids: Vec<String> =
+                        self.opts.external.iter().map(usize::to_string).collect();
+                    cmd.arg("--external-robots").arg(ids.join(","));
+                }
+                if let Some(ms) = self.opts.join_timeout_ms {
+                    cmd.arg("--startup-timeout-ms").arg(ms.to_string());
+                }
             }
             Kind::Robot(i) => {
                 cmd.arg("--id").arg(i.to_string());
@@ -479,14 +497,6 @@ impl Supervisor {
                         .arg(&t.dir)
                         .arg("--publish-every")
                         .arg(t.publish_every.to_string())
-                if !self.opts.external.is_empty() {
-                    let ids: Vec<String> =
-                        self.opts.external.iter().map(usize::to_string).collect();
-                    cmd.arg("--external-robots").arg(ids.join(","));
-                }
-                if let Some(ms) = self.opts.join_timeout_ms {
-                    cmd.arg("--startup-timeout-ms").arg(ms.to_string());
-                }
                         .arg("--checkpoint-every")
                         .arg(t.checkpoint_every.to_string());
                 }
@@ -538,7 +548,26 @@ impl Supervisor {
         };
         child.pid = Some(pid);
         child.restart_at = None;
+        let (child_name, generation) = (role_name(kind), child.generation);
+        tracing::info!(child = %child_name, child_pid = pid, generation, "child started");
         Ok(())
+    }
+
+    /// The kind of the running child with `pid`.
+    fn kind_of_pid(&self, pid: i32) -> Option<Kind> {
+        if self.world.pid == Some(pid) {
+            return Some(Kind::World);
+        }
+        if self.trainer.as_ref().is_some_and(|t| t.pid == Some(pid)) {
+            return Some(Kind::Trainer);
+        }
+        if self.bridge.pid == Some(pid) {
+            return Some(Kind::Bridge);
+        }
+        self.robots
+            .iter()
+            .position(|c| c.pid == Some(pid))
+            .map(Kind::Robot)
     }
 
     fn child(&self, kind: Kind) -> Option<&ChildProc> {
@@ -579,11 +608,20 @@ impl Supervisor {
         let cfg = self.opts.cfg.swarm.clone();
         let is_robot = self.robots.iter().any(|r| r.pid == Some(pid));
         let hunt_over = self.hunt_over;
+        let child_name = self.kind_of_pid(pid).map(role_name).unwrap_or_default();
         let Some(child) = self.child_by_pid(pid) else {
             return;
         };
         child.pid = None;
         child.died_at = Some(Instant::now());
+        tracing::info!(
+            child = %child_name,
+            child_pid = pid,
+            exit_code = code,
+            killed = code.is_none(),
+            shutting_down,
+            "child exited"
+        );
         if shutting_down {
             child.down = true;
             return;
@@ -600,16 +638,35 @@ impl Supervisor {
             child.manual_restarts += 1;
             child.generation += 1;
             child.restart_at = Some(Instant::now());
+            let generation = child.generation;
+            tracing::info!(
+                child = %child_name,
+                generation,
+                backoff_ms = 0u64,
+                manual = true,
+                "restarting child"
+            );
             return;
         }
         match child.tracker.on_exit(now, kind, &cfg) {
             RestartDecision::RestartAfter(ms) => {
                 child.generation += 1;
                 child.restart_at = Some(Instant::now() + Duration::from_millis(ms));
+                let generation = child.generation;
+                tracing::info!(
+                    child = %child_name,
+                    generation,
+                    backoff_ms = ms,
+                    "restarting child"
+                );
             }
             RestartDecision::GiveUp => {
                 child.down = true;
                 child.given_up = true;
+                tracing::info!(
+                    child = %child_name,
+                    "giving up on child: restart intensity exceeded"
+                );
             }
             RestartDecision::Finished => {
                 child.down = true;
@@ -932,14 +989,27 @@ impl Supervisor {
                     "swarm-launch: robot {i} exited saying the hunt is over while it goes on; \
                      restarting it"
                 );
+                let child = format!("robot-{i}");
                 match r.tracker.on_exit(now_s, ExitKind::Crashed, &cfg) {
                     RestartDecision::RestartAfter(ms) => {
                         r.generation += 1;
                         r.restart_at = Some(Instant::now() + Duration::from_millis(ms));
+                        let generation = r.generation;
+                        tracing::info!(
+                            %child,
+                            generation,
+                            backoff_ms = ms,
+                            early_exit = true,
+                            "restarting child"
+                        );
                     }
                     _ => {
                         r.down = true;
                         r.given_up = true;
+                        tracing::info!(
+                            %child,
+                            "giving up on child: restart intensity exceeded"
+                        );
                     }
                 }
             }

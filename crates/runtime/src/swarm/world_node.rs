@@ -158,6 +158,12 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         let regs = admission.begin_tick(now.tick, now.iteration);
         for r in regs {
             world.set_generation(r.slot, r.generation);
+            tracing::info!(
+                robot = r.slot,
+                robot_generation = r.generation,
+                tick = now.tick,
+                "robot registered"
+            );
             if let Some(rec) = &mut recorder
                 && r.generation > 0
             {
@@ -177,6 +183,15 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             {
                 let g = world.observe().slots[i].generation;
                 rec.event(robot_event(&world, EventKind::RobotLost, i, g));
+            }
+            if was_alive[i] != alive {
+                let g = admission.generations()[i];
+                let what = if alive {
+                    "robot rejoined"
+                } else {
+                    "robot lost"
+                };
+                tracing::info!(robot = i, robot_generation = g, tick = now.tick, "{what}");
             }
             was_alive[i] = alive;
         }
@@ -444,6 +459,8 @@ fn wait_for_states(
     let soft = Duration::from_millis(sw.deadline_ms);
     let hard = Duration::from_millis(sw.stall_timeout_ms);
     let startup = Duration::from_millis(opts.startup_timeout_ms);
+    // An external slot's robot is nobody's child: any live local process is eligible.
+    let anyone = OsProcesses { launcher: None };
     loop {
         if admission.waiting().is_empty() {
             return Ok(());
@@ -464,8 +481,6 @@ fn wait_for_states(
             }
             if admission.waiting().is_empty() {
                 Flow::Stop
-    // An external slot's robot is nobody's child: any live local process is eligible.
-    let anyone = OsProcesses { launcher: None };
             } else {
                 Flow::Continue
             }
