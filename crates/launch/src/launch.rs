@@ -249,7 +249,6 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
-    let scope = match args.swarm.scope() {
     let external = match external_of(&args, cfg.hunters) {
         Ok(ids) => ids,
         Err(e) => {
@@ -257,6 +256,7 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
+    let scope = match args.swarm.scope() {
         Ok(s) => s,
         Err(e) => {
             eprintln!("swarm-launch: {e}");
@@ -328,9 +328,9 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         child_stderr: args.view.then(|| run_dir.join("children.log")),
         train,
         role: role.clone(),
-    };
         external,
         join_timeout_ms: args.join_timeout_ms,
+    };
     let view_scope = opts.scope.clone();
     let live_scope = opts.scope.clone();
     let outcome = Supervisor::new(opts).and_then(|s| {

@@ -88,8 +88,8 @@ pub fn main() -> ExitCode {
         startup_timeout_ms: args.startup_timeout_ms,
         generation: args.generation,
         record: args.record,
-    };
         external: args.external_robots,
+    };
     match run_world(&opts) {
         Ok(result) => {
             if args.json {
