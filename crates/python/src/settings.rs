@@ -1,0 +1,105 @@
+//! Configuration from Python: the hunt's [`Config`] built from an optional TOML file and the
+//! environment's keyword arguments, then validated by hfc-core.
+//!
+//! A keyword names one config key, in any of three spellings: dotted (`"world.max_speed"`,
+//! through `**{...}`), flat with underscores (`world_max_speed`; resolved against the key
+//! tree, so `train_observation_rays` is `train.observation.rays`), or a whole table as a dict
+//! (`world={"max_speed": 3.0}`). Overrides apply in order on top of the file (or the
+//! defaults). Invariants: an unknown key, a value of the wrong type and a value out of range
+//! are all errors whose message names the dotted key (the range check is
+//! `Config::validate`'s, so the message is the one `swarm config --check` prints); a `Config`
+//! returned from here has passed `validate()`.
+
+use crate::error::{EnvError, Result};
+use hfc_core::config::Config;
+use serde_json::{Map, Value};
+use std::path::Path;
+
+/// The validated config of `file` (or the defaults) with `overrides` (a JSON object of
+/// keyword → value, in the caller's order) applied.
+pub fn build_config(file: Option<&Path>, overrides: &str) -> Result<Config> {
+    let base = match file {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    let mut tree = serde_json::to_value(&base)
+        .map_err(|e| EnvError::Internal(format!("config does not serialize: {e}")))?;
+    let overrides: Map<String, Value> = serde_json::from_str(overrides)
+        .map_err(|e| EnvError::Argument(format!("config overrides are not a JSON object: {e}")))?;
+    for (key, value) in overrides {
+        let path = resolve(&tree, &key).ok_or_else(|| {
+            EnvError::Config(format!(
+                "unknown config key `{key}` (keyword arguments are config keys such as \
+                 `hunters`, `world_max_speed` or `world={{\"max_speed\": 3.0}}`; \
+                 `swarm config --print-default` lists them all)"
+            ))
+        })?;
+        let dotted = path.join(".");
+        set(&mut tree, &path, value, &dotted)?;
+        // Check the type now, so the error names this key rather than a later one.
+        serde_json::from_value::<Config>(tree.clone())
+            .map_err(|e| EnvError::Config(format!("invalid config: `{dotted}`: {e}")))?;
+    }
+    let cfg: Config = serde_json::from_value(tree)
+        .map_err(|e| EnvError::Config(format!("invalid config: {e}")))?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// The path of `key` in `tree`: dotted, or flat with underscores between the parts.
+fn resolve(tree: &Value, key: &str) -> Option<Vec<String>> {
+    if key.contains('.') {
+        let parts: Vec<String> = key.split('.').map(str::to_string).collect();
+        let mut node = tree;
+        for p in &parts {
+            node = node.as_object()?.get(p)?;
+        }
+        return Some(parts);
+    }
+    resolve_flat(tree, key)
+}
+
+fn resolve_flat(node: &Value, flat: &str) -> Option<Vec<String>> {
+    let obj = node.as_object()?;
+    if obj.contains_key(flat) {
+        return Some(vec![flat.to_string()]);
+    }
+    obj.iter().find_map(|(k, child)| {
+        let rest = flat.strip_prefix(k.as_str())?.strip_prefix('_')?;
+        let mut path = resolve_flat(child, rest)?;
+        path.insert(0, k.clone());
+        Some(path)
+    })
+}
+
+/// Sets `path` to `value`; a dict given for a table is merged key by key (each checked).
+fn set(tree: &mut Value, path: &[String], value: Value, dotted: &str) -> Result<()> {
+    let mut node = tree;
+    for p in path {
+        node = node
+            .get_mut(p)
+            .ok_or_else(|| EnvError::Config(format!("unknown config key `{dotted}`")))?;
+    }
+    match (node.as_object_mut(), value) {
+        (Some(table), Value::Object(entries)) => {
+            for (k, v) in entries {
+                let sub = format!("{dotted}.{k}");
+                if !table.contains_key(&k) {
+                    return Err(EnvError::Config(format!("unknown config key `{sub}`")));
+                }
+                let child = table
+                    .get_mut(&k)
+                    .ok_or_else(|| EnvError::Config(format!("unknown config key `{sub}`")))?;
+                set(child, &[], v, &sub)?;
+            }
+            Ok(())
+        }
+        (Some(_), v) => Err(EnvError::Config(format!(
+            "invalid config: `{dotted}` is a table; give a dict, not {v}"
+        ))),
+        (None, v) => {
+            *node = v;
+            Ok(())
+        }
+    }
+}
