@@ -46,6 +46,8 @@ pub struct SwarmBenchOptions {
     pub sim_repeats: usize,
     /// The processes' wait strategy.
     pub wait: WaitStrategy,
+    /// The world's area per hunter, m² (None: the default 20 × 20 m for every size).
+    pub area_per_hunter: Option<f32>,
     /// The launcher: a program and the arguments before the launcher's flags.
     pub launcher: Launcher,
 }
@@ -88,6 +90,7 @@ impl SwarmBenchOptions {
             swarm_repeats: 3,
             sim_repeats: 5,
             wait: WaitStrategy::default(),
+            area_per_hunter: Some(100.0),
             launcher: Launcher::this_swarm_tool(),
         }
     }
@@ -154,12 +157,20 @@ pub struct SwarmReport {
     pub results: Vec<SwarmResult>,
 }
 
-/// The benchmark hunt: the default one with `hunters`, `iterations` and capture off.
-pub fn bench_config(hunters: usize, iterations: u32) -> Result<Config, BenchError> {
+/// The benchmark hunt: the default one with `hunters`, `iterations` and capture off, in a
+/// world of `area_per_hunter` m² per hunter (`world.area_per_hunter`; the default world is
+/// 100 at 4 hunters) or, with `None`, the default 20 × 20 m whatever the team's size.
+pub fn bench_config(
+    hunters: usize,
+    iterations: u32,
+    area_per_hunter: Option<f32>,
+) -> Result<Config, BenchError> {
     let mut cfg = Config {
         hunters,
         ..Config::default()
     };
+    cfg.world.area_per_hunter = area_per_hunter;
+    cfg.scale_world();
     cfg.world.max_iterations = iterations;
     cfg.capture.radius = 0.001;
     cfg.capture.min_hunters = cfg.capture.min_hunters.min(hunters).max(1);
@@ -209,7 +220,7 @@ pub fn run(
 }
 
 fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError> {
-    let cfg = bench_config(n, opts.iterations)?;
+    let cfg = bench_config(n, opts.iterations, opts.area_per_hunter)?;
     // In-process: plain runs for the rate, one timed run for the breakdown.
     let mut sim_runs = Vec::with_capacity(opts.sim_repeats);
     let mut sim_hash = String::new();
@@ -516,7 +527,7 @@ mod tests {
 
     #[test]
     fn bench_hunt_runs_every_tick_and_timing_does_not_change_it() {
-        let cfg = bench_config(4, 3).expect("config");
+        let cfg = bench_config(4, 3, Some(100.0)).expect("config");
         let summary = Hunt::new(&cfg, 5).expect("hunt").run();
         assert!(!summary.captured);
         assert_eq!(summary.ticks, 30);

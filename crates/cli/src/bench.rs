@@ -112,6 +112,10 @@ struct SwarmArgs {
     /// How the processes wait: spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = WaitStrategy::default())]
     wait: WaitStrategy,
+    /// The world's area per hunter in m² (world and obstacle count grow with N at the
+    /// default world's density, 100); 0 keeps the default 20 × 20 m world for every N.
+    #[arg(long, default_value_t = 100.0)]
+    area_per_hunter: f32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -258,6 +262,7 @@ fn swarm(a: SwarmArgs) -> Result<(), CliError> {
     opts.swarm_repeats = a.swarm_repeats;
     opts.sim_repeats = a.sim_repeats;
     opts.wait = a.wait;
+    opts.area_per_hunter = (a.area_per_hunter > 0.0).then_some(a.area_per_hunter);
     if !a.json {
         println!("{}", bench::MachineInfo::current());
     }

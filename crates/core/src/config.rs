@@ -14,6 +14,8 @@ use std::path::{Path, PathBuf};
 
 /// Largest swarm the system supports (the shared-memory layouts are sized for it).
 pub const MAX_HUNTERS: usize = 64;
+/// Most obstacles a world may have (`world.obstacle_count`, also after `world.area_per_hunter`).
+pub const MAX_OBSTACLES: usize = 20_000;
 
 /// Why a configuration was refused.
 #[derive(Debug, thiserror::Error)]
@@ -250,6 +252,12 @@ pub struct WorldConfig {
     pub max_iterations: u32,
     /// Draws of a random map before giving up when maps keep walling regions off. Default 200.
     pub map_attempts: u32,
+    /// Scale the world with the team: when set, `width` and `height` are scaled (keeping
+    /// their ratio) so that each hunter has this many square metres, and `obstacle_count`
+    /// with the area, so that a large team hunts at the density of a small one (the default
+    /// 20 × 20 m, 10 obstacles, 4 hunters is 100). Applied once by [`Config::scale_world`].
+    /// Range (0, 100000]. Default none (the world's size is as given).
+    pub area_per_hunter: Option<f32>,
 }
 
 impl Default for WorldConfig {
@@ -269,6 +277,7 @@ impl Default for WorldConfig {
             ticks_per_iteration: 10,
             max_iterations: 200,
             map_attempts: 200,
+            area_per_hunter: None,
         }
     }
 }
@@ -607,13 +616,34 @@ impl Config {
         }
     }
 
+    /// Applies `world.area_per_hunter` (then clears it, so applying twice changes nothing and a
+    /// config written after it, as the launcher writes one for its children, is final): the
+    /// world's sides are scaled by s = √(area · hunters / (width · height)) and the obstacle
+    /// count by s². Without `area_per_hunter` the config is unchanged.
+    pub fn scale_world(&mut self) {
+        let w = &mut self.world;
+        let Some(area) = w.area_per_hunter.take() else {
+            return;
+        };
+        let s = (area * self.hunters as f32 / (w.width * w.height)).sqrt();
+        if !s.is_finite() || s <= 0.0 {
+            return;
+        }
+        w.width *= s;
+        w.height *= s;
+        w.obstacle_count = (w.obstacle_count as f32 * s * s).round() as usize;
+    }
+
     /// Check every value's range and the consistency of the whole; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_count("hunters", self.hunters, 1, MAX_HUNTERS)?;
         let w = &self.world;
         check_range("world.width", w.width, 2.0, 1000.0, true)?;
         check_range("world.height", w.height, 2.0, 1000.0, true)?;
-        check_count("world.obstacle_count", w.obstacle_count, 0, 200)?;
+        check_count("world.obstacle_count", w.obstacle_count, 0, MAX_OBSTACLES)?;
+        if let Some(a) = w.area_per_hunter {
+            check_range("world.area_per_hunter", a, 0.0, 100_000.0, true)?;
+        }
         check_range(
             "world.obstacle_size[0]",
             w.obstacle_size[0],

@@ -109,10 +109,10 @@ proptest! {
 /// Touching obstacles (a pocket between a disc and a box) still correct to a free point.
 #[test]
 fn correction_escapes_overlapping_obstacles() {
-    let map = Map {
-        width: 20.0,
-        height: 20.0,
-        obstacles: vec![
+    let map = Map::new(
+        20.0,
+        20.0,
+        vec![
             Obstacle {
                 center: Vec2::new(10.0, 10.0),
                 shape: ObstacleShape::Disc { radius: 2.0 },
@@ -124,7 +124,7 @@ fn correction_escapes_overlapping_obstacles() {
                 },
             },
         ],
-    };
+    );
     for p in [
         Vec2::new(11.0, 10.0),
         Vec2::new(10.0, 10.0),

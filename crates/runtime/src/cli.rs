@@ -55,6 +55,7 @@ impl HuntArgs {
         if let Some(h) = self.hunters {
             cfg.hunters = h;
         }
+        cfg.scale_world();
         cfg.validate()?;
         Ok(cfg)
     }

@@ -80,14 +80,14 @@ mod tests {
 
     #[test]
     fn dp_inside_a_disc_moves_to_its_boundary_plus_clearance() {
-        let map = Map {
-            width: 10.0,
-            height: 10.0,
-            obstacles: vec![Obstacle {
+        let map = Map::new(
+            10.0,
+            10.0,
+            vec![Obstacle {
                 center: Vec2::new(5.0, 5.0),
                 shape: ObstacleShape::Disc { radius: 1.0 },
             }],
-        };
+        );
         let p = correct_desired_position(&map, Vec2::new(5.5, 5.0), 0.3);
         assert!((p - Vec2::new(6.3, 5.0)).length() < 0.01, "{p:?}");
         assert!(map.is_accessible(p, 0.3));

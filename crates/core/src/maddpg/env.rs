@@ -422,16 +422,16 @@ mod tests {
     use crate::world::map::{Obstacle, ObstacleShape};
 
     fn open_map() -> Map {
-        Map {
-            width: 10.0,
-            height: 10.0,
-            obstacles: vec![Obstacle {
+        Map::new(
+            10.0,
+            10.0,
+            vec![Obstacle {
                 center: Vec2::new(5.0, 5.0),
                 shape: ObstacleShape::Box {
                     half_extents: [0.5, 0.5],
                 },
             }],
-        }
+        )
     }
 
     #[test]

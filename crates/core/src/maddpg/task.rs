@@ -193,6 +193,9 @@ pub struct ObsView<'a> {
 #[derive(Debug, Clone, Default)]
 pub struct ObsScratch {
     order: Vec<(f32, usize)>,
+    near: crate::world::map::Surroundings,
+    /// `spec.ray_direction(k)` for every ray, computed once (the same values).
+    directions: Vec<Vec2>,
 }
 
 /// Writes the observation of `view` into `out` (cleared first; `spec.obs_dim()` values).
@@ -212,23 +215,31 @@ pub fn observe_into(
     let v = view.velocity / speed;
     out.extend_from_slice(&[v.x, v.y]);
     let r = view.radius;
+    // What the rays can reach, gathered once: the rays then cost what is near, not N.
+    let reach = spec.ray_range + r;
+    view.map
+        .surroundings(p, reach, view.bodies, r, &mut scratch.near);
+    if scratch.directions.len() != spec.rays {
+        scratch.directions = (0..spec.rays).map(|k| spec.ray_direction(k)).collect();
+    }
     for k in 0..spec.rays {
         let d = view
             .map
-            .ray_distance(p, spec.ray_direction(k), spec.ray_range + r, view.bodies, r);
+            .ray_distance_in(&scratch.near, p, scratch.directions[k], reach, r);
         out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
     }
+    // Only the robots within range can be neighbours: sort those, not every robot.
+    let range2 = spec.neighbour_range * spec.neighbour_range;
     scratch.order.clear();
     for (j, &b) in view.bodies.iter().enumerate() {
         let d2 = (b - p).length_squared();
-        if d2 >= 1e-12 {
+        if d2 >= 1e-12 && d2 <= range2 {
             scratch.order.push((d2, j));
         }
     }
     scratch
         .order
         .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let range2 = spec.neighbour_range * spec.neighbour_range;
     for n in 0..spec.neighbours {
         match scratch.order.get(n) {
             Some(&(d2, j)) if d2 <= range2 => {
@@ -278,14 +289,14 @@ mod tests {
     use crate::world::map::{Obstacle, ObstacleShape};
 
     fn map() -> Map {
-        Map {
-            width: 10.0,
-            height: 10.0,
-            obstacles: vec![Obstacle {
+        Map::new(
+            10.0,
+            10.0,
+            vec![Obstacle {
                 center: Vec2::new(5.0, 2.0),
                 shape: ObstacleShape::Disc { radius: 1.0 },
             }],
-        }
+        )
     }
 
     #[test]

@@ -298,11 +298,7 @@ mod tests {
     fn same_ticks_give_bit_identical_commands() {
         let dir = tempfile::tempdir().unwrap();
         let policy = Arc::new(load(&policy_in(dir.path())).unwrap());
-        let map = Map {
-            width: 20.0,
-            height: 20.0,
-            obstacles: vec![],
-        };
+        let map = Map::new(20.0, 20.0, vec![]);
         let run = || {
             let mut p = MaddpgPlanner::new(policy.clone());
             let mut bodies = vec![Vec2::new(3.0, 3.0), Vec2::new(4.0, 3.5)];

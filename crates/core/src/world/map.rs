@@ -7,6 +7,15 @@
 //!
 //! Invariant: a position accepted by [`Map::sweep_disc`] keeps at least [`CONTACT_GAP`] between
 //! the disc and every obstacle, wall and listed robot, so no body ever penetrates another.
+//!
+//! Cost: each question looks only at the obstacles and robots near where it is asked (the
+//! obstacles through [`ObstacleGrid`], built on first use; the robots by a distance check), so
+//! its cost follows the density of the world, not the number of robots or obstacles — and its
+//! answer is bit for bit what testing every obstacle and robot gives.
+
+use std::sync::OnceLock;
+
+use super::obstacle_index::ObstacleGrid;
 
 use glam::Vec2;
 use parry2d::math::Pose;
@@ -164,10 +173,79 @@ impl Obstacle {
 pub struct Map {
     pub width: f32,
     pub height: f32,
+    /// Never changed once the map is queried (the obstacle grid is built on the first query).
     pub obstacles: Vec<Obstacle>,
+    #[serde(skip)]
+    index: LazyGrid,
+}
+
+/// The obstacle grid of a map, built on first use; not part of the map's value (two maps
+/// with equal obstacles are equal whether or not either has built it).
+#[derive(Debug, Clone, Default)]
+struct LazyGrid(OnceLock<ObstacleGrid>);
+
+impl PartialEq for LazyGrid {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// What lies near a point, gathered once for many queries from it (a range sensor's rays):
+/// see [`Map::surroundings`].
+#[derive(Debug, Clone, Default)]
+pub struct Surroundings {
+    reach: f32,
+    obstacles: Vec<u32>,
+    bodies: Vec<Vec2>,
 }
 
 impl Map {
+    /// A map of `width` × `height` with `obstacles`.
+    pub fn new(width: f32, height: f32, obstacles: Vec<Obstacle>) -> Map {
+        Map {
+            width,
+            height,
+            obstacles,
+            index: LazyGrid::default(),
+        }
+    }
+
+    fn grid(&self) -> &ObstacleGrid {
+        let grid = self
+            .index
+            .0
+            .get_or_init(|| ObstacleGrid::new(self.width, self.height, &self.obstacles));
+        debug_assert_eq!(
+            grid.len(),
+            self.obstacles.len(),
+            "obstacles changed after use"
+        );
+        grid
+    }
+
+    /// Calls `f` with every obstacle whose bounding box may overlap `[lo, hi]`, in index
+    /// order, until it returns false; returns whether it never did.
+    fn all_near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Obstacle) -> bool) -> bool {
+        if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            return self.obstacles.iter().all(f);
+        }
+        thread_local! {
+            static IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        IDS.with(|cell| {
+            // `f` never asks the map again, so the buffer is free; should that change, a
+            // nested query takes a fresh one instead of panicking.
+            let mut fresh = Vec::new();
+            let mut held = cell.try_borrow_mut();
+            let ids = match held.as_deref_mut() {
+                Ok(ids) => ids,
+                Err(_) => &mut fresh,
+            };
+            self.grid().candidates(lo, hi, ids);
+            ids.iter().all(|&k| f(&self.obstacles[k as usize]))
+        })
+    }
+
     /// Smallest distance from `p` to any obstacle surface (infinite with no obstacles).
     pub fn obstacle_distance(&self, p: Vec2) -> f32 {
         self.obstacles
@@ -185,7 +263,9 @@ impl Map {
             && p.y >= m
             && p.x <= self.width - m
             && p.y <= self.height - m
-            && self.obstacles.iter().all(|o| o.distance_to_point(p) >= m)
+            && self.all_near(p - Vec2::splat(m), p + Vec2::splat(m), |o| {
+                o.distance_to_point(p) >= m
+            })
     }
 
     /// Whether `p` is an accessible desired position: a disc of `clearance` fits there.
@@ -235,15 +315,23 @@ impl Map {
         let end = from + delta;
         let slo = from.min(end) - Vec2::splat(radius + CONTACT_SKIN);
         let shi = from.max(end) + Vec2::splat(radius + CONTACT_SKIN);
-        for o in &self.obstacles {
-            if !o.overlaps_aabb(slo, shi) {
-                continue;
-            }
-            if let Some(t) = o.cast_disc(from, delta, radius) {
+        self.all_near(slo, shi, |o| {
+            if o.overlaps_aabb(slo, shi)
+                && let Some(t) = o.cast_disc(from, delta, radius)
+            {
                 let at = from + delta * t;
                 consider(t, Contact::Obstacle, o.outward_normal(at));
             }
-        }
+            true
+        });
+        // Only robots that the move (and the gap it keeps) can reach.
+        let reach = len + 2.0 * radius + CONTACT_SKIN + CONTACT_GAP;
+        let near: Vec<Vec2> = robots
+            .iter()
+            .copied()
+            .filter(|&r| (r - from).length_squared() <= reach * reach)
+            .collect();
+        let robots = near.as_slice();
         for &r in robots {
             if (r - from).length_squared() < 1e-12 {
                 continue; // the mover itself
@@ -312,28 +400,98 @@ impl Map {
                 best = best.min(t.max(0.0));
             }
         }
-        for o in &self.obstacles {
+        let end = origin + dir * best;
+        self.all_near(origin.min(end), origin.max(end), |o| {
             if let Some(t) = o.ray_distance(origin, dir, best) {
                 best = best.min(t);
             }
+            true
+        });
+        ray_bodies(origin, dir, best, robots, robot_radius)
+    }
+
+    /// Gathers what a sensor at `origin` with rays up to `reach` can see: the obstacles and
+    /// the robot discs (centres `robots`, each of `robot_radius`) within reach. O(robots) once,
+    /// then each [`Map::ray_distance_in`] costs what is near, not what exists.
+    pub fn surroundings(
+        &self,
+        origin: Vec2,
+        reach: f32,
+        robots: &[Vec2],
+        robot_radius: f32,
+        out: &mut Surroundings,
+    ) {
+        out.reach = reach;
+        let r = Vec2::splat(reach);
+        if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            out.obstacles.clear();
+            out.obstacles.extend(0..self.obstacles.len() as u32);
+        } else {
+            self.grid()
+                .candidates(origin - r, origin + r, &mut out.obstacles);
         }
-        let ball = Ball::new(robot_radius);
-        let ray = Ray::new(origin, dir);
-        for &r in robots {
-            if (r - origin).length_squared() < 1e-12 {
-                continue;
+        let limit = reach + robot_radius;
+        out.bodies.clear();
+        out.bodies.extend(
+            robots
+                .iter()
+                .copied()
+                .filter(|&b| (b - origin).length_squared() <= limit * limit),
+        );
+    }
+
+    /// [`Map::ray_distance`] from the `origin` of `near` (gathered by [`Map::surroundings`]
+    /// with a reach of at least `max`): the same reading, bit for bit.
+    pub fn ray_distance_in(
+        &self,
+        near: &Surroundings,
+        origin: Vec2,
+        dir: Vec2,
+        max: f32,
+        robot_radius: f32,
+    ) -> f32 {
+        debug_assert!(max <= near.reach, "a ray longer than the gathered reach");
+        let mut best = max;
+        for axis in 0..2 {
+            let bound = if dir[axis] > 0.0 {
+                Some((self.dims()[axis] - origin[axis]) / dir[axis])
+            } else if dir[axis] < 0.0 {
+                Some(-origin[axis] / dir[axis])
+            } else {
+                None
+            };
+            if let Some(t) = bound {
+                best = best.min(t.max(0.0));
             }
-            if let Some(t) = ball.cast_ray(&Pose::from_translation(r), &ray, best, true) {
+        }
+        for &k in &near.obstacles {
+            if let Some(t) = self.obstacles[k as usize].ray_distance(origin, dir, best) {
                 best = best.min(t);
             }
         }
-        best
+        ray_bodies(origin, dir, best, &near.bodies, robot_radius)
     }
 
     /// (W, H) as a vector.
     pub fn dims(&self) -> Vec2 {
         Vec2::new(self.width, self.height)
     }
+}
+
+/// The reading `best` of a ray from `origin` along `dir`, shortened by the robot discs it
+/// meets (the robot standing at `origin` excluded).
+fn ray_bodies(origin: Vec2, dir: Vec2, mut best: f32, robots: &[Vec2], radius: f32) -> f32 {
+    let ball = Ball::new(radius);
+    let ray = Ray::new(origin, dir);
+    for &r in robots {
+        if (r - origin).length_squared() < 1e-12 {
+            continue;
+        }
+        if let Some(t) = ball.cast_ray(&Pose::from_translation(r), &ray, best, true) {
+            best = best.min(t);
+        }
+    }
+    best
 }
 
 /// Time of impact in [0, 1] of a point moving from `p` by `d` against a disc of radius `rr`
@@ -363,10 +521,10 @@ mod tests {
     use super::*;
 
     fn map() -> Map {
-        Map {
-            width: 10.0,
-            height: 10.0,
-            obstacles: vec![
+        Map::new(
+            10.0,
+            10.0,
+            vec![
                 Obstacle {
                     center: Vec2::new(5.0, 5.0),
                     shape: ObstacleShape::Disc { radius: 1.0 },
@@ -378,7 +536,7 @@ mod tests {
                     },
                 },
             ],
-        }
+        )
     }
 
     #[test]
@@ -416,5 +574,66 @@ mod tests {
         assert!((d - 3.0).abs() < 1e-4);
         let d = m.ray_distance(Vec2::new(1.0, 5.0), -Vec2::X, 20.0, &[], 0.25);
         assert!((d - 1.0).abs() < 1e-4);
+    }
+
+    /// A map with more obstacles than the brute-force limit, so queries go through the grid.
+    fn crowded() -> Map {
+        let obstacles = (0..120)
+            .map(|k| {
+                let f = k as f32;
+                Obstacle {
+                    center: Vec2::new(1.0 + (f * 7.31) % 58.0, 1.0 + (f * 3.17) % 38.0),
+                    shape: if k % 2 == 0 {
+                        ObstacleShape::Disc {
+                            radius: 0.3 + (k % 4) as f32 * 0.15,
+                        }
+                    } else {
+                        ObstacleShape::Box {
+                            half_extents: [0.4, 0.2 + (k % 3) as f32 * 0.2],
+                        }
+                    },
+                }
+            })
+            .collect();
+        Map::new(60.0, 40.0, obstacles)
+    }
+
+    #[test]
+    fn grid_queries_answer_exactly_what_testing_every_obstacle_answers() {
+        let m = crowded();
+        let robots: Vec<Vec2> = (0..50)
+            .map(|k| Vec2::new((k as f32 * 11.3) % 60.0, (k as f32 * 5.7) % 40.0))
+            .collect();
+        let mut near = Surroundings::default();
+        for q in 0..400 {
+            let f = q as f32;
+            let p = Vec2::new((f * 1.93) % 60.0, (f * 2.71) % 40.0);
+            let brute_free = p.x >= 0.3
+                && p.y >= 0.3
+                && p.x <= 59.7
+                && p.y <= 39.7
+                && m.obstacles.iter().all(|o| o.distance_to_point(p) >= 0.3);
+            assert_eq!(m.is_free(p, 0.3, 0.0), brute_free, "{p}");
+            let dir = Vec2::from_angle(f * 0.37);
+            let mut brute = 6.0f32;
+            for axis in 0..2 {
+                if dir[axis] > 0.0 {
+                    brute = brute.min(((m.dims()[axis] - p[axis]) / dir[axis]).max(0.0));
+                } else if dir[axis] < 0.0 {
+                    brute = brute.min((-p[axis] / dir[axis]).max(0.0));
+                }
+            }
+            for o in &m.obstacles {
+                if let Some(t) = o.ray_distance(p, dir, brute) {
+                    brute = brute.min(t);
+                }
+            }
+            let brute = ray_bodies(p, dir, brute, &robots, 0.25);
+            let got = m.ray_distance(p, dir, 6.0, &robots, 0.25);
+            assert_eq!(got.to_bits(), brute.to_bits(), "{p} {dir}");
+            m.surroundings(p, 6.0, &robots, 0.25, &mut near);
+            let fan = m.ray_distance_in(&near, p, dir, 6.0, 0.25);
+            assert_eq!(fan.to_bits(), brute.to_bits(), "{p} {dir}");
+        }
     }
 }

@@ -104,11 +104,7 @@ pub fn parse_map(text: &str, path: &Path, cfg: &Config) -> Result<Map, WorldErro
         }
         obstacles.push(Obstacle { center: c, shape });
     }
-    let map = Map {
-        width: w,
-        height: h,
-        obstacles,
-    };
+    let map = Map::new(w, h, obstacles);
     let grid = FreeGrid::new(&map, cfg.world.robot_radius, grid_cell(cfg));
     let (_, regions) = grid.regions();
     if regions == 0 {
@@ -167,11 +163,7 @@ pub fn random_map(
                 obstacles.push(o);
             }
         }
-        let map = Map {
-            width: w.width,
-            height: w.height,
-            obstacles,
-        };
+        let map = Map::new(w.width, w.height, obstacles);
         let grid = FreeGrid::new(&map, w.robot_radius, grid_cell(cfg));
         if grid.regions().1 == 1 {
             return Ok(map);

@@ -14,6 +14,7 @@ pub mod capture;
 pub mod grid;
 pub mod hash;
 pub mod map;
+pub mod obstacle_index;
 pub mod mapgen;
 pub mod sensing;
 pub mod target;

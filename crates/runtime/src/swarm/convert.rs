@@ -122,11 +122,11 @@ pub fn map_from_shm(info: &shm_layout::MapInfo, obstacles: &[shm_layout::Obstacl
         };
         out.push(Obstacle { center, shape });
     }
-    (info.width.is_finite() && info.height.is_finite()).then_some(Map {
-        width: info.width,
-        height: info.height,
-        obstacles: out,
-    })
+    (info.width.is_finite() && info.height.is_finite()).then_some(Map::new(
+        info.width,
+        info.height,
+        out,
+    ))
 }
 
 #[cfg(test)]

@@ -1,0 +1,192 @@
+//! A uniform grid over a map's obstacles: which obstacles may touch a box (a broad phase).
+//!
+//! Every question [`Map`](super::map::Map) answers about obstacles near a point (is a disc free,
+//! where does a swept disc stop, what does a range ray read) only involves obstacles near that
+//! point. The grid buckets each obstacle's bounding box into square cells so that a query
+//! visits the cells a box overlaps instead of every obstacle: the cost of a query depends on
+//! the obstacle density, not on the map's size or obstacle count.
+//!
+//! Invariants: [`ObstacleGrid::candidates`] returns, in ascending index order and without
+//! repeats, every obstacle whose bounding box overlaps the queried box (and possibly a few
+//! more from the same cells), so a caller that tests candidates in that order gets exactly
+//! what testing every obstacle in index order gives — bit for bit, ties included. Small maps
+//! (at most [`BRUTE_FORCE_MAX`] obstacles) are not bucketed: every obstacle is a candidate.
+
+use glam::Vec2;
+
+use super::map::Obstacle;
+
+/// Up to this many obstacles a query just lists them all (the grid would cost more).
+pub const BRUTE_FORCE_MAX: usize = 16;
+
+/// Cells are squares of this side at least, metres (about an obstacle's and a ray's size).
+const MIN_CELL: f32 = 2.0;
+
+/// Obstacle indices bucketed by grid cell (compressed rows: `ids[starts[c]..starts[c + 1]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleGrid {
+    cell: f32,
+    nx: usize,
+    ny: usize,
+    /// `None`: few obstacles, every one is a candidate.
+    buckets: Option<(Vec<u32>, Vec<u32>)>,
+    count: usize,
+}
+
+impl ObstacleGrid {
+    /// The grid of `obstacles` in a `width` × `height` world.
+    pub fn new(width: f32, height: f32, obstacles: &[Obstacle]) -> ObstacleGrid {
+        let count = obstacles.len();
+        if count <= BRUTE_FORCE_MAX {
+            return ObstacleGrid {
+                cell: 1.0,
+                nx: 0,
+                ny: 0,
+                buckets: None,
+                count,
+            };
+        }
+        let largest = obstacles
+            .iter()
+            .map(|o| 2.0 * o.half_size().max_element())
+            .fold(0.0f32, f32::max);
+        let cell = largest.max(MIN_CELL);
+        let nx = ((width / cell).ceil() as usize).max(1);
+        let ny = ((height / cell).ceil() as usize).max(1);
+        let mut per_cell: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        let grid = ObstacleGrid {
+            cell,
+            nx,
+            ny,
+            buckets: None,
+            count,
+        };
+        for (k, o) in obstacles.iter().enumerate() {
+            let h = o.half_size();
+            grid.for_cells(o.center - h, o.center + h, |c| per_cell[c].push(k as u32));
+        }
+        let mut starts = Vec::with_capacity(nx * ny + 1);
+        let mut ids = Vec::new();
+        starts.push(0);
+        for bucket in &per_cell {
+            ids.extend_from_slice(bucket);
+            starts.push(ids.len() as u32);
+        }
+        ObstacleGrid {
+            buckets: Some((starts, ids)),
+            ..grid
+        }
+    }
+
+    /// The number of obstacles the grid was built for.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Whether it was built for no obstacles.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Calls `f` with the index of every cell the box `[lo, hi]` overlaps (clamped to the
+    /// grid; a box outside the world still visits the border cells it is closest to).
+    fn for_cells(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
+        let clamp = |v: f32, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+        if !(lo.is_finite() && hi.is_finite()) {
+            // A non-finite box: every cell (the caller's exact test decides).
+            (0..self.nx * self.ny).for_each(f);
+            return;
+        }
+        let (i0, i1) = (clamp(lo.x, self.nx), clamp(hi.x, self.nx));
+        let (j0, j1) = (clamp(lo.y, self.ny), clamp(hi.y, self.ny));
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                f(j * self.nx + i);
+            }
+        }
+    }
+
+    /// The obstacles whose bounding box may overlap `[lo, hi]`, ascending, without repeats,
+    /// into `out` (cleared first).
+    pub fn candidates(&self, lo: Vec2, hi: Vec2, out: &mut Vec<u32>) {
+        out.clear();
+        let Some((starts, ids)) = &self.buckets else {
+            out.extend(0..self.count as u32);
+            return;
+        };
+        self.for_cells(lo, hi, |c| {
+            out.extend_from_slice(&ids[starts[c] as usize..starts[c + 1] as usize]);
+        });
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::map::ObstacleShape;
+
+    fn disc(x: f32, y: f32, r: f32) -> Obstacle {
+        Obstacle {
+            center: Vec2::new(x, y),
+            shape: ObstacleShape::Disc { radius: r },
+        }
+    }
+
+    fn overlaps(o: &Obstacle, lo: Vec2, hi: Vec2) -> bool {
+        let h = o.half_size();
+        let (a, b) = (o.center - h, o.center + h);
+        a.x <= hi.x && b.x >= lo.x && a.y <= hi.y && b.y >= lo.y
+    }
+
+    #[test]
+    fn candidates_hold_every_overlapping_obstacle_in_index_order() {
+        let obstacles: Vec<Obstacle> = (0..200)
+            .map(|k| {
+                let f = k as f32;
+                disc(
+                    (f * 7.3) % 60.0,
+                    (f * 3.1) % 40.0,
+                    0.3 + (k % 5) as f32 * 0.2,
+                )
+            })
+            .collect();
+        let grid = ObstacleGrid::new(60.0, 40.0, &obstacles);
+        assert!(grid.buckets.is_some());
+        let mut out = Vec::new();
+        for q in 0..300 {
+            let f = q as f32;
+            let lo = Vec2::new((f * 1.7) % 62.0 - 1.0, (f * 2.9) % 42.0 - 1.0);
+            let hi = lo + Vec2::new(1.0 + (q % 7) as f32, 0.5 + (q % 3) as f32);
+            grid.candidates(lo, hi, &mut out);
+            assert!(out.windows(2).all(|w| w[0] < w[1]), "{out:?}");
+            for (k, o) in obstacles.iter().enumerate() {
+                if overlaps(o, lo, hi) {
+                    assert!(
+                        out.contains(&(k as u32)),
+                        "obstacle {k} missing for {lo} {hi}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_small_map_lists_every_obstacle() {
+        let obstacles = vec![disc(1.0, 1.0, 0.5), disc(9.0, 9.0, 0.5)];
+        let grid = ObstacleGrid::new(10.0, 10.0, &obstacles);
+        let mut out = Vec::new();
+        grid.candidates(Vec2::ZERO, Vec2::ONE, &mut out);
+        assert_eq!(out, [0, 1]);
+    }
+
+    #[test]
+    fn a_non_finite_box_visits_every_cell() {
+        let obstacles: Vec<Obstacle> = (0..40).map(|k| disc(k as f32, 5.0, 0.4)).collect();
+        let grid = ObstacleGrid::new(40.0, 10.0, &obstacles);
+        let mut out = Vec::new();
+        grid.candidates(Vec2::splat(f32::NAN), Vec2::splat(f32::NAN), &mut out);
+        assert_eq!(out.len(), 40);
+    }
+}
