@@ -38,6 +38,10 @@ pub struct Args {
     /// wall time); with --json the whole comparison with every hunt's capture iteration.
     #[arg(long)]
     compare: bool,
+    /// With --compare: every strategy with the configured planner on each family of a suite
+    /// (`hard`: walk, evade-0.8/1.0/1.2, noise-0.5, dropout-0.3), one table per family.
+    #[arg(long, value_enum, requires = "compare")]
+    suite: Option<compare::Suite>,
     /// With --compare: print the table as GitHub markdown.
     #[arg(long, requires = "compare", conflicts_with = "json")]
     markdown: bool,
@@ -60,6 +64,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match (args.mode, &args.record_dir) {
         (Some(Mode::Planner), _) => planners(&args),
         (None, Some(dir)) => record(&args, dir),
+        (None, None) if args.compare && args.suite.is_some() => suite(&args),
         (None, None) if args.compare => compare(&args),
         (None, None) => hunts(&args),
     }
@@ -122,6 +127,45 @@ fn compare(args: &Args) -> Result<(), CliError> {
     } else {
         print!("{}", compare::text_table(&report));
     }
+    Ok(())
+}
+
+/// `--compare --suite S`: every strategy on every family of the suite.
+fn suite(args: &Args) -> Result<(), CliError> {
+    let cfg = args.hunt.load_config()?;
+    let Some(suite) = args.suite else {
+        return compare(args);
+    };
+    let threads = threads_or_cores(args.threads);
+    let hunts = (suite.families(&cfg).len() * StrategyKind::ALL.len()) as u64 * args.episodes;
+    let bar = ProgressBar::new(hunts).with_style(bar_style());
+    let report = compare::compare_suite(
+        &cfg,
+        suite,
+        args.hunt.seed,
+        args.episodes,
+        threads,
+        &|m| bar.set_message(m.to_string()),
+        &|_| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    if args.json {
+        return print_json(&report);
+    }
+    for f in &report.families {
+        if args.markdown {
+            let cmd = format!(
+                "swarm eval --compare --suite hard --episodes {} --seed {}",
+                args.episodes, args.hunt.seed
+            );
+            println!("#### {}\n", f.family);
+            println!("{}", compare::markdown_table(&f.compare, &cmd));
+        } else {
+            println!("== {} ({:.1} s)", f.family, f.compare.wall_time_s);
+            println!("{}", compare::text_table(&f.compare));
+        }
+    }
+    println!("suite wall time {:.1} s", report.wall_time_s);
     Ok(())
 }
 

@@ -71,6 +71,29 @@ fn equivalence_holds_for_other_strategies_and_planners() {
 }
 
 #[test]
+fn equivalence_holds_for_an_evading_target_and_failing_sensors() {
+    let dir = std::env::temp_dir().join(format!("hfc-evade-eq-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let cfg = dir.join("sensors.toml");
+    std::fs::write(&cfg, "[sensing]\ndropout = 0.3\nfailures = 1\nfailure_iteration = 3\n")
+        .expect("config");
+    let cfg = cfg.to_string_lossy().into_owned();
+    for (strategy, extra) in [
+        ("hfc-encircle", vec!["--target-speed", "1.2"]),
+        ("greedy-oracle", vec![]),
+        ("hfc", vec!["--config", cfg.as_str()]),
+    ] {
+        let mut args = vec!["--seed", "3", "--target", "evade", "--strategy", strategy];
+        args.extend_from_slice(&extra);
+        let id = unique_id(&format!("ev{strategy}"));
+        let mut la = vec!["--hunters", "4"];
+        la.extend_from_slice(&args);
+        assert_equivalent(&sim(&args), &launch(&id, &la), strategy);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn two_swarms_in_parallel_do_not_interfere() {
     let (a, b) = (unique_id("para"), unique_id("parb"));
     let args = |id: &str| {

@@ -59,6 +59,9 @@ pub enum StrategyKind {
     HfcRing,
     /// Trilaterate the target from three or more robots' distances, ring around the estimate.
     HfcTrilaterate,
+    /// Trilaterate every tick, track the target's velocity, and close a ring whose slots
+    /// face its escape directions ([`crate::strategy::encircle`]).
+    HfcEncircle,
     /// Reference: knows the target (the only strategy allowed to) and rings around it.
     GreedyOracle,
     /// Reference: random search.
@@ -67,10 +70,11 @@ pub enum StrategyKind {
 
 impl StrategyKind {
     /// Every strategy, in the order tables list them.
-    pub const ALL: [StrategyKind; 5] = [
+    pub const ALL: [StrategyKind; 6] = [
         StrategyKind::Hfc,
         StrategyKind::HfcRing,
         StrategyKind::HfcTrilaterate,
+        StrategyKind::HfcEncircle,
         StrategyKind::GreedyOracle,
         StrategyKind::Random,
     ];
@@ -80,6 +84,7 @@ impl StrategyKind {
             StrategyKind::Hfc => "hfc",
             StrategyKind::HfcRing => "hfc-ring",
             StrategyKind::HfcTrilaterate => "hfc-trilaterate",
+            StrategyKind::HfcEncircle => "hfc-encircle",
             StrategyKind::GreedyOracle => "greedy-oracle",
             StrategyKind::Random => "random",
         }
@@ -141,6 +146,27 @@ pub enum TargetMode {
     /// With probability `evasive_probability` the step is drawn to move away from the nearest
     /// hunter; otherwise the random walk.
     Evasive,
+}
+
+/// What kind of target the hunters chase (`target.behaviour`, `--target`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TargetBehaviour {
+    /// The paper's walk: one step per iteration, by `target.mode` (random or evasive).
+    Walk,
+    /// Moves every tick at `target.speed` × `world.max_speed`, fleeing the hunters it sees
+    /// within `target.sensing_range` ([`crate::world::evade`]).
+    Evade,
+}
+
+impl TargetBehaviour {
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetBehaviour::Walk => "walk",
+            TargetBehaviour::Evade => "evade",
+        }
+    }
 }
 
 /// The fitness function φ(R, T) the world senses for each robot (larger when closer).
@@ -298,6 +324,20 @@ pub struct TargetConfig {
     pub evasive_probability: f32,
     /// The target's body radius in metres, kept clear of obstacles. Range [0, 2]. Default 0.25.
     pub radius: f32,
+    /// `walk` (one step per iteration, by `mode`; the paper) or `evade` (moves every tick,
+    /// flees the hunters it sees). Default `walk`.
+    pub behaviour: TargetBehaviour,
+    /// `evade`: the target's speed as a multiple of the hunters' `world.max_speed`.
+    /// Range (0, 3]. Default 1.
+    pub speed: f32,
+    /// `evade`: the target sees the hunters within this distance, metres. Range (0, 1000].
+    /// Default 6.
+    pub sensing_range: f32,
+    /// `evade`: candidate headings scored each tick. Range 4..=360. Default 24.
+    pub headings: u32,
+    /// `evade`: how far ahead each heading is scored (free distance and who gets there
+    /// first), metres. Range (0, 100]. Default 4.
+    pub lookahead: f32,
 }
 
 impl Default for TargetConfig {
@@ -308,6 +348,11 @@ impl Default for TargetConfig {
             mode: TargetMode::Random,
             evasive_probability: 0.5,
             radius: 0.25,
+            behaviour: TargetBehaviour::Walk,
+            speed: 1.0,
+            sensing_range: 6.0,
+            headings: 24,
+            lookahead: 4.0,
         }
     }
 }
@@ -322,6 +367,15 @@ pub struct SensingConfig {
     /// Standard deviation of Gaussian noise added to the sensed distance, metres. Range
     /// [0, 10]. Default 0 (off).
     pub noise_std: f32,
+    /// Probability that one reading (one robot, one tick) is missing: the robot gets no
+    /// fitness ([`crate::world::sensing::NO_READING`]). Range [0, 1). Default 0 (off).
+    pub dropout: f32,
+    /// Robots whose sensor fails for the rest of the hunt (drawn from the seed). Range
+    /// 0..=hunters. Default 0.
+    pub failures: usize,
+    /// Each failing sensor fails at an iteration drawn uniformly from
+    /// 1..=failure_iteration. Range 1..=world.max_iterations. Default 20.
+    pub failure_iteration: u32,
 }
 
 impl Default for SensingConfig {
@@ -329,6 +383,9 @@ impl Default for SensingConfig {
         SensingConfig {
             fitness: FitnessKind::NegativeDistance,
             noise_std: 0.0,
+            dropout: 0.0,
+            failures: 0,
+            failure_iteration: 20,
         }
     }
 }
@@ -733,12 +790,26 @@ impl Config {
             false,
         )?;
         check_range("target.radius", t.radius, 0.0, 2.0, false)?;
-        check_range(
-            "sensing.noise_std",
-            self.sensing.noise_std,
-            0.0,
-            10.0,
-            false,
+        check_range("target.speed", t.speed, 0.0, 3.0, true)?;
+        check_range("target.sensing_range", t.sensing_range, 0.0, 1000.0, true)?;
+        check_count("target.headings", t.headings as usize, 4, 360)?;
+        check_range("target.lookahead", t.lookahead, 0.0, 100.0, true)?;
+        let se = &self.sensing;
+        check_range("sensing.noise_std", se.noise_std, 0.0, 10.0, false)?;
+        check_range("sensing.dropout", se.dropout, 0.0, 1.0, false)?;
+        if se.dropout >= 1.0 {
+            return Err(invalid(
+                "sensing.dropout",
+                se.dropout,
+                "allowed range is [0, 1)",
+            ));
+        }
+        check_count("sensing.failures", se.failures, 0, self.hunters)?;
+        check_count(
+            "sensing.failure_iteration",
+            se.failure_iteration as usize,
+            1,
+            w.max_iterations as usize,
         )?;
         let c = &self.capture;
         check_count("capture.min_hunters", c.min_hunters, 1, self.hunters)?;
@@ -902,7 +973,8 @@ pub const DEFAULT_CONFIG_TOML: &str = r#"# hfc-swarm configuration: every key wi
 
 # Number of hunters N, 1..=64.
 hunters = 4
-# Strategy for desired positions: hfc | hfc-ring | hfc-trilaterate | greedy-oracle | random.
+# Strategy for desired positions: hfc | hfc-ring | hfc-trilaterate | hfc-encircle |
+# greedy-oracle | random.
 strategy = "hfc"
 # Planner toward the desired position: straight | apf | maddpg (the learned policy, maddpg.policy).
 planner = "maddpg"
@@ -950,12 +1022,31 @@ mode = "random"
 evasive_probability = 0.5
 # Target body radius in metres, kept clear of obstacles, [0, 2].
 radius = 0.25
+# walk (one step per iteration by `mode`, the paper) | evade (moves every tick, flees the
+# hunters it sees: the best of `headings` candidate headings by free distance and by how much
+# sooner than any hunter it reaches the point `lookahead` ahead).
+behaviour = "walk"
+# evade: speed as a multiple of the hunters' world.max_speed, (0, 3].
+speed = 1.0
+# evade: the target sees hunters within this distance, metres, (0, 1000].
+sensing_range = 6.0
+# evade: candidate headings scored every tick, 4..=360.
+headings = 24
+# evade: how far ahead a heading is scored, metres, (0, 100].
+lookahead = 4.0
 
 [sensing]
 # Fitness φ(R, T): negative-distance (-|R-T|) | inverse (1/(1+|R-T|)).
 fitness = "negative-distance"
 # Standard deviation of Gaussian noise on the sensed distance in metres, [0, 10]; 0 = off.
 noise_std = 0.0
+# Probability that a reading (one robot, one tick) is missing, [0, 1); 0 = off.
+dropout = 0.0
+# Robots whose sensor fails for the rest of the hunt (chosen from the seed), 0..=hunters.
+failures = 0
+# A failing sensor fails at an iteration drawn uniformly from 1..=failure_iteration,
+# 1..=world.max_iterations.
+failure_iteration = 20
 
 [capture]
 # Hunters needed for a capture, 1..=hunters.

@@ -1,6 +1,7 @@
 //! A robot's decision state machine: its strategy, its planner, its own random stream, its
 //! role and desired position. From one [`WorldTick`] it computes its command; at an
-//! iteration's first tick (or the first tick it sees after a start) it re-runs the strategy.
+//! iteration's first tick (or the first tick it sees after a start) it re-runs the strategy,
+//! and on the other ticks lets a tracking strategy revise its Dp ([`Strategy::track`]).
 //!
 //! The same `Robot` runs inside the in-process simulator and inside a robot process, so both
 //! produce the same floats for the same ticks.
@@ -105,22 +106,27 @@ impl Robot {
         let pose = own.pose;
         let new_goal =
             self.dp.is_none() || tick.tick_in_iteration == 0 || tick.iteration != self.iteration;
-        if new_goal {
-            let view = SwarmView {
-                me: self.id,
-                iteration: tick.iteration,
-                peers: &tick.slots,
-                map,
-                oracle: if self.strategy.wants_oracle() {
-                    oracle
-                } else {
-                    None
-                },
-            };
-            let d = self.strategy.decide(&view, &mut self.rng);
+        let view = SwarmView {
+            me: self.id,
+            iteration: tick.iteration,
+            tick: tick.tick,
+            peers: &tick.slots,
+            map,
+            oracle: if self.strategy.wants_oracle() {
+                oracle
+            } else {
+                None
+            },
+        };
+        let decision = if new_goal {
+            self.iteration = tick.iteration;
+            Some(self.strategy.decide(&view, &mut self.rng))
+        } else {
+            self.strategy.track(&view, &mut self.rng)
+        };
+        if let Some(d) = decision {
             self.dp = Some(d.dp);
             self.role = d.role;
-            self.iteration = tick.iteration;
         }
         let dp = self.dp.unwrap_or(pose);
         let bodies: Vec<Vec2> = tick.slots.iter().map(|s| s.pose).collect();

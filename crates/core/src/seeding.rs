@@ -1,6 +1,6 @@
 //! One random stream per owner, all derived from the run's single `--seed`.
 //!
-//! The world (map, scenario, target, sensing) and every robot each own their own ChaCha
+//! The world (map, scenario, target, sensing, sensor faults) and every robot each own their own ChaCha
 //! stream, seeded by a hash of `(seed, owner)`. No stream is shared between owners, so the
 //! order in which owners run (one process, or many) never changes what any of them draws.
 
@@ -19,8 +19,10 @@ pub enum Owner {
     Scenario,
     /// The target's random walk.
     Target,
-    /// The world's sensor noise.
+    /// The world's sensor noise and dropouts.
     Sensing,
+    /// Which sensors fail for good, and when (drawn once when the world is built).
+    Faults,
     /// Robot `id` in its `generation`-th incarnation (0 for the first start).
     Robot { id: u32, generation: u32 },
 }
@@ -40,6 +42,7 @@ pub fn owner_rng(seed: u64, owner: Owner) -> SimRng {
         Owner::Scenario => (2, 0, 0),
         Owner::Target => (3, 0, 0),
         Owner::Sensing => (4, 0, 0),
+        Owner::Faults => (6, 0, 0),
         Owner::Robot { id, generation } => (5, id as u64, generation as u64),
     };
     let mut key = [0u8; 32];

@@ -2,7 +2,9 @@
 //! place: the config file (if any) first, then each flag given on the command line; and the
 //! exit codes, decided for every error by one trait, [`Failure`].
 
-use hfc_core::config::{Config, ConfigError, PlannerKind, ScenarioKind, StrategyKind};
+use hfc_core::config::{
+    Config, ConfigError, PlannerKind, ScenarioKind, StrategyKind, TargetBehaviour,
+};
 use std::path::PathBuf;
 
 pub use hfc_core::failure::{EXIT_BAD_INPUT, EXIT_FAILURE, Failure, exit_code};
@@ -34,6 +36,13 @@ pub struct HuntArgs {
     /// Number of hunters, 1..=64 [default: 4].
     #[arg(long)]
     pub hunters: Option<usize>,
+    /// The target: walk (the paper's, one step per iteration) or evade (moves every tick,
+    /// flees the hunters it sees) [default: walk].
+    #[arg(long, value_enum)]
+    pub target: Option<TargetBehaviour>,
+    /// The evading target's speed as a multiple of the hunters' max_speed, (0, 3] [default: 1].
+    #[arg(long, value_name = "R")]
+    pub target_speed: Option<f32>,
 }
 
 impl HuntArgs {
@@ -54,6 +63,12 @@ impl HuntArgs {
         }
         if let Some(h) = self.hunters {
             cfg.hunters = h;
+        }
+        if let Some(t) = self.target {
+            cfg.target.behaviour = t;
+        }
+        if let Some(r) = self.target_speed {
+            cfg.target.speed = r;
         }
         cfg.scale_world();
         cfg.validate()?;

@@ -12,4 +12,4 @@ pub mod leader;
 pub mod roles;
 
 pub use correction::correct_desired_position;
-pub use roles::{Role, assign_roles};
+pub use roles::{Role, assign_roles, assign_roles_with_readings};

@@ -83,6 +83,27 @@ pub fn assign_roles(fitness: &[f32], alive: &[bool], antagonists: usize) -> Vec<
     roles
 }
 
+/// Roles when some robots have no reading this iteration (`reading[i]`, a failed or dropped
+/// sensor): the leader and antagonists are chosen among the robots with a reading, by
+/// [`assign_roles`] (a robot that cannot sense can neither climb nor search), and an alive
+/// robot without one follows the leader. When no alive robot has a reading, nobody leads and
+/// every alive robot gets [`Role::Follower`] (the strategy then holds its last Dp).
+pub fn assign_roles_with_readings(
+    fitness: &[f32],
+    alive: &[bool],
+    reading: &[bool],
+    antagonists: usize,
+) -> Vec<Role> {
+    let sensing: Vec<bool> = alive.iter().zip(reading).map(|(a, r)| *a && *r).collect();
+    let mut roles = assign_roles(fitness, &sensing, antagonists);
+    for i in 0..roles.len() {
+        if alive[i] && !sensing[i] {
+            roles[i] = Role::Follower;
+        }
+    }
+    roles
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,5 +135,24 @@ mod tests {
             roles,
             vec![Role::Follower, Role::None, Role::Antagonist, Role::Leader]
         );
+    }
+
+    #[test]
+    fn a_robot_without_a_reading_follows_and_never_leads() {
+        // Robot 1 would lead, but its sensor gave nothing this iteration.
+        let fit = [-3.0, -1.0, -5.0, -2.0];
+        let reading = [true, false, true, true];
+        let roles = assign_roles_with_readings(&fit, &[true; 4], &reading, 1);
+        assert_eq!(
+            roles,
+            vec![
+                Role::Follower,
+                Role::Follower,
+                Role::Antagonist,
+                Role::Leader
+            ]
+        );
+        let none = assign_roles_with_readings(&fit, &[true; 4], &[false; 4], 1);
+        assert_eq!(none, vec![Role::Follower; 4]);
     }
 }

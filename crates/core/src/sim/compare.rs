@@ -7,9 +7,14 @@
 //! note naming why, never silently. Rows are in the fixed order of `StrategyKind::ALL` ×
 //! `PlannerKind::ALL`, so the table of a seed range never depends on scheduling.
 
+//!
+//! [`compare_suite`] runs every strategy with the configured planner on each family of a
+//! suite ([`Suite::Hard`]: the paper's walk, evaders at three speeds, noisy and dropping
+//! sensors), one table per family.
+
 use super::SimError;
 use super::eval::{EvalReport, evaluate};
-use crate::config::{Config, PlannerKind, StrategyKind};
+use crate::config::{Config, PlannerKind, StrategyKind, TargetBehaviour};
 use serde::{Deserialize, Serialize};
 
 /// One method's results.
@@ -77,6 +82,127 @@ pub fn compare(
         hunters: base.hunters,
         rows,
         skipped,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// A documented set of hunt families for `swarm eval --compare --suite`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Suite {
+    /// Issue 20's harder hunts, one factor changed from the paper's hunt at a time: `walk`
+    /// (the paper), `evade-0.8` / `evade-1.0` / `evade-1.2` (an evader at that multiple of
+    /// the hunters' speed), `noise-0.5` (the walk, sensed distance noise σ = 0.5 m) and
+    /// `dropout-0.3` (the walk, 30 % of readings missing). Several targets are not part of
+    /// it: one world holds one target.
+    Hard,
+}
+
+/// One family of a suite: its name and its configuration.
+#[derive(Debug, Clone)]
+pub struct Family {
+    pub name: String,
+    pub config: Config,
+}
+
+impl Suite {
+    /// The families of the suite, each the base configuration with one change.
+    pub fn families(self, base: &Config) -> Vec<Family> {
+        let family = |name: &str, change: &dyn Fn(&mut Config)| {
+            let mut config = base.clone();
+            change(&mut config);
+            Family {
+                name: name.into(),
+                config,
+            }
+        };
+        let evade = |speed: f32| {
+            move |c: &mut Config| {
+                c.target.behaviour = TargetBehaviour::Evade;
+                c.target.speed = speed;
+            }
+        };
+        match self {
+            Suite::Hard => vec![
+                family("walk", &|c| c.target.behaviour = TargetBehaviour::Walk),
+                family("evade-0.8", &evade(0.8)),
+                family("evade-1.0", &evade(1.0)),
+                family("evade-1.2", &evade(1.2)),
+                family("noise-0.5", &|c| {
+                    c.target.behaviour = TargetBehaviour::Walk;
+                    c.sensing.noise_std = 0.5;
+                }),
+                family("dropout-0.3", &|c| {
+                    c.target.behaviour = TargetBehaviour::Walk;
+                    c.sensing.dropout = 0.3;
+                }),
+            ],
+        }
+    }
+}
+
+/// One family's table of a suite.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FamilyReport {
+    pub family: String,
+    #[serde(flatten)]
+    pub compare: CompareReport,
+}
+
+/// A whole suite, as `swarm eval --compare --suite S --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SuiteReport {
+    pub families: Vec<FamilyReport>,
+    /// Total wall time of the suite, s.
+    pub wall_time_s: f64,
+}
+
+/// Every strategy with `base`'s planner, on seeds `seed..seed + episodes` of every family
+/// of `suite`; `progress` is told each family and method before it starts.
+pub fn compare_suite(
+    base: &Config,
+    suite: Suite,
+    seed: u64,
+    episodes: u64,
+    threads: usize,
+    progress: &(dyn Fn(&str) + Sync),
+    per_hunt: &(dyn Fn(u64) + Sync),
+) -> Result<SuiteReport, SimError> {
+    let start = std::time::Instant::now();
+    let mut families = Vec::new();
+    for f in suite.families(base) {
+        f.config.validate()?;
+        let t0 = std::time::Instant::now();
+        let mut rows = Vec::new();
+        let mut skipped = Vec::new();
+        let mut cfg = f.config.clone();
+        for strategy in StrategyKind::ALL {
+            cfg.strategy = strategy;
+            if let Err(e) = cfg.validate() {
+                skipped.push(format!("{}: {e}", strategy.name()));
+                continue;
+            }
+            progress(&format!("{} {}", f.name, strategy.name()));
+            let (report, runs) = evaluate(&cfg, seed, episodes, threads, per_hunt)?;
+            rows.push(CompareRow {
+                report,
+                capture_iterations: runs.iter().map(|r| r.capture_iteration).collect(),
+            });
+        }
+        families.push(FamilyReport {
+            family: f.name,
+            compare: CompareReport {
+                episodes,
+                seed,
+                scenario: base.scenario.name().into(),
+                hunters: base.hunters,
+                rows,
+                skipped,
+                wall_time_s: t0.elapsed().as_secs_f64(),
+            },
+        });
+    }
+    Ok(SuiteReport {
+        families,
         wall_time_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -214,5 +340,35 @@ mod tests {
         let md = markdown_table(&c, "swarm eval --compare --episodes 3");
         assert_eq!(md.matches("\n| ").count(), c.rows.len() + 1);
         assert!(text_table(&c).contains("greedy-oracle"));
+    }
+
+    #[test]
+    fn the_hard_suite_changes_one_factor_per_family() {
+        let base = Config::default();
+        let fams = Suite::Hard.families(&base);
+        let names: Vec<&str> = fams.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "walk",
+                "evade-0.8",
+                "evade-1.0",
+                "evade-1.2",
+                "noise-0.5",
+                "dropout-0.3"
+            ]
+        );
+        assert_eq!(fams[0].config, base);
+        assert_eq!(fams[2].config.target.behaviour, TargetBehaviour::Evade);
+        assert_eq!(fams[3].config.target.speed, 1.2);
+        assert_eq!(fams[5].config.sensing.dropout, 0.3);
+        let mut small = base.clone();
+        small.planner = PlannerKind::Straight;
+        small.world.max_iterations = 20;
+        let r = compare_suite(&small, Suite::Hard, 0, 2, 1, &|_| {}, &|_| {}).expect("suite");
+        assert_eq!(r.families.len(), 6);
+        for f in &r.families {
+            assert_eq!(f.compare.rows.len(), StrategyKind::ALL.len());
+        }
     }
 }

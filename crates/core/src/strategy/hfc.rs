@@ -1,13 +1,17 @@
 //! `hfc`: the paper as read. Roles by fitness every iteration; the leader probes
 //! ([`crate::hfc::leader`]); antagonists search by eqs (1)–(4); followers summon (eq 6) or
 //! prey (eq 7) depending on Dconv (eq 5); followers' and the leader's Dp are corrected.
+//!
+//! Without a reading (a dropped or failed sensor) a robot cannot lead or search: it follows
+//! the leader ([`assign_roles_with_readings`]) and keeps its last own reading for the next
+//! climb; when no robot has one, every robot holds its last Dp.
 
 use super::{Decision, Strategy, SwarmView};
 use crate::config::Config;
 use crate::hfc::antagonist::{AntagonistSearch, SearchParams};
 use crate::hfc::follower::{self, StepVectors};
 use crate::hfc::leader::LeaderProbe;
-use crate::hfc::{Role, assign_roles, correct_desired_position};
+use crate::hfc::{Role, assign_roles_with_readings, correct_desired_position};
 use crate::seeding::SimRng;
 use glam::Vec2;
 use rand::Rng;
@@ -30,8 +34,10 @@ pub struct Hfc {
     dconv: f32,
     probe: LeaderProbe,
     search: AntagonistSearch,
-    /// Own pose and fitness at the previous decision.
+    /// Own pose and fitness at the previous decision with a reading.
     last: Option<(Vec2, f32)>,
+    /// The previous decision's Dp (held when no robot has a reading).
+    last_dp: Option<Vec2>,
 }
 
 impl Hfc {
@@ -46,6 +52,7 @@ impl Hfc {
             probe: LeaderProbe::default(),
             search: AntagonistSearch::default(),
             last: None,
+            last_dp: None,
         }
     }
 
@@ -53,12 +60,13 @@ impl Hfc {
     pub fn roles(&self, view: &SwarmView<'_>) -> Vec<Role> {
         let fitness: Vec<f32> = view.peers.iter().map(|s| s.fitness).collect();
         let alive: Vec<bool> = view.peers.iter().map(|s| s.alive).collect();
-        let n_alive = alive.iter().filter(|a| **a).count();
+        let reading: Vec<bool> = (0..view.peers.len()).map(|i| view.has_reading(i)).collect();
+        let n_sensing = reading.iter().filter(|r| **r).count();
         let na = match self.rule {
-            AntagonistRule::Configured => self.cfg.antagonist_count(n_alive),
-            AntagonistRule::Fixed(k) => k.min(n_alive.saturating_sub(1)),
+            AntagonistRule::Configured => self.cfg.antagonist_count(n_sensing),
+            AntagonistRule::Fixed(k) => k.min(n_sensing.saturating_sub(1)),
         };
-        assign_roles(&fitness, &alive, na)
+        assign_roles_with_readings(&fitness, &alive, &reading, na)
     }
 
     /// The leader's desired position (the probe), corrected.
@@ -114,8 +122,10 @@ impl Hfc {
         if role != Role::Antagonist {
             self.search.reset();
         }
-        let me = view.own();
-        self.last = Some((me.pose, me.fitness));
+        if view.has_reading(view.me) {
+            let me = view.own();
+            self.last = Some((me.pose, me.fitness));
+        }
     }
 }
 
@@ -123,18 +133,16 @@ impl Strategy for Hfc {
     fn decide(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Decision {
         let roles = self.roles(view);
         let role = roles[view.me];
-        let leader = roles
-            .iter()
-            .position(|r| *r == Role::Leader)
-            .map(|i| view.peers[i].pose)
-            .unwrap_or(view.own().pose);
-        let dp = match role {
-            Role::Leader => self.leader_dp(view, rng),
-            Role::Follower => self.follower_dp(view, leader, rng),
-            Role::Antagonist => self.antagonist_dp(view, leader, rng),
-            Role::None => view.own().pose,
+        let leader = roles.iter().position(|r| *r == Role::Leader);
+        let dp = match (role, leader) {
+            (Role::Follower, None) => self.last_dp.unwrap_or(view.own().pose),
+            (Role::Leader, _) => self.leader_dp(view, rng),
+            (Role::Follower, Some(l)) => self.follower_dp(view, view.peers[l].pose, rng),
+            (Role::Antagonist, Some(l)) => self.antagonist_dp(view, view.peers[l].pose, rng),
+            _ => view.own().pose,
         };
         self.finish(view, role);
+        self.last_dp = Some(dp);
         Decision { role, dp }
     }
 }

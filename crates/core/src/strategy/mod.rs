@@ -6,7 +6,13 @@
 //! tick. Nothing in a `SwarmView` reveals the target, except the explicitly named
 //! [`OracleTarget`] that the loop fills in only for a strategy whose
 //! [`Strategy::wants_oracle`] is true (the `greedy-oracle` reference).
+//!
+//! A strategy decides once per iteration ([`Strategy::decide`]); one that tracks a target
+//! moving every tick may also revise its Dp on the other ticks ([`Strategy::track`]). A peer
+//! whose fitness slot is [`crate::world::sensing::NO_READING`] has no reading this tick;
+//! strategies leave it out of whatever needs a reading ([`SwarmView::has_reading`]).
 
+pub mod encircle;
 pub mod hfc;
 pub mod oracle;
 pub mod random;
@@ -27,6 +33,8 @@ pub struct SwarmView<'a> {
     pub me: usize,
     /// The HFC iteration being started (from 1).
     pub iteration: u32,
+    /// The world's tick counter of the snapshot (from 0).
+    pub tick: u64,
     /// Every robot's published state at this tick (its own included).
     pub peers: &'a [Slot],
     /// The static map.
@@ -39,6 +47,11 @@ impl SwarmView<'_> {
     /// The deciding robot's own slot.
     pub fn own(&self) -> &Slot {
         &self.peers[self.me]
+    }
+
+    /// Whether slot `i` is alive and has a reading this tick.
+    pub fn has_reading(&self, i: usize) -> bool {
+        self.peers[i].alive && crate::world::sensing::is_reading(self.peers[i].fitness)
     }
 }
 
@@ -54,6 +67,11 @@ pub struct Decision {
 pub trait Strategy: Send {
     /// Decide for the robot `view.me`.
     fn decide(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Decision;
+    /// On a tick that is not an iteration's first: a revised decision, or None to keep the
+    /// iteration's Dp (the default: the paper decides once per iteration).
+    fn track(&mut self, _view: &SwarmView<'_>, _rng: &mut SimRng) -> Option<Decision> {
+        None
+    }
     /// Whether this strategy is the reference that may know the target.
     fn wants_oracle(&self) -> bool {
         false
@@ -66,6 +84,7 @@ pub fn make_strategy(cfg: &Config) -> Box<dyn Strategy> {
         StrategyKind::Hfc => Box::new(hfc::Hfc::new(cfg, hfc::AntagonistRule::Configured)),
         StrategyKind::HfcRing => Box::new(ring::HfcRing::new(cfg)),
         StrategyKind::HfcTrilaterate => Box::new(trilaterate::HfcTrilaterate::new(cfg)),
+        StrategyKind::HfcEncircle => Box::new(encircle::HfcEncircle::new(cfg)),
         StrategyKind::GreedyOracle => Box::new(oracle::GreedyOracle::new(cfg)),
         StrategyKind::Random => Box::new(random::RandomSearch::new(cfg)),
     }

@@ -1,9 +1,10 @@
 //! `greedy-oracle`, a reference: knows where the target is (the only strategy allowed to,
 //! through [`crate::world::OracleTarget`]) and takes a slot on a ring around it. It measures
-//! how fast a hunt can be when search costs nothing.
+//! how fast a hunt can be when search costs nothing. Against a target that moves every tick
+//! (`target.behaviour = "evade"`) it re-rings every tick.
 
 use super::{Decision, Strategy, SwarmView, ring_slots};
-use crate::config::Config;
+use crate::config::{Config, TargetBehaviour};
 use crate::hfc::{assign_roles, correct_desired_position};
 use crate::seeding::SimRng;
 
@@ -12,6 +13,7 @@ use crate::seeding::SimRng;
 pub struct GreedyOracle {
     radius: f32,
     clearance: f32,
+    tracks: bool,
 }
 
 impl GreedyOracle {
@@ -20,6 +22,7 @@ impl GreedyOracle {
         GreedyOracle {
             radius: cfg.trilaterate.radius,
             clearance: cfg.hfc.clearance,
+            tracks: cfg.target.behaviour == TargetBehaviour::Evade,
         }
     }
 }
@@ -44,6 +47,10 @@ impl Strategy for GreedyOracle {
             role,
             dp: correct_desired_position(view.map, dp, self.clearance),
         }
+    }
+
+    fn track(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Option<Decision> {
+        self.tracks.then(|| self.decide(view, rng))
     }
 
     fn wants_oracle(&self) -> bool {

@@ -2,15 +2,17 @@
 //! positions and distances all robots share — a linear least-squares trilateration over the
 //! alive robots — and the pack rings around the estimate. When fewer than three robots are
 //! alive, the fitness is not a distance, or the robots are too nearly collinear for a
-//! well-conditioned estimate, it falls back to `hfc`.
+//! well-conditioned estimate, it falls back to `hfc`. Robots without a reading are left out
+//! of the estimate. Against a target that moves every tick (`target.behaviour = "evade"`) it
+//! re-estimates and re-rings every tick; otherwise once per iteration, as before.
 
 use super::hfc::{AntagonistRule, Hfc};
 use super::{Decision, Strategy, SwarmView, ring_slots};
-use crate::config::{Config, FitnessKind};
+use crate::config::{Config, FitnessKind, TargetBehaviour};
 use crate::hfc::{Role, assign_roles, correct_desired_position};
 use crate::seeding::SimRng;
 use crate::world::Slot;
-use crate::world::sensing::distance_of_fitness;
+use crate::world::sensing::{distance_of_fitness, is_reading};
 use glam::Vec2;
 
 /// Least-squares target estimate from `(position, distance)` pairs: subtracting the first
@@ -54,6 +56,7 @@ pub struct HfcTrilaterate {
     radius: f32,
     min_conditioning: f32,
     clearance: f32,
+    tracks: bool,
 }
 
 impl HfcTrilaterate {
@@ -65,24 +68,16 @@ impl HfcTrilaterate {
             radius: cfg.trilaterate.radius,
             min_conditioning: cfg.trilaterate.min_conditioning,
             clearance: cfg.hfc.clearance,
+            tracks: cfg.target.behaviour == TargetBehaviour::Evade,
         }
     }
 
     fn estimate(&self, peers: &[Slot]) -> Option<Vec2> {
-        let pts: Option<Vec<(Vec2, f32)>> = peers
-            .iter()
-            .filter(|s| s.alive)
-            .map(|s| distance_of_fitness(self.fitness, s.fitness).map(|d| (s.pose, d)))
-            .collect();
-        trilaterate(&pts?, self.min_conditioning)
+        estimate_target(peers, self.fitness, self.min_conditioning)
     }
-}
 
-impl Strategy for HfcTrilaterate {
-    fn decide(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Decision {
-        let Some(target) = self.estimate(view.peers) else {
-            return self.fallback.decide(view, rng);
-        };
+    /// The ring decision around `target`.
+    fn ring(&self, view: &SwarmView<'_>, target: Vec2) -> Decision {
         let fitness: Vec<f32> = view.peers.iter().map(|s| s.fitness).collect();
         let alive: Vec<bool> = view.peers.iter().map(|s| s.alive).collect();
         let role = assign_roles(&fitness, &alive, 0)[view.me];
@@ -92,11 +87,39 @@ impl Strategy for HfcTrilaterate {
             .find(|(m, _)| *m == view.me)
             .map(|(_, p)| p)
             .unwrap_or(target);
-        self.fallback.finish(view, Role::None);
         Decision {
             role,
             dp: correct_desired_position(view.map, dp, self.clearance),
         }
+    }
+}
+
+/// The trilaterated target from the alive robots that have a reading, when the fitness is a
+/// distance (None otherwise, or when [`trilaterate`] refuses).
+pub fn estimate_target(peers: &[Slot], kind: FitnessKind, min_conditioning: f32) -> Option<Vec2> {
+    let pts: Option<Vec<(Vec2, f32)>> = peers
+        .iter()
+        .filter(|s| s.alive && is_reading(s.fitness))
+        .map(|s| distance_of_fitness(kind, s.fitness).map(|d| (s.pose, d)))
+        .collect();
+    trilaterate(&pts?, min_conditioning)
+}
+
+impl Strategy for HfcTrilaterate {
+    fn decide(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Decision {
+        let Some(target) = self.estimate(view.peers) else {
+            return self.fallback.decide(view, rng);
+        };
+        self.fallback.finish(view, Role::None);
+        self.ring(view, target)
+    }
+
+    fn track(&mut self, view: &SwarmView<'_>, _rng: &mut SimRng) -> Option<Decision> {
+        if !self.tracks {
+            return None;
+        }
+        let target = self.estimate(view.peers)?;
+        Some(self.ring(view, target))
     }
 }
 

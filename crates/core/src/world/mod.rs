@@ -11,15 +11,16 @@
 //! `WorldTick` reveals it; no accepted pose ever overlaps an obstacle, a wall or another robot.
 
 pub mod capture;
+pub mod evade;
 pub mod grid;
 pub mod hash;
 pub mod map;
-pub mod obstacle_index;
 pub mod mapgen;
+pub mod obstacle_index;
 pub mod sensing;
 pub mod target;
 
-use crate::config::Config;
+use crate::config::{Config, TargetBehaviour};
 use crate::seeding::{Owner, RngState, SimRng, owner_rng};
 use glam::Vec2;
 use hash::TrajectoryHash;
@@ -127,6 +128,9 @@ pub struct WorldSnapshot {
     pub hash: TrajectoryHash,
     pub capture: Option<(u32, Vec2)>,
     pub done: bool,
+    /// The evading target's heading (0 for a walking target).
+    #[serde(default)]
+    pub evader_heading: f32,
 }
 
 /// The world state machine.
@@ -138,6 +142,8 @@ pub struct World {
     target: Vec2,
     target_rng: SimRng,
     sensing_rng: SimRng,
+    evader: evade::Evader,
+    failures: sensing::FailureSchedule,
     poses: Vec<Vec2>,
     fitness: Vec<f32>,
     alive: Vec<bool>,
@@ -167,6 +173,12 @@ impl World {
             target: layout.target,
             target_rng: owner_rng(seed, Owner::Target),
             sensing_rng: owner_rng(seed, Owner::Sensing),
+            evader: evade::Evader::default(),
+            failures: sensing::FailureSchedule::draw(
+                &cfg.sensing,
+                n,
+                &mut owner_rng(seed, Owner::Faults),
+            ),
             poses: layout.hunters,
             fitness: vec![0.0; n],
             alive: vec![true; n],
@@ -283,6 +295,9 @@ impl World {
             self.path_length[i] += (sweep.end - from).length();
             self.poses[i] = sweep.end;
         }
+        if self.cfg.target.behaviour == TargetBehaviour::Evade {
+            self.evade();
+        }
         self.tick += 1;
         self.tick_in_iteration += 1;
         self.sense_all();
@@ -337,6 +352,7 @@ impl World {
             hash: self.hash,
             capture: self.capture,
             done: self.done,
+            evader_heading: self.evader.heading(),
         }
     }
 
@@ -373,27 +389,49 @@ impl World {
         world.hash = snap.hash;
         world.capture = snap.capture;
         world.done = snap.done;
+        world.evader = evade::Evader::with_heading(snap.evader_heading);
         Ok(world)
     }
 
     fn begin_iteration(&mut self) {
         self.iteration += 1;
         self.tick_in_iteration = 0;
-        let hunters: Vec<Vec2> = self
-            .poses
+        if self.cfg.target.behaviour == TargetBehaviour::Walk {
+            let hunters = self.alive_hunters();
+            self.target = target::step_target(
+                self.target,
+                &self.map,
+                &self.cfg.target,
+                &hunters,
+                &mut self.target_rng,
+            );
+        }
+        self.sense_all();
+        self.check_capture();
+    }
+
+    /// The evading target's move of this tick, after the hunters' ([`evade`]).
+    fn evade(&mut self) {
+        let hunters = self.alive_hunters();
+        let w = &self.cfg.world;
+        let input = evade::EvadeInput {
+            map: &self.map,
+            hunters: &hunters,
+            robot_radius: w.robot_radius,
+            max_speed: w.max_speed,
+            dt: w.tick_dt,
+        };
+        self.target = self
+            .evader
+            .step(self.target, &self.cfg.target, &input, &mut self.target_rng);
+    }
+
+    fn alive_hunters(&self) -> Vec<Vec2> {
+        self.poses
             .iter()
             .zip(&self.alive)
             .filter_map(|(p, a)| a.then_some(*p))
-            .collect();
-        self.target = target::step_target(
-            self.target,
-            &self.map,
-            &self.cfg.target,
-            &hunters,
-            &mut self.target_rng,
-        );
-        self.sense_all();
-        self.check_capture();
+            .collect()
     }
 
     fn sense_all(&mut self) {
@@ -404,6 +442,9 @@ impl World {
                 self.target,
                 &mut self.sensing_rng,
             );
+            if self.failures.has_failed(i, self.iteration) {
+                self.fitness[i] = sensing::NO_READING;
+            }
         }
     }
 
