@@ -186,6 +186,14 @@ fn draw_target_path<'a, DB: DrawingBackend + 'a>(
 where
     DB::ErrorType: 'static,
 {
+    // The line follows every tick (an evading target moves every tick, the walk once per
+    // iteration); the markers stand at the iteration starts.
+    let path: Vec<(f32, f32)> = rec
+        .frames
+        .iter()
+        .filter_map(target_at)
+        .map(|p| (p.x, p.y))
+        .collect();
     let pts: Vec<(f32, f32)> = iteration_starts(rec)
         .iter()
         .filter_map(|f| target_at(f))
@@ -193,10 +201,7 @@ where
         .collect();
     let c = rgb(palette::TARGET);
     chart
-        .draw_series(std::iter::once(PathElement::new(
-            pts.clone(),
-            c.stroke_width(2),
-        )))?
+        .draw_series(std::iter::once(PathElement::new(path, c.stroke_width(2))))?
         .label("target")
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
     chart.draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, c.filled())))?;
@@ -366,6 +371,16 @@ impl Figure for MapFigure<'_> {
                 }
                 // The last few iterations of each path, then the robots where they stand.
                 let tail = (rec.config.world.ticks_per_iteration as usize * 3).max(1);
+                let from = rec.frames.len().saturating_sub(tail);
+                let target_tail: Vec<(f32, f32)> = rec.frames[from..]
+                    .iter()
+                    .filter_map(target_at)
+                    .map(|p| (p.x, p.y))
+                    .collect();
+                chart.draw_series(std::iter::once(PathElement::new(
+                    target_tail,
+                    rgb(palette::TARGET).stroke_width(2),
+                )))?;
                 for (i, t) in tracks.iter().enumerate() {
                     let from = t.len().saturating_sub(tail);
                     draw_track(&mut chart, &t[from..], 2, false)?;
