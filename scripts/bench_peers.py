@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Environment steps per second of the peers, measured like `swarm bench sim`.
+"""Environment steps per second of the peers, measured like `swarm bench sim`, and of hfc-swarm
+from Python (the `hfc_swarm` package of ./python) in the same run.
 
 MPE2 (PettingZoo) `simple_tag_v3` and VMAS `simple_tag`, sized like the hfc-swarm benchmark
 environment: 4 chasers (adversaries), 1 prey, 4 obstacles, continuous actions, random actions,
@@ -13,10 +14,17 @@ with the reason; the script still exits 0. VMAS needs PyTorch: the wheel on the 
 index is the CUDA build (~3 GB with its nvidia wheels) but runs on the CPU here; its thread
 count is set per measurement (torch.set_num_threads).
 
+hfc_swarm (default on, --no-hfc to skip): `hunt_v0.parallel_env()` (one env, the PettingZoo
+parallel API, random velocity actions, the default hunt: 4 hunters, episodes end on capture or
+at world.max_iterations, reset counted) and `VecHunt` at each of --hfc-envs (1 and 2 threads,
+one step = every env steps once), installed into the same venv with `pip install ./python`
+(maturin from the venv, cargo's target dir = the workspace's target/, release).
+
 Prints one JSON object: {"peers": [{"name", "envs", "threads", "env_steps_per_s", "runs",
 "steps", "version"} | {"name", "envs", "threads", "skipped"}], "episode_steps": ...}.
 
-Usage: python3 scripts/bench_peers.py [--venv DIR] [--no-install] [--repeats 3]
+Usage: python3 scripts/bench_peers.py [--venv DIR] [--no-install] [--repeats 3] [--no-hfc]
+       [--hfc-steps 30000] [--hfc-vec-steps 200000] [--hfc-envs 1,256] [--only mpe,vmas,hfc]
        [--mpe-steps 3000] [--vmas-steps 100] [--vmas-envs 1,16,256] [--episode-steps 100]
 """
 
@@ -29,6 +37,8 @@ import sys
 import time
 
 MPE_PIN = ["mpe2==1.1.1", "pettingzoo==1.27.0"]
+HFC_BUILD_PIN = ["maturin==1.16.0"]
+REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 VMAS_PIN = ["vmas==1.5.2"]
 
 CHASERS, PREY, OBSTACLES = 4, 1, 4
@@ -38,7 +48,26 @@ def log(msg):
     print(f"bench_peers: {msg}", file=sys.stderr, flush=True)
 
 
-def ensure_venv(venv, install):
+def install_hfc(py):
+    """pip install ./python into the venv (maturin from the venv, the workspace's target dir)."""
+    r = subprocess.run([py, "-m", "pip", "install", "--quiet", *HFC_BUILD_PIN],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        log(f"cannot install maturin (hfc_swarm will be skipped): {r.stderr.strip()[-300:]}")
+        return
+    env = dict(os.environ, CARGO_TARGET_DIR=os.path.join(REPO, "target"))
+    env["PATH"] = os.path.dirname(py) + os.pathsep + env.get("PATH", "")
+    start = time.perf_counter()
+    r = subprocess.run([py, "-m", "pip", "install", "--quiet", "--no-build-isolation",
+                        "--force-reinstall", "--no-deps", os.path.join(REPO, "python")],
+                       env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        log(f"cannot install hfc_swarm (it will be skipped): {r.stderr.strip()[-600:]}")
+    else:
+        log(f"pip install ./python: {time.perf_counter() - start:.1f} s")
+
+
+def ensure_venv(venv, install, hfc=True):
     """Create the venv and install the peers (each optional). Returns its python, or None."""
     py = os.path.join(venv, "bin", "python")
     if not os.path.exists(py):
@@ -58,6 +87,8 @@ def ensure_venv(venv, install):
             )
             if r.returncode != 0:
                 log(f"cannot install {name} (it will be skipped): {r.stderr.strip()[-300:]}")
+        if hfc:
+            install_hfc(py)
     return py
 
 
@@ -172,6 +203,65 @@ def bench_vmas(args):
     return rows
 
 
+def bench_hfc(args):
+    """hfc_swarm from Python: hunt_v0 (PettingZoo parallel API, one env) and VecHunt."""
+    rows = []
+    envs_list = [int(x) for x in args.hfc_envs.split(",") if x.strip()]
+    try:
+        import numpy as np
+        import hfc_swarm
+    except Exception as e:  # noqa: BLE001
+        rows.append({"name": "hfc_swarm hunt_v0 (parallel)", "envs": 1, "threads": 1,
+                     "skipped": f"import failed: {e}"})
+        return rows
+    rng = np.random.default_rng(0)
+
+    def parallel_once():
+        env = hfc_swarm.hunt_v0.parallel_env()
+        env.reset(seed=0)
+        agents = env.possible_agents
+        start = time.perf_counter()
+        for _ in range(args.hfc_steps):
+            if not env.agents:
+                env.reset()
+            actions = {a: rng.random(2, dtype=np.float32) * 8 - 4 for a in env.agents}
+            env.step(actions)
+        return args.hfc_steps, time.perf_counter() - start
+
+    try:
+        rates = timed_runs(args.repeats, parallel_once)
+        rows.append({"name": "hfc_swarm hunt_v0 (parallel)", "envs": 1, "threads": 1,
+                     "env_steps_per_s": statistics.median(rates), "runs": rates,
+                     "steps": args.hfc_steps, "version": "0.1.0"})
+        log(f"hfc_swarm hunt_v0 parallel: {statistics.median(rates):.0f} env steps/s")
+    except Exception as e:  # noqa: BLE001
+        rows.append({"name": "hfc_swarm hunt_v0 (parallel)", "envs": 1, "threads": 1,
+                     "skipped": f"failed: {e}"})
+    for threads in (1, 2):
+        for envs in envs_list:
+            steps = max(args.hfc_vec_steps // envs, 20)
+
+            def once():
+                vec = hfc_swarm.VecHunt(envs, seed=0, threads=threads)
+                vec.reset()
+                acts = rng.random((steps, envs, vec.n_agents, 2), dtype=np.float32) * 8 - 4
+                start = time.perf_counter()
+                for k in range(steps):
+                    vec.step(acts[k])
+                return steps * envs, time.perf_counter() - start
+            try:
+                rates = timed_runs(args.repeats, once)
+                rows.append({"name": "hfc_swarm VecHunt", "envs": envs, "threads": threads,
+                             "env_steps_per_s": statistics.median(rates), "runs": rates,
+                             "steps": steps * envs, "version": "0.1.0"})
+                log(f"hfc_swarm VecHunt envs {envs} threads {threads}: "
+                    f"{statistics.median(rates):.0f} env steps/s")
+            except Exception as e:  # noqa: BLE001
+                rows.append({"name": "hfc_swarm VecHunt", "envs": envs, "threads": threads,
+                             "skipped": f"failed: {e}"})
+    return rows
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     here = os.path.dirname(os.path.abspath(__file__))
@@ -183,10 +273,16 @@ def main():
     p.add_argument("--vmas-steps", type=int, default=100)
     p.add_argument("--vmas-envs", default="1,16,256")
     p.add_argument("--episode-steps", type=int, default=100)
+    p.add_argument("--no-hfc", action="store_true", help="skip hfc_swarm")
+    p.add_argument("--hfc-steps", type=int, default=30000)
+    p.add_argument("--hfc-vec-steps", type=int, default=200000,
+                   help="env steps per VecHunt run (divided over its envs)")
+    p.add_argument("--hfc-envs", default="1,256")
+    p.add_argument("--only", default="", help="comma list of mpe,vmas,hfc (default all)")
     args = p.parse_args()
 
     if not args.inside:
-        py = ensure_venv(os.path.abspath(args.venv), not args.no_install)
+        py = ensure_venv(os.path.abspath(args.venv), not args.no_install, not args.no_hfc)
         if py is None:
             print(json.dumps({"peers": [
                 {"name": n, "envs": 1, "threads": 1, "skipped": "no virtualenv"}
@@ -195,7 +291,16 @@ def main():
         forwarded = [a for a in sys.argv[1:]]
         return subprocess.run([py, os.path.abspath(__file__), "--inside", *forwarded]).returncode
 
-    peers = bench_mpe(args) + bench_vmas(args)
+    only = set(x for x in args.only.split(",") if x) or {"mpe", "vmas", "hfc"}
+    if args.no_hfc:
+        only.discard("hfc")
+    peers = []
+    if "mpe" in only:
+        peers += bench_mpe(args)
+    if "vmas" in only:
+        peers += bench_vmas(args)
+    if "hfc" in only:
+        peers += bench_hfc(args)
     print(json.dumps({"peers": peers, "episode_steps": args.episode_steps,
                       "chasers": CHASERS, "prey": PREY, "obstacles": OBSTACLES,
                       "python": sys.version.split()[0]}))

@@ -151,6 +151,7 @@ impl VecHunt {
                 actions.len()
             )));
         }
+        // Contiguous chunks, one per thread; one chunk runs on the calling thread.
         let chunk = e.div_ceil(self.threads);
         let out = &mut self.out;
         let work = self
@@ -179,7 +180,7 @@ impl VecHunt {
                     truncated: trunc,
                 },
             );
-        if self.threads == 1 {
+        if self.threads == 1 || chunk >= e {
             for c in work {
                 c.run()?;
             }
