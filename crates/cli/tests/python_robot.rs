@@ -52,19 +52,6 @@ fn launch_with_external(id: &str, extra: &[&str]) -> Child {
     spawn("swarm-launch", &args)
 }
 
-fn lines(out: &std::process::Output) -> Vec<serde_json::Value> {
-    assert!(
-        out.status.success(),
-        "{:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
-        .collect()
-}
-
 #[test]
 fn a_python_robot_takes_its_slot_and_a_python_observer_sees_the_hunt() {
     let py = python();
@@ -72,8 +59,8 @@ fn a_python_robot_takes_its_slot_and_a_python_observer_sees_the_hunt() {
     let launcher = launch_with_external(&id, &["--seed", "0"]);
     let observer = python_example(&py, "observer.py", &["--swarm-id", &id, "--json"]);
     let robot = python_example(&py, "robot.py", &["--swarm-id", &id, "--id", "3", "--json"]);
-    let r = lines(&wait_output(robot, LONG));
-    let o = lines(&wait_output(observer, LONG));
+    let r = json_lines(&wait_output(robot, LONG));
+    let o = json_lines(&wait_output(observer, LONG));
     let (v, _) = finish_launch(launcher, &id, LONG);
 
     assert_eq!(v["finished"], true, "{v}");
@@ -108,7 +95,7 @@ fn a_python_robot_publishing_garbage_is_dropped_and_counted_like_a_rust_one() {
         "robot.py",
         &["--swarm-id", &id, "--id", "3", "--json", "--garbage"],
     );
-    let r = lines(&wait_output(robot, LONG));
+    let r = json_lines(&wait_output(robot, LONG));
     let (v, _) = finish_launch(launcher, &id, LONG);
     assert_eq!(v["finished"], true, "{v}");
     let nan = v["drops"]["NonFinite"].as_u64().unwrap_or(0);
@@ -125,8 +112,14 @@ fn a_python_robot_publishing_garbage_is_dropped_and_counted_like_a_rust_one() {
 #[test]
 fn a_robot_for_an_external_slot_with_another_seed_refuses_with_exit_2() {
     let id = unique_id("extseed");
-    // Paced: the world is still there when the refusal comes.
-    let launcher = launch_with_external(&id, &["--seed", "0", "--rate", "50"]);
+    // Paced, so that the world is still there when the refusal comes; a short join allowance
+    // and a late start, so that the robot joins a hunt that no longer waits for it (the world
+    // must still hand it the map).
+    let launcher = launch_with_external(
+        &id,
+        &["--seed", "0", "--rate", "20", "--join-timeout-ms", "200"],
+    );
+    std::thread::sleep(Duration::from_millis(1500));
     let out = run(
         "swarm-robot",
         &[

@@ -283,6 +283,12 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 let _ = p.update_connections();
             }
         };
+        // Once an iteration whatever the wait: when every registered robot answers at once
+        // the wait below never gets to it, and a robot starting late (an external one, a
+        // lost one coming back) would never receive the map.
+        if tick.tick_in_iteration == 0 {
+            connect();
+        }
         match wait_for_states(
             opts,
             &node,
