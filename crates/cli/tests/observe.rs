@@ -17,19 +17,6 @@ fn ctl(id: &str, args: &[&str]) -> std::process::Output {
     run("swarm-ctl", &a, LONG)
 }
 
-fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
-    assert!(
-        out.status.success(),
-        "{:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
-        .collect()
-}
-
 /// The services (name, payload type) and node names of swarm `id`, listed through
 /// iceoryx2's own API with `Config::default()` — what `iox2 service list` / `node list` use.
 fn iceoryx2_default_listing(id: &str) -> (Vec<(String, Option<String>)>, Vec<String>) {

@@ -387,19 +387,7 @@ impl Map {
         robots: &[Vec2],
         robot_radius: f32,
     ) -> f32 {
-        let mut best = max;
-        for axis in 0..2 {
-            let bound = if dir[axis] > 0.0 {
-                Some((self.dims()[axis] - origin[axis]) / dir[axis])
-            } else if dir[axis] < 0.0 {
-                Some(-origin[axis] / dir[axis])
-            } else {
-                None
-            };
-            if let Some(t) = bound {
-                best = best.min(t.max(0.0));
-            }
-        }
+        let mut best = self.wall_distance(origin, dir, max);
         let end = origin + dir * best;
         self.all_near(origin.min(end), origin.max(end), |o| {
             if let Some(t) = o.ray_distance(origin, dir, best) {
@@ -451,6 +439,18 @@ impl Map {
         robot_radius: f32,
     ) -> f32 {
         debug_assert!(max <= near.reach, "a ray longer than the gathered reach");
+        let mut best = self.wall_distance(origin, dir, max);
+        for &k in &near.obstacles {
+            if let Some(t) = self.obstacles[k as usize].ray_distance(origin, dir, best) {
+                best = best.min(t);
+            }
+        }
+        ray_bodies(origin, dir, best, &near.bodies, robot_radius)
+    }
+
+    /// The distance along a ray from `origin` in unit direction `dir` to the world's edge,
+    /// capped at `max`.
+    fn wall_distance(&self, origin: Vec2, dir: Vec2, max: f32) -> f32 {
         let mut best = max;
         for axis in 0..2 {
             let bound = if dir[axis] > 0.0 {
@@ -464,12 +464,7 @@ impl Map {
                 best = best.min(t.max(0.0));
             }
         }
-        for &k in &near.obstacles {
-            if let Some(t) = self.obstacles[k as usize].ray_distance(origin, dir, best) {
-                best = best.min(t);
-            }
-        }
-        ray_bodies(origin, dir, best, &near.bodies, robot_radius)
+        best
     }
 
     /// (W, H) as a vector.
