@@ -78,9 +78,14 @@ fn pip_install_then_pytest() {
 
     let t2 = Instant::now();
     let mut pytest = Command::new(&python);
-    pytest
-        .current_dir(&repo)
-        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]);
+    pytest.current_dir(&repo).args([
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "python/tests",
+    ]);
     let out = pytest.output().expect("run pytest");
     check("pytest python/tests", &out);
     let pytest_s = t2.elapsed().as_secs_f64();

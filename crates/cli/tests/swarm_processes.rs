@@ -75,8 +75,11 @@ fn equivalence_holds_for_an_evading_target_and_failing_sensors() {
     let dir = std::env::temp_dir().join(format!("hfc-evade-eq-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let cfg = dir.join("sensors.toml");
-    std::fs::write(&cfg, "[sensing]\ndropout = 0.3\nfailures = 1\nfailure_iteration = 3\n")
-        .expect("config");
+    std::fs::write(
+        &cfg,
+        "[sensing]\ndropout = 0.3\nfailures = 1\nfailure_iteration = 3\n",
+    )
+    .expect("config");
     let cfg = cfg.to_string_lossy().into_owned();
     for (strategy, extra) in [
         ("hfc-encircle", vec!["--target-speed", "1.2"]),
