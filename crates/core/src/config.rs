@@ -374,7 +374,8 @@ pub struct SensingConfig {
     /// 0..=hunters. Default 0.
     pub failures: usize,
     /// Each failing sensor fails at an iteration drawn uniformly from
-    /// 1..=failure_iteration. Range 1..=world.max_iterations. Default 20.
+    /// 1..=failure_iteration (one drawn past the hunt's last iteration never happens).
+    /// Range 1..=100000. Default 20.
     pub failure_iteration: u32,
 }
 
@@ -809,7 +810,7 @@ impl Config {
             "sensing.failure_iteration",
             se.failure_iteration as usize,
             1,
-            w.max_iterations as usize,
+            100_000,
         )?;
         let c = &self.capture;
         check_count("capture.min_hunters", c.min_hunters, 1, self.hunters)?;
@@ -1044,8 +1045,8 @@ noise_std = 0.0
 dropout = 0.0
 # Robots whose sensor fails for the rest of the hunt (chosen from the seed), 0..=hunters.
 failures = 0
-# A failing sensor fails at an iteration drawn uniformly from 1..=failure_iteration,
-# 1..=world.max_iterations.
+# A failing sensor fails at an iteration drawn uniformly from 1..=failure_iteration
+# (one past the hunt's end never happens), 1..=100000.
 failure_iteration = 20
 
 [capture]
