@@ -1,5 +1,5 @@
 //! The Python surface of `hfc_swarm._core`: thin `#[pyclass]` wrappers around [`HuntEnv`],
-//! [`PlanEnv`] and [`VecHunt`] that convert numpy arrays in and out. The PettingZoo classes
+//! [`PlanEnv`] and [`VecHunt`](crate::vector::VecHunt) that convert numpy arrays in and out. The PettingZoo classes
 //! (`hfc_swarm.hunt_v0`, `hfc_swarm.plan_v0`) are Python, on top of these.
 //!
 //! Invariants: every method returns `PyResult` and maps [`crate::error::EnvError`] to a Python

@@ -186,8 +186,8 @@ pub fn spread_bearings(center: Vec2, poses: &[Vec2]) -> Vec<f32> {
 /// The ring's radius: `r_min` once every robot is near its bearing, wider while the
 /// formation is still open, so the robots close in spread out rather than one behind
 /// another. Each robot's angular error e_i (radians, from its slot's bearing) allows it a
-/// radius of r_min + w · |e_i| · d_i (d_i its distance to the centre, w = [`WIDENING`]); the
-/// ring takes the largest, at most [`WIDEST`] · r_min.
+/// radius of r_min + w · |e_i| · d_i (d_i its distance to the centre, w = `WIDENING`); the
+/// ring takes the largest, at most `WIDEST` · r_min.
 pub fn ring_radius(center: Vec2, poses: &[Vec2], bearings: &[f32], r_min: f32) -> f32 {
     poses
         .iter()
