@@ -45,6 +45,17 @@ pub struct SlotMsg {
     pub generation: u32,
 }
 
+impl From<&hfc_core::world::Slot> for SlotMsg {
+    fn from(s: &hfc_core::world::Slot) -> SlotMsg {
+        SlotMsg {
+            pose: s.pose,
+            fitness: s.fitness,
+            alive: s.alive,
+            generation: s.generation,
+        }
+    }
+}
+
 /// `/hfc/world_tick`: what the world published at a tick (what the robots acted on).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct WorldTickMsg {

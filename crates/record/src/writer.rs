@@ -492,12 +492,7 @@ impl Recorder {
             slots: (0, 0),
             decisions: (0, 0),
         };
-        let slots = tick.slots.iter().map(|s| SlotMsg {
-            pose: s.pose,
-            fitness: s.fitness,
-            alive: s.alive,
-            generation: s.generation,
-        });
+        let slots = tick.slots.iter().map(SlotMsg::from);
         self.batch.push_tick(head, slots, decisions);
         self.after_push();
     }

@@ -53,23 +53,15 @@ impl TickAssembler {
         if self.is_past(t.tick) {
             return;
         }
-        let n = (t.robot_count as usize).min(t.slots.len());
+        let core = crate::swarm::convert::tick_from_shm(t);
         let msg = WorldTickMsg {
-            tick: t.tick,
-            iteration: t.iteration,
-            tick_in_iteration: t.tick_in_iteration,
-            captured: t.captured != 0,
-            done: t.done != 0,
+            tick: core.tick,
+            iteration: core.iteration,
+            tick_in_iteration: core.tick_in_iteration,
+            captured: core.captured,
+            done: core.done,
             leader: None,
-            slots: t.slots[..n]
-                .iter()
-                .map(|s| SlotMsg {
-                    pose: Vec2::from(s.pose),
-                    fitness: s.fitness,
-                    alive: s.alive != 0,
-                    generation: s.generation,
-                })
-                .collect(),
+            slots: core.slots.iter().map(SlotMsg::from).collect(),
         };
         self.newest_world = Some(self.newest_world.map_or(t.tick, |n| n.max(t.tick)));
         self.worlds.entry(t.tick).or_insert(msg);
