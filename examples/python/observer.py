@@ -49,10 +49,12 @@ def main():
     ap.add_argument("--json", action="store_true", help="one JSON object per tick")
     ap.add_argument("--count", type=int, default=0, help="stop after this many ticks")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds without a tick")
+    ap.add_argument("--join-wait", type=float, default=10.0,
+                    help="seconds to wait for the swarm to appear")
     args = ap.parse_args()
 
     try:
-        bus = Bus(args.swarm_id, f"py-observer-{os.getpid()}")
+        bus = Bus(args.swarm_id, f"py-observer-{os.getpid()}", args.join_wait)
         ticks, listener = bus.subscriber(hfc.TOPIC_WORLD_TICK, hfc.WorldTick)
     except (ValueError, iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
         print(f"observer.py: cannot open the swarm {args.swarm_id!r}: {e}", file=sys.stderr)

@@ -100,6 +100,8 @@ def main():
     ap.add_argument("--garbage", action="store_true", help="publish NaN velocities")
     ap.add_argument("--json", action="store_true", help="print a summary line at the end")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds without a tick")
+    ap.add_argument("--join-wait", type=float, default=10.0,
+                    help="seconds to wait for the swarm to appear")
     args = ap.parse_args()
 
     stop = {"now": False}
@@ -107,7 +109,7 @@ def main():
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
 
     try:
-        bus = Bus(args.swarm_id, f"py-robot-{args.id}")
+        bus = Bus(args.swarm_id, f"py-robot-{args.id}", args.join_wait)
         ticks, tick_events = bus.subscriber(hfc.TOPIC_WORLD_TICK, hfc.WorldTick)
         maps, map_events = bus.subscriber(hfc.TOPIC_MAP, iox2.Slice[hfc.Obstacle], hfc.MapInfo)
         states, state_events = bus.publisher(hfc.TOPIC_ROBOT_STATE, hfc.RobotState)

@@ -12,6 +12,7 @@ Node names follow the swarm's: `hfc/<swarm-id>/<role>`, so `iox2 node list` and
 
 import os
 import sys
+import time
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(_HERE, "..", "..", "shm-layout", "python"))
@@ -25,9 +26,12 @@ __all__ = ["iox2", "hfc", "Bus"]
 class Bus:
     """One iceoryx2 node of a swarm and the topics it opens through it."""
 
-    def __init__(self, swarm_id, role):
+    def __init__(self, swarm_id, role, join_wait=10.0):
+        """`join_wait`: seconds to wait for the swarm's services to appear (a process
+        started together with `swarm-launch` may come before the world has made them)."""
         iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.swarm_id = swarm_id
+        self.join_deadline = time.monotonic() + max(0.0, join_wait)
         name = iox2.NodeName.new(f"hfc/{swarm_id}/{role}")
         self.node = iox2.NodeBuilder.new().name(name).create(iox2.ServiceType.Ipc)
 
@@ -39,11 +43,23 @@ class Bus:
         if user_header is not None:
             builder = builder.user_header(user_header)
         # The Rust processes create the services; a process of another language only
-        # opens them, so that a typo'd swarm id fails instead of waiting forever.
-        return builder.open()
+        # opens them, so that a typo'd swarm id fails (after `join_wait`) instead of
+        # waiting forever.
+        return self._open(builder.open)
 
     def _event(self, topic):
-        return self.node.service_builder(self._name(topic)).event().open()
+        return self._open(self.node.service_builder(self._name(topic)).event().open)
+
+    def _open(self, open_service):
+        """`open_service()`, retried while the service does not exist yet and the join
+        allowance lasts; any other error (a type mismatch, say) is raised at once."""
+        while True:
+            try:
+                return open_service()
+            except (iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
+                if "DoesNotExist" not in str(e) or time.monotonic() >= self.join_deadline:
+                    raise
+            time.sleep(0.05)
 
     def subscriber(self, topic, payload, user_header=None):
         """A subscriber of `topic` and the listener of its event service."""

@@ -29,6 +29,9 @@ fn python() -> PathBuf {
 fn python_example(python: &PathBuf, script: &str, args: &[&str]) -> Child {
     Command::new(python)
         .arg(examples().join(script))
+        // Started together with the launcher: the swarm's services may take a while to
+        // appear on a loaded machine (a later `--join-wait` in `args` wins).
+        .args(["--join-wait", "120"])
         .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -56,9 +59,13 @@ fn launch_with_external(id: &str, extra: &[&str]) -> Child {
 fn a_python_robot_takes_its_slot_and_a_python_observer_sees_the_hunt() {
     let py = python();
     let id = unique_id("pyrobot");
-    let launcher = launch_with_external(&id, &["--seed", "0"]);
+    // The Python processes start first: they wait for the swarm to appear, and a waiting
+    // external robot does not make the swarm id look taken to the launcher.
     let observer = python_example(&py, "observer.py", &["--swarm-id", &id, "--json"]);
     let robot = python_example(&py, "robot.py", &["--swarm-id", &id, "--id", "3", "--json"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let launcher = launch_with_external(&id, &["--seed", "0"]);
+    let _guard = StopOnPanic::new(&launcher);
     let r = json_lines(&wait_output(robot, LONG));
     let o = json_lines(&wait_output(observer, LONG));
     let (v, _) = finish_launch(launcher, &id, LONG);
@@ -90,6 +97,7 @@ fn a_python_robot_publishing_garbage_is_dropped_and_counted_like_a_rust_one() {
     let py = python();
     let id = unique_id("pygarbage");
     let launcher = launch_with_external(&id, &["--seed", "1"]);
+    let _guard = StopOnPanic::new(&launcher);
     let robot = python_example(
         &py,
         "robot.py",
@@ -119,6 +127,7 @@ fn a_robot_for_an_external_slot_with_another_seed_refuses_with_exit_2() {
         &id,
         &["--seed", "0", "--rate", "20", "--join-timeout-ms", "200"],
     );
+    let _guard = StopOnPanic::new(&launcher);
     std::thread::sleep(Duration::from_millis(1500));
     let out = run(
         "swarm-robot",
@@ -148,6 +157,31 @@ fn a_robot_for_an_external_slot_with_another_seed_refuses_with_exit_2() {
     );
     // The stopped hunt leaves nothing behind (checked by finish_launch).
     let _ = finish_launch(launcher, &id, LONG);
+}
+
+#[test]
+fn a_python_robot_for_a_swarm_that_never_appears_gives_up_with_exit_2() {
+    let py = python();
+    let id = unique_id("pynone");
+    let start = std::time::Instant::now();
+    let robot = python_example(
+        &py,
+        "robot.py",
+        &["--swarm-id", &id, "--id", "0", "--join-wait", "0.5"],
+    );
+    let out = wait_output(robot, LONG);
+    let why = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{why}");
+    assert!(
+        why.contains("cannot join swarm") && why.contains("DoesNotExist"),
+        "{why}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
 
 #[test]

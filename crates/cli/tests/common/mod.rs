@@ -241,6 +241,34 @@ pub fn signal(pid: i64, sig: i32) {
     }
 }
 
+/// Stops a launcher if the test panics before it is finished: a panicking test drops its
+/// `Child` without waiting, and the orphaned launcher would go on with closed pipes (its
+/// children then fail on every write to stderr, and are restarted, again and again). Hold one
+/// while a launcher runs: `let _guard = StopOnPanic::new(&launcher);`.
+pub struct StopOnPanic(u32);
+
+impl StopOnPanic {
+    pub fn new(launcher: &Child) -> StopOnPanic {
+        StopOnPanic(launcher.id())
+    }
+}
+
+impl Drop for StopOnPanic {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            return;
+        }
+        // SIGINT: the launcher stops its hunt and removes the swarm's resources; SIGKILL if
+        // it is still there after a while (nothing here may panic again).
+        signal(self.0 as i64, libc::SIGINT);
+        let start = Instant::now();
+        while process_exists(self.0 as i64) && start.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        signal(self.0 as i64, libc::SIGKILL);
+    }
+}
+
 /// Start a command in the background with extra environment variables.
 pub fn spawn_env(name: &str, args: &[&str], env: &[(&str, &str)]) -> Child {
     let mut cmd = command(name);

@@ -327,14 +327,20 @@ fn reap_one() -> Option<(i32, Option<i32>)> {
     Some((pid, code))
 }
 
-/// Node names of processes that only watch or steer a swarm (`swarm-ctl` is `ctl-PID`,
-/// `swarm top` is `top-PID`) rather than take part in it.
-pub fn is_observer(node_name: &str) -> bool {
-    ["ctl-", "top-"].iter().any(|p| {
+/// Whether a node name is one of the processes a launcher of the swarm runs (`launcher`,
+/// `world`, `trainer`, `robot-N`, `bridge-in`, `bridge-out-N`). Only those make a swarm id
+/// taken: observers (`swarm-ctl` is `ctl-PID`, `swarm top` is `top-PID`) and participants
+/// written elsewhere (a Python robot waiting for its external slot, a foreign observer) come
+/// and go on their own, and may well start before the swarm does.
+pub fn is_swarm_process(node_name: &str) -> bool {
+    let numbered = |prefix: &str| {
         node_name
-            .strip_prefix(p)
-            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
-    })
+            .strip_prefix(prefix)
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    matches!(node_name, "launcher" | "world" | "trainer" | "bridge-in")
+        || numbered("robot-")
+        || numbered("bridge-out-")
 }
 
 impl Supervisor {
@@ -355,9 +361,9 @@ impl Supervisor {
             std::thread::sleep(Duration::from_millis(20));
         }
         for n in opts.scope.list_nodes()? {
-            // Observers (`swarm-ctl`, `swarm top`) come and go on their own: one that asks
-            // for the status of a swarm about to start does not make the swarm id taken.
-            if n.liveness == NodeLiveness::Alive && !is_observer(&n.name) {
+            // An observer asking for the status of a swarm about to start, or an external
+            // robot waiting for it, does not make the swarm id taken.
+            if n.liveness == NodeLiveness::Alive && is_swarm_process(&n.name) {
                 return Err(LaunchError::AlreadyRunning {
                     swarm_id: opts.scope.swarm_id().to_string(),
                     what: if n.name.is_empty() {
@@ -1265,6 +1271,33 @@ fn process_exists(pid: libc::pid_t) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_swarms_own_processes_make_its_id_taken() {
+        for own in [
+            "launcher",
+            "world",
+            "trainer",
+            "robot-0",
+            "robot-1023",
+            "bridge-in",
+            "bridge-out-2",
+        ] {
+            assert!(is_swarm_process(own), "{own}");
+        }
+        for other in [
+            "ctl-4242",
+            "top-17",
+            "py-robot-3",
+            "py-observer-99",
+            "robot-",
+            "robot-x",
+            "bridge-out-",
+            "",
+        ] {
+            assert!(!is_swarm_process(other), "{other}");
+        }
+    }
 
     #[test]
     fn only_the_run_dirs_of_gone_launchers_of_this_swarm_are_removed() {
