@@ -3,8 +3,9 @@
 from Python (the `hfc_swarm` package of ./python) in the same run.
 
 MPE2 (PettingZoo) `simple_tag_v3` and VMAS `simple_tag`, sized like the hfc-swarm benchmark
-environment: 4 chasers (adversaries), 1 prey, 4 obstacles, continuous actions, random actions,
-fixed episodes of --episode-steps steps (MPE `max_cycles`, VMAS `max_steps`), reset counted in
+environment: 4 chasers (adversaries), 1 prey, 4 obstacles, continuous actions, random actions
+(drawn before the clock starts, for every env alike: drawing them per step costs a single env
+about as much as its step), fixed episodes of --episode-steps steps (MPE `max_cycles`, VMAS `max_steps`), reset counted in
 the time. One env step = every agent acts once (for MPE's AEC API: one full cycle of
 agent steps). Every number is the median of --repeats runs.
 
@@ -92,6 +93,16 @@ def ensure_venv(venv, install, hfc=True):
     return py
 
 
+def action_pool(rng, agents, shapes, low, high, size=1000):
+    """`size` random joint actions (float32, uniform in [low, high)), drawn before the clock
+    starts: the timed loops measure the env's step, not the drawing of actions (which costs a
+    single env about as much as its step), and every env gets the same treatment."""
+    import numpy as np
+
+    return [{a: (rng.random(shapes[a], dtype=np.float32) * (high - low) + low).astype(np.float32)
+             for a in agents} for _ in range(size)]
+
+
 def timed_runs(repeats, run_once):
     rates = []
     for _ in range(repeats):
@@ -121,12 +132,12 @@ def bench_mpe(args):
         env = simple_tag_v3.parallel_env(**kw)
         env.reset(seed=0)
         shapes = {a: env.action_space(a).shape for a in env.possible_agents}
+        pool = action_pool(rng, env.possible_agents, shapes, 0.0, 1.0)
         start = time.perf_counter()
-        for _ in range(args.mpe_steps):
+        for k in range(args.mpe_steps):
             if not env.agents:
                 env.reset()
-            actions = {a: rng.random(shapes[a], dtype=np.float32) for a in env.agents}
-            env.step(actions)
+            env.step(pool[k % len(pool)])
         return args.mpe_steps, time.perf_counter() - start
 
     def aec_once():
@@ -134,6 +145,7 @@ def bench_mpe(args):
         env.reset(seed=0)
         n_agents = len(env.possible_agents)
         shapes = {a: env.action_space(a).shape for a in env.possible_agents}
+        pool = action_pool(rng, env.possible_agents, shapes, 0.0, 1.0)
         agent_steps = 0
         start = time.perf_counter()
         while agent_steps < args.mpe_steps * n_agents:
@@ -141,7 +153,7 @@ def bench_mpe(args):
                 env.reset()
             a = env.agent_selection
             _, _, term, trunc, _ = env.last()
-            act = None if (term or trunc) else rng.random(shapes[a], dtype=np.float32)
+            act = None if (term or trunc) else pool[agent_steps % len(pool)][a]
             env.step(act)
             agent_steps += 1
         return agent_steps / n_agents, time.perf_counter() - start
@@ -182,10 +194,11 @@ def bench_vmas(args):
                                     num_landmarks=OBSTACLES)
                 env.reset()
                 gen = torch.Generator().manual_seed(0)
+                pool = [[torch.rand((envs, 2), generator=gen) * 2 - 1 for _ in env.agents]
+                        for _ in range(min(args.vmas_steps, 100))]
                 start = time.perf_counter()
-                for _ in range(args.vmas_steps):
-                    actions = [torch.rand((envs, 2), generator=gen) * 2 - 1 for _ in env.agents]
-                    _, _, dones, _ = env.step(actions)
+                for k in range(args.vmas_steps):
+                    _, _, dones, _ = env.step(pool[k % len(pool)])
                     if bool(dones.all()):
                         env.reset()
                 return args.vmas_steps * envs, time.perf_counter() - start
@@ -220,12 +233,12 @@ def bench_hfc(args):
         env = hfc_swarm.hunt_v0.parallel_env()
         env.reset(seed=0)
         agents = env.possible_agents
+        pool = action_pool(rng, agents, {a: (2,) for a in agents}, -4.0, 4.0)
         start = time.perf_counter()
-        for _ in range(args.hfc_steps):
+        for k in range(args.hfc_steps):
             if not env.agents:
                 env.reset()
-            actions = {a: rng.random(2, dtype=np.float32) * 8 - 4 for a in env.agents}
-            env.step(actions)
+            env.step(pool[k % len(pool)])
         return args.hfc_steps, time.perf_counter() - start
 
     try:

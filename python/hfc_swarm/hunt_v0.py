@@ -85,7 +85,6 @@ class HuntEnv(ParallelEnv):
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
         self.action_spaces = {a: act_space for a in self.possible_agents}
         self._seed = None
-        self._zeros = np.zeros((n, 2), dtype=np.float32)
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
@@ -106,22 +105,15 @@ class HuntEnv(ParallelEnv):
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
 
     def step(self, actions):
-        act = self._zeros.copy()
-        for i, a in enumerate(self.possible_agents):
-            if a in actions:
-                act[i] = actions[a]
-        obs, reward, terminated, truncated = self._core.step(act)
-        agents = self.agents
-        observations = {a: obs[i] for i, a in enumerate(agents)}
-        rewards = {a: reward for a in agents}
-        terminations = {a: terminated for a in agents}
-        truncations = {a: truncated for a in agents}
-        if terminated or truncated:
+        # The five dicts are built in Rust (`HuntCore.step_dicts`): most of a single env's
+        # step was spent building them here.
+        observations, rewards, terminations, truncations, infos, over = \
+            self._core.step_dicts(actions, self.agents)
+        if over and self.agents:
             summary = self.summary()
-            infos = {a: {"summary": summary} for a in agents}
+            for info in infos.values():
+                info["summary"] = summary
             self.agents = []
-        else:
-            infos = {a: {} for a in agents}
         return observations, rewards, terminations, truncations, infos
 
     def render(self):

@@ -142,6 +142,32 @@ def test_iteration_limit_truncates():
     assert steps == 25 * env.config["world"]["ticks_per_iteration"]
 
 
+def test_actions_in_any_numeric_form_and_bad_ones_named():
+    """float32 arrays (what the spaces sample), float64 arrays, lists and strided views are
+    the same velocity; a missing agent commands zero; a wrong shape raises ValueError naming
+    the agent."""
+    f32 = hfc_swarm.hunt_v0.parallel_env()
+    other = hfc_swarm.hunt_v0.parallel_env()
+    f32.reset(seed=3)
+    other.reset(seed=3)
+    forms = [np.array([1.5, -2.0]), [1.5, -2.0], (1.5, -2.0)]  # float64, list, tuple
+    want = {a: np.array([1.5, -2.0], np.float32) for a in f32.agents[:3]}
+    want[f32.agents[3]] = np.zeros(2, np.float32)
+    got = {a: forms[k] for k, a in enumerate(other.agents[:3])}
+    o1, r1, *_ = f32.step(want)
+    o2, r2, *_ = other.step(got)
+    assert all(o1[a].tobytes() == o2[a].tobytes() for a in f32.possible_agents)
+    assert r1 == r2
+    strided = np.array([[1.5, 9.0], [-2.0, 9.0]], np.float32)[:, 0]
+    assert not strided.flags["C_CONTIGUOUS"]
+    o3, *_ = other.step({a: strided for a in other.agents})
+    o4, *_ = f32.step({a: np.array([1.5, -2.0], np.float32) for a in f32.agents})
+    assert all(o3[a].tobytes() == o4[a].tobytes() for a in f32.possible_agents)
+    for bad in (np.zeros(3, np.float32), [1.0], "fast"):
+        with pytest.raises(ValueError, match="action of hunter_1"):
+            f32.step({"hunter_1": bad})
+
+
 def test_observation_layout():
     env = hfc_swarm.hunt_v0.parallel_env()
     obs, _ = env.reset(seed=4)

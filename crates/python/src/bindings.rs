@@ -16,6 +16,7 @@ use crate::{render, settings};
 use hfc_core::config::Config;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
@@ -25,6 +26,15 @@ type Arr2<'py> = Bound<'py, PyArray2<f32>>;
 type Arr1<'py, T> = Bound<'py, PyArray1<T>>;
 /// `HuntCore.hfc_commands`: velocities, Dps, role codes.
 type Commands<'py> = (Arr2<'py>, Arr2<'py>, Arr1<'py, u8>);
+/// `HuntCore.step_dicts`: observations, rewards, terminations, truncations, infos, over.
+type StepDicts<'py> = (
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    bool,
+);
 /// `PlanCore.step`: observations, rewards, truncated.
 type PlanStep<'py> = (Arr2<'py>, Arr1<'py, f32>, bool);
 
@@ -39,6 +49,24 @@ fn values(a: &PyReadonlyArrayDyn<'_, f32>) -> PyResult<Vec<f32>> {
     match a.as_slice() {
         Ok(s) => Ok(s.to_vec()),
         Err(_) => Ok(a.as_array().iter().copied().collect()),
+    }
+}
+
+/// A velocity from Python: a float32 array of 2 (the fast path, what the action spaces
+/// sample), or any sequence of 2 numbers.
+fn velocity_of(v: &Bound<'_, PyAny>) -> Result<(f32, f32), String> {
+    if let Ok(a) = v.cast::<PyArray1<f32>>() {
+        let a = a.readonly();
+        let xy: Vec<f32> = a.as_array().iter().copied().collect();
+        return match xy[..] {
+            [x, y] => Ok((x, y)),
+            _ => Err(format!("{} values", xy.len())),
+        };
+    }
+    match v.extract::<Vec<f64>>() {
+        Ok(xy) if xy.len() == 2 => Ok((xy[0] as f32, xy[1] as f32)),
+        Ok(xy) => Err(format!("{} values", xy.len())),
+        Err(_) => Err(format!("not a sequence of numbers: {v}")),
     }
 }
 
@@ -133,6 +161,54 @@ impl HuntCore {
         let mut v = vec![0.0; n * d];
         env.observe_into(&mut v);
         Ok((obs_array(py, v, n, d)?, o.reward, o.terminated, o.truncated))
+    }
+
+    /// One tick in PettingZoo's form, the dicts built here rather than in Python (the
+    /// single-env path's cost; `bench_peers.py` measures it). `actions`: agent name →
+    /// velocity (2 values; a missing agent commands zero); `agents`: the names of the live
+    /// agents, hunter i first. Returns (observations, rewards, terminations, truncations,
+    /// infos, over): per-agent dicts (fresh arrays and empty info dicts) and whether the
+    /// episode ended.
+    fn step_dicts<'py>(
+        &self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyDict>,
+        agents: &Bound<'py, PyList>,
+    ) -> PyResult<StepDicts<'py>> {
+        let mut env = lock(&self.inner)?;
+        let n = env.n_agents();
+        let mut act = vec![0.0f32; 2 * n];
+        for (i, name) in agents.iter().enumerate().take(n) {
+            if let Some(v) = actions.get_item(&name)? {
+                let (x, y) = velocity_of(&v).map_err(|why| {
+                    pyo3::exceptions::PyValueError::new_err(format!(
+                        "action of {name}: {why} (expected 2 float values, a velocity in m/s)"
+                    ))
+                })?;
+                act[2 * i] = x;
+                act[2 * i + 1] = y;
+            }
+        }
+        let o = env.step(&act)?;
+        let d = env.obs_dim();
+        let mut v = vec![0.0; n * d];
+        env.observe_into(&mut v);
+        drop(env);
+        let (obs, rew, term, trunc, info) = (
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+            PyDict::new(py),
+        );
+        for (row, name) in v.chunks_exact(d).zip(agents.iter()) {
+            obs.set_item(&name, PyArray1::from_slice(py, row))?;
+            rew.set_item(&name, o.reward)?;
+            term.set_item(&name, o.terminated)?;
+            trunc.set_item(&name, o.truncated)?;
+            info.set_item(&name, PyDict::new(py))?;
+        }
+        Ok((obs, rew, term, trunc, info, o.terminated || o.truncated))
     }
 
     /// What the HFC brains command now: (velocities (n, 2), Dps (n, 2), roles (n,) with 0

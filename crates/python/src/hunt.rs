@@ -33,6 +33,7 @@ use glam::Vec2;
 use hfc_core::config::Config;
 use hfc_core::hfc::Role;
 use hfc_core::robot::{Robot, RobotCommand};
+use hfc_core::world::map::Surroundings;
 use hfc_core::world::{HuntSummary, World};
 
 /// Values of the own entry: x, y, vx, vy, φ, clock.
@@ -177,6 +178,7 @@ impl HuntEnv {
         let clock = tick.tick_in_iteration as f32 / self.cfg.world.ticks_per_iteration as f32;
         let r = self.cfg.world.robot_radius;
         let map = self.world.map();
+        let mut near = Surroundings::default();
         for (i, row) in out.chunks_exact_mut(d).enumerate().take(poses.len()) {
             let p = poses[i];
             let v = self.velocity[i];
@@ -196,8 +198,11 @@ impl HuntEnv {
                 ]);
                 k += PEER_WIDTH;
             }
+            // What the rays can reach, gathered once for the robot's whole ring.
+            let reach = self.ray_range + r;
+            map.surroundings(p, reach, poses, r, &mut near);
             for (dir, cell) in self.ray_dirs.iter().zip(&mut row[k..]) {
-                let free = map.ray_distance(p, *dir, self.ray_range + r, poses, r);
+                let free = map.ray_distance_in(&near, p, *dir, reach, r);
                 *cell = (free - r).clamp(0.0, self.ray_range);
             }
         }

@@ -412,8 +412,19 @@ impl Map {
         out.reach = reach;
         let r = Vec2::splat(reach);
         if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            // Few obstacles: those whose bounding box meets the reach square (no ray of
+            // length ≤ reach can meet another, so the readings are the same), in index order.
             out.obstacles.clear();
-            out.obstacles.extend(0..self.obstacles.len() as u32);
+            out.obstacles.extend(
+                self.obstacles
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, o)| {
+                        let gap = (o.center - origin).abs() - o.half_size();
+                        gap.x <= reach && gap.y <= reach
+                    })
+                    .map(|(k, _)| k as u32),
+            );
         } else {
             self.grid()
                 .candidates(origin - r, origin + r, &mut out.obstacles);
@@ -573,7 +584,12 @@ mod tests {
 
     /// A map with more obstacles than the brute-force limit, so queries go through the grid.
     fn crowded() -> Map {
-        let obstacles = (0..120)
+        scattered(120)
+    }
+
+    /// `count` obstacles spread over 60 × 40 m.
+    fn scattered(count: usize) -> Map {
+        let obstacles = (0..count)
             .map(|k| {
                 let f = k as f32;
                 Obstacle {
@@ -595,7 +611,13 @@ mod tests {
 
     #[test]
     fn grid_queries_answer_exactly_what_testing_every_obstacle_answers() {
-        let m = crowded();
+        // The grid (120 obstacles) and the brute-force list filtered by reach (12).
+        for m in [crowded(), scattered(12)] {
+            grid_queries_match_brute_force(&m);
+        }
+    }
+
+    fn grid_queries_match_brute_force(m: &Map) {
         let robots: Vec<Vec2> = (0..50)
             .map(|k| Vec2::new((k as f32 * 11.3) % 60.0, (k as f32 * 5.7) % 40.0))
             .collect();
