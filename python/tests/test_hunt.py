@@ -109,7 +109,8 @@ def test_unseeded_reset_continues_from_the_seed():
 
 
 @pytest.mark.parametrize("seed, kw", [(3, {}), (8, {"planner": "straight", "hunters": 5}),
-                                      (2, {"strategy": "hfc-ring", "planner": "apf"})])
+                                      (2, {"strategy": "hfc-ring", "planner": "apf"}),
+                                      (1, {"hunters": 8, "target_count": 2})])
 def test_hfc_actions_reproduce_swarm_sim(seed, kw):
     env = hfc_swarm.hunt_v0.parallel_env(**kw)
     env.reset(seed=seed)
@@ -120,6 +121,9 @@ def test_hfc_actions_reproduce_swarm_sim(seed, kw):
     sim = hfc_swarm.run_hunt(seed, **kw)
     assert info["summary"]["trajectory_hash"] == sim["trajectory_hash"]
     assert info["summary"]["captured"] == sim["captured"]
+    assert info["summary"].get("captures") == sim.get("captures")
+    if kw.get("target_count", 1) > 1:
+        assert len(sim["captures"]) == kw["target_count"]
 
 
 def test_capture_terminates_with_the_capture_bonus():

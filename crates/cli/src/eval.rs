@@ -39,7 +39,7 @@ pub struct Args {
     #[arg(long)]
     compare: bool,
     /// With --compare: every strategy with the configured planner on each family of a suite
-    /// (`hard`: walk, evade-0.8/1.0/1.2, noise-0.5, dropout-0.3), one table per family.
+    /// (`hard`: walk, evade-0.8/1.0/1.2, noise-0.5, dropout-0.3, 8-vs-2), one table per family.
     #[arg(long, value_enum, requires = "compare")]
     suite: Option<compare::Suite>,
     /// With --compare: print the table as GitHub markdown.
@@ -119,11 +119,7 @@ fn compare(args: &Args) -> Result<(), CliError> {
     if args.json {
         print_json(&report)?;
     } else if args.markdown {
-        let cmd = format!(
-            "swarm eval --compare --episodes {} --seed {}",
-            args.episodes, args.hunt.seed
-        );
-        print!("{}", compare::markdown_table(&report, &cmd));
+        print!("{}", compare::markdown_table(&report, &invoked()));
     } else {
         print!("{}", compare::text_table(&report));
     }
@@ -154,12 +150,8 @@ fn suite(args: &Args) -> Result<(), CliError> {
     }
     for f in &report.families {
         if args.markdown {
-            let cmd = format!(
-                "swarm eval --compare --suite hard --episodes {} --seed {}",
-                args.episodes, args.hunt.seed
-            );
             println!("#### {}\n", f.family);
-            println!("{}", compare::markdown_table(&f.compare, &cmd));
+            println!("{}", compare::markdown_table(&f.compare, &invoked()));
         } else {
             println!("== {} ({:.1} s)", f.family, f.compare.wall_time_s);
             println!("{}", compare::text_table(&f.compare));
@@ -249,4 +241,12 @@ fn print_planner_report(r: &PlannerEvalReport) {
         );
     }
     println!("wall time {:.2} s", r.wall_time_s);
+}
+
+/// The command line that made a table (as typed, without `--markdown`), for its caption.
+fn invoked() -> String {
+    std::iter::once("swarm".to_string())
+        .chain(std::env::args().skip(1).filter(|a| a != "--markdown"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }

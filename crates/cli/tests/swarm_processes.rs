@@ -31,12 +31,19 @@ fn assert_equivalent(sim: &serde_json::Value, swarm: &serde_json::Value, what: &
         "trajectory_hash",
         "iterations",
         "path_length",
+        "captures",
     ] {
         assert_eq!(sim[key], swarm[key], "{what}: {key} differs");
     }
     assert_eq!(swarm["deadline_misses"], 0, "{what}: a fault-free run");
     assert_eq!(swarm["dropped_stale"], 0, "{what}");
-    assert_eq!(swarm["restarts"], serde_json::json!([0, 0, 0, 0]), "{what}");
+    let restarts = swarm["restarts"].as_array().expect("restarts");
+    assert_eq!(
+        restarts.len(),
+        sim["hunters"].as_u64().expect("hunters") as usize,
+        "{what}"
+    );
+    assert!(restarts.iter().all(|r| r == 0), "{what}: {restarts:?}");
 }
 
 #[test]
@@ -94,6 +101,30 @@ fn equivalence_holds_for_an_evading_target_and_failing_sensors() {
         assert_equivalent(&sim(&args), &launch(&id, &la), strategy);
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn equivalence_holds_for_several_targets() {
+    for (strategy, seed) in [
+        ("hfc", "0"),
+        ("greedy-oracle", "1"),
+        ("hfc-trilaterate", "2"),
+    ] {
+        let args = [
+            "--seed",
+            seed,
+            "--hunters",
+            "8",
+            "--targets",
+            "2",
+            "--strategy",
+            strategy,
+        ];
+        let id = unique_id(&format!("k2{strategy}"));
+        let (s, l) = (sim(&args), launch(&id, &args));
+        assert_equivalent(&s, &l, strategy);
+        assert_eq!(s["captures"].as_array().map(Vec::len), Some(2), "{s}");
+    }
 }
 
 #[test]

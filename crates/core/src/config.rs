@@ -338,6 +338,10 @@ pub struct TargetConfig {
     /// `evade`: how far ahead each heading is scored (free distance and who gets there
     /// first), metres. Range (0, 100]. Default 4.
     pub lookahead: f32,
+    /// How many targets the hunt has (K): each moves and is captured by the rules above, a
+    /// captured one stops, and the hunt ends when all are captured; a robot senses the
+    /// nearest free one. Range 1..=16. Default 1.
+    pub count: u32,
 }
 
 impl Default for TargetConfig {
@@ -353,6 +357,7 @@ impl Default for TargetConfig {
             sensing_range: 6.0,
             headings: 24,
             lookahead: 4.0,
+            count: 1,
         }
     }
 }
@@ -639,6 +644,9 @@ fn check_range(key: &str, v: f32, lo: f32, hi: f32, lo_open: bool) -> Result<(),
     }
 }
 
+/// The most targets a hunt may have (`target.count`).
+pub const MAX_TARGETS: usize = 16;
+
 fn check_count(key: &str, v: usize, lo: usize, hi: usize) -> Result<(), ConfigError> {
     if (lo..=hi).contains(&v) {
         Ok(())
@@ -795,6 +803,7 @@ impl Config {
         check_range("target.sensing_range", t.sensing_range, 0.0, 1000.0, true)?;
         check_count("target.headings", t.headings as usize, 4, 360)?;
         check_range("target.lookahead", t.lookahead, 0.0, 100.0, true)?;
+        check_count("target.count", t.count as usize, 1, MAX_TARGETS)?;
         let se = &self.sensing;
         check_range("sensing.noise_std", se.noise_std, 0.0, 10.0, false)?;
         check_range("sensing.dropout", se.dropout, 0.0, 1.0, false)?;

@@ -19,6 +19,11 @@ pub enum Owner {
     Scenario,
     /// The target's random walk.
     Target,
+    /// Target `index`'s walk or flight in a hunt of several (index 0 is [`Owner::Target`]'s
+    /// stream, so a single-target hunt draws exactly what it always drew).
+    NthTarget { index: u32 },
+    /// The start positions of targets 1.. of a hunt of several.
+    OtherTargetStarts,
     /// The world's sensor noise and dropouts.
     Sensing,
     /// Which sensors fail for good, and when (drawn once when the world is built).
@@ -41,6 +46,8 @@ pub fn owner_rng(seed: u64, owner: Owner) -> SimRng {
         Owner::Map => (1u64, 0u64, 0u64),
         Owner::Scenario => (2, 0, 0),
         Owner::Target => (3, 0, 0),
+        Owner::NthTarget { index } => (3, index as u64, 0),
+        Owner::OtherTargetStarts => (7, 0, 0),
         Owner::Sensing => (4, 0, 0),
         Owner::Faults => (6, 0, 0),
         Owner::Robot { id, generation } => (5, id as u64, generation as u64),

@@ -20,7 +20,7 @@ pub fn rgb(world: &World, width_px: usize) -> (Vec<u8>, usize) {
     let h = ((map.height / scale).round() as usize).max(8);
     let radius = world.config().world.robot_radius.max(scale);
     let target_r = world.config().target.radius.max(2.0 * scale);
-    let target = world.target_position();
+    let targets = world.target_positions();
     let mut img = vec![0u8; w * h * 3];
     for row in 0..h {
         for col in 0..w {
@@ -30,7 +30,7 @@ pub fn rgb(world: &World, width_px: usize) -> (Vec<u8>, usize) {
             );
             let colour = if world.poses().iter().any(|q| (*q - p).length() <= radius) {
                 HUNTER
-            } else if (target - p).length() <= target_r {
+            } else if targets.iter().any(|t| (*t - p).length() <= target_r) {
                 TARGET
             } else if map.obstacle_distance(p) <= 0.0 {
                 OBSTACLE
@@ -44,8 +44,8 @@ pub fn rgb(world: &World, width_px: usize) -> (Vec<u8>, usize) {
     (img, h)
 }
 
-/// The world as `cols` columns of text: `#` obstacle, `0`–`9` / `*` hunters by slot, `T` the
-/// target, `.` free; a status line first.
+/// The world as `cols` columns of text: `#` obstacle, `0`–`9` / `*` hunters by slot, `T` a
+/// free target, `t` a captured one, `.` free; a status line first.
 pub fn ansi(world: &World, cols: usize) -> String {
     let map = world.map();
     let cols = cols.max(8);
@@ -70,7 +70,13 @@ pub fn ansi(world: &World, cols: usize) -> String {
         let r = (((map.height - p.y) / cell_h) as usize).min(rows - 1);
         grid[r][c] = ch;
     };
-    put(world.target_position(), 'T');
+    for (t, caught) in world
+        .target_positions()
+        .into_iter()
+        .zip(world.targets_captured())
+    {
+        put(t, if caught { 't' } else { 'T' });
+    }
     for (i, p) in world.poses().iter().enumerate() {
         put(*p, char::from_digit(i as u32, 10).unwrap_or('*'));
     }

@@ -43,6 +43,10 @@ pub struct HuntArgs {
     /// The evading target's speed as a multiple of the hunters' max_speed, (0, 3] [default: 1].
     #[arg(long, value_name = "R")]
     pub target_speed: Option<f32>,
+    /// Number of targets, 1..=16: each is captured by the same rule, a captured one stops,
+    /// the hunt ends when all are; robots sense the nearest free one [default: 1].
+    #[arg(long, value_name = "K")]
+    pub targets: Option<u32>,
 }
 
 impl HuntArgs {
@@ -69,6 +73,9 @@ impl HuntArgs {
         }
         if let Some(r) = self.target_speed {
             cfg.target.speed = r;
+        }
+        if let Some(k) = self.targets {
+            cfg.target.count = k;
         }
         cfg.scale_world();
         cfg.validate()?;

@@ -10,7 +10,7 @@
 //!
 //! [`compare_suite`] runs every strategy with the configured planner on each family of a
 //! suite ([`Suite::Hard`]: the paper's walk, evaders at three speeds, noisy and dropping
-//! sensors), one table per family.
+//! sensors, 8 hunters against 2 targets), one table per family.
 
 use super::SimError;
 use super::eval::{EvalReport, evaluate};
@@ -33,6 +33,9 @@ pub struct CompareReport {
     pub seed: u64,
     pub scenario: String,
     pub hunters: usize,
+    /// Targets per hunt (`target.count`).
+    #[serde(default = "one")]
+    pub targets: usize,
     pub rows: Vec<CompareRow>,
     /// Methods that could not run, with the reason.
     pub skipped: Vec<String>,
@@ -80,6 +83,7 @@ pub fn compare(
         seed,
         scenario: base.scenario.name().into(),
         hunters: base.hunters,
+        targets: base.target.count as usize,
         rows,
         skipped,
         wall_time_s: start.elapsed().as_secs_f64(),
@@ -92,8 +96,8 @@ pub enum Suite {
     /// Issue 20's harder hunts, one factor changed from the paper's hunt at a time: `walk`
     /// (the paper), `evade-0.8` / `evade-1.0` / `evade-1.2` (an evader at that multiple of
     /// the hunters' speed), `noise-0.5` (the walk, sensed distance noise σ = 0.5 m) and
-    /// `dropout-0.3` (the walk, 30 % of readings missing). Several targets are not part of
-    /// it: one world holds one target.
+    /// `dropout-0.3` (the walk, 30 % of readings missing) and `8-vs-2` (the walk, 8 hunters
+    /// against 2 targets).
     Hard,
 }
 
@@ -134,6 +138,11 @@ impl Suite {
                 family("dropout-0.3", &|c| {
                     c.target.behaviour = TargetBehaviour::Walk;
                     c.sensing.dropout = 0.3;
+                }),
+                family("8-vs-2", &|c| {
+                    c.target.behaviour = TargetBehaviour::Walk;
+                    c.hunters = 8;
+                    c.target.count = 2;
                 }),
             ],
         }
@@ -194,7 +203,8 @@ pub fn compare_suite(
                 episodes,
                 seed,
                 scenario: base.scenario.name().into(),
-                hunters: base.hunters,
+                hunters: cfg.hunters,
+                targets: cfg.target.count as usize,
                 rows,
                 skipped,
                 wall_time_s: t0.elapsed().as_secs_f64(),
@@ -286,10 +296,19 @@ pub fn text_table(c: &CompareReport) -> String {
     out
 }
 
+fn one() -> usize {
+    1
+}
+
 /// The table as GitHub markdown, with the command that made it.
 pub fn markdown_table(c: &CompareReport, command: &str) -> String {
+    let against = if c.targets > 1 {
+        format!(" against {} targets", c.targets)
+    } else {
+        String::new()
+    };
     let mut out = format!(
-        "`{command}` — {} hunts per method (seeds {}..{}), {} hunters, scenario {}:\n\n",
+        "`{command}` — {} hunts per method (seeds {}..{}), {} hunters{against}, scenario {}:\n\n",
         c.episodes,
         c.seed,
         c.seed + c.episodes,
@@ -355,18 +374,23 @@ mod tests {
                 "evade-1.0",
                 "evade-1.2",
                 "noise-0.5",
-                "dropout-0.3"
+                "dropout-0.3",
+                "8-vs-2"
             ]
         );
         assert_eq!(fams[0].config, base);
         assert_eq!(fams[2].config.target.behaviour, TargetBehaviour::Evade);
         assert_eq!(fams[3].config.target.speed, 1.2);
         assert_eq!(fams[5].config.sensing.dropout, 0.3);
+        assert_eq!(
+            (fams[6].config.hunters, fams[6].config.target.count),
+            (8, 2)
+        );
         let mut small = base.clone();
         small.planner = PlannerKind::Straight;
         small.world.max_iterations = 20;
         let r = compare_suite(&small, Suite::Hard, 0, 2, 1, &|_| {}, &|_| {}).expect("suite");
-        assert_eq!(r.families.len(), 6);
+        assert_eq!(r.families.len(), 7);
         for f in &r.families {
             assert_eq!(f.compare.rows.len(), StrategyKind::ALL.len());
         }

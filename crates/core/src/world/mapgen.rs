@@ -285,3 +285,35 @@ pub fn build_layout(
         "every drawn start is already a capture; widen the world or shrink capture.radius".into(),
     ))
 }
+
+/// Start positions of targets 1.. of a hunt of `target.count` (none for one target), drawn
+/// from their own stream after the layout is built, so that a one-target hunt is unchanged:
+/// uniform over free space, each clear of obstacles like the first target, and none already
+/// captured by the hunters' starts.
+pub fn other_targets(
+    cfg: &Config,
+    layout: &Layout,
+    rng: &mut SimRng,
+) -> Result<Vec<Vec2>, WorldError> {
+    let margin = cfg
+        .hfc
+        .clearance
+        .max(cfg.world.robot_radius)
+        .max(cfg.target.radius);
+    let mut out = Vec::new();
+    for k in 1..cfg.target.count {
+        let found = (0..10_000).find_map(|_| {
+            let p = Vec2::new(
+                rng.random_range(0.0..cfg.world.width),
+                rng.random_range(0.0..cfg.world.height),
+            );
+            (layout.map.is_free(p, margin, 0.0)
+                && !super::capture::is_captured(p, &layout.hunters, &cfg.capture))
+            .then_some(p)
+        });
+        out.push(found.ok_or_else(|| {
+            WorldError::Impossible(format!("no free start position for target {k}"))
+        })?);
+    }
+    Ok(out)
+}

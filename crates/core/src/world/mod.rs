@@ -7,8 +7,16 @@
 //! iteration the target moves once. The in-process simulator and the world process both drive
 //! exactly this code.
 //!
-//! Invariants: the world is the only owner and writer of the target, and nothing in a
-//! `WorldTick` reveals it; no accepted pose ever overlaps an obstacle, a wall or another robot.
+//! **Several targets** (`target.count` = K): each moves by the same rule with a stream of its
+//! own, each is captured by the same rule, a captured target stops where it was caught and is
+//! no longer sensed, and the hunt ends when all are captured. A robot senses the fitness of the
+//! nearest target still free: the paper's robots sense one scalar intensity and nothing of
+//! identity, and the strongest signal is the nearest source's. One target (K = 1) is exactly
+//! the single-target world: the same streams, the same hash.
+//!
+//! Invariants: the world is the only owner and writer of the targets, and nothing in a
+//! `WorldTick` reveals them; no accepted pose ever overlaps an obstacle, a wall or another
+//! robot.
 
 pub mod capture;
 pub mod evade;
@@ -91,6 +99,10 @@ pub struct HuntSummary {
     pub path_length: Vec<f32>,
     pub capture_position: Option<[f32; 2]>,
     pub trajectory_hash: String,
+    /// With several targets: the iteration each was captured in (None: still free). Empty
+    /// (and not printed) for one target, whose capture is `capture_iteration`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub captures: Vec<Option<u32>>,
 }
 
 /// The target's position, handed out only through this explicitly named type to the one
@@ -131,6 +143,48 @@ pub struct WorldSnapshot {
     /// The evading target's heading (0 for a walking target).
     #[serde(default)]
     pub evader_heading: f32,
+    /// Targets 1.. of a hunt of several (the fields above are target 0's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_targets: Vec<TargetSnapshot>,
+}
+
+/// The resumable state of one target beyond the first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetSnapshot {
+    pub position: Vec2,
+    pub rng: RngState,
+    pub evader_heading: f32,
+    pub capture: Option<(u32, Vec2)>,
+}
+
+/// One target of the hunt: where it is, its own stream, its flight, and its capture.
+#[derive(Debug, Clone)]
+struct Quarry {
+    position: Vec2,
+    rng: SimRng,
+    evader: evade::Evader,
+    /// (iteration, position) of its capture; a captured target stops and is not sensed.
+    capture: Option<(u32, Vec2)>,
+}
+
+impl Quarry {
+    fn new(position: Vec2, seed: u64, index: usize) -> Quarry {
+        Quarry {
+            position,
+            rng: owner_rng(
+                seed,
+                Owner::NthTarget {
+                    index: index as u32,
+                },
+            ),
+            evader: evade::Evader::default(),
+            capture: None,
+        }
+    }
+
+    fn is_free(&self) -> bool {
+        self.capture.is_none()
+    }
 }
 
 /// The world state machine.
@@ -139,10 +193,9 @@ pub struct World {
     cfg: Config,
     seed: u64,
     map: Map,
-    target: Vec2,
-    target_rng: SimRng,
+    /// At least one; target 0 first.
+    targets: Vec<Quarry>,
     sensing_rng: SimRng,
-    evader: evade::Evader,
     failures: sensing::FailureSchedule,
     poses: Vec<Vec2>,
     fitness: Vec<f32>,
@@ -154,7 +207,6 @@ pub struct World {
     collisions: Collisions,
     path_length: Vec<f32>,
     hash: TrajectoryHash,
-    capture: Option<(u32, Vec2)>,
     done: bool,
 }
 
@@ -165,15 +217,20 @@ impl World {
         let mut map_rng = owner_rng(seed, Owner::Map);
         let mut scenario_rng = owner_rng(seed, Owner::Scenario);
         let layout = mapgen::build_layout(cfg, &mut map_rng, &mut scenario_rng)?;
+        let others =
+            mapgen::other_targets(cfg, &layout, &mut owner_rng(seed, Owner::OtherTargetStarts))?;
+        let targets = std::iter::once(layout.target)
+            .chain(others)
+            .enumerate()
+            .map(|(k, p)| Quarry::new(p, seed, k))
+            .collect();
         let n = cfg.hunters;
         let mut world = World {
             cfg: cfg.clone(),
             seed,
             map: layout.map,
-            target: layout.target,
-            target_rng: owner_rng(seed, Owner::Target),
+            targets,
             sensing_rng: owner_rng(seed, Owner::Sensing),
-            evader: evade::Evader::default(),
             failures: sensing::FailureSchedule::draw(
                 &cfg.sensing,
                 n,
@@ -189,7 +246,6 @@ impl World {
             collisions: Collisions::default(),
             path_length: vec![0.0; n],
             hash: TrajectoryHash::default(),
-            capture: None,
             done: false,
         };
         world.hash_positions();
@@ -213,14 +269,68 @@ impl World {
     }
 
     /// The target's position, for the world's own consumers (recorder, trainer). Never put
-    /// it in anything a robot reads.
+    /// it in anything a robot reads. With several targets: the one in focus (the free target
+    /// nearest to the live hunters' centroid; the last one captured once all are).
     pub fn target_position(&self) -> Vec2 {
-        self.target
+        self.targets[self.focus()].position
     }
 
-    /// The target for the `greedy-oracle` reference strategy, through its named path.
+    /// Every target's position, target 0 first.
+    pub fn target_positions(&self) -> Vec<Vec2> {
+        self.targets.iter().map(|t| t.position).collect()
+    }
+
+    /// Whether each target is captured, target 0 first.
+    pub fn targets_captured(&self) -> Vec<bool> {
+        self.targets.iter().map(|t| !t.is_free()).collect()
+    }
+
+    /// The target for the `greedy-oracle` reference strategy, through its named path (the
+    /// one in focus, see [`World::target_position`]).
     pub fn oracle_target(&self) -> OracleTarget {
-        OracleTarget(self.target)
+        OracleTarget(self.target_position())
+    }
+
+    /// The target in focus: target 0 alone; else the free target nearest to the live
+    /// hunters' centroid (ties to the lower index), or the last captured once none is free.
+    fn focus(&self) -> usize {
+        if self.targets.len() == 1 {
+            return 0;
+        }
+        let hunters = self.alive_hunters();
+        let centroid = if hunters.is_empty() {
+            Vec2::ZERO
+        } else {
+            hunters.iter().copied().sum::<Vec2>() / hunters.len() as f32
+        };
+        let free = self
+            .targets
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.is_free())
+            .min_by(|(_, a), (_, b)| {
+                (a.position - centroid)
+                    .length_squared()
+                    .total_cmp(&(b.position - centroid).length_squared())
+            });
+        match free {
+            Some((k, _)) => k,
+            None => self
+                .targets
+                .iter()
+                .enumerate()
+                .max_by_key(|(k, t)| (t.capture.map(|c| c.0), std::cmp::Reverse(*k)))
+                .map_or(0, |(k, _)| k),
+        }
+    }
+
+    /// (iteration, position) of the capture that ended the hunt: the only target's, or the
+    /// last of several once all are captured.
+    fn final_capture(&self) -> Option<(u32, Vec2)> {
+        if self.targets.iter().any(Quarry::is_free) {
+            return None;
+        }
+        self.targets[self.focus()].capture
     }
 
     /// Whether the hunt is over.
@@ -247,7 +357,7 @@ impl World {
                     generation: self.generations[i],
                 })
                 .collect(),
-            captured: self.capture.is_some(),
+            captured: self.final_capture().is_some(),
             done: self.done,
         }
     }
@@ -317,20 +427,29 @@ impl World {
 
     /// The hunt's result so far.
     pub fn summary(&self) -> HuntSummary {
+        let capture = self.final_capture();
         HuntSummary {
             seed: self.seed,
             hunters: self.poses.len(),
             scenario: self.cfg.scenario.name().into(),
             strategy: self.cfg.strategy.name().into(),
             planner: self.cfg.planner.name().into(),
-            captured: self.capture.is_some(),
-            capture_iteration: self.capture.map(|c| c.0),
+            captured: capture.is_some(),
+            capture_iteration: capture.map(|c| c.0),
             iterations: self.iteration,
             ticks: self.tick,
             collisions: self.collisions,
             path_length: self.path_length.clone(),
-            capture_position: self.capture.map(|c| c.1.to_array()),
+            capture_position: capture.map(|c| c.1.to_array()),
             trajectory_hash: self.hash.hex(),
+            captures: if self.targets.len() > 1 {
+                self.targets
+                    .iter()
+                    .map(|t| t.capture.map(|c| c.0))
+                    .collect()
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -340,19 +459,28 @@ impl World {
             iteration: self.iteration,
             tick: self.tick,
             tick_in_iteration: self.tick_in_iteration,
-            target: self.target,
+            target: self.targets[0].position,
             poses: self.poses.clone(),
             fitness: self.fitness.clone(),
             alive: self.alive.clone(),
             generations: self.generations.clone(),
-            target_rng: RngState::capture(&self.target_rng),
+            target_rng: RngState::capture(&self.targets[0].rng),
             sensing_rng: RngState::capture(&self.sensing_rng),
             collisions: self.collisions,
             path_length: self.path_length.clone(),
             hash: self.hash,
-            capture: self.capture,
+            capture: self.targets[0].capture,
             done: self.done,
-            evader_heading: self.evader.heading(),
+            evader_heading: self.targets[0].evader.heading(),
+            other_targets: self.targets[1..]
+                .iter()
+                .map(|t| TargetSnapshot {
+                    position: t.position,
+                    rng: RngState::capture(&t.rng),
+                    evader_heading: t.evader.heading(),
+                    capture: t.capture,
+                })
+                .collect(),
         }
     }
 
@@ -374,22 +502,35 @@ impl World {
                 snap.poses.len()
             )));
         }
+        if snap.other_targets.len() + 1 != world.targets.len() {
+            return Err(WorldError::Impossible(format!(
+                "snapshot has {} targets, the configuration {}",
+                snap.other_targets.len() + 1,
+                world.targets.len()
+            )));
+        }
         world.iteration = snap.iteration;
         world.tick = snap.tick;
         world.tick_in_iteration = snap.tick_in_iteration;
-        world.target = snap.target;
+        world.targets[0].position = snap.target;
+        world.targets[0].rng = snap.target_rng.restore();
+        world.targets[0].capture = snap.capture;
+        world.targets[0].evader = evade::Evader::with_heading(snap.evader_heading);
+        for (t, o) in world.targets[1..].iter_mut().zip(&snap.other_targets) {
+            t.position = o.position;
+            t.rng = o.rng.restore();
+            t.capture = o.capture;
+            t.evader = evade::Evader::with_heading(o.evader_heading);
+        }
         world.poses = snap.poses.clone();
         world.fitness = snap.fitness.clone();
         world.alive = snap.alive.clone();
         world.generations = snap.generations.clone();
-        world.target_rng = snap.target_rng.restore();
         world.sensing_rng = snap.sensing_rng.restore();
         world.collisions = snap.collisions;
         world.path_length = snap.path_length.clone();
         world.hash = snap.hash;
-        world.capture = snap.capture;
         world.done = snap.done;
-        world.evader = evade::Evader::with_heading(snap.evader_heading);
         Ok(world)
     }
 
@@ -398,13 +539,15 @@ impl World {
         self.tick_in_iteration = 0;
         if self.cfg.target.behaviour == TargetBehaviour::Walk {
             let hunters = self.alive_hunters();
-            self.target = target::step_target(
-                self.target,
-                &self.map,
-                &self.cfg.target,
-                &hunters,
-                &mut self.target_rng,
-            );
+            for t in self.targets.iter_mut().filter(|t| t.is_free()) {
+                t.position = target::step_target(
+                    t.position,
+                    &self.map,
+                    &self.cfg.target,
+                    &hunters,
+                    &mut t.rng,
+                );
+            }
         }
         self.sense_all();
         self.check_capture();
@@ -421,9 +564,11 @@ impl World {
             max_speed: w.max_speed,
             dt: w.tick_dt,
         };
-        self.target = self
-            .evader
-            .step(self.target, &self.cfg.target, &input, &mut self.target_rng);
+        for t in self.targets.iter_mut().filter(|t| t.is_free()) {
+            t.position = t
+                .evader
+                .step(t.position, &self.cfg.target, &input, &mut t.rng);
+        }
     }
 
     fn alive_hunters(&self) -> Vec<Vec2> {
@@ -436,12 +581,20 @@ impl World {
 
     fn sense_all(&mut self) {
         for i in 0..self.poses.len() {
-            self.fitness[i] = sensing::sense(
-                &self.cfg.sensing,
-                self.poses[i],
-                self.target,
-                &mut self.sensing_rng,
-            );
+            let p = self.poses[i];
+            // The nearest free target (one target: it, captured or not, as ever).
+            let source = self
+                .targets
+                .iter()
+                .filter(|t| t.is_free() || self.targets.len() == 1)
+                .map(|t| t.position)
+                .min_by(|a, b| {
+                    (*a - p)
+                        .length_squared()
+                        .total_cmp(&(*b - p).length_squared())
+                })
+                .unwrap_or(self.targets[0].position);
+            self.fitness[i] = sensing::sense(&self.cfg.sensing, p, source, &mut self.sensing_rng);
             if self.failures.has_failed(i, self.iteration) {
                 self.fitness[i] = sensing::NO_READING;
             }
@@ -449,25 +602,33 @@ impl World {
     }
 
     fn hash_positions(&mut self) {
-        self.hash.push(self.target);
+        self.hash.push(self.targets[0].position);
         for p in &self.poses {
             self.hash.push(*p);
+        }
+        for t in &self.targets[1..] {
+            self.hash.push(t.position);
         }
     }
 
     fn check_capture(&mut self) {
-        if self.capture.is_some() {
-            return;
+        let hunters = self.alive_hunters();
+        let iteration = self.iteration;
+        let mut caught = false;
+        for t in self.targets.iter_mut().filter(|t| t.is_free()) {
+            if capture::is_captured(t.position, &hunters, &self.cfg.capture) {
+                t.capture = Some((iteration, t.position));
+                caught = true;
+            }
         }
-        let hunters: Vec<Vec2> = self
-            .poses
-            .iter()
-            .zip(&self.alive)
-            .filter_map(|(p, a)| a.then_some(*p))
-            .collect();
-        if capture::is_captured(self.target, &hunters, &self.cfg.capture) {
-            self.capture = Some((self.iteration, self.target));
+        if self.targets.iter().all(|t| !t.is_free()) {
             self.done = true;
+        } else if caught {
+            // The caught one is no longer sensed: this tick's readings are of those still free.
+            self.sense_all();
         }
     }
 }
+
+#[cfg(test)]
+mod tests;
