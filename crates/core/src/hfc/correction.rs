@@ -22,14 +22,23 @@ pub fn correct_desired_position(map: &Map, dp: Vec2, clearance: f32) -> Vec2 {
     let lo = Vec2::splat(clearance);
     let hi = Vec2::new(map.width, map.height) - lo;
     let mut p = dp.clamp(lo, hi);
+    let mut near = Vec::new();
     // Push out of the deepest offending obstacle, a few rounds (obstacles may touch).
     for _ in 0..8 {
         if map.is_accessible(p, clearance) {
             return p;
         }
-        let worst = map
-            .obstacles
+        // Only an obstacle whose box comes within the clearance can offend: the map's
+        // broad phase keeps the cost independent of the map's size (same candidates, same
+        // order, so the same choice as a scan of every obstacle).
+        map.obstacles_overlapping(
+            p - Vec2::splat(clearance),
+            p + Vec2::splat(clearance),
+            &mut near,
+        );
+        let worst = near
             .iter()
+            .map(|&k| &map.obstacles[k as usize])
             .map(|o| (o, o.distance_to_point(p)))
             .filter(|(_, d)| *d < clearance)
             .min_by(|a, b| {
@@ -56,15 +65,33 @@ pub fn correct_desired_position(map: &Map, dp: Vec2, clearance: f32) -> Vec2 {
 fn nearest_accessible(map: &Map, dp: Vec2, clearance: f32) -> Option<Vec2> {
     let step = (clearance * 0.25).max(0.02);
     let max_r = map.width.max(map.height);
+    thread_local! {
+        /// Unit directions of the search's rings, by ring number (the rings of every search
+        /// with the same step are the same), computed as the search always computed them.
+        static RINGS: std::cell::RefCell<Vec<Vec<Vec2>>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
     let mut r = step;
+    let mut ring_no = 0;
     while r <= max_r {
         let n = ((std::f32::consts::TAU * r / step).ceil() as usize).max(8);
-        let best = (0..n)
-            .map(|k| {
-                let a = std::f32::consts::TAU * k as f32 / n as f32;
-                dp + Vec2::new(a.cos(), a.sin()) * r
-            })
-            .find(|p| map.is_accessible(*p, clearance));
+        let best = RINGS.with(|rings| {
+            let mut rings = rings.borrow_mut();
+            if rings.len() <= ring_no {
+                rings.resize(ring_no + 1, Vec::new());
+            }
+            let ring = &mut rings[ring_no];
+            if ring.len() != n {
+                ring.clear();
+                ring.extend((0..n).map(|k| {
+                    let a = std::f32::consts::TAU * k as f32 / n as f32;
+                    Vec2::new(a.cos(), a.sin())
+                }));
+            }
+            ring.iter()
+                .map(|u| dp + *u * r)
+                .find(|p| map.is_accessible(*p, clearance))
+        });
+        ring_no += 1;
         if best.is_some() {
             return best;
         }

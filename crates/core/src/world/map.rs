@@ -398,6 +398,19 @@ impl Map {
         ray_bodies(origin, dir, best, robots, robot_radius)
     }
 
+    /// Indices of the obstacles whose bounding box may overlap `[lo, hi]`, ascending, without
+    /// repeats, into `out` (cleared first): every obstacle of a small map, the grid's
+    /// candidates of a large one. A superset of those that do overlap, so a filter over it
+    /// answers what the same filter over every obstacle answers, in the same order.
+    pub fn obstacles_overlapping(&self, lo: Vec2, hi: Vec2, out: &mut Vec<u32>) {
+        if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            out.clear();
+            out.extend(0..self.obstacles.len() as u32);
+        } else {
+            self.grid().candidates(lo, hi, out);
+        }
+    }
+
     /// Gathers what a sensor at `origin` with rays up to `reach` can see: the obstacles and
     /// the robot discs (centres `robots`, each of `robot_radius`) within reach. O(robots) once,
     /// then each [`Map::ray_distance_in`] costs what is near, not what exists.

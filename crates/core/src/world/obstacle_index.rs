@@ -114,11 +114,16 @@ impl ObstacleGrid {
             out.extend(0..self.count as u32);
             return;
         };
+        let mut cells = 0;
         self.for_cells(lo, hi, |c| {
             out.extend_from_slice(&ids[starts[c] as usize..starts[c + 1] as usize]);
+            cells += 1;
         });
-        out.sort_unstable();
-        out.dedup();
+        // One cell's bucket is already ascending and unique (filled in index order).
+        if cells > 1 {
+            out.sort_unstable();
+            out.dedup();
+        }
     }
 }
 
