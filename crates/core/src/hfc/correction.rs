@@ -70,9 +70,21 @@ fn nearest_accessible(map: &Map, dp: Vec2, clearance: f32) -> Option<Vec2> {
         /// with the same step are the same), computed as the search always computed them.
         static RINGS: std::cell::RefCell<Vec<Vec<Vec2>>> = const { std::cell::RefCell::new(Vec::new()) };
     }
+    // No accessible point lies outside the walls' box [lo, hi]: the rings closer to `dp`
+    // than the box (a `dp` far outside the world) hold none and are skipped untested (their
+    // radii still accumulated step by step, so every tested ring is the ring it always was).
+    let lo = Vec2::splat(clearance);
+    let hi = Vec2::new(map.width, map.height) - lo;
+    let outside = dp - dp.clamp(lo, hi);
+    let skip_below = outside.length() - 1e-3;
     let mut r = step;
     let mut ring_no = 0;
     while r <= max_r {
+        if r < skip_below {
+            ring_no += 1;
+            r += step;
+            continue;
+        }
         let n = ((std::f32::consts::TAU * r / step).ceil() as usize).max(8);
         let best = RINGS.with(|rings| {
             let mut rings = rings.borrow_mut();
@@ -122,5 +134,59 @@ mod tests {
         assert_eq!(p, Vec2::new(0.3, 9.7));
         let free = Vec2::new(2.0, 2.0);
         assert_eq!(correct_desired_position(&map, free, 0.3), free);
+    }
+
+    /// The ring search as it was before skipping the rings outside the walls.
+    fn nearest_accessible_every_ring(map: &Map, dp: Vec2, clearance: f32) -> Option<Vec2> {
+        let step = (clearance * 0.25).max(0.02);
+        let mut r = step;
+        while r <= map.width.max(map.height) {
+            let n = ((std::f32::consts::TAU * r / step).ceil() as usize).max(8);
+            let best = (0..n)
+                .map(|k| {
+                    let a = std::f32::consts::TAU * k as f32 / n as f32;
+                    dp + Vec2::new(a.cos(), a.sin()) * r
+                })
+                .find(|p| map.is_accessible(*p, clearance));
+            if best.is_some() {
+                return best;
+            }
+            r += step;
+        }
+        None
+    }
+
+    #[test]
+    fn nearest_accessible_finds_what_a_search_of_every_ring_finds() {
+        // Boxes flush with the walls, so a far-away Dp's clamped point is blocked and the
+        // ring search runs, from inside and from far outside the world (within the search's
+        // reach, the world's larger side).
+        let walls = |x: f32, y: f32| Obstacle {
+            center: Vec2::new(x, y),
+            shape: ObstacleShape::Box {
+                half_extents: [1.5, 1.5],
+            },
+        };
+        let map = Map::new(
+            20.0,
+            20.0,
+            vec![walls(18.5, 10.0), walls(1.5, 1.5), walls(10.0, 18.5)],
+        );
+        for dp in [
+            Vec2::new(35.0, 10.0),
+            Vec2::new(-12.0, -8.0),
+            Vec2::new(10.0, 33.0),
+            Vec2::new(19.0, 10.5),
+            Vec2::new(1.0, 1.0),
+        ] {
+            let got = nearest_accessible(&map, dp, 0.3);
+            let want = nearest_accessible_every_ring(&map, dp, 0.3);
+            assert_eq!(
+                got.map(|p| p.to_array()),
+                want.map(|p| p.to_array()),
+                "{dp}"
+            );
+            assert!(got.is_some_and(|p| map.is_accessible(p, 0.3)), "{dp}");
+        }
     }
 }
