@@ -80,8 +80,11 @@ impl TopicQos {
             // Trainer and recorder want every tick.
             Service::TargetState => (2, S, 64, 1, 16, 0),
             Service::OracleTarget => (2, 2 * R + S, 4, 1, 2, 0),
-            // The trainer must not lose transitions between its polls.
-            Service::Transition => (2 * R, S, 64, 0, 64, 0),
+            // The trainer must not lose transitions between its polls: 256 ticks of the
+            // unpaced swarm outlast a scheduler delay of its receive thread on a loaded host
+            // (576 B each: 1.2 MB of shared memory per robot at 8 subscribers; BENCHMARKS.md,
+            // "The trainer's receive loop").
+            Service::Transition => (2 * R, S, 256, 0, 256, 0),
             // Newest weights in history: a restarted robot gets them at once.
             Service::PolicyWeights { .. } => (2, 4, 2, 1, 2, 16 * 1024),
             Service::ControlRequest => (S, 4, 8, 0, 8, 0),

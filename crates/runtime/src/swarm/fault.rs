@@ -10,7 +10,8 @@
 //!   writes half a snapshot into the temp file and aborts, as a kill mid-write would;
 //! - `HFC_FAULT_TRAINER="<generation|*>:crash-in-checkpoint=K"` for the trainer: its K-th
 //!   checkpoint of that generation is left half-written (weights file cut short, sidecar only
-//!   in its temp file) and the process aborts.
+//!   in its temp file) and the process aborts; `slow-update=MS` makes every update of the
+//!   learner take MS milliseconds longer (a learner slower than the swarm's transitions).
 //!
 //! With no knob set, every query here answers "no fault".
 
@@ -25,6 +26,7 @@ pub struct Faults {
     pub old_generation: bool,
     pub crash_in_snapshot: Option<u32>,
     pub crash_in_checkpoint: Option<u32>,
+    pub slow_update_ms: Option<u64>,
 }
 
 fn matches(field: &str, value: u32) -> bool {
@@ -45,6 +47,7 @@ fn apply(f: &mut Faults, kind: &str) {
         "old-generation" => f.old_generation = true,
         "crash-in-snapshot" => f.crash_in_snapshot = n.map(|v| v as u32),
         "crash-in-checkpoint" => f.crash_in_checkpoint = n.map(|v| v as u32),
+        "slow-update" => f.slow_update_ms = n,
         _ => {}
     }
 }
@@ -115,8 +118,9 @@ mod tests {
 
     #[test]
     fn trainer_knob_selects_the_generation() {
-        let spec = Some("0:crash-in-checkpoint=2");
+        let spec = Some("0:crash-in-checkpoint=2,*:slow-update=40");
         assert_eq!(Faults::parse_process(spec, 0).crash_in_checkpoint, Some(2));
         assert_eq!(Faults::parse_process(spec, 1).crash_in_checkpoint, None);
+        assert_eq!(Faults::parse_process(spec, 1).slow_update_ms, Some(40));
     }
 }

@@ -49,6 +49,9 @@ pub enum TrainerError {
     /// A weights message does not fit the robot's network.
     #[error("weights: {0}")]
     Weights(String),
+    /// The learner thread could not start, failed without an error of its own, or panicked.
+    #[error("the learner thread stopped: {0}")]
+    LearnerStopped(String),
     /// The planner is not the learned one: there is nothing to train.
     #[error("the trainer needs planner = \"maddpg\" (the robots run {0})")]
     NotMaddpg(String),

@@ -60,9 +60,25 @@ pub struct TrainerStatus {
     /// Per robot: the weights version of its latest transition (0 = its start policy).
     pub robot_versions: Vec<u32>,
     /// Transitions lost on the way (gaps in a robot's sequence numbers within one
-    /// generation: a full subscriber buffer while the trainer was busy updating). Ticks all of
-    /// whose parts were lost never reach the joiner, so they are counted here, not as dropped.
+    /// generation: the subscriber buffer overflowed because the receive loop did not drain it
+    /// in time). Ticks all of whose parts were lost never reach the joiner, so they are
+    /// counted here, not as dropped.
     pub lost_parts: u64,
+    /// Transitions this run admitted from the subscriber (what `lost_parts` is a fraction
+    /// of, together with itself).
+    #[serde(default)]
+    pub received_parts: u64,
+    /// Joint transitions dropped because the learner thread's queue was full (the learner
+    /// had fallen that far behind the receive loop, e.g. during a long checkpoint).
+    #[serde(default)]
+    pub learner_overflow: u64,
+    /// Most joint transitions that ever waited in the learner thread's queue.
+    #[serde(default)]
+    pub learner_queue_peak: usize,
+    /// Updates the schedule called for that the learner left out because it was behind:
+    /// the transitions are all stored, only the updates-per-transition ratio fell.
+    #[serde(default)]
+    pub updates_skipped: u64,
     /// Per robot: the generation of its latest transition (None: none yet).
     pub robot_generations: Vec<Option<u32>>,
     pub checkpoints_this_run: u64,
