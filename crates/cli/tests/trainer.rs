@@ -29,6 +29,16 @@ buffer_capacity = 100000
 "#;
 
 fn launch(id: &str, cfg: &str, train_dir: &Path, env: &[(&str, &str)]) -> std::process::Child {
+    launch_at(id, cfg, train_dir, "100", env)
+}
+
+fn launch_at(
+    id: &str,
+    cfg: &str,
+    train_dir: &Path,
+    rate: &str,
+    env: &[(&str, &str)],
+) -> std::process::Child {
     let dir = train_dir.to_str().expect("utf8");
     spawn_env(
         "swarm-launch",
@@ -40,7 +50,7 @@ fn launch(id: &str, cfg: &str, train_dir: &Path, env: &[(&str, &str)]) -> std::p
             "--config",
             cfg,
             "--rate",
-            "100",
+            rate,
             "--train",
             "--train-dir",
             dir,
@@ -237,4 +247,60 @@ fn trainer_killed_mid_checkpoint_loads_the_newest_complete_one() {
         .and_then(|n| n.trim().parse().ok())
         .unwrap_or_else(|| panic!("no fault report in {stderr}"));
     assert!(killed_at > step_of(&from), "{killed_at} vs {from:?}");
+}
+
+/// Regression test of issue 19: an update ran inside the receive loop, so the transitions
+/// that arrived during it waited in the subscriber's buffer and those beyond it were lost.
+/// Here every update is made a second slower than the machine makes it (`slow-update`) while
+/// the swarm sends 500 ticks a second: an update inside the receive loop would lose about half
+/// a second of every robot's transitions per update, ~25 % of them (an update is due every
+/// 1000 joint transitions). Beside the receive loop nothing is lost.
+#[test]
+fn trainer_keeps_receiving_while_it_updates() {
+    let id = unique_id("trslow");
+    let (tmp, cfg) = config_file(
+        r#"
+[world]
+max_iterations = 100000
+[capture]
+radius = 0.01
+[train.learner]
+batch_size = 32
+learning_starts = 64
+update_every = 1000
+buffer_capacity = 100000
+"#,
+    );
+    let train_dir = tmp.path().join("trainer");
+    let child = launch_at(
+        &id,
+        &cfg,
+        &train_dir,
+        "500",
+        &[("HFC_FAULT_TRAINER", "*:slow-update=1000")],
+    );
+    assert!(
+        wait_until(LONG, || trainer_status(&train_dir)
+            .is_some_and(|s| s.updates_this_run >= 3)),
+        "three slow updates: {:?}",
+        trainer_status(&train_dir)
+    );
+    let (_, stderr) = stop(child, &id);
+    let t = trainer_status(&train_dir).expect("final status");
+    assert!(t.finished, "{t:?}\nstderr:\n{stderr}");
+    assert!(t.updates_this_run >= 3, "{t:?}");
+    let lost = t.lost_parts + 4 * t.learner_overflow;
+    let fraction = lost as f64 / (t.received_parts + t.lost_parts).max(1) as f64;
+    assert!(
+        fraction < 0.01,
+        "lost {lost} of {} transitions ({:.2} %): {t:?}",
+        t.received_parts + t.lost_parts,
+        100.0 * fraction
+    );
+    assert_eq!(t.learner_overflow, 0, "{t:?}");
+    assert!(
+        t.join.dropped_incomplete <= 4 + t.join.joints / 100,
+        "{t:?}"
+    );
+    assert_buffer_sound(&train_dir, t.joints);
 }

@@ -6,9 +6,10 @@
 //!   first published weights continue what the swarm already does; critics start fresh from
 //!   `--seed`. The actor shape is the policy's; the other hyperparameters are
 //!   `[train.learner]`.
-//! - **Learning.** Each joint transition is pushed into the replay buffer and
+//! - **Learning.** Each joint transition is stored in the replay buffer and
 //!   [`MaddpgConfig::should_update`](hfc_learn::MaddpgConfig::should_update) decides, as in
-//!   `swarm train`, whether an update runs now.
+//!   `swarm train`, whether an update is due; the learner thread
+//!   ([`crate::learner_thread`]) runs it.
 //! - **Checkpoints** go through [`save_checkpoint_with`] (weights first, sidecar last, each
 //!   atomic; the newest `keep` kept), with the trainer's counters in `extra`.
 //! - **Resume.** If the directory holds any checkpoint, [`OnlineLearner::open`] loads the
@@ -188,9 +189,9 @@ impl OnlineLearner {
         self.state.weights_version
     }
 
-    /// Stores one joint transition and runs an update if the schedule says so; returns
-    /// whether it did.
-    pub fn push(&mut self, j: &JointTransition) -> Result<bool, TrainerError> {
+    /// Stores one joint transition; returns whether the schedule calls for an update now
+    /// ([`Self::update`]). Storing never waits for an update.
+    pub fn store(&mut self, j: &JointTransition) -> Result<bool, TrainerError> {
         self.replay.push(&Transition {
             obs: &j.obs,
             actions: &j.actions,
@@ -199,15 +200,31 @@ impl OnlineLearner {
             done: &j.done,
         })?;
         self.joints += 1;
-        if self
+        Ok(self
             .learner
             .config()
-            .should_update(self.joints, self.replay.len())
-        {
-            self.learner.update(&mut self.replay)?;
-            return Ok(true);
+            .should_update(self.joints, self.replay.len()))
+    }
+
+    /// Runs one update on the replay buffer.
+    pub fn update(&mut self) -> Result<(), TrainerError> {
+        self.learner.update(&mut self.replay)?;
+        Ok(())
+    }
+
+    /// Stores one joint transition and runs an update if the schedule says so; returns
+    /// whether it did (the synchronous order of [`Self::store`] and [`Self::update`]).
+    pub fn push(&mut self, j: &JointTransition) -> Result<bool, TrainerError> {
+        let due = self.store(j)?;
+        if due {
+            self.update()?;
         }
-        Ok(false)
+        Ok(due)
+    }
+
+    /// Agents (robots) the learner trains.
+    pub fn agents(&self) -> usize {
+        self.learner.layout().n_agents()
     }
 
     /// Actor i's current weights.

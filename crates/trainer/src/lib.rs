@@ -5,6 +5,8 @@
 //!   replay buffer and update schedule), checkpoints through
 //!   [`hfc_learn::save_checkpoint_with`] (atomic, newest K kept) and resume from the newest
 //!   complete one — never a partial one, and never from scratch when a checkpoint exists;
+//! - [`learner_thread`]: the learner on a thread of its own, fed through a bounded queue, so
+//!   that updates and checkpoints run beside the receive loop;
 //! - [`node`]: the iceoryx2 loop around it (transitions in, joined by
 //!   [`hfc_runtime::trainer::joiner`], versioned weights out, one weights service per robot
 //!   whose history keeps the newest for a restarted robot).
@@ -18,6 +20,7 @@
 //! it); nothing non-finite reaches the replay buffer; every file is replaced atomically.
 
 pub mod learner;
+pub mod learner_thread;
 pub mod node;
 
 pub use node::{TrainerOptions, run_trainer};

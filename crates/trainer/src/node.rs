@@ -2,9 +2,12 @@
 //! from ([`crate::learner`]), versioned actor weights out — one `PolicyWeights` service per
 //! robot, whose history holds the newest weights for a (re)started robot.
 //!
-//! Weights are published every `publish_every` updates (never right after a resume: the robots
-//! keep the weights they run until the resumed learner has made newer ones); a checkpoint is
-//! written every `checkpoint_every` updates and on a termination request (SIGINT/SIGTERM). A
+//! This thread only receives, admits, joins and publishes; the learner runs on its own thread
+//! ([`crate::learner_thread`]), so an update or a checkpoint never keeps this loop from
+//! draining the subscriber. Weights are published every `publish_every` updates (never right
+//! after a resume: the robots keep the weights they run until the resumed learner has made
+//! newer ones); a checkpoint is written every `checkpoint_every` updates and on a termination
+//! request (SIGINT/SIGTERM). A
 //! status file (`trainer.status`, framed JSON, atomic) is rewritten about twice a second and at
 //! the end, for the launcher's summary and for tests.
 
@@ -15,6 +18,7 @@ use std::time::{Duration, Instant};
 use shm_layout::{Header, OBS_MAX, PolicyWeights, Service};
 
 use crate::learner::OnlineLearner;
+use crate::learner_thread::{LearnerThread, LearnerView, Schedule};
 use hfc_core::config::{Config, PlannerKind};
 use hfc_core::lockstep::DropReason;
 use hfc_core::persist;
@@ -29,11 +33,13 @@ use hfc_runtime::swarm::refusals::RefusalReport;
 use hfc_runtime::trainer::TrainerError;
 use hfc_runtime::trainer::joiner::{Joiner, Part};
 use hfc_runtime::trainer::status::{STATUS_FILE, STATUS_KIND, TrainerStatus};
-use hfc_runtime::trainer::weights::{encode_actor, network_layout};
+use hfc_runtime::trainer::weights::network_layout;
 use shm_layout::header::SENDER_TRAINER;
 
-/// Ticks the joiner keeps waiting for their missing parts.
-const JOIN_WINDOW: usize = 64;
+/// Ticks the joiner keeps waiting for their missing parts: more than a robot's subscriber
+/// buffer holds (`TopicQos` of `Service::Transition`), since one robot's queue can be drained
+/// a whole buffer ahead of another's.
+const JOIN_WINDOW: usize = 512;
 
 /// How to run the trainer.
 #[derive(Debug, Clone)]
@@ -112,7 +118,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         reason: e.to_string(),
     })?;
     let faults = Faults::for_trainer(opts.generation);
-    let mut learner = OnlineLearner::open(&opts.dir, cfg, opts.seed, &policy.actor)?;
+    let learner = OnlineLearner::open(&opts.dir, cfg, opts.seed, &policy.actor)?;
     if let Some(from) = &learner.start_info().resumed_from {
         eprintln!(
             "swarm-trainer: resumed from {} ({} updates, {} joint transitions){}",
@@ -150,26 +156,37 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         start: learner.start_info().clone(),
         ..TrainerStatus::default()
     };
+    // From here on the learner lives on its own thread: this one only receives, joins and
+    // publishes, so an update never keeps it from draining the subscriber.
+    let mut learning = LearnerThread::spawn(
+        learner,
+        Schedule {
+            publish_every: opts.publish_every,
+            checkpoint_every: opts.checkpoint_every,
+        },
+        faults,
+    )?;
     let status_path = opts.dir.join(STATUS_FILE);
+    // The status file is written (and fsynced) on a thread of its own: an fsync can take
+    // longer than the subscriber buffer lasts while a checkpoint is being written.
+    let mut status_writer = StatusWriter::spawn(status_path.clone())?;
     let mut first_part: Option<Instant> = None;
     let mut last_status = Instant::now() - Duration::from_secs(1);
-    let (mut since_publish, mut since_checkpoint) = (0u64, 0u64);
     let mut seq = 0u64;
     let mut parts: Vec<Part> = Vec::with_capacity(64);
     // (generation, sequence) of each robot's latest transition, for `lost_parts`.
     let mut last_seq: Vec<Option<(u32, u64)>> = vec![None; cfg.hunters];
-    let mut lost_parts = 0u64;
-    let mut first_update: Option<Instant> = None;
+    let (mut lost_parts, mut received_parts) = (0u64, 0u64);
     let fill_status = |status: &mut TrainerStatus,
-                       learner: &OnlineLearner,
+                       learner: &LearnerView,
+                       (overflow, queue_peak): (u64, usize),
                        joiner: &Joiner,
-                       first: Option<Instant>,
-                       first_update: Option<Instant>| {
+                       first: Option<Instant>| {
         status.join = joiner.stats();
-        status.updates = learner.updates();
-        status.joints = learner.joints();
-        status.updates_this_run = learner.updates() - updates0;
-        status.joints_this_run = learner.joints() - joints0;
+        status.updates = learner.updates;
+        status.joints = learner.joints;
+        status.updates_this_run = learner.updates - updates0;
+        status.joints_this_run = learner.joints - joints0;
         status.elapsed_s = first.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let rate = |v: u64| {
             if status.elapsed_s > 0.0 {
@@ -180,17 +197,20 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         };
         status.joints_per_s = rate(status.joints_this_run);
         status.updates_per_s = rate(status.updates_this_run);
-        status.updates_per_s_learning = match first_update {
+        status.updates_per_s_learning = match learner.first_update {
             Some(t) if t.elapsed().as_secs_f64() > 0.0 => {
                 status.updates_this_run.saturating_sub(1) as f64 / t.elapsed().as_secs_f64()
             }
             _ => 0.0,
         };
-        status.weights_version = learner.weights_version();
+        status.weights_version = learner.weights_version;
         status.robot_versions = joiner.robot_versions().to_vec();
         status.robot_generations = joiner.robot_generations().to_vec();
-        status.checkpoints_this_run = learner.checkpoints();
-        status.replay_len = learner.replay_len();
+        status.checkpoints_this_run = learner.checkpoints;
+        status.replay_len = learner.replay_len;
+        status.learner_overflow = overflow;
+        status.learner_queue_peak = queue_peak;
+        status.updates_skipped = learner.updates_skipped;
     };
     loop {
         if term.requested() {
@@ -246,6 +266,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         if !parts.is_empty() && first_part.is_none() {
             first_part = Some(Instant::now());
         }
+        received_parts += parts.len() as u64;
         for p in &parts {
             if let Some(last) = last_seq.get_mut(p.robot) {
                 if let Some((g, s)) = *last
@@ -258,58 +279,32 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             }
         }
         status.lost_parts = lost_parts;
+        status.received_parts = received_parts;
         status.drops = drops.iter().map(|(r, n)| (format!("{r:?}"), *n)).collect();
         refusals.update(&drops, false)?;
         for p in parts.drain(..) {
-            let Some(joint) = joiner.push(p) else {
-                continue;
-            };
-            if !learner.push(&joint)? {
-                continue;
+            if let Some(joint) = joiner.push(p) {
+                learning.offer(joint, joiner.stats())?;
             }
-            first_update.get_or_insert_with(Instant::now);
-            since_publish += 1;
-            since_checkpoint += 1;
-            if since_publish >= opts.publish_every {
-                since_publish = 0;
-                let version = learner.next_version()?;
-                for (i, publisher) in weights.iter().enumerate() {
-                    let flat = encode_actor(&learner.actor(i)?);
-                    seq += 1;
-                    let header = PolicyWeights {
-                        header: Header::new(
-                            i as u32,
-                            opts.generation,
-                            seq,
-                            hfc_runtime::ipc::monotonic_ns(),
-                        ),
-                        version,
-                        byte_len: (flat.len() * 4) as u64,
-                        network_layout: layout_id,
-                        _pad: 0,
-                    };
-                    publisher.send(&header, &flat)?;
-                }
-                status.published_this_run += 1;
+        }
+        while let Some(w) = learning.take_weights()? {
+            for (i, (publisher, flat)) in weights.iter().zip(&w.actors).enumerate() {
+                seq += 1;
+                let header = PolicyWeights {
+                    header: Header::new(
+                        i as u32,
+                        opts.generation,
+                        seq,
+                        hfc_runtime::ipc::monotonic_ns(),
+                    ),
+                    version: w.version,
+                    byte_len: (flat.len() * 4) as u64,
+                    network_layout: layout_id,
+                    _pad: 0,
+                };
+                publisher.send(&header, flat)?;
             }
-            if since_checkpoint >= opts.checkpoint_every {
-                since_checkpoint = 0;
-                let k = learner.checkpoints() + 1;
-                if faults
-                    .crash_in_checkpoint
-                    .is_some_and(|c| u64::from(c) == k)
-                {
-                    // Fault fixture: die in the middle of writing checkpoint k.
-                    learner.write_partial_checkpoint()?;
-                    eprintln!(
-                        "swarm-trainer: fault: killed writing the checkpoint of step {}",
-                        learner.joints()
-                    );
-                    std::process::abort();
-                }
-                let path = learner.checkpoint(joiner.stats())?;
-                log_checkpoint(&path, &learner);
-            }
+            status.published_this_run += 1;
         }
         if last_status.elapsed() >= Duration::from_millis(500) {
             last_status = Instant::now();
@@ -317,24 +312,97 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             for p in &weights {
                 p.update_connections()?;
             }
-            fill_status(&mut status, &learner, &joiner, first_part, first_update);
-            persist::write_json(&status_path, STATUS_KIND, &status)?;
+            let counters = (learning.overflow(), learning.queued_peak());
+            fill_status(&mut status, &learning.view(), counters, &joiner, first_part);
+            status_writer.write(&status)?;
         }
     }
-    let path = learner.checkpoint(joiner.stats())?;
-    log_checkpoint(&path, &learner);
-    fill_status(&mut status, &learner, &joiner, first_part, first_update);
+    status_writer.finish()?;
+    let counters = (learning.overflow(), learning.queued_peak());
+    let last = learning.stop(joiner.stats())?;
+    fill_status(&mut status, &last, counters, &joiner, first_part);
     status.finished = true;
     persist::write_json(&status_path, STATUS_KIND, &status)?;
     Ok(status)
 }
 
-/// The log event of a checkpoint written (`hfc_runtime::logging`).
-fn log_checkpoint(path: &std::path::Path, learner: &OnlineLearner) {
-    tracing::info!(
-        path = %path.display(),
-        joints = learner.joints(),
-        checkpoints = learner.checkpoints(),
-        "checkpoint written"
-    );
+/// Writes the status file on a thread of its own, newest status first: a status handed over
+/// while the previous one is still being written replaces it.
+struct StatusWriter {
+    latest: std::sync::Arc<(std::sync::Mutex<StatusSlot>, std::sync::Condvar)>,
+    handle: Option<std::thread::JoinHandle<Result<(), TrainerError>>>,
+}
+
+#[derive(Default)]
+struct StatusSlot {
+    next: Option<TrainerStatus>,
+    closed: bool,
+}
+
+impl StatusWriter {
+    fn spawn(path: PathBuf) -> Result<Self, TrainerError> {
+        let latest = std::sync::Arc::new((
+            std::sync::Mutex::new(StatusSlot::default()),
+            std::sync::Condvar::new(),
+        ));
+        let shared = std::sync::Arc::clone(&latest);
+        let handle = std::thread::Builder::new()
+            .name("status".into())
+            .spawn(move || -> Result<(), TrainerError> {
+                let (slot, ready) = &*shared;
+                loop {
+                    let next = {
+                        let Ok(mut s) = slot.lock() else {
+                            return Ok(());
+                        };
+                        while s.next.is_none() && !s.closed {
+                            s = match ready.wait(s) {
+                                Ok(s) => s,
+                                Err(_) => return Ok(()),
+                            };
+                        }
+                        match s.next.take() {
+                            Some(n) => n,
+                            None => return Ok(()),
+                        }
+                    };
+                    persist::write_json(&path, STATUS_KIND, &next)?;
+                }
+            })
+            .map_err(|e| TrainerError::LearnerStopped(format!("no status thread: {e}")))?;
+        Ok(Self {
+            latest,
+            handle: Some(handle),
+        })
+    }
+
+    /// Hands `status` over (never waits for a write); fails if the writer failed.
+    fn write(&mut self, status: &TrainerStatus) -> Result<(), TrainerError> {
+        if self.handle.as_ref().is_some_and(|h| h.is_finished()) {
+            return self.finish();
+        }
+        let (slot, ready) = &*self.latest;
+        if let Ok(mut s) = slot.lock() {
+            s.next = Some(status.clone());
+        }
+        ready.notify_one();
+        Ok(())
+    }
+
+    /// Writes what is pending, ends the thread and returns its error, if any.
+    fn finish(&mut self) -> Result<(), TrainerError> {
+        let (slot, ready) = &*self.latest;
+        if let Ok(mut s) = slot.lock() {
+            s.closed = true;
+        }
+        ready.notify_one();
+        match self.handle.take() {
+            Some(h) => h.join().unwrap_or_else(|_| {
+                Err(TrainerError::LearnerStopped(
+                    "the status thread panicked".into(),
+                ))
+            }),
+            None => Ok(()),
+        }
+    }
 }
