@@ -327,6 +327,9 @@ fn reap_one() -> Option<(i32, Option<i32>)> {
     Some((pid, code))
 }
 
+/// How long a stopping trainer may take for its final checkpoint before it is SIGKILLed.
+pub const TRAINER_GRACE: Duration = Duration::from_secs(30);
+
 /// Whether a node name is one of the processes a launcher of the swarm runs (`launcher`,
 /// `world`, `trainer`, `robot-N`, `bridge-in`, `bridge-out-N`). Only those make a swarm id
 /// taken: observers (`swarm-ctl` is `ctl-PID`, `swarm top` is `top-PID`) and participants
@@ -1145,7 +1148,8 @@ impl Supervisor {
         let _ = err.flush();
     }
 
-    /// SIGTERM the world first (it writes the hunt's result), then the robots; each group
+    /// SIGTERM the world first (it writes the hunt's result), then the robots and the trainer
+    /// (which gets at least [`TRAINER_GRACE`] for its final checkpoint); each group
     /// gets the grace period; whatever still runs then is SIGKILLed. Everything is reaped.
     fn shutdown(&mut self, node: &SwarmNode) {
         let grace = Duration::from_millis(self.opts.cfg.swarm.grace_ms);
@@ -1162,6 +1166,14 @@ impl Supervisor {
         self.reap_for(grace, |s| {
             s.world.pid.is_none() && s.robots.iter().chain(&s.trainer).all(|r| r.pid.is_none())
         });
+        // The trainer's final checkpoint holds its replay buffer (hundreds of MB at the
+        // default capacity) and takes longer than the grace period: SIGKILL would lose the
+        // training since the last periodic checkpoint. It gets TRAINER_GRACE.
+        if self.trainer.iter().any(|t| t.pid.is_some()) {
+            self.reap_for(grace.max(TRAINER_GRACE), |s| {
+                s.trainer.iter().all(|t| t.pid.is_none())
+            });
+        }
         // The bridge goes last, after its resend period, so that the hunt's last tick reaches
         // the other hosts.
         if let Some(p) = self.bridge.pid {
