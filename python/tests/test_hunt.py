@@ -45,8 +45,8 @@ def test_config_keys_are_keywords_in_every_spelling():
 
 @pytest.mark.parametrize("kw, words", [
     ({"world_max_speed": -1.0}, ["world.max_speed", "allowed range"]),
-    ({"hunters": 0}, ["hunters", "1..=64"]),
-    ({"hunters": 1000}, ["hunters", "1..=64"]),
+    ({"hunters": 0}, ["hunters", "1..=1024"]),
+    ({"hunters": 2000}, ["hunters", "1..=1024"]),
     ({"capture_radius": float("nan")}, ["capture_radius", "finite"]),
     ({"world_max_sped": 1.0}, ["world_max_sped", "unknown config key"]),
     ({"world": {"max_sped": 1.0}}, ["world.max_sped", "unknown"]),

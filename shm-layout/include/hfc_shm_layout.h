@@ -8,11 +8,15 @@
 // Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 // added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 // the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-#define LAYOUT_VERSION 3
+#define LAYOUT_VERSION 4
 
-// Largest number of robots a swarm can have; the size of [`WorldTick::slots`] and the number
-// every per-robot transport capacity is sized for.
-#define MAX_ROBOTS 64
+// Largest number of robots a swarm can have: the longest `[RobotSlot]` slice of a world tick,
+// the number of rows a [`ControlReply`] holds, the number every per-robot transport capacity
+// is sized for, and the bound of a robot id in a service name. A swarm's tick carries only
+// its own robots' slots, so a small swarm pays nothing for this bound; what stops a large
+// swarm on a given host first is usually the host (open files, `/dev/shm`), checked when a
+// swarm starts.
+#define MAX_ROBOTS 1024
 
 // [`ControlRequest::kind`]: reply with the process table, change nothing.
 #define REQUEST_STATUS 0
@@ -126,7 +130,8 @@ typedef struct Header {
   uint64_t timestamp_ns;
 } Header;
 
-// One robot's slot in a [`WorldTick`].
+// One robot's slot of a world tick: the tick is sent as a `[RobotSlot]` slice, one element
+// per robot (indexed by robot id), with a [`WorldTick`] user header.
 typedef struct RobotSlot {
   // Accepted pose after the world applied the previous tick's moves, metres.
   float pose[2];
@@ -143,7 +148,11 @@ typedef struct RobotSlot {
   uint8_t _pad[2];
 } RobotSlot;
 
-// The world's tick `tick`: everything a robot needs to compute its action for it.
+// User header of the world's tick `tick` (a `[RobotSlot]` slice of exactly `robot_count`
+// elements): with the slots, everything a robot needs to compute its action for the tick.
+//
+// The slice is as long as the swarm (`--hunters`, at most [`MAX_ROBOTS`](crate::MAX_ROBOTS)); a sample whose
+// slice length differs from `robot_count` is malformed.
 typedef struct WorldTick {
   // `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
   struct Header header;
@@ -153,7 +162,8 @@ typedef struct WorldTick {
   uint32_t iteration;
   // Tick within the iteration; 0 means the iteration just began (strategies re-run).
   uint32_t tick_in_iteration;
-  // Number of slots in use (`slots[..robot_count]`), at most [`MAX_ROBOTS`].
+  // Number of slots in the sample's `[RobotSlot]` slice (the swarm's size), at most
+  // [`MAX_ROBOTS`](crate::MAX_ROBOTS).
   uint32_t robot_count;
   // 1 once the target is captured.
   uint8_t captured;
@@ -161,8 +171,6 @@ typedef struct WorldTick {
   uint8_t done;
   // Always 0.
   uint8_t _pad[2];
-  // Per-robot slots, indexed by robot id.
-  struct RobotSlot slots[MAX_ROBOTS];
 } WorldTick;
 
 // One static obstacle; the map is sent as a `[Obstacle]` slice.
@@ -390,26 +398,26 @@ typedef struct Refusals {
 /* The iceoryx2 type name of each payload (its Rust #[type_name]): a C or C++ port
  * must give iceoryx2 this name with the struct's size and alignment to open the
  * swarm's services. */
-#define HEADER_TYPE_NAME "hfc.Header.v3"
-#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v3"
-#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v3"
-#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v3"
-#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v3"
-#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v3"
-#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v3"
-#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v3"
-#define TRANSITION_TYPE_NAME "hfc.Transition.v3"
-#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v3"
-#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v3"
-#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v3"
-#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v3"
-#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v3"
-#define REFUSALS_TYPE_NAME "hfc.Refusals.v3"
+#define HEADER_TYPE_NAME "hfc.Header.v4"
+#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v4"
+#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v4"
+#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v4"
+#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v4"
+#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v4"
+#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v4"
+#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v4"
+#define TRANSITION_TYPE_NAME "hfc.Transition.v4"
+#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v4"
+#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v4"
+#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v4"
+#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v4"
+#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v4"
+#define REFUSALS_TYPE_NAME "hfc.Refusals.v4"
 
 /* Service names: SERVICE_NAME_FORMAT with the swarm id (1 to MAX_SWARM_ID_LEN of
  * A-Z, a-z, 0-9, '_', '-') and a topic; a robot's weights topic is
  * TOPIC_POLICY_WEIGHTS_PREFIX followed by the robot id in decimal. */
-#define SERVICE_NAME_FORMAT "hfc/%s/v3/%s"
+#define SERVICE_NAME_FORMAT "hfc/%s/v4/%s"
 #define TOPIC_WORLD_TICK "world/tick"
 #define TOPIC_ROBOT_STATE "robot/state"
 #define TOPIC_MAP "world/map"

@@ -13,9 +13,9 @@ host's, as in shared memory. ``check_layout.py`` compares this module with ``lay
 import ctypes
 import re
 
-LAYOUT_VERSION = 3
-MAX_ROBOTS = 64
-MAX_PROCESSES = 68
+LAYOUT_VERSION = 4
+MAX_ROBOTS = 1024
+MAX_PROCESSES = 1028
 OBS_MAX = 64
 MAX_DROP_REASONS = 16
 MAX_SWARM_ID_LEN = 64
@@ -50,7 +50,7 @@ FLAG_LEAVING = 4
 class Header(ctypes.Structure):
     """Common header of every message.
 
-    ``hfc.Header.v3``, from ``shm-layout/src/header.rs``.
+    ``hfc.Header.v4``, from ``shm-layout/src/header.rs``.
     """
 
     _fields_ = [
@@ -65,13 +65,13 @@ class Header(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Header.v3"
+        return "hfc.Header.v4"
 
 
 class RobotSlot(ctypes.Structure):
-    """One robot's slot in a [`WorldTick`].
+    """One robot's slot of a world tick: the tick is sent as a `[RobotSlot]` slice, one element per robot (indexed by robot id), with a [`WorldTick`] user header.
 
-    ``hfc.RobotSlot.v3``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.RobotSlot.v4``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -86,13 +86,13 @@ class RobotSlot(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotSlot.v3"
+        return "hfc.RobotSlot.v4"
 
 
 class WorldTick(ctypes.Structure):
-    """The world's tick `tick`: everything a robot needs to compute its action for it.
+    """User header of the world's tick `tick` (a `[RobotSlot]` slice of exactly `robot_count` elements): with the slots, everything a robot needs to compute its action for the tick.
 
-    ``hfc.WorldTick.v3``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.WorldTick.v4``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -104,19 +104,18 @@ class WorldTick(ctypes.Structure):
         ("captured", ctypes.c_uint8),
         ("done", ctypes.c_uint8),
         ("_pad", ctypes.c_uint8 * 2),
-        ("slots", RobotSlot * 64),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldTick.v3"
+        return "hfc.WorldTick.v4"
 
 
 class Obstacle(ctypes.Structure):
     """One static obstacle; the map is sent as a `[Obstacle]` slice.
 
-    ``hfc.Obstacle.v3``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.Obstacle.v4``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -129,13 +128,13 @@ class Obstacle(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Obstacle.v3"
+        return "hfc.Obstacle.v4"
 
 
 class MapInfo(ctypes.Structure):
     """User header of the map sample (`[Obstacle]` slice): the world's bounds and the hunt's identity. A robot compares the identity with its own flags before it takes part: a robot started with another seed, team size or config would play a different hunt, so it refuses to start (exit 2) naming the flag that differs.
 
-    ``hfc.MapInfo.v3``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.MapInfo.v4``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -151,13 +150,13 @@ class MapInfo(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.MapInfo.v3"
+        return "hfc.MapInfo.v4"
 
 
 class RobotState(ctypes.Structure):
     """A robot's state for one tick: its commanded move and what it decided.
 
-    ``hfc.RobotState.v3``, from ``shm-layout/src/robot_to_world.rs``.
+    ``hfc.RobotState.v4``, from ``shm-layout/src/robot_to_world.rs``.
     """
 
     _fields_ = [
@@ -177,13 +176,13 @@ class RobotState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotState.v3"
+        return "hfc.RobotState.v4"
 
 
 class TargetState(ctypes.Structure):
     """The target's position at a tick (world → trainer / recorder only).
 
-    ``hfc.TargetState.v3``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.TargetState.v4``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -197,13 +196,13 @@ class TargetState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.TargetState.v3"
+        return "hfc.TargetState.v4"
 
 
 class OracleTarget(ctypes.Structure):
     """The target's position for the reference strategy `greedy-oracle`, the only robot strategy allowed to know where the target is (a baseline, not a hunter). Published by the world only when a run uses that strategy.
 
-    ``hfc.OracleTarget.v3``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.OracleTarget.v4``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -217,13 +216,13 @@ class OracleTarget(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.OracleTarget.v3"
+        return "hfc.OracleTarget.v4"
 
 
 class Transition(ctypes.Structure):
     """One transition `(obs, action, reward, next_obs, done)` of one robot.
 
-    ``hfc.Transition.v3``, from ``shm-layout/src/robot_to_trainer.rs``.
+    ``hfc.Transition.v4``, from ``shm-layout/src/robot_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -243,13 +242,13 @@ class Transition(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Transition.v3"
+        return "hfc.Transition.v4"
 
 
 class PolicyWeights(ctypes.Structure):
     """User header of a weights sample (`[f32]` slice).
 
-    ``hfc.PolicyWeights.v3``, from ``shm-layout/src/trainer_to_robot.rs``.
+    ``hfc.PolicyWeights.v4``, from ``shm-layout/src/trainer_to_robot.rs``.
     """
 
     _fields_ = [
@@ -263,13 +262,13 @@ class PolicyWeights(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.PolicyWeights.v3"
+        return "hfc.PolicyWeights.v4"
 
 
 class ControlRequest(ctypes.Structure):
     """A control request.
 
-    ``hfc.ControlRequest.v3``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlRequest.v4``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -283,13 +282,13 @@ class ControlRequest(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlRequest.v3"
+        return "hfc.ControlRequest.v4"
 
 
 class ProcessStatus(ctypes.Structure):
     """One row of the launcher's process table.
 
-    ``hfc.ProcessStatus.v3``, from ``shm-layout/src/control.rs``.
+    ``hfc.ProcessStatus.v4``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -307,13 +306,13 @@ class ProcessStatus(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ProcessStatus.v3"
+        return "hfc.ProcessStatus.v4"
 
 
 class ControlReply(ctypes.Structure):
     """The launcher's reply to a [`ControlRequest`].
 
-    ``hfc.ControlReply.v3``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlReply.v4``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -323,19 +322,19 @@ class ControlReply(ctypes.Structure):
         ("accepted", ctypes.c_uint8),
         ("_pad", ctypes.c_uint8 * 2),
         ("entry_count", ctypes.c_uint32),
-        ("entries", ProcessStatus * 68),
+        ("entries", ProcessStatus * 1028),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlReply.v3"
+        return "hfc.ControlReply.v4"
 
 
 class WorldHealth(ctypes.Structure):
     """The world's counters since it (re)started.
 
-    ``hfc.WorldHealth.v3``, from ``shm-layout/src/world_to_observers.rs``.
+    ``hfc.WorldHealth.v4``, from ``shm-layout/src/world_to_observers.rs``.
     """
 
     _fields_ = [
@@ -348,13 +347,13 @@ class WorldHealth(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldHealth.v3"
+        return "hfc.WorldHealth.v4"
 
 
 class Refusals(ctypes.Structure):
     """One process's refused messages since it started.
 
-    ``hfc.Refusals.v3``, from ``shm-layout/src/process_to_observers.rs``.
+    ``hfc.Refusals.v4``, from ``shm-layout/src/process_to_observers.rs``.
     """
 
     _fields_ = [
@@ -367,7 +366,7 @@ class Refusals(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Refusals.v3"
+        return "hfc.Refusals.v4"
 
 
 PAYLOADS = (

@@ -39,11 +39,15 @@ pub use world_to_trainer::{OracleTarget, TargetState};
 /// Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 /// added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 /// the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
-/// Largest number of robots a swarm can have; the size of [`WorldTick::slots`] and the number
-/// every per-robot transport capacity is sized for.
-pub const MAX_ROBOTS: usize = 64;
+/// Largest number of robots a swarm can have: the longest `[RobotSlot]` slice of a world tick,
+/// the number of rows a [`ControlReply`] holds, the number every per-robot transport capacity
+/// is sized for, and the bound of a robot id in a service name. A swarm's tick carries only
+/// its own robots' slots, so a small swarm pays nothing for this bound; what stops a large
+/// swarm on a given host first is usually the host (open files, `/dev/shm`), checked when a
+/// swarm starts.
+pub const MAX_ROBOTS: usize = 1024;
 
 #[cfg(test)]
 mod tests {
@@ -83,6 +87,7 @@ mod tests {
     #[test]
     fn sizes_are_multiples_of_alignment_so_slices_have_no_gaps() {
         assert_eq!(size_of::<Obstacle>() % align_of::<Obstacle>(), 0);
+        assert_eq!(size_of::<RobotSlot>() % align_of::<RobotSlot>(), 0);
         assert_eq!(size_of::<WorldTick>() % align_of::<WorldTick>(), 0);
         assert_eq!(size_of::<ControlReply>() % align_of::<ControlReply>(), 0);
     }

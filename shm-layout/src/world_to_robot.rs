@@ -1,20 +1,23 @@
 //! What the world tells the robots: the lock-step tick and the map.
 //!
-//! [`WorldTick`] is the only message that makes a robot act; it carries, per robot slot, what a
-//! real robot could know (accepted pose, sensed fitness) and never the target. The map
+//! The world tick (a `[RobotSlot]` slice with a [`WorldTick`] user header) is the only message
+//! that makes a robot act; it carries, per robot slot, what a real robot could know (accepted
+//! pose, sensed fitness) and never the target. The slice has exactly one slot per robot of the
+//! swarm, so a tick costs what the swarm's size costs and the layout has no fixed team size
+//! below [`MAX_ROBOTS`](crate::MAX_ROBOTS). The map
 //! ([`MapInfo`] as the user header of an `[Obstacle]` slice) is published once and kept in the
 //! service's history for late joiners.
 
 use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::MAX_ROBOTS;
 use crate::header::Header;
 
-/// One robot's slot in a [`WorldTick`].
+/// One robot's slot of a world tick: the tick is sent as a `[RobotSlot]` slice, one element
+/// per robot (indexed by robot id), with a [`WorldTick`] user header.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.RobotSlot.v3")]
+#[type_name("hfc.RobotSlot.v4")]
 pub struct RobotSlot {
     /// Accepted pose after the world applied the previous tick's moves, metres.
     pub pose: [f32; 2],
@@ -34,10 +37,14 @@ pub struct RobotSlot {
 const _: () = assert!(size_of::<RobotSlot>() == 20);
 const _: () = assert!(align_of::<RobotSlot>() == 4);
 
-/// The world's tick `tick`: everything a robot needs to compute its action for it.
+/// User header of the world's tick `tick` (a `[RobotSlot]` slice of exactly `robot_count`
+/// elements): with the slots, everything a robot needs to compute its action for the tick.
+///
+/// The slice is as long as the swarm (`--hunters`, at most [`MAX_ROBOTS`](crate::MAX_ROBOTS)); a sample whose
+/// slice length differs from `robot_count` is malformed.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.WorldTick.v3")]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
+#[type_name("hfc.WorldTick.v4")]
 pub struct WorldTick {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -47,7 +54,8 @@ pub struct WorldTick {
     pub iteration: u32,
     /// Tick within the iteration; 0 means the iteration just began (strategies re-run).
     pub tick_in_iteration: u32,
-    /// Number of slots in use (`slots[..robot_count]`), at most [`MAX_ROBOTS`].
+    /// Number of slots in the sample's `[RobotSlot]` slice (the swarm's size), at most
+    /// [`MAX_ROBOTS`](crate::MAX_ROBOTS).
     pub robot_count: u32,
     /// 1 once the target is captured.
     pub captured: u8,
@@ -55,28 +63,9 @@ pub struct WorldTick {
     pub done: u8,
     /// Always 0.
     pub _pad: [u8; 2],
-    /// Per-robot slots, indexed by robot id.
-    pub slots: [RobotSlot; MAX_ROBOTS],
 }
 
-impl Default for WorldTick {
-    fn default() -> Self {
-        Self {
-            header: Header::default(),
-            tick: 0,
-            iteration: 0,
-            tick_in_iteration: 0,
-            robot_count: 0,
-            captured: 0,
-            done: 0,
-            _pad: [0; 2],
-            slots: [RobotSlot::default(); MAX_ROBOTS],
-        }
-    }
-}
-
-const _: () = assert!(size_of::<WorldTick>() == 56 + 20 * MAX_ROBOTS);
-const _: () = assert!(size_of::<WorldTick>() == 1336);
+const _: () = assert!(size_of::<WorldTick>() == 56);
 const _: () = assert!(align_of::<WorldTick>() == 8);
 
 /// [`Obstacle::kind`] of a disc: `size = [radius, 0]`.
@@ -87,7 +76,7 @@ pub const OBSTACLE_BOX: u8 = 1;
 /// One static obstacle; the map is sent as a `[Obstacle]` slice.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Obstacle.v3")]
+#[type_name("hfc.Obstacle.v4")]
 pub struct Obstacle {
     /// [`OBSTACLE_DISC`] or [`OBSTACLE_BOX`].
     pub kind: u8,
@@ -108,7 +97,7 @@ const _: () = assert!(align_of::<Obstacle>() == 4);
 /// to start (exit 2) naming the flag that differs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.MapInfo.v3")]
+#[type_name("hfc.MapInfo.v4")]
 pub struct MapInfo {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -155,7 +144,6 @@ mod tests {
         assert_eq!(offset_of!(WorldTick, captured), 52);
         assert_eq!(offset_of!(WorldTick, done), 53);
         assert_eq!(offset_of!(WorldTick, _pad), 54);
-        assert_eq!(offset_of!(WorldTick, slots), 56);
     }
 
     #[test]

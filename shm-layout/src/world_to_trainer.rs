@@ -13,7 +13,7 @@ use crate::header::Header;
 /// The target's position at a tick (world → trainer / recorder only).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.TargetState.v3")]
+#[type_name("hfc.TargetState.v4")]
 pub struct TargetState {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -35,7 +35,7 @@ const _: () = assert!(align_of::<TargetState>() == 8);
 /// when a run uses that strategy.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.OracleTarget.v3")]
+#[type_name("hfc.OracleTarget.v4")]
 pub struct OracleTarget {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,

@@ -73,7 +73,7 @@ impl Ty {
         }
     }
 
-    /// The type in `layout.json`: `uint32`, `float32`, `uint8[3]`, `RobotSlot[64]`.
+    /// The type in `layout.json`: `uint32`, `float32`, `uint8[3]`, `ProcessStatus[1028]`.
     fn json(&self) -> String {
         match self {
             Ty::U8 => "uint8".into(),
@@ -195,7 +195,6 @@ payloads! {
         captured: u8,
         done: u8,
         _pad: [u8; 2],
-        slots: [RobotSlot; MAX_ROBOTS],
     }
     Obstacle {
         kind: u8,

@@ -10,10 +10,10 @@ use std::process::Child;
 use std::time::{Duration, Instant};
 
 use shm_layout::header::SENDER_WORLD;
-use shm_layout::{Header, MAX_ROBOTS, RobotState, Service, WorldTick};
+use shm_layout::{Header, RobotSlot, RobotState, Service, WorldTick};
 
 use hfc_runtime::ipc::{
-    Flow, IpcError, SwarmNode, SwarmScope, TopicPublisher, TopicSubscriber, WaitOutcome,
+    Flow, IpcError, SlicePublisher, SwarmNode, SwarmScope, TopicSubscriber, WaitOutcome,
     WaitStrategy, monotonic_ns,
 };
 
@@ -23,7 +23,7 @@ pub const BENCH_CHILD_ENV: &str = "HFC_IPC_BENCH_CHILD";
 /// Settings of one fan-out measurement.
 #[derive(Debug, Clone, Copy)]
 pub struct FanoutBenchOptions {
-    /// Robot processes, `1..=MAX_ROBOTS`.
+    /// Robot processes, `1..=MAX_FANOUT_ROBOTS`.
     pub robots: u32,
     /// Measured rounds.
     pub rounds: usize,
@@ -173,11 +173,12 @@ pub fn run_echo_robot(
     idle_timeout: Duration,
 ) -> Result<u64, IpcError> {
     let node = SwarmNode::create(scope, &format!("bench-robot-{robot_id}"))?;
-    let ticks = node.subscriber::<WorldTick>(Service::WorldTick)?;
+    let ticks = node.slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)?;
     let states = node.publisher::<RobotState>(Service::RobotState)?;
     let mut answered = 0u64;
     loop {
-        let Some(tick) = ticks.receive_latest_until(Instant::now() + idle_timeout, strategy)?
+        let Some((tick, _slots)) =
+            ticks.receive_latest_until(Instant::now() + idle_timeout, strategy)?
         else {
             return Ok(answered);
         };
@@ -200,6 +201,9 @@ pub fn run_echo_robot(
     }
 }
 
+/// Most robots a fan-out measurement takes: the answers are tracked in one `u64` mask.
+pub const MAX_FANOUT_ROBOTS: usize = 64;
+
 /// Measures fan-out rounds between this process (the world) and `options.robots` robot
 /// processes that `spawn` starts from an echo-robot spec (the caller decides how: re-exec
 /// itself with the spec in [`BENCH_CHILD_ENV`], a `swarm bench ipc --echo` sub-command...).
@@ -209,14 +213,17 @@ pub fn bench_fanout(
     options: &FanoutBenchOptions,
     mut spawn: impl FnMut(&str) -> std::io::Result<Child>,
 ) -> Result<FanoutReport, IpcError> {
-    if options.robots == 0 || options.robots as usize > MAX_ROBOTS {
+    if options.robots == 0 || options.robots as usize > MAX_FANOUT_ROBOTS {
         return Err(IpcError::Bench(format!(
-            "robots must be in 1..={MAX_ROBOTS}, not {}",
+            "robots must be in 1..={MAX_FANOUT_ROBOTS}, not {}",
             options.robots
         )));
     }
     let node = SwarmNode::create(scope, "bench-world")?;
-    let ticks = node.publisher::<WorldTick>(Service::WorldTick)?;
+    let ticks = node.slice_publisher_sized::<RobotSlot, WorldTick>(
+        Service::WorldTick,
+        options.robots as usize,
+    )?;
     let states = node.subscriber::<RobotState>(Service::RobotState)?;
 
     let mut children = Vec::new();
@@ -233,6 +240,7 @@ pub fn bench_fanout(
         };
         let mut world = BenchWorld {
             ticks: &ticks,
+            slots: vec![RobotSlot::default(); options.robots as usize],
             states: &states,
             all,
             robots: options.robots,
@@ -261,7 +269,9 @@ pub fn bench_fanout(
 }
 
 struct BenchWorld<'a> {
-    ticks: &'a TopicPublisher<WorldTick>,
+    ticks: &'a SlicePublisher<RobotSlot, WorldTick>,
+    /// The tick's slots (as many as robots; their content is not read).
+    slots: Vec<RobotSlot>,
     states: &'a TopicSubscriber<RobotState>,
     all: u64,
     robots: u32,
@@ -272,13 +282,14 @@ impl BenchWorld<'_> {
     fn send_tick(&mut self, done: bool) -> Result<u64, IpcError> {
         self.tick += 1;
         let tick = self.tick;
-        let robots = self.robots;
-        self.ticks.send_with(|t| {
-            t.header = Header::new(SENDER_WORLD, 0, tick, monotonic_ns());
-            t.tick = tick;
-            t.robot_count = robots;
-            t.done = u8::from(done);
-        })?;
+        let info = WorldTick {
+            header: Header::new(SENDER_WORLD, 0, tick, monotonic_ns()),
+            tick,
+            robot_count: self.robots,
+            done: u8::from(done),
+            ..WorldTick::default()
+        };
+        self.ticks.send(&info, &self.slots)?;
         Ok(tick)
     }
 

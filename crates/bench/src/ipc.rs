@@ -17,15 +17,16 @@
 //! only; `swarm bench swarm` measures the real swarm.
 
 use super::child::{ChildSpec, Children, Spawner};
+use super::fanout::MAX_FANOUT_ROBOTS;
 use super::transport::{SocketServer, Stream, connect};
-use super::wire::{read_value, write_value};
+use super::wire::{read_tick, read_value, write_tick, write_value};
 use super::{BenchError, MachineInfo, Percentiles, Transport};
 use hfc_runtime::ipc::{
-    Flow, SwarmNode, SwarmScope, TopicPublisher, TopicSubscriber, monotonic_ns,
+    Flow, SlicePublisher, SwarmNode, SwarmScope, TopicSubscriber, monotonic_ns,
 };
 use serde::{Deserialize, Serialize};
 use shm_layout::header::SENDER_WORLD;
-use shm_layout::{Header, MAX_ROBOTS, RobotState, Service, WorldTick};
+use shm_layout::{Header, RobotSlot, RobotState, Service, WorldTick};
 use std::time::{Duration, Instant};
 
 /// Default measured rounds per transport and swarm size.
@@ -43,7 +44,7 @@ const STARTUP: Duration = Duration::from_secs(30);
 /// Settings of `swarm bench ipc`.
 #[derive(Debug, Clone)]
 pub struct IpcBenchOptions {
-    /// Swarm sizes N, each `1..=64`.
+    /// Swarm sizes N, each `1..=64` ([`MAX_FANOUT_ROBOTS`]).
     pub hunters: Vec<u32>,
     /// Transports, measured in this order for each N.
     pub transports: Vec<Transport>,
@@ -99,7 +100,7 @@ impl IpcBenchOptions {
         self.warmup.unwrap_or((rounds / 10).clamp(10, 2000))
     }
 
-    /// Rejects empty lists, sizes outside `1..=64` and zero rounds.
+    /// Rejects empty lists, sizes outside `1..=MAX_FANOUT_ROBOTS` and zero rounds.
     pub fn validate(&self) -> Result<(), BenchError> {
         if self.hunters.is_empty() || self.transports.is_empty() {
             return Err(BenchError::BadInput(
@@ -109,10 +110,11 @@ impl IpcBenchOptions {
         if let Some(n) = self
             .hunters
             .iter()
-            .find(|n| **n == 0 || **n as usize > MAX_ROBOTS)
+            .find(|n| **n == 0 || **n as usize > MAX_FANOUT_ROBOTS)
         {
             return Err(BenchError::BadInput(format!(
-                "--hunters {n}: each size must be in 1..={MAX_ROBOTS}"
+                "--hunters {n}: each size must be in 1..={MAX_FANOUT_ROBOTS} (the answers are \
+                 tracked in one 64-bit mask)"
             )));
         }
         if self.rounds == 0 || self.rounds_large == 0 {
@@ -252,7 +254,11 @@ fn measure(
             let scope = SwarmScope::new(&opts.swarm_id)?;
             let node = SwarmNode::create(&scope, "bench-world")?;
             let mut world = IceWorld {
-                ticks: node.publisher::<WorldTick>(Service::WorldTick)?,
+                ticks: node.slice_publisher_sized::<RobotSlot, WorldTick>(
+                    Service::WorldTick,
+                    n as usize,
+                )?,
+                slots: vec![RobotSlot::default(); n as usize],
                 states: node.subscriber::<RobotState>(Service::RobotState)?,
                 strategy,
                 n,
@@ -344,7 +350,9 @@ fn run_rounds(
 }
 
 struct IceWorld {
-    ticks: TopicPublisher<WorldTick>,
+    ticks: SlicePublisher<RobotSlot, WorldTick>,
+    /// The tick's slots, one per robot (their content is not read).
+    slots: Vec<RobotSlot>,
     states: TopicSubscriber<RobotState>,
     strategy: hfc_runtime::ipc::WaitStrategy,
     n: u32,
@@ -361,15 +369,15 @@ impl IceWorld {
     }
 
     fn publish(&self, tick: u64, done: bool) -> Result<u64, BenchError> {
-        let n = self.n;
-        let mut sent = 0;
-        self.ticks.send_with(|t| {
-            sent = monotonic_ns();
-            t.header = Header::new(SENDER_WORLD, 0, tick, sent);
-            t.tick = tick;
-            t.robot_count = n;
-            t.done = u8::from(done);
-        })?;
+        let sent = monotonic_ns();
+        let info = WorldTick {
+            header: Header::new(SENDER_WORLD, 0, tick, sent),
+            tick,
+            robot_count: self.n,
+            done: u8::from(done),
+            ..WorldTick::default()
+        };
+        self.ticks.send(&info, &self.slots)?;
         Ok(sent)
     }
 
@@ -450,6 +458,7 @@ struct SocketWorld {
     /// Connections in robot-id order.
     streams: Vec<Box<dyn Stream>>,
     tick: WorldTick,
+    slots: Vec<RobotSlot>,
     buf: Vec<u8>,
 }
 
@@ -487,6 +496,7 @@ impl SocketWorld {
                 robot_count: n,
                 ..WorldTick::default()
             },
+            slots: vec![RobotSlot::default(); n as usize],
             buf,
         })
     }
@@ -497,7 +507,7 @@ impl SocketWorld {
         self.tick.tick = tick;
         self.tick.done = u8::from(done);
         for s in &mut self.streams {
-            write_value(&mut **s, &self.tick).map_err(BenchError::io("send a tick"))?;
+            write_tick(&mut **s, &self.tick, &self.slots).map_err(BenchError::io("send a tick"))?;
         }
         Ok(sent)
     }
@@ -553,11 +563,11 @@ pub(crate) fn run_robot(
         Some(strategy) => {
             let scope = SwarmScope::new(swarm_id)?;
             let node = SwarmNode::create(&scope, &format!("bench-robot-{robot_id}"))?;
-            let ticks = node.subscriber::<WorldTick>(Service::WorldTick)?;
+            let ticks = node.slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)?;
             let states = node.publisher::<RobotState>(Service::RobotState)?;
             let mut seq = 0;
             loop {
-                let Some(tick) =
+                let Some((tick, _slots)) =
                     ticks.receive_latest_until(Instant::now() + CHILD_IDLE, strategy)?
                 else {
                     return Ok(());
@@ -582,7 +592,7 @@ pub(crate) fn run_robot(
             let mut buf = Vec::new();
             let mut seq = 0;
             loop {
-                let tick: WorldTick = match read_value(&mut *stream, &mut buf) {
+                let tick: WorldTick = match read_tick(&mut *stream, &mut buf) {
                     Ok(t) => t,
                     // The world closed the connection or went silent: done.
                     Err(_) => return Ok(()),

@@ -34,7 +34,7 @@ use std::time::{Duration, Instant};
 /// Settings of `swarm bench swarm`.
 #[derive(Debug, Clone)]
 pub struct SwarmBenchOptions {
-    /// Swarm sizes, each `1..=64`.
+    /// Swarm sizes, each `1..=MAX_ROBOTS` (1024).
     pub hunters: Vec<usize>,
     /// HFC iterations per hunt (10 ticks each). Default 100.
     pub iterations: u32,

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::ZeroCopySend;
-use shm_layout::{MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick};
+use shm_layout::{MapInfo, Obstacle, OracleTarget, RobotSlot, RobotState, Service, WorldTick};
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Locality;
@@ -20,8 +20,8 @@ use super::wire::{self, FORWARDED, Reject, Wire};
 use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
-    Flow, IpcError, OsProcesses, PortOrigin, SignalHandlingMode, SlicePublisher, SwarmNode,
-    SwarmScope, TopicPublisher, TopicQos, WaitStrategy,
+    Flow, IpcError, OsProcesses, PortOrigin, Sender, SignalHandlingMode, SlicePublisher, SwarmNode,
+    SwarmScope, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy,
 };
 use hfc_runtime::swarm::refusals::RefusalReport;
 use hfc_runtime::topics::topic_name;
@@ -148,7 +148,7 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         let spawned = std::thread::Builder::new()
             .name(name.clone())
             .spawn(move || match service {
-                Service::WorldTick => export_fixed::<WorldTick>(&s, service),
+                Service::WorldTick => export_tick(&s),
                 Service::RobotState => export_fixed::<RobotState>(&s, service),
                 Service::OracleTarget => export_fixed::<OracleTarget>(&s, service),
                 _ => export_map(&s),
@@ -237,47 +237,75 @@ fn export_fixed<T>(shared: &Shared, service: Service) -> Result<(), BridgeError>
 where
     T: Wire + Debug + ZeroCopySend + 'static,
 {
-    let idx = index_of(service);
-    let node = node(shared, &format!("bridge-out-{idx}"))?;
+    let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
     let sub = node.subscriber::<T>(service)?;
+    export_loop(shared, service, |deadline, on_sample| {
+        sub.receive_until_from(deadline, shared.wait, |v, from| {
+            on_sample(wire::to_bytes(v), from)
+        })
+    })?;
+    drop(sub);
+    drop(node);
+    Ok(())
+}
+
+fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
+    let service = Service::WorldTick;
+    let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
+    let sub = node.slice_subscriber::<RobotSlot, WorldTick>(service)?;
+    export_loop(shared, service, |deadline, on_sample| {
+        sub.receive_until_from(deadline, shared.wait, |t, slots, from| {
+            on_sample(&wire::tick_to_bytes(t, slots), from)
+        })
+    })?;
+    drop(sub);
+    drop(node);
+    Ok(())
+}
+
+/// Puts on Zenoh what `receive` hands over (a sample's wire bytes and its sender), until the
+/// stop flag: only this swarm's own processes' samples, never what this bridge injected, and
+/// for a service with history its newest sample again after [`RESEND_AFTER`] of silence.
+fn export_loop(
+    shared: &Shared,
+    service: Service,
+    mut receive: impl FnMut(
+        Instant,
+        &mut dyn FnMut(&[u8], Sender) -> Flow,
+    ) -> Result<WaitOutcome, IpcError>,
+) -> Result<(), BridgeError> {
+    let idx = index_of(service);
     let publisher = declare_publisher(shared, service)?;
     let marker = wire::origin_marker(shared.bridge_id);
     let resend = TopicQos::for_service(service).history > 0;
     let name = topic_name(service);
-    let mut latest: Option<T> = None;
+    let mut latest: Option<Vec<u8>> = None;
     let mut last_put = Instant::now();
     // Only what this swarm's own processes publish leaves the host: under a launcher, its
     // children (`hfc_runtime::ipc::OsProcesses`); a stranger's sample is not exported.
     let procs = OsProcesses::of_this_process();
-    let put = |v: &T| {
+    let put = |v: &[u8]| {
         // A put fails only when the session is closing; the stop flag ends the loop then.
-        let _ = publisher
-            .put(wire::to_bytes(v).to_vec())
-            .attachment(&marker[..])
-            .wait();
+        let _ = publisher.put(v.to_vec()).attachment(&marker[..]).wait();
     };
     while !shared.stopped() {
-        let mut fresh: Option<T> = None;
+        let mut fresh: Option<Vec<u8>> = None;
         let mut looped = 0u64;
-        tolerate_interrupt(sub.receive_until_from(
-            Instant::now() + POLL,
-            shared.wait,
-            |v, from| {
-                if !from.pid.is_some_and(|p| procs.eligible(p)) {
-                    shared.count(|s| s.strangers_not_exported += 1);
-                    return Flow::Continue;
-                }
-                // Read per sample: the injecting port may appear while this thread waits.
-                let own = shared.injectors[idx].get().copied();
-                if wire::export_local(from.origin, own) {
-                    fresh = Some(*v);
-                    Flow::Stop
-                } else {
-                    looped += 1;
-                    Flow::Continue
-                }
-            },
-        ))?;
+        tolerate_interrupt(receive(Instant::now() + POLL, &mut |v, from| {
+            if !from.pid.is_some_and(|p| procs.eligible(p)) {
+                shared.count(|s| s.strangers_not_exported += 1);
+                return Flow::Continue;
+            }
+            // Read per sample: the injecting port may appear while this thread waits.
+            let own = shared.injectors[idx].get().copied();
+            if wire::export_local(from.origin, own) {
+                fresh = Some(v.to_vec());
+                Flow::Stop
+            } else {
+                looped += 1;
+                Flow::Continue
+            }
+        }))?;
         if looped > 0 {
             shared.count(|s| s.loops_prevented += looped);
         }
@@ -298,8 +326,6 @@ where
     if resend && let Some(v) = &latest {
         put(v);
     }
-    drop(sub);
-    drop(node);
     Ok(())
 }
 
@@ -338,8 +364,10 @@ fn export_map(shared: &Shared) -> Result<(), BridgeError> {
 
 /// The bus side of injection: one lazily made publisher per service (a host that never
 /// hears of a remote world never opens a tick publisher, so the world's capacity is intact).
+/// The tick and map publishers are sized by the first sample injected (the swarm's size, the
+/// map's obstacle count), as the world sizes its own.
 struct Injectors {
-    tick: Option<TopicPublisher<WorldTick>>,
+    tick: Option<SlicePublisher<RobotSlot, WorldTick>>,
     state: Option<TopicPublisher<RobotState>>,
     oracle: Option<TopicPublisher<OracleTarget>>,
     map: Option<SlicePublisher<Obstacle, MapInfo>>,
@@ -363,6 +391,46 @@ where
     }
     if let Some(p) = slot {
         p.send(value)?;
+    }
+    Ok(())
+}
+
+/// `sample` if the injecting port (sized by the first sample) can carry its slice: a tick of
+/// another team size or a map of another obstacle count than the first is refused.
+fn fits<T, H, V>(
+    port: &Option<SlicePublisher<T, H>>,
+    sample: (V, Vec<T>),
+) -> Result<(V, Vec<T>), Reject>
+where
+    T: Debug + Copy + ZeroCopySend + 'static,
+    H: Debug + Copy + Default + ZeroCopySend + 'static,
+{
+    match port {
+        Some(p) if !p.fits(sample.1.len()) => Err(Reject::WrongSize),
+        _ => Ok(sample),
+    }
+}
+
+fn inject_slice<T, H>(
+    shared: &Shared,
+    node: &SwarmNode,
+    slot: &mut Option<SlicePublisher<T, H>>,
+    service: Service,
+    head: &H,
+    items: &[T],
+) -> Result<(), BridgeError>
+where
+    T: Debug + Copy + ZeroCopySend + 'static,
+    H: Debug + Copy + Default + ZeroCopySend + 'static,
+{
+    if slot.is_none() {
+        let p = node.slice_publisher_sized::<T, H>(service, items.len())?;
+        // Known to the export thread before the first injected sample can reach it.
+        let _ = shared.injectors[index_of(service)].set(p.origin());
+        *slot = Some(p);
+    }
+    if let Some(p) = slot {
+        p.send(head, items)?;
     }
     Ok(())
 }
@@ -461,9 +529,10 @@ fn inject_one(
     // Well formed, then wanted here and from the bridge bound to its sender, then injected.
     let mut admit = |robot: u32| inbound.admit(service, robot, origin, Instant::now());
     let checked = match service {
-        Service::WorldTick => wire::from_bytes::<WorldTick>(&bytes)
-            .and_then(|v| admit(0).map(|()| v))
-            .map(|v| inject_fixed(shared, node, &mut inj.tick, service, &v)),
+        Service::WorldTick => wire::tick_from_bytes(&bytes)
+            .and_then(|t| fits(&inj.tick, t))
+            .and_then(|t| admit(0).map(|()| t))
+            .map(|(t, slots)| inject_slice(shared, node, &mut inj.tick, service, &t, &slots)),
         Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
             .and_then(|v| admit(v.header.robot_id).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))),
@@ -471,17 +540,10 @@ fn inject_one(
             .and_then(|v| admit(0).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v)),
         _ => wire::map_from_bytes(&bytes)
+            .and_then(|m| fits(&inj.map, m))
             .and_then(|m| admit(0).map(|()| m))
             .map(|(info, obstacles)| {
-                if inj.map.is_none() {
-                    let p = node.slice_publisher::<Obstacle, MapInfo>(Service::Map)?;
-                    let _ = shared.injectors[index_of(Service::Map)].set(p.origin());
-                    inj.map = Some(p);
-                }
-                if let Some(p) = &inj.map {
-                    p.send(&info, &obstacles)?;
-                }
-                Ok::<(), BridgeError>(())
+                inject_slice(shared, node, &mut inj.map, service, &info, &obstacles)
             }),
     };
     match checked {

@@ -4,15 +4,16 @@
 //! A message travels as its raw `#[repr(C)]` bytes (every padding byte is an explicit field in
 //! [`shm_layout`], so the bytes are fully defined). On arrival it is accepted only if its key
 //! is one of this build's keys (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`, so another layout's
-//! traffic never matches), its length is exactly the payload's size, its header's
+//! traffic never matches), its length is exactly the payload's size (for a slice message, the
+//! header's size plus as many elements as the header counts), its header's
 //! `layout_version` is this build's, and its origin marker names another bridge. Nothing here
 //! does I/O; which bridge may speak for which sender is [`crate::inbound`]'s job.
 
 use bytemuck::Pod;
 use hfc_core::lockstep::DropReason;
 use shm_layout::{
-    Header, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick,
-    service_name,
+    Header, LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotSlot, RobotState, Service,
+    WorldTick, service_name,
 };
 
 /// The services a bridge forwards, both ways: everything a robot needs from the world and
@@ -58,6 +59,7 @@ pub trait Wire: Pod {
     fn header(&self) -> &Header;
 }
 
+/// The world tick's user header (its slots follow it: [`tick_to_bytes`]).
 impl Wire for WorldTick {
     fn header(&self) -> &Header {
         &self.header
@@ -96,29 +98,55 @@ pub fn from_bytes<T: Wire>(bytes: &[u8]) -> Result<T, Reject> {
     Ok(value)
 }
 
+/// A slice sample (a user header and its elements) as one message: the header's bytes, then
+/// the elements' bytes.
+fn slice_to_bytes<H: Wire, T: Pod>(head: &H, items: &[T]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(size_of::<H>() + size_of_val(items));
+    out.extend_from_slice(to_bytes(head));
+    out.extend_from_slice(bytemuck::cast_slice(items));
+    out
+}
+
+/// A slice sample back from [`slice_to_bytes`]'s bytes, if they are well formed: a whole
+/// number of elements, as many as `count` reads from the header.
+fn slice_from_bytes<H: Wire, T: Pod>(
+    bytes: &[u8],
+    count: impl FnOnce(&H) -> u32,
+) -> Result<(H, Vec<T>), Reject> {
+    let head = size_of::<H>();
+    if bytes.len() < head || !(bytes.len() - head).is_multiple_of(size_of::<T>()) {
+        return Err(Reject::WrongSize);
+    }
+    let info: H = from_bytes(&bytes[..head])?;
+    let items: Vec<T> = bytes[head..]
+        .chunks_exact(size_of::<T>())
+        .map(bytemuck::pod_read_unaligned::<T>)
+        .collect();
+    if count(&info) as usize != items.len() {
+        return Err(Reject::WrongSize);
+    }
+    Ok((info, items))
+}
+
 /// The map as one message: its [`MapInfo`] bytes, then the obstacles' bytes.
 pub fn map_to_bytes(info: &MapInfo, obstacles: &[Obstacle]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(size_of::<MapInfo>() + size_of_val(obstacles));
-    out.extend_from_slice(to_bytes(info));
-    out.extend_from_slice(bytemuck::cast_slice(obstacles));
-    out
+    slice_to_bytes(info, obstacles)
 }
 
 /// The map back from [`map_to_bytes`]'s bytes, if they are well formed.
 pub fn map_from_bytes(bytes: &[u8]) -> Result<(MapInfo, Vec<Obstacle>), Reject> {
-    let head = size_of::<MapInfo>();
-    if bytes.len() < head || !(bytes.len() - head).is_multiple_of(size_of::<Obstacle>()) {
-        return Err(Reject::WrongSize);
-    }
-    let info: MapInfo = from_bytes(&bytes[..head])?;
-    let obstacles: Vec<Obstacle> = bytes[head..]
-        .chunks_exact(size_of::<Obstacle>())
-        .map(bytemuck::pod_read_unaligned::<Obstacle>)
-        .collect();
-    if info.obstacle_count as usize != obstacles.len() {
-        return Err(Reject::WrongSize);
-    }
-    Ok((info, obstacles))
+    slice_from_bytes(bytes, |i: &MapInfo| i.obstacle_count)
+}
+
+/// A world tick as one message: its [`WorldTick`] bytes, then its `robot_count` slots' bytes
+/// (as long as the swarm, like the shared-memory sample).
+pub fn tick_to_bytes(tick: &WorldTick, slots: &[RobotSlot]) -> Vec<u8> {
+    slice_to_bytes(tick, slots)
+}
+
+/// A world tick back from [`tick_to_bytes`]'s bytes, if they are well formed.
+pub fn tick_from_bytes(bytes: &[u8]) -> Result<(WorldTick, Vec<RobotSlot>), Reject> {
+    slice_from_bytes(bytes, |t: &WorldTick| t.robot_count)
 }
 
 /// The origin marker a bridge attaches to everything it puts on Zenoh: `HFCB` and its id.
@@ -184,13 +212,26 @@ mod tests {
         let s = state();
         let back: RobotState = from_bytes(to_bytes(&s)).expect("accepted");
         assert_eq!(to_bytes(&back), to_bytes(&s));
-        let mut t = WorldTick {
+        let t = WorldTick {
             header: Header::new(shm_layout::header::SENDER_WORLD, 0, 3, 1),
+            robot_count: 300,
             ..Default::default()
         };
-        t.slots[63].fitness = f32::from_bits(0x7f7f_ffff);
-        let back: WorldTick = from_bytes(to_bytes(&t)).expect("accepted");
-        assert_eq!(back.slots[63].fitness.to_bits(), 0x7f7f_ffff);
+        let mut slots = vec![RobotSlot::default(); 300];
+        slots[299].fitness = f32::from_bits(0x7f7f_ffff);
+        let bytes = tick_to_bytes(&t, &slots);
+        assert_eq!(
+            bytes.len(),
+            size_of::<WorldTick>() + 300 * size_of::<RobotSlot>()
+        );
+        let (back, back_slots) = tick_from_bytes(&bytes).expect("accepted");
+        assert_eq!(back, t);
+        assert_eq!(back_slots[299].fitness.to_bits(), 0x7f7f_ffff);
+        assert_eq!(
+            tick_from_bytes(&bytes[..bytes.len() - size_of::<RobotSlot>()]),
+            Err(Reject::WrongSize),
+            "a slot short of robot_count"
+        );
     }
 
     #[test]
@@ -207,7 +248,7 @@ mod tests {
             from_bytes::<RobotState>(&bytes[..bytes.len() - 1]),
             Err(Reject::WrongSize)
         );
-        assert_eq!(from_bytes::<WorldTick>(bytes), Err(Reject::WrongSize));
+        assert_eq!(from_bytes::<OracleTarget>(bytes), Err(Reject::WrongSize));
     }
 
     #[test]

@@ -46,7 +46,7 @@ enum Benchmark {
 
 #[derive(clap::Args)]
 struct IpcArgs {
-    /// Swarm sizes N, comma-separated, each 1..=64.
+    /// Swarm sizes N, comma-separated, each 1..=64 (the answers are tracked in a 64-bit mask).
     #[arg(long, default_value = "1,4,16,64")]
     hunters: String,
     /// Transports, comma-separated: iceoryx2, iceoryx2-poll, uds, tcp.
@@ -94,7 +94,7 @@ struct PayloadArgs {
 
 #[derive(clap::Args)]
 struct SwarmArgs {
-    /// Swarm sizes N, comma-separated, each 1..=64.
+    /// Swarm sizes N, comma-separated, each 1..=1024.
     #[arg(long, default_value = "4,16,64")]
     hunters: String,
     /// HFC iterations per hunt (10 ticks each; capture is switched off).

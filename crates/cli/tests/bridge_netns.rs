@@ -14,7 +14,9 @@ use hfc_bridge::netns::Hosts;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_layout::header::SENDER_WORLD;
-use shm_layout::{LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotState, Service, WorldTick};
+use shm_layout::{
+    LAYOUT_VERSION, MapInfo, Obstacle, OracleTarget, RobotSlot, RobotState, Service, WorldTick,
+};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -312,7 +314,10 @@ fn foreign_peer(ns: &str, endpoints: Vec<String>, id: &str, seed: u64) -> BTreeM
                         0 | 4 => {
                             let mut t: WorldTick = random(&mut rng);
                             claim(&mut t.header, SENDER_WORLD, &mut rng);
-                            bytemuck::bytes_of(&t).to_vec()
+                            t.robot_count = rng.random_range(0..=8);
+                            let slots: Vec<RobotSlot> =
+                                (0..t.robot_count).map(|_| random(&mut rng)).collect();
+                            hfc_bridge::wire::tick_to_bytes(&t, &slots)
                         }
                         1 | 5 => {
                             let mut r: RobotState = random(&mut rng);

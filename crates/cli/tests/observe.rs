@@ -73,7 +73,7 @@ fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
     let (services, nodes) = iceoryx2_default_listing(&id);
     let v = shm_layout::LAYOUT_VERSION;
     for (name, ty) in [
-        ("world/tick", "hfc.WorldTick"),
+        ("world/tick", "hfc.RobotSlot"),
         ("robot/state", "hfc.RobotState"),
         ("world/map", "hfc.Obstacle"),
     ] {
@@ -100,7 +100,7 @@ fn a_running_swarm_is_listed_echoed_and_timed_from_outside() {
     };
     assert_eq!(
         topic("world/tick")["type"],
-        format!("hfc.WorldTick.v{v}"),
+        format!("hfc.WorldTick.v{v} + [hfc.RobotSlot.v{v}]"),
         "{list}"
     );
     assert_eq!(topic("world/tick")["publishers"], 1, "{list}");

@@ -14,8 +14,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_WORLD};
 use shm_layout::{
-    ControlReply, ControlRequest, MapInfo, Obstacle, OracleTarget, PolicyWeights, RobotState,
-    Service, TargetState, Transition, WorldHealth, WorldTick,
+    ControlReply, ControlRequest, MAX_ROBOTS, MapInfo, Obstacle, OracleTarget, PolicyWeights,
+    RobotSlot, RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
 };
 use std::time::{Duration, Instant};
 
@@ -69,13 +69,13 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
         None => counts.push((name, 1)),
     };
     let tick = node
-        .publisher::<WorldTick>(Service::WorldTick)
+        .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, MAX_ROBOTS)
         .expect("tick");
     let state = node
         .publisher::<RobotState>(Service::RobotState)
         .expect("state");
     let map = node
-        .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+        .slice_publisher_sized::<Obstacle, MapInfo>(Service::Map, 8)
         .expect("map");
     let target = node
         .publisher::<TargetState>(Service::TargetState)
@@ -131,7 +131,14 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
             let obstacles: Vec<Obstacle> = (0..rng.random_range(0..8))
                 .map(|_| random(&mut rng))
                 .collect();
-            tick.send(&t).expect("send");
+            // As many slots as the tick claims, or a random count (a malformed tick).
+            let slot_count = if rng.random_bool(0.5) {
+                (t.robot_count as usize).min(MAX_ROBOTS)
+            } else {
+                rng.random_range(0..MAX_ROBOTS)
+            };
+            let slots: Vec<RobotSlot> = (0..slot_count).map(|_| random(&mut rng)).collect();
+            tick.send(&t, &slots).expect("send");
             state.send(&s).expect("send");
             map.send(&m, &obstacles).expect("send");
             target.send(&g).expect("send");

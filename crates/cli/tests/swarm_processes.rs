@@ -36,7 +36,29 @@ fn assert_equivalent(sim: &serde_json::Value, swarm: &serde_json::Value, what: &
     }
     assert_eq!(swarm["deadline_misses"], 0, "{what}: a fault-free run");
     assert_eq!(swarm["dropped_stale"], 0, "{what}");
-    assert_eq!(swarm["restarts"], serde_json::json!([0, 0, 0, 0]), "{what}");
+    let hunters = sim["path_length"].as_array().map_or(0, Vec::len);
+    assert_eq!(
+        swarm["restarts"],
+        serde_json::json!(vec![0; hunters]),
+        "{what}"
+    );
+}
+
+/// Regression test of the 64-robot cap (issue 18): a swarm larger than the old
+/// `MAX_ROBOTS` = 64 runs as 100 robot processes, its tick carrying 100 slots, and hunts
+/// exactly as the in-process loop, in a world scaled to the team (100 m² per hunter).
+#[test]
+fn a_hundred_robot_processes_reproduce_the_in_process_hunt() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg = dir.path().join("scaled.toml");
+    std::fs::write(&cfg, "[world]\narea_per_hunter = 100.0\n").expect("config");
+    let cfg = cfg.to_string_lossy().into_owned();
+    let args = ["--hunters", "100", "--seed", "1", "--config", cfg.as_str()];
+    let id = unique_id("eq100");
+    let swarm = launch(&id, &args);
+    let reference = sim(&args);
+    assert!(reference["iterations"].as_u64() > Some(2), "{reference}");
+    assert_equivalent(&reference, &swarm, "100 robots");
 }
 
 #[test]
@@ -131,7 +153,8 @@ fn two_swarms_in_parallel_do_not_interfere() {
 
 #[test]
 fn bad_hunter_counts_and_swarm_ids_are_refused() {
-    for n in ["0", "65"] {
+    // Beyond the layout's maximum (MAX_ROBOTS = 1024) is bad input, not a host limit.
+    for n in ["0", "1025", "2000"] {
         let out = run(
             "swarm-launch",
             &["--hunters", n, "--swarm-id", &unique_id("bad")],
@@ -139,7 +162,7 @@ fn bad_hunter_counts_and_swarm_ids_are_refused() {
         );
         assert_eq!(out.status.code(), Some(2), "--hunters {n}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("hunters") && err.contains("1..=64"), "{err}");
+        assert!(err.contains("hunters") && err.contains("1..=1024"), "{err}");
     }
     let out = run("swarm-launch", &["--swarm-id", "no/slash"], LONG);
     assert_eq!(out.status.code(), Some(2));

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Largest swarm the system supports (the shared-memory layouts are sized for it).
-pub const MAX_HUNTERS: usize = 64;
+pub const MAX_HUNTERS: usize = 1024;
 /// Most obstacles a world may have (`world.obstacle_count`, also after `world.area_per_hunter`).
 pub const MAX_OBSTACLES: usize = 20_000;
 
@@ -183,7 +183,7 @@ pub enum FitnessKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
-    /// Number of hunters N (1..=64). Default 4, as in the paper's experiment.
+    /// Number of hunters N (1..=1024, [`MAX_HUNTERS`]). Default 4, as in the paper's experiment.
     pub hunters: usize,
     /// Strategy that computes each robot's desired position. Default `hfc`.
     pub strategy: StrategyKind,
@@ -972,7 +972,7 @@ impl Config {
 pub const DEFAULT_CONFIG_TOML: &str = r#"# hfc-swarm configuration: every key with its default. Unknown keys are errors.
 # Ranges are checked by `swarm config --check FILE`; a bad value exits with code 2.
 
-# Number of hunters N, 1..=64.
+# Number of hunters N, 1..=1024.
 hunters = 4
 # Strategy for desired positions: hfc | hfc-ring | hfc-trilaterate | hfc-encircle |
 # greedy-oracle | random.

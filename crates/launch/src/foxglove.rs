@@ -24,7 +24,8 @@ use hfc_core::config::Config;
 use hfc_record::encode::{self, StartMessages, TickMessages};
 use hfc_record::schema::Channel;
 use hfc_runtime::ipc::{
-    Flow, IpcError, SignalHandlingMode, SwarmNode, SwarmScope, TopicQos, TopicSubscriber,
+    Flow, IpcError, SignalHandlingMode, SliceSubscriber, SwarmNode, SwarmScope, TopicQos,
+    TopicSubscriber,
 };
 use hfc_runtime::view::frames::TickAssembler;
 use shm_layout::Service;
@@ -294,7 +295,7 @@ pub fn while_serving<R>(
 
 /// The observer's ports on the swarm.
 struct Observer {
-    ticks: TopicSubscriber<shm_layout::WorldTick>,
+    ticks: SliceSubscriber<shm_layout::RobotSlot, shm_layout::WorldTick>,
     states: TopicSubscriber<shm_layout::RobotState>,
     target: TopicSubscriber<shm_layout::TargetState>,
     _node: SwarmNode,
@@ -318,7 +319,8 @@ impl Observer {
             SignalHandlingMode::Disabled,
         )?;
         Ok(Observer {
-            ticks: node.subscriber_with_qos(Service::WorldTick, deepest(Service::WorldTick))?,
+            ticks: node
+                .slice_subscriber_with_qos(Service::WorldTick, deepest(Service::WorldTick))?,
             states: node.subscriber_with_qos(Service::RobotState, deepest(Service::RobotState))?,
             target: node
                 .subscriber_with_qos(Service::TargetState, deepest(Service::TargetState))?,
@@ -336,8 +338,8 @@ impl Observer {
             frames.robot_state(s);
             Flow::Continue
         })?;
-        self.ticks.drain(|t| {
-            frames.world_tick(t);
+        self.ticks.drain(|t, slots| {
+            frames.world_tick(t, slots);
             Flow::Continue
         })?;
         Ok(())

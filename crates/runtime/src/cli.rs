@@ -33,7 +33,7 @@ pub struct HuntArgs {
     /// Planner driving each robot toward it [default: maddpg, the shipped policy].
     #[arg(long, value_enum)]
     pub planner: Option<PlannerKind>,
-    /// Number of hunters, 1..=64 [default: 4].
+    /// Number of hunters, 1..=1024 [default: 4].
     #[arg(long)]
     pub hunters: Option<usize>,
     /// The target: walk (the paper's, one step per iteration) or evade (moves every tick,

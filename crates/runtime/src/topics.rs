@@ -4,15 +4,16 @@
 //!
 //! Pure apart from [`watch`], which subscribes like any observer (one subscriber port, never
 //! a publisher), so watching a swarm cannot change it. JSON shows every field a sender sets,
-//! padding left out; a world tick shows its first `robot_count` slots only, a control request
-//! hides its token.
+//! padding left out; a world tick shows its slots (its slice: one per robot of the swarm), a
+//! control request hides its token.
 
 use std::time::Instant;
 
 use serde_json::{Value, json};
 use shm_layout::{
     ControlReply, ControlRequest, Header, MAX_ROBOTS, MapInfo, Obstacle, OracleTarget,
-    PolicyWeights, Refusals, RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
+    PolicyWeights, Refusals, RobotSlot, RobotState, Service, TargetState, Transition, WorldHealth,
+    WorldTick,
 };
 
 use crate::ipc::{Flow, IpcError, Sender, SwarmNode, WaitStrategy};
@@ -71,10 +72,10 @@ fn header(h: &Header) -> Value {
     })
 }
 
-/// A world tick: its first `robot_count` slots (at most [`MAX_ROBOTS`]).
-pub fn world_tick(t: &WorldTick) -> Value {
-    let n = (t.robot_count as usize).min(MAX_ROBOTS);
-    let slots: Vec<Value> = t.slots[..n]
+/// A world tick: its user header and its slots, as many as the sample carries (a well-formed
+/// tick has `robot_count` of them).
+pub fn world_tick(t: &WorldTick, slots: &[RobotSlot]) -> Value {
+    let slots: Vec<Value> = slots
         .iter()
         .map(|s| {
             json!({
@@ -217,7 +218,6 @@ pub fn watch(
         }};
     }
     match service {
-        Service::WorldTick => fixed!(WorldTick, world_tick),
         Service::RobotState => fixed!(RobotState, robot_state),
         Service::TargetState => fixed!(TargetState, target_state),
         Service::OracleTarget => fixed!(OracleTarget, oracle_target),
@@ -226,6 +226,12 @@ pub fn watch(
         Service::ControlReply => fixed!(ControlReply, control_reply),
         Service::WorldHealth => fixed!(WorldHealth, world_health),
         Service::Refusals => fixed!(Refusals, refusals),
+        Service::WorldTick => {
+            let sub = node.slice_subscriber::<RobotSlot, WorldTick>(service)?;
+            sub.receive_until_from(deadline, wait, |t, slots, from| {
+                hand(world_tick(t, slots), &t.header, from)
+            })?;
+        }
         Service::Map => {
             let sub = node.slice_subscriber::<Obstacle, MapInfo>(service)?;
             sub.receive_until_from(deadline, wait, |m, obstacles, from| {
@@ -247,7 +253,9 @@ pub fn watch(
 /// listed, so that counting never creates one).
 pub fn publishers_of(node: &SwarmNode, service: Service) -> Result<usize, IpcError> {
     Ok(match service {
-        Service::WorldTick => node.subscriber::<WorldTick>(service)?.publishers(),
+        Service::WorldTick => node
+            .slice_subscriber::<RobotSlot, WorldTick>(service)?
+            .publishers(),
         Service::RobotState => node.subscriber::<RobotState>(service)?.publishers(),
         Service::TargetState => node.subscriber::<TargetState>(service)?.publishers(),
         Service::OracleTarget => node.subscriber::<OracleTarget>(service)?.publishers(),
@@ -281,13 +289,14 @@ mod tests {
     }
 
     #[test]
-    fn a_world_tick_shows_its_robots_only_and_a_request_hides_its_token() {
-        let mut t = WorldTick {
+    fn a_world_tick_shows_its_slots_and_a_request_hides_its_token() {
+        let t = WorldTick {
             robot_count: 3,
             ..bytemuck::Zeroable::zeroed()
         };
-        t.slots[1].pose = [1.5, 2.0];
-        let v = world_tick(&t);
+        let mut slots = [RobotSlot::default(); 3];
+        slots[1].pose = [1.5, 2.0];
+        let v = world_tick(&t, &slots);
         assert_eq!(v["slots"].as_array().map(Vec::len), Some(3));
         assert_eq!(v["slots"][1]["pose"], json!([1.5, 2.0]));
         let r = ControlRequest {

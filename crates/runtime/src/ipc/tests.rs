@@ -11,8 +11,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use proptest::prelude::*;
 use shm_layout::header::SENDER_WORLD;
 use shm_layout::{
-    Header, MAX_ROBOTS, MapInfo, Obstacle, PolicyWeights, RobotState, Service, WorldTick,
-    service_name,
+    Header, MAX_ROBOTS, MapInfo, Obstacle, PolicyWeights, RobotSlot, RobotState, Service,
+    WorldTick, service_name,
 };
 
 use super::testing::TestSwarm;
@@ -104,7 +104,7 @@ fn clean_drop_leaves_nothing_of_the_swarm() {
             .publisher::<RobotState>(Service::RobotState)
             .expect("pub");
         let map = node
-            .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+            .slice_publisher_sized::<Obstacle, MapInfo>(Service::Map, 3)
             .expect("map pub");
         let map_sub = node
             .slice_subscriber::<Obstacle, MapInfo>(Service::Map)
@@ -297,7 +297,7 @@ fn the_map_reaches_a_late_joiner_through_history() {
     {
         let world = SwarmNode::create(&swarm.scope, "world").expect("node");
         let map = world
-            .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+            .slice_publisher_sized::<Obstacle, MapInfo>(Service::Map, 2)
             .expect("pub");
         let info = MapInfo {
             width: 20.0,
@@ -337,22 +337,28 @@ fn the_map_reaches_a_late_joiner_through_history() {
     swarm.assert_empty();
 }
 
+/// More robots than the old fixed tick held (64), in one process: each "robot" here costs this
+/// process a few file descriptors, so the full `MAX_ROBOTS` is left to the multi-process runs
+/// (`swarm-launch`, whose host check raises the open-file limit).
+const MANY_ROBOTS: usize = 128;
+
 #[test]
-fn sixty_four_robots_fit_the_capacity_table() {
-    let swarm = TestSwarm::new("sixty-four");
+fn many_robots_fit_the_capacity_table_and_the_tick_carries_their_slots() {
+    let swarm = TestSwarm::new("many-robots");
     {
         let world = SwarmNode::create(&swarm.scope, "world").expect("node");
         let ticks = world
-            .publisher::<WorldTick>(Service::WorldTick)
+            .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, MANY_ROBOTS)
             .expect("pub");
+        assert!(ticks.fits(MANY_ROBOTS) && !ticks.fits(MANY_ROBOTS + 1));
         let states = world
             .subscriber::<RobotState>(Service::RobotState)
             .expect("sub");
-        let robots: Vec<_> = (0..MAX_ROBOTS as u32)
+        let robots: Vec<_> = (0..MANY_ROBOTS as u32)
             .map(|id| {
                 let node = SwarmNode::create(&swarm.scope, &format!("robot-{id}")).expect("node");
                 let sub = node
-                    .subscriber::<WorldTick>(Service::WorldTick)
+                    .slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)
                     .expect("sub");
                 let publ = node
                     .publisher::<RobotState>(Service::RobotState)
@@ -360,12 +366,24 @@ fn sixty_four_robots_fit_the_capacity_table() {
                 (id, node, sub, publ)
             })
             .collect();
-        assert_eq!(ticks.send(&tick(1)).expect("send"), MAX_ROBOTS);
+        let slots: Vec<RobotSlot> = (0..MANY_ROBOTS)
+            .map(|i| RobotSlot {
+                generation: i as u32,
+                ..RobotSlot::default()
+            })
+            .collect();
+        let info = WorldTick {
+            robot_count: MANY_ROBOTS as u32,
+            ..tick(1)
+        };
+        assert_eq!(ticks.send(&info, &slots).expect("send"), MANY_ROBOTS);
         for (id, _, sub, publ) in &robots {
-            let t = sub
+            let (t, got) = sub
                 .receive_latest_until(soon(), WaitStrategy::Spin)
                 .expect("receive")
                 .expect("tick");
+            assert_eq!(got.len(), MANY_ROBOTS);
+            assert_eq!(got[*id as usize].generation, *id);
             publ.send(&RobotState {
                 header: Header::new(*id, 0, 0, monotonic_ns()),
                 tick: t.tick,
@@ -377,7 +395,7 @@ fn sixty_four_robots_fit_the_capacity_table() {
         let outcome = states
             .receive_until(soon(), WaitStrategy::default(), |s| {
                 answered.insert(s.header.robot_id);
-                if answered.len() == MAX_ROBOTS {
+                if answered.len() == MANY_ROBOTS {
                     Flow::Stop
                 } else {
                     Flow::Continue

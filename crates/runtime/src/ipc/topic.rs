@@ -4,7 +4,11 @@
 //! iceoryx2's defaults (2 publishers, 8 subscribers, 20 nodes, buffer 2) would refuse the
 //! fifth robot. The service-level numbers must be identical in every process of a swarm (the
 //! creator fixes them; an opener asking for more gets [`IpcError::CapacityMismatch`]), which
-//! is why they come from one table. Overflow is always the non-blocking kind: a full
+//! is why they come from one table; they do not depend on the swarm's size, so a process that
+//! does not know it (`swarm-ctl echo`, an observer) opens the same services. What grows with
+//! the swarm is per port: the world tick's and the map's slices are as long as the swarm and
+//! its map (the publisher's `initial_max_slice_len`, fixed at its creation, no reallocation:
+//! every reallocation step would multiply the bookkeeping iceoryx2 keeps per connection). Overflow is always the non-blocking kind: a full
 //! subscriber buffer loses its oldest sample, and a sender never waits for a receiver (a dead
 //! receiver must never stall the world).
 
@@ -59,8 +63,14 @@ pub struct TopicQos {
     /// Samples this process's publisher may have loaned at once.
     pub publisher_max_loans: usize,
     /// Initial slice capacity of a slice publisher, in elements; it grows (power of two) when
-    /// a longer slice is sent.
+    /// a longer slice is sent if `grow_slices`, else it is the longest slice the port sends.
     pub initial_max_slice_len: usize,
+    /// Whether a slice publisher reallocates for a longer slice (policy weights) or keeps one
+    /// segment of `initial_max_slice_len` elements (the tick and the map, whose lengths are
+    /// known when the publisher is created). iceoryx2 keeps, per connection, one "in use"
+    /// flag per sample for every segment a publisher may ever have (256 with reallocation), so
+    /// a fixed segment keeps the per-robot cost of the tick's connections small.
+    pub grow_slices: bool,
 }
 
 impl TopicQos {
@@ -72,11 +82,14 @@ impl TopicQos {
         let (publishers, subscribers, max_buffer, history, buffer, slice) = match service {
             // One world (plus a restarting one); every robot twice (restart overlap) + others.
             // History 1: a (re)started robot gets the current tick at once.
-            Service::WorldTick => (2, 2 * R + S, 8, 1, 4, 0),
-            // Every robot publishes; world, peers and recorder subscribe.
-            Service::RobotState => (2 * R, 2 * R + S, 8, 0, 4, 0),
-            // Published once; history keeps it for late joiners.
-            Service::Map => (2, 2 * R + S, 2, 1, 2, 256),
+            // The slice is the swarm's slots: its length is set by the world at launch.
+            Service::WorldTick => (2, 2 * R + S, 8, 1, 4, 1),
+            // Every robot publishes; the world (twice: restart overlap), the launcher and
+            // observers (live view, Foxglove, bridge, `swarm-ctl echo`) subscribe; robots
+            // never do, so the subscribers do not grow with the swarm.
+            Service::RobotState => (2 * R, 2 * S, 8, 0, 4, 0),
+            // Published once (slice sized to the map); history keeps it for late joiners.
+            Service::Map => (2, 2 * R + S, 2, 1, 2, 1),
             // Trainer and recorder want every tick.
             Service::TargetState => (2, S, 64, 1, 16, 0),
             Service::OracleTarget => (2, 2 * R + S, 4, 1, 2, 0),
@@ -102,6 +115,7 @@ impl TopicQos {
             subscriber_buffer: buffer,
             publisher_max_loans: 2,
             initial_max_slice_len: slice,
+            grow_slices: !matches!(service, Service::WorldTick | Service::Map),
         }
     }
 }
@@ -499,6 +513,8 @@ where
     name: String,
     publisher: Publisher<ipc::Service, [T], H>,
     notifier: Notifier<ipc::Service>,
+    /// The longest slice the port can send (`None`: it grows).
+    max_len: Option<usize>,
 }
 
 impl<T, H> SlicePublisher<T, H>
@@ -506,6 +522,12 @@ where
     T: Debug + Copy + ZeroCopySend + 'static,
     H: Debug + Copy + Default + ZeroCopySend + 'static,
 {
+    /// Whether a slice of `len` elements can be sent: always for a growing port, up to the
+    /// length it was created with otherwise (a longer one fails with [`IpcError::Loan`]).
+    pub fn fits(&self, len: usize) -> bool {
+        self.max_len.is_none_or(|max| len <= max)
+    }
+
     /// Sends `header` and a copy of `items` as one sample, then notifies. Returns the number
     /// of subscribers reached.
     pub fn send(&self, header: &H, items: &[T]) -> Result<usize, IpcError> {
@@ -777,13 +799,34 @@ impl SwarmNode {
         })
     }
 
-    /// A publisher of `[T]` slices with user header `H` on `service` (the map, weights).
+    /// A publisher of `[T]` slices with user header `H` on `service`, with the swarm's
+    /// capacity table: for a service whose slices grow (the weights); the tick and the map
+    /// (fixed length, [`TopicQos::grow_slices`] false) take
+    /// [`SwarmNode::slice_publisher_sized`].
     pub fn slice_publisher<T, H>(&self, service: Service) -> Result<SlicePublisher<T, H>, IpcError>
     where
         T: Debug + Copy + ZeroCopySend + 'static,
         H: Debug + Copy + Default + ZeroCopySend + 'static,
     {
         self.slice_publisher_with_qos(service, TopicQos::for_service(service))
+    }
+
+    /// A publisher of `[T]` slices of at most `max_len` elements (the tick: the swarm's size;
+    /// the map: its obstacle count), with the swarm's capacity table otherwise.
+    pub fn slice_publisher_sized<T, H>(
+        &self,
+        service: Service,
+        max_len: usize,
+    ) -> Result<SlicePublisher<T, H>, IpcError>
+    where
+        T: Debug + Copy + ZeroCopySend + 'static,
+        H: Debug + Copy + Default + ZeroCopySend + 'static,
+    {
+        let qos = TopicQos {
+            initial_max_slice_len: max_len.max(1),
+            ..TopicQos::for_service(service)
+        };
+        self.slice_publisher_with_qos(service, qos)
     }
 
     /// A slice publisher with explicit capacities.
@@ -809,7 +852,11 @@ impl SwarmNode {
             .max_loaned_samples(qos.publisher_max_loans)
             .backpressure_strategy(BackpressureStrategy::DiscardData)
             .initial_max_slice_len(qos.initial_max_slice_len.max(1))
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .allocation_strategy(if qos.grow_slices {
+                AllocationStrategy::PowerOfTwo
+            } else {
+                AllocationStrategy::Static
+            })
             .create()
             .map_err(|e| port_error(name.as_str(), "publisher", e))?;
         let notifier = events
@@ -820,6 +867,7 @@ impl SwarmNode {
             name: name.as_str().to_string(),
             publisher,
             notifier,
+            max_len: (!qos.grow_slices).then_some(qos.initial_max_slice_len.max(1)),
         })
     }
 

@@ -739,7 +739,8 @@ impl Supervisor {
             })?;
         let requests = node.subscriber::<ControlRequest>(Service::ControlRequest)?;
         let replies = node.publisher::<ControlReply>(Service::ControlReply)?;
-        let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
+        let ticks = node
+            .slice_subscriber::<shm_layout::RobotSlot, shm_layout::WorldTick>(Service::WorldTick)?;
         let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
         let mut refusals = RefusalReport::open(&node, SENDER_LAUNCHER, 0)?;
 
@@ -836,7 +837,7 @@ impl Supervisor {
                 self.bridge.pid
             };
             let mut hunt_over = self.hunt_over;
-            ticks.drain_from(|t, from| {
+            ticks.drain_from(|t, slots, from| {
                 if world_pid.is_none() || from.pid != world_pid.map(|p| p as u32) {
                     return Flow::Continue;
                 }
@@ -845,8 +846,7 @@ impl Supervisor {
                 }
                 iteration = t.iteration;
                 self.world.last_tick = t.tick;
-                let n = (t.robot_count as usize).min(world_alive.len());
-                for (a, s) in world_alive.iter_mut().zip(&t.slots[..n]) {
+                for (a, s) in world_alive.iter_mut().zip(slots) {
                     *a = s.alive != 0;
                 }
                 Flow::Continue

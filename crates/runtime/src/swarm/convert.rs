@@ -7,34 +7,38 @@ use hfc_core::world::map::{Map, Obstacle, ObstacleShape};
 use hfc_core::world::{Slot, WorldTick};
 use shm_layout::world_to_robot::{OBSTACLE_BOX, OBSTACLE_DISC};
 
-/// The library's world tick as its shared-memory layout (header filled by the caller).
-pub fn tick_to_shm(t: &WorldTick, out: &mut shm_layout::WorldTick) {
+/// The library's world tick as its shared-memory layout: the user header's fields (its
+/// `header` is filled by the caller) and the `[RobotSlot]` slice, one slot per robot.
+pub fn tick_to_shm(
+    t: &WorldTick,
+    out: &mut shm_layout::WorldTick,
+    slots: &mut Vec<shm_layout::RobotSlot>,
+) {
     out.tick = t.tick;
     out.iteration = t.iteration;
     out.tick_in_iteration = t.tick_in_iteration;
-    out.robot_count = t.slots.len().min(shm_layout::MAX_ROBOTS) as u32;
+    out.robot_count = t.slots.len() as u32;
     out.captured = t.captured as u8;
     out.done = t.done as u8;
-    for (dst, src) in out.slots.iter_mut().zip(&t.slots) {
-        *dst = shm_layout::RobotSlot {
-            pose: src.pose.to_array(),
-            fitness: src.fitness,
-            generation: src.generation,
-            alive: src.alive as u8,
-            lost: (!src.alive) as u8,
-            _pad: [0; 2],
-        };
-    }
+    out._pad = [0; 2];
+    slots.clear();
+    slots.extend(t.slots.iter().map(|src| shm_layout::RobotSlot {
+        pose: src.pose.to_array(),
+        fitness: src.fitness,
+        generation: src.generation,
+        alive: src.alive as u8,
+        lost: (!src.alive) as u8,
+        _pad: [0; 2],
+    }));
 }
 
-/// The shared-memory world tick as the library's type.
-pub fn tick_from_shm(t: &shm_layout::WorldTick) -> WorldTick {
-    let n = (t.robot_count as usize).min(shm_layout::MAX_ROBOTS);
+/// The shared-memory world tick (user header and slots) as the library's type.
+pub fn tick_from_shm(t: &shm_layout::WorldTick, slots: &[shm_layout::RobotSlot]) -> WorldTick {
     WorldTick {
         iteration: t.iteration,
         tick: t.tick,
         tick_in_iteration: t.tick_in_iteration,
-        slots: t.slots[..n]
+        slots: slots
             .iter()
             .map(|s| Slot {
                 pose: Vec2::from(s.pose),
@@ -50,7 +54,12 @@ pub fn tick_from_shm(t: &shm_layout::WorldTick) -> WorldTick {
 
 /// The gate's view of a world tick published by process `sender`; `world` is the world's
 /// size (a slot's pose lies inside it).
-pub fn tick_view(t: &shm_layout::WorldTick, sender: Option<u32>, world: Vec2) -> TickView {
+pub fn tick_view(
+    t: &shm_layout::WorldTick,
+    slots: &[shm_layout::RobotSlot],
+    sender: Option<u32>,
+    world: Vec2,
+) -> TickView {
     TickView {
         layout_version: t.header.layout_version,
         sender_id: t.header.robot_id,
@@ -61,26 +70,30 @@ pub fn tick_view(t: &shm_layout::WorldTick, sender: Option<u32>, world: Vec2) ->
         robot_count: t.robot_count,
         captured: t.captured,
         done: t.done,
-        slots_well_formed: slots_well_formed(t, world),
+        slots_well_formed: slots_well_formed(t, slots, world),
         sender,
     }
 }
 
-/// The tick's slots hold what a world sends: finite poses inside the world, a fitness that is
-/// a number, and 0/1 flags that agree (alive is not lost).
-pub fn slots_well_formed(t: &shm_layout::WorldTick, world: Vec2) -> bool {
-    let n = (t.robot_count as usize).min(shm_layout::MAX_ROBOTS);
-    t.slots[..n].iter().all(|s| {
-        let p = Vec2::from(s.pose);
-        p.is_finite()
-            && p.x >= 0.0
-            && p.y >= 0.0
-            && p.x <= world.x
-            && p.y <= world.y
-            && !s.fitness.is_nan()
-            && s.alive <= 1
-            && s.lost == 1 - s.alive
-    })
+/// The tick's slots hold what a world sends: exactly `robot_count` of them, finite poses
+/// inside the world, a fitness that is a number, and 0/1 flags that agree (alive is not lost).
+pub fn slots_well_formed(
+    t: &shm_layout::WorldTick,
+    slots: &[shm_layout::RobotSlot],
+    world: Vec2,
+) -> bool {
+    slots.len() == t.robot_count as usize
+        && slots.iter().all(|s| {
+            let p = Vec2::from(s.pose);
+            p.is_finite()
+                && p.x >= 0.0
+                && p.y >= 0.0
+                && p.x <= world.x
+                && p.y <= world.y
+                && !s.fitness.is_nan()
+                && s.alive <= 1
+                && s.lost == 1 - s.alive
+        })
 }
 
 /// The map's obstacles as the shared-memory slice.
@@ -140,9 +153,10 @@ mod tests {
         let cfg = Config::default();
         let w = World::new(&cfg, 11).expect("world");
         let t = w.observe();
-        let mut shm = shm_layout::WorldTick::default();
-        tick_to_shm(&t, &mut shm);
-        assert_eq!(tick_from_shm(&shm), t);
+        let (mut shm, mut slots) = (shm_layout::WorldTick::default(), Vec::new());
+        tick_to_shm(&t, &mut shm, &mut slots);
+        assert_eq!(slots.len(), cfg.hunters);
+        assert_eq!(tick_from_shm(&shm, &slots), t);
         let info = shm_layout::MapInfo {
             width: w.map().width,
             height: w.map().height,
@@ -158,14 +172,15 @@ mod tests {
         let cfg = Config::default();
         let w = World::new(&cfg, 11).expect("world");
         let size = Vec2::new(cfg.world.width, cfg.world.height);
-        let mut shm = shm_layout::WorldTick::default();
-        tick_to_shm(&w.observe(), &mut shm);
-        assert!(slots_well_formed(&shm, size));
-        shm.slots[1].pose[0] = f32::NAN;
-        assert!(!slots_well_formed(&shm, size));
-        shm.slots[1].pose[0] = 1.0;
-        shm.slots[2].alive = 1;
-        shm.slots[2].lost = 1;
-        assert!(!slots_well_formed(&shm, size));
+        let (mut shm, mut slots) = (shm_layout::WorldTick::default(), Vec::new());
+        tick_to_shm(&w.observe(), &mut shm, &mut slots);
+        assert!(slots_well_formed(&shm, &slots, size));
+        assert!(!slots_well_formed(&shm, &slots[1..], size), "a slot short");
+        slots[1].pose[0] = f32::NAN;
+        assert!(!slots_well_formed(&shm, &slots, size));
+        slots[1].pose[0] = 1.0;
+        slots[2].alive = 1;
+        slots[2].lost = 1;
+        assert!(!slots_well_formed(&shm, &slots, size));
     }
 }

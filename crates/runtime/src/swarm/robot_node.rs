@@ -109,7 +109,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     } else {
         SwarmNode::create(&opts.scope, &format!("robot-{}", opts.id))?
     };
-    let ticks = node.subscriber::<shm_layout::WorldTick>(Service::WorldTick)?;
+    let ticks =
+        node.slice_subscriber::<shm_layout::RobotSlot, shm_layout::WorldTick>(Service::WorldTick)?;
     let map_sub =
         node.slice_subscriber::<shm_layout::Obstacle, shm_layout::MapInfo>(Service::Map)?;
     let state_pub = node.publisher::<shm_layout::RobotState>(Service::RobotState)?;
@@ -153,10 +154,11 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             return Ok(RobotExit::Terminated);
         }
         let until = Instant::now() + Duration::from_millis(100);
-        let Some(t) = ticks.receive_latest_admitted_until(until, opts.wait, |t, from| {
-            gate.admit(&tick_view(t, from.pid, world_size), &procs)
-                .is_ok()
-        })?
+        let Some((t, slots)) =
+            ticks.receive_latest_admitted_until(until, opts.wait, |t, slots, from| {
+                gate.admit(&tick_view(t, slots, from.pid, world_size), &procs)
+                    .is_ok()
+            })?
         else {
             continue;
         };
@@ -178,7 +180,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         if last_answered == Some(key) {
             continue;
         }
-        let tick = tick_from_shm(&t);
+        let tick = tick_from_shm(&t, &slots);
         let Some(slot) = tick.slots.get(opts.id).copied() else {
             continue;
         };

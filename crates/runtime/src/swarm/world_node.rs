@@ -97,8 +97,13 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let mut was_alive: Vec<bool> = vec![true; cfg.hunters];
     // --- end recording ---
     let node = SwarmNode::create(&opts.scope, "world")?;
-    let tick_pub = node.publisher::<shm_layout::WorldTick>(Service::WorldTick)?;
-    let map_pub = node.slice_publisher::<shm_layout::Obstacle, MapInfo>(Service::Map)?;
+    // The tick's slice is the swarm's slots, the map's its obstacles: both sized now, once.
+    let tick_pub = node.slice_publisher_sized::<shm_layout::RobotSlot, shm_layout::WorldTick>(
+        Service::WorldTick,
+        cfg.hunters,
+    )?;
+    let mut tick_info = shm_layout::WorldTick::default();
+    let mut tick_slots: Vec<shm_layout::RobotSlot> = Vec::with_capacity(cfg.hunters);
     let target_pub = node.publisher::<shm_layout::TargetState>(Service::TargetState)?;
     let health_pub = node.publisher::<shm_layout::WorldHealth>(Service::WorldHealth)?;
     let mut health_sent: Option<(u64, u64)> = None;
@@ -114,6 +119,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let procs = OsProcesses::of_this_process();
 
     let obstacles = obstacles_to_shm(world.map());
+    let map_pub =
+        node.slice_publisher_sized::<shm_layout::Obstacle, MapInfo>(Service::Map, obstacles.len())?;
     let info = MapInfo {
         header: Header::new(SENDER_WORLD, 0, 0, monotonic_ns()),
         width: world.map().width,
@@ -263,10 +270,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         if let Some(t) = states_in.take() {
             busy_s += (sent_at - t).as_secs_f64();
         }
-        tick_pub.send_with(|m| {
-            m.header = header;
-            tick_to_shm(&tick, m);
-        })?;
+        tick_info.header = header;
+        tick_to_shm(&tick, &mut tick_info, &mut tick_slots);
+        tick_pub.send(&tick_info, &tick_slots)?;
         // The robots are computing this tick now: write the previous one meanwhile.
         if let Some(rec) = &mut recorder {
             rec.pump();

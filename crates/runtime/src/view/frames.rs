@@ -49,11 +49,11 @@ impl TickAssembler {
     }
 
     /// A world tick as published.
-    pub fn world_tick(&mut self, t: &shm_layout::WorldTick) {
+    pub fn world_tick(&mut self, t: &shm_layout::WorldTick, slots: &[shm_layout::RobotSlot]) {
         if self.is_past(t.tick) {
             return;
         }
-        let core = crate::swarm::convert::tick_from_shm(t);
+        let core = crate::swarm::convert::tick_from_shm(t, slots);
         let msg = WorldTickMsg {
             tick: core.tick,
             iteration: core.iteration,
@@ -171,20 +171,29 @@ mod tests {
     use super::*;
     use shm_layout::robot_to_world::{flags, role};
 
-    fn world(tick: u64, alive: &[bool], done: bool) -> shm_layout::WorldTick {
-        let mut t = shm_layout::WorldTick {
+    fn world(
+        tick: u64,
+        alive: &[bool],
+        done: bool,
+    ) -> (shm_layout::WorldTick, Vec<shm_layout::RobotSlot>) {
+        let t = shm_layout::WorldTick {
             tick,
             iteration: (tick / 10) as u32,
             robot_count: alive.len() as u32,
             done: done as u8,
             ..Default::default()
         };
-        for (i, a) in alive.iter().enumerate() {
-            t.slots[i].alive = *a as u8;
-            t.slots[i].generation = 1;
-            t.slots[i].pose = [i as f32, tick as f32];
-        }
-        t
+        let slots = alive
+            .iter()
+            .enumerate()
+            .map(|(i, a)| shm_layout::RobotSlot {
+                alive: *a as u8,
+                generation: 1,
+                pose: [i as f32, tick as f32],
+                ..Default::default()
+            })
+            .collect();
+        (t, slots)
     }
 
     fn state(tick: u64, id: u32, generation: u32, r: u8) -> shm_layout::RobotState {
@@ -217,7 +226,10 @@ mod tests {
     fn a_tick_is_whole_once_every_alive_robot_decided() {
         let mut a = TickAssembler::new();
         a.target(&target(3));
-        a.world_tick(&world(3, &[true, true, false], false));
+        {
+            let (w, s) = world(3, &[true, true, false], false);
+            a.world_tick(&w, &s);
+        }
         a.robot_state(&state(3, 1, 1, role::FOLLOWER));
         assert!(drain(&mut a).is_empty(), "robot 0 has not decided yet");
         // A stale generation's state does not count.
@@ -239,19 +251,28 @@ mod tests {
         assert_eq!(m.robots.tick, 3);
         // Late pieces of a tick handed out are ignored.
         a.robot_state(&state(3, 1, 1, role::LEADER));
-        a.world_tick(&world(3, &[true], false));
+        {
+            let (w, s) = world(3, &[true], false);
+            a.world_tick(&w, &s);
+        }
         assert!(drain(&mut a).is_empty());
     }
 
     #[test]
     fn a_later_tick_or_the_last_one_completes_a_tick_and_gaps_are_skipped() {
         let mut a = TickAssembler::new();
-        a.world_tick(&world(5, &[true, true], false));
+        {
+            let (w, s) = world(5, &[true, true], false);
+            a.world_tick(&w, &s);
+        }
         a.robot_state(&state(5, 0, 1, role::FOLLOWER));
         assert!(drain(&mut a).is_empty());
         // Tick 6 was lost; tick 7 arrives: 5 is complete without robot 1, 7 waits.
         a.target(&target(7));
-        a.world_tick(&world(7, &[true, true], false));
+        {
+            let (w, s) = world(7, &[true, true], false);
+            a.world_tick(&w, &s);
+        }
         let got = drain(&mut a);
         assert_eq!(got.iter().map(|m| m.world.tick).collect::<Vec<_>>(), [5]);
         assert_eq!(got[0].robots.robots.len(), 1);
@@ -259,7 +280,10 @@ mod tests {
         // Tick 5's own target was never seen: the newest known one stands in.
         assert_eq!(got[0].target.tick, 5);
         assert_eq!(got[0].target.position, Vec2::new(7.0, 2.0));
-        a.world_tick(&world(8, &[true, true], true));
+        {
+            let (w, s) = world(8, &[true, true], true);
+            a.world_tick(&w, &s);
+        }
         let got = drain(&mut a);
         assert_eq!(got.iter().map(|m| m.world.tick).collect::<Vec<_>>(), [7, 8]);
         assert!(got[1].world.done);
@@ -272,7 +296,10 @@ mod tests {
             a.robot_state(&state(t, 0, 1, role::FOLLOWER));
             a.target(&target(t));
         }
-        a.world_tick(&world(1000, &[true], false));
+        {
+            let (w, s) = world(1000, &[true], false);
+            a.world_tick(&w, &s);
+        }
         drain(&mut a);
         assert!(a.decisions.len() as u64 <= KEEP + 1);
         assert!(a.targets.len() as u64 <= KEEP + 1);

@@ -31,12 +31,14 @@ pub fn role_of(code: u8) -> Role {
 /// The swarm as the view sees it: its ports and what they delivered.
 pub struct LiveSwarm {
     node: SwarmNode,
-    ticks: crate::ipc::TopicSubscriber<shm_layout::WorldTick>,
+    ticks: crate::ipc::SliceSubscriber<shm_layout::RobotSlot, shm_layout::WorldTick>,
     states: crate::ipc::TopicSubscriber<shm_layout::RobotState>,
     target: crate::ipc::TopicSubscriber<shm_layout::TargetState>,
     map: crate::ipc::SliceSubscriber<shm_layout::Obstacle, shm_layout::MapInfo>,
     requests: crate::ipc::TopicPublisher<ControlRequest>,
     replies: crate::ipc::TopicSubscriber<ControlReply>,
+    /// The slots of the newest tick drained.
+    slots: Vec<shm_layout::RobotSlot>,
     /// Requests not answered yet: (sequence, kind, robot, first sent).
     pending: Vec<(u64, u8, u32, Instant)>,
     last_status: Instant,
@@ -65,13 +67,14 @@ impl LiveSwarm {
             signals,
         )?;
         Ok(LiveSwarm {
-            ticks: node.subscriber(Service::WorldTick)?,
+            ticks: node.slice_subscriber(Service::WorldTick)?,
             states: node.subscriber(Service::RobotState)?,
             target: node.subscriber(Service::TargetState)?,
             map: node.slice_subscriber(Service::Map)?,
             requests: node.publisher(Service::ControlRequest)?,
             replies: node.subscriber(Service::ControlReply)?,
             node,
+            slots: Vec::new(),
             pending: Vec::new(),
             last_status: Instant::now() - Duration::from_secs(1),
             last_reply: None,
@@ -126,10 +129,15 @@ impl LiveSwarm {
             }
             Flow::Continue
         })?;
+        // The newest tick's header; its slots are copied into `self.slots` (no allocation per
+        // tick once it has grown).
         let mut newest: Option<shm_layout::WorldTick> = None;
-        self.ticks.drain(|t| {
+        let slots = &mut self.slots;
+        self.ticks.drain(|t, ts| {
             if newest.is_none_or(|n| t.tick >= n.tick) {
                 newest = Some(*t);
+                slots.clear();
+                slots.extend_from_slice(ts);
             }
             Flow::Continue
         })?;
@@ -138,7 +146,7 @@ impl LiveSwarm {
             self.recent.push_back((now, t.tick));
             let age = monotonic_ns().saturating_sub(t.header.timestamp_ns);
             if !frozen {
-                let n = (t.robot_count as usize).min(t.slots.len());
+                let n = (t.robot_count as usize).min(self.slots.len());
                 s.robots.resize(
                     n,
                     RobotView {
@@ -150,7 +158,7 @@ impl LiveSwarm {
                         dp: None,
                     },
                 );
-                for (r, slot) in s.robots.iter_mut().zip(&t.slots[..n]) {
+                for (r, slot) in s.robots.iter_mut().zip(&self.slots[..n]) {
                     r.pose = Vec2::from(slot.pose);
                     r.fitness = slot.fitness;
                     r.alive = slot.alive != 0;
