@@ -263,6 +263,14 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT as u8);
         }
     };
+    // The host's limits (open files, /dev/shm, the services' maxima) before any process
+    // starts: a swarm too large for this host ends here, naming the limit.
+    if let Err(e) =
+        hfc_runtime::launch::host_limits::check_host(cfg.hunters, cfg.world.obstacle_count)
+    {
+        eprintln!("swarm-launch: {e}");
+        return ExitCode::from(hfc_core::failure::Failure::exit_code(&e) as u8);
+    }
     // Bound before any process starts: a port in use ends the launch here.
     let live = match &args.foxglove {
         Some(addr) => match super::foxglove::LiveServer::start(addr, &cfg, args.hunt.seed) {

@@ -3,6 +3,7 @@
 //! (`swarm-ctl`).
 
 pub mod control;
+pub mod host_limits;
 pub mod restart;
 pub mod role;
 pub mod supervisor;
