@@ -4,8 +4,9 @@
     python examples/python/observer.py --swarm-id demo --json     # JSON lines
 
 Only reads: it opens the swarm's `world/tick` topic with iceoryx2's official Python binding
-and the generated ctypes layout `WorldTick`, and drops a message whose layout version or sender
-is not the world's. Exit 0 when the world's final tick (`done`) was seen, 1 when no tick came
+and the generated ctypes layouts (a `RobotSlot` slice, one per robot, with a `WorldTick` user
+header), and drops a message whose layout version or sender is not the world's or whose slice
+is not `robot_count` long. Exit 0 when the world's final tick (`done`) was seen, 1 when no tick came
 for `--timeout` seconds, 2 for bad input (no such swarm).
 """
 
@@ -15,7 +16,7 @@ import os
 import sys
 import time
 
-from swarm_bus import Bus, hfc, iox2, wait
+from swarm_bus import Bus, hfc, iox2, read_world_tick, subscribe_world_tick, wait
 
 ROLE_NAMES = {
     hfc.ROLE_LEADER: "leader",
@@ -38,7 +39,7 @@ def tick_record(t):
                 "fitness": round(t.slots[i].fitness, 3),
                 "alive": bool(t.slots[i].alive),
             }
-            for i in range(min(t.robot_count, hfc.MAX_ROBOTS))
+            for i in range(len(t.slots))
         ],
     }
 
@@ -55,7 +56,7 @@ def main():
 
     try:
         bus = Bus(args.swarm_id, f"py-observer-{os.getpid()}", args.join_wait)
-        ticks, listener = bus.subscriber(hfc.TOPIC_WORLD_TICK, hfc.WorldTick)
+        ticks, listener = subscribe_world_tick(bus)
     except (ValueError, iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
         print(f"observer.py: cannot open the swarm {args.swarm_id!r}: {e}", file=sys.stderr)
         return 2
@@ -67,8 +68,8 @@ def main():
             sample = ticks.receive()
             if sample is None:
                 break
-            t = sample.payload().contents
-            if t.header.layout_version != hfc.LAYOUT_VERSION or t.header.robot_id != hfc.SENDER_WORLD:
+            t = read_world_tick(sample)
+            if t is None:
                 continue
             last = time.monotonic()
             seen += 1

@@ -4,7 +4,8 @@
     python examples/python/robot.py --swarm-id demo --id 3
 
 It speaks the swarm's protocol over iceoryx2's official Python binding with the generated
-ctypes layouts, as a Rust robot process does: it answers every world tick with one
+ctypes layouts, as a Rust robot process does: it reads each world tick (a `RobotSlot` slice,
+one per robot, with a `WorldTick` user header) and answers it with one
 `RobotState` on `robot/state` (and notifies its event), first announcing itself until the
 world has registered its generation, then commanding a velocity. It plays a strategy of its
 own, not HFC: when it senses the best fitness of the team it climbs the scent (keeps its
@@ -30,7 +31,7 @@ import signal
 import sys
 import time
 
-from swarm_bus import Bus, hfc, iox2, wait
+from swarm_bus import Bus, hfc, iox2, read_world_tick, subscribe_world_tick, wait
 
 
 class Strategy:
@@ -44,7 +45,7 @@ class Strategy:
         self.last_fitness = None
 
     def velocity(self, tick):
-        n = min(tick.robot_count, hfc.MAX_ROBOTS)
+        n = len(tick.slots)
         me = tick.slots[self.id]
         alive = [i for i in range(n) if tick.slots[i].alive]
         best = max(alive, key=lambda i: tick.slots[i].fitness, default=self.id)
@@ -64,11 +65,8 @@ class Strategy:
 
 
 def world_tick_fits(t, hunters):
-    return (
-        t.header.layout_version == hfc.LAYOUT_VERSION
-        and t.header.robot_id == hfc.SENDER_WORLD
-        and (hunters is None or t.robot_count == hunters)
-    )
+    """Whether a tick (already checked by `read_world_tick`) is of this team's size."""
+    return hunters is None or t.robot_count == hunters
 
 
 def wait_for_map(maps, listener, timeout_s):
@@ -110,7 +108,7 @@ def main():
 
     try:
         bus = Bus(args.swarm_id, f"py-robot-{args.id}", args.join_wait)
-        ticks, tick_events = bus.subscriber(hfc.TOPIC_WORLD_TICK, hfc.WorldTick)
+        ticks, tick_events = subscribe_world_tick(bus)
         maps, map_events = bus.subscriber(hfc.TOPIC_MAP, iox2.Slice[hfc.Obstacle], hfc.MapInfo)
         states, state_events = bus.publisher(hfc.TOPIC_ROBOT_STATE, hfc.RobotState)
     except (ValueError, iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
@@ -138,9 +136,9 @@ def main():
             sample = ticks.receive()
             if sample is None:
                 break
-            t = sample.payload().contents
-            if world_tick_fits(t, info.hunters):
-                latest = hfc.WorldTick.from_buffer_copy(t)
+            t = read_world_tick(sample)
+            if t is not None and world_tick_fits(t, info.hunters):
+                latest = t
         if latest is None:
             if time.monotonic() - last_tick > args.timeout:
                 print(f"robot.py: no world tick for {args.timeout} s", file=sys.stderr)

@@ -10,6 +10,7 @@ Node names follow the swarm's: `hfc/<swarm-id>/<role>`, so `iox2 node list` and
 `swarm-ctl list` show what a Python process is.
 """
 
+import ctypes
 import os
 import sys
 import time
@@ -20,7 +21,7 @@ sys.path.insert(0, os.path.join(_HERE, "..", "..", "shm-layout", "python"))
 import iceoryx2 as iox2  # noqa: E402
 import hfc_shm_layout as hfc  # noqa: E402
 
-__all__ = ["iox2", "hfc", "Bus"]
+__all__ = ["iox2", "hfc", "Bus", "WorldTick", "subscribe_world_tick", "read_world_tick"]
 
 
 class Bus:
@@ -72,6 +73,44 @@ class Bus:
         service = self._pubsub(topic, payload)
         notifier = self._event(topic).notifier_builder().create()
         return service.publisher_builder().create(), notifier
+
+
+class WorldTick:
+    """A world tick copied out of shared memory: `info` is its `hfc.WorldTick` user header
+    (tick, iteration, robot_count, captured, done), `slots` its `hfc.RobotSlot` array, one
+    per robot of the swarm, indexed by robot id."""
+
+    def __init__(self, info, slots):
+        self.info = info
+        self.slots = slots
+
+    def __getattr__(self, name):
+        # tick.tick, tick.header, tick.done ... read the user header.
+        return getattr(self.info, name)
+
+
+def subscribe_world_tick(bus):
+    """The subscriber (and listener) of `world/tick`: a `RobotSlot` slice, one per robot,
+    with a `WorldTick` user header."""
+    return bus.subscriber(hfc.TOPIC_WORLD_TICK, iox2.Slice[hfc.RobotSlot], hfc.WorldTick)
+
+
+def read_world_tick(sample):
+    """A copy of a `world/tick` sample as a `WorldTick`, or None when it is not what a world
+    sends: another layout version, another sender, or a slice of another length than its
+    `robot_count`."""
+    h = sample.user_header().contents
+    slots = sample.payload()
+    if (
+        h.header.layout_version != hfc.LAYOUT_VERSION
+        or h.header.robot_id != hfc.SENDER_WORLD
+        or slots.len() != h.robot_count
+    ):
+        return None
+    copy = (hfc.RobotSlot * slots.len())()
+    if slots.len() > 0:
+        ctypes.memmove(copy, slots.as_ptr(), ctypes.sizeof(copy))
+    return WorldTick(hfc.WorldTick.from_buffer_copy(h), copy)
 
 
 def wait(listener, ms):
