@@ -100,16 +100,18 @@ def read_world_tick(sample):
     sends: another layout version, another sender, or a slice of another length than its
     `robot_count`."""
     h = sample.user_header().contents
-    slots = sample.payload()
+    # The number of slots as iceoryx2's sample header has it: the binding's `Slice.len()` of
+    # a received sample is its length in bytes (iceoryx2 0.10), not in elements.
+    n = sample.header.number_of_elements
     if (
         h.header.layout_version != hfc.LAYOUT_VERSION
         or h.header.robot_id != hfc.SENDER_WORLD
-        or slots.len() != h.robot_count
+        or n != h.robot_count
     ):
         return None
-    copy = (hfc.RobotSlot * slots.len())()
-    if slots.len() > 0:
-        ctypes.memmove(copy, slots.as_ptr(), ctypes.sizeof(copy))
+    copy = (hfc.RobotSlot * n)()
+    if n > 0:
+        ctypes.memmove(copy, sample.payload().as_ptr(), ctypes.sizeof(copy))
     return WorldTick(hfc.WorldTick.from_buffer_copy(h), copy)
 
 
