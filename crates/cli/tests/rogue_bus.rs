@@ -14,12 +14,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_WORLD};
 use shm_layout::{
-    ControlReply, ControlRequest, MAX_ROBOTS, MapInfo, Obstacle, OracleTarget, PolicyWeights,
-    RobotSlot, RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
+    ControlReply, ControlRequest, MapInfo, Obstacle, OracleTarget, PolicyWeights, RobotSlot,
+    RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
 };
 use std::time::{Duration, Instant};
 
 const LONG: Duration = Duration::from_secs(180);
+
+/// Most slots in a rogue world tick.
+const ROGUE_SLOTS: usize = 64;
 
 /// How long the rogue publishes, and how often (one sample per service per round).
 const ROGUE_FOR: Duration = Duration::from_secs(3);
@@ -68,8 +71,10 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
         Some((_, c)) => *c += 1,
         None => counts.push((name, 1)),
     };
+    // Slices of up to ROGUE_SLOTS: longer than the hunt's four, without making the rogue's
+    // tick segment as large as a 1024-robot world's.
     let tick = node
-        .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, MAX_ROBOTS)
+        .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, ROGUE_SLOTS)
         .expect("tick");
     let state = node
         .publisher::<RobotState>(Service::RobotState)
@@ -133,9 +138,9 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
                 .collect();
             // As many slots as the tick claims, or a random count (a malformed tick).
             let slot_count = if rng.random_bool(0.5) {
-                (t.robot_count as usize).min(MAX_ROBOTS)
+                (t.robot_count as usize).min(ROGUE_SLOTS)
             } else {
-                rng.random_range(0..MAX_ROBOTS)
+                rng.random_range(0..ROGUE_SLOTS)
             };
             let slots: Vec<RobotSlot> = (0..slot_count).map(|_| random(&mut rng)).collect();
             tick.send(&t, &slots).expect("send");
