@@ -1,6 +1,6 @@
 //! What a swarm of N robots needs from its host, checked before the first process starts.
 //!
-//! The layout bounds a swarm at [`MAX_ROBOTS`]; a host usually stops it earlier. Three limits
+//! The layout bounds a swarm at [`MAX_ROBOTS`](shm_layout::MAX_ROBOTS); a host usually stops it earlier. Three limits
 //! are checked here, each failing with an error that names the limit, what the swarm needs
 //! and how to raise it:
 //! - open files (`RLIMIT_NOFILE`, per process): iceoryx2 keeps a file descriptor per shared
@@ -17,8 +17,8 @@
 //! host"); they err on the large side. Pure apart from [`check_host`], which reads (and may
 //! raise) the process's limits and the file system's free space.
 
-use crate::ipc::{SPARE_PORTS, TopicQos};
-use shm_layout::{MAX_ROBOTS, Service};
+use crate::ipc::TopicQos;
+use shm_layout::Service;
 use std::path::Path;
 
 /// Where iceoryx2 creates its shared memory segments on Linux.
@@ -188,12 +188,11 @@ pub fn capacity_shortfall(hunters: usize) -> Option<HostLimitError> {
     None
 }
 
-/// Checks that this host can run a swarm of `hunters` robots (at most [`MAX_ROBOTS`], which
+/// Checks that this host can run a swarm of `hunters` robots (at most [`MAX_ROBOTS`](shm_layout::MAX_ROBOTS), which
 /// the config's validation already ensures) on a map of `obstacles`: the service maxima, the
 /// open-file limit (raising the soft limit up to the hard one if needed) and the free space
 /// in [`SHM_DIR`].
 pub fn check_host(hunters: usize, obstacles: usize) -> Result<(), HostLimitError> {
-    debug_assert!(hunters <= MAX_ROBOTS && SPARE_PORTS > 0);
     if let Some(e) = capacity_shortfall(hunters) {
         return Err(e);
     }
@@ -280,7 +279,7 @@ mod tests {
 
     #[test]
     fn the_table_admits_the_largest_swarm() {
-        assert_eq!(capacity_shortfall(MAX_ROBOTS), None);
+        assert_eq!(capacity_shortfall(shm_layout::MAX_ROBOTS), None);
     }
 
     #[test]
