@@ -14,12 +14,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shm_layout::header::{SENDER_CONTROL, SENDER_LAUNCHER, SENDER_WORLD};
 use shm_layout::{
-    ControlReply, ControlRequest, MapInfo, Obstacle, OracleTarget, PolicyWeights, RobotState,
-    Service, TargetState, Transition, WorldHealth, WorldTick,
+    ControlReply, ControlRequest, MapInfo, Obstacle, OracleTarget, PolicyWeights, RobotSlot,
+    RobotState, Service, TargetState, Transition, WorldHealth, WorldTick,
 };
 use std::time::{Duration, Instant};
 
 const LONG: Duration = Duration::from_secs(180);
+
+/// Most slots in a rogue world tick.
+const ROGUE_SLOTS: usize = 64;
 
 /// How long the rogue publishes, and how often (one sample per service per round).
 const ROGUE_FOR: Duration = Duration::from_secs(3);
@@ -68,14 +71,16 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
         Some((_, c)) => *c += 1,
         None => counts.push((name, 1)),
     };
+    // Slices of up to ROGUE_SLOTS: longer than the hunt's four, without making the rogue's
+    // tick segment as large as a 1024-robot world's.
     let tick = node
-        .publisher::<WorldTick>(Service::WorldTick)
+        .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, ROGUE_SLOTS)
         .expect("tick");
     let state = node
         .publisher::<RobotState>(Service::RobotState)
         .expect("state");
     let map = node
-        .slice_publisher::<Obstacle, MapInfo>(Service::Map)
+        .slice_publisher_sized::<Obstacle, MapInfo>(Service::Map, 8)
         .expect("map");
     let target = node
         .publisher::<TargetState>(Service::TargetState)
@@ -131,7 +136,14 @@ fn flood(id: &str, targets: Targets, seed: u64, duration: Duration) -> Vec<(&'st
             let obstacles: Vec<Obstacle> = (0..rng.random_range(0..8))
                 .map(|_| random(&mut rng))
                 .collect();
-            tick.send(&t).expect("send");
+            // As many slots as the tick claims, or a random count (a malformed tick).
+            let slot_count = if rng.random_bool(0.5) {
+                (t.robot_count as usize).min(ROGUE_SLOTS)
+            } else {
+                rng.random_range(0..ROGUE_SLOTS)
+            };
+            let slots: Vec<RobotSlot> = (0..slot_count).map(|_| random(&mut rng)).collect();
+            tick.send(&t, &slots).expect("send");
             state.send(&s).expect("send");
             map.send(&m, &obstacles).expect("send");
             target.send(&g).expect("send");
