@@ -206,7 +206,7 @@ fn out_of_range_values_are_refused_with_the_range() {
         "world.obstacle_size",
     );
     refused("hunters = 0\n", "hunters");
-    refused("hunters = 65\n", "hunters");
+    refused("hunters = 1025\n", "hunters");
 }
 
 #[test]
@@ -276,6 +276,6 @@ fn impossible_worlds_are_refused() {
 
 #[test]
 fn bad_flags_exit_2() {
-    assert_eq!(swarm(&["sim", "--hunters", "65"]).status.code(), Some(2));
+    assert_eq!(swarm(&["sim", "--hunters", "1025"]).status.code(), Some(2));
     assert_eq!(swarm(&["sim", "--strategy", "nope"]).status.code(), Some(2));
 }

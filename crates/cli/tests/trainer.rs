@@ -258,19 +258,8 @@ fn trainer_killed_mid_checkpoint_loads_the_newest_complete_one() {
 #[test]
 fn trainer_keeps_receiving_while_it_updates() {
     let id = unique_id("trslow");
-    let (tmp, cfg) = config_file(
-        r#"
-[world]
-max_iterations = 100000
-[capture]
-radius = 0.01
-[train.learner]
-batch_size = 32
-learning_starts = 64
-update_every = 1000
-buffer_capacity = 100000
-"#,
-    );
+    // The shared hunt and learner, with an update due only every 1000 joint transitions.
+    let (tmp, cfg) = config_file(&CONFIG.replace("update_every = 2", "update_every = 1000"));
     let train_dir = tmp.path().join("trainer");
     let child = launch_at(
         &id,
