@@ -390,6 +390,11 @@ impl Admission {
             .collect()
     }
 
+    /// Slots whose robot has spoken at least once (reported a pid).
+    pub fn joined(&self) -> usize {
+        self.slots.iter().filter(|s| s.pid.is_some()).count()
+    }
+
     /// The pid slot `slot` last reported, if any.
     pub fn pid(&self, slot: usize) -> Option<u32> {
         self.slots.get(slot).and_then(|s| s.pid)
@@ -464,6 +469,49 @@ impl Admission {
     /// Deadlines missed so far (all slots).
     pub fn deadline_misses(&self) -> u64 {
         self.deadline_misses
+    }
+}
+
+/// How long the world waits for robots that never spoke: the start-up allowance, counted
+/// from the last time a robot joined rather than from the tick's start. A host starts robot
+/// processes a few per second (docs/ARCHITECTURE.md, "Limits of a host"), so a fixed
+/// allowance that suits 4 robots gives up on most of 1,024 while they are still starting;
+/// while robots keep joining nobody is given up on, and a robot that never comes is given
+/// up on one allowance after the last one that did. Time is passed in, so the rule is
+/// tested without a clock.
+#[derive(Debug, Clone, Copy)]
+pub struct StartupClock {
+    joined: usize,
+    last_join: std::time::Instant,
+}
+
+impl StartupClock {
+    /// A clock for a world that started at `now` with `joined` robots already spoken.
+    pub fn new(joined: usize, now: std::time::Instant) -> Self {
+        StartupClock {
+            joined,
+            last_join: now,
+        }
+    }
+
+    /// `joined` robots have spoken as of `now` (from [`Admission::joined`]); more than
+    /// before restarts the allowance.
+    pub fn observe(&mut self, joined: usize, now: std::time::Instant) {
+        if joined > self.joined {
+            self.last_join = now;
+        }
+        self.joined = joined;
+    }
+
+    /// Whether a robot that never spoke is given up on: the tick has waited `waited` and
+    /// nobody joined for `allowance` either.
+    pub fn expired(
+        &self,
+        waited: std::time::Duration,
+        allowance: std::time::Duration,
+        now: std::time::Instant,
+    ) -> bool {
+        waited >= allowance && now.saturating_duration_since(self.last_join) >= allowance
     }
 }
 
@@ -768,6 +816,27 @@ mod tests {
         r.iteration = 1;
         r.sequence = 2;
         assert_eq!(a.offer(0, &r, &TrustAll), Verdict::Accepted);
+    }
+
+    #[test]
+    fn the_startup_allowance_runs_from_the_last_join() {
+        use std::time::{Duration, Instant};
+        let t0 = Instant::now();
+        let allowance = Duration::from_secs(30);
+        let mut clock = StartupClock::new(0, t0);
+        // Robots keep joining for a minute: nobody is given up on.
+        for s in 1..=60u64 {
+            clock.observe(s as usize, t0 + Duration::from_secs(s));
+            let now = t0 + Duration::from_secs(s);
+            assert!(!clock.expired(now - t0, allowance, now), "at {s} s");
+        }
+        // The last one joined at 60 s: a robot that never comes is given up on at 90 s.
+        let at = |s: u64| t0 + Duration::from_secs(s);
+        clock.observe(60, at(89));
+        assert!(!clock.expired(Duration::from_secs(89), allowance, at(89)));
+        assert!(clock.expired(Duration::from_secs(90), allowance, at(90)));
+        // A tick that has itself waited less than the allowance waits on.
+        assert!(!clock.expired(Duration::from_secs(29), allowance, at(120)));
     }
 
     proptest::proptest! {

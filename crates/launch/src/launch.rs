@@ -108,8 +108,8 @@ pub struct LaunchArgs {
     /// Any process of this host may take such a slot; the first to speak owns it.
     #[arg(long, value_name = "IDS")]
     external: Option<String>,
-    /// How long the world waits at most for a robot that never spoke, ms (default 30000):
-    /// the time an --external robot has to join.
+    /// How long the world waits for a robot that never spoke, ms (default 30000), counted
+    /// from the last robot that joined: the time an --external robot has to join.
     #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     join_timeout_ms: Option<u64>,
 }

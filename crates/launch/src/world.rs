@@ -33,7 +33,8 @@ struct Args {
     /// Pace ticks to this many per second (default: as fast as the robots answer).
     #[arg(long, value_name = "HZ")]
     rate: Option<f64>,
-    /// How long to wait for robots that never spoke yet, ms.
+    /// How long to wait for robots that never spoke yet, ms, counted from the last robot
+    /// that joined (a swarm still starting is waited for).
     #[arg(long, default_value_t = 30_000)]
     startup_timeout_ms: u64,
     /// This start's generation (the launcher counts starts).

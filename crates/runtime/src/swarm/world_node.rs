@@ -16,7 +16,7 @@ use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running}
 use crate::ipc::{Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
-use hfc_core::lockstep::{Admission, RobotReport, Verdict};
+use hfc_core::lockstep::{Admission, RobotReport, StartupClock, Verdict};
 use hfc_core::persist;
 use hfc_core::world::{World, WorldSnapshot};
 use hfc_record::messages::{DecisionMsg, EventKind, EventMsg};
@@ -142,6 +142,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     );
     let snap = world.snapshot();
     admission.restore(&snap.generations, &snap.alive);
+    let mut startup_clock = StartupClock::new(admission.joined(), Instant::now());
 
     let mut snapshots = opts
         .snapshot
@@ -305,6 +306,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &connect,
             &mut seen,
             &procs,
+            &mut startup_clock,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -466,6 +468,7 @@ fn wait_for_states(
     connect: &dyn Fn(),
     seen: &mut [Option<shm_layout::RobotState>],
     procs: &OsProcesses,
+    startup_clock: &mut StartupClock,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -502,13 +505,17 @@ fn wait_for_states(
         }
         connect();
         let waited = sent_at.elapsed();
+        startup_clock.observe(admission.joined(), Instant::now());
         if waited < soft {
             continue;
         }
         for slot in admission.waiting() {
             let reason = match admission.pid(slot) {
                 // Never spoke: a (re)starting process gets the start-up allowance.
-                None => (waited >= startup).then_some("never answered"),
+                // The allowance runs from the last robot that joined: see `StartupClock`.
+                None => startup_clock
+                    .expired(waited, startup, Instant::now())
+                    .then_some("never answered"),
                 // A robot on another host: its process cannot be probed, so it is treated as
                 // running (slow robots and a cut link alike miss at the stall timeout).
                 Some(shm_layout::robot_to_world::PID_REMOTE) => (waited >= hard)
