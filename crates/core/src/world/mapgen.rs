@@ -2,7 +2,9 @@
 //!
 //! A random map never covers a start position or the target, and keeps every free region
 //! reachable: a draw whose free space (for a robot's body) falls into more than one connected
-//! region is rejected and redrawn, up to `world.map_attempts` times.
+//! region is rejected and redrawn, up to `world.map_attempts` times. If every draw fails, the
+//! first one whose only fault is small pockets (at most 1 % of the free space, out of reach)
+//! gets them filled with cell-sized boxes (see `fill_pockets`).
 
 use super::WorldError;
 use super::grid::FreeGrid;
@@ -12,6 +14,7 @@ use crate::seeding::SimRng;
 use glam::Vec2;
 use rand::Rng;
 use serde::Deserialize;
+use std::cmp::Reverse;
 use std::path::Path;
 
 /// The paper's Table 1: hunters H1..H4 and the target.
@@ -130,6 +133,8 @@ pub fn random_map(
     keep_clear: &[(Vec2, f32)],
 ) -> Result<Map, WorldError> {
     let w = &cfg.world;
+    // The first attempt that failed only for its pockets, filled if every attempt fails.
+    let mut fallback: Option<(Map, FreeGrid)> = None;
     for _ in 0..w.map_attempts {
         let mut obstacles = Vec::with_capacity(w.obstacle_count);
         let mut guard = 0;
@@ -165,14 +170,76 @@ pub fn random_map(
         }
         let map = Map::new(w.width, w.height, obstacles);
         let grid = FreeGrid::new(&map, w.robot_radius, grid_cell(cfg));
-        if grid.regions().1 == 1 {
+        let regions = grid.regions().1;
+        if regions == 1 {
             return Ok(map);
         }
+        if regions > 1 && fallback.is_none() {
+            fallback = Some((map, grid));
+        }
+    }
+    if let Some(map) = fallback.and_then(|(map, grid)| fill_pockets(cfg, map, &grid, keep_clear)) {
+        return Ok(map);
     }
     Err(WorldError::Impossible(format!(
         "no random map in {} attempts keeps the free space connected; lower world.obstacle_count or world.obstacle_size",
         w.map_attempts
     )))
+}
+
+/// `map` with every free cell outside its largest free region blocked by a box of the cell's
+/// size, or `None` if those cells are more than 1 % of the free space or filling them leaves
+/// the free space split (or crowds a point of `keep_clear`).
+///
+/// Why: a map counts as connected only when its free space is one region, and any pocket a
+/// robot fits in but cannot reach (a cell walled in by two obstacles and a wall) splits it.
+/// The more obstacles, the likelier some pocket: at 100 m² per hunter a few seeds of N = 256
+/// found no map in `world.map_attempts`. A pocket matters only because a start drawn into it
+/// could never leave, so filling it keeps what the check protects. It runs only after every
+/// attempt failed, so the maps of every seed that found one are unchanged.
+fn fill_pockets(
+    cfg: &Config,
+    map: Map,
+    grid: &FreeGrid,
+    keep_clear: &[(Vec2, f32)],
+) -> Option<Map> {
+    let (labels, count) = grid.regions();
+    let mut sizes = vec![0usize; count as usize];
+    for &l in labels.iter().filter(|l| **l != u32::MAX) {
+        sizes[l as usize] += 1;
+    }
+    let largest = (0..count).max_by_key(|&l| (sizes[l as usize], Reverse(l)))?;
+    // Pockets, not a split: what lies outside the largest region is at most 1 % of the free
+    // space (a map cut in two is redrawn, never half filled in).
+    let free: usize = sizes.iter().sum();
+    if (free - sizes[largest as usize]) * 100 > free {
+        return None;
+    }
+    let half = grid.cell / 2.0;
+    let mut obstacles = map.obstacles.clone();
+    for j in 0..grid.ny {
+        for i in 0..grid.nx {
+            let l = labels[j * grid.nx + i];
+            if l != u32::MAX && l != largest {
+                obstacles.push(Obstacle {
+                    center: grid.center(i, j),
+                    shape: ObstacleShape::Box {
+                        half_extents: [half, half],
+                    },
+                });
+            }
+        }
+    }
+    if obstacles.len() > crate::config::MAX_OBSTACLES {
+        return None;
+    }
+    let filled = Map::new(map.width, map.height, obstacles);
+    let added = &filled.obstacles[map.obstacles.len()..];
+    let clear = keep_clear
+        .iter()
+        .all(|(p, m)| added.iter().all(|o| o.distance_to_point(*p) >= *m));
+    let regrid = FreeGrid::new(&filled, cfg.world.robot_radius, grid_cell(cfg));
+    (clear && regrid.regions().1 == 1).then_some(filled)
 }
 
 /// Where a hunt starts.
@@ -316,4 +383,44 @@ pub fn other_targets(
         })?);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 256 hunters at 100 m² each, the obstacle count grown with the area.
+    fn crowded(map_attempts: u32) -> Config {
+        let mut cfg = Config {
+            hunters: 256,
+            ..Config::default()
+        };
+        cfg.world.area_per_hunter = Some(100.0);
+        cfg.world.map_attempts = map_attempts;
+        cfg.scale_world();
+        cfg.validate().expect("valid");
+        cfg
+    }
+
+    #[test]
+    fn a_map_split_only_by_pockets_has_them_filled() {
+        // Seed 1's first draws all leave some unreachable pocket (with 200 attempts too).
+        let cfg = crowded(2);
+        let mut rng = crate::seeding::owner_rng(1, crate::seeding::Owner::Map);
+        let map = random_map(&cfg, &mut rng, &[]).expect("a map once its pockets are filled");
+        let grid = FreeGrid::new(&map, cfg.world.robot_radius, grid_cell(&cfg));
+        assert_eq!(grid.regions().1, 1);
+        let cell = grid_cell(&cfg);
+        let fills = map
+            .obstacles
+            .iter()
+            .filter(|o| {
+                matches!(o.shape, ObstacleShape::Box { half_extents } if half_extents == [cell / 2.0; 2])
+            })
+            .count();
+        assert!(fills > 0 && map.obstacles.len() - fills <= cfg.world.obstacle_count);
+        // The hunt on it starts and steps.
+        let mut hunt = crate::sim::Hunt::new(&cfg, 1).expect("hunt");
+        assert!(hunt.step());
+    }
 }
