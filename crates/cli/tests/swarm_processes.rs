@@ -195,6 +195,27 @@ fn bad_hunter_counts_and_swarm_ids_are_refused() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("swarm id"));
 }
 
+#[test]
+fn a_world_that_cannot_be_built_ends_the_launch_before_any_process_starts() {
+    // 100 obstacles in the default 20 × 20 m world: no random map keeps the free space
+    // connected. The launcher says so and exits 2 instead of robots waiting for a map.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg = dir.path().join("crowded.toml");
+    std::fs::write(&cfg, "[world]\nobstacle_count = 100\n").expect("write config");
+    let id = unique_id("nomap");
+    let started = std::time::Instant::now();
+    let out = run(
+        "swarm-launch",
+        &["--swarm-id", &id, "--config", cfg.to_str().expect("utf8")],
+        LONG,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("impossible world"), "{err}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(20));
+    assert!(leftovers(&id).is_empty());
+}
+
 /// A hunt slowed to wall-clock pace so that tests can act on it while it runs.
 fn slow_hunt(id: &str, seed: &str) -> std::process::Child {
     spawn(

@@ -271,6 +271,14 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         eprintln!("swarm-launch: {e}");
         return ExitCode::from(hfc_core::failure::Failure::exit_code(&e) as u8);
     }
+    // The world of this config and seed, built once here: one that cannot be built (no
+    // random map keeps the free space connected) ends the launch before any process starts,
+    // instead of a world process that exits and robots that wait for its map.
+    if let Err(e) = hfc_core::world::World::new(&cfg, args.hunt.seed) {
+        let e = hfc_core::sim::SimError::World(e);
+        eprintln!("swarm-launch: {e}");
+        return ExitCode::from(hfc_core::failure::Failure::exit_code(&e) as u8);
+    }
     // Bound before any process starts: a port in use ends the launch here.
     let live = match &args.foxglove {
         Some(addr) => match super::foxglove::LiveServer::start(addr, &cfg, args.hunt.seed) {
@@ -392,7 +400,8 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
             let code = match e {
                 LaunchError::AlreadyRunning { .. }
                 | LaunchError::Ipc(_)
-                | LaunchError::RobotRefused { .. } => EXIT_BAD_INPUT,
+                | LaunchError::RobotRefused { .. }
+                | LaunchError::WorldRefused => EXIT_BAD_INPUT,
                 _ => EXIT_FAILURE,
             };
             ExitCode::from(code as u8)

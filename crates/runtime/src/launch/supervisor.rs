@@ -77,6 +77,10 @@ pub enum LaunchError {
     /// stderr, e.g. the world runs another `--seed`): this host's flags do not fit the swarm.
     #[error("robot {id} refused to join the swarm (exit 2, its message above says why)")]
     RobotRefused { id: usize },
+    /// The world exited with the bad-input code (it says why on stderr, e.g. a world no random
+    /// map of fits): restarting it could only fail again.
+    #[error("the world refused the hunt (exit 2, its message above says why)")]
+    WorldRefused,
     /// The world was restarted too often and left down: the hunt cannot go on.
     #[error("the world process kept crashing and was given up after {restarts} restarts")]
     WorldGivenUp { restarts: u32 },
@@ -803,6 +807,10 @@ impl Supervisor {
                 outcome_err = Some(LaunchError::BridgeGivenUp {
                     restarts: self.bridge.tracker.total(),
                 });
+                break;
+            }
+            if self.world.refused {
+                outcome_err = Some(LaunchError::WorldRefused);
                 break;
             }
             if self.world.down {
