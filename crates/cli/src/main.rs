@@ -82,6 +82,12 @@ fn main() -> ExitCode {
     if let Some(code) = swarm_launch::run_named_role(Some(hfc_bridge::role::main)) {
         return code;
     }
+    // Output piped into `head` and the like ends the tool quietly, as it does any Unix
+    // filter, rather than in a panic of `println!` on a closed pipe.
+    // SAFETY: setting a signal's disposition to the default, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let result = match Cli::parse().command {
         // Their exit codes are the launcher's and swarm-ctl's own.
         Command::Launch(args) => return launch::run(*args),
