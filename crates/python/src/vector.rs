@@ -154,7 +154,7 @@ impl VecHunt {
         // Contiguous chunks, one per thread; one chunk runs on the calling thread.
         let chunk = e.div_ceil(self.threads);
         let out = &mut self.out;
-        let work = self
+        let mut work = self
             .envs
             .chunks_mut(chunk)
             .zip(
@@ -186,15 +186,18 @@ impl VecHunt {
             }
             return Ok(());
         }
+        let Some(first) = work.next() else {
+            return Ok(());
+        };
         let results: Vec<Result<()>> = std::thread::scope(|s| {
             let handles: Vec<_> = work.map(|c| s.spawn(move || c.run())).collect();
-            handles
-                .into_iter()
-                .map(|h| {
+            let mine = first.run();
+            std::iter::once(mine)
+                .chain(handles.into_iter().map(|h| {
                     h.join().unwrap_or_else(|_| {
                         Err(EnvError::Internal("a step thread panicked".into()))
                     })
-                })
+                }))
                 .collect()
         });
         results.into_iter().collect()
