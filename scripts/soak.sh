@@ -2,6 +2,8 @@
 # Soak test (not run in CI): 64 hunters for DURATION seconds (default 600) with a random robot
 # SIGKILLed every second. Reports the world's worst tick stall, deadline misses, the RSS of every
 # process at the start and at the end, and the swarm's shared-memory file count over time.
+# The world grows with the team (100 m² per hunter, as `swarm bench swarm`), and the kills
+# start once every robot has answered a tick (at N = 256 the start takes about a minute).
 #
 #   scripts/soak.sh [DURATION_S] [HUNTERS]
 set -euo pipefail
@@ -14,7 +16,7 @@ ID="soak-$$"
 CFG=$(mktemp -d)
 trap 'rm -rf "$CFG"' EXIT
 # A hunt that does not end early: a capture radius nobody reaches, enough iterations.
-printf '[capture]\nradius = 0.001\n[world]\nmax_iterations = 100000\n' > "$CFG/soak.toml"
+printf '[capture]\nradius = 0.001\n[world]\nmax_iterations = 100000\narea_per_hunter = 100.0\n' > "$CFG/soak.toml"
 
 rss_total() { # sum of VmRSS (kB) of the swarm's processes
   local sum=0
@@ -28,6 +30,19 @@ shm_count() { ls /dev/shm | grep -c "^hfc\.$ID\." || true; }
 
 "$BIN/swarm-launch" --swarm-id "$ID" --hunters "$HUNTERS" --seed 1 --config "$CFG/soak.toml" --json --quiet > "$CFG/result.json" &
 LAUNCH=$!
+# Up: every robot has a process and has answered a tick.
+up() {
+  "$BIN/swarm-ctl" --swarm-id "$ID" status --json 2>/dev/null | python3 -c "
+import json,sys
+ps=[p for p in json.load(sys.stdin)['processes'] if p['kind']=='robot']
+sys.exit(0 if len(ps)==$HUNTERS and all(p['pid'] and p['last_tick'] and p['last_tick']>0 for p in ps) else 1)" 2>/dev/null
+}
+STARTED=$SECONDS
+until up; do
+  (( SECONDS - STARTED < 900 )) || { echo "soak: the swarm did not come up in 900 s" >&2; exit 1; }
+  sleep 2
+done
+echo "up after $((SECONDS - STARTED)) s" >&2
 sleep 5
 RSS0=$(rss_total); SHM0=$(shm_count)
 echo "start: rss ${RSS0} kB, shm files ${SHM0}" >&2
@@ -49,6 +64,8 @@ import json, sys
 r = json.load(open(sys.argv[1]))
 print(json.dumps({
   "duration_s": $DURATION, "hunters": $HUNTERS, "kills": $KILLS,
+  "every_kill_restarted": sum(r["restarts"]) >= $KILLS and not r["given_up"],
+  "deadline_ms": 50, "tick_p99_within_deadline": r["tick_latency_us"]["p99"] <= 50_000,
   "ticks": r["ticks"], "ticks_per_s": r["ticks_per_s"],
   "worst_tick_us": r["tick_latency_us"]["max"], "tick_p99_us": r["tick_latency_us"]["p99"],
   "deadline_misses": r["deadline_misses"], "restarts": sum(r["restarts"]),
