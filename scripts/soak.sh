@@ -5,7 +5,7 @@
 # The world grows with the team (100 m² per hunter, as `swarm bench swarm`), and the kills
 # start once every robot has answered a tick (at N = 256 the start takes about a minute).
 #
-#   scripts/soak.sh [DURATION_S] [HUNTERS]
+#   scripts/soak.sh [DURATION_S] [HUNTERS]      (RATE=HZ paces the ticks; default unpaced)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DURATION=${1:-600}
@@ -28,7 +28,9 @@ rss_total() { # sum of VmRSS (kB) of the swarm's processes
 }
 shm_count() { ls /dev/shm | grep -c "^hfc\.$ID\." || true; }
 
-"$BIN/swarm-launch" --swarm-id "$ID" --hunters "$HUNTERS" --seed 1 --config "$CFG/soak.toml" --json --quiet > "$CFG/result.json" &
+PACE=()
+[[ -n "${RATE:-}" ]] && PACE=(--rate "$RATE")
+"$BIN/swarm-launch" --swarm-id "$ID" --hunters "$HUNTERS" --seed 1 --config "$CFG/soak.toml" "${PACE[@]}" --json --quiet > "$CFG/result.json" &
 LAUNCH=$!
 # Up: every robot has a process and has answered a tick.
 up() {
@@ -63,7 +65,7 @@ python3 - "$CFG/result.json" <<PY
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(json.dumps({
-  "duration_s": $DURATION, "hunters": $HUNTERS, "kills": $KILLS,
+  "duration_s": $DURATION, "hunters": $HUNTERS, "rate_hz": "${RATE:-unpaced}", "kills": $KILLS,
   "every_kill_restarted": sum(r["restarts"]) >= $KILLS and not r["given_up"],
   "deadline_ms": 50, "tick_p99_within_deadline": r["tick_latency_us"]["p99"] <= 50_000,
   "ticks": r["ticks"], "ticks_per_s": r["ticks_per_s"],

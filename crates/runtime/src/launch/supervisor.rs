@@ -39,7 +39,7 @@ use shm_layout::control::{
     PROCESS_BRIDGE, PROCESS_ROBOT, PROCESS_TRAINER, PROCESS_WORLD, REQUEST_KILL, REQUEST_RESTART,
     REQUEST_STATUS, REQUEST_STOP,
 };
-use shm_layout::header::SENDER_LAUNCHER;
+use shm_layout::header::{SENDER_LAUNCHER, SENDER_WORLD};
 use shm_layout::{ControlReply, ControlRequest, Header, MAX_PROCESSES, ProcessStatus, Service};
 use std::io::{IsTerminal, Write};
 use std::os::unix::process::CommandExt;
@@ -731,6 +731,44 @@ impl Supervisor {
         out
     }
 
+    /// Waits until the world just started has published its map, or has exited (the main
+    /// loop then restarts it or ends the launch), or `interrupt`.
+    ///
+    /// Why: the robots are started only once the world is ready. A world of many robots
+    /// takes seconds of CPU to draw its map, and robots started beside it compete for the
+    /// cores; at N = 256 on 2 cores they starved the world past their map timeout, exited,
+    /// and their restarts starved it further (a soak that never began).
+    fn await_world_map(
+        &mut self,
+        node: &SwarmNode,
+        interrupt: &AtomicBool,
+    ) -> Result<(), LaunchError> {
+        let maps =
+            node.slice_subscriber::<shm_layout::Obstacle, shm_layout::MapInfo>(Service::Map)?;
+        let announced = Instant::now() + Duration::from_secs(5);
+        let mut said = false;
+        while self.world.pid.is_some() && !interrupt.load(Ordering::SeqCst) {
+            let until = Instant::now() + Duration::from_millis(50);
+            match maps.receive_latest_admitted_until(until, self.opts.wait, |h, _, _| {
+                h.header.robot_id == SENDER_WORLD
+            }) {
+                Ok(Some(_)) => return Ok(()),
+                Ok(None) => {}
+                // A signal (a child's SIGCHLD, Ctrl-C) woke the wait: looked at below.
+                Err(IpcError::Interrupted { .. }) => {}
+                Err(e) => return Err(e.into()),
+            }
+            while let Some((pid, code)) = reap_one() {
+                self.on_exit(pid, code, false);
+            }
+            if !said && Instant::now() >= announced {
+                said = true;
+                eprintln!("swarm-launch: waiting for the world to draw its map …");
+            }
+        }
+        Ok(())
+    }
+
     /// Run the swarm to the end of the hunt, a stop request, or `interrupt`.
     pub fn run(mut self, interrupt: Arc<AtomicBool>) -> Result<LaunchOutcome, LaunchError> {
         let node = SwarmNode::create_with_signal_handling(
@@ -756,6 +794,7 @@ impl Supervisor {
         }
         if self.opts.role.runs_world() {
             self.spawn(Kind::World)?;
+            self.await_world_map(&node, &interrupt)?;
         }
         for i in 0..self.robots.len() {
             if self.starts_robot(i) {
