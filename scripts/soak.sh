@@ -26,7 +26,17 @@ rss_total() { # sum of VmRSS (kB) of the swarm's processes
   done
   echo "$sum"
 }
-shm_count() { ls /dev/shm | grep -c "^hfc\.$ID\." || true; }
+# iceoryx2's default config names its files by hash, not by swarm: the swarm's share is read
+# from its own topics (ports attached: nodes and publishers summed over the topics), and the
+# machine's /dev/shm file count is printed beside it (other programs add to that one).
+shm_count() {
+  "$BIN/swarm-ctl" --swarm-id "$ID" list --json 2>/dev/null | python3 -c '
+import json,sys
+t=json.load(sys.stdin)["topics"]
+print(sum(x["nodes"] + x["publishers"] for x in t))' 2>/dev/null || echo 0
+}
+dev_shm() { ls /dev/shm | wc -l; }
+DEV0=$(dev_shm)
 
 PACE=()
 [[ -n "${RATE:-}" ]] && PACE=(--rate "$RATE")
@@ -47,7 +57,7 @@ done
 echo "up after $((SECONDS - STARTED)) s" >&2
 sleep 5
 RSS0=$(rss_total); SHM0=$(shm_count)
-echo "start: rss ${RSS0} kB, shm files ${SHM0}" >&2
+echo "start: rss ${RSS0} kB, swarm ports ${SHM0}" >&2
 KILLS=0; SHM_MAX=$SHM0
 END=$((SECONDS + DURATION))
 while (( SECONDS < END )); do
@@ -57,10 +67,10 @@ while (( SECONDS < END )); do
   c=$(shm_count); (( c > SHM_MAX )) && SHM_MAX=$c
   sleep 1
 done
-RSS1=$(rss_total); SHM1=$(shm_count)
+RSS1=$(rss_total); SHM1=$(shm_count); DEV1=$(dev_shm)
 "$BIN/swarm-ctl" --swarm-id "$ID" stop > /dev/null
 wait "$LAUNCH" || true
-LEFT=$(shm_count)
+LEFT=$(shm_count); DEV2=$(dev_shm)
 python3 - "$CFG/result.json" <<PY
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -73,8 +83,9 @@ print(json.dumps({
   "deadline_misses": r["deadline_misses"], "restarts": sum(r["restarts"]),
   "given_up": r["given_up"], "dropped_stale": r["dropped_stale"],
   "rss_start_kb": $RSS0, "rss_end_kb": $RSS1,
-  "shm_files_start": $SHM0, "shm_files_max": $SHM_MAX, "shm_files_end_running": $SHM1,
-  "shm_files_after_stop": $LEFT,
+  "swarm_ports_start": $SHM0, "swarm_ports_max": $SHM_MAX, "swarm_ports_end_running": $SHM1,
+  "swarm_ports_after_stop": $LEFT,
+  "dev_shm_files_before": $DEV0, "dev_shm_files_end_running": $DEV1, "dev_shm_files_after_stop": $DEV2,
   "recovery_ms_median": sorted(r["recovery_ms"])[len(r["recovery_ms"])//2] if r["recovery_ms"] else None,
 }, indent=1))
 PY
