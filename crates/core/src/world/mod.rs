@@ -285,6 +285,24 @@ impl World {
         self.targets.iter().map(|t| !t.is_free()).collect()
     }
 
+    /// The iteration each target was captured in (None while free), target 0 first.
+    pub fn target_captures(&self) -> Vec<Option<u32>> {
+        self.targets.iter().map(|t| t.capture.map(|c| c.0)).collect()
+    }
+
+    /// Every target as (position, capture iteration: None while free), target 0 first,
+    /// without allocating (the recorder's per-tick path).
+    pub fn target_points(&self) -> impl ExactSizeIterator<Item = (Vec2, Option<u32>)> + '_ {
+        self.targets
+            .iter()
+            .map(|t| (t.position, t.capture.map(|c| c.0)))
+    }
+
+    /// The index of the target in focus (see [`World::target_position`]).
+    pub fn target_focus(&self) -> usize {
+        self.focus()
+    }
+
     /// The target for the `greedy-oracle` reference strategy, through its named path (the
     /// one in focus, see [`World::target_position`]).
     pub fn oracle_target(&self) -> OracleTarget {
