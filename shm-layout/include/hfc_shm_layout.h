@@ -8,7 +8,7 @@
 // Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 // added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 // the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-#define LAYOUT_VERSION 4
+#define LAYOUT_VERSION 5
 
 // Largest number of robots a swarm can have: the longest `[RobotSlot]` slice of a world tick,
 // the number of rows a [`ControlReply`] holds, the number every per-robot transport capacity
@@ -110,6 +110,10 @@
 
 // [`Obstacle::kind`] of an axis-aligned box: `size = [half_width, half_height]`.
 #define OBSTACLE_BOX 1
+
+// Largest number of targets of one hunt: the length of [`TargetState::positions`] and
+// [`TargetState::capture_iteration`], and the bits of [`TargetState::captured`] in use.
+#define MAX_TARGETS 16
 
 // Common header of every message.
 typedef struct Header {
@@ -234,23 +238,41 @@ typedef struct RobotState {
   uint32_t pid;
 } RobotState;
 
-// The target's position at a tick (world → trainer / recorder only).
+// The targets at a tick (world → trainer / observers only).
+//
+// Slots `0..target_count` of the arrays hold the targets, target 0 first; the slots beyond
+// are zero. Bit `k` of `captured` is set exactly when `capture_iteration[k]` is not 0. One
+// target (the paper's hunt) is `target_count = 1`, `focus = 0`, `positions[0] = position`.
 typedef struct TargetState {
   // `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
   struct Header header;
-  // World tick of the position.
+  // World tick of the positions.
   uint64_t tick;
   // Iteration of that tick.
   uint32_t iteration;
   // Always 0.
   uint32_t _pad;
-  // Target position, metres.
+  // Position of the target in focus (`positions[focus]`), metres: the one the oracle is
+  // told, the free target nearest to the live hunters' centroid.
   float position[2];
+  // Number of targets of the hunt, 1..=[`MAX_TARGETS`].
+  uint32_t target_count;
+  // Index of the target in focus, below `target_count`.
+  uint32_t focus;
+  // Bit `k` set: target `k` is captured (it stopped where it was caught).
+  uint32_t captured;
+  // Always 0.
+  uint32_t _pad1;
+  // Every target's position, metres, target 0 first.
+  float positions[MAX_TARGETS][2];
+  // The iteration each target was captured in; 0 while it is free (iterations count
+  // from 1).
+  uint32_t capture_iteration[MAX_TARGETS];
 } TargetState;
 
-// The target's position for the reference strategy `greedy-oracle`, the only robot strategy
-// allowed to know where the target is (a baseline, not a hunter). Published by the world only
-// when a run uses that strategy.
+// The target in focus for the reference strategy `greedy-oracle`, the only robot strategy
+// allowed to know where a target is (a baseline, not a hunter). Published by the world only
+// when a run uses that strategy. Its fields are the first fields of [`TargetState`].
 typedef struct OracleTarget {
   // `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
   struct Header header;
@@ -260,7 +282,7 @@ typedef struct OracleTarget {
   uint32_t iteration;
   // Always 0.
   uint32_t _pad;
-  // Target position, metres.
+  // Position of the target in focus, metres.
   float position[2];
 } OracleTarget;
 
@@ -398,26 +420,26 @@ typedef struct Refusals {
 /* The iceoryx2 type name of each payload (its Rust #[type_name]): a C or C++ port
  * must give iceoryx2 this name with the struct's size and alignment to open the
  * swarm's services. */
-#define HEADER_TYPE_NAME "hfc.Header.v4"
-#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v4"
-#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v4"
-#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v4"
-#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v4"
-#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v4"
-#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v4"
-#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v4"
-#define TRANSITION_TYPE_NAME "hfc.Transition.v4"
-#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v4"
-#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v4"
-#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v4"
-#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v4"
-#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v4"
-#define REFUSALS_TYPE_NAME "hfc.Refusals.v4"
+#define HEADER_TYPE_NAME "hfc.Header.v5"
+#define ROBOT_SLOT_TYPE_NAME "hfc.RobotSlot.v5"
+#define WORLD_TICK_TYPE_NAME "hfc.WorldTick.v5"
+#define OBSTACLE_TYPE_NAME "hfc.Obstacle.v5"
+#define MAP_INFO_TYPE_NAME "hfc.MapInfo.v5"
+#define ROBOT_STATE_TYPE_NAME "hfc.RobotState.v5"
+#define TARGET_STATE_TYPE_NAME "hfc.TargetState.v5"
+#define ORACLE_TARGET_TYPE_NAME "hfc.OracleTarget.v5"
+#define TRANSITION_TYPE_NAME "hfc.Transition.v5"
+#define POLICY_WEIGHTS_TYPE_NAME "hfc.PolicyWeights.v5"
+#define CONTROL_REQUEST_TYPE_NAME "hfc.ControlRequest.v5"
+#define PROCESS_STATUS_TYPE_NAME "hfc.ProcessStatus.v5"
+#define CONTROL_REPLY_TYPE_NAME "hfc.ControlReply.v5"
+#define WORLD_HEALTH_TYPE_NAME "hfc.WorldHealth.v5"
+#define REFUSALS_TYPE_NAME "hfc.Refusals.v5"
 
 /* Service names: SERVICE_NAME_FORMAT with the swarm id (1 to MAX_SWARM_ID_LEN of
  * A-Z, a-z, 0-9, '_', '-') and a topic; a robot's weights topic is
  * TOPIC_POLICY_WEIGHTS_PREFIX followed by the robot id in decimal. */
-#define SERVICE_NAME_FORMAT "hfc/%s/v4/%s"
+#define SERVICE_NAME_FORMAT "hfc/%s/v5/%s"
 #define TOPIC_WORLD_TICK "world/tick"
 #define TOPIC_ROBOT_STATE "robot/state"
 #define TOPIC_MAP "world/map"

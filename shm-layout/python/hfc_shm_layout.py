@@ -13,8 +13,9 @@ host's, as in shared memory. ``check_layout.py`` compares this module with ``lay
 import ctypes
 import re
 
-LAYOUT_VERSION = 4
+LAYOUT_VERSION = 5
 MAX_ROBOTS = 1024
+MAX_TARGETS = 16
 MAX_PROCESSES = 1028
 OBS_MAX = 64
 MAX_DROP_REASONS = 16
@@ -50,7 +51,7 @@ FLAG_LEAVING = 4
 class Header(ctypes.Structure):
     """Common header of every message.
 
-    ``hfc.Header.v4``, from ``shm-layout/src/header.rs``.
+    ``hfc.Header.v5``, from ``shm-layout/src/header.rs``.
     """
 
     _fields_ = [
@@ -65,13 +66,13 @@ class Header(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Header.v4"
+        return "hfc.Header.v5"
 
 
 class RobotSlot(ctypes.Structure):
     """One robot's slot of a world tick: the tick is sent as a `[RobotSlot]` slice, one element per robot (indexed by robot id), with a [`WorldTick`] user header.
 
-    ``hfc.RobotSlot.v4``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.RobotSlot.v5``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -86,13 +87,13 @@ class RobotSlot(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotSlot.v4"
+        return "hfc.RobotSlot.v5"
 
 
 class WorldTick(ctypes.Structure):
     """User header of the world's tick `tick` (a `[RobotSlot]` slice of exactly `robot_count` elements): with the slots, everything a robot needs to compute its action for the tick.
 
-    ``hfc.WorldTick.v4``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.WorldTick.v5``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -109,13 +110,13 @@ class WorldTick(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldTick.v4"
+        return "hfc.WorldTick.v5"
 
 
 class Obstacle(ctypes.Structure):
     """One static obstacle; the map is sent as a `[Obstacle]` slice.
 
-    ``hfc.Obstacle.v4``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.Obstacle.v5``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -128,13 +129,13 @@ class Obstacle(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Obstacle.v4"
+        return "hfc.Obstacle.v5"
 
 
 class MapInfo(ctypes.Structure):
     """User header of the map sample (`[Obstacle]` slice): the world's bounds and the hunt's identity. A robot compares the identity with its own flags before it takes part: a robot started with another seed, team size or config would play a different hunt, so it refuses to start (exit 2) naming the flag that differs.
 
-    ``hfc.MapInfo.v4``, from ``shm-layout/src/world_to_robot.rs``.
+    ``hfc.MapInfo.v5``, from ``shm-layout/src/world_to_robot.rs``.
     """
 
     _fields_ = [
@@ -150,13 +151,13 @@ class MapInfo(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.MapInfo.v4"
+        return "hfc.MapInfo.v5"
 
 
 class RobotState(ctypes.Structure):
     """A robot's state for one tick: its commanded move and what it decided.
 
-    ``hfc.RobotState.v4``, from ``shm-layout/src/robot_to_world.rs``.
+    ``hfc.RobotState.v5``, from ``shm-layout/src/robot_to_world.rs``.
     """
 
     _fields_ = [
@@ -176,13 +177,13 @@ class RobotState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.RobotState.v4"
+        return "hfc.RobotState.v5"
 
 
 class TargetState(ctypes.Structure):
-    """The target's position at a tick (world → trainer / recorder only).
+    """The targets at a tick (world → trainer / observers only).
 
-    ``hfc.TargetState.v4``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.TargetState.v5``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -191,18 +192,24 @@ class TargetState(ctypes.Structure):
         ("iteration", ctypes.c_uint32),
         ("_pad", ctypes.c_uint32),
         ("position", ctypes.c_float * 2),
+        ("target_count", ctypes.c_uint32),
+        ("focus", ctypes.c_uint32),
+        ("captured", ctypes.c_uint32),
+        ("_pad1", ctypes.c_uint32),
+        ("positions", ctypes.c_float * 2 * 16),
+        ("capture_iteration", ctypes.c_uint32 * 16),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.TargetState.v4"
+        return "hfc.TargetState.v5"
 
 
 class OracleTarget(ctypes.Structure):
-    """The target's position for the reference strategy `greedy-oracle`, the only robot strategy allowed to know where the target is (a baseline, not a hunter). Published by the world only when a run uses that strategy.
+    """The target in focus for the reference strategy `greedy-oracle`, the only robot strategy allowed to know where a target is (a baseline, not a hunter). Published by the world only when a run uses that strategy. Its fields are the first fields of [`TargetState`].
 
-    ``hfc.OracleTarget.v4``, from ``shm-layout/src/world_to_trainer.rs``.
+    ``hfc.OracleTarget.v5``, from ``shm-layout/src/world_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -216,13 +223,13 @@ class OracleTarget(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.OracleTarget.v4"
+        return "hfc.OracleTarget.v5"
 
 
 class Transition(ctypes.Structure):
     """One transition `(obs, action, reward, next_obs, done)` of one robot.
 
-    ``hfc.Transition.v4``, from ``shm-layout/src/robot_to_trainer.rs``.
+    ``hfc.Transition.v5``, from ``shm-layout/src/robot_to_trainer.rs``.
     """
 
     _fields_ = [
@@ -242,13 +249,13 @@ class Transition(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Transition.v4"
+        return "hfc.Transition.v5"
 
 
 class PolicyWeights(ctypes.Structure):
     """User header of a weights sample (`[f32]` slice).
 
-    ``hfc.PolicyWeights.v4``, from ``shm-layout/src/trainer_to_robot.rs``.
+    ``hfc.PolicyWeights.v5``, from ``shm-layout/src/trainer_to_robot.rs``.
     """
 
     _fields_ = [
@@ -262,13 +269,13 @@ class PolicyWeights(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.PolicyWeights.v4"
+        return "hfc.PolicyWeights.v5"
 
 
 class ControlRequest(ctypes.Structure):
     """A control request.
 
-    ``hfc.ControlRequest.v4``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlRequest.v5``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -282,13 +289,13 @@ class ControlRequest(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlRequest.v4"
+        return "hfc.ControlRequest.v5"
 
 
 class ProcessStatus(ctypes.Structure):
     """One row of the launcher's process table.
 
-    ``hfc.ProcessStatus.v4``, from ``shm-layout/src/control.rs``.
+    ``hfc.ProcessStatus.v5``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -306,13 +313,13 @@ class ProcessStatus(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ProcessStatus.v4"
+        return "hfc.ProcessStatus.v5"
 
 
 class ControlReply(ctypes.Structure):
     """The launcher's reply to a [`ControlRequest`].
 
-    ``hfc.ControlReply.v4``, from ``shm-layout/src/control.rs``.
+    ``hfc.ControlReply.v5``, from ``shm-layout/src/control.rs``.
     """
 
     _fields_ = [
@@ -328,13 +335,13 @@ class ControlReply(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.ControlReply.v4"
+        return "hfc.ControlReply.v5"
 
 
 class WorldHealth(ctypes.Structure):
     """The world's counters since it (re)started.
 
-    ``hfc.WorldHealth.v4``, from ``shm-layout/src/world_to_observers.rs``.
+    ``hfc.WorldHealth.v5``, from ``shm-layout/src/world_to_observers.rs``.
     """
 
     _fields_ = [
@@ -347,13 +354,13 @@ class WorldHealth(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.WorldHealth.v4"
+        return "hfc.WorldHealth.v5"
 
 
 class Refusals(ctypes.Structure):
     """One process's refused messages since it started.
 
-    ``hfc.Refusals.v4``, from ``shm-layout/src/process_to_observers.rs``.
+    ``hfc.Refusals.v5``, from ``shm-layout/src/process_to_observers.rs``.
     """
 
     _fields_ = [
@@ -366,7 +373,7 @@ class Refusals(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust payload's iceoryx2 type name."""
-        return "hfc.Refusals.v4"
+        return "hfc.Refusals.v5"
 
 
 PAYLOADS = (

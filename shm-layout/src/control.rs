@@ -40,7 +40,7 @@ pub const MAX_PROCESSES: usize = MAX_ROBOTS + 4;
 /// A control request.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ControlRequest.v4")]
+#[type_name("hfc.ControlRequest.v5")]
 pub struct ControlRequest {
     /// `robot_id` is [`SENDER_CONTROL`](crate::header::SENDER_CONTROL); `sequence` identifies
     /// the request.
@@ -63,7 +63,7 @@ const _: () = assert!(align_of::<ControlRequest>() == 8);
 /// One row of the launcher's process table.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ProcessStatus.v4")]
+#[type_name("hfc.ProcessStatus.v5")]
 pub struct ProcessStatus {
     /// One of the `PROCESS_*` constants.
     pub kind: u8,
@@ -91,7 +91,7 @@ const _: () = assert!(align_of::<ProcessStatus>() == 8);
 /// The launcher's reply to a [`ControlRequest`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.ControlReply.v4")]
+#[type_name("hfc.ControlReply.v5")]
 pub struct ControlReply {
     /// `robot_id` is [`SENDER_LAUNCHER`](crate::header::SENDER_LAUNCHER).
     pub header: Header,

@@ -23,7 +23,7 @@ pub const SENDER_BRIDGE: u32 = u32::MAX - 4;
 /// Common header of every message.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Header.v4")]
+#[type_name("hfc.Header.v5")]
 pub struct Header {
     /// [`LAYOUT_VERSION`] of the sender's build.
     pub layout_version: u32,

@@ -34,12 +34,12 @@ pub use services::{Service, ServiceNameError, service_name, validate_swarm_id};
 pub use trainer_to_robot::PolicyWeights;
 pub use world_to_observers::{MAX_DROP_REASONS, WorldHealth};
 pub use world_to_robot::{MapInfo, Obstacle, RobotSlot, WorldTick};
-pub use world_to_trainer::{OracleTarget, TargetState};
+pub use world_to_trainer::{MAX_TARGETS, OracleTarget, TargetState};
 
 /// Version of every layout in this crate. Bump it whenever any payload's bytes change (field
 /// added, removed, reordered, resized, or a constant such as [`MAX_ROBOTS`] changed), and update
 /// the `.v<N>` suffix of every `#[type_name]` with it (a test checks they agree).
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// Largest number of robots a swarm can have: the longest `[RobotSlot]` slice of a world tick,
 /// the number of rows a [`ControlReply`] holds, the number every per-robot transport capacity

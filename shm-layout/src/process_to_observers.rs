@@ -13,7 +13,7 @@ use crate::world_to_observers::MAX_DROP_REASONS;
 /// One process's refused messages since it started.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Refusals.v4")]
+#[type_name("hfc.Refusals.v5")]
 pub struct Refusals {
     /// `robot_id` names the process: a robot's id or a `SENDER_*` constant.
     pub header: Header,

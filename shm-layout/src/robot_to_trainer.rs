@@ -15,7 +15,7 @@ pub const OBS_MAX: usize = 64;
 /// One transition `(obs, action, reward, next_obs, done)` of one robot.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Transition.v4")]
+#[type_name("hfc.Transition.v5")]
 pub struct Transition {
     /// `robot_id` is the robot's id; `generation` its process generation.
     pub header: Header,

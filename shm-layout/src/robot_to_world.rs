@@ -39,7 +39,7 @@ pub const PID_REMOTE: u32 = 0;
 /// A robot's state for one tick: its commanded move and what it decided.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.RobotState.v4")]
+#[type_name("hfc.RobotState.v5")]
 pub struct RobotState {
     /// `robot_id` is the robot's id; `generation` its process generation.
     pub header: Header,

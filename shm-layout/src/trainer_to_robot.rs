@@ -12,7 +12,7 @@ use crate::header::Header;
 /// User header of a weights sample (`[f32]` slice).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.PolicyWeights.v4")]
+#[type_name("hfc.PolicyWeights.v5")]
 pub struct PolicyWeights {
     /// `robot_id` is the robot the weights are for; sender is the trainer.
     pub header: Header,

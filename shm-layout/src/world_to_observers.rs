@@ -15,7 +15,7 @@ pub const MAX_DROP_REASONS: usize = 16;
 /// The world's counters since it (re)started.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.WorldHealth.v4")]
+#[type_name("hfc.WorldHealth.v5")]
 pub struct WorldHealth {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,

@@ -17,7 +17,7 @@ use crate::header::Header;
 /// per robot (indexed by robot id), with a [`WorldTick`] user header.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.RobotSlot.v4")]
+#[type_name("hfc.RobotSlot.v5")]
 pub struct RobotSlot {
     /// Accepted pose after the world applied the previous tick's moves, metres.
     pub pose: [f32; 2],
@@ -44,7 +44,7 @@ const _: () = assert!(align_of::<RobotSlot>() == 4);
 /// slice length differs from `robot_count` is malformed.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.WorldTick.v4")]
+#[type_name("hfc.WorldTick.v5")]
 pub struct WorldTick {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,
@@ -76,7 +76,7 @@ pub const OBSTACLE_BOX: u8 = 1;
 /// One static obstacle; the map is sent as a `[Obstacle]` slice.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.Obstacle.v4")]
+#[type_name("hfc.Obstacle.v5")]
 pub struct Obstacle {
     /// [`OBSTACLE_DISC`] or [`OBSTACLE_BOX`].
     pub kind: u8,
@@ -97,7 +97,7 @@ const _: () = assert!(align_of::<Obstacle>() == 4);
 /// to start (exit 2) naming the flag that differs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
-#[type_name("hfc.MapInfo.v4")]
+#[type_name("hfc.MapInfo.v5")]
 pub struct MapInfo {
     /// `robot_id` is [`SENDER_WORLD`](crate::header::SENDER_WORLD).
     pub header: Header,

@@ -230,6 +230,12 @@ payloads! {
         iteration: u32,
         _pad: u32,
         position: [f32; 2],
+        target_count: u32,
+        focus: u32,
+        captured: u32,
+        _pad1: u32,
+        positions: [[f32; 2]; MAX_TARGETS],
+        capture_iteration: [u32; MAX_TARGETS],
     }
     OracleTarget {
         header: Header,
@@ -306,6 +312,7 @@ fn constants() -> Vec<(&'static str, u64)> {
     vec![
         ("LAYOUT_VERSION", LAYOUT_VERSION.into()),
         ("MAX_ROBOTS", MAX_ROBOTS as u64),
+        ("MAX_TARGETS", MAX_TARGETS as u64),
         ("MAX_PROCESSES", MAX_PROCESSES as u64),
         ("OBS_MAX", OBS_MAX as u64),
         ("MAX_DROP_REASONS", MAX_DROP_REASONS as u64),

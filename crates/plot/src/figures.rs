@@ -50,7 +50,7 @@ fn iteration_starts(rec: &Recording) -> Vec<&Frame> {
 }
 
 fn target_at(f: &Frame) -> Option<Vec2> {
-    f.target.map(|t| t.position)
+    f.target.as_ref().map(|t| t.position)
 }
 
 /// Where robots were lost (crosses) and restarted (rings): (robot, pose, restarted).

@@ -3,7 +3,8 @@
 //!
 //! A recording holds one channel per stream ([`schema::Channel`]): the map and start positions
 //! once, then per tick the world tick (accepted poses, fitness, alive, generation, leader), the
-//! robots' decisions (role, Dp, velocity), the target, Foxglove's `foxglove.SceneUpdate` (a
+//! robots' decisions (role, Dp, velocity), the targets (the one in focus, and every one of a
+//! hunt of several with its capture), Foxglove's `foxglove.SceneUpdate` (a
 //! flat scene), the events (hunt started, robot lost / restarted, world restarted, capture,
 //! hunt ended) and the summary so far at every iteration start. The per-tick messages are
 //! protobuf, each message declared once with its descriptor as the schema ([`proto`],
@@ -39,8 +40,10 @@ pub use writer::{RecordOptions, RecordStats, Recorder, decisions_of, partial_pat
 use std::path::{Path, PathBuf};
 
 /// Version of the recording format (channels, schemas, encodings, metadata keys) written.
-/// Version 1 had every channel in JSON; 2 has the per-tick channels in protobuf.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version 1 had every channel in JSON; 2 has the per-tick channels in protobuf; 3 adds every
+/// target of a hunt of several to `/hfc/target` (`targets`, a field added to `hfc.v2.Target`:
+/// format 2's decoders skip it, and a format 2 recording reads with no `targets`).
+pub const FORMAT_VERSION: u32 = 3;
 /// The oldest format version the reader still reads.
 pub const OLDEST_READABLE_FORMAT: u32 = 1;
 /// Name of the MCAP metadata record that describes the run.

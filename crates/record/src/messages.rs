@@ -11,7 +11,7 @@
 use glam::Vec2;
 use hfc_core::hfc::Role;
 use hfc_core::world::map::Obstacle;
-use hfc_core::world::{Collisions, HuntSummary};
+use hfc_core::world::{Collisions, HuntSummary, World};
 use serde::{Deserialize, Serialize};
 
 /// `/hfc/map`: the static world, once at the start.
@@ -89,12 +89,69 @@ pub struct RobotStatesMsg {
     pub robots: Vec<DecisionMsg>,
 }
 
-/// `/hfc/target`: the target at a tick (never seen by the robots).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+/// `/hfc/target`: the targets at a tick (never seen by the robots).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct TargetMsg {
     pub tick: u64,
     pub iteration: u32,
+    /// The target in focus: the only one, or with several the free target nearest to the
+    /// live hunters' centroid (the last captured once all are).
     pub position: Vec2,
+    /// With several targets (since format 3): every target, target 0 first. Empty for one
+    /// target, whose position is `position` (and in recordings of formats 1 and 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets: Vec<TargetPointMsg>,
+}
+
+/// One target of a hunt of several, at a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TargetPointMsg {
+    /// Where it is (a captured target stays where it was caught).
+    pub position: Vec2,
+    /// The iteration it was captured in; None while it is free.
+    pub capture_iteration: Option<u32>,
+}
+
+/// The world's targets as [`TargetMsg::targets`] holds them: every one when it has several,
+/// none for a single target. Allocates nothing.
+pub fn target_points_of(world: &World) -> impl Iterator<Item = TargetPointMsg> + '_ {
+    let points = world.target_points();
+    let several = points.len() > 1;
+    points
+        .filter(move |_| several)
+        .map(|(position, capture_iteration)| TargetPointMsg {
+            position,
+            capture_iteration,
+        })
+}
+
+impl TargetMsg {
+    /// The world's targets at its current tick (`tick`, `iteration`): the message the
+    /// recorder writes, and the one an observer rebuilds from the world's shared-memory
+    /// target message.
+    pub fn of_world(world: &World, tick: u64, iteration: u32) -> TargetMsg {
+        let mut msg = TargetMsg {
+            tick,
+            iteration,
+            position: world.target_position(),
+            targets: Vec::new(),
+        };
+        msg.targets.extend(target_points_of(world));
+        msg
+    }
+
+    /// Every target as (position, capture iteration): `targets`, or the one at `position`
+    /// (whose capture the world tick and the summary say) for a single target.
+    pub fn all(&self) -> Vec<TargetPointMsg> {
+        if self.targets.is_empty() {
+            vec![TargetPointMsg {
+                position: self.position,
+                capture_iteration: None,
+            }]
+        } else {
+            self.targets.clone()
+        }
+    }
 }
 
 /// What happened, on `/hfc/events`.

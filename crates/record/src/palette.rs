@@ -15,6 +15,8 @@ pub const NO_ROLE: (u8, u8, u8) = (127, 127, 127);
 pub const LOST: (u8, u8, u8) = (20, 20, 20);
 /// The target: purple.
 pub const TARGET: (u8, u8, u8) = (148, 103, 189);
+/// A captured target of a hunt of several: pale purple.
+pub const TARGET_CAPTURED: (u8, u8, u8) = (205, 185, 225);
 /// Obstacles: dark grey.
 pub const OBSTACLE: (u8, u8, u8) = (90, 90, 90);
 

@@ -27,7 +27,9 @@
 //! descriptor says `float`/`double`), because prost compares floats by value and would drop
 //! -0.0: the bits are zero only for +0.0, so every float reads back bit for bit.
 
-use super::messages::{DecisionMsg, RobotStatesMsg, SlotMsg, TargetMsg, WorldTickMsg};
+use super::messages::{
+    DecisionMsg, RobotStatesMsg, SlotMsg, TargetMsg, TargetPointMsg, WorldTickMsg,
+};
 use super::pb_writer::Writer;
 use prost::Message;
 
@@ -635,7 +637,9 @@ fn decode<M: Message + Default>(data: &[u8]) -> Result<M, DecodeError> {
 // ---------------------------------------------------------------------------------------
 // The hfc messages
 
-/// The protobuf package of the hfc messages (versioned with the recording format).
+/// The protobuf package of the hfc messages, named after the format that made them protobuf
+/// (2). It changes only when a message changes incompatibly: fields added since (format 3's
+/// `Target.targets`) keep it, as protobuf decoders skip fields they do not know.
 pub const PACKAGE: &str = "hfc.v2";
 
 /// The hfc messages as prost structs (`hfc/v2/hunt.proto`). Floats are held as their bits
@@ -690,11 +694,21 @@ pub mod hunt {
             robots: Vec<Decision> = 3 [message, repeated];
         }
 
-        /// `/hfc/target`: the target at a tick.
+        /// One target of a hunt of several (format 3).
+        message TargetPoint (target_point) {
+            position: Option<Vec2> = 1 [message, optional];
+            /// The iteration it was captured in; absent while it is free.
+            capture_iteration: Option<u32> = 2 [uint32, optional];
+        }
+
+        /// `/hfc/target`: the targets at a tick.
         message Target (target) {
             tick: u64 = 1 [uint64];
             iteration: u32 = 2 [uint32];
+            /// The target in focus.
             position: Option<Vec2> = 3 [message, optional];
+            /// With several targets (format 3): every one, target 0 first; empty for one.
+            targets: Vec<TargetPoint> = 4 [message, repeated];
         }
 
         enums {
@@ -837,11 +851,19 @@ impl TickEncoder {
 
     /// Append `hfc.v2.Target`.
     pub fn target(&mut self, buf: &mut Vec<u8>, m: &TargetMsg) {
-        use hunt::target as n;
+        use hunt::{target as n, target_point as p};
         let mut w = Writer(buf);
         w.uint(n::tick, m.tick);
         w.uint(n::iteration, u64::from(m.iteration));
         write_vec2(&mut w, n::position, m.position);
+        for t in &m.targets {
+            w.message(n::targets, |w| {
+                write_vec2(w, p::position, t.position);
+                if let Some(i) = t.capture_iteration {
+                    w.uint_always(p::capture_iteration, u64::from(i));
+                }
+            });
+        }
     }
 }
 
@@ -910,6 +932,14 @@ pub fn read_target(data: &[u8]) -> Result<TargetMsg, DecodeError> {
         tick: t.tick,
         iteration: t.iteration,
         position: vec2_of(&t.position),
+        targets: t
+            .targets
+            .iter()
+            .map(|p| TargetPointMsg {
+                position: vec2_of(&p.position),
+                capture_iteration: p.capture_iteration,
+            })
+            .collect(),
     })
 }
 
@@ -994,15 +1024,32 @@ mod tests {
             enc.robot_states(&mut ours, &robots);
             assert_eq!(ours, reference.encode_to_vec(), "robot states {round}");
 
+            let k = if rng.random_bool(0.5) { 0 } else { rng.random_range(2..17) };
             let target = TargetMsg {
                 tick: round % 2,
                 iteration: world.iteration,
                 position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                targets: (0..k)
+                    .map(|_| TargetPointMsg {
+                        position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                        capture_iteration: rng
+                            .random_bool(0.5)
+                            .then(|| rng.random_range(0..3)),
+                    })
+                    .collect(),
             };
             let reference = hunt::Target {
                 tick: target.tick,
                 iteration: target.iteration,
                 position: Some(hunt::Vec2::of(target.position)),
+                targets: target
+                    .targets
+                    .iter()
+                    .map(|t| hunt::TargetPoint {
+                        position: Some(hunt::Vec2::of(t.position)),
+                        capture_iteration: t.capture_iteration,
+                    })
+                    .collect(),
             };
             ours.clear();
             enc.target(&mut ours, &target);
@@ -1080,12 +1127,23 @@ mod tests {
                 tick: round,
                 iteration: world.iteration,
                 position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                targets: (0..rng.random_range(0..4))
+                    .map(|_| TargetPointMsg {
+                        position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
+                        capture_iteration: rng.random_bool(0.5).then(|| rng.random()),
+                    })
+                    .collect(),
             };
             buf.clear();
             write_target(&mut buf, &target);
             let back = read_target(&buf).expect("target");
             assert_eq!((back.tick, back.iteration), (target.tick, target.iteration));
             assert!(same_bits(back.position, target.position));
+            assert_eq!(back.targets.len(), target.targets.len());
+            for (a, b) in back.targets.iter().zip(&target.targets) {
+                assert!(same_bits(a.position, b.position));
+                assert_eq!(a.capture_iteration, b.capture_iteration);
+            }
         }
     }
 
@@ -1262,6 +1320,7 @@ mod tests {
             tick: 1234,
             iteration: 7,
             position: Vec2::new(-0.0, 8.5),
+            targets: Vec::new(),
         };
         let mut buf = Vec::new();
         write_world_tick(&mut buf, &world);

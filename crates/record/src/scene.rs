@@ -2,7 +2,7 @@
 //! numbers and their descriptor declared in [`super::foxglove`]), so a recording opens in
 //! Foxglove's 3-D panel as a flat 2-D scene: the floor and obstacles once (entity `map`, kept
 //! until replaced), then per tick (entity `hunt`) the robots coloured by role (black when
-//! lost), their desired positions and the target.
+//! lost), their desired positions and the targets (captured ones pale).
 //!
 //! The update is the largest message of a tick (a dozen primitives, each five nested messages
 //! of doubles), so it is written in one pass straight from the tick by a small writer that
@@ -80,7 +80,7 @@ pub fn map_prims(map: &MapMsg) -> (Vec<Prim>, Vec<Prim>) {
 }
 
 /// The spheres of one tick: the robots (coloured by role, black when lost), their Dp and the
-/// target, in this order.
+/// targets (every one of a hunt of several, the captured ones pale), in this order.
 pub fn tick_spheres<'a>(
     map: &'a MapMsg,
     tick: &'a WorldTickMsg,
@@ -103,13 +103,20 @@ pub fn tick_spheres<'a>(
         std::iter::once(body).chain(dp)
     });
     let t = 2.0 * map.target_radius.max(0.1);
-    robots.chain(std::iter::once(prim(
-        target.position.x,
-        target.position.y,
-        0.1,
-        (t, t, t),
-        color(palette::TARGET, 1.0),
-    )))
+    // One target: at `position`; several: each, a captured one in its own colour.
+    let one = target.targets.is_empty().then_some((target.position, false));
+    let several = target
+        .targets
+        .iter()
+        .map(|p| (p.position, p.capture_iteration.is_some()));
+    robots.chain(one.into_iter().chain(several).map(move |(p, captured)| {
+        let rgb = if captured {
+            palette::TARGET_CAPTURED
+        } else {
+            palette::TARGET
+        };
+        prim(p.x, p.y, 0.1, (t, t, t), color(rgb, 1.0))
+    }))
 }
 
 // Cubes and spheres are written by one function: their fields must have the same numbers.
@@ -437,6 +444,7 @@ mod tests {
             tick: 3,
             iteration: 1,
             position: Vec2::new(7.25, 8.5),
+            targets: Vec::new(),
         };
         let ns = 12_345_678_901;
         let mut buf = Vec::new();
@@ -454,5 +462,28 @@ mod tests {
         assert_eq!(spheres[1].center, [4.0, 5.0, 0.05]);
         assert_eq!(spheres[3].color, color(palette::LOST, 1.0));
         assert_eq!(spheres[4].center, [7.25, 8.5, 0.1]);
+
+        // Two targets, the first captured: both drawn, the captured one pale.
+        let two = TargetMsg {
+            targets: vec![
+                crate::messages::TargetPointMsg {
+                    position: Vec2::new(1.0, 2.0),
+                    capture_iteration: Some(4),
+                },
+                crate::messages::TargetPointMsg {
+                    position: Vec2::new(7.25, 8.5),
+                    capture_iteration: None,
+                },
+            ],
+            ..target
+        };
+        buf.clear();
+        write_tick(&mut buf, &map, &tick, &decisions, &two, ns);
+        let (_, _, _, spheres) = decode(&buf);
+        assert_eq!(spheres.len(), 6, "3 robots, the leader's Dp, two targets");
+        assert_eq!(spheres[4].center, [1.0, 2.0, 0.1]);
+        assert_eq!(spheres[4].color, color(palette::TARGET_CAPTURED, 1.0));
+        assert_eq!(spheres[5].center, [7.25, 8.5, 0.1]);
+        assert_eq!(spheres[5].color, color(palette::TARGET, 1.0));
     }
 }

@@ -17,7 +17,7 @@ use super::encode::{self, StartMessages, TickMessages};
 use super::mcap_writer::McapWriter;
 use super::messages::{
     DecisionMsg, EventKind, EventMsg, MapMsg, RobotStatesMsg, ScenarioMsg, SlotMsg, SummaryMsg,
-    TargetMsg, WorldTickMsg,
+    TargetMsg, TargetPointMsg, WorldTickMsg, target_points_of,
 };
 use super::schema::Channel;
 use super::{FORMAT_VERSION, METADATA_NAME, RecordError};
@@ -82,6 +82,8 @@ struct TickHead {
     target: glam::Vec2,
     slots: (usize, usize),
     decisions: (usize, usize),
+    /// With several targets: every one's (a range of the batch's targets).
+    targets: (usize, usize),
 }
 
 enum Item {
@@ -97,6 +99,7 @@ struct Batch {
     items: Vec<Item>,
     slots: Vec<SlotMsg>,
     decisions: Vec<DecisionMsg>,
+    targets: Vec<TargetPointMsg>,
 }
 
 impl Batch {
@@ -104,6 +107,7 @@ impl Batch {
         self.items.clear();
         self.slots.clear();
         self.decisions.clear();
+        self.targets.clear();
     }
 
     /// Append a tick; `head`'s ranges and leader (the first decision with the leader role)
@@ -113,15 +117,18 @@ impl Batch {
         head: TickHead,
         slots: impl IntoIterator<Item = SlotMsg>,
         decisions: impl IntoIterator<Item = DecisionMsg>,
+        targets: impl IntoIterator<Item = TargetPointMsg>,
     ) {
-        let (s, d) = (self.slots.len(), self.decisions.len());
+        let (s, d, t) = (self.slots.len(), self.decisions.len(), self.targets.len());
         self.slots.extend(slots);
         self.decisions.extend(decisions);
+        self.targets.extend(targets);
         let leader = encode::leader_of(&self.decisions[d..]);
         self.items.push(Item::Tick(TickHead {
             leader,
             slots: (s, self.slots.len() - s),
             decisions: (d, self.decisions.len() - d),
+            targets: (t, self.targets.len() - t),
             ..head
         }));
     }
@@ -206,6 +213,19 @@ pub fn scenario_of(world: &World) -> Result<ScenarioMsg, RecordError> {
     })
 }
 
+/// With several targets: bit k set for each captured target k (0 for a single target, whose
+/// capture is recorded when the hunt ends).
+fn captured_mask(world: &World) -> u32 {
+    let points = world.target_points();
+    if points.len() < 2 {
+        return 0;
+    }
+    points
+        .enumerate()
+        .filter(|(_, (_, c))| c.is_some())
+        .fold(0, |m, (k, _)| m | (1 << k))
+}
+
 /// The robots' decisions of a tick of the in-process loop.
 pub fn decisions_of<'a>(
     tick: &'a WorldTick,
@@ -266,6 +286,9 @@ pub struct Recorder {
     path: PathBuf,
     partial: PathBuf,
     ticks: u64,
+    /// With several targets: bit k set once target k's capture event was recorded (set
+    /// from the world at the start, so a resumed recording does not repeat one).
+    captures_recorded: u32,
 }
 
 impl Recorder {
@@ -280,7 +303,9 @@ impl Recorder {
         let source = HeaderSource::World {
             world: Box::new(world.clone()),
         };
-        Recorder::spawn(path, source, world.config().world.tick_dt, opts)
+        let mut rec = Recorder::spawn(path, source, world.config().world.tick_dt, opts)?;
+        rec.captures_recorded = captured_mask(world);
+        Ok(rec)
     }
 
     /// Continue the recording at `path` for a world restored from its snapshot: the
@@ -399,6 +424,7 @@ impl Recorder {
             path: path.to_path_buf(),
             partial,
             ticks: 0,
+            captures_recorded: 0,
         })
     }
 
@@ -480,6 +506,29 @@ impl Recorder {
                 detail: format!("seed {}", world.seed()),
             });
         }
+        // Several targets: each capture is an event at the first tick that shows it.
+        if captured_mask(world) != self.captures_recorded {
+            for (k, (p, capture)) in world.target_points().enumerate() {
+                if let Some(i) = capture
+                    && self.captures_recorded & (1 << k) == 0
+                {
+                    self.captures_recorded |= 1 << k;
+                    self.event(EventMsg {
+                        tick: tick.tick,
+                        iteration: i,
+                        kind: EventKind::Capture,
+                        robot: None,
+                        generation: None,
+                        detail: format!(
+                            "target T{} (index {k}) captured at iteration {i} at ({:.4}, {:.4})",
+                            k + 1,
+                            p.x,
+                            p.y
+                        ),
+                    });
+                }
+            }
+        }
         self.ticks += 1;
         let head = TickHead {
             tick: tick.tick,
@@ -491,9 +540,11 @@ impl Recorder {
             target: world.target_position(),
             slots: (0, 0),
             decisions: (0, 0),
+            targets: (0, 0),
         };
         let slots = tick.slots.iter().map(SlotMsg::from);
-        self.batch.push_tick(head, slots, decisions);
+        self.batch
+            .push_tick(head, slots, decisions, target_points_of(world));
         self.after_push();
     }
 
@@ -509,11 +560,13 @@ impl Recorder {
             target: target.position,
             slots: (0, 0),
             decisions: (0, 0),
+            targets: (0, 0),
         };
         self.batch.push_tick(
             head,
             world.slots.iter().copied(),
             robots.robots.iter().copied(),
+            target.targets.iter().copied(),
         );
         self.ticks += 1;
         self.after_push();
@@ -530,7 +583,12 @@ impl Recorder {
         let last = world.observe();
         self.tick(world, &last, std::iter::empty());
         let s = world.summary();
-        if let (Some(i), Some(p)) = (s.capture_iteration, s.capture_position) {
+        // (Several targets: each capture was recorded as it happened.)
+        if let (Some(i), Some(p), true) = (
+            s.capture_iteration,
+            s.capture_position,
+            s.captures.is_empty(),
+        ) {
             self.event(EventMsg {
                 tick: last.tick,
                 iteration: i,
@@ -816,11 +874,13 @@ impl TickSink {
                     robots.robots.extend_from_slice(
                         &batch.decisions[h.decisions.0..h.decisions.0 + h.decisions.1],
                     );
-                    *target = TargetMsg {
-                        tick: h.tick,
-                        iteration: h.iteration,
-                        position: h.target,
-                    };
+                    target.tick = h.tick;
+                    target.iteration = h.iteration;
+                    target.position = h.target;
+                    target.targets.clear();
+                    target.targets.extend_from_slice(
+                        &batch.targets[h.targets.0..h.targets.0 + h.targets.1],
+                    );
                     let (map, msgs) = (&self.map, &self.msgs);
                     // A channel the sink does not write (the scene, unless asked) is skipped
                     // before encoding.

@@ -8,6 +8,7 @@
 
 // The core's hunter limit is the tick's slot count.
 const _: () = assert!(hfc_core::config::MAX_HUNTERS == shm_layout::MAX_ROBOTS);
+const _: () = assert!(hfc_core::config::MAX_TARGETS == shm_layout::MAX_TARGETS);
 // Every drop reason has a counter in the world's health report.
 const _: () = assert!(hfc_core::lockstep::DropReason::ALL.len() <= shm_layout::MAX_DROP_REASONS);
 // A bridged state's pid means the same to both.

@@ -113,11 +113,15 @@ pub fn map(m: &MapInfo, obstacles: &[Obstacle]) -> Value {
     })
 }
 
-/// The target's state (world → trainer, recorder).
+/// The targets' state (world → trainer, observers): the one in focus, then every one (at
+/// most `MAX_TARGETS`, however many the message claims).
 pub fn target_state(t: &TargetState) -> Value {
+    let k = (t.target_count as usize).min(shm_layout::MAX_TARGETS);
     json!({
         "header": header(&t.header), "tick": t.tick, "iteration": t.iteration,
-        "position": t.position,
+        "position": t.position, "target_count": t.target_count, "focus": t.focus,
+        "captured": t.captured, "positions": &t.positions[..k],
+        "capture_iteration": &t.capture_iteration[..k],
     })
 }
 

@@ -148,3 +148,23 @@ fn a_view_with_nothing_yet_still_draws() {
     screen(&s, 20, 6);
     screen(&state_of_a_real_hunt(), 20, 6);
 }
+
+#[test]
+fn several_targets_are_each_drawn_and_counted() {
+    let mut s = state_of_a_real_hunt();
+    s.robots.truncate(1);
+    s.robots[0].pose = Vec2::new(10.0, 10.0);
+    s.robots[0].dp = None;
+    s.map.as_mut().expect("map").obstacles.clear();
+    s.target = Some(Vec2::new(18.0, 2.0));
+    s.targets = vec![(Vec2::new(2.0, 18.0), true), (Vec2::new(18.0, 2.0), false)];
+    let lines = screen(&s, 80, 24);
+    let text = lines.join("\n");
+    assert!(text.contains("captured 1/2"), "{text}");
+    let map_part: String = lines[2..lines.len() - 2]
+        .iter()
+        .map(|l| l.chars().skip(1).take(42).collect::<String>())
+        .collect();
+    assert!(map_part.contains('T'), "the free target:\n{text}");
+    assert!(map_part.contains('t'), "the captured target:\n{text}");
+}

@@ -4,7 +4,8 @@
 use glam::Vec2;
 use hfc_core::tick_gate::TickView;
 use hfc_core::world::map::{Map, Obstacle, ObstacleShape};
-use hfc_core::world::{Slot, WorldTick};
+use hfc_core::world::{Slot, World, WorldTick};
+use hfc_record::messages::{TargetMsg, TargetPointMsg};
 use shm_layout::world_to_robot::{OBSTACLE_BOX, OBSTACLE_DISC};
 
 /// The library's world tick as its shared-memory layout: the user header's fields (its
@@ -49,6 +50,55 @@ pub fn tick_from_shm(t: &shm_layout::WorldTick, slots: &[shm_layout::RobotSlot])
             .collect(),
         captured: t.captured != 0,
         done: t.done != 0,
+    }
+}
+
+/// The world's targets at tick `tick` of iteration `iteration` as the shared-memory target
+/// message (its `header` is filled by the caller): the one in focus, and every one with its
+/// capture. A world has at most [`shm_layout::MAX_TARGETS`] targets (the config's bound).
+pub fn targets_to_shm(world: &World, tick: u64, iteration: u32) -> shm_layout::TargetState {
+    let mut out = shm_layout::TargetState {
+        tick,
+        iteration,
+        position: world.target_position().to_array(),
+        focus: world.target_focus() as u32,
+        ..shm_layout::TargetState::default()
+    };
+    for (k, (p, capture)) in world
+        .target_points()
+        .take(shm_layout::MAX_TARGETS)
+        .enumerate()
+    {
+        out.target_count += 1;
+        out.positions[k] = p.to_array();
+        if let Some(i) = capture {
+            out.captured |= 1 << k;
+            out.capture_iteration[k] = i;
+        }
+    }
+    out
+}
+
+/// The shared-memory target message as a recording's target message (what the recorder
+/// writes for the same tick). A count beyond [`shm_layout::MAX_TARGETS`] is cut to it; one
+/// target (or none) leaves `targets` empty, as the recorder does.
+pub fn target_msg_from_shm(t: &shm_layout::TargetState) -> TargetMsg {
+    let k = (t.target_count as usize).min(shm_layout::MAX_TARGETS);
+    let targets = if k > 1 {
+        (0..k)
+            .map(|i| TargetPointMsg {
+                position: Vec2::from(t.positions[i]),
+                capture_iteration: (t.capture_iteration[i] != 0).then_some(t.capture_iteration[i]),
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    TargetMsg {
+        tick: t.tick,
+        iteration: t.iteration,
+        position: Vec2::from(t.position),
+        targets,
     }
 }
 
@@ -146,7 +196,36 @@ pub fn map_from_shm(info: &shm_layout::MapInfo, obstacles: &[shm_layout::Obstacl
 mod tests {
     use super::*;
     use hfc_core::config::Config;
-    use hfc_core::world::World;
+
+    #[test]
+    fn targets_through_shared_memory_are_the_recorders_message() {
+        for k in [1u32, 2, 3] {
+            let mut cfg = Config::default();
+            cfg.hunters = 8;
+            cfg.target.count = k;
+            let mut w = World::new(&cfg, 5).expect("world");
+            for _ in 0..40 {
+                let n = w.poses().len();
+                w.step(&vec![None; n]);
+            }
+            let t = w.observe();
+            let shm = targets_to_shm(&w, t.tick, t.iteration);
+            assert_eq!(shm.target_count, k);
+            assert_eq!(shm.positions[shm.focus as usize], shm.position);
+            assert_eq!(
+                target_msg_from_shm(&shm),
+                TargetMsg::of_world(&w, t.tick, t.iteration),
+                "{k} targets"
+            );
+            assert_eq!(target_msg_from_shm(&shm).targets.len(), if k > 1 { k as usize } else { 0 });
+        }
+        // A rogue count is cut to the bound, never read past the arrays.
+        let rogue = shm_layout::TargetState {
+            target_count: u32::MAX,
+            ..Default::default()
+        };
+        assert_eq!(target_msg_from_shm(&rogue).targets.len(), shm_layout::MAX_TARGETS);
+    }
 
     #[test]
     fn tick_and_map_round_trip_bit_for_bit() {

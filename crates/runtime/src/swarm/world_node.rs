@@ -1,15 +1,15 @@
 //! The world process: owns the [`World`], publishes each tick, waits for every live robot's
 //! state for that tick (deadline and lost rule through [`Admission`]), steps, and repeats.
 //!
-//! Invariants: the target is published only on the target (trainer, recorder) and oracle
-//! services, never in a world tick; a snapshot is taken at the start of every iteration and
+//! Invariants: the targets are published only on the target service (trainer, observers:
+//! every target) and the oracle service (the one in focus), never in a world tick; a snapshot is taken at the start of every iteration and
 //! written atomically off the tick path ([`super::snapshot_writer`]), so a restarted world
 //! resumes from the newest complete one (the iteration it had reached, or one before when the
 //! disk lagged); a robot that is
 //! slow but running is waited for (up to `stall_timeout_ms`), a dead, zombie or stopped one
 //! misses the deadline at once.
 
-use super::convert::{obstacles_to_shm, tick_to_shm};
+use super::convert::{obstacles_to_shm, targets_to_shm, tick_to_shm};
 use super::fault::Faults;
 use super::snapshot_writer::SnapshotWriter;
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
@@ -249,21 +249,18 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 h.drops = super::refusals::counts_of(admission.drops());
             })?;
         }
-        let target = world.target_position().to_array();
-        target_pub.send(&shm_layout::TargetState {
+        let targets = shm_layout::TargetState {
             header,
-            tick: tick.tick,
-            iteration: tick.iteration,
-            _pad: 0,
-            position: target,
-        })?;
+            ..targets_to_shm(&world, tick.tick, tick.iteration)
+        };
+        target_pub.send(&targets)?;
         if let Some(p) = &oracle_pub {
             p.send(&shm_layout::OracleTarget {
                 header,
                 tick: tick.tick,
                 iteration: tick.iteration,
                 _pad: 0,
-                position: target,
+                position: targets.position,
             })?;
         }
         let sent_at = Instant::now();

@@ -1,6 +1,6 @@
 //! Observed ticks put back together as a recording's tick messages: an observer of a running
 //! swarm (the live Foxglove server of `swarm-launch --foxglove`) hands in the world ticks,
-//! robot states and target positions it drained from shared memory, in whatever order and
+//! robot states and target messages it drained from shared memory, in whatever order and
 //! with whatever gaps its subscriber buffers left, and takes out complete
 //! [`TickMessages`] in tick order, to encode exactly as the recorder does
 //! ([`hfc_record::encode`]).
@@ -91,18 +91,14 @@ impl TickAssembler {
         });
     }
 
-    /// The target's position at a tick.
+    /// The targets at a tick.
     pub fn target(&mut self, t: &shm_layout::TargetState) {
-        let msg = TargetMsg {
-            tick: t.tick,
-            iteration: t.iteration,
-            position: Vec2::from(t.position),
-        };
-        if self.last_target.is_none_or(|l| l.tick <= t.tick) {
-            self.last_target = Some(msg);
-        }
+        let msg = crate::swarm::convert::target_msg_from_shm(t);
         if !self.is_past(t.tick) {
-            self.targets.insert(t.tick, msg);
+            self.targets.insert(t.tick, msg.clone());
+        }
+        if self.last_target.as_ref().is_none_or(|l| l.tick <= t.tick) {
+            self.last_target = Some(msg);
         }
     }
 
@@ -129,9 +125,8 @@ impl TickAssembler {
             let decided = self.decisions.remove(&tick).unwrap_or_default();
             let target = self
                 .targets
-                .get(&tick)
-                .copied()
-                .or(self.last_target)
+                .remove(&tick)
+                .or_else(|| self.last_target.clone())
                 .unwrap_or_default();
             msgs.world = w;
             msgs.robots.tick = tick;
@@ -147,10 +142,11 @@ impl TickAssembler {
                 }
             }
             msgs.world.leader = leader_of(&msgs.robots.robots);
+            // A tick whose own target sample was lost shows the newest one seen.
             msgs.target = TargetMsg {
                 tick,
                 iteration: msgs.world.iteration,
-                position: target.position,
+                ..target
             };
             self.emitted = Some(tick);
             out(msgs);

@@ -195,7 +195,14 @@ impl LiveSwarm {
         })?;
         self.target.drain(|t| {
             if !frozen {
-                s.target = Some(Vec2::from(t.position));
+                let m = crate::swarm::convert::target_msg_from_shm(t);
+                s.target = Some(m.position);
+                s.targets.clear();
+                s.targets.extend(
+                    m.targets
+                        .iter()
+                        .map(|p| (p.position, p.capture_iteration.is_some())),
+                );
             }
             Flow::Continue
         })?;

@@ -83,13 +83,20 @@ fn status_line(s: &ViewState) -> Line<'static> {
     let latency = s
         .latency_us
         .map_or("-".to_string(), |l| format!("{l:.0} µs"));
+    // Several targets: how many are caught so far.
+    let caught = if s.targets.is_empty() {
+        String::new()
+    } else {
+        let c = s.targets.iter().filter(|t| t.1).count();
+        format!("captured {c}/{} · ", s.targets.len())
+    };
     Line::from(vec![
         Span::styled(
             format!(" {} ", s.source),
             Style::new().add_modifier(Modifier::REVERSED),
         ),
         Span::raw(format!(
-            " iter {} · tick {} · {:.0} ticks/s · latency {} · ",
+            " iter {} · tick {} · {:.0} ticks/s · latency {} · {caught}",
             s.iteration, s.tick, s.tick_rate, latency
         )),
         Span::styled(state, Style::new().add_modifier(Modifier::BOLD)),
@@ -140,15 +147,20 @@ fn draw_map(f: &mut Frame, s: &ViewState, area: Rect) {
                     );
                 }
             }
-            if let Some(t) = s.target {
+            // One target: `T` at `target`; several: each, a captured one as a pale `t`.
+            let one = s.target.filter(|_| s.targets.is_empty()).map(|t| (t, false));
+            for (t, captured) in one.into_iter().chain(s.targets.iter().copied()) {
+                let (glyph, rgb) = if captured {
+                    ("t", palette::TARGET_CAPTURED)
+                } else {
+                    ("T", palette::TARGET)
+                };
                 ctx.print(
                     t.x as f64,
                     t.y as f64,
                     Span::styled(
-                        "T",
-                        Style::new()
-                            .fg(color(palette::TARGET))
-                            .add_modifier(Modifier::BOLD),
+                        glyph,
+                        Style::new().fg(color(rgb)).add_modifier(Modifier::BOLD),
                     ),
                 );
             }

@@ -79,8 +79,11 @@ pub struct ViewState {
     pub source: String,
     pub map: Option<Map>,
     pub robots: Vec<RobotView>,
-    /// The target, when the view may see it (the world's target service).
+    /// The target (the one in focus), when the view may see it (the world's target service).
     pub target: Option<Vec2>,
+    /// With several targets: every one, (position, captured), target 0 first. Empty for one
+    /// target, which is `target`.
+    pub targets: Vec<(Vec2, bool)>,
     pub tick: u64,
     pub iteration: u32,
     pub captured: bool,
