@@ -3,6 +3,9 @@
 //! leader's cost per iteration (Fig. 12), each robot's path (Figs. 13–16) and every robot's
 //! cost per iteration (Fig. 17).
 //!
+//! A hunt of several targets draws every target's path in its own colour and rings each
+//! capture with its iteration (Figs. 9–11); the costs are to the target in focus.
+//!
 //! The cost is the paper's: the distance from a robot to the target (what Fig. 12 shows
 //! falling to zero), computed here from the recorded true positions — a figure may know what
 //! no robot knows. Paths are coloured by the role the robot reported at each tick.
@@ -49,8 +52,42 @@ fn iteration_starts(rec: &Recording) -> Vec<&Frame> {
         .collect()
 }
 
+/// The target in focus at a frame (the only target of a hunt of one).
 fn target_at(f: &Frame) -> Option<Vec2> {
     f.target.as_ref().map(|t| t.position)
+}
+
+/// The number of targets of the recorded hunt (1 for one, or for a recording before format
+/// 3, which held the target in focus only).
+fn target_count(rec: &Recording) -> usize {
+    rec.frames
+        .iter()
+        .rev()
+        .find_map(|f| f.target.as_ref())
+        .map_or(1, |t| t.targets.len().max(1))
+}
+
+/// Target `k`'s position at a frame: its own with several, the one in focus for one.
+fn target_k_at(f: &Frame, k: usize) -> Option<Vec2> {
+    let t = f.target.as_ref()?;
+    if t.targets.is_empty() {
+        (k == 0).then_some(t.position)
+    } else {
+        t.targets.get(k).map(|p| p.position)
+    }
+}
+
+/// The captures of a hunt of several targets: (target, where, iteration), from the last
+/// frame (a captured target stays where it was caught). None for one target.
+fn captures(rec: &Recording) -> Vec<(usize, Vec2, u32)> {
+    let Some(t) = rec.frames.iter().rev().find_map(|f| f.target.as_ref()) else {
+        return Vec::new();
+    };
+    t.targets
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| p.capture_iteration.map(|i| (k, p.position, i)))
+        .collect()
 }
 
 /// Where robots were lost (crosses) and restarted (rings): (robot, pose, restarted).
@@ -187,24 +224,66 @@ where
     DB::ErrorType: 'static,
 {
     // The line follows every tick (an evading target moves every tick, the walk once per
-    // iteration); the markers stand at the iteration starts.
-    let path: Vec<(f32, f32)> = rec
-        .frames
-        .iter()
-        .filter_map(target_at)
-        .map(|p| (p.x, p.y))
-        .collect();
-    let pts: Vec<(f32, f32)> = iteration_starts(rec)
-        .iter()
-        .filter_map(|f| target_at(f))
-        .map(|p| (p.x, p.y))
-        .collect();
-    let c = rgb(palette::TARGET);
-    chart
-        .draw_series(std::iter::once(PathElement::new(path, c.stroke_width(2))))?
-        .label("target")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-    chart.draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, c.filled())))?;
+    // iteration); the markers stand at the iteration starts. Several targets: one path each,
+    // in its own colour, and a ring with the iteration at each capture.
+    let k_all = target_count(rec);
+    let starts = iteration_starts(rec);
+    for k in 0..k_all {
+        let path: Vec<(f32, f32)> = rec
+            .frames
+            .iter()
+            .filter_map(|f| target_k_at(f, k))
+            .map(|p| (p.x, p.y))
+            .collect();
+        let pts: Vec<(f32, f32)> = starts
+            .iter()
+            .filter_map(|f| target_k_at(f, k))
+            .map(|p| (p.x, p.y))
+            .collect();
+        let (c, label) = if k_all == 1 {
+            (rgb(palette::TARGET), "target".to_string())
+        } else {
+            (rgb(palette::target(k)), format!("target T{}", k + 1))
+        };
+        chart
+            .draw_series(std::iter::once(PathElement::new(path, c.stroke_width(2))))?
+            .label(label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
+        chart.draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, c.filled())))?;
+    }
+    draw_captures(chart, rec)
+}
+
+/// With several targets: a ring at each capture, labelled with the target and the iteration.
+fn draw_captures<'a, DB: DrawingBackend + 'a>(
+    chart: &mut MapChart<'a, DB>,
+    rec: &Recording,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (w, h) = rec.world_size();
+    for (k, p, i) in captures(rec) {
+        let c = rgb(palette::target(k));
+        // The label (about 5 m long at this size) stays inside the map.
+        let at = (
+            if p.x + 5.5 > w { p.x - 5.5 } else { p.x + 0.45 },
+            if p.y + 1.2 > h { p.y - 0.9 } else { p.y + 0.75 },
+        );
+        chart.draw_series(std::iter::once(Circle::new(
+            (p.x, p.y),
+            11,
+            BLACK.stroke_width(3),
+        )))?;
+        chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 8, c.filled())))?;
+        chart.draw_series(std::iter::once(Text::new(
+            format!("T{} caught, iteration {i}", k + 1),
+            at,
+            (FONT, 15),
+        )))?;
+    }
     Ok(())
 }
 
@@ -292,9 +371,14 @@ impl Figure for MapFigure<'_> {
         let rec = self.rec;
         let tracks = tracks(rec);
         let s = rec.summary().map(|s| &s.summary);
+        let several = target_count(rec) > 1;
         let caption = match self.kind {
             MapKind::Initial => "Fig. 8 — initial positions".to_string(),
+            MapKind::TargetPath if several => "Fig. 9 — the targets' paths".to_string(),
             MapKind::TargetPath => "Fig. 9 — the target's path".to_string(),
+            MapKind::AllPaths if several => {
+                "Fig. 10 — paths of all robots and the targets".to_string()
+            }
             MapKind::AllPaths => "Fig. 10 — paths of all robots and the target".to_string(),
             MapKind::Capture => match s.and_then(|s| s.capture_iteration) {
                 Some(i) => format!("Fig. 11 — capture at iteration {i}"),
@@ -331,6 +415,25 @@ impl Figure for MapFigure<'_> {
                         (t.x + 0.3, t.y - 0.6),
                         (FONT, 14),
                     )))?;
+                    // Several targets: the others where the first frame has them.
+                    if let Some(first) = rec.frames.first() {
+                        for k in 1..target_count(rec) {
+                            let Some(t) = target_k_at(first, k) else {
+                                continue;
+                            };
+                            let c = rgb(palette::target(k));
+                            chart.draw_series(std::iter::once(TriangleMarker::new(
+                                (t.x, t.y),
+                                9,
+                                c.filled(),
+                            )))?;
+                            chart.draw_series(std::iter::once(Text::new(
+                                format!("T{} ({:.2}, {:.2})", k + 1, t.x, t.y),
+                                (t.x + 0.3, t.y - 0.6),
+                                (FONT, 14),
+                            )))?;
+                        }
+                    }
                 }
             }
             MapKind::TargetPath => {
@@ -358,29 +461,42 @@ impl Figure for MapFigure<'_> {
                     return Ok(());
                 };
                 let radius = rec.config.capture.radius;
-                if let Some(t) = target_at(last) {
-                    chart.draw_series(std::iter::once(Polygon::new(
-                        disc_points(t, radius),
-                        rgb(palette::TARGET).mix(0.12).filled(),
-                    )))?;
-                    chart.draw_series(std::iter::once(TriangleMarker::new(
-                        (t.x, t.y),
-                        9,
-                        rgb(palette::TARGET).filled(),
-                    )))?;
-                }
+                let k_all = target_count(rec);
+                let colour = |k: usize| {
+                    rgb(if k_all == 1 {
+                        palette::TARGET
+                    } else {
+                        palette::target(k)
+                    })
+                };
                 // The last few iterations of each path, then the robots where they stand.
                 let tail = (rec.config.world.ticks_per_iteration as usize * 3).max(1);
                 let from = rec.frames.len().saturating_sub(tail);
-                let target_tail: Vec<(f32, f32)> = rec.frames[from..]
-                    .iter()
-                    .filter_map(target_at)
-                    .map(|p| (p.x, p.y))
-                    .collect();
-                chart.draw_series(std::iter::once(PathElement::new(
-                    target_tail,
-                    rgb(palette::TARGET).stroke_width(2),
-                )))?;
+                for k in 0..k_all {
+                    if let Some(t) = target_k_at(last, k) {
+                        chart.draw_series(std::iter::once(Polygon::new(
+                            disc_points(t, radius),
+                            colour(k).mix(0.12).filled(),
+                        )))?;
+                        chart.draw_series(std::iter::once(TriangleMarker::new(
+                            (t.x, t.y),
+                            9,
+                            colour(k).filled(),
+                        )))?;
+                    }
+                    let target_tail: Vec<(f32, f32)> = rec.frames[from..]
+                        .iter()
+                        .filter_map(|f| target_k_at(f, k))
+                        .map(|p| (p.x, p.y))
+                        .collect();
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        target_tail,
+                        colour(k).stroke_width(2),
+                    )))?;
+                }
+                if k_all > 1 {
+                    draw_captures(&mut chart, rec)?;
+                }
                 for (i, t) in tracks.iter().enumerate() {
                     let from = t.len().saturating_sub(tail);
                     draw_track(&mut chart, &t[from..], 2, false)?;

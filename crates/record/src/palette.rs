@@ -32,6 +32,22 @@ pub const ROBOTS: [(u8, u8, u8); 8] = [
     (23, 190, 207),
 ];
 
+/// One colour per target of a hunt of several (their paths in the figures), cycling;
+/// target 0's is [`TARGET`].
+pub const TARGETS: [(u8, u8, u8); 6] = [
+    TARGET,
+    (140, 86, 75),
+    (227, 119, 194),
+    (188, 189, 34),
+    (23, 190, 207),
+    (255, 127, 14),
+];
+
+/// The colour of target `k`.
+pub fn target(k: usize) -> (u8, u8, u8) {
+    TARGETS[k % TARGETS.len()]
+}
+
 /// The colour of a role.
 pub fn role(r: Role) -> (u8, u8, u8) {
     match r {
