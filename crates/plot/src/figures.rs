@@ -248,9 +248,7 @@ where
         chart
             .draw_series(std::iter::once(PathElement::new(path, c.stroke_width(2))))?
             .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
         chart.draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, c.filled())))?;
     }
     draw_captures(chart, rec)

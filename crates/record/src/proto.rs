@@ -1024,7 +1024,11 @@ mod tests {
             enc.robot_states(&mut ours, &robots);
             assert_eq!(ours, reference.encode_to_vec(), "robot states {round}");
 
-            let k = if rng.random_bool(0.5) { 0 } else { rng.random_range(2..17) };
+            let k = if rng.random_bool(0.5) {
+                0
+            } else {
+                rng.random_range(2..17)
+            };
             let target = TargetMsg {
                 tick: round % 2,
                 iteration: world.iteration,
@@ -1032,9 +1036,7 @@ mod tests {
                 targets: (0..k)
                     .map(|_| TargetPointMsg {
                         position: Vec2::new(f32_any(&mut rng), f32_any(&mut rng)),
-                        capture_iteration: rng
-                            .random_bool(0.5)
-                            .then(|| rng.random_range(0..3)),
+                        capture_iteration: rng.random_bool(0.5).then(|| rng.random_range(0..3)),
                     })
                     .collect(),
             };

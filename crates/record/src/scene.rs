@@ -104,7 +104,10 @@ pub fn tick_spheres<'a>(
     });
     let t = 2.0 * map.target_radius.max(0.1);
     // One target: at `position`; several: each, a captured one in its own colour.
-    let one = target.targets.is_empty().then_some((target.position, false));
+    let one = target
+        .targets
+        .is_empty()
+        .then_some((target.position, false));
     let several = target
         .targets
         .iter()

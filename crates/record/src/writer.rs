@@ -878,9 +878,9 @@ impl TickSink {
                     target.iteration = h.iteration;
                     target.position = h.target;
                     target.targets.clear();
-                    target.targets.extend_from_slice(
-                        &batch.targets[h.targets.0..h.targets.0 + h.targets.1],
-                    );
+                    target
+                        .targets
+                        .extend_from_slice(&batch.targets[h.targets.0..h.targets.0 + h.targets.1]);
                     let (map, msgs) = (&self.map, &self.msgs);
                     // A channel the sink does not write (the scene, unless asked) is skipped
                     // before encoding.

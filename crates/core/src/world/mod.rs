@@ -287,7 +287,10 @@ impl World {
 
     /// The iteration each target was captured in (None while free), target 0 first.
     pub fn target_captures(&self) -> Vec<Option<u32>> {
-        self.targets.iter().map(|t| t.capture.map(|c| c.0)).collect()
+        self.targets
+            .iter()
+            .map(|t| t.capture.map(|c| c.0))
+            .collect()
     }
 
     /// Every target as (position, capture iteration: None while free), target 0 first,

@@ -217,14 +217,20 @@ mod tests {
                 TargetMsg::of_world(&w, t.tick, t.iteration),
                 "{k} targets"
             );
-            assert_eq!(target_msg_from_shm(&shm).targets.len(), if k > 1 { k as usize } else { 0 });
+            assert_eq!(
+                target_msg_from_shm(&shm).targets.len(),
+                if k > 1 { k as usize } else { 0 }
+            );
         }
         // A rogue count is cut to the bound, never read past the arrays.
         let rogue = shm_layout::TargetState {
             target_count: u32::MAX,
             ..Default::default()
         };
-        assert_eq!(target_msg_from_shm(&rogue).targets.len(), shm_layout::MAX_TARGETS);
+        assert_eq!(
+            target_msg_from_shm(&rogue).targets.len(),
+            shm_layout::MAX_TARGETS
+        );
     }
 
     #[test]

@@ -148,7 +148,10 @@ fn draw_map(f: &mut Frame, s: &ViewState, area: Rect) {
                 }
             }
             // One target: `T` at `target`; several: each, a captured one as a pale `t`.
-            let one = s.target.filter(|_| s.targets.is_empty()).map(|t| (t, false));
+            let one = s
+                .target
+                .filter(|_| s.targets.is_empty())
+                .map(|t| (t, false));
             for (t, captured) in one.into_iter().chain(s.targets.iter().copied()) {
                 let (glyph, rgb) = if captured {
                     ("t", palette::TARGET_CAPTURED)
