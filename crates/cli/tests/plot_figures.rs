@@ -1,5 +1,6 @@
 //! `swarm plot` on a recording writes every figure of the paper (8–17) as PNG and SVG,
-//! non-empty and of the documented size; `swarm plot --eval` draws the histograms of a
+//! non-empty and of the documented size, and for a hunt of two targets draws both paths and
+//! labels both captures with their iterations; `swarm plot --eval` draws the histograms of a
 //! `swarm eval --compare --json` file.
 
 mod common;
@@ -69,6 +70,60 @@ fn every_figure_of_a_recording_is_written_with_its_size() {
     let a = std::fs::read(out.join("fig13_hunter1_path.png")).unwrap();
     let b = std::fs::read(out.join("fig14_hunter2_path.png")).unwrap();
     assert_ne!(a, b);
+}
+
+#[test]
+fn a_two_target_hunt_is_plotted_with_both_captures() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("two.mcap");
+    let out = dir.path().join("figs");
+    let f = file.to_str().unwrap();
+    let sim = run(
+        "swarm",
+        &[
+            "sim",
+            "--seed",
+            "3",
+            "--hunters",
+            "8",
+            "--targets",
+            "2",
+            "--json",
+            "--record",
+            f,
+        ],
+        T,
+    );
+    let summary = common::json_of(&sim);
+    let captures: Vec<u64> = summary["captures"]
+        .as_array()
+        .expect("captures")
+        .iter()
+        .map(|c| c.as_u64().expect("both caught"))
+        .collect();
+    let res = run("swarm", &["plot", f, "--out", out.to_str().unwrap()], T);
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    for name in ["fig09_target_path", "fig10_paths", "fig11_capture"] {
+        check(&out.join(format!("{name}.png")), MAP_SIZE);
+        let svg = std::fs::read_to_string(out.join(format!("{name}.svg"))).unwrap();
+        assert!(
+            svg.contains("target T1") || name == "fig11_capture",
+            "{name}"
+        );
+        assert!(
+            svg.contains("target T2") || name == "fig11_capture",
+            "{name}"
+        );
+        for (k, i) in captures.iter().enumerate() {
+            let label = format!("T{} caught, iteration {i}", k + 1);
+            assert!(svg.contains(&label), "{name} lacks {label:?}");
+        }
+    }
+    assert!(out.join("fig20_hunter8_path.png").exists());
 }
 
 #[test]

@@ -61,7 +61,11 @@ fn a_python_robot_takes_its_slot_and_a_python_observer_sees_the_hunt() {
     let id = unique_id("pyrobot");
     // The Python processes start first: they wait for the swarm to appear, and a waiting
     // external robot does not make the swarm id look taken to the launcher.
-    let observer = python_example(&py, "observer.py", &["--swarm-id", &id, "--json"]);
+    let observer = python_example(
+        &py,
+        "observer.py",
+        &["--swarm-id", &id, "--json", "--targets"],
+    );
     let robot = python_example(&py, "robot.py", &["--swarm-id", &id, "--id", "3", "--json"]);
     std::thread::sleep(Duration::from_millis(300));
     let launcher = launch_with_external(&id, &["--seed", "0"]);
@@ -90,6 +94,9 @@ fn a_python_robot_takes_its_slot_and_a_python_observer_sees_the_hunt() {
     assert_eq!(last["done"], true, "{last}");
     assert_eq!(last["tick"].as_u64(), Some(ticks), "{last} vs {v}");
     assert_eq!(last["robots"].as_array().map(Vec::len), Some(4));
+    // `--targets`: the world's target message, one target here, in focus.
+    assert_eq!(last["targets"].as_array().map(Vec::len), Some(1), "{last}");
+    assert_eq!(last["focus"], 0, "{last}");
 }
 
 #[test]

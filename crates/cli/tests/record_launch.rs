@@ -111,3 +111,120 @@ fn a_crashed_and_restarted_robot_is_recorded_as_events() {
     }
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
+
+/// The seed of the two-target swarm tests: 8 hfc hunters catch both targets well within the
+/// iteration limit (`swarm sim --hunters 8 --targets 2 --seed 3 --json`).
+const TWO_TARGET_SEED: &str = "3";
+
+#[test]
+fn a_two_target_swarm_records_both_paths_and_both_captures() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("two.mcap");
+    let b = dir.path().join("two-sim.mcap");
+    let id = unique_id("record_two");
+    let hunt = [
+        "--seed",
+        TWO_TARGET_SEED,
+        "--hunters",
+        "8",
+        "--targets",
+        "2",
+    ];
+    let mut args = vec!["--swarm-id", &id, "--json", "--quiet", "--record"];
+    args.push(a.to_str().unwrap());
+    args.extend_from_slice(&hunt);
+    let summary = common::json_of(&run("swarm-launch", &args, T));
+    assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+    let captures: Vec<u32> = summary["captures"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no captures: {summary}"))
+        .iter()
+        .map(|c| {
+            c.as_u64()
+                .unwrap_or_else(|| panic!("a target escaped: {summary}")) as u32
+        })
+        .collect();
+    assert_eq!(captures.len(), 2, "{summary}");
+
+    let rec = record::read(&a).expect("launch recording");
+    assert!(
+        rec.complete && rec.warnings.is_empty(),
+        "{:?}",
+        rec.warnings
+    );
+    assert_eq!(rec.format_version, record::FORMAT_VERSION);
+    // Every tick holds both targets; each target moves (its own path) until its capture,
+    // then stays where it was caught.
+    let targets: Vec<_> = rec
+        .frames
+        .iter()
+        .map(|f| f.target.as_ref().expect("every tick has its targets"))
+        .collect();
+    assert!(targets.iter().all(|t| t.targets.len() == 2));
+    for k in 0..2 {
+        let path: Vec<_> = targets.iter().map(|t| t.targets[k]).collect();
+        let first = path
+            .iter()
+            .position(|p| p.capture_iteration.is_some())
+            .unwrap_or_else(|| panic!("target {k} never recorded captured"));
+        assert_eq!(
+            path[first].capture_iteration,
+            Some(captures[k]),
+            "target {k}"
+        );
+        assert!(
+            path[first..]
+                .iter()
+                .all(|p| p.position == path[first].position
+                    && p.capture_iteration == Some(captures[k])),
+            "target {k} moved after its capture"
+        );
+        let moves = path[..first]
+            .windows(2)
+            .filter(|w| w[0].position != w[1].position)
+            .count();
+        assert!(moves > 0, "target {k} never moved");
+        // The tick it is first seen captured is in (or just after) its capture iteration.
+        let it = rec.frames[first].world.iteration;
+        assert!(
+            it == captures[k] || it == captures[k] + 1,
+            "target {k}: iteration {it}"
+        );
+    }
+    // The target in focus is one of the two at every tick.
+    assert!(
+        targets
+            .iter()
+            .all(|t| t.targets.iter().any(|p| p.position == t.position))
+    );
+    // Each capture is an event, with its iteration.
+    let mut caught: Vec<u32> = rec
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Capture)
+        .map(|e| e.iteration)
+        .collect();
+    let mut want = captures.clone();
+    caught.sort_unstable();
+    want.sort_unstable();
+    assert_eq!(caught, want, "{:?}", rec.events);
+    let last = rec.final_summary().expect("final summary");
+    assert_eq!(
+        last.summary.captures,
+        captures.iter().map(|c| Some(*c)).collect::<Vec<_>>()
+    );
+
+    // The same hunt in one process records the same ticks.
+    let mut sim = vec!["sim", "--record", b.to_str().unwrap()];
+    sim.extend_from_slice(&hunt);
+    let out = run("swarm", &sim, T);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rb = record::read(&b).expect("sim recording");
+    assert_eq!(rec.frames, rb.frames, "tick-for-tick equal");
+    let v = run("swarm", &["replay", a.to_str().unwrap(), "--verify"], T);
+    assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+}
