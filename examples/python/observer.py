@@ -2,11 +2,13 @@
 
     python examples/python/observer.py --swarm-id demo            # one line per tick
     python examples/python/observer.py --swarm-id demo --json     # JSON lines
+    python examples/python/observer.py --swarm-id demo --json --targets  # and every target
 
 Only reads: it opens the swarm's `world/tick` topic with iceoryx2's official Python binding
 and the generated ctypes layouts (a `RobotSlot` slice, one per robot, with a `WorldTick` user
 header), and drops a message whose layout version or sender is not the world's or whose slice
-is not `robot_count` long. Exit 0 when the world's final tick (`done`) was seen, 1 when no tick came
+is not `robot_count` long. With `--targets` it also reads `world/target` (a `TargetState`:
+every target of the hunt with its capture) and adds the newest to each tick's record. Exit 0 when the world's final tick (`done`) was seen, 1 when no tick came
 for `--timeout` seconds, 2 for bad input (no such swarm).
 """
 
@@ -16,7 +18,9 @@ import os
 import sys
 import time
 
-from swarm_bus import Bus, hfc, iox2, read_world_tick, subscribe_world_tick, wait
+from swarm_bus import (
+    Bus, hfc, iox2, read_targets, read_world_tick, subscribe_targets, subscribe_world_tick, wait,
+)
 
 ROLE_NAMES = {
     hfc.ROLE_LEADER: "leader",
@@ -48,6 +52,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--swarm-id", required=True)
     ap.add_argument("--json", action="store_true", help="one JSON object per tick")
+    ap.add_argument("--targets", action="store_true",
+                    help="also read the targets (world/target) into each record")
     ap.add_argument("--count", type=int, default=0, help="stop after this many ticks")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds without a tick")
     ap.add_argument("--join-wait", type=float, default=10.0,
@@ -57,11 +63,13 @@ def main():
     try:
         bus = Bus(args.swarm_id, f"py-observer-{os.getpid()}", args.join_wait)
         ticks, listener = subscribe_world_tick(bus)
+        targets = subscribe_targets(bus)[0] if args.targets else None
     except (ValueError, iox2.PublishSubscribeOpenError, iox2.EventOpenError) as e:
         print(f"observer.py: cannot open the swarm {args.swarm_id!r}: {e}", file=sys.stderr)
         return 2
     seen = 0
     last = time.monotonic()
+    newest_targets = None
     while True:
         wait(listener, 100)
         while True:
@@ -74,6 +82,17 @@ def main():
             last = time.monotonic()
             seen += 1
             r = tick_record(t)
+            # The world publishes a tick's targets just before the tick itself.
+            while targets is not None:
+                ts = targets.receive()
+                if ts is None:
+                    break
+                got = read_targets(ts)
+                if got is not None:
+                    newest_targets = got
+            if newest_targets is not None:
+                r["focus"] = newest_targets["focus"]
+                r["targets"] = newest_targets["targets"]
             if args.json:
                 print(json.dumps(r), flush=True)
             else:

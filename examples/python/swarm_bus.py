@@ -115,6 +115,34 @@ def read_world_tick(sample):
     return WorldTick(hfc.WorldTick.from_buffer_copy(h), copy)
 
 
+def subscribe_targets(bus):
+    """The subscriber (and listener) of `world/target`: every target of the hunt, one
+    `TargetState` per tick (what only the world and observers know, never a robot)."""
+    return bus.subscriber(hfc.TOPIC_TARGET_STATE, hfc.TargetState)
+
+
+def read_targets(sample):
+    """A `world/target` sample as a dict, or None when it is not what a world sends: `tick`,
+    `focus` (the index of the target in focus, the one the oracle is told) and `targets`, each
+    with its `position`, `captured` and `capture_iteration` (None while free)."""
+    t = hfc.TargetState.from_buffer_copy(sample.payload().contents)
+    if t.header.layout_version != hfc.LAYOUT_VERSION or t.header.robot_id != hfc.SENDER_WORLD:
+        return None
+    k = max(1, min(t.target_count, hfc.MAX_TARGETS))
+    return {
+        "tick": t.tick,
+        "focus": t.focus,
+        "targets": [
+            {
+                "position": [round(t.positions[i][0], 3), round(t.positions[i][1], 3)],
+                "captured": bool(t.captured >> i & 1),
+                "capture_iteration": t.capture_iteration[i] or None,
+            }
+            for i in range(k)
+        ],
+    }
+
+
 def wait(listener, ms):
     """Wait up to `ms` milliseconds for a notification (and take all pending ones)."""
     listener.timed_wait(iox2.Duration.from_millis(ms))
