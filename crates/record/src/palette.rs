@@ -15,6 +15,8 @@ pub const NO_ROLE: (u8, u8, u8) = (127, 127, 127);
 pub const LOST: (u8, u8, u8) = (20, 20, 20);
 /// The target: purple.
 pub const TARGET: (u8, u8, u8) = (148, 103, 189);
+/// A captured target of a hunt of several: pale purple.
+pub const TARGET_CAPTURED: (u8, u8, u8) = (205, 185, 225);
 /// Obstacles: dark grey.
 pub const OBSTACLE: (u8, u8, u8) = (90, 90, 90);
 
@@ -29,6 +31,22 @@ pub const ROBOTS: [(u8, u8, u8); 8] = [
     (227, 119, 194),
     (23, 190, 207),
 ];
+
+/// One colour per target of a hunt of several (their paths in the figures), cycling;
+/// target 0's is [`TARGET`].
+pub const TARGETS: [(u8, u8, u8); 6] = [
+    TARGET,
+    (140, 86, 75),
+    (227, 119, 194),
+    (188, 189, 34),
+    (23, 190, 207),
+    (255, 127, 14),
+];
+
+/// The colour of target `k`.
+pub fn target(k: usize) -> (u8, u8, u8) {
+    TARGETS[k % TARGETS.len()]
+}
 
 /// The colour of a role.
 pub fn role(r: Role) -> (u8, u8, u8) {
