@@ -26,13 +26,14 @@
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
+pub mod hops;
 pub mod inbound;
 pub mod netns;
 pub mod role;
 mod run;
 pub mod wire;
 
-pub use run::{BridgeOptions, BridgeStats, RESEND_AFTER, run_bridge};
+pub use run::{BridgeOptions, BridgeStats, InjectIn, RESEND_AFTER, run_bridge};
 
 use hfc_runtime::ipc::IpcError;
 
@@ -44,7 +45,7 @@ pub enum BridgeError {
     /// The Zenoh configuration (an endpoint) was refused.
     #[error("zenoh configuration {key} = {value}: {reason}")]
     Config {
-        key: &'static str,
+        key: String,
         value: String,
         reason: String,
     },

@@ -4,12 +4,39 @@
 //!
 //! Exit codes: 0 stopped (SIGINT/SIGTERM); 2 bad input (swarm id, endpoint); 1 any other
 //! failure (the Zenoh session or a local port could not be made).
+//!
+//! Environment (inherited through `swarm-launch`, which starts the bridge with its stdout
+//! closed): [`STATS_ENV`] names a file the final statistics, with the per-hop times
+//! ([`crate::hops`]), are written to as JSON; [`ZENOH_ENV`] sets Zenoh configuration entries
+//! after the bridge's own, as `key=json5;key=json5` (e.g.
+//! `transport/unicast/lowlatency=true`), and [`INJECT_ENV`] where messages from Zenoh are
+//! injected ([`crate::InjectIn`]), for tuning without a rebuild.
 
 use crate::inbound::LocalParts;
-use crate::{BridgeError, BridgeOptions, run_bridge};
+use crate::{BridgeError, BridgeOptions, InjectIn, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
+
+/// A file the bridge writes its final [`crate::BridgeStats`] to, as JSON.
+pub const STATS_ENV: &str = "HFC_BRIDGE_STATS";
+/// Zenoh configuration entries set after the bridge's own: `key=json5;key=json5`.
+pub const ZENOH_ENV: &str = "HFC_BRIDGE_ZENOH";
+/// Where messages from Zenoh are injected: `callback` or `thread` ([`crate::InjectIn`]).
+pub const INJECT_ENV: &str = "HFC_BRIDGE_INJECT";
+
+/// The `key=value` entries of [`ZENOH_ENV`]'s text (empty parts are skipped).
+pub fn zenoh_overrides(text: &str) -> Result<Vec<(String, String)>, String> {
+    text.split(';')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            p.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| format!("{ZENOH_ENV}: {p:?} is not key=value"))
+        })
+        .collect()
+}
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -76,6 +103,23 @@ pub fn main() -> ExitCode {
             return ExitCode::from(EXIT_FAILURE as u8);
         }
     }
+    let zenoh_overrides = match zenoh_overrides(&std::env::var(ZENOH_ENV).unwrap_or_default()) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("swarm-bridge: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT as u8);
+        }
+    };
+    let inject_in = match std::env::var(INJECT_ENV) {
+        Ok(text) => match text.parse::<InjectIn>() {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("swarm-bridge: {INJECT_ENV}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT as u8);
+            }
+        },
+        Err(_) => InjectIn::default(),
+    };
     let opts = BridgeOptions {
         scope,
         listen: args.listen,
@@ -85,14 +129,22 @@ pub fn main() -> ExitCode {
             world: args.host == Host::World,
             robots: args.robot_ids,
         },
+        zenoh_overrides,
+        inject_in,
     };
     match run_bridge(&opts, stop) {
         Ok(stats) => {
+            let text = serde_json::to_string(&stats).unwrap_or_default();
             if args.json {
-                match serde_json::to_string(&stats) {
-                    Ok(s) => println!("{s}"),
-                    Err(e) => eprintln!("swarm-bridge: {e}"),
-                }
+                println!("{text}");
+            }
+            if let Some(path) = std::env::var_os(STATS_ENV)
+                && let Err(e) = std::fs::write(&path, &text)
+            {
+                eprintln!(
+                    "swarm-bridge: {}: {e}",
+                    std::path::Path::new(&path).display()
+                );
             }
             ExitCode::SUCCESS
         }
@@ -104,5 +156,26 @@ pub fn main() -> ExitCode {
             };
             ExitCode::from(code as u8)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zenoh_overrides_are_key_value_pairs() {
+        assert_eq!(
+            zenoh_overrides(" transport/unicast/lowlatency=true; a/b = [1, 2] ;"),
+            Ok(vec![
+                (
+                    "transport/unicast/lowlatency".to_string(),
+                    "true".to_string()
+                ),
+                ("a/b".to_string(), "[1, 2]".to_string()),
+            ])
+        );
+        assert_eq!(zenoh_overrides(""), Ok(vec![]));
+        assert!(zenoh_overrides("novalue").is_err());
     }
 }

@@ -15,13 +15,14 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Locality;
 
 use super::BridgeError;
+use super::hops::{Hop, HopLog, HopSummary, TickMarks};
 use super::inbound::{Inbound, LocalParts};
 use super::wire::{self, FORWARDED, Reject, Wire};
 use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
     Flow, IpcError, OsProcesses, PortOrigin, Sender, SignalHandlingMode, SlicePublisher, SwarmNode,
-    SwarmScope, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy,
+    SwarmScope, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy, monotonic_ns,
 };
 use hfc_runtime::swarm::refusals::RefusalReport;
 use hfc_runtime::topics::topic_name;
@@ -30,6 +31,14 @@ use shm_layout::header::SENDER_BRIDGE;
 /// A service with history (tick, map, oracle) has its newest sample put on Zenoh again when
 /// nothing new came for this long: a host that (re)connects gets the current state.
 pub const RESEND_AFTER: Duration = Duration::from_millis(200);
+
+/// The largest message the bridge puts on Zenoh's low-latency transport, which cannot
+/// fragment: a batch (65,535 bytes) less room for Zenoh's framing, the key and the
+/// attachment. A world tick is 56 + 20·N bytes (20.5 kB at N = 1024); a map has
+/// 64 + 20 bytes per obstacle, so a map of more than ~3,200 obstacles does not fit and is
+/// not sent (an error says so; Zenoh's default transport carries it:
+/// `HFC_BRIDGE_ZENOH='transport/unicast/lowlatency=false;transport/unicast/qos/enabled=true'`).
+pub const MAX_MESSAGE: usize = 64 * 1024 - 1024;
 
 /// How long a thread waits for traffic before it looks at the stop flag again.
 const POLL: Duration = Duration::from_millis(50);
@@ -47,10 +56,16 @@ pub struct BridgeOptions {
     pub wait: WaitStrategy,
     /// What runs on this host: decides what is taken from the network ([`crate::inbound`]).
     pub local: LocalParts,
+    /// Zenoh configuration entries set after the bridge's own (`key`, JSON5 value), e.g.
+    /// `("transport/unicast/lowlatency", "true")`: for tuning without a rebuild.
+    pub zenoh_overrides: Vec<(String, String)>,
+    /// Where messages from Zenoh are injected.
+    pub inject_in: InjectIn,
 }
 
 /// What a bridge forwarded, by service name tail, and what it refused, by reason.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct BridgeStats {
     /// Local samples put on Zenoh (first puts, not resends).
     pub exported: BTreeMap<String, u64>,
@@ -62,6 +77,11 @@ pub struct BridgeStats {
     pub loops_prevented: u64,
     /// Local samples not exported because a process outside the swarm published them.
     pub strangers_not_exported: u64,
+    /// Local samples not put on Zenoh because the low-latency transport cannot carry them
+    /// ([`MAX_MESSAGE`]), by service.
+    pub too_large: BTreeMap<String, u64>,
+    /// Per-hop times by `<service>/<hop>` ([`crate::hops`]).
+    pub hops: BTreeMap<String, HopSummary>,
 }
 
 struct Shared {
@@ -71,9 +91,13 @@ struct Shared {
     wait: WaitStrategy,
     local: LocalParts,
     bridge_id: u64,
+    /// Zenoh's low-latency transport is configured: messages above [`MAX_MESSAGE`] are not put.
+    lowlatency: bool,
     /// Per forwarded service, the origin of this bridge's injecting port, once it exists.
     injectors: [OnceLock<PortOrigin>; FORWARDED.len()],
     stats: Mutex<BridgeStats>,
+    hops: Mutex<HopLog>,
+    marks: Mutex<TickMarks>,
 }
 
 impl Shared {
@@ -81,6 +105,14 @@ impl Shared {
         if let Ok(mut s) = self.stats.lock() {
             f(&mut s);
         }
+    }
+    fn hop(&self, service: &str, hop: Hop, from_ns: u64, to_ns: u64) {
+        if let Ok(mut h) = self.hops.lock() {
+            h.record(service, hop, from_ns, to_ns);
+        }
+    }
+    fn marks<R>(&self, f: impl FnOnce(&mut TickMarks) -> R) -> Option<R> {
+        self.marks.lock().ok().map(|mut m| f(&mut m))
     }
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::SeqCst)
@@ -101,10 +133,10 @@ fn zenoh_err(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeErro
 
 fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
     let mut c = zenoh::Config::default();
-    let mut set = |key: &'static str, value: String| {
+    let mut set = |key: &str, value: String| {
         c.insert_json5(key, &value)
             .map_err(|e| BridgeError::Config {
-                key,
+                key: key.to_string(),
                 value: value.clone(),
                 reason: e.to_string(),
             })
@@ -115,14 +147,26 @@ fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
     set("listen/endpoints", list(&opts.listen))?;
     set("connect/endpoints", list(&opts.connect))?;
+    // Zenoh's low-latency transport (a put writes to the socket on the calling thread
+    // instead of queueing for the transmit thread) stays off: it took 80–170 µs off the
+    // split round trip but one split hunt in nine with it ended with another trajectory
+    // than the single-host one (BENCHMARKS.md, "Across hosts"), and it cannot fragment
+    // ([`MAX_MESSAGE`]). `HFC_BRIDGE_ZENOH` turns it on for trials.
     // A peer that is not up yet, or a cut link, is retried forever (zenoh's peer default:
     // every 1 s, backing off to 4 s).
+    for (key, value) in &opts.zenoh_overrides {
+        set(key, value.clone())?;
+    }
     Ok(c)
 }
 
 /// Run a bridge until `stop` is set (or a thread fails); returns what it forwarded.
 pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeStats, BridgeError> {
-    let session = zenoh::open(zenoh_config(opts)?)
+    let config = zenoh_config(opts)?;
+    let lowlatency = config
+        .get_json("transport/unicast/lowlatency")
+        .is_ok_and(|v| v.trim() == "true");
+    let session = zenoh::open(config)
         .wait()
         .map_err(zenoh_err("opening the session"))?;
     let bridge_id = (u64::from(std::process::id()) << 32) ^ hfc_runtime::ipc::monotonic_ns();
@@ -133,8 +177,11 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         wait: opts.wait,
         local: opts.local.clone(),
         bridge_id,
+        lowlatency,
         injectors: Default::default(),
         stats: Mutex::new(BridgeStats::default()),
+        hops: Mutex::new(HopLog::default()),
+        marks: Mutex::new(TickMarks::default()),
     });
     let mut threads = Vec::new();
     // Out goes only what another host takes (`crate::inbound`): from the world's host the
@@ -157,9 +204,10 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
     }
     {
         let s = shared.clone();
+        let inject_in = opts.inject_in;
         let spawned = std::thread::Builder::new()
             .name("bridge-in".into())
-            .spawn(move || import(&s));
+            .spawn(move || import(s, inject_in));
         threads.push(("bridge-in".into(), spawned));
     }
     let mut first_error = None;
@@ -196,7 +244,8 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
     if let Some(e) = first_error {
         return Err(e);
     }
-    let stats = shared.stats.lock().map(|s| s.clone()).unwrap_or_default();
+    let mut stats = shared.stats.lock().map(|s| s.clone()).unwrap_or_default();
+    stats.hops = shared.hops.lock().map(|h| h.summary()).unwrap_or_default();
     Ok(stats)
 }
 
@@ -224,6 +273,40 @@ fn declare_publisher(
         .map_err(zenoh_err(format!("publisher on {key}")))
 }
 
+/// Puts `bytes` with this bridge's attachment (send time `sent_ns`), unless the low-latency
+/// transport cannot carry them ([`MAX_MESSAGE`]): then says so on stderr, once per service
+/// and bridge, and counts it in [`BridgeStats::too_large`].
+fn put_checked(
+    shared: &Shared,
+    publisher: &zenoh::pubsub::Publisher<'static>,
+    service: Service,
+    bytes: &[u8],
+    sent_ns: u64,
+) {
+    if shared.lowlatency && bytes.len() > MAX_MESSAGE {
+        let mut first = false;
+        shared.count(|s| {
+            let n = s.too_large.entry(topic_name(service)).or_default();
+            first = *n == 0;
+            *n += 1;
+        });
+        if first {
+            eprintln!(
+                "swarm-bridge: a {} message of {} bytes is over the {MAX_MESSAGE} bytes Zenoh's \
+                 low-latency transport carries and is not sent; run the bridges with \
+                 HFC_BRIDGE_ZENOH='transport/unicast/lowlatency=false;\
+                 transport/unicast/qos/enabled=true'",
+                topic_name(service),
+                bytes.len()
+            );
+        }
+        return;
+    }
+    let a = wire::attachment(shared.bridge_id, sent_ns);
+    // A put fails only when the session is closing; the stop flag ends the loop then.
+    let _ = publisher.put(bytes.to_vec()).attachment(&a[..]).wait();
+}
+
 /// Ignores a wait interrupted by a signal (the stop flag decides).
 fn tolerate_interrupt<T>(r: Result<T, IpcError>) -> Result<Option<T>, BridgeError> {
     match r {
@@ -241,7 +324,11 @@ where
     let sub = node.subscriber::<T>(service)?;
     export_loop(shared, service, |deadline, on_sample| {
         sub.receive_until_from(deadline, shared.wait, |v, from| {
-            on_sample(wire::to_bytes(v), from)
+            let sent = Sent {
+                ns: v.header().timestamp_ns,
+                tick: v.tick(),
+            };
+            on_sample(wire::to_bytes(v), from, sent)
         })
     })?;
     drop(sub);
@@ -255,7 +342,11 @@ fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
     let sub = node.slice_subscriber::<RobotSlot, WorldTick>(service)?;
     export_loop(shared, service, |deadline, on_sample| {
         sub.receive_until_from(deadline, shared.wait, |t, slots, from| {
-            on_sample(&wire::tick_to_bytes(t, slots), from)
+            let sent = Sent {
+                ns: t.header.timestamp_ns,
+                tick: Some(t.tick),
+            };
+            on_sample(&wire::tick_to_bytes(t, slots), from, sent)
         })
     })?;
     drop(sub);
@@ -263,43 +354,90 @@ fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
     Ok(())
 }
 
-/// Puts on Zenoh what `receive` hands over (a sample's wire bytes and its sender), until the
-/// stop flag: only this swarm's own processes' samples, never what this bridge injected, and
-/// for a service with history its newest sample again after [`RESEND_AFTER`] of silence.
+/// Whether a local sample's publisher belongs to this swarm (under a launcher, one of its
+/// children: [`OsProcesses`]), remembered per publisher port: a port's process never
+/// changes, and asking `/proc` for every sample cost ~20 µs of each hop.
+struct Eligible {
+    procs: OsProcesses,
+    known: Vec<(PortOrigin, bool)>,
+}
+
+impl Eligible {
+    /// More ports than a service ever has: the memory starts over when it is reached.
+    const MAX_KNOWN: usize = 256;
+
+    fn new() -> Self {
+        Eligible {
+            procs: OsProcesses::of_this_process(),
+            known: Vec::new(),
+        }
+    }
+
+    fn eligible(&mut self, from: Sender) -> bool {
+        if let Some((_, ok)) = self.known.iter().find(|(o, _)| *o == from.origin) {
+            return *ok;
+        }
+        // A publisher whose process is unknown (it left before it was looked up) is not
+        // remembered: it may be looked up on its next sample.
+        let Some(pid) = from.pid else {
+            return false;
+        };
+        let ok = self.procs.eligible(pid);
+        if self.known.len() >= Self::MAX_KNOWN {
+            self.known.clear();
+        }
+        self.known.push((from.origin, ok));
+        ok
+    }
+}
+
+/// A local sample's send time (its header's) and the tick it is of or answers.
+#[derive(Debug, Clone, Copy)]
+struct Sent {
+    ns: u64,
+    tick: Option<u64>,
+}
+
+/// Puts on Zenoh what `receive` hands over (a sample's wire bytes, its sender and send time),
+/// until the stop flag: only this swarm's own processes' samples, never what this bridge
+/// injected, and for a service with history its newest sample again after [`RESEND_AFTER`]
+/// of silence. Times the hops [`Hop::BusToBridge`], [`Hop::Encode`] and [`Hop::PutCall`]
+/// (and the cross-direction ones of [`TickMarks`]).
 fn export_loop(
     shared: &Shared,
     service: Service,
     mut receive: impl FnMut(
         Instant,
-        &mut dyn FnMut(&[u8], Sender) -> Flow,
+        &mut dyn FnMut(&[u8], Sender, Sent) -> Flow,
     ) -> Result<WaitOutcome, IpcError>,
 ) -> Result<(), BridgeError> {
     let idx = index_of(service);
     let publisher = declare_publisher(shared, service)?;
-    let marker = wire::origin_marker(shared.bridge_id);
     let resend = TopicQos::for_service(service).history > 0;
     let name = topic_name(service);
     let mut latest: Option<Vec<u8>> = None;
     let mut last_put = Instant::now();
     // Only what this swarm's own processes publish leaves the host: under a launcher, its
     // children (`hfc_runtime::ipc::OsProcesses`); a stranger's sample is not exported.
-    let procs = OsProcesses::of_this_process();
+    let mut procs = Eligible::new();
     let put = |v: &[u8]| {
-        // A put fails only when the session is closing; the stop flag ends the loop then.
-        let _ = publisher.put(v.to_vec()).attachment(&marker[..]).wait();
+        let sent_ns = monotonic_ns();
+        put_checked(shared, &publisher, service, v, sent_ns);
+        sent_ns
     };
     while !shared.stopped() {
-        let mut fresh: Option<Vec<u8>> = None;
+        let mut fresh: Option<(Vec<u8>, Sent, u64)> = None;
         let mut looped = 0u64;
-        tolerate_interrupt(receive(Instant::now() + POLL, &mut |v, from| {
-            if !from.pid.is_some_and(|p| procs.eligible(p)) {
+        tolerate_interrupt(receive(Instant::now() + POLL, &mut |v, from, sent| {
+            let got_ns = monotonic_ns();
+            if !procs.eligible(from) {
                 shared.count(|s| s.strangers_not_exported += 1);
                 return Flow::Continue;
             }
             // Read per sample: the injecting port may appear while this thread waits.
             let own = shared.injectors[idx].get().copied();
             if wire::export_local(from.origin, own) {
-                fresh = Some(v.to_vec());
+                fresh = Some((v.to_vec(), sent, got_ns));
                 Flow::Stop
             } else {
                 looped += 1;
@@ -309,8 +447,15 @@ fn export_loop(
         if looped > 0 {
             shared.count(|s| s.loops_prevented += looped);
         }
-        if let Some(v) = fresh {
-            put(&v);
+        if let Some((v, sent, got_ns)) = fresh {
+            let put_ns = put(&v);
+            let done_ns = monotonic_ns();
+            shared.hop(&name, Hop::BusToBridge, sent.ns, got_ns);
+            shared.hop(&name, Hop::Encode, got_ns, put_ns);
+            shared.hop(&name, Hop::PutCall, put_ns, done_ns);
+            if let Some(tick) = sent.tick {
+                cross_direction_hops(shared, service, tick, sent.ns);
+            }
             latest = Some(v);
             last_put = Instant::now();
             shared.count(|s| *s.exported.entry(name.clone()).or_default() += 1);
@@ -329,22 +474,51 @@ fn export_loop(
     Ok(())
 }
 
+/// The hops that span both directions, as a local sample of `tick` sent at `sent_ns` is
+/// exported: on the world's host a new tick closes the previous one's bridged round trip; on
+/// a robots' host a robot's state times its turnaround from the tick's injection.
+fn cross_direction_hops(shared: &Shared, service: Service, tick: u64, sent_ns: u64) {
+    match service {
+        Service::WorldTick => {
+            if let Some(Some((published, last_in))) =
+                shared.marks(|m| m.tick_exported(tick, sent_ns))
+            {
+                shared.hop(
+                    &topic_name(service),
+                    Hop::BridgedRoundTrip,
+                    published,
+                    last_in,
+                );
+            }
+        }
+        Service::RobotState => {
+            if let Some(Some(injected)) = shared.marks(|m| m.injected_at(tick)) {
+                shared.hop(
+                    &topic_name(service),
+                    Hop::RobotTurnaround,
+                    injected,
+                    sent_ns,
+                );
+            }
+        }
+        _ => {}
+    }
+}
+
 fn export_map(shared: &Shared) -> Result<(), BridgeError> {
     let idx = index_of(Service::Map);
     let node = node(shared, &format!("bridge-out-{idx}"))?;
     let sub = node.slice_subscriber::<Obstacle, MapInfo>(Service::Map)?;
     let publisher = declare_publisher(shared, Service::Map)?;
-    let marker = wire::origin_marker(shared.bridge_id);
     let mut latest: Option<Vec<u8>> = None;
     let mut last_put = Instant::now();
-    let procs = OsProcesses::of_this_process();
+    let mut procs = Eligible::new();
     while !shared.stopped() {
         let got = tolerate_interrupt(sub.receive_latest_admitted_until(
             Instant::now() + POLL,
             shared.wait,
             |_, _, from| {
-                from.pid.is_some_and(|p| procs.eligible(p))
-                    && shared.injectors[idx].get().copied() != Some(from.origin)
+                procs.eligible(from) && shared.injectors[idx].get().copied() != Some(from.origin)
             },
         ))?
         .flatten();
@@ -355,7 +529,7 @@ fn export_map(shared: &Shared) -> Result<(), BridgeError> {
             continue;
         }
         if let Some(bytes) = &latest {
-            let _ = publisher.put(bytes.clone()).attachment(&marker[..]).wait();
+            put_checked(shared, &publisher, Service::Map, bytes, monotonic_ns());
             last_put = Instant::now();
         }
     }
@@ -435,77 +609,234 @@ where
     Ok(())
 }
 
-fn import(shared: &Shared) -> Result<(), BridgeError> {
-    let node = node(shared, "bridge-in")?;
+/// Where a message from Zenoh is injected on the local bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InjectIn {
+    /// In Zenoh's subscriber callback, on Zenoh's receiving thread: no hand-off.
+    #[default]
+    Callback,
+    /// On the bridge's own `bridge-in` thread, which the callback hands each message to
+    /// (one more thread wake-up per message).
+    Thread,
+}
+
+impl std::str::FromStr for InjectIn {
+    type Err = String;
+    /// `callback` or `thread`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "callback" => Ok(InjectIn::Callback),
+            "thread" => Ok(InjectIn::Thread),
+            _ => Err(format!("{s:?} is neither callback nor thread")),
+        }
+    }
+}
+
+/// The injecting side: the `bridge-in` node and every port made from it, with the admission
+/// state. iceoryx2's `ipc::Service` ports are not `Send` because a node and its ports share
+/// non-atomic reference counts; here they live and move only together, behind one mutex
+/// ([`Exclusive`]), so no two threads ever touch them at once.
+struct InjectSide {
+    inj: Injectors,
+    inbound: Inbound,
+    refusals: RefusalReport,
+    drops: BTreeMap<DropReason, u64>,
+    last_connect: Instant,
+    // Dropped last: the ports above are made from it.
+    node: SwarmNode,
+}
+
+/// [`InjectSide`] behind its mutex.
+struct Exclusive(InjectSide);
+
+// SAFETY: an `InjectSide` owns its node and all ports made from it (nothing of them is
+// shared with anything outside it), and it is only reached through one `Mutex`, which orders
+// every access; so the non-atomic reference counts between them are never touched by two
+// threads at once, which is all that makes iceoryx2's single-threaded ports `!Send`.
+unsafe impl Send for Exclusive {}
+
+type Guarded = Arc<Mutex<Option<Exclusive>>>;
+
+fn import(shared: Arc<Shared>, mode: InjectIn) -> Result<(), BridgeError> {
+    let node = node(&shared, "bridge-in")?;
     let swarm_id = shared.scope.swarm_id().to_string();
     let key_expr = wire::swarm_key_expr(&swarm_id)?;
-    let sub = shared
-        .session
-        .declare_subscriber(key_expr.clone())
-        .allowed_origin(Locality::Remote)
-        .wait()
-        .map_err(zenoh_err(format!("subscriber on {key_expr}")))?;
-    let mut inj = Injectors {
-        tick: None,
-        state: None,
-        oracle: None,
-        map: None,
-    };
-    let mut inbound = Inbound::new(shared.local.clone());
     // Refused messages by reason, for `swarm-ctl status`; a local stranger's sample the
     // export threads did not send out counts as an impostor's.
-    let mut refusals = RefusalReport::open(&node, SENDER_BRIDGE, 0)?;
-    let mut drops: BTreeMap<DropReason, u64> = BTreeMap::new();
-    let mut last_connect = Instant::now();
-    while !shared.stopped() {
-        if refusals.is_due() {
-            let strangers = shared
-                .stats
-                .lock()
-                .map(|s| s.strangers_not_exported)
-                .unwrap_or(0);
-            let mut all = drops.clone();
-            if strangers > 0 {
-                *all.entry(DropReason::Impostor).or_default() += strangers;
-            }
-            refusals.update(&all, false)?;
+    let refusals = RefusalReport::open(&node, SENDER_BRIDGE, 0)?;
+    let side: Guarded = Arc::new(Mutex::new(Some(Exclusive(InjectSide {
+        inj: Injectors {
+            tick: None,
+            state: None,
+            oracle: None,
+            map: None,
+        },
+        inbound: Inbound::new(shared.local.clone()),
+        refusals,
+        drops: BTreeMap::new(),
+        last_connect: Instant::now(),
+        node,
+    }))));
+    // The first error of an injection made in Zenoh's callback, for this thread to return.
+    let failed: Arc<Mutex<Option<BridgeError>>> = Arc::default();
+    // For the `thread` mode: bounded like Zenoh's own FIFO handler, which blocks when full.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(zenoh::sample::Sample, u64)>(256);
+    let sub = {
+        let (shared, side, failed, swarm_id) = (
+            shared.clone(),
+            side.clone(),
+            failed.clone(),
+            swarm_id.clone(),
+        );
+        shared
+            .clone()
+            .session
+            .declare_subscriber(key_expr.clone())
+            .allowed_origin(Locality::Remote)
+            .callback(move |sample| {
+                let arrived_ns = monotonic_ns();
+                if mode == InjectIn::Thread {
+                    let _ = tx.send((sample, arrived_ns));
+                    return;
+                }
+                if let Err(e) = with_side(&side, |s| {
+                    handle(&shared, s, &swarm_id, &sample, arrived_ns, arrived_ns)
+                }) {
+                    shared.stop.store(true, Ordering::SeqCst);
+                    if let Ok(mut f) = failed.lock() {
+                        f.get_or_insert(e);
+                    }
+                }
+            })
+            .wait()
+            .map_err(zenoh_err(format!("subscriber on {key_expr}")))?
+    };
+    let mut result = Ok(());
+    while !shared.stopped() && result.is_ok() {
+        result = with_side(&side, |s| housekeeping(&shared, s));
+        if result.is_err() {
+            break;
         }
-        if last_connect.elapsed() >= POLL {
-            // Late local joiners get the injected history (tick, map, oracle).
-            last_connect = Instant::now();
-            if let Some(p) = &inj.tick {
-                let _ = p.update_connections();
-            }
-            if let Some(p) = &inj.map {
-                let _ = p.update_connections();
-            }
-            if let Some(p) = &inj.oracle {
-                let _ = p.update_connections();
-            }
-        }
-        let sample = match sub.recv_timeout(POLL) {
-            Ok(Some(s)) => s,
-            Ok(None) => continue,
-            Err(e) => {
-                return Err(BridgeError::Zenoh {
-                    what: format!("receiving on {key_expr}"),
-                    reason: e.to_string(),
+        match rx.recv_timeout(POLL) {
+            Ok((sample, arrived_ns)) => {
+                let got_ns = monotonic_ns();
+                result = with_side(&side, |s| {
+                    handle(&shared, s, &swarm_id, &sample, arrived_ns, got_ns)
                 });
             }
-        };
-        let outcome = inject_one(shared, &node, &mut inj, &mut inbound, &swarm_id, &sample)?;
-        match outcome {
-            Ok(service) => {
-                shared.count(|s| *s.injected.entry(topic_name(service)).or_default() += 1)
-            }
-            Err(reject) => {
-                *drops.entry(reject).or_default() += 1;
-                shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1)
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                result = Err(BridgeError::Zenoh {
+                    what: format!("receiving on {key_expr}"),
+                    reason: "the subscriber is gone".into(),
+                });
             }
         }
     }
-    drop((inj, refusals));
-    drop(node);
+    // No callback runs after this; then the ports and the node go, on this thread.
+    let _ = sub.undeclare().wait();
+    let taken = side.lock().ok().and_then(|mut s| s.take());
+    drop(taken);
+    if let Some(e) = failed.lock().ok().and_then(|mut f| f.take()) {
+        return Err(e);
+    }
+    result
+}
+
+/// Runs `f` on the injecting side, if it is still there (it is taken at the stop).
+fn with_side(
+    side: &Guarded,
+    f: impl FnOnce(&mut InjectSide) -> Result<(), BridgeError>,
+) -> Result<(), BridgeError> {
+    match side.lock() {
+        Ok(mut g) => match g.as_mut() {
+            Some(Exclusive(s)) => f(s),
+            None => Ok(()),
+        },
+        Err(_) => Err(BridgeError::Thread {
+            name: "bridge-in".into(),
+            reason: "an injection panicked".into(),
+        }),
+    }
+}
+
+/// The periodic work of the injecting side: the refusal report, and late local joiners get
+/// the injected history (tick, map, oracle).
+fn housekeeping(shared: &Shared, s: &mut InjectSide) -> Result<(), BridgeError> {
+    if s.refusals.is_due() {
+        let strangers = shared
+            .stats
+            .lock()
+            .map(|s| s.strangers_not_exported)
+            .unwrap_or(0);
+        let mut all = s.drops.clone();
+        if strangers > 0 {
+            *all.entry(DropReason::Impostor).or_default() += strangers;
+        }
+        s.refusals.update(&all, false)?;
+    }
+    if s.last_connect.elapsed() >= POLL {
+        s.last_connect = Instant::now();
+        if let Some(p) = &s.inj.tick {
+            let _ = p.update_connections();
+        }
+        if let Some(p) = &s.inj.map {
+            let _ = p.update_connections();
+        }
+        if let Some(p) = &s.inj.oracle {
+            let _ = p.update_connections();
+        }
+    }
+    Ok(())
+}
+
+/// One message from Zenoh: checked, injected, counted and timed ([`Hop::Zenoh`] from the
+/// attachment's send time to `arrived_ns` in the callback, [`Hop::Handoff`] to `got_ns` on
+/// the injecting thread, [`Hop::Inject`]).
+fn handle(
+    shared: &Shared,
+    s: &mut InjectSide,
+    swarm_id: &str,
+    sample: &zenoh::sample::Sample,
+    arrived_ns: u64,
+    got_ns: u64,
+) -> Result<(), BridgeError> {
+    let outcome = inject_one(
+        shared,
+        &s.node,
+        &mut s.inj,
+        &mut s.inbound,
+        swarm_id,
+        sample,
+    )?;
+    match outcome {
+        Ok((service, tick)) => {
+            let done_ns = monotonic_ns();
+            let name = topic_name(service);
+            let sent_ns = sample
+                .attachment()
+                .and_then(|a| wire::sent_ns_of(&a.to_bytes()));
+            if let Some(sent_ns) = sent_ns {
+                shared.hop(&name, Hop::Zenoh, sent_ns, arrived_ns);
+            }
+            shared.hop(&name, Hop::Handoff, arrived_ns, got_ns);
+            shared.hop(&name, Hop::Inject, got_ns, done_ns);
+            match (service, tick) {
+                (Service::WorldTick, Some(t)) => {
+                    shared.marks(|m| m.tick_injected(t, done_ns));
+                }
+                (Service::RobotState, Some(t)) => {
+                    shared.marks(|m| m.state_injected(t, done_ns));
+                }
+                _ => {}
+            }
+            shared.count(|s| *s.injected.entry(name).or_default() += 1);
+        }
+        Err(reject) => {
+            *s.drops.entry(reject).or_default() += 1;
+            shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1);
+        }
+    }
     Ok(())
 }
 
@@ -516,7 +847,7 @@ fn inject_one(
     inbound: &mut Inbound,
     swarm_id: &str,
     sample: &zenoh::sample::Sample,
-) -> Result<Result<Service, Reject>, BridgeError> {
+) -> Result<Result<(Service, Option<u64>), Reject>, BridgeError> {
     let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
         return Ok(Err(Reject::NotForwarded));
     };
@@ -532,25 +863,27 @@ fn inject_one(
         Service::WorldTick => wire::tick_from_bytes(&bytes)
             .and_then(|t| fits(&inj.tick, t))
             .and_then(|t| admit(0).map(|()| t))
-            .map(|(t, slots)| inject_slice(shared, node, &mut inj.tick, service, &t, &slots)),
+            .map(|(t, slots)| {
+                inject_slice(shared, node, &mut inj.tick, service, &t, &slots).map(|()| t.tick())
+            }),
         Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
             .and_then(|v| admit(v.header.robot_id).map(|()| v))
-            .map(|v| inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))),
+            .map(|v| {
+                inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))
+                    .map(|()| v.tick())
+            }),
         Service::OracleTarget => wire::from_bytes::<OracleTarget>(&bytes)
             .and_then(|v| admit(0).map(|()| v))
-            .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v)),
+            .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v).map(|()| v.tick())),
         _ => wire::map_from_bytes(&bytes)
             .and_then(|m| fits(&inj.map, m))
             .and_then(|m| admit(0).map(|()| m))
             .map(|(info, obstacles)| {
-                inject_slice(shared, node, &mut inj.map, service, &info, &obstacles)
+                inject_slice(shared, node, &mut inj.map, service, &info, &obstacles).map(|()| None)
             }),
     };
     match checked {
-        Ok(sent) => {
-            sent?;
-            Ok(Ok(service))
-        }
+        Ok(sent) => Ok(Ok((service, sent?))),
         Err(r) => Ok(Err(r)),
     }
 }

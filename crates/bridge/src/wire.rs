@@ -57,6 +57,11 @@ pub type Reject = DropReason;
 pub trait Wire: Pod {
     /// The header, for the layout check.
     fn header(&self) -> &Header;
+    /// The world tick the message is of or answers, if it names one (for the bridge's
+    /// per-hop times, [`crate::hops`]).
+    fn tick(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// The world tick's user header (its slots follow it: [`tick_to_bytes`]).
@@ -64,15 +69,24 @@ impl Wire for WorldTick {
     fn header(&self) -> &Header {
         &self.header
     }
+    fn tick(&self) -> Option<u64> {
+        Some(self.tick)
+    }
 }
 impl Wire for RobotState {
     fn header(&self) -> &Header {
         &self.header
     }
+    fn tick(&self) -> Option<u64> {
+        Some(self.tick)
+    }
 }
 impl Wire for OracleTarget {
     fn header(&self) -> &Header {
         &self.header
+    }
+    fn tick(&self) -> Option<u64> {
+        Some(self.tick)
     }
 }
 impl Wire for MapInfo {
@@ -157,14 +171,30 @@ pub fn origin_marker(bridge_id: u64) -> [u8; 12] {
     m
 }
 
+/// The attachment a bridge puts on Zenoh with a message: its [`origin_marker`], then the
+/// time `put` was called (`CLOCK_MONOTONIC` ns, little-endian) for the per-hop times.
+pub fn attachment(bridge_id: u64, sent_ns: u64) -> [u8; 20] {
+    let mut a = [0u8; 20];
+    a[..12].copy_from_slice(&origin_marker(bridge_id));
+    a[12..].copy_from_slice(&sent_ns.to_le_bytes());
+    a
+}
+
+/// The send time an [`attachment`] carries (`None` for a bare origin marker).
+pub fn sent_ns_of(attachment: &[u8]) -> Option<u64> {
+    let t: [u8; 8] = attachment.get(12..20)?.try_into().ok()?;
+    Some(u64::from_le_bytes(t))
+}
+
 /// The bridge that sent a message with `attachment`, if bridge `own_id` may inject it: it
 /// must carry another bridge's marker (a message without one did not come from a bridge and
-/// one with ours is our own coming back).
+/// one with ours is our own coming back); the marker may be followed by a send time
+/// ([`attachment`]).
 pub fn accept_origin(attachment: Option<&[u8]>, own_id: u64) -> Result<u64, Reject> {
     match attachment {
-        Some(a) if a.len() == 12 && &a[..4] == b"HFCB" => {
+        Some(a) if (a.len() == 12 || a.len() == 20) && &a[..4] == b"HFCB" => {
             let mut id = [0u8; 8];
-            id.copy_from_slice(&a[4..]);
+            id.copy_from_slice(&a[4..12]);
             let id = u64::from_le_bytes(id);
             if id == own_id {
                 Err(Reject::Unmarked)
@@ -293,6 +323,15 @@ mod tests {
         assert_eq!(accept_origin(Some(&origin_marker(8)), 7), Ok(8));
         assert_eq!(accept_origin(None, 7), Err(Reject::Unmarked));
         assert_eq!(accept_origin(Some(b"HFCB"), 7), Err(Reject::Unmarked));
+        let timed = attachment(8, 12_345);
+        assert_eq!(accept_origin(Some(&timed), 7), Ok(8));
+        assert_eq!(
+            accept_origin(Some(&attachment(7, 1)), 7),
+            Err(Reject::Unmarked)
+        );
+        assert_eq!(sent_ns_of(&timed), Some(12_345));
+        assert_eq!(sent_ns_of(&mine), None);
+        assert_eq!(accept_origin(Some(&timed[..19]), 7), Err(Reject::Unmarked));
     }
 
     #[test]
