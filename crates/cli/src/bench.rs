@@ -129,6 +129,12 @@ struct BridgeArgs {
     /// The first seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// A split run per seed with this environment for both hosts, `NAME:VAR=VALUE …`, e.g.
+    /// `lowlat:HFC_BRIDGE_ZENOH=transport/unicast/lowlatency=true` (repeatable; default: one
+    /// run with the build's defaults). Variants run back to back after each seed's
+    /// single-host run; the first is the one the run's `split` reports.
+    #[arg(long = "variant", value_name = "NAME:ENV")]
+    variants: Vec<bench::bridge::Variant>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -271,11 +277,14 @@ fn swarm(a: SwarmArgs) -> Result<(), CliError> {
 }
 
 fn bridge(a: BridgeArgs) -> Result<(), CliError> {
-    let opts = bench::bridge::BridgeBenchOptions {
+    let mut opts = bench::bridge::BridgeBenchOptions {
         runs: a.runs,
         seed: a.seed,
         ..Default::default()
     };
+    if !a.variants.is_empty() {
+        opts.variants = a.variants;
+    }
     if !a.json {
         println!("{}", bench::MachineInfo::current());
     }
