@@ -75,7 +75,7 @@ pub struct HopSummary {
 /// The recorded durations, by service (topic name tail, e.g. `world/tick`) and hop.
 #[derive(Debug, Clone, Default)]
 pub struct HopLog {
-    samples: BTreeMap<(String, Hop), Vec<u32>>,
+    samples: BTreeMap<String, BTreeMap<Hop, Vec<u32>>>,
 }
 
 impl HopLog {
@@ -85,10 +85,12 @@ impl HopLog {
         let Some(d) = to_ns.checked_sub(from_ns).filter(|d| *d <= MAX_NS) else {
             return;
         };
-        let v = match self.samples.get_mut(&(service.to_string(), hop)) {
-            Some(v) => v,
-            None => self.samples.entry((service.to_string(), hop)).or_default(),
+        // No allocation once the service is known: this runs for every forwarded sample.
+        let hops = match self.samples.get_mut(service) {
+            Some(h) => h,
+            None => self.samples.entry(service.to_string()).or_default(),
         };
+        let v = hops.entry(hop).or_default();
         if v.len() < MAX_SAMPLES {
             v.push(u32::try_from(d).unwrap_or(u32::MAX));
         }
@@ -98,8 +100,9 @@ impl HopLog {
     pub fn summary(&self) -> BTreeMap<String, HopSummary> {
         self.samples
             .iter()
-            .filter(|(_, v)| !v.is_empty())
-            .map(|((service, hop), v)| {
+            .flat_map(|(service, hops)| hops.iter().map(move |(hop, v)| (service, hop, v)))
+            .filter(|(_, _, v)| !v.is_empty())
+            .map(|(service, hop, v)| {
                 let mut s = v.clone();
                 s.sort_unstable();
                 let at = |q: f64| {
