@@ -172,9 +172,10 @@ pub enum IpcError {
         source: ServiceListError,
     },
 
-    /// A wait strategy's text form is not `spin`, `block` or `spin-then-block:<µs>`.
+    /// A wait strategy's text form is not `auto`, `spin`, `block` or
+    /// `spin-then-block:<µs>`.
     #[error(
-        "invalid wait strategy {text:?}: expected spin, block or spin-then-block:<microseconds>"
+        "invalid wait strategy {text:?}: expected auto, spin, block or spin-then-block:<microseconds>"
     )]
     InvalidWaitStrategy {
         /// The text given.

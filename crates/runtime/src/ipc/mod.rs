@@ -42,7 +42,7 @@ pub use topic::{
     PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
     TopicSubscriber,
 };
-pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, wait_loop};
+pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, blocking_waits, wait_loop};
 
 pub use iceoryx2::prelude::SignalHandlingMode;
 

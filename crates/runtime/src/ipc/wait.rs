@@ -5,6 +5,13 @@
 //! nothing, waits according to a [`WaitStrategy`]. Whatever the strategy, a receiver always
 //! polls the subscriber before deciding to wait, so no sample is missed: a sample sent after
 //! the poll leaves a pending notification that ends the next block at once.
+//!
+//! Spinning only pays while every process of the lock-step loop has a core of its own: a
+//! process that spins (even yielding) on a host with more runnable processes than cores takes
+//! the core from the processes it waits for. [`WaitStrategy::Auto`], the default, therefore
+//! resolves per process ([`WaitStrategy::resolve`]) to a short spin when the swarm's processes
+//! fit the host's cores and to [`WaitStrategy::Block`] otherwise (BENCHMARKS.md, "Fan-out and
+//! fan-in at scale (issue 18 item 3)").
 
 use std::time::{Duration, Instant};
 
@@ -27,25 +34,61 @@ pub enum WaitStrategy {
         /// How long to spin before blocking.
         spin: Duration,
     },
+    /// Chosen by each process for the swarm it is part of ([`WaitStrategy::resolve`]):
+    /// spin-then-block with [`DEFAULT_SPIN_MICROS`] while the swarm's processes fit the
+    /// host's cores, [`WaitStrategy::Block`] when they outnumber them. Unresolved (a process
+    /// that does not know the swarm's size) it blocks.
+    Auto,
 }
 
 impl Default for WaitStrategy {
-    /// Spin-then-block with a 50 µs spin: pure spinning is as fast on an idle host, but its
-    /// tail collapses to the scheduler quantum as soon as another process wants a core;
-    /// blocking pays a kernel wake-up every round; a short spin keeps the idle-host latency
-    /// with the best tail under contention (one world and four robot processes on two cores:
-    /// `cargo test --release -p hfc-bench --lib fanout::tests::fanout_wait_strategies --
-    /// --ignored --nocapture`; the table is in BENCHMARKS.md, "Choosing the default wait
-    /// strategy").
+    /// [`WaitStrategy::Auto`]: a spin only where every process has a core. A 50 µs spin was
+    /// the fastest for one world and four robot processes on an idle host with cores to spare
+    /// (BENCHMARKS.md, "Choosing the default wait strategy"), but once the processes
+    /// outnumber the cores every spinning process delays the ones it waits for: on the 2-core
+    /// machine blocking was faster at every N from 4 to 64 (BENCHMARKS.md, "Fan-out and
+    /// fan-in at scale (issue 18 item 3)").
     fn default() -> Self {
-        WaitStrategy::SpinThenBlock {
-            spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
+        WaitStrategy::Auto
+    }
+}
+
+/// Spin window of [`WaitStrategy::Auto`] when it spins, microseconds.
+pub const DEFAULT_SPIN_MICROS: u64 = 50;
+
+impl WaitStrategy {
+    /// The strategy a process of a loop of `processes` runnable processes (a swarm: its
+    /// robots and the world) uses on this host: [`WaitStrategy::Auto`] becomes a
+    /// [`DEFAULT_SPIN_MICROS`] spin-then-block if `processes` is at most the host's cores
+    /// (`std::thread::available_parallelism`), else [`WaitStrategy::Block`]; any other
+    /// strategy stays as it is.
+    pub fn resolve(self, processes: usize) -> WaitStrategy {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        self.resolve_for(processes, cores)
+    }
+
+    /// As [`WaitStrategy::resolve`] on a host of `cores` cores.
+    pub fn resolve_for(self, processes: usize, cores: usize) -> WaitStrategy {
+        match self {
+            WaitStrategy::Auto if processes <= cores => WaitStrategy::SpinThenBlock {
+                spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
+            },
+            WaitStrategy::Auto => WaitStrategy::Block,
+            other => other,
         }
     }
 }
 
-/// Spin window of the default strategy, microseconds.
-pub const DEFAULT_SPIN_MICROS: u64 = 50;
+thread_local! {
+    /// Blocking waits this thread started ([`blocking_waits`]).
+    static BLOCKING_WAITS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many times this thread blocked on a listener in [`wait_loop`] so far: each is a sleep
+/// and a kernel wake-up (the benchmarks count a round's wake-ups with it).
+pub fn blocking_waits() -> u64 {
+    BLOCKING_WAITS.with(|c| c.get())
+}
 
 /// What a receive call ended with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,10 +128,11 @@ pub fn wait_loop(
         }
         let block = match strategy {
             WaitStrategy::Spin => false,
-            WaitStrategy::Block => true,
+            WaitStrategy::Block | WaitStrategy::Auto => true,
             WaitStrategy::SpinThenBlock { spin } => now.duration_since(start) >= spin,
         };
         if block {
+            BLOCKING_WAITS.with(|c| c.set(c.get() + 1));
             match listener.timed_wait(|_| {}, deadline - now) {
                 Ok(_) => {}
                 Err(ListenerWaitError::InterruptSignal) => {
@@ -110,9 +154,11 @@ pub fn wait_loop(
 }
 
 impl std::fmt::Display for WaitStrategy {
-    /// `spin`, `block` or `spin-then-block:<µs>` (the form its `FromStr` impl reads).
+    /// `auto`, `spin`, `block` or `spin-then-block:<µs>` (the form its `FromStr` impl
+    /// reads).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            WaitStrategy::Auto => write!(f, "auto"),
             WaitStrategy::Spin => write!(f, "spin"),
             WaitStrategy::Block => write!(f, "block"),
             WaitStrategy::SpinThenBlock { spin } => {
@@ -125,12 +171,13 @@ impl std::fmt::Display for WaitStrategy {
 impl std::str::FromStr for WaitStrategy {
     type Err = IpcError;
 
-    /// Parses `spin`, `block` or `spin-then-block:<µs>`.
+    /// Parses `auto`, `spin`, `block` or `spin-then-block:<µs>`.
     fn from_str(text: &str) -> Result<Self, IpcError> {
         let refuse = || IpcError::InvalidWaitStrategy {
             text: text.to_string(),
         };
         match text {
+            "auto" => Ok(WaitStrategy::Auto),
             "spin" => Ok(WaitStrategy::Spin),
             "block" => Ok(WaitStrategy::Block),
             _ => {
@@ -159,6 +206,7 @@ mod tests {
             WaitStrategy::SpinThenBlock {
                 spin: Duration::from_micros(250),
             },
+            WaitStrategy::Auto,
             WaitStrategy::default(),
         ] {
             assert_eq!(s.to_string().parse::<WaitStrategy>().ok(), Some(s));
@@ -169,8 +217,24 @@ mod tests {
             "spin-then-block",
             "spin-then-block:x",
             "block:1",
+            "Auto",
         ] {
             assert!(bad.parse::<WaitStrategy>().is_err(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn auto_spins_only_when_the_processes_fit_the_cores() {
+        let spin = WaitStrategy::SpinThenBlock {
+            spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
+        };
+        assert_eq!(WaitStrategy::Auto.resolve_for(2, 2), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(5, 8), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(3, 2), WaitStrategy::Block);
+        assert_eq!(WaitStrategy::Auto.resolve_for(65, 2), WaitStrategy::Block);
+        // An explicit strategy is kept whatever the host.
+        assert_eq!(WaitStrategy::Spin.resolve_for(65, 2), WaitStrategy::Spin);
+        assert_eq!(spin.resolve_for(65, 2), spin);
+        assert_eq!(WaitStrategy::default(), WaitStrategy::Auto);
     }
 }

@@ -144,6 +144,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         None
     };
     let pid = std::process::id();
+    // The robots and the world share the host's cores (`WaitStrategy::Auto`).
+    let wait = opts.wait.resolve(cfg.hunters + 1);
     let mut seq = 0u64;
     let mut last_answered: Option<(u32, u64)> = None;
     let mut oracle: Option<shm_layout::OracleTarget> = None;
@@ -155,7 +157,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         }
         let until = Instant::now() + Duration::from_millis(100);
         let Some((t, slots)) =
-            ticks.receive_latest_admitted_until(until, opts.wait, |t, slots, from| {
+            ticks.receive_latest_admitted_until(until, wait, |t, slots, from| {
                 gate.admit(&tick_view(t, slots, from.pid, world_size), &procs)
                     .is_ok()
             })?
@@ -210,15 +212,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         }
         let oracle_target = match &oracle_sub {
             Some(sub) => {
-                let found = wait_for_oracle(
-                    &term,
-                    sub,
-                    &mut oracle,
-                    t.tick,
-                    opts.wait,
-                    &mut gate,
-                    &procs,
-                )?;
+                let found =
+                    wait_for_oracle(&term, sub, &mut oracle, t.tick, wait, &mut gate, &procs)?;
                 if !found {
                     continue;
                 }

@@ -471,6 +471,8 @@ fn wait_for_states(
     let soft = Duration::from_millis(sw.deadline_ms);
     let hard = Duration::from_millis(sw.stall_timeout_ms);
     let startup = Duration::from_millis(opts.startup_timeout_ms);
+    // The world and its robots share the host's cores (`WaitStrategy::Auto`).
+    let wait = opts.wait.resolve(opts.cfg.hunters + 1);
     // An external slot's robot is nobody's child: any live local process is eligible.
     let anyone = OsProcesses { launcher: None };
     loop {
@@ -478,7 +480,7 @@ fn wait_for_states(
             return Ok(());
         }
         let until = Instant::now() + soft.min(Duration::from_millis(20));
-        states.receive_until_from(until, opts.wait, |s, from| {
+        states.receive_until_from(until, wait, |s, from| {
             let slot = s.header.robot_id as usize;
             let rules = if opts.external.contains(&slot) {
                 &anyone
