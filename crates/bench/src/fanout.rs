@@ -23,7 +23,7 @@ pub const BENCH_CHILD_ENV: &str = "HFC_IPC_BENCH_CHILD";
 /// Settings of one fan-out measurement.
 #[derive(Debug, Clone, Copy)]
 pub struct FanoutBenchOptions {
-    /// Robot processes, `1..=MAX_FANOUT_ROBOTS`.
+    /// Robot processes, `1..=MAX_FANOUT_ROBOTS` (1024).
     pub robots: u32,
     /// Measured rounds.
     pub rounds: usize,
@@ -201,8 +201,66 @@ pub fn run_echo_robot(
     }
 }
 
-/// Most robots a fan-out measurement takes: the answers are tracked in one `u64` mask.
-pub const MAX_FANOUT_ROBOTS: usize = 64;
+/// Most robots a fan-out measurement takes: as many as a swarm has slots
+/// ([`shm_layout::MAX_ROBOTS`]); the answers are tracked in an [`Answers`] bitset.
+pub const MAX_FANOUT_ROBOTS: usize = shm_layout::MAX_ROBOTS;
+
+/// Which of N robots answered the current round: one bit per robot, any N.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Answers {
+    words: Vec<u64>,
+    robots: usize,
+    count: usize,
+}
+
+impl Answers {
+    /// No answer yet from any of `robots` robots.
+    pub fn new(robots: usize) -> Answers {
+        Answers {
+            words: vec![0; robots.div_ceil(64)],
+            robots,
+            count: 0,
+        }
+    }
+
+    /// Forgets every answer (the next round).
+    pub fn clear(&mut self) {
+        self.words.fill(0);
+        self.count = 0;
+    }
+
+    /// Records robot `id`'s answer; `true` if it is its first this round (an id outside
+    /// `0..robots` is ignored and gives `false`).
+    pub fn mark(&mut self, id: usize) -> bool {
+        if id >= self.robots {
+            return false;
+        }
+        let (word, bit) = (id / 64, 1u64 << (id % 64));
+        let first = self.words[word] & bit == 0;
+        if first {
+            self.words[word] |= bit;
+            self.count += 1;
+        }
+        first
+    }
+
+    /// How many robots answered.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// Every robot answered.
+    pub fn all(&self) -> bool {
+        self.count == self.robots
+    }
+
+    /// The robots that did not answer yet, as a list for error messages.
+    pub fn missing(&self) -> Vec<usize> {
+        (0..self.robots)
+            .filter(|id| self.words[id / 64] & (1u64 << (id % 64)) == 0)
+            .collect()
+    }
+}
 
 /// Measures fan-out rounds between this process (the world) and `options.robots` robot
 /// processes that `spawn` starts from an echo-robot spec (the caller decides how: re-exec
@@ -219,6 +277,11 @@ pub fn bench_fanout(
             options.robots
         )));
     }
+    // `auto` becomes what the world and its robots would use on this host.
+    let options = &FanoutBenchOptions {
+        strategy: options.strategy.resolve(options.robots as usize + 1),
+        ..*options
+    };
     let node = SwarmNode::create(scope, "bench-world")?;
     let ticks = node.slice_publisher_sized::<RobotSlot, WorldTick>(
         Service::WorldTick,
@@ -233,16 +296,11 @@ pub fn bench_fanout(
                 .map_err(|e| IpcError::Bench(format!("cannot start echo robot {robot_id}: {e}")))?;
             children.push(child);
         }
-        let all: u64 = if options.robots == 64 {
-            u64::MAX
-        } else {
-            (1u64 << options.robots) - 1
-        };
         let mut world = BenchWorld {
             ticks: &ticks,
             slots: vec![RobotSlot::default(); options.robots as usize],
             states: &states,
-            all,
+            answers: Answers::new(options.robots as usize),
             robots: options.robots,
             tick: 0,
         };
@@ -273,7 +331,7 @@ struct BenchWorld<'a> {
     /// The tick's slots (as many as robots; their content is not read).
     slots: Vec<RobotSlot>,
     states: &'a TopicSubscriber<RobotState>,
-    all: u64,
+    answers: Answers,
     robots: u32,
     tick: u64,
 }
@@ -297,11 +355,12 @@ impl BenchWorld<'_> {
     /// first sample on a new connection is slow) before anything is timed.
     fn handshake(&mut self, timeout: Duration) -> Result<(), IpcError> {
         let give_up = Instant::now() + timeout;
-        let mut seen = 0u64;
-        while seen != self.all {
+        let mut seen = Answers::new(self.robots as usize);
+        while !seen.all() {
             if Instant::now() >= give_up {
                 return Err(IpcError::Bench(format!(
-                    "echo robots did not all answer within {timeout:?} (answered mask {seen:#x})"
+                    "echo robots did not all answer within {timeout:?} (silent: {:?})",
+                    seen.missing()
                 )));
             }
             self.send_tick(false)?;
@@ -309,7 +368,7 @@ impl BenchWorld<'_> {
                 Instant::now() + Duration::from_millis(10),
                 WaitStrategy::Block,
                 |s| {
-                    seen |= 1u64 << (s.header.robot_id % 64);
+                    seen.mark(s.header.robot_id as usize);
                     Flow::Continue
                 },
             )?;
@@ -331,13 +390,13 @@ impl BenchWorld<'_> {
     ) -> Result<Option<Duration>, IpcError> {
         let start = Instant::now();
         let tick = self.send_tick(false)?;
-        let mut answered = 0u64;
-        let all = self.all;
+        let answered = &mut self.answers;
+        answered.clear();
         let outcome = self.states.receive_until(start + timeout, strategy, |s| {
             if s.tick == tick {
-                answered |= 1u64 << (s.header.robot_id % 64);
+                answered.mark(s.header.robot_id as usize);
             }
-            if answered == all {
+            if answered.all() {
                 Flow::Stop
             } else {
                 Flow::Continue
@@ -349,16 +408,16 @@ impl BenchWorld<'_> {
 
     fn finish(&mut self) -> Result<(), IpcError> {
         let tick = self.send_tick(true)?;
-        let mut answered = 0u64;
-        let all = self.all;
+        let answered = &mut self.answers;
+        answered.clear();
         self.states.receive_until(
             Instant::now() + Duration::from_secs(2),
             WaitStrategy::Block,
             |s| {
                 if s.tick == tick {
-                    answered |= 1u64 << (s.header.robot_id % 64);
+                    answered.mark(s.header.robot_id as usize);
                 }
-                if answered == all {
+                if answered.all() {
                     Flow::Stop
                 } else {
                     Flow::Continue
@@ -443,6 +502,24 @@ pub(crate) mod tests {
                 .unwrap_or_else(|e| panic!("{strategy}: {e}"));
             assert_eq!(report.round.count + report.timeouts, 50, "{report}");
             swarm.assert_empty();
+        }
+    }
+
+    #[test]
+    fn answers_track_any_number_of_robots() {
+        for n in [1, 63, 64, 65, 256, MAX_FANOUT_ROBOTS] {
+            let mut a = Answers::new(n);
+            assert!(!a.all());
+            for id in (0..n).rev() {
+                assert!(a.mark(id), "{n}: first answer of {id}");
+                assert!(!a.mark(id), "{n}: second answer of {id}");
+            }
+            assert!(!a.mark(n), "an id past the swarm is ignored");
+            assert!(a.all() && a.count() == n && a.missing().is_empty());
+            a.clear();
+            assert_eq!(a.count(), 0);
+            a.mark(n - 1);
+            assert_eq!(a.missing().len(), n - 1);
         }
     }
 

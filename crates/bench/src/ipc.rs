@@ -15,14 +15,21 @@
 //! `warmup` rounds have run unmeasured. A round that misses its timeout is counted in
 //! `timeouts` and not measured. Robots answer immediately (no compute): this is transport
 //! only; `swarm bench swarm` measures the real swarm.
+//!
+//! Each round is also broken down ([`RoundBreakdown`], medians over the rounds): the world's
+//! publish (the tick into shared memory, or written to every socket), its notify (iceoryx2's
+//! wake-up of every listener), the first and the last robot's wake (tick publish → robot
+//! holds it), the gathering of the answers (notify done → last answer in), and how many times
+//! the world blocked in a round (each a sleep and a kernel wake-up). Any N up to
+//! [`MAX_FANOUT_ROBOTS`] (1024): the answers are an [`Answers`] bitset.
 
 use super::child::{ChildSpec, Children, Spawner};
-use super::fanout::MAX_FANOUT_ROBOTS;
+use super::fanout::{Answers, MAX_FANOUT_ROBOTS};
 use super::transport::{SocketServer, Stream, connect};
 use super::wire::{read_tick, read_value, write_tick, write_value};
 use super::{BenchError, MachineInfo, Percentiles, Transport};
 use hfc_runtime::ipc::{
-    Flow, SlicePublisher, SwarmNode, SwarmScope, TopicSubscriber, monotonic_ns,
+    Flow, SlicePublisher, SwarmNode, SwarmScope, TopicSubscriber, blocking_waits, monotonic_ns,
 };
 use serde::{Deserialize, Serialize};
 use shm_layout::header::SENDER_WORLD;
@@ -44,7 +51,7 @@ const STARTUP: Duration = Duration::from_secs(30);
 /// Settings of `swarm bench ipc`.
 #[derive(Debug, Clone)]
 pub struct IpcBenchOptions {
-    /// Swarm sizes N, each `1..=64` ([`MAX_FANOUT_ROBOTS`]).
+    /// Swarm sizes N, each `1..=1024` ([`MAX_FANOUT_ROBOTS`]).
     pub hunters: Vec<u32>,
     /// Transports, measured in this order for each N.
     pub transports: Vec<Transport>,
@@ -61,6 +68,9 @@ pub struct IpcBenchOptions {
     /// Wait strategy of the `iceoryx2` transport (world and robots); default the swarm's
     /// ([`hfc_runtime::ipc::WaitStrategy::default`]). `iceoryx2-poll` always spins.
     pub iceoryx2_wait: hfc_runtime::ipc::WaitStrategy,
+    /// The world's own wait strategy on the iceoryx2 transports, if not the robots' (a
+    /// world that spins while its robots block, say).
+    pub world_wait: Option<hfc_runtime::ipc::WaitStrategy>,
 }
 
 impl IpcBenchOptions {
@@ -75,6 +85,7 @@ impl IpcBenchOptions {
             round_timeout: Duration::from_secs(2),
             swarm_id: super::unique_swarm_id("ipc"),
             iceoryx2_wait: hfc_runtime::ipc::WaitStrategy::default(),
+            world_wait: None,
         }
     }
 
@@ -113,8 +124,7 @@ impl IpcBenchOptions {
             .find(|n| **n == 0 || **n as usize > MAX_FANOUT_ROBOTS)
         {
             return Err(BenchError::BadInput(format!(
-                "--hunters {n}: each size must be in 1..={MAX_FANOUT_ROBOTS} (the answers are \
-                 tracked in one 64-bit mask)"
+                "--hunters {n}: each size must be in 1..={MAX_FANOUT_ROBOTS} (a swarm's slots)"
             )));
         }
         if self.rounds == 0 || self.rounds_large == 0 {
@@ -152,6 +162,29 @@ pub struct IpcResult {
     pub wait: String,
     /// Against iceoryx2 at the same N; absent for iceoryx2 itself when not measured.
     pub ratio_to_iceoryx2: Option<Ratios>,
+    /// Where a round's time goes (absent in reports written before it was measured).
+    #[serde(default)]
+    pub breakdown: Option<RoundBreakdown>,
+}
+
+/// One round taken apart, medians over the measured rounds, µs (`world_blocks`: mean).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RoundBreakdown {
+    /// The world puts the tick into shared memory (iceoryx2: loan, copy, send) or writes it
+    /// to every connection (sockets, which need no separate wake-up).
+    pub publish_us: f64,
+    /// iceoryx2's notify of every listener of the tick (0 for the sockets).
+    pub notify_us: f64,
+    /// Tick publish → the first robot holds it.
+    pub first_wake_us: f64,
+    /// Tick publish → the last robot holds it.
+    pub last_wake_us: f64,
+    /// Notify done → the world holds every answer: the robots' wake-ups, their answers and
+    /// the world's own wake-ups.
+    pub gather_us: f64,
+    /// Times the world blocked on its listener per round (mean; 0 for the sockets, whose
+    /// reads block without being counted).
+    pub world_blocks: f64,
 }
 
 /// The result of `swarm bench ipc`.
@@ -215,6 +248,12 @@ pub fn add_ratios(results: &mut [IpcResult]) {
 struct Samples {
     round_trip: Vec<u64>,
     one_way: Vec<u64>,
+    publish: Vec<u64>,
+    notify: Vec<u64>,
+    first_wake: Vec<u64>,
+    last_wake: Vec<u64>,
+    gather: Vec<u64>,
+    world_blocks: u64,
     timeouts: usize,
 }
 
@@ -223,7 +262,40 @@ impl Samples {
         Samples {
             round_trip: Vec::with_capacity(rounds),
             one_way: Vec::with_capacity(rounds * n as usize),
+            publish: Vec::with_capacity(rounds),
+            notify: Vec::with_capacity(rounds),
+            first_wake: Vec::with_capacity(rounds),
+            last_wake: Vec::with_capacity(rounds),
+            gather: Vec::with_capacity(rounds),
+            world_blocks: 0,
             timeouts: 0,
+        }
+    }
+
+    /// Records one completed round: its phases' ends (ns on `CLOCK_MONOTONIC`: start,
+    /// published, notified, last answer in) and the one-way samples pushed since `mark`.
+    fn round(&mut self, [start, published, notified, end]: [u64; 4], mark: usize, blocks: u64) {
+        let ways = &self.one_way[mark..];
+        self.round_trip.push(end.saturating_sub(start));
+        self.publish.push(published.saturating_sub(start));
+        self.notify.push(notified.saturating_sub(published));
+        self.first_wake
+            .push(ways.iter().copied().min().unwrap_or_default());
+        self.last_wake
+            .push(ways.iter().copied().max().unwrap_or_default());
+        self.gather.push(end.saturating_sub(notified));
+        self.world_blocks += blocks;
+    }
+
+    fn breakdown(&mut self) -> RoundBreakdown {
+        let p50 = |v: &mut Vec<u64>| Percentiles::of_ns(v).p50_us;
+        RoundBreakdown {
+            publish_us: p50(&mut self.publish),
+            notify_us: p50(&mut self.notify),
+            first_wake_us: p50(&mut self.first_wake),
+            last_wake_us: p50(&mut self.last_wake),
+            gather_us: p50(&mut self.gather),
+            world_blocks: self.world_blocks as f64 / self.round_trip.len().max(1) as f64,
         }
     }
 }
@@ -248,7 +320,8 @@ fn measure(
     let mut children = Children::new(Duration::from_secs(10));
     let mut samples = Samples::new(rounds, n);
     let mut tick = 0u64;
-    let wait = opts.wait_of(transport);
+    // `auto` becomes what the world and its n robots would use on this host.
+    let wait = opts.wait_of(transport).map(|w| w.resolve(n as usize + 1));
     let elapsed = match wait {
         Some(strategy) => {
             let scope = SwarmScope::new(&opts.swarm_id)?;
@@ -260,9 +333,12 @@ fn measure(
                 )?,
                 slots: vec![RobotSlot::default(); n as usize],
                 states: node.subscriber::<RobotState>(Service::RobotState)?,
-                strategy,
+                strategy: opts
+                    .world_wait
+                    .map_or(strategy, |w| w.resolve(n as usize + 1)),
                 n,
                 timeout: opts.round_timeout,
+                answers: Answers::new(n as usize),
             };
             for robot_id in 0..n {
                 children.spawn(
@@ -309,6 +385,7 @@ fn measure(
         }
     };
     let completed = samples.round_trip.len();
+    let breakdown = samples.breakdown();
     Ok(IpcResult {
         transport,
         hunters: n,
@@ -322,8 +399,15 @@ fn measure(
         },
         warmup_rounds: warmup,
         timeouts: samples.timeouts,
-        wait: wait.map_or_else(|| "blocking read".to_string(), |w| w.to_string()),
+        wait: match (wait, opts.world_wait) {
+            (None, _) => "blocking read".to_string(),
+            (Some(w), Some(world)) => {
+                format!("{w}, world {}", world.resolve(n as usize + 1))
+            }
+            (Some(w), _) => w.to_string(),
+        },
         ratio_to_iceoryx2: None,
+        breakdown: Some(breakdown),
     })
 }
 
@@ -357,18 +441,14 @@ struct IceWorld {
     strategy: hfc_runtime::ipc::WaitStrategy,
     n: u32,
     timeout: Duration,
+    /// This round's answers.
+    answers: Answers,
 }
 
 impl IceWorld {
-    fn all_mask(&self) -> u64 {
-        if self.n as usize >= 64 {
-            u64::MAX
-        } else {
-            (1u64 << self.n) - 1
-        }
-    }
-
-    fn publish(&self, tick: u64, done: bool) -> Result<u64, BenchError> {
+    /// Sends tick `tick` and notifies; returns the publish timestamp and the time the
+    /// sample was delivered (before the notify).
+    fn publish(&self, tick: u64, done: bool) -> Result<(u64, u64), BenchError> {
         let sent = monotonic_ns();
         let info = WorldTick {
             header: Header::new(SENDER_WORLD, 0, tick, sent),
@@ -377,21 +457,25 @@ impl IceWorld {
             done: u8::from(done),
             ..WorldTick::default()
         };
-        self.ticks.send(&info, &self.slots)?;
-        Ok(sent)
+        self.ticks.send_quiet(&info, &self.slots)?;
+        let delivered = monotonic_ns();
+        self.ticks.notify()?;
+        Ok((sent, delivered))
     }
 
     /// Repeats ticks until every robot answered one (the first sample on a new connection
     /// is slow), then drops the stragglers.
     fn handshake(&mut self, tick: &mut u64, children: &mut Children) -> Result<(), BenchError> {
         let give_up = Instant::now() + STARTUP;
-        let all = self.all_mask();
-        let mut seen = 0u64;
-        while seen != all {
+        let mut seen = Answers::new(self.n as usize);
+        while !seen.all() {
             children.check_running()?;
             if Instant::now() >= give_up {
+                let missing = seen.missing();
                 return Err(BenchError::Child(format!(
-                    "robots did not all answer within {STARTUP:?} (answered mask {seen:#x})"
+                    "robots did not all answer within {STARTUP:?} ({} silent, first {:?})",
+                    missing.len(),
+                    &missing[..missing.len().min(8)]
                 )));
             }
             *tick += 1;
@@ -400,7 +484,7 @@ impl IceWorld {
                 Instant::now() + Duration::from_millis(10),
                 hfc_runtime::ipc::WaitStrategy::Block,
                 |s| {
-                    seen |= 1u64 << (s.header.robot_id % 64);
+                    seen.mark(s.header.robot_id as usize);
                     Flow::Continue
                 },
             )?;
@@ -417,21 +501,19 @@ impl IceWorld {
 impl FanoutWorld for IceWorld {
     fn round(&mut self, tick: u64, measure: bool, out: &mut Samples) -> Result<bool, BenchError> {
         let start = monotonic_ns();
-        let sent = self.publish(tick, false)?;
-        let all = self.all_mask();
-        let mut answered = 0u64;
+        let (sent, delivered) = self.publish(tick, false)?;
+        let notified = monotonic_ns();
+        let blocks = blocking_waits();
+        let answered = &mut self.answers;
+        answered.clear();
         let mark = out.one_way.len();
         let outcome =
             self.states
                 .receive_until(Instant::now() + self.timeout, self.strategy, |s| {
-                    let bit = 1u64 << (s.header.robot_id % 64);
-                    if s.tick == tick && answered & bit == 0 {
-                        answered |= bit;
-                        if measure {
-                            out.one_way.push(s.header.timestamp_ns.saturating_sub(sent));
-                        }
+                    if s.tick == tick && answered.mark(s.header.robot_id as usize) && measure {
+                        out.one_way.push(s.header.timestamp_ns.saturating_sub(sent));
                     }
-                    if answered == all {
+                    if answered.all() {
                         Flow::Stop
                     } else {
                         Flow::Continue
@@ -443,7 +525,8 @@ impl FanoutWorld for IceWorld {
             return Ok(false);
         }
         if measure {
-            out.round_trip.push(end.saturating_sub(start));
+            let blocks = blocking_waits() - blocks;
+            out.round([start, delivered, notified, end], mark, blocks);
         }
         Ok(true)
     }
@@ -517,6 +600,8 @@ impl FanoutWorld for SocketWorld {
     fn round(&mut self, tick: u64, measure: bool, out: &mut Samples) -> Result<bool, BenchError> {
         let start = monotonic_ns();
         let sent = self.publish(tick, false)?;
+        let published = monotonic_ns();
+        let mark = out.one_way.len();
         for s in &mut self.streams {
             let state: RobotState = read_value(&mut **s, &mut self.buf)
                 .map_err(BenchError::io("receive a robot state"))?;
@@ -532,7 +617,7 @@ impl FanoutWorld for SocketWorld {
             }
         }
         if measure {
-            out.round_trip.push(monotonic_ns().saturating_sub(start));
+            out.round([start, published, published, monotonic_ns()], mark, 0);
         }
         Ok(true)
     }
@@ -647,11 +732,46 @@ pub fn table_row(r: &IpcResult) -> String {
 }
 
 /// The results as an aligned text table, one row per result; the ratio column is the round
-/// trip p50 divided by iceoryx2's.
+/// trip p50 divided by iceoryx2's. The rounds' breakdown ([`RoundBreakdown`]) follows.
 pub fn table(results: &[IpcResult]) -> String {
     let mut out = table_header();
     for r in results {
         out.push_str(&table_row(r));
+    }
+    out.push_str(&breakdown_table(results));
+    out
+}
+
+/// The rounds taken apart ([`RoundBreakdown`]): one row per result that has a breakdown.
+pub fn breakdown_table(results: &[IpcResult]) -> String {
+    let mut out = format!(
+        "\n{:<14} {:>4} {:<18} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}\n",
+        "transport",
+        "N",
+        "wait",
+        "round p50",
+        "publish",
+        "notify",
+        "1st wake",
+        "last wake",
+        "gather",
+        "blocks"
+    );
+    for r in results {
+        let Some(b) = &r.breakdown else { continue };
+        out.push_str(&format!(
+            "{:<14} {:>4} {:<18} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>8.2}\n",
+            r.transport.name(),
+            r.hunters,
+            r.wait,
+            r.round_trip.p50_us,
+            b.publish_us,
+            b.notify_us,
+            b.first_wake_us,
+            b.last_wake_us,
+            b.gather_us,
+            b.world_blocks
+        ));
     }
     out
 }
@@ -679,6 +799,7 @@ mod tests {
             timeouts: 0,
             wait: String::new(),
             ratio_to_iceoryx2: None,
+            breakdown: None,
         }
     }
 
@@ -705,7 +826,9 @@ mod tests {
         o.rounds = 50;
         assert_eq!(o.rounds_for(64), 50);
         assert!(o.validate().is_ok());
-        o.hunters = vec![65];
+        o.hunters = vec![256, MAX_FANOUT_ROBOTS as u32];
+        assert!(o.validate().is_ok(), "no 64-robot cap");
+        o.hunters = vec![MAX_FANOUT_ROBOTS as u32 + 1];
         assert!(matches!(o.validate(), Err(BenchError::BadInput(_))));
         o.hunters = vec![0];
         assert!(o.validate().is_err());

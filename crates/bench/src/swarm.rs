@@ -298,7 +298,10 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
         same_trajectory: launches.iter().all(|l| l.hash == sim_hash),
         deadline_misses: launches.iter().map(|l| l.deadline_misses).sum(),
         restarts: launches.iter().map(|l| l.restarts).sum(),
-        wait: opts.wait.to_string(),
+        wait: match opts.wait {
+            WaitStrategy::Auto => format!("auto: {}", opts.wait.resolve(n + 1)),
+            other => other.to_string(),
+        },
     })
 }
 

@@ -64,10 +64,14 @@ struct IpcArgs {
     /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
     #[arg(long)]
     swarm_id: Option<String>,
-    /// Wait strategy of the iceoryx2 transport: spin, block, or spin-then-block:<µs>
+    /// Wait strategy of the iceoryx2 transport: auto (a spin only where the processes fit
+    /// the cores), spin, block, or spin-then-block:<µs>
     /// [default: the swarm's].
     #[arg(long)]
     iceoryx2_wait: Option<WaitStrategy>,
+    /// The world's own wait strategy on the iceoryx2 transports [default: the robots'].
+    #[arg(long)]
+    world_wait: Option<WaitStrategy>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -109,7 +113,8 @@ struct SwarmArgs {
     /// In-process runs per N (median reported).
     #[arg(long, default_value_t = 5)]
     sim_repeats: usize,
-    /// How the processes wait: spin, block, or spin-then-block:<µs>.
+    /// How the processes wait: auto (a spin only where the swarm's processes fit the
+    /// cores), spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = WaitStrategy::default())]
     wait: WaitStrategy,
     /// The world's area per hunter in m² (world and obstacle count grow with N at the
@@ -214,6 +219,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
     if let Some(w) = a.iceoryx2_wait {
         opts.iceoryx2_wait = w;
     }
+    opts.world_wait = a.world_wait;
     if let Some(id) = a.swarm_id {
         opts.swarm_id = checked_swarm_id(id)?;
     }

@@ -534,6 +534,15 @@ where
     /// Sends `header` and a copy of `items` as one sample, then notifies. Returns the number
     /// of subscribers reached.
     pub fn send(&self, header: &H, items: &[T]) -> Result<usize, IpcError> {
+        let reached = self.send_quiet(header, items)?;
+        self.notify()?;
+        Ok(reached)
+    }
+
+    /// As [`SlicePublisher::send`] without waking anyone: the sample is queued for every
+    /// subscriber and found at its next poll or after [`SlicePublisher::notify`] (the fan-out
+    /// benchmark times the two apart).
+    pub fn send_quiet(&self, header: &H, items: &[T]) -> Result<usize, IpcError> {
         let mut sample = self
             .publisher
             .loan_slice_uninit(items.len())
@@ -543,15 +552,19 @@ where
             })?;
         *sample.user_header_mut() = *header;
         let sample = sample.write_from_slice(items);
-        let reached = sample.send().map_err(|source| IpcError::Send {
+        sample.send().map_err(|source| IpcError::Send {
             service: self.name.clone(),
             source,
-        })?;
+        })
+    }
+
+    /// Wakes every listener of the topic's event service (one iceoryx2 notification per
+    /// listener not already notified); returns how many were notified.
+    pub fn notify(&self) -> Result<usize, IpcError> {
         self.notifier.notify().map_err(|source| IpcError::Notify {
             service: self.name.clone(),
             source,
-        })?;
-        Ok(reached)
+        })
     }
 
     /// The id this port stamps on every sample it sends.
