@@ -64,8 +64,8 @@ struct IpcArgs {
     /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
     #[arg(long)]
     swarm_id: Option<String>,
-    /// Wait strategy of the iceoryx2 transport: auto (a spin only where the processes fit
-    /// the cores), spin, block, or spin-then-block:<µs>
+    /// Wait strategy of the iceoryx2 transport: auto (a spin for a few processes per core,
+    /// else block), spin, block, or spin-then-block:<µs>
     /// [default: the swarm's].
     #[arg(long)]
     iceoryx2_wait: Option<WaitStrategy>,
@@ -113,8 +113,8 @@ struct SwarmArgs {
     /// In-process runs per N (median reported).
     #[arg(long, default_value_t = 5)]
     sim_repeats: usize,
-    /// How the processes wait: auto (a spin only where the swarm's processes fit the
-    /// cores), spin, block, or spin-then-block:<µs>.
+    /// How the processes wait: auto (a spin for a few processes per core, else block),
+    /// spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = WaitStrategy::default())]
     wait: WaitStrategy,
     /// The world's area per hunter in m² (world and obstacle count grow with N at the

@@ -16,9 +16,11 @@
 //!   detection (on node creation, [`SwarmNode::cleanup_dead_nodes`],
 //!   [`SwarmScope::remove_dead_nodes`]), never by deleting files.
 //!
-//! Wait strategy: [`WaitStrategy::default`] is the fastest measured for one world fanning a
-//! tick out to four robot processes and waiting for all answers on a 2-core machine (the
-//! fan-out benchmark of `hfc-bench`, `hfc_bench::fanout`; figures in BENCHMARKS.md).
+//! Wait strategy: [`WaitStrategy::default`] is [`WaitStrategy::Auto`], which each swarm
+//! process resolves for the swarm's size: a 50 µs spin before blocking while the world and
+//! its robots are at most [`AUTO_SPIN_PROCESSES_PER_CORE`] per core, blocking beyond (figures
+//! in BENCHMARKS.md, "Choosing the default wait strategy" and "Fan-out and fan-in at scale
+//! (issue 18 item 3)").
 
 mod error;
 mod node;
@@ -42,7 +44,10 @@ pub use topic::{
     PortOrigin, SPARE_PORTS, SlicePublisher, SliceSubscriber, TopicPublisher, TopicQos,
     TopicSubscriber,
 };
-pub use wait::{DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, blocking_waits, wait_loop};
+pub use wait::{
+    AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy,
+    blocking_waits, wait_loop,
+};
 
 pub use iceoryx2::prelude::SignalHandlingMode;
 

@@ -6,11 +6,12 @@
 //! polls the subscriber before deciding to wait, so no sample is missed: a sample sent after
 //! the poll leaves a pending notification that ends the next block at once.
 //!
-//! Spinning only pays while every process of the lock-step loop has a core of its own: a
-//! process that spins (even yielding) on a host with more runnable processes than cores takes
-//! the core from the processes it waits for. [`WaitStrategy::Auto`], the default, therefore
-//! resolves per process ([`WaitStrategy::resolve`]) to a short spin when the swarm's processes
-//! fit the host's cores and to [`WaitStrategy::Block`] otherwise (BENCHMARKS.md, "Fan-out and
+//! Spinning pays while the lock-step loop has few processes per core, and stops paying when
+//! they far outnumber the cores: every spinning process (even one that yields) then takes
+//! the core from the processes it waits for, while a blocked one costs a kernel wake-up per
+//! tick. [`WaitStrategy::Auto`], the default, therefore resolves per process
+//! ([`WaitStrategy::resolve`]) to a short spin up to [`AUTO_SPIN_PROCESSES_PER_CORE`]
+//! processes per core and to [`WaitStrategy::Block`] beyond (BENCHMARKS.md, "Fan-out and
 //! fan-in at scale (issue 18 item 3)").
 
 use std::time::{Duration, Instant};
@@ -35,19 +36,17 @@ pub enum WaitStrategy {
         spin: Duration,
     },
     /// Chosen by each process for the swarm it is part of ([`WaitStrategy::resolve`]):
-    /// spin-then-block with [`DEFAULT_SPIN_MICROS`] while the swarm's processes fit the
-    /// host's cores, [`WaitStrategy::Block`] when they outnumber them. Unresolved (a process
-    /// that does not know the swarm's size) it blocks.
+    /// spin-then-block with [`DEFAULT_SPIN_MICROS`] up to [`AUTO_SPIN_PROCESSES_PER_CORE`]
+    /// processes per core, [`WaitStrategy::Block`] beyond. Unresolved (a process that does
+    /// not know the swarm's size) it blocks.
     Auto,
 }
 
 impl Default for WaitStrategy {
-    /// [`WaitStrategy::Auto`]: a spin only where every process has a core. A 50 µs spin was
-    /// the fastest for one world and four robot processes on an idle host with cores to spare
-    /// (BENCHMARKS.md, "Choosing the default wait strategy"), but once the processes
-    /// outnumber the cores every spinning process delays the ones it waits for: on the 2-core
-    /// machine blocking was faster at every N from 4 to 64 (BENCHMARKS.md, "Fan-out and
-    /// fan-in at scale (issue 18 item 3)").
+    /// [`WaitStrategy::Auto`]: a 50 µs spin for small swarms, blocking for large ones. On
+    /// the 2-core machine `swarm bench swarm` ran 3.0× faster with the spin at N = 4 and 1.4×
+    /// at N = 16, but 1.45× slower at N = 64, where 65 spinning processes delay the ones they
+    /// wait for (BENCHMARKS.md, "Fan-out and fan-in at scale (issue 18 item 3)").
     fn default() -> Self {
         WaitStrategy::Auto
     }
@@ -56,10 +55,16 @@ impl Default for WaitStrategy {
 /// Spin window of [`WaitStrategy::Auto`] when it spins, microseconds.
 pub const DEFAULT_SPIN_MICROS: u64 = 50;
 
+/// Processes per core up to which [`WaitStrategy::Auto`] spins: measured on 2 cores, the
+/// spin won at 5 and 17 processes and lost at 65 (the crossover in between was not
+/// searched).
+pub const AUTO_SPIN_PROCESSES_PER_CORE: usize = 16;
+
 impl WaitStrategy {
-    /// The strategy a process of a loop of `processes` runnable processes (a swarm: its
-    /// robots and the world) uses on this host: [`WaitStrategy::Auto`] becomes a
-    /// [`DEFAULT_SPIN_MICROS`] spin-then-block if `processes` is at most the host's cores
+    /// The strategy a process of a loop of `processes` processes (a swarm: its robots and
+    /// the world) uses on this host: [`WaitStrategy::Auto`] becomes a
+    /// [`DEFAULT_SPIN_MICROS`] spin-then-block if `processes` is at most
+    /// [`AUTO_SPIN_PROCESSES_PER_CORE`] times the host's cores
     /// (`std::thread::available_parallelism`), else [`WaitStrategy::Block`]; any other
     /// strategy stays as it is.
     pub fn resolve(self, processes: usize) -> WaitStrategy {
@@ -70,9 +75,11 @@ impl WaitStrategy {
     /// As [`WaitStrategy::resolve`] on a host of `cores` cores.
     pub fn resolve_for(self, processes: usize, cores: usize) -> WaitStrategy {
         match self {
-            WaitStrategy::Auto if processes <= cores => WaitStrategy::SpinThenBlock {
-                spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
-            },
+            WaitStrategy::Auto if processes <= AUTO_SPIN_PROCESSES_PER_CORE * cores => {
+                WaitStrategy::SpinThenBlock {
+                    spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
+                }
+            }
             WaitStrategy::Auto => WaitStrategy::Block,
             other => other,
         }
@@ -224,14 +231,17 @@ mod tests {
     }
 
     #[test]
-    fn auto_spins_only_when_the_processes_fit_the_cores() {
+    fn auto_spins_only_for_a_few_processes_per_core() {
         let spin = WaitStrategy::SpinThenBlock {
             spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
         };
-        assert_eq!(WaitStrategy::Auto.resolve_for(2, 2), spin);
-        assert_eq!(WaitStrategy::Auto.resolve_for(5, 8), spin);
-        assert_eq!(WaitStrategy::Auto.resolve_for(3, 2), WaitStrategy::Block);
+        // The measured sizes on 2 cores: N = 4 and 16 spin, N = 64 blocks.
+        assert_eq!(WaitStrategy::Auto.resolve_for(5, 2), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(17, 2), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(32, 2), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(33, 2), WaitStrategy::Block);
         assert_eq!(WaitStrategy::Auto.resolve_for(65, 2), WaitStrategy::Block);
+        assert_eq!(WaitStrategy::Auto.resolve_for(65, 8), spin);
         // An explicit strategy is kept whatever the host.
         assert_eq!(WaitStrategy::Spin.resolve_for(65, 2), WaitStrategy::Spin);
         assert_eq!(spin.resolve_for(65, 2), spin);
