@@ -1163,6 +1163,13 @@ checkpoint_every = 1000
 keep_checkpoints = 2
 # Episodes each agent's actor plays when the shipped one is picked, 1..=100000.
 select_episodes = 100
+# Seed of the selection episodes (those of `swarm eval planner --seed select_seed`), 0..=999.
+select_seed = 500
+# Updates between scorings of every agent as a candidate policy (OUT/candidates/); 0 = at the end only.
+select_every = 0
+# Shipped: fewest contacts among candidates within this success margin of the best (and at
+# least straight's success when the best reaches it), [0, 1].
+select_margin = 0.0
 
 [train.observation]
 # Range readings in the ring around the robot, 1..=64.
@@ -1175,6 +1182,8 @@ neighbours = 3
 neighbour_range = 4.0
 # Dp relative to the robot is clipped to this length, metres, (0, 100].
 goal_clip = 5.0
+# Also check each move against the other robots one tick ahead at their observed velocity.
+safety_filter = false
 
 [train.reward]
 # Reward per metre of progress toward Dp, [0, 100].

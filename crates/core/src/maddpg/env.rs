@@ -295,6 +295,11 @@ impl<'a> Episode<'a> {
         &self.contacts
     }
 
+    /// Each robot's velocity between the previous tick and this one (zero before the first).
+    pub fn body_velocities(&self) -> &[Vec2] {
+        &self.body_vel
+    }
+
     /// Sum of each robot's rewards so far.
     pub fn returns(&self) -> &[f32] {
         &self.returns

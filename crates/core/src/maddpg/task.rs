@@ -64,6 +64,12 @@ pub struct ObservationSpec {
     pub neighbour_range: f32,
     /// Dp relative to the robot is clipped to this length, metres. Range (0, 100]. Default 5.
     pub goal_clip: f32,
+    /// Whether the action's move is also checked against the other robots extrapolated one
+    /// tick along their observed velocities ([`command_velocity_filtered`]). Part of the
+    /// action, not of the observation's values, but stored here so that every policy file
+    /// says how its actions were turned into moves in training. Default false (the policies
+    /// of before this field).
+    pub safety_filter: bool,
 }
 
 impl Default for ObservationSpec {
@@ -74,6 +80,7 @@ impl Default for ObservationSpec {
             neighbours: 3,
             neighbour_range: 4.0,
             goal_clip: 5.0,
+            safety_filter: false,
         }
     }
 }
@@ -271,6 +278,51 @@ pub fn action_velocity(action: [f32; 2], pose: Vec2, dp: Vec2, max_speed: f32, d
 pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
     let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
     slide_move(input, v * input.dt) / input.dt
+}
+
+/// Reusable buffer of [`command_velocity_filtered`].
+#[derive(Debug, Clone, Default)]
+pub struct FilterScratch {
+    bodies: Vec<Vec2>,
+}
+
+/// The velocity command of an action under `spec`: [`command_velocity`], and with
+/// `spec.safety_filter` the same slide against the other robots both where they are and where
+/// they will be after one more tick at the velocity observed between the last two ticks
+/// (`body_velocities`, same order as `input.bodies`; missing = standing still). The world
+/// moves robots one after another against the poses as they stand, so a robot that keeps its
+/// velocity ends exactly at its extrapolated position: a move that stays clear of both is
+/// clear of it whatever the order. A robot that turns, brakes or starts can still be met.
+pub fn command_velocity_filtered(
+    action: [f32; 2],
+    input: &PlannerInput<'_>,
+    spec: &ObservationSpec,
+    body_velocities: &[Vec2],
+    scratch: &mut FilterScratch,
+) -> Vec2 {
+    if !spec.safety_filter {
+        return command_velocity(action, input);
+    }
+    let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
+    let b = &mut scratch.bodies;
+    b.clear();
+    b.extend_from_slice(input.bodies);
+    for (j, &p) in input.bodies.iter().enumerate() {
+        let vel = body_velocities.get(j).copied().unwrap_or(Vec2::ZERO);
+        // Our own body (at our pose) and robots standing still add nothing.
+        if (p - input.pose).length_squared() < 1e-12 || vel.length_squared() < 1e-12 {
+            continue;
+        }
+        let ahead = p + vel * input.dt;
+        if ahead.is_finite() {
+            b.push(ahead);
+        }
+    }
+    let ext = PlannerInput {
+        bodies: b,
+        ..*input
+    };
+    slide_move(&ext, v * input.dt) / input.dt
 }
 
 /// Each body's velocity between two snapshots `dt` apart (zero when `prev` does not match).

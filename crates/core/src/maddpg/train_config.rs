@@ -35,6 +35,21 @@ pub struct TrainConfig {
     /// Episodes each agent's actor plays when the shipped one is picked. Range 1..=100000.
     /// Default 100.
     pub select_episodes: usize,
+    /// Seed of the selection episodes: they are the first `select_episodes` episodes of
+    /// `swarm eval planner --seed select_seed` (a pool of its own hunts, not the training
+    /// pool's), so a selection score can be reproduced from the command line. Range
+    /// 0..=999 (the tuning seeds; other seeds are held out). Default 500.
+    pub select_seed: u64,
+    /// Updates between two scorings of every agent's actor on the selection episodes; each
+    /// scored actor is kept as a candidate policy (`OUT/candidates/`). 0: only the final
+    /// actors are candidates. Default 0.
+    pub select_every: u64,
+    /// The selection rule's success margin: among the candidates whose success is at least
+    /// the best candidate's minus this margin — and, when the best reaches it, at least
+    /// `straight`'s on the same episodes — the one with the fewest contacts is shipped (ties:
+    /// higher success, then the earlier candidate). 0: highest success, then fewest contacts.
+    /// Range [0, 1]. Default 0.
+    pub select_margin: f32,
     /// The observation (stored with the policy).
     pub observation: ObservationSpec,
     /// The reward.
@@ -55,6 +70,9 @@ impl Default for TrainConfig {
             checkpoint_every: 1000,
             keep_checkpoints: 2,
             select_episodes: 100,
+            select_seed: 500,
+            select_every: 0,
+            select_margin: 0.0,
             observation: ObservationSpec::default(),
             reward: RewardConfig::default(),
             learner: MaddpgConfig::default(),
@@ -125,6 +143,8 @@ impl TrainConfig {
             1,
             100_000,
         )?;
+        count("train.select_seed", self.select_seed, 0, 999)?;
+        unit("train.select_margin", self.select_margin, 1.0)?;
         self.observation
             .validate()
             .map_err(|e| nested("train.observation", e))?;

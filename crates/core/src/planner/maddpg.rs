@@ -26,8 +26,8 @@ use glam::Vec2;
 use super::{Experience, Planner, PlannerInput};
 use crate::config::Config;
 use crate::maddpg::task::{
-    OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec, command_velocity, observe_into,
-    observed_velocities,
+    FilterScratch, OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec,
+    command_velocity_filtered, observe_into, observed_velocities,
 };
 use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
 
@@ -174,6 +174,7 @@ pub struct MaddpgPlanner {
     body_vel: Vec<Vec2>,
     obs: Vec<f32>,
     scratch: ObsScratch,
+    filter: FilterScratch,
     /// The action of the last tick, `None` before the first or when the actor failed.
     last_action: Option<[f32; 2]>,
 }
@@ -187,6 +188,7 @@ impl MaddpgPlanner {
             prev_bodies: Vec::new(),
             body_vel: Vec::new(),
             scratch: ObsScratch::default(),
+            filter: FilterScratch::default(),
             last_action: None,
         }
     }
@@ -205,6 +207,7 @@ impl MaddpgPlanner {
                     body_vel: Vec::new(),
                     obs: Vec::new(),
                     scratch: ObsScratch::default(),
+                    filter: FilterScratch::default(),
                     last_action: None,
                 }
             }
@@ -239,7 +242,7 @@ impl Planner for MaddpgPlanner {
         match policy.actor.act(&self.obs) {
             Ok(a) => {
                 self.last_action = Some(a);
-                command_velocity(a, input)
+                command_velocity_filtered(a, input, &policy.spec, &self.body_vel, &mut self.filter)
             }
             Err(_) => {
                 self.last_action = None;
