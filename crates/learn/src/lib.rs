@@ -66,6 +66,8 @@ pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
 pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
 pub use tensor::TensorResult;
-pub use train::{Progress, TrainError, TrainReport, TrainRun, Trainer};
+pub use train::{
+    Candidate, Progress, Selection, TrainError, TrainReport, TrainRun, Trainer, choose_candidate,
+};
 pub use train_config::TrainConfig;
 pub use update::{AgentNets, Maddpg, UpdateStats};

@@ -295,4 +295,57 @@ mod tests {
         assert!(still.success_rate < s.success_rate);
         assert_eq!(still.contacts_per_episode, 0.0);
     }
+
+    /// `straight` with the maddpg planner's safety filter (`task::command_velocity_filtered`):
+    /// the ablation that says how much of the learned planner's result the filter alone makes.
+    struct FilteredStraight {
+        spec: hfc_core::maddpg::ObservationSpec,
+        prev: Vec<Vec2>,
+        vel: Vec<Vec2>,
+        scratch: hfc_core::maddpg::task::FilterScratch,
+    }
+
+    impl Planner for FilteredStraight {
+        fn velocity(&mut self, input: &hfc_core::planner::PlannerInput<'_>) -> Vec2 {
+            use hfc_core::maddpg::task::{command_velocity_filtered, observed_velocities};
+            observed_velocities(&self.prev, input.bodies, input.dt, &mut self.vel);
+            self.prev.clear();
+            self.prev.extend_from_slice(input.bodies);
+            let a = (input.dp - input.pose).normalize_or_zero();
+            command_velocity_filtered([a.x, a.y], input, &self.spec, &self.vel, &mut self.scratch)
+        }
+    }
+
+    /// Prints `straight` with and without the safety filter on the tuning seed 0, as
+    /// `swarm eval planner --episodes 300 --seed 0 [--hunters N]` would; run with
+    /// `cargo test --release -p hfc-learn --lib filter_ablation -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "measurement; run explicitly"]
+    fn filter_ablation() {
+        for hunters in [4, 8, 16, 64] {
+            let mut cfg = Config::default();
+            cfg.hunters = hunters;
+            let episodes = 300;
+            let pool = ScenarioPool::from_hunts(&cfg, 0, eval_hunts(episodes), 2).unwrap();
+            let set = EvalSet::new(&pool, 0, &cfg, cfg.train.random_dp_fraction, true);
+            let make = || -> Box<dyn Planner> {
+                Box::new(FilteredStraight {
+                    spec: hfc_core::maddpg::ObservationSpec {
+                        safety_filter: true,
+                        ..Default::default()
+                    },
+                    prev: Vec::new(),
+                    vel: Vec::new(),
+                    scratch: Default::default(),
+                })
+            };
+            let s = score_planner(&set, &cfg, episodes, 2, "straight+filter", &make);
+            println!(
+                "N={hunters} straight+filter: success {:.1} % contacts/episode {:.3} path ratio {:.3}",
+                100.0 * s.success_rate,
+                s.contacts_per_episode,
+                s.path_ratio.unwrap_or(f64::NAN)
+            );
+        }
+    }
 }

@@ -23,9 +23,15 @@
 //! configuration. The scenario pool is rebuilt from the seed. Hence N updates, a checkpoint,
 //! a resume and M more give bit-identical weights to N + M updates in one go.
 //!
-//! At the end, every agent's actor is scored as the planner of all robots on
-//! `select_episodes` held-out episodes, and the best (highest success, then fewest contacts,
-//! then lowest agent index) is saved as the policy file with its observation spec.
+//! **Selection.** Every `select_every` updates (checked at round boundaries) and at the end,
+//! every agent's actor is scored as the planner of all robots on the selection episodes — the
+//! first `select_episodes` episodes of `swarm eval planner --seed select_seed`, a pool of
+//! other hunts than the training pool's — and kept as a candidate policy file in
+//! `OUT/candidates/` (its score in the trainer state). The shipped policy is the candidate
+//! with the fewest contacts among those whose success is within `select_margin` of the best
+//! candidate's and, when the best reaches it, at least `straight`'s on the same episodes
+//! (ties: higher success, then the earlier candidate, then the lower agent index)
+//! ([`choose_candidate`]). With margin 0 that is the highest success, then fewest contacts.
 
 // A TrainError is returned at most once per run (it ends the command), so its size on the
 // error path costs nothing; boxing every variant would only obscure the code.
@@ -40,14 +46,16 @@ use serde::{Deserialize, Serialize};
 
 use super::env::{Episode, ScenarioPool};
 use super::layout::{ACTION_DIM, AgentLayout};
-use super::planner_eval::{EvalSet, score_planner};
+use super::planner_eval::{EvalSet, eval_hunts, score_planner};
 use super::replay::{ReplayBuffer, Transition};
 use super::rng_state::{MaddpgRng, RngState, seeded_rng};
-use super::task::{OBS_LAYOUT_VERSION, command_velocity};
-use super::{Actor, MaddpgError, PolicyMeta, load_latest, save_checkpoint_with, save_policy};
-use hfc_core::config::{Config, ConfigError};
-use hfc_core::planner::Planner;
+use super::task::{FilterScratch, OBS_LAYOUT_VERSION, command_velocity_filtered};
+use super::{
+    Actor, MaddpgError, PolicyMeta, load_latest, load_policy, save_checkpoint_with, save_policy,
+};
+use hfc_core::config::{Config, ConfigError, PlannerKind};
 use hfc_core::planner::maddpg::{MaddpgPlanner, Policy, PolicyError};
+use hfc_core::planner::{Planner, make_planner};
 use hfc_core::seeding::standard_normal;
 use hfc_core::sim::SimError;
 
@@ -55,8 +63,8 @@ use hfc_core::sim::SimError;
 const TRAIN_STATE_VERSION: u32 = 1;
 /// First generator stream of the environments (streams 0 and 1 are the learner's).
 const ENV_STREAM: u64 = 100;
-/// Salt of the selection episodes' generators (held out from training draws).
-const SELECT_SALT: u64 = 0x5e1e_c7ed;
+/// Subdirectory of the checkpoint directory that holds the candidate policies.
+const CANDIDATES_DIR: &str = "candidates";
 
 /// Why training could not run.
 #[derive(Debug, thiserror::Error)]
@@ -130,6 +138,67 @@ struct TrainState {
     env_steps: u64,
     env_rngs: Vec<RngState>,
     config: Config,
+    /// The candidates scored so far (selection), oldest first.
+    #[serde(default)]
+    candidates: Vec<Candidate>,
+    /// Updates at the last scoring of candidates.
+    #[serde(default)]
+    last_select: u64,
+}
+
+/// One scored actor: a candidate for the shipped policy (see the module doc, "Selection").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Candidate {
+    /// Updates done when it was scored.
+    pub updates: u64,
+    /// Transitions collected when it was scored.
+    pub env_steps: u64,
+    /// The agent whose actor it is.
+    pub agent: usize,
+    /// Success rate on the selection episodes.
+    pub success_rate: f64,
+    /// Contacts per episode on the selection episodes.
+    pub contacts_per_episode: f64,
+    /// Its policy file, relative to the checkpoint directory.
+    pub file: PathBuf,
+}
+
+/// The candidate the selection rule ships (see the module doc): the index into `candidates`,
+/// `None` when there is none. `straight_success` is `straight`'s success on the same episodes.
+pub fn choose_candidate(
+    candidates: &[Candidate],
+    margin: f64,
+    straight_success: f64,
+) -> Option<usize> {
+    const EPS: f64 = 1e-12;
+    let best = candidates
+        .iter()
+        .map(|c| c.success_rate)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let mut floor = best - margin;
+    if best + EPS >= straight_success {
+        floor = floor.max(straight_success);
+    }
+    let mut chosen: Option<usize> = None;
+    for (i, c) in candidates.iter().enumerate() {
+        if c.success_rate + EPS < floor {
+            continue;
+        }
+        let better = match chosen {
+            None => true,
+            Some(j) => {
+                let b = &candidates[j];
+                c.contacts_per_episode < b.contacts_per_episode
+                    || (c.contacts_per_episode == b.contacts_per_episode
+                        && c.success_rate > b.success_rate)
+            }
+        };
+        if better {
+            chosen = Some(i);
+        }
+    }
+    chosen
 }
 
 /// One environment's episode: its joint transitions and what happened.
@@ -192,6 +261,9 @@ pub struct Trainer {
     replay: ReplayBuffer,
     env_rngs: Vec<MaddpgRng>,
     pool: Arc<ScenarioPool>,
+    select_pool: Arc<ScenarioPool>,
+    candidates: Vec<Candidate>,
+    last_select: u64,
     round: u64,
     env_steps: u64,
     window: Window,
@@ -209,6 +281,7 @@ impl Trainer {
             .map(|e| seeded_rng(seed, ENV_STREAM + e as u64))
             .collect();
         let pool = Arc::new(ScenarioPool::from_hunts(cfg, seed, t.hunts, threads)?);
+        let select_pool = Arc::new(selection_pool(cfg, threads)?);
         Ok(Self {
             cfg: cfg.clone(),
             seed,
@@ -217,6 +290,9 @@ impl Trainer {
             replay,
             env_rngs,
             pool,
+            select_pool,
+            candidates: Vec::new(),
+            last_select: 0,
             round: 0,
             env_steps: 0,
             window: Window::default(),
@@ -302,6 +378,7 @@ impl Trainer {
             cfg.train.hunts,
             threads,
         )?);
+        let select_pool = Arc::new(selection_pool(&cfg, threads)?);
         Ok((
             Self {
                 cfg,
@@ -311,6 +388,9 @@ impl Trainer {
                 replay,
                 env_rngs,
                 pool,
+                select_pool,
+                candidates: state.candidates,
+                last_select: state.last_select,
                 round: state.round,
                 env_steps: state.env_steps,
                 window: Window::default(),
@@ -463,6 +543,8 @@ impl Trainer {
             env_steps: self.env_steps,
             env_rngs: self.env_rngs.iter().map(RngState::capture).collect(),
             config: self.cfg.clone(),
+            candidates: self.candidates.clone(),
+            last_select: self.last_select,
         };
         let extra = serde_json::to_value(&state).map_err(|source| MaddpgError::Json {
             path: dir.to_path_buf(),
@@ -479,17 +561,21 @@ impl Trainer {
         )?)
     }
 
-    /// Scores every agent's actor as the planner of all robots on the held-out selection
-    /// episodes; returns each agent's success rate and contacts per episode.
-    pub fn score_agents(&self) -> Result<Vec<(f64, f64)>, TrainError> {
-        let spec = &self.cfg.train.observation;
-        let set = EvalSet::new(
-            &self.pool,
-            self.seed ^ SELECT_SALT,
+    fn selection_set(&self) -> EvalSet<'_> {
+        EvalSet::new(
+            &self.select_pool,
+            self.cfg.train.select_seed,
             &self.cfg,
             self.cfg.train.random_dp_fraction,
             false,
-        );
+        )
+    }
+
+    /// Scores every agent's actor as the planner of all robots on the selection episodes;
+    /// returns each agent's success rate and contacts per episode.
+    pub fn score_agents(&self) -> Result<Vec<(f64, f64)>, TrainError> {
+        let spec = &self.cfg.train.observation;
+        let set = self.selection_set();
         let mut out = Vec::new();
         for i in 0..self.learner.layout().n_agents() {
             let policy = Arc::new(Policy::from_actor(
@@ -512,6 +598,68 @@ impl Trainer {
         Ok(out)
     }
 
+    /// A baseline planner's success rate and contacts per episode on the selection episodes.
+    pub fn score_baseline(&self, kind: PlannerKind) -> (f64, f64) {
+        let mut cfg = self.cfg.clone();
+        cfg.planner = kind;
+        let make = || make_planner(&cfg);
+        let s = score_planner(
+            &self.selection_set(),
+            &cfg,
+            self.cfg.train.select_episodes as u64,
+            self.threads,
+            kind.name(),
+            &make,
+        );
+        (s.success_rate, s.contacts_per_episode)
+    }
+
+    /// The candidates scored so far, oldest first.
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates
+    }
+
+    /// Whether `select_every` updates have passed since the last scoring of candidates.
+    pub fn selection_due(&self) -> bool {
+        let every = self.cfg.train.select_every;
+        every > 0 && self.updates() / every > self.last_select / every
+    }
+
+    /// Scores every agent's actor now and keeps each as a candidate policy file in
+    /// `dir/candidates/` (nothing happens if this update count was scored already). Returns
+    /// each agent's score.
+    pub fn add_candidates(&mut self, dir: &Path) -> Result<Vec<(f64, f64)>, TrainError> {
+        let updates = self.updates();
+        let scores = self.score_agents()?;
+        self.last_select = updates;
+        if self.candidates.iter().any(|c| c.updates == updates) {
+            return Ok(scores);
+        }
+        let cdir = dir.join(CANDIDATES_DIR);
+        std::fs::create_dir_all(&cdir).map_err(|e| MaddpgError::Io {
+            path: cdir.clone(),
+            source: e,
+        })?;
+        for (i, &(success_rate, contacts_per_episode)) in scores.iter().enumerate() {
+            let file =
+                PathBuf::from(CANDIDATES_DIR).join(format!("u{updates:07}-agent{i}.safetensors"));
+            save_policy(
+                &dir.join(&file),
+                &self.learner.actor(i)?,
+                &self.meta(i, Some(format!("swarm train candidate, {updates} updates"))),
+            )?;
+            self.candidates.push(Candidate {
+                updates,
+                env_steps: self.env_steps,
+                agent: i,
+                success_rate,
+                contacts_per_episode,
+                file,
+            });
+        }
+        Ok(scores)
+    }
+
     fn meta(&self, agent: usize, source: Option<String>) -> PolicyMeta {
         PolicyMeta {
             agent,
@@ -522,22 +670,28 @@ impl Trainer {
         }
     }
 
-    /// Picks the best agent's actor ([`Trainer::score_agents`]) and saves it as the policy
-    /// file `path` (+ sidecar), recording `source` (how it was made). Returns the agent and
-    /// every agent's score.
+    /// Scores the final actors as candidates ([`Trainer::add_candidates`] into `dir`), picks
+    /// the shipped one ([`choose_candidate`]) and saves it as the policy file `path`
+    /// (+ sidecar), recording `source` (how it was made).
     pub fn save_best_policy(
-        &self,
+        &mut self,
+        dir: &Path,
         path: &Path,
         source: &str,
-    ) -> Result<(usize, Vec<(f64, f64)>), TrainError> {
-        let scores = self.score_agents()?;
-        let mut best = 0;
-        for (i, s) in scores.iter().enumerate() {
-            let b = scores[best];
-            if s.0 > b.0 || (s.0 == b.0 && s.1 < b.1) {
-                best = i;
+    ) -> Result<Selection, TrainError> {
+        let final_scores = self.add_candidates(dir)?;
+        let straight = self.score_baseline(PlannerKind::Straight);
+        let apf = self.score_baseline(PlannerKind::Apf);
+        let margin = self.cfg.train.select_margin as f64;
+        let chosen = choose_candidate(&self.candidates, margin, straight.0).ok_or_else(|| {
+            TrainError::BadState {
+                path: dir.to_path_buf(),
+                reason: "no candidate policy was scored".into(),
             }
-        }
+        })?;
+        let c = self.candidates[chosen].clone();
+        let (actor, mut meta) = load_policy(&dir.join(&c.file), OBS_LAYOUT_VERSION)?;
+        meta.source = Some(source.to_string());
         if let Some(parent) = path.parent()
             && !parent.as_os_str().is_empty()
         {
@@ -546,13 +700,39 @@ impl Trainer {
                 source: e,
             })?;
         }
-        save_policy(
-            path,
-            &self.learner.actor(best)?,
-            &self.meta(best, Some(source.to_string())),
-        )?;
-        Ok((best, scores))
+        save_policy(path, &actor, &meta)?;
+        Ok(Selection {
+            chosen: c,
+            final_scores,
+            straight,
+            apf,
+        })
     }
+}
+
+/// What the selection shipped, and what it compared.
+#[derive(Debug, Clone, Serialize)]
+pub struct Selection {
+    /// The shipped candidate.
+    pub chosen: Candidate,
+    /// The final actors' scores, by agent: success rate, contacts per episode.
+    pub final_scores: Vec<(f64, f64)>,
+    /// `straight`'s score on the selection episodes.
+    pub straight: (f64, f64),
+    /// `apf`'s score on the selection episodes.
+    pub apf: (f64, f64),
+}
+
+/// The pool of the selection episodes: that of `swarm eval planner --seed select_seed
+/// --episodes select_episodes`.
+fn selection_pool(cfg: &Config, threads: usize) -> Result<ScenarioPool, TrainError> {
+    let t = &cfg.train;
+    Ok(ScenarioPool::from_hunts(
+        cfg,
+        t.select_seed,
+        eval_hunts(t.select_episodes as u64),
+        threads,
+    )?)
 }
 
 /// What `swarm train` asks for.
@@ -602,8 +782,12 @@ pub struct TrainReport {
     pub policy: PathBuf,
     /// The agent whose actor was shipped.
     pub agent: usize,
-    /// Each agent's selection score: success rate, contacts per episode.
+    /// Each final agent's selection score: success rate, contacts per episode.
     pub agent_scores: Vec<(f64, f64)>,
+    /// The shipped candidate and the baselines' scores on the selection episodes.
+    pub selection: Selection,
+    /// Every candidate scored, oldest first (the learning curve on the selection episodes).
+    pub candidates: Vec<Candidate>,
     /// The last progress report.
     pub last: Progress,
 }
@@ -642,6 +826,9 @@ pub fn run(
         let t0 = Instant::now();
         trainer.round()?;
         train_time += t0.elapsed().as_secs_f64();
+        if trainer.selection_due() {
+            trainer.add_candidates(&run.out)?;
+        }
         if trainer.rounds().is_multiple_of(every) {
             checkpoint = Some(trainer.checkpoint(&run.out)?);
         }
@@ -661,7 +848,7 @@ pub fn run(
         .policy_out
         .clone()
         .unwrap_or_else(|| run.out.join("planner.safetensors"));
-    let (agent, agent_scores) = trainer.save_best_policy(&policy, &run.source)?;
+    let selection = trainer.save_best_policy(&run.out, &policy, &run.source)?;
     Ok(TrainReport {
         seed: trainer.seed(),
         rounds: trainer.rounds(),
@@ -672,8 +859,10 @@ pub fn run(
         checkpoint,
         skipped,
         policy,
-        agent,
-        agent_scores,
+        agent: selection.chosen.agent,
+        agent_scores: selection.final_scores.clone(),
+        candidates: trainer.candidates().to_vec(),
+        selection,
         last,
     })
 }
@@ -712,6 +901,7 @@ fn play_episode(
     };
     observe_all(&mut ep, &mut rec, &mut one);
     let mut velocities = vec![Vec2::ZERO; n];
+    let mut filter = FilterScratch::default();
     for tick in 0..ticks {
         let base = tick * n * d;
         for i in 0..n {
@@ -721,7 +911,13 @@ fn play_episode(
                 *v = (*v + noise * standard_normal(rng)).clamp(-1.0, 1.0);
             }
             rec.actions.extend_from_slice(&a);
-            velocities[i] = command_velocity(a, &ep.planner_input(i));
+            velocities[i] = command_velocity_filtered(
+                a,
+                &ep.planner_input(i),
+                &t.observation,
+                ep.body_velocities(),
+                &mut filter,
+            );
         }
         let out = ep.step(&velocities, &t.reward);
         rec.rewards.extend_from_slice(&out.rewards);
@@ -847,6 +1043,34 @@ mod tests {
             Trainer::resume(dir.path(), None, Some(6), 1),
             Err(TrainError::ResumeMismatch { .. })
         ));
+    }
+
+    #[test]
+    fn selection_ships_fewest_contacts_within_the_margin() {
+        let c = |updates, success_rate, contacts_per_episode| Candidate {
+            updates,
+            env_steps: 0,
+            agent: 0,
+            success_rate,
+            contacts_per_episode,
+            file: PathBuf::new(),
+        };
+        let cands = [
+            c(1, 0.80, 1.2),
+            c(2, 0.79, 0.2),
+            c(3, 0.76, 0.1),
+            c(4, 0.79, 0.2),
+        ];
+        // Margin 0: the highest success.
+        assert_eq!(choose_candidate(&cands, 0.0, 0.5), Some(0));
+        // Margin 2 points: fewest contacts among 0.78..; the earlier of a tie.
+        assert_eq!(choose_candidate(&cands, 0.02, 0.5), Some(1));
+        // A wide margin never goes below straight's success when the best reaches it ...
+        assert_eq!(choose_candidate(&cands, 0.5, 0.78), Some(1));
+        assert_eq!(choose_candidate(&cands, 0.5, 0.5), Some(2));
+        // ... and is the only floor when none does.
+        assert_eq!(choose_candidate(&cands, 0.05, 0.9), Some(2));
+        assert_eq!(choose_candidate(&[], 0.0, 0.0), None);
     }
 
     #[test]
