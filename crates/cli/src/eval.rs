@@ -51,6 +51,22 @@ pub struct Args {
     /// Print one JSON object instead of the readable report.
     #[arg(long)]
     json: bool,
+    /// The maddpg planner's policy file (sets `maddpg.policy`; e.g. a `swarm train`
+    /// candidate or a trainer checkpoint's policy).
+    #[arg(long, value_name = "FILE")]
+    policy: Option<PathBuf>,
+}
+
+impl Args {
+    /// The hunt's configuration with `--policy` applied, checked.
+    fn config(&self) -> Result<hfc_core::config::Config, CliError> {
+        let mut cfg = self.hunt.load_config()?;
+        if let Some(p) = &self.policy {
+            cfg.maddpg.policy = Some(p.clone());
+            cfg.validate()?;
+        }
+        Ok(cfg)
+    }
 }
 
 /// What `swarm eval` evaluates besides whole hunts.
@@ -72,7 +88,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
 
 /// The plain evaluation: capture statistics of N hunts.
 fn hunts(args: &Args) -> Result<(), CliError> {
-    let cfg = args.hunt.load_config()?;
+    let cfg = args.config()?;
     let threads = threads_or_cores(args.threads);
     let bar = ProgressBar::new(args.episodes);
     bar.set_style(
@@ -88,7 +104,7 @@ fn hunts(args: &Args) -> Result<(), CliError> {
 
 /// `--record-dir DIR`: the same evaluation, every hunt recorded.
 fn record(args: &Args, dir: &Path) -> Result<(), CliError> {
-    let cfg = args.hunt.load_config()?;
+    let cfg = args.config()?;
     let threads = threads_or_cores(args.threads);
     let bar = ProgressBar::new(args.episodes).with_style(bar_style());
     bar.set_message("recorded hunts");
@@ -103,7 +119,7 @@ fn record(args: &Args, dir: &Path) -> Result<(), CliError> {
 
 /// `--compare`: every strategy with every planner on the same seeds.
 fn compare(args: &Args) -> Result<(), CliError> {
-    let cfg = args.hunt.load_config()?;
+    let cfg = args.config()?;
     let threads = threads_or_cores(args.threads);
     let methods = (StrategyKind::ALL.len() * PlannerKind::ALL.len()) as u64;
     let bar = ProgressBar::new(methods * args.episodes).with_style(bar_style());
@@ -128,7 +144,7 @@ fn compare(args: &Args) -> Result<(), CliError> {
 
 /// `--compare --suite S`: every strategy on every family of the suite.
 fn suite(args: &Args) -> Result<(), CliError> {
-    let cfg = args.hunt.load_config()?;
+    let cfg = args.config()?;
     let Some(suite) = args.suite else {
         return compare(args);
     };
@@ -163,7 +179,7 @@ fn suite(args: &Args) -> Result<(), CliError> {
 
 /// `swarm eval planner`: maddpg, apf and straight (or only `--planner`) on reaching Dp.
 fn planners(args: &Args) -> Result<(), CliError> {
-    let cfg = args.hunt.load_config()?;
+    let cfg = args.config()?;
     let threads = threads_or_cores(args.threads);
     let kinds = match args.hunt.planner {
         Some(p) => vec![p],

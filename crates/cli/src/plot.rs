@@ -1,6 +1,9 @@
 //! `swarm plot FILE --out DIR`: the paper's figures (8–17) of a recording as PNG and SVG; with
 //! `--eval RESULTS.json` instead, the capture-iteration histograms of a `swarm eval --compare
-//! --json` file and its table as DIR/compare.md. Each written file's path is printed.
+//! --json` file and its table as DIR/compare.md; with `--train REPORT.json`, the learning
+//! curves of a `swarm train --json` report (every candidate's score on the selection episodes
+//! against updates, by agent, the baselines and the shipped candidate) as
+//! DIR/planner_learning.png. Each written file's path is printed.
 //!
 //! Exit codes: 0 drawn; 2 for a missing input, an input that is not a recording (or not a
 //! comparison), or one with nothing to draw; 1 when a figure cannot be drawn or written.
@@ -13,22 +16,26 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args)]
 pub struct Args {
     /// The recording to draw the paper's figures of.
-    #[arg(required_unless_present = "eval", conflicts_with = "eval")]
+    #[arg(required_unless_present_any = ["eval", "train"], conflicts_with_all = ["eval", "train"])]
     file: Option<PathBuf>,
     /// A `swarm eval --compare --json` file: draw its capture-iteration histograms instead
     /// (and write its table as DIR/compare.md).
     #[arg(long, value_name = "RESULTS.json")]
     eval: Option<PathBuf>,
+    /// A `swarm train --json` report: draw its learning curves instead.
+    #[arg(long, value_name = "REPORT.json", conflicts_with = "eval")]
+    train: Option<PathBuf>,
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR", default_value = "plots")]
     out: PathBuf,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let files = match (&args.eval, &args.file) {
-        (Some(results), _) => comparison(results, &args.out)?,
-        (None, Some(file)) => recording(file, &args.out)?,
-        (None, None) => Vec::new(),
+    let files = match (&args.eval, &args.train, &args.file) {
+        (Some(results), _, _) => comparison(results, &args.out)?,
+        (None, Some(report), _) => learning(report, &args.out)?,
+        (None, None, Some(file)) => recording(file, &args.out)?,
+        (None, None, None) => Vec::new(),
     };
     for f in &files {
         println!("{}", f.display());
@@ -71,4 +78,67 @@ fn comparison(results: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     hfc_core::persist::atomic_write(&md, markdown_table(&report, &command).as_bytes())?;
     files.push(md);
     Ok(files)
+}
+
+/// The parts of a `swarm train --json` report the learning curves need.
+#[derive(serde::Deserialize)]
+struct TrainCurves {
+    seed: u64,
+    candidates: Vec<hfc_learn::Candidate>,
+    selection: SelectionPart,
+}
+
+#[derive(serde::Deserialize)]
+struct SelectionPart {
+    chosen: hfc_learn::Candidate,
+    straight: (f64, f64),
+    apf: (f64, f64),
+}
+
+/// The learning curves of a training report.
+fn learning(report: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    use hfc_plot::curves::{Baseline, Curves, Series, plot_curves};
+    let text = std::fs::read_to_string(report).map_err(|e| PlotError::Io {
+        path: report.to_path_buf(),
+        source: e,
+    })?;
+    let r: TrainCurves = serde_json::from_str(&text).map_err(|e| PlotError::Input {
+        path: report.to_path_buf(),
+        message: format!("not a `swarm train --json` report: {e}"),
+    })?;
+    let agents = r.candidates.iter().map(|c| c.agent + 1).max().unwrap_or(0);
+    let series = (0..agents)
+        .map(|a| Series {
+            label: format!("agent {a}"),
+            points: r
+                .candidates
+                .iter()
+                .filter(|c| c.agent == a)
+                .map(|c| (c.updates as f64, c.success_rate, c.contacts_per_episode))
+                .collect(),
+        })
+        .collect();
+    let c = &r.selection.chosen;
+    let curves = Curves {
+        title: format!(
+            "swarm train --seed {}: each agent's actor on the selection episodes",
+            r.seed
+        ),
+        x_label: "updates".into(),
+        series,
+        baselines: vec![
+            Baseline {
+                label: "straight".into(),
+                success: r.selection.straight.0,
+                contacts: r.selection.straight.1,
+            },
+            Baseline {
+                label: "apf".into(),
+                success: r.selection.apf.0,
+                contacts: r.selection.apf.1,
+            },
+        ],
+        marked: Some((c.updates as f64, c.success_rate, c.contacts_per_episode)),
+    };
+    Ok(plot_curves(&curves, out, "planner_learning")?)
 }

@@ -135,10 +135,20 @@ fn print_report(report: &TrainReport) {
         .iter()
         .map(|(s, c)| format!("{:.1} % / {c:.2}", 100.0 * s))
         .collect();
+    let c = &report.selection.chosen;
     println!(
-        "policy {} (agent {}; success / contacts per episode by agent: {})",
+        "policy {} (agent {} after {} updates, {:.1} % / {:.2} of {} candidates; final agents' \
+         success / contacts per episode: {}; straight {:.1} % / {:.2}, apf {:.1} % / {:.2})",
         report.policy.display(),
-        report.agent,
-        scores.join(", ")
+        c.agent,
+        c.updates,
+        100.0 * c.success_rate,
+        c.contacts_per_episode,
+        report.candidates.len(),
+        scores.join(", "),
+        100.0 * report.selection.straight.0,
+        report.selection.straight.1,
+        100.0 * report.selection.apf.0,
+        report.selection.apf.1,
     );
 }

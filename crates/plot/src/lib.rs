@@ -1,6 +1,6 @@
 //! Figures of a hunt, drawn from its recording with plotters, each as PNG and SVG: the
 //! paper's Figs. 8–17 for one run ([`figures`]) and histograms of capture iterations per
-//! method from a comparison ([`histogram`]).
+//! method from a comparison ([`histogram`]); learning curves of the planner ([`curves`]).
 //!
 //! Text is drawn with a font compiled into the program (DejaVu Sans), so figures render the
 //! same on a machine with no fonts installed. Roles are coloured as in [`palette`] along every
@@ -10,6 +10,7 @@
 //! recording that lacks what a figure needs (no ticks, never captured) still gets the figure,
 //! with a note in its caption instead of the missing part.
 
+pub mod curves;
 pub mod figures;
 pub mod histogram;
 pub use hfc_record::palette;
