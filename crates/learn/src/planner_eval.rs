@@ -323,8 +323,10 @@ mod tests {
     #[ignore = "measurement; run explicitly"]
     fn filter_ablation() {
         for hunters in [4, 8, 16, 64] {
-            let mut cfg = Config::default();
-            cfg.hunters = hunters;
+            let cfg = Config {
+                hunters,
+                ..Config::default()
+            };
             let episodes = 300;
             let pool = ScenarioPool::from_hunts(&cfg, 0, eval_hunts(episodes), 2).unwrap();
             let set = EvalSet::new(&pool, 0, &cfg, cfg.train.random_dp_fraction, true);
