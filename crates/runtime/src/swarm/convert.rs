@@ -200,8 +200,10 @@ mod tests {
     #[test]
     fn targets_through_shared_memory_are_the_recorders_message() {
         for k in [1u32, 2, 3] {
-            let mut cfg = Config::default();
-            cfg.hunters = 8;
+            let mut cfg = Config {
+                hunters: 8,
+                ..Config::default()
+            };
             cfg.target.count = k;
             let mut w = World::new(&cfg, 5).expect("world");
             for _ in 0..40 {
