@@ -98,7 +98,7 @@ fn every_field_reads_back_as_written() {
             assert_eq!(a.fitness.to_bits(), b.fitness.to_bits());
             assert_eq!((a.alive, a.generation), (b.alive, b.generation));
         }
-        let t = f.target.expect("target");
+        let t = f.target.as_ref().expect("target");
         assert_eq!((t.tick, t.position), (tick.tick, *target));
         let robots = f.robots.as_ref().expect("robot states");
         assert_eq!(robots.robots.len(), cmds.len());
