@@ -161,22 +161,17 @@ fn a_two_target_swarm_records_both_paths_and_both_captures() {
         .map(|f| f.target.as_ref().expect("every tick has its targets"))
         .collect();
     assert!(targets.iter().all(|t| t.targets.len() == 2));
-    for k in 0..2 {
+    for (k, &caught) in captures.iter().enumerate() {
         let path: Vec<_> = targets.iter().map(|t| t.targets[k]).collect();
         let first = path
             .iter()
             .position(|p| p.capture_iteration.is_some())
             .unwrap_or_else(|| panic!("target {k} never recorded captured"));
-        assert_eq!(
-            path[first].capture_iteration,
-            Some(captures[k]),
-            "target {k}"
-        );
+        assert_eq!(path[first].capture_iteration, Some(caught), "target {k}");
         assert!(
             path[first..]
                 .iter()
-                .all(|p| p.position == path[first].position
-                    && p.capture_iteration == Some(captures[k])),
+                .all(|p| p.position == path[first].position && p.capture_iteration == Some(caught)),
             "target {k} moved after its capture"
         );
         let moves = path[..first]
@@ -187,7 +182,7 @@ fn a_two_target_swarm_records_both_paths_and_both_captures() {
         // The tick it is first seen captured is in (or just after) its capture iteration.
         let it = rec.frames[first].world.iteration;
         assert!(
-            it == captures[k] || it == captures[k] + 1,
+            it == caught || it == caught + 1,
             "target {k}: iteration {it}"
         );
     }
