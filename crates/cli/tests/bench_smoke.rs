@@ -236,7 +236,7 @@ fn bench_sim_and_report_render_tables_and_plots() {
 #[test]
 fn bench_refuses_bad_input_with_exit_code_2() {
     for args in [
-        &["bench", "ipc", "--hunters", "65"][..],
+        &["bench", "ipc", "--hunters", "1025"][..],
         &["bench", "ipc", "--transports", "udp"][..],
         &["bench", "payload", "--sizes", "0"][..],
         &["bench", "sim", "--envs", "x"][..],
