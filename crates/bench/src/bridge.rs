@@ -189,7 +189,7 @@ const HOPS: [(&str, &str, &str, &str); 14] = [
 ];
 
 /// The breakdown of one split run from both bridges' statistics and the world's round trip:
-/// [`HOPS`], then the rest of the world's round trip (the last state injected → the world
+/// `HOPS`, then the rest of the world's round trip (the last state injected → the world
 /// has every state; a difference of medians).
 pub fn hop_rows(a: &BridgeStats, b: &BridgeStats, round_trip: &RoundTrip) -> Vec<HopRow> {
     let mut rows: Vec<HopRow> = HOPS

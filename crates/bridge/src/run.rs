@@ -78,7 +78,7 @@ pub struct BridgeStats {
     /// Local samples not exported because a process outside the swarm published them.
     pub strangers_not_exported: u64,
     /// Local samples not put on Zenoh because the low-latency transport cannot carry them
-    /// ([`MAX_MESSAGE`]), by service.
+    /// (`MAX_MESSAGE`), by service.
     pub too_large: BTreeMap<String, u64>,
     /// Per-hop times by `<service>/<hop>` ([`crate::hops`]).
     pub hops: BTreeMap<String, HopSummary>,
