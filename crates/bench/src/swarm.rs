@@ -253,7 +253,7 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
             .map_err(|e| BenchError::Swarm(e.to_string()))?;
         let mut launches = Vec::with_capacity(opts.swarm_repeats);
         for _ in 0..opts.swarm_repeats {
-            launches.push(launch(opts, &config_path, &run_dir, ticks)?);
+            launches.push(launch(opts, &config_path, &run_dir, ticks, n)?);
         }
         Ok::<_, BenchError>(launches)
     })();
@@ -373,6 +373,7 @@ fn launch(
     config: &std::path::Path,
     run_dir: &std::path::Path,
     ticks: u64,
+    hunters: usize,
 ) -> Result<Launch, BenchError> {
     let swarm_id = super::unique_swarm_id("swarm");
     let child = opts
@@ -397,8 +398,11 @@ fn launch(
             "start {}",
             opts.launcher.program.display()
         )))?;
-    // Generous: a 64-robot tick on a loaded 2-core machine can take milliseconds.
-    let limit = Duration::from_secs(120) + Duration::from_millis(20 * ticks);
+    // Generous: a 64-robot tick on a loaded 2-core machine can take milliseconds, and a host
+    // starts a few robot processes per second (docs/ARCHITECTURE.md, "Limits of a host").
+    let limit = Duration::from_secs(120)
+        + Duration::from_millis(20 * ticks)
+        + Duration::from_millis(500 * hunters as u64);
     let v = wait_json(child, limit)?;
     let text = v.to_string();
     let num = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
@@ -444,15 +448,27 @@ fn launch(
 
 /// Wait (at most `limit`, then SIGINT and SIGKILL) for a `swarm-launch --json` child with
 /// piped stdout and stderr, and return the JSON it printed; a failed exit is an error with
-/// its stderr.
+/// its stderr. Both pipes are read while the child runs: a launcher whose stderr fills the
+/// pipe (a 1,024-robot swarm's warnings) would otherwise block on its write and never end.
 pub(super) fn wait_json(
     mut child: std::process::Child,
     limit: Duration,
 ) -> Result<serde_json::Value, BenchError> {
+    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    };
+    let stdout = drain(child.stdout.take().map(|p| Box::new(p) as _));
+    let stderr = drain(child.stderr.take().map(|p| Box::new(p) as _));
     let start = Instant::now();
-    loop {
+    let status = loop {
         match child.try_wait() {
-            Ok(Some(_)) => break,
+            Ok(Some(status)) => break status,
             Ok(None) if start.elapsed() < limit => std::thread::sleep(Duration::from_millis(20)),
             _ => {
                 // SIGINT lets the launcher stop its children in order.
@@ -460,7 +476,10 @@ pub(super) fn wait_json(
                 unsafe {
                     libc::kill(child.id() as i32, libc::SIGINT);
                 }
-                std::thread::sleep(Duration::from_secs(5));
+                let grace = Instant::now() + Duration::from_secs(30);
+                while Instant::now() < grace && matches!(child.try_wait(), Ok(None)) {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
                 let _ = child.kill();
                 let _ = child.wait();
                 return Err(BenchError::Swarm(format!(
@@ -468,16 +487,14 @@ pub(super) fn wait_json(
                 )));
             }
         }
-    }
-    let out = child
-        .wait_with_output()
-        .map_err(BenchError::io("read swarm-launch's output"))?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    if !out.status.success() {
+    };
+    let stdout = stdout.join().unwrap_or_default();
+    let stderr = stderr.join().unwrap_or_default();
+    let text = String::from_utf8_lossy(&stdout);
+    if !status.success() {
         return Err(BenchError::Swarm(format!(
-            "swarm-launch exited with {}: {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
+            "swarm-launch exited with {status}: {}",
+            String::from_utf8_lossy(&stderr).trim()
         )));
     }
     serde_json::from_str(text.trim())

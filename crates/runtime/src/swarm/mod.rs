@@ -143,6 +143,18 @@ impl<'a> Termination<'a> {
     }
 }
 
+/// Whether process `pid` exists at all (one `kill(pid, 0)`, about a microsecond): false once
+/// it has died and been reaped. A zombie or a stopped process still exists; tell those apart
+/// with [`process_running`], which reads `/proc`.
+pub fn process_exists(pid: u32) -> bool {
+    let Ok(pid) = i32::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: signal 0 sends nothing; it only asks whether the process exists.
+    let rc = unsafe { libc::kill(pid, 0) };
+    rc == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
 /// Whether process `pid` runs (R, S, D, I states), as opposed to dead, zombie or stopped.
 pub fn process_running(pid: u32) -> bool {
     crate::ipc::process_state(pid).is_some_and(|c| matches!(c, 'R' | 'S' | 'D' | 'I' | 'W'))

@@ -12,7 +12,7 @@
 use super::convert::{obstacles_to_shm, targets_to_shm, tick_to_shm};
 use super::fault::Faults;
 use super::snapshot_writer::SnapshotWriter;
-use super::{LatencyStats, SwarmError, Termination, WorldResult, process_running};
+use super::{LatencyStats, SwarmError, Termination, WorldResult, process_exists, process_running};
 use crate::ipc::{Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
@@ -143,6 +143,8 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let snap = world.snapshot();
     admission.restore(&snap.generations, &snap.alive);
     let mut startup_clock = StartupClock::new(admission.joined(), Instant::now());
+    // Pids of robots seen dead: their slot misses each tick at once until a successor joins.
+    let mut dead = std::collections::HashSet::<u32>::new();
 
     let mut snapshots = opts
         .snapshot
@@ -295,7 +297,6 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         match wait_for_states(
             opts,
-            &node,
             &term,
             &states,
             &mut admission,
@@ -304,6 +305,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &mut seen,
             &procs,
             &mut startup_clock,
+            &mut dead,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -457,7 +459,6 @@ fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
 #[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
 fn wait_for_states(
     opts: &WorldOptions,
-    node: &SwarmNode,
     term: &Termination<'_>,
     states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
     admission: &mut Admission,
@@ -466,6 +467,7 @@ fn wait_for_states(
     seen: &mut [Option<shm_layout::RobotState>],
     procs: &OsProcesses,
     startup_clock: &mut StartupClock,
+    dead: &mut std::collections::HashSet<u32>,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -475,6 +477,28 @@ fn wait_for_states(
     let wait = opts.wait.resolve(opts.cfg.hunters + 1);
     // An external slot's robot is nobody's child: any live local process is eligible.
     let anyone = OsProcesses { launcher: None };
+    // A robot whose process died is not waited for: it misses this tick as soon as that is
+    // seen, not at the deadline. Its pid was seen dead in an earlier tick (no wait at all), or
+    // is found gone after the first slice of this one (`process_exists`, one syscall per
+    // robot still waiting, so a tick that every robot answers in time costs nothing extra).
+    let miss_dead = |admission: &mut Admission, dead: &std::collections::HashSet<u32>| {
+        for slot in admission.waiting() {
+            if let Some(pid) = admission.pid(slot)
+                && dead.contains(&pid)
+            {
+                admission.miss(slot);
+                admission.skip(slot);
+            }
+        }
+    };
+    miss_dead(admission, dead);
+    if dead.len() > 4 * admission.generations().len() {
+        // Only pids that some slot still holds matter (a successor brings its own pid).
+        let held: std::collections::HashSet<u32> = (0..admission.generations().len())
+            .filter_map(|slot| admission.pid(slot))
+            .collect();
+        dead.retain(|pid| held.contains(pid));
+    }
     loop {
         if admission.waiting().is_empty() {
             return Ok(());
@@ -505,6 +529,20 @@ fn wait_for_states(
         connect();
         let waited = sent_at.elapsed();
         startup_clock.observe(admission.joined(), Instant::now());
+        for slot in admission.waiting() {
+            if let Some(pid) = admission.pid(slot)
+                && pid != shm_layout::robot_to_world::PID_REMOTE
+                && !process_exists(pid)
+            {
+                eprintln!(
+                    "swarm-world: robot {slot} missed tick {} after {} ms: its process is gone",
+                    admission.tick(),
+                    waited.as_millis()
+                );
+                dead.insert(pid);
+            }
+        }
+        miss_dead(admission, dead);
         if waited < soft {
             continue;
         }
@@ -533,9 +571,11 @@ fn wait_for_states(
                 admission.skip(slot);
             }
         }
+        // No dead-node cleanup here: listing the nodes costs milliseconds per hundred robots
+        // (iceoryx2 parses each node's details), which stalled every tick after a kill at
+        // N = 256 (RELIABILITY.md, "Soak at 256"). The launcher cleans up when it reaps a
+        // child, and a restarted robot cleans up before it opens its ports.
         if admission.waiting().is_empty() {
-            // Free the ports of robots that died, so their restarts can connect.
-            node.cleanup_dead_nodes();
             return Ok(());
         }
     }
