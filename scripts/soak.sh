@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Soak test (not run in CI): 64 hunters for DURATION seconds (default 600) with a random robot
-# SIGKILLed every second. Reports the world's worst tick stall, deadline misses, the RSS of every
+# SIGKILLed every second (its pid read from ps; the swarm's ports are counted every 30 s).
+# Reports the world's worst tick stall, deadline misses, the RSS of every
 # process at the start and at the end, and the swarm's shared-memory file count over time.
 # The world grows with the team (100 m² per hunter, as `swarm bench swarm`), and the kills
 # start once every robot has answered a tick (at N = 256 the start takes about a minute).
@@ -58,13 +59,22 @@ echo "up after $((SECONDS - STARTED)) s" >&2
 sleep 5
 RSS0=$(rss_total); SHM0=$(shm_count)
 echo "start: rss ${RSS0} kB, swarm ports ${SHM0}" >&2
-KILLS=0; SHM_MAX=$SHM0
+KILLS=0; SHM_MAX=$SHM0; LAST_COUNT=$SECONDS
+victim_pid() { # the pid of robot $1 of this swarm, if it runs
+  ps -eo pid=,args= | awk -v id="$ID" -v v="$1" \
+    '$2 == "swarm-robot" && index($0, "--swarm-id " id " ") && $NF == v { print $1; exit }'
+}
 END=$((SECONDS + DURATION))
 while (( SECONDS < END )); do
   victim=$((RANDOM % HUNTERS))
-  pid=$("$BIN/swarm-ctl" --swarm-id "$ID" status --json | python3 -c "import json,sys; ps=json.load(sys.stdin)['processes']; print(next((p['pid'] for p in ps if p['kind']=='robot' and p['id']==$victim and p['pid']), 0))")
-  if [[ "$pid" != 0 ]]; then kill -9 "$pid" 2>/dev/null && KILLS=$((KILLS + 1)); fi
-  c=$(shm_count); (( c > SHM_MAX )) && SHM_MAX=$c
+  # The victim's pid from ps (its command line names the swarm and the slot): asking the
+  # launcher or listing the topics every second costs the swarm a core at N = 256.
+  pid=$(victim_pid "$victim")
+  if [[ -n "$pid" ]]; then kill -9 "$pid" 2>/dev/null && KILLS=$((KILLS + 1)); fi
+  if (( SECONDS - LAST_COUNT >= 30 )); then
+    LAST_COUNT=$SECONDS
+    c=$(shm_count); (( c > SHM_MAX )) && SHM_MAX=$c
+  fi
   sleep 1
 done
 RSS1=$(rss_total); SHM1=$(shm_count); DEV1=$(dev_shm)

@@ -390,6 +390,15 @@ impl Admission {
             .collect()
     }
 
+    /// No alive slot is waiting any more ([`Admission::waiting`] is empty), without
+    /// allocating: asked once per received state.
+    pub fn all_answered(&self) -> bool {
+        !self
+            .slots
+            .iter()
+            .any(|s| s.alive && s.command.is_none() && !s.skipped)
+    }
+
     /// Slots whose robot has spoken at least once (reported a pid).
     pub fn joined(&self) -> usize {
         self.slots.iter().filter(|s| s.pid.is_some()).count()

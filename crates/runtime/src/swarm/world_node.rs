@@ -145,6 +145,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let mut startup_clock = StartupClock::new(admission.joined(), Instant::now());
     // Pids of robots seen dead: their slot misses each tick at once until a successor joins.
     let mut dead = std::collections::HashSet::<u32>::new();
+    let mut dead_cursor = 0usize;
 
     let mut snapshots = opts
         .snapshot
@@ -306,6 +307,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &procs,
             &mut startup_clock,
             &mut dead,
+            &mut dead_cursor,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -455,6 +457,14 @@ fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
     std::process::abort();
 }
 
+/// How often a waiting world connects late joiners (`update_connections` on its publishers).
+const CONNECT_EVERY: Duration = Duration::from_millis(20);
+
+/// How many waiting robots' processes one slice of the wait checks for existence (one
+/// `kill(pid, 0)` each): all of them up to this many, in turn beyond, so a slice's cost stays
+/// bounded at N = 1,024.
+const DEAD_CHECKS_PER_SLICE: usize = 64;
+
 /// Wait until every live robot's state for this tick is admitted, or its deadline passed.
 #[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
 fn wait_for_states(
@@ -468,6 +478,7 @@ fn wait_for_states(
     procs: &OsProcesses,
     startup_clock: &mut StartupClock,
     dead: &mut std::collections::HashSet<u32>,
+    dead_cursor: &mut usize,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -491,6 +502,12 @@ fn wait_for_states(
             }
         }
     };
+    // Slices of a fifth of the deadline: a dead robot is found within one slice, so a kill
+    // stalls its tick by about 10 ms at the default 50 ms deadline (RELIABILITY.md, "Soak at
+    // 256"). Late joiners are connected every CONNECT_EVERY, not every slice (each
+    // `update_connections` reads the services' port lists).
+    let slice = (soft / 5).clamp(Duration::from_millis(2), Duration::from_millis(20));
+    let mut last_connect = Instant::now();
     miss_dead(admission, dead);
     if dead.len() > 4 * admission.generations().len() {
         // Only pids that some slot still holds matter (a successor brings its own pid).
@@ -503,7 +520,7 @@ fn wait_for_states(
         if admission.waiting().is_empty() {
             return Ok(());
         }
-        let until = Instant::now() + soft.min(Duration::from_millis(20));
+        let until = Instant::now() + slice;
         states.receive_until_from(until, wait, |s, from| {
             let slot = s.header.robot_id as usize;
             let rules = if opts.external.contains(&slot) {
@@ -517,7 +534,7 @@ fn wait_for_states(
             {
                 *seen = Some(*s);
             }
-            if admission.waiting().is_empty() {
+            if admission.all_answered() {
                 Flow::Stop
             } else {
                 Flow::Continue
@@ -526,10 +543,17 @@ fn wait_for_states(
         if term.requested() {
             return Ok(());
         }
-        connect();
+        if last_connect.elapsed() >= CONNECT_EVERY {
+            connect();
+            last_connect = Instant::now();
+        }
         let waited = sent_at.elapsed();
         startup_clock.observe(admission.joined(), Instant::now());
-        for slot in admission.waiting() {
+        let waiting = admission.waiting();
+        let checked = waiting.len().min(DEAD_CHECKS_PER_SLICE);
+        let start = *dead_cursor % waiting.len().max(1);
+        *dead_cursor = dead_cursor.wrapping_add(checked);
+        for &slot in waiting.iter().cycle().skip(start).take(checked) {
             if let Some(pid) = admission.pid(slot)
                 && pid != shm_layout::robot_to_world::PID_REMOTE
                 && !process_exists(pid)
