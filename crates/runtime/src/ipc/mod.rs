@@ -36,7 +36,7 @@ mod tests;
 pub use error::IpcError;
 pub use node::SwarmNode;
 pub use scope::{
-    CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, SwarmScope, node_name_prefix,
+    CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, Survey, SwarmScope, node_name_prefix,
     quiet_iceoryx2_logs,
 };
 pub use sender::{LAUNCHER_PID_ENV, OsProcesses, Sender, process_state};

@@ -43,6 +43,34 @@ impl SwarmNode {
         name: &str,
         signals: SignalHandlingMode,
     ) -> Result<Self, IpcError> {
+        let node = Self::create_bare(scope, name, signals)?;
+        let startup_cleanup = scope.remove_dead_nodes()?;
+        Ok(Self {
+            startup_cleanup,
+            ..node
+        })
+    }
+
+    /// As [`SwarmNode::create_with_signal_handling`] for a process that has just run
+    /// [`SwarmScope::survey`] (which cleaned the dead nodes): no second pass over the nodes.
+    /// `survey`'s cleanup is reported as this node's [`SwarmNode::startup_cleanup`].
+    pub fn create_after_survey(
+        scope: &SwarmScope,
+        name: &str,
+        signals: SignalHandlingMode,
+        survey: &super::Survey,
+    ) -> Result<Self, IpcError> {
+        Ok(Self {
+            startup_cleanup: survey.cleanup,
+            ..Self::create_bare(scope, name, signals)?
+        })
+    }
+
+    fn create_bare(
+        scope: &SwarmScope,
+        name: &str,
+        signals: SignalHandlingMode,
+    ) -> Result<Self, IpcError> {
         let full_name = scope.node_name(name);
         let node_name = NodeName::new(&full_name).map_err(|e| IpcError::Iceoryx2Name {
             what: "node name",
@@ -59,11 +87,10 @@ impl SwarmNode {
                 node: name.to_string(),
                 source,
             })?;
-        let startup_cleanup = scope.remove_dead_nodes()?;
         Ok(Self {
             scope: scope.clone(),
             node,
-            startup_cleanup,
+            startup_cleanup: CleanupReport::default(),
         })
     }
 

@@ -217,14 +217,25 @@ impl SwarmScope {
     /// `swarm-ctl` can call it. A node another process is already cleaning counts as skipped,
     /// not as an error. A crashed child that its parent has not reaped still counts as alive.
     pub fn remove_dead_nodes(&self) -> Result<CleanupReport, IpcError> {
+        Ok(self.survey()?.cleanup)
+    }
+
+    /// One pass over the machine's nodes that both lists the swarm's nodes (as
+    /// [`SwarmScope::list_nodes`], as they were before the cleanup) and removes its dead ones
+    /// (as [`SwarmScope::remove_dead_nodes`]). A starting robot needs both; each pass parses
+    /// every node's details file, which at hundreds of robots costs more than the rest of
+    /// its start (`swarm bench swarm --hunters 1024`, BENCHMARKS.md).
+    pub fn survey(&self) -> Result<Survey, IpcError> {
         let mut dead = Vec::new();
+        let mut nodes = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
-            if let NodeState::Dead(view) = state {
-                let ours = view
-                    .details()
-                    .as_ref()
-                    .is_some_and(|d| self.role_of(d.name().as_str()).is_some());
-                if ours {
+            let info = NodeInfo::from_state(&state);
+            if let Some(role) = self.role_of(&info.full_name) {
+                nodes.push(NodeInfo {
+                    name: role.to_string(),
+                    ..info
+                });
+                if let NodeState::Dead(view) = state {
                     dead.push(view);
                 }
             }
@@ -234,25 +245,35 @@ impl SwarmScope {
             swarm_id: self.swarm_id.clone(),
             source,
         })?;
-        let mut report = CleanupReport::default();
+        nodes.sort_by(|a, b| a.id.cmp(&b.id));
+        let mut cleanup = CleanupReport::default();
         for view in dead {
             match view.blocking_remove_stale_resources(CLEANUP_WAIT) {
-                Ok(()) => report.cleaned += 1,
+                Ok(()) => cleanup.cleaned += 1,
                 Err(
                     NodeCleanupFailure::ResourcesAlreadyCleanedUp
                     | NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode
                     | NodeCleanupFailure::Interrupt,
-                ) => report.skipped += 1,
-                Err(_) => report.failed += 1,
+                ) => cleanup.skipped += 1,
+                Err(_) => cleanup.failed += 1,
             }
         }
-        Ok(report)
+        Ok(Survey { nodes, cleanup })
     }
 }
 
 /// How long a cleanup waits for another thread or process that is cleaning the same dead
 /// node (iceoryx2 lets only one thread per process clean at a time).
 pub(crate) const CLEANUP_WAIT: Duration = Duration::from_millis(100);
+
+/// What [`SwarmScope::survey`] found: the swarm's nodes, and what cleaning its dead ones did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Survey {
+    /// The swarm's nodes as listed before the cleanup, sorted by id.
+    pub nodes: Vec<NodeInfo>,
+    /// The cleanup of the dead ones among them.
+    pub cleanup: CleanupReport,
+}
 
 /// Liveness of a node as iceoryx2 sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

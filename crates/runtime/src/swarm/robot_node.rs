@@ -57,11 +57,16 @@ pub enum RobotExit {
     Terminated,
 }
 
-/// Refuse to start when a live process already drives this slot.
-fn check_not_running(scope: &SwarmScope, id: usize) -> Result<(), SwarmError> {
+/// Refuse to start when a live process already drives this slot (`survey`: the swarm's
+/// nodes, listed by the same pass that cleaned its dead ones).
+fn check_not_running(
+    scope: &SwarmScope,
+    survey: &crate::ipc::Survey,
+    id: usize,
+) -> Result<(), SwarmError> {
     let name = format!("robot-{id}");
     let me = std::process::id() as i32;
-    for n in scope.list_nodes()? {
+    for n in &survey.nodes {
         if n.name == name
             && n.liveness == crate::ipc::NodeLiveness::Alive
             && let Some(pid) = n.pid
@@ -93,7 +98,10 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             hunters: cfg.hunters,
         });
     }
-    check_not_running(&opts.scope, opts.id)?;
+    // One pass over the nodes for both the check and the cleanup: each pass parses every
+    // node's details, which dominated a robot's start at N = 1,024.
+    let survey = opts.scope.survey()?;
+    check_not_running(&opts.scope, &survey, opts.id)?;
     let faults = Faults::for_robot(opts.id, opts.generation);
     let node = if faults.ignore_sigterm {
         // Fault fixture: a robot that ignores SIGTERM (the launcher must SIGKILL it).
@@ -101,13 +109,19 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         unsafe {
             libc::signal(libc::SIGTERM, libc::SIG_IGN);
         }
-        SwarmNode::create_with_signal_handling(
+        SwarmNode::create_after_survey(
             &opts.scope,
             &format!("robot-{}", opts.id),
             crate::ipc::SignalHandlingMode::Disabled,
+            &survey,
         )?
     } else {
-        SwarmNode::create(&opts.scope, &format!("robot-{}", opts.id))?
+        SwarmNode::create_after_survey(
+            &opts.scope,
+            &format!("robot-{}", opts.id),
+            crate::ipc::SignalHandlingMode::HandleTerminationRequests,
+            &survey,
+        )?
     };
     let ticks =
         node.slice_subscriber::<shm_layout::RobotSlot, shm_layout::WorldTick>(Service::WorldTick)?;
