@@ -146,6 +146,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     // Pids of robots seen dead: their slot misses each tick at once until a successor joins.
     let mut dead = std::collections::HashSet::<u32>::new();
     let mut dead_cursor = 0usize;
+    let mut last_connect = Instant::now();
 
     let mut snapshots = opts
         .snapshot
@@ -308,6 +309,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &mut startup_clock,
             &mut dead,
             &mut dead_cursor,
+            &mut last_connect,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
                 stopped = true;
@@ -479,6 +481,7 @@ fn wait_for_states(
     startup_clock: &mut StartupClock,
     dead: &mut std::collections::HashSet<u32>,
     dead_cursor: &mut usize,
+    last_connect: &mut Instant,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
     let soft = Duration::from_millis(sw.deadline_ms);
@@ -504,10 +507,10 @@ fn wait_for_states(
     };
     // Slices of a fifth of the deadline: a dead robot is found within one slice, so a kill
     // stalls its tick by about 10 ms at the default 50 ms deadline (RELIABILITY.md, "Soak at
-    // 256"). Late joiners are connected every CONNECT_EVERY, not every slice (each
-    // `update_connections` reads the services' port lists).
+    // 256"). Late joiners are connected every CONNECT_EVERY of wall time, counted across
+    // ticks, not every slice or every tick (each `update_connections` reads the services'
+    // port lists).
     let slice = (soft / 5).clamp(Duration::from_millis(2), Duration::from_millis(20));
-    let mut last_connect = Instant::now();
     miss_dead(admission, dead);
     if dead.len() > 4 * admission.generations().len() {
         // Only pids that some slot still holds matter (a successor brings its own pid).
@@ -545,7 +548,7 @@ fn wait_for_states(
         }
         if last_connect.elapsed() >= CONNECT_EVERY {
             connect();
-            last_connect = Instant::now();
+            *last_connect = Instant::now();
         }
         let waited = sent_at.elapsed();
         startup_clock.observe(admission.joined(), Instant::now());
