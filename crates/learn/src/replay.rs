@@ -232,6 +232,17 @@ impl ReplayBuffer {
         Ok(())
     }
 
+    /// Row the next push writes.
+    pub fn cursor(&self) -> usize {
+        self.cursor
+    }
+
+    /// The sampling generator's position (what [`ReplayBuffer::contents`] records, without
+    /// copying the rows): for callers that store the rows themselves.
+    pub fn rng_state(&self) -> RngState {
+        RngState::capture(&self.rng)
+    }
+
     /// Everything needed to rebuild this buffer exactly.
     pub fn contents(&self) -> ReplayContents {
         ReplayContents {

@@ -7,6 +7,8 @@
 //!   complete one — never a partial one, and never from scratch when a checkpoint exists;
 //! - [`learner_thread`]: the learner on a thread of its own, fed through a bounded queue, so
 //!   that updates and checkpoints run beside the receive loop;
+//! - [`replay_log`]: the replay buffer's rows on disk in segments written once, so a
+//!   checkpoint writes only what is new;
 //! - [`node`]: the iceoryx2 loop around it (transitions in, joined by
 //!   [`hfc_runtime::trainer::joiner`], versioned weights out, one weights service per robot
 //!   whose history keeps the newest for a restarted robot).
@@ -22,5 +24,6 @@
 pub mod learner;
 pub mod learner_thread;
 pub mod node;
+pub mod replay_log;
 
 pub use node::{TrainerOptions, run_trainer};
