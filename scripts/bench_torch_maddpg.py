@@ -10,15 +10,35 @@ for every agent: critic step on y = r + gamma (1 - done) Q'(x', mu'(o')), actor 
 
 Prints one JSON object with the median milliseconds per update. CPU only. The PyTorch wheel
 from the package index is the CUDA build (~3 GB with its nvidia wheels) but runs on the CPU
-here. When torch is not installed the script says so and exits 0.
+here. When torch is not installed the script says so and exits 0; with --install it first
+creates the virtual environment target/torch-venv (beside the Cargo target directory, never
+the system's Python), installs torch there from the package index (the default wheel, about
+3 GB with its CUDA libraries) and runs itself with that environment's Python.
 
-Usage: python3 scripts/bench_torch_maddpg.py [--threads 1] [--iters 15] [--minibatch per_agent|shared]
+Usage: python3 scripts/bench_torch_maddpg.py [--install] [--threads 1] [--iters 15]
+       [--minibatch per_agent|shared]
 """
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 import time
+
+VENV = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "target", "torch-venv")
+
+
+def install_and_reexec() -> int:
+    """Creates VENV with torch in it (once) and runs this script again with its Python."""
+    py = os.path.join(VENV, "bin", "python")
+    if not os.path.exists(py):
+        subprocess.run([sys.executable, "-m", "venv", VENV], check=True)
+    have = subprocess.run([py, "-c", "import torch"], capture_output=True).returncode == 0
+    if not have:
+        subprocess.run([py, "-m", "pip", "install", "--progress-bar", "off", "torch"], check=True)
+    args = [a for a in sys.argv[1:] if a != "--install"]
+    return subprocess.run([py, os.path.abspath(__file__), *args]).returncode
 
 
 def main() -> int:
@@ -33,7 +53,11 @@ def main() -> int:
     p.add_argument("--iters", type=int, default=15)
     p.add_argument("--minibatch", choices=["per_agent", "shared"], default="per_agent")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--install", action="store_true",
+                   help="install torch into target/torch-venv first and run with it")
     args = p.parse_args()
+    if args.install and os.path.realpath(sys.prefix) != os.path.realpath(VENV):
+        return install_and_reexec()
 
     try:
         import torch
@@ -129,12 +153,14 @@ def main() -> int:
 
     for _ in range(args.warmup):
         update()
-    samples = []
+    samples, cpu = [], []
     for _ in range(args.iters):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         update()
         samples.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)
     samples.sort()
+    cpu.sort()
     k = len(samples)
     median = samples[k // 2] if k % 2 else 0.5 * (samples[k // 2 - 1] + samples[k // 2])
     print(
@@ -155,6 +181,8 @@ def main() -> int:
                 "median_ms": round(median, 3),
                 "min_ms": round(samples[0], 3),
                 "max_ms": round(samples[-1], 3),
+                # CPU time of the whole process (every thread) per update, median.
+                "median_process_cpu_ms": round(cpu[k // 2], 3),
             }
         )
     )

@@ -1,4 +1,4 @@
-//! `swarm bench ipc|payload|swarm|bridge|sim|report`: latency and throughput against the
+//! `swarm bench ipc|payload|swarm|bridge|sim|learner|report`: latency and throughput against the
 //! alternatives, measured in one invocation on one machine (see `BENCHMARKS.md`). The machine
 //! line and progress come first (progress on stderr), then the table, or with `--json` one
 //! JSON object instead. The hidden `bench child` is the far side of a benchmark, started by
@@ -37,6 +37,10 @@ enum Benchmark {
     /// In-process environment steps per second (4 hunters, 1 target, 4 obstacles), one
     /// environment on one core and vectorized over every core.
     Sim(SimArgs),
+    /// One full MADDPG update (every agent's critic and actor step and the soft updates) at
+    /// the size of `scripts/bench_torch_maddpg.py`: milliseconds per update. candle's thread
+    /// count is `RAYON_NUM_THREADS` (read when candle first multiplies).
+    Learner(LearnerArgs),
     /// Merge the JSON of several runs (DIR/run*/*.json) into median tables and plots.
     Report(ReportArgs),
     /// (internal) The far side of a benchmark, started by the benchmark itself.
@@ -182,6 +186,50 @@ struct ReportArgs {
 }
 
 #[derive(clap::Args)]
+struct LearnerArgs {
+    /// Agents.
+    #[arg(long, default_value_t = 4)]
+    agents: usize,
+    /// Observation values per agent.
+    #[arg(long, default_value_t = 24)]
+    obs: usize,
+    /// Minibatch rows.
+    #[arg(long, default_value_t = 1024)]
+    batch: usize,
+    /// Untimed updates first.
+    #[arg(long, default_value_t = 3)]
+    warmup: usize,
+    /// Timed updates.
+    #[arg(long, default_value_t = 15)]
+    iters: usize,
+    /// One minibatch per agent (`per_agent`, the default learner's) or one shared (`shared`).
+    #[arg(long, default_value = "per_agent")]
+    minibatch: String,
+    /// Print one JSON object instead of the line.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What `swarm bench learner` measured.
+#[derive(serde::Serialize)]
+struct LearnerReport {
+    agents: usize,
+    obs: usize,
+    batch: usize,
+    actor_hidden: Vec<usize>,
+    critic_hidden: Vec<usize>,
+    minibatch: String,
+    /// `RAYON_NUM_THREADS` as set (candle's matmul threads), `null` when unset.
+    rayon_num_threads: Option<String>,
+    allocator_tuned: bool,
+    median_ms: f64,
+    min_ms: f64,
+    max_ms: f64,
+    median_thread_cpu_ms: f64,
+    samples_ms: Vec<f64>,
+}
+
+#[derive(clap::Args)]
 struct ChildArgs {
     /// The child's JSON spec.
     spec: String,
@@ -194,6 +242,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Benchmark::Swarm(a) => swarm(a),
         Benchmark::Bridge(a) => bridge(a),
         Benchmark::Sim(a) => sim(a),
+        Benchmark::Learner(a) => learner(a),
         Benchmark::Report(a) => report(a),
         Benchmark::Child(a) => Ok(bench::run_child(&a.spec)?),
     }
@@ -246,6 +295,62 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         }
     })?;
     json_or_table(a.json, &report, || bench::ipc::table(&report.results))
+}
+
+/// `swarm bench learner`: the update `scripts/bench_torch_maddpg.py` times in PyTorch (actors
+/// 64-64, critics 128-128, the default learner otherwise), with the allocator tuned as in
+/// `swarm train`.
+fn learner(a: LearnerArgs) -> Result<(), CliError> {
+    let minibatch = match a.minibatch.as_str() {
+        "per_agent" => hfc_learn::Minibatch::PerAgent,
+        "shared" => hfc_learn::Minibatch::Shared,
+        other => {
+            return Err(BenchError::BadInput(format!(
+                "--minibatch {other}: expected per_agent or shared"
+            ))
+            .into());
+        }
+    };
+    let allocator_tuned = hfc_learn::tune_allocator_for_training();
+    let cfg = hfc_learn::MaddpgConfig {
+        batch_size: a.batch,
+        actor_hidden: vec![64, 64],
+        critic_hidden: vec![128, 128],
+        minibatch,
+        ..hfc_learn::MaddpgConfig::default()
+    };
+    let t = bench::learner::bench_update(&cfg, a.agents, a.obs, a.warmup, a.iters.max(1))
+        .map_err(|e| BenchError::BadInput(format!("the learner refused the sizes: {e}")))?;
+    let report = LearnerReport {
+        agents: a.agents,
+        obs: a.obs,
+        batch: a.batch,
+        actor_hidden: cfg.actor_hidden.clone(),
+        critic_hidden: cfg.critic_hidden.clone(),
+        minibatch: a.minibatch,
+        rayon_num_threads: std::env::var("RAYON_NUM_THREADS").ok(),
+        allocator_tuned,
+        median_ms: t.median_ms,
+        min_ms: t.min_ms,
+        max_ms: t.max_ms,
+        median_thread_cpu_ms: t.median_thread_cpu_ms,
+        samples_ms: t.samples_ms,
+    };
+    json_or_table(a.json, &report, || {
+        format!(
+            "update of {} agents, obs {}, batch {}, actors 64-64, critics 128-128, {} \
+             (RAYON_NUM_THREADS {}): median {:.2} ms, min {:.2}, max {:.2}; thread CPU {:.2} ms\n",
+            report.agents,
+            report.obs,
+            report.batch,
+            report.minibatch,
+            report.rayon_num_threads.as_deref().unwrap_or("unset"),
+            report.median_ms,
+            report.min_ms,
+            report.max_ms,
+            report.median_thread_cpu_ms
+        )
+    })
 }
 
 fn payload(a: PayloadArgs) -> Result<(), CliError> {
