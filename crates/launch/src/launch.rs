@@ -87,6 +87,10 @@ pub struct LaunchArgs {
     #[arg(long, value_name = "N", default_value_t = 200, requires = "train",
           value_parser = clap::value_parser!(u64).range(1..))]
     checkpoint_every: u64,
+    /// Updates between two snapshots of every agent's actor as a policy file in the trainer
+    /// directory's `actors/` (`swarm eval planner --policy FILE` scores them); 0 = none.
+    #[arg(long, value_name = "N", default_value_t = 1000, requires = "train")]
+    actors_every: u64,
     /// Run only part of the swarm here and join the rest over Zenoh: `world` (the world and a
     /// bridge) or `robots` (the robots of --robot-ids and a bridge).
     #[arg(long, value_enum)]
@@ -326,6 +330,7 @@ pub fn run(args: LaunchArgs, bridge: Option<super::RoleMain>) -> ExitCode {
         ),
         publish_every: args.publish_every,
         checkpoint_every: args.checkpoint_every,
+        actors_every: args.actors_every,
     });
     let opts = LaunchOptions {
         scope,

@@ -37,6 +37,10 @@ struct Args {
     /// Updates between two checkpoints (one is also written on SIGINT/SIGTERM).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
     checkpoint_every: u64,
+    /// Updates between two snapshots of every agent's actor as a policy file in `DIR/actors/`
+    /// (`swarm eval planner --policy FILE` scores them); 0 = none.
+    #[arg(long, default_value_t = 1000)]
+    actors_every: u64,
 }
 
 /// The trainer role's entry point (`swarm-trainer` and the launcher's trainer child).
@@ -73,6 +77,7 @@ pub fn main() -> ExitCode {
         dir: args.dir,
         publish_every: args.publish_every,
         checkpoint_every: args.checkpoint_every,
+        actors_every: args.actors_every,
         wait: args.swarm.wait,
     };
     match run_trainer(&opts) {

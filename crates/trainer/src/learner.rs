@@ -11,24 +11,33 @@
 //!   `swarm train`, whether an update is due; the learner thread
 //!   ([`crate::learner_thread`]) runs it.
 //! - **Checkpoints** go through [`save_checkpoint_with`] (weights first, sidecar last, each
-//!   atomic; the newest `keep` kept), with the trainer's counters in `extra`.
+//!   atomic; the newest `keep` kept), with the trainer's counters in `extra`. The replay
+//!   buffer is not in them: its rows go to the replay log ([`crate::replay_log`]) as they
+//!   arrive, and a checkpoint writes only the rows since the last full segment and records
+//!   which files hold the rest, so a checkpoint's cost does not grow with the buffer.
 //! - **Resume.** If the directory holds any checkpoint, [`OnlineLearner::open`] loads the
-//!   newest one that loads cleanly (a half-written one has no sidecar and is not listed; a
-//!   damaged one is skipped and named); if none loads it fails — it never falls back to a
+//!   newest one that loads cleanly with its replay files (a half-written one has no sidecar
+//!   and is not listed; a damaged one is skipped and named); if none loads it fails — it never falls back to a
 //!   fresh learner over existing checkpoints. A checkpoint of another swarm shape is refused.
 //! - **Versions.** [`OnlineLearner::next_version`] is strictly greater than every version
 //!   this directory ever published: the version file is written before a version is sent.
+//! - **Actor snapshots.** [`OnlineLearner::save_actors`] writes every agent's current actor
+//!   as a policy file (`DIR/actors/uUUUUUUUU-agentI.safetensors` and its sidecar, the format
+//!   `swarm eval planner --policy` and `maddpg.policy` read), with the observation spec of
+//!   the robots' policy: the learning curve of a run is read from these. A snapshot is never
+//!   pruned; a resumed run that repeats an update count replaces that snapshot atomically.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::replay_log::{ReplayLog, ReplayManifest};
 use hfc_core::config::Config;
 use hfc_core::persist;
 use hfc_learn::task::OBS_LAYOUT_VERSION;
 use hfc_learn::{
-    Actor, AgentLayout, Maddpg, ReplayBuffer, Transition, list_checkpoints, load_latest,
-    save_checkpoint_with,
+    Actor, AgentLayout, Maddpg, ObservationSpec, PolicyMeta, ReplayBuffer, Transition,
+    list_checkpoints, load_checkpoint, save_checkpoint_with, save_policy,
 };
 use hfc_runtime::trainer::TrainerError;
 use hfc_runtime::trainer::joiner::{JoinStats, JointTransition};
@@ -38,6 +47,8 @@ use hfc_runtime::trainer::status::StartInfo;
 const STATE_VERSION: u32 = 1;
 const VERSION_FILE: &str = "weights.version";
 const VERSION_KIND: &str = "trainer-weights-version";
+/// Subdirectory of the actor snapshots ([`OnlineLearner::save_actors`]).
+pub const ACTORS_DIR: &str = "actors";
 
 /// The trainer's own counters, stored in every checkpoint's `extra`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -50,18 +61,26 @@ pub struct TrainerState {
     pub join: JoinStats,
     /// Newest weights version published before the checkpoint.
     pub weights_version: u64,
+    /// Where the replay buffer's rows are ([`crate::replay_log`]); absent in checkpoints
+    /// that stored the buffer whole in their weights file.
+    #[serde(default)]
+    pub replay: Option<ReplayManifest>,
 }
 
 /// Learner, replay buffer, counters.
 pub struct OnlineLearner {
     learner: Maddpg,
     replay: ReplayBuffer,
+    /// The replay buffer's rows on disk, written as they come.
+    log: ReplayLog,
     state: TrainerState,
     dir: PathBuf,
     keep: usize,
     start: StartInfo,
     checkpoints: u64,
     joints: u64,
+    /// The observation spec written into actor snapshots (the robots' policy's).
+    observation: Option<ObservationSpec>,
 }
 
 impl OnlineLearner {
@@ -82,51 +101,68 @@ impl OnlineLearner {
         let existing = list_checkpoints(dir)?;
         let file_version = read_version_file(dir);
         if !existing.is_empty() {
-            let loaded = match load_latest(dir, OBS_LAYOUT_VERSION) {
-                Ok(l) => l,
-                Err(hfc_learn::MaddpgError::NoCheckpoint { failures, .. }) => {
-                    return Err(TrainerError::NoUsableCheckpoint {
-                        dir: dir.to_path_buf(),
-                        failures: failures.join("; "),
-                    });
+            let mut failures = Vec::new();
+            for (_, sidecar) in existing {
+                let loaded = match load_checkpoint(&sidecar, OBS_LAYOUT_VERSION) {
+                    Ok(l) => l,
+                    Err(e) => {
+                        failures.push(e.to_string());
+                        continue;
+                    }
+                };
+                let mismatch = |reason: String| TrainerError::CheckpointMismatch {
+                    path: loaded.path.clone(),
+                    reason,
+                };
+                if *loaded.learner.layout() != layout {
+                    return Err(mismatch(format!(
+                        "it has observation sizes {:?}, this swarm {:?}",
+                        loaded.learner.layout().obs_dims(),
+                        layout.obs_dims()
+                    )));
                 }
-                Err(e) => return Err(e.into()),
-            };
-            let mismatch = |reason: String| TrainerError::CheckpointMismatch {
-                path: loaded.path.clone(),
-                reason,
-            };
-            if *loaded.learner.layout() != layout {
-                return Err(mismatch(format!(
-                    "it has observation sizes {:?}, this swarm {:?}",
-                    loaded.learner.layout().obs_dims(),
-                    layout.obs_dims()
-                )));
+                let mut state: TrainerState = serde_json::from_value(loaded.extra.clone())
+                    .map_err(|e| mismatch(format!("no trainer state ({e})")))?;
+                if state.version != STATE_VERSION {
+                    return Err(mismatch(format!("trainer state version {}", state.version)));
+                }
+                // The replay buffer: stored whole in the weights file (checkpoints before the
+                // replay log), or in the replay log's files.
+                let restored = match (loaded.replay, &state.replay) {
+                    (Some(r), _) => ReplayLog::from_buffer(dir, &r, loaded.step).map(|l| (r, l)),
+                    (None, Some(m)) => ReplayLog::restore(dir, &layout, m),
+                    (None, None) => return Err(mismatch("it holds no replay buffer".into())),
+                };
+                let (replay, log) = match restored {
+                    Ok(r) => r,
+                    Err(e) => {
+                        failures.push(format!("{}: {e}", loaded.path.display()));
+                        continue;
+                    }
+                };
+                state.weights_version = state.weights_version.max(file_version);
+                let start = StartInfo {
+                    resumed_from: Some(loaded.path.clone()),
+                    resumed_updates: loaded.learner.updates(),
+                    resumed_joints: loaded.step,
+                    skipped: failures,
+                };
+                return Ok(Self {
+                    joints: loaded.step,
+                    learner: loaded.learner,
+                    replay,
+                    log,
+                    state,
+                    dir: dir.to_path_buf(),
+                    keep,
+                    start,
+                    checkpoints: 0,
+                    observation: None,
+                });
             }
-            let mut state: TrainerState = serde_json::from_value(loaded.extra.clone())
-                .map_err(|e| mismatch(format!("no trainer state ({e})")))?;
-            if state.version != STATE_VERSION {
-                return Err(mismatch(format!("trainer state version {}", state.version)));
-            }
-            let replay = loaded
-                .replay
-                .ok_or_else(|| mismatch("it holds no replay buffer".into()))?;
-            state.weights_version = state.weights_version.max(file_version);
-            let start = StartInfo {
-                resumed_from: Some(loaded.path.clone()),
-                resumed_updates: loaded.learner.updates(),
-                resumed_joints: loaded.step,
-                skipped: loaded.skipped,
-            };
-            return Ok(Self {
-                joints: loaded.step,
-                learner: loaded.learner,
-                replay,
-                state,
+            return Err(TrainerError::NoUsableCheckpoint {
                 dir: dir.to_path_buf(),
-                keep,
-                start,
-                checkpoints: 0,
+                failures: failures.join("; "),
             });
         }
         let mut learner_cfg = cfg.train.learner.clone();
@@ -136,21 +172,25 @@ impl OnlineLearner {
         for i in 0..cfg.hunters {
             learner.load_actor(i, initial)?;
         }
+        let log = ReplayLog::new(dir, &layout, 0);
         let replay = ReplayBuffer::new(layout, learner_cfg.buffer_capacity, seed)?;
         Ok(Self {
             learner,
             replay,
+            log,
             state: TrainerState {
                 version: STATE_VERSION,
                 seed,
                 join: JoinStats::default(),
                 weights_version: file_version,
+                replay: None,
             },
             dir: dir.to_path_buf(),
             keep,
             start: StartInfo::default(),
             checkpoints: 0,
             joints: 0,
+            observation: None,
         })
     }
 
@@ -199,6 +239,7 @@ impl OnlineLearner {
             next_obs: &j.next_obs,
             done: &j.done,
         })?;
+        self.log.push(j)?;
         self.joints += 1;
         Ok(self
             .learner
@@ -241,9 +282,46 @@ impl OnlineLearner {
         Ok(v)
     }
 
-    /// Writes a checkpoint (learner, replay buffer, `join` counters); returns its sidecar.
+    /// Sets the observation spec stored with actor snapshots: that of the policy the robots
+    /// run, so a snapshot drives a planner exactly as the robots' actor does.
+    pub fn set_observation(&mut self, spec: ObservationSpec) {
+        self.observation = Some(spec);
+    }
+
+    /// Writes every agent's current actor as a policy file in `DIR/actors/` (see the module
+    /// doc); returns their paths, agent 0 first.
+    pub fn save_actors(&self) -> Result<Vec<PathBuf>, TrainerError> {
+        let dir = self.dir.join(ACTORS_DIR);
+        std::fs::create_dir_all(&dir).map_err(|e| persist::PersistError::Io {
+            path: dir.clone(),
+            source: e,
+        })?;
+        let updates = self.learner.updates();
+        (0..self.agents())
+            .map(|i| {
+                let path = dir.join(format!("u{updates:08}-agent{i}.safetensors"));
+                let meta = PolicyMeta {
+                    agent: i,
+                    step: self.joints,
+                    layout_version: OBS_LAYOUT_VERSION,
+                    observation: self.observation.clone(),
+                    source: Some(format!(
+                        "swarm-trainer (online), {updates} updates, {} joint transitions, \
+                         weights version {}, seed {}",
+                        self.joints, self.state.weights_version, self.state.seed
+                    )),
+                };
+                save_policy(&path, &self.learner.actor(i)?, &meta)?;
+                Ok(path)
+            })
+            .collect()
+    }
+
+    /// Writes a checkpoint (learner, the replay rows not yet on disk, `join` counters);
+    /// returns its sidecar. Replay files no kept checkpoint needs are deleted after it.
     pub fn checkpoint(&mut self, join: JoinStats) -> Result<PathBuf, TrainerError> {
         self.state.join = join;
+        self.state.replay = Some(self.log.save_tail(&self.replay)?);
         let extra =
             serde_json::to_value(&self.state).map_err(|e| hfc_learn::MaddpgError::Json {
                 path: self.dir.clone(),
@@ -252,13 +330,14 @@ impl OnlineLearner {
         let path = save_checkpoint_with(
             &self.dir,
             &self.learner,
-            Some(&self.replay),
+            None,
             self.joints,
             OBS_LAYOUT_VERSION,
             self.keep,
             &extra,
         )?;
         self.checkpoints += 1;
+        self.log.prune(&kept_manifests(&self.dir)?)?;
         Ok(path)
     }
 
@@ -276,6 +355,19 @@ impl OnlineLearner {
             .map_err(io(s.clone()))?;
         Ok(())
     }
+}
+
+/// The replay manifests of the checkpoints still listed in `dir` (a sidecar that cannot be
+/// read names no files, so pruning keeps nothing for it).
+fn kept_manifests(dir: &Path) -> Result<Vec<ReplayManifest>, TrainerError> {
+    Ok(list_checkpoints(dir)?
+        .into_iter()
+        .filter_map(|(_, sidecar)| {
+            let bytes = std::fs::read(&sidecar).ok()?;
+            let v: serde_json::Value = serde_json::from_slice(&bytes).ok()?;
+            serde_json::from_value(v.get("extra")?.get("replay")?.clone()).ok()
+        })
+        .collect())
 }
 
 fn read_version_file(dir: &Path) -> u64 {
@@ -347,6 +439,80 @@ mod tests {
         assert_eq!((r.updates(), r.joints(), r.replay_len()), (3, 6, 6));
         assert_eq!(r.actor(0).unwrap(), l.actor(0).unwrap());
         assert_eq!(r.weights_version(), 2, "versions never repeat across runs");
+    }
+
+    #[test]
+    fn actor_snapshots_are_policy_files_the_planner_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = actor(3);
+        let mut l = OnlineLearner::open(dir.path(), &cfg(2), 1, &a).unwrap();
+        let spec = ObservationSpec {
+            rays: 5,
+            ..ObservationSpec::default()
+        };
+        l.set_observation(spec.clone());
+        for k in 0..6 {
+            l.push(&joint(2, 3, k as f32)).unwrap();
+        }
+        let paths = l.save_actors().unwrap();
+        assert_eq!(paths.len(), 2);
+        assert!(
+            paths[1].ends_with("actors/u00000003-agent1.safetensors"),
+            "{paths:?}"
+        );
+        for (i, p) in paths.iter().enumerate() {
+            let (loaded, meta) = hfc_learn::load_policy(p, OBS_LAYOUT_VERSION).unwrap();
+            assert_eq!(loaded, l.actor(i).unwrap());
+            assert_ne!(
+                loaded, a,
+                "the snapshot is the trained actor, not the initial one"
+            );
+            assert_eq!((meta.agent, meta.step), (i, 6));
+            assert_eq!(meta.observation.as_ref(), Some(&spec));
+        }
+    }
+
+    /// What a checkpoint of a large replay buffer costs, whole against the replay log;
+    /// `cargo test --release -p hfc-trainer --lib checkpoint_cost -- --ignored --nocapture`
+    /// (BENCHMARKS.md, "The trainer's receive loop").
+    #[test]
+    #[ignore]
+    fn checkpoint_cost_of_a_large_buffer() {
+        let rows: usize = std::env::var("CHECKPOINT_BENCH_ROWS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(370_000);
+        let (n, obs) = (4, 36);
+        let mut c = cfg(n);
+        c.train.learner.buffer_capacity = 1_000_000;
+        c.train.learner.learning_starts = 1_000_000;
+        c.train.learner.critic_hidden = vec![128, 128];
+        let a = Actor::random(&[obs, 64, 64, 2], 1).unwrap();
+        let dir = tempfile::tempdir_in(std::env::current_dir().unwrap()).unwrap();
+        let mut l = OnlineLearner::open(dir.path(), &c, 1, &a).unwrap();
+        for k in 0..rows {
+            l.store(&joint(n, obs, (k % 1000) as f32)).unwrap();
+        }
+        let t0 = std::time::Instant::now();
+        l.checkpoint(JoinStats::default()).unwrap();
+        let log = t0.elapsed();
+        let t0 = std::time::Instant::now();
+        save_checkpoint_with(
+            &dir.path().join("whole"),
+            &l.learner,
+            Some(&l.replay),
+            l.joints,
+            OBS_LAYOUT_VERSION,
+            1,
+            &serde_json::Value::Null,
+        )
+        .unwrap();
+        let whole = t0.elapsed();
+        println!(
+            "checkpoint of {rows} rows ({n} agents, obs {obs}): replay log {:.2} s, whole buffer {:.2} s",
+            log.as_secs_f64(),
+            whole.as_secs_f64()
+        );
     }
 
     #[test]

@@ -100,6 +100,8 @@ pub struct Schedule {
     pub publish_every: u64,
     /// Updates between two checkpoints (≥ 1).
     pub checkpoint_every: u64,
+    /// Updates between two actor snapshots ([`OnlineLearner::save_actors`]); 0 = none.
+    pub actors_every: u64,
 }
 
 enum Job {
@@ -230,7 +232,7 @@ fn learn(
 ) -> Result<LearnerView, TrainerError> {
     let mut join = learner.resumed_join_stats();
     let mut first_update: Option<Instant> = None;
-    let (mut since_publish, mut since_checkpoint) = (0u64, 0u64);
+    let (mut since_publish, mut since_checkpoint, mut since_actors) = (0u64, 0u64, 0u64);
     let (mut due, mut skipped) = (0u64, 0u64);
     let mut stopping = false;
     while !stopping {
@@ -277,6 +279,7 @@ fn learn(
             }
             since_publish += 1;
             since_checkpoint += 1;
+            since_actors += 1;
             if since_publish >= schedule.publish_every {
                 since_publish = 0;
                 let version = learner.next_version()?;
@@ -290,13 +293,18 @@ fn learn(
                 since_checkpoint = 0;
                 checkpoint(&mut learner, join, faults)?;
             }
+            if schedule.actors_every > 0 && since_actors >= schedule.actors_every {
+                since_actors = 0;
+                learner.save_actors()?;
+            }
         }
         if let Ok(mut v) = view.lock() {
             *v = LearnerView::of(&learner, first_update, skipped);
         }
     }
+    let t0 = Instant::now();
     let path = learner.checkpoint(join)?;
-    log_checkpoint(&path, &learner);
+    log_checkpoint(&path, &learner, t0);
     let last = LearnerView::of(&learner, first_update, skipped);
     if let Ok(mut v) = view.lock() {
         *v = last.clone();
@@ -322,17 +330,20 @@ fn checkpoint(
         );
         std::process::abort();
     }
+    let t0 = Instant::now();
     let path = learner.checkpoint(join)?;
-    log_checkpoint(&path, learner);
+    log_checkpoint(&path, learner, t0);
     Ok(())
 }
 
 /// The log event of a checkpoint written (`hfc_runtime::logging`).
-fn log_checkpoint(path: &std::path::Path, learner: &OnlineLearner) {
+fn log_checkpoint(path: &std::path::Path, learner: &OnlineLearner, started: Instant) {
     tracing::info!(
         path = %path.display(),
         joints = learner.joints(),
+        replay_len = learner.replay_len(),
         checkpoints = learner.checkpoints(),
+        ms = started.elapsed().as_millis() as u64,
         "checkpoint written"
     );
 }
@@ -384,6 +395,7 @@ mod tests {
         let schedule = Schedule {
             publish_every: 1,
             checkpoint_every: 1000,
+            actors_every: 5,
         };
         let mut t =
             LearnerThread::spawn(learner(dir.path(), 2), schedule, Faults::default()).unwrap();
@@ -409,6 +421,18 @@ mod tests {
         assert!(last.updates >= MAX_DUE, "{last:?}");
         assert!(versions.windows(2).all(|w| w[0] < w[1]), "{versions:?}");
         assert_eq!(last.checkpoints, 1, "the final checkpoint");
+        let snapshots = std::fs::read_dir(dir.path().join(crate::learner::ACTORS_DIR))
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "safetensors"))
+            })
+            .count() as u64;
+        assert_eq!(
+            snapshots,
+            2 * (last.updates / 5),
+            "one per agent every 5 updates"
+        );
         let r = learner(dir.path(), 2);
         assert_eq!(
             r.joints(),
@@ -423,6 +447,7 @@ mod tests {
         let schedule = Schedule {
             publish_every: 1,
             checkpoint_every: 1,
+            actors_every: 0,
         };
         let mut t =
             LearnerThread::spawn(learner(dir.path(), 1), schedule, Faults::default()).unwrap();

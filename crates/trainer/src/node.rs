@@ -7,7 +7,7 @@
 //! draining the subscriber. Weights are published every `publish_every` updates (never right
 //! after a resume: the robots keep the weights they run until the resumed learner has made
 //! newer ones); a checkpoint is written every `checkpoint_every` updates and on a termination
-//! request (SIGINT/SIGTERM). A
+//! request (SIGINT/SIGTERM), every agent's actor as a policy file every `actors_every`. A
 //! status file (`trainer.status`, framed JSON, atomic) is rewritten about twice a second and at
 //! the end, for the launcher's summary and for tests.
 
@@ -54,6 +54,8 @@ pub struct TrainerOptions {
     pub publish_every: u64,
     /// Updates between two checkpoints (≥ 1).
     pub checkpoint_every: u64,
+    /// Updates between two actor snapshots as policy files in `DIR/actors/`; 0 = none.
+    pub actors_every: u64,
     pub wait: WaitStrategy,
 }
 
@@ -118,7 +120,8 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         reason: e.to_string(),
     })?;
     let faults = Faults::for_trainer(opts.generation);
-    let learner = OnlineLearner::open(&opts.dir, cfg, opts.seed, &policy.actor)?;
+    let mut learner = OnlineLearner::open(&opts.dir, cfg, opts.seed, &policy.actor)?;
+    learner.set_observation(policy.spec.clone());
     if let Some(from) = &learner.start_info().resumed_from {
         eprintln!(
             "swarm-trainer: resumed from {} ({} updates, {} joint transitions){}",
@@ -163,6 +166,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
         Schedule {
             publish_every: opts.publish_every,
             checkpoint_every: opts.checkpoint_every,
+            actors_every: opts.actors_every,
         },
         faults,
     )?;

@@ -179,6 +179,8 @@ pub struct TrainOptions {
     pub publish_every: u64,
     /// Updates between checkpoints.
     pub checkpoint_every: u64,
+    /// Updates between actor snapshots (policy files in `dir/actors/`); 0 = none.
+    pub actors_every: u64,
 }
 
 /// How a launch ended.
@@ -511,7 +513,9 @@ impl Supervisor {
                         .arg("--publish-every")
                         .arg(t.publish_every.to_string())
                         .arg("--checkpoint-every")
-                        .arg(t.checkpoint_every.to_string());
+                        .arg(t.checkpoint_every.to_string())
+                        .arg("--actors-every")
+                        .arg(t.actors_every.to_string());
                 }
             }
             Kind::Bridge => {
@@ -1213,9 +1217,10 @@ impl Supervisor {
         self.reap_for(grace, |s| {
             s.world.pid.is_none() && s.robots.iter().chain(&s.trainer).all(|r| r.pid.is_none())
         });
-        // The trainer's final checkpoint holds its replay buffer (hundreds of MB at the
-        // default capacity) and takes longer than the grace period: SIGKILL would lose the
-        // training since the last periodic checkpoint. It gets TRAINER_GRACE.
+        // The trainer's final checkpoint writes the replay rows since its last full segment
+        // (up to about 20 MB with 4 robots) besides the networks, which can take longer than
+        // the grace period on a busy disk: SIGKILL would lose the training since the last
+        // periodic checkpoint. It gets TRAINER_GRACE.
         if self.trainer.iter().any(|t| t.pid.is_some()) {
             self.reap_for(grace.max(TRAINER_GRACE), |s| {
                 s.trainer.iter().all(|t| t.pid.is_none())
