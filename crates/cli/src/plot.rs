@@ -3,7 +3,10 @@
 //! --json` file and its table as DIR/compare.md; with `--train REPORT.json`, the learning
 //! curves of a `swarm train --json` report (every candidate's score on the selection episodes
 //! against updates, by agent, the baselines and the shipped candidate) as
-//! DIR/planner_learning.png. Each written file's path is printed.
+//! DIR/planner_learning.png; with `--online CURVE.json`, the curve of an online training run
+//! written by `scripts/online_curve.sh` (each agent's actor snapshot scored by `swarm eval
+//! planner` against the trainer's updates, apf and straight as lines) as
+//! DIR/online_learning.png. Each written file's path is printed.
 //!
 //! Exit codes: 0 drawn; 2 for a missing input, an input that is not a recording (or not a
 //! comparison), or one with nothing to draw; 1 when a figure cannot be drawn or written.
@@ -16,7 +19,8 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args)]
 pub struct Args {
     /// The recording to draw the paper's figures of.
-    #[arg(required_unless_present_any = ["eval", "train"], conflicts_with_all = ["eval", "train"])]
+    #[arg(required_unless_present_any = ["eval", "train", "online"],
+          conflicts_with_all = ["eval", "train", "online"])]
     file: Option<PathBuf>,
     /// A `swarm eval --compare --json` file: draw its capture-iteration histograms instead
     /// (and write its table as DIR/compare.md).
@@ -25,17 +29,22 @@ pub struct Args {
     /// A `swarm train --json` report: draw its learning curves instead.
     #[arg(long, value_name = "REPORT.json", conflicts_with = "eval")]
     train: Option<PathBuf>,
+    /// A `scripts/online_curve.sh` curve (`online_curve.json`): draw the online run's
+    /// learning curve instead.
+    #[arg(long, value_name = "CURVE.json", conflicts_with_all = ["eval", "train"])]
+    online: Option<PathBuf>,
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR", default_value = "plots")]
     out: PathBuf,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let files = match (&args.eval, &args.train, &args.file) {
-        (Some(results), _, _) => comparison(results, &args.out)?,
-        (None, Some(report), _) => learning(report, &args.out)?,
-        (None, None, Some(file)) => recording(file, &args.out)?,
-        (None, None, None) => Vec::new(),
+    let files = match (&args.eval, &args.train, &args.online, &args.file) {
+        (Some(results), _, _, _) => comparison(results, &args.out)?,
+        (None, Some(report), _, _) => learning(report, &args.out)?,
+        (None, None, Some(curve), _) => online(curve, &args.out)?,
+        (None, None, None, Some(file)) => recording(file, &args.out)?,
+        (None, None, None, None) => Vec::new(),
     };
     for f in &files {
         println!("{}", f.display());
@@ -141,4 +150,90 @@ fn learning(report: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
         marked: Some((c.updates as f64, c.success_rate, c.contacts_per_episode)),
     };
     Ok(plot_curves(&curves, out, "planner_learning")?)
+}
+
+/// The parts of `scripts/online_curve.sh`'s `online_curve.json` the figure needs.
+#[derive(serde::Deserialize)]
+struct OnlineCurve {
+    seed: u64,
+    minutes: u64,
+    eval: String,
+    baselines: OnlineBaselines,
+    points: Vec<OnlinePoint>,
+}
+
+#[derive(serde::Deserialize)]
+struct OnlineBaselines {
+    apf: OnlineScore,
+    straight: OnlineScore,
+}
+
+#[derive(serde::Deserialize)]
+struct OnlineScore {
+    success: f64,
+    contacts: f64,
+}
+
+#[derive(serde::Deserialize)]
+struct OnlinePoint {
+    agent: usize,
+    updates: u64,
+    success: f64,
+    contacts: f64,
+}
+
+/// The learning curve of an online training run.
+fn online(curve: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    use hfc_plot::curves::{Baseline, Curves, Series, plot_curves};
+    let text = std::fs::read_to_string(curve).map_err(|e| PlotError::Io {
+        path: curve.to_path_buf(),
+        source: e,
+    })?;
+    let c: OnlineCurve = serde_json::from_str(&text).map_err(|e| PlotError::Input {
+        path: curve.to_path_buf(),
+        message: format!("not an `online_curve.json` of scripts/online_curve.sh: {e}"),
+    })?;
+    if c.points.is_empty() {
+        return Err(PlotError::Input {
+            path: curve.to_path_buf(),
+            message: "it has no points".into(),
+        }
+        .into());
+    }
+    let agents = c.points.iter().map(|p| p.agent + 1).max().unwrap_or(0);
+    let series = (0..agents)
+        .map(|a| {
+            let mut points: Vec<(f64, f64, f64)> = c
+                .points
+                .iter()
+                .filter(|p| p.agent == a)
+                .map(|p| (p.updates as f64, p.success, p.contacts))
+                .collect();
+            points.sort_by(|x, y| x.0.total_cmp(&y.0));
+            Series {
+                label: format!("agent {a}"),
+                points,
+            }
+        })
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    let base = |label: &str, s: &OnlineScore| Baseline {
+        label: label.into(),
+        success: s.success,
+        contacts: s.contacts,
+    };
+    let curves = Curves {
+        title: format!(
+            "swarm-launch --train, {} min, seed {}: {}",
+            c.minutes, c.seed, c.eval
+        ),
+        x_label: "trainer updates".into(),
+        series,
+        baselines: vec![
+            base("straight", &c.baselines.straight),
+            base("apf", &c.baselines.apf),
+        ],
+        marked: None,
+    };
+    Ok(plot_curves(&curves, out, "online_learning")?)
 }
