@@ -7,7 +7,7 @@
 mod common;
 
 use common::*;
-use hfc_learn::{OBS_LAYOUT_VERSION, list_checkpoints, load_latest};
+use hfc_learn::list_checkpoints;
 use hfc_runtime::trainer::status::{TrainerStatus, read_status};
 use std::path::Path;
 use std::time::Duration;
@@ -97,11 +97,11 @@ fn step_of(path: &Path) -> u64 {
 /// Every row of the newest checkpoint's replay buffer is a whole, finite joint transition,
 /// and there are as many as the trainer joined.
 fn assert_buffer_sound(dir: &Path, joints: u64) {
-    let loaded = load_latest(dir, OBS_LAYOUT_VERSION).expect("a checkpoint loads");
-    let replay = loaded.replay.expect("the checkpoint holds the buffer");
+    // The buffer is in the replay log's files beside the checkpoint (hfc_trainer::replay_log).
+    let replay = hfc_trainer::learner::newest_replay(dir).expect("a checkpoint's buffer loads");
     assert_eq!(replay.len() as u64, joints, "one row per joint transition");
     let rows = replay.contents().rows;
-    let layout = loaded.learner.layout();
+    let layout = replay.layout();
     assert_eq!(rows.obs.len(), rows.len * layout.joint_obs_dim());
     assert_eq!(rows.rewards.len(), rows.len * layout.n_agents());
     for v in [&rows.obs, &rows.actions, &rows.rewards, &rows.next_obs] {

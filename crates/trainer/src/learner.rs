@@ -37,7 +37,7 @@ use hfc_core::persist;
 use hfc_learn::task::OBS_LAYOUT_VERSION;
 use hfc_learn::{
     Actor, AgentLayout, Maddpg, ObservationSpec, PolicyMeta, ReplayBuffer, Transition,
-    list_checkpoints, load_checkpoint, save_checkpoint_with, save_policy,
+    list_checkpoints, load_checkpoint, load_latest, save_checkpoint_with, save_policy,
 };
 use hfc_runtime::trainer::TrainerError;
 use hfc_runtime::trainer::joiner::{JoinStats, JointTransition};
@@ -355,6 +355,25 @@ impl OnlineLearner {
             .map_err(io(s.clone()))?;
         Ok(())
     }
+}
+
+/// The replay buffer of the newest checkpoint in `dir` that loads, whether it holds the buffer
+/// whole or names its replay files (for tests and tools that inspect a trainer's directory).
+pub fn newest_replay(dir: &Path) -> Result<ReplayBuffer, TrainerError> {
+    let loaded = load_latest(dir, OBS_LAYOUT_VERSION)?;
+    if let Some(r) = loaded.replay {
+        return Ok(r);
+    }
+    let mismatch = |reason: String| TrainerError::CheckpointMismatch {
+        path: loaded.path.clone(),
+        reason,
+    };
+    let state: TrainerState = serde_json::from_value(loaded.extra.clone())
+        .map_err(|e| mismatch(format!("no trainer state ({e})")))?;
+    let manifest = state
+        .replay
+        .ok_or_else(|| mismatch("it holds no replay buffer".into()))?;
+    Ok(ReplayLog::restore(dir, loaded.learner.layout(), &manifest)?.0)
 }
 
 /// The replay manifests of the checkpoints still listed in `dir` (a sidecar that cannot be
