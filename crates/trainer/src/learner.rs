@@ -17,8 +17,9 @@
 //!   which files hold the rest, so a checkpoint's cost does not grow with the buffer.
 //! - **Resume.** If the directory holds any checkpoint, [`OnlineLearner::open`] loads the
 //!   newest one that loads cleanly with its replay files (a half-written one has no sidecar
-//!   and is not listed; a damaged one is skipped and named); if none loads it fails — it never falls back to a
-//!   fresh learner over existing checkpoints. A checkpoint of another swarm shape is refused.
+//!   and is not listed; a damaged one, or one whose replay files are missing or altered, is
+//!   skipped and named); if none loads it fails — it never falls back to a fresh learner over
+//!   existing checkpoints. A checkpoint of another swarm shape is refused.
 //! - **Versions.** [`OnlineLearner::next_version`] is strictly greater than every version
 //!   this directory ever published: the version file is written before a version is sent.
 //! - **Actor snapshots.** [`OnlineLearner::save_actors`] writes every agent's current actor

@@ -385,7 +385,7 @@ mod tests {
             actions: vec![0.1 * v, 0.2, -0.3, 0.4],
             rewards: vec![v, -v],
             next_obs: vec![v * 2.0, 1.0, 0.0],
-            done: vec![k % 3 == 0, false],
+            done: vec![k.is_multiple_of(3), false],
         }
     }
 
