@@ -359,7 +359,7 @@ pub fn load_checkpoint(sidecar_path: &Path, layout_version: u32) -> Result<Loade
         .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?;
     let mut learner = Maddpg::new(sc.config.clone(), layout.clone(), sc.seed)
         .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?;
-    if sc.adam_steps.len() != layout.n_agents() {
+    if sc.adam_steps.len() != learner.agents().len() {
         return Err(MaddpgError::corrupt(
             sidecar_path,
             "adam_steps has the wrong length",

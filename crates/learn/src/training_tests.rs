@@ -44,10 +44,22 @@ fn eval(m: &Maddpg) -> f32 {
 
 #[test]
 fn update_learns_one_step_task() {
+    learns_one_step_task(false);
+}
+
+/// The shared learner (one actor and one critic Q(o_i, a_i) for both agents) learns the same
+/// task from both agents' rows.
+#[test]
+fn shared_update_learns_one_step_task() {
+    learns_one_step_task(true);
+}
+
+fn learns_one_step_task(shared: bool) {
     let cfg = MaddpgConfig {
         batch_size: 64,
         buffer_capacity: 4096,
         learning_starts: 256,
+        shared,
         ..MaddpgConfig::default()
     };
     let layout = AgentLayout::uniform(2, 3).unwrap();
@@ -164,4 +176,37 @@ fn resume_is_bit_exact() {
             assert_eq!(x.optimizers(), y.optimizers());
         }
     }
+}
+
+#[test]
+fn shared_resume_is_bit_exact() {
+    let cfg = MaddpgConfig {
+        batch_size: 16,
+        actor_hidden: vec![16, 16],
+        critic_hidden: vec![16, 16],
+        buffer_capacity: 60,
+        learning_starts: 16,
+        shared: true,
+        ..MaddpgConfig::default()
+    };
+    let layout = AgentLayout::uniform(3, 4).unwrap();
+    let mut a = Maddpg::new(cfg.clone(), layout.clone(), 21).unwrap();
+    let mut ra = ReplayBuffer::new(layout.clone(), 60, 22).unwrap();
+    let mut data_a = seeded_rng(23, 0);
+    run(&mut a, &mut ra, &mut data_a, 11);
+
+    let mut b = Maddpg::new(cfg, layout.clone(), 21).unwrap();
+    let mut rb = ReplayBuffer::new(layout, 60, 22).unwrap();
+    let mut data_b = seeded_rng(23, 0);
+    run(&mut b, &mut rb, &mut data_b, 6);
+    let dir = tempfile::tempdir().unwrap();
+    save_checkpoint(dir.path(), &b, Some(&rb), 600, 7, 3).unwrap();
+    drop((b, rb));
+    let loaded = load_latest(dir.path(), 7).unwrap();
+    let (mut b, mut rb) = (loaded.learner, loaded.replay.unwrap());
+    assert!(b.is_shared());
+    assert_eq!(b.agents().len(), 1);
+    run(&mut b, &mut rb, &mut data_b, 5);
+    assert_eq!(all_bits(&a), all_bits(&b));
+    assert_eq!(a.agents()[0].optimizers(), b.agents()[0].optimizers());
 }

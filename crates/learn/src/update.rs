@@ -19,6 +19,15 @@
 //! candle's autodiff at these sizes); `autodiff_check` tests them against candle's autodiff.
 //! Everything random comes from seeded generators; the learner holds no hidden state besides
 //! parameters, Adam state and the update counter, all of which a checkpoint stores.
+//!
+//! **Shared** (`MaddpgConfig::shared`): the agents are identical robots, so there is one
+//! actor μ(o) and one critic Q(o_i, a_i) (`AgentNets` named `shared.*`) for all of them. An
+//! update draws `batch_size` joint transitions and treats each as N rows (o_i, a_i, r_i, o'_i)
+//! — the joint row `[o_1 | … | o_N]` of a uniform layout *is* N agent rows in memory, so no
+//! copy is made — then runs the same critic and actor steps as above on those rows with
+//! the TD target r_i + γ·Q'(o'_i, μ'(o'_i)). Nothing in either network's input depends on N,
+//! so a shared learner and its actor fit any team size; `actor(i)` is the same actor for
+//! every i.
 
 use crate::tensor::TensorResult;
 use candle_core::{D, Device, Tensor, Var};
@@ -93,6 +102,8 @@ pub struct Maddpg {
     agents: Vec<AgentNets>,
     updates: u64,
     scratch: Vec<Batch>,
+    /// The layout of one agent's rows (`shared` only): one agent of the common obs size.
+    row_layout: Option<AgentLayout>,
 }
 
 impl Maddpg {
@@ -113,30 +124,52 @@ impl Maddpg {
             lr: config.critic_lr,
             ..actor_adam
         };
-        let mut agents = Vec::with_capacity(layout.n_agents());
-        for i in 0..layout.n_agents() {
-            let mut a_sizes = vec![layout.obs_dim(i)];
+        let row_layout = if config.shared {
+            let d = layout.obs_dim(0);
+            if layout.obs_dims().iter().any(|&o| o != d) {
+                return Err(MaddpgError::InvalidLayout(format!(
+                    "a shared actor needs one observation size for every agent, not {:?}",
+                    layout.obs_dims()
+                )));
+            }
+            Some(AgentLayout::uniform(1, d)?)
+        } else {
+            None
+        };
+        // Shared: one set of networks, for an agent of the row layout.
+        let (net_layout, names): (&AgentLayout, Vec<String>) = match &row_layout {
+            Some(rows) => (rows, vec!["shared".to_string()]),
+            None => (
+                &layout,
+                (0..layout.n_agents())
+                    .map(|i| format!("agent{i}"))
+                    .collect(),
+            ),
+        };
+        let mut agents = Vec::with_capacity(names.len());
+        for (i, name) in names.iter().enumerate() {
+            let mut a_sizes = vec![net_layout.obs_dim(i)];
             a_sizes.extend(&config.actor_hidden);
             a_sizes.push(ACTION_DIM);
-            let mut c_sizes = vec![layout.critic_input_dim()];
+            let mut c_sizes = vec![net_layout.critic_input_dim()];
             c_sizes.extend(&config.critic_hidden);
             c_sizes.push(1);
             let actor = Mlp::new(
-                &format!("agent{i}.actor"),
+                &format!("{name}.actor"),
                 &a_sizes,
                 OutputActivation::Tanh,
                 &mut rng,
                 &device,
             )?;
             let critic = Mlp::new(
-                &format!("agent{i}.critic"),
+                &format!("{name}.critic"),
                 &c_sizes,
                 OutputActivation::Linear,
                 &mut rng,
                 &device,
             )?;
-            let target_actor = actor.duplicate(&format!("agent{i}.target_actor"))?;
-            let target_critic = critic.duplicate(&format!("agent{i}.target_critic"))?;
+            let target_actor = actor.duplicate(&format!("{name}.target_actor"))?;
+            let target_critic = critic.duplicate(&format!("{name}.target_critic"))?;
             let actor_vars = actor.named_vars();
             let critic_vars = critic.named_vars();
             agents.push(AgentNets {
@@ -157,7 +190,19 @@ impl Maddpg {
             agents,
             updates: 0,
             scratch: Vec::new(),
+            row_layout,
         })
+    }
+
+    /// Whether one actor and one critic serve every agent (`MaddpgConfig::shared`).
+    pub fn is_shared(&self) -> bool {
+        self.row_layout.is_some()
+    }
+
+    /// The networks agent `i` uses (checked against the layout).
+    fn net_index(&self, i: usize) -> Result<usize> {
+        self.layout.check_agent(i)?;
+        Ok(if self.is_shared() { 0 } else { i })
     }
 
     /// Hyperparameters.
@@ -184,7 +229,7 @@ impl Maddpg {
         self.updates = updates;
     }
 
-    /// Networks and optimizers of every agent.
+    /// Networks and optimizers of every agent (one entry when shared).
     pub fn agents(&self) -> &[AgentNets] {
         &self.agents
     }
@@ -206,16 +251,16 @@ impl Maddpg {
 
     /// A host copy of actor i's current weights, for batch-1 inference.
     pub fn actor(&self, i: usize) -> Result<Actor> {
-        self.layout.check_agent(i)?;
-        self.agents[i].actor.to_actor()
+        let k = self.net_index(i)?;
+        self.agents[k].actor.to_actor()
     }
 
     /// Sets actor i and its target copy to `actor`'s weights (e.g. an online trainer that
     /// starts from the policy the robots run). The shapes must equal the learner's; the Adam
     /// state is left as is.
     pub fn load_actor(&mut self, i: usize, actor: &Actor) -> Result<()> {
-        self.layout.check_agent(i)?;
-        let ag = &self.agents[i];
+        let k = self.net_index(i)?;
+        let ag = &self.agents[k];
         let sizes = ag.actor.sizes();
         let layers = actor.layers();
         let matches = layers.len() + 1 == sizes.len()
@@ -245,8 +290,8 @@ impl Maddpg {
 
     /// Actor i's trainable network.
     pub fn actor_net(&self, i: usize) -> Result<&Mlp> {
-        self.layout.check_agent(i)?;
-        Ok(&self.agents[i].actor)
+        let k = self.net_index(i)?;
+        Ok(&self.agents[k].actor)
     }
 
     /// One MADDPG update of every agent from minibatches of `replay` (see the module doc).
@@ -260,6 +305,7 @@ impl Maddpg {
         }
         let n = self.agents.len();
         let n_batches = match self.config.minibatch {
+            _ if self.is_shared() => 1,
             Minibatch::PerAgent => n,
             Minibatch::Shared => 1,
         };
@@ -277,6 +323,9 @@ impl Maddpg {
     ) -> Result<UpdateStats> {
         for b in scratch.iter_mut() {
             replay.sample_into(self.config.batch_size, b)?;
+        }
+        if let Some(rows) = self.row_layout.clone() {
+            return self.shared_update(&rows, &mut scratch[0]);
         }
         let mut stats = UpdateStats::default();
         let mut shared_next_act: Option<Vec<f32>> = None;
@@ -325,17 +374,51 @@ impl Maddpg {
         Ok(stats)
     }
 
-    /// Actor i's actions for a batch of its observations `[B, obs_dim]` through candle.
-    pub fn act_batch(&self, i: usize, obs: &Tensor) -> Result<Tensor> {
-        self.layout.check_agent(i)?;
-        Ok(self.agents[i].actor.forward_detached(obs)?.out)
+    /// The shared update (module doc, "Shared") on a minibatch of joint transitions: its
+    /// `len × N` agent rows, in place.
+    fn shared_update(&mut self, rows: &AgentLayout, batch: &mut Batch) -> Result<UpdateStats> {
+        let joint = batch.len;
+        batch.len = joint * self.layout.n_agents();
+        let result = self.shared_step(rows, batch);
+        batch.len = joint;
+        result
     }
 
-    /// Critic i's Q for joint observations `[B, D]` and joint actions `[B, 2N]`.
+    fn shared_step(&mut self, rows: &AgentLayout, batch: &Batch) -> Result<UpdateStats> {
+        let next_act = target_actions(&self.agents, rows, &batch.next_obs, batch.len)?;
+        let ag = &self.agents[0];
+        let (critic_loss, grads) =
+            critic_loss_grad(ag, 0, rows, batch, &next_act, self.config.gamma)?;
+        let ag = &mut self.agents[0];
+        let critic_info = ag.critic_opt.step(&ag.critic_vars, &grads)?;
+        let (actor_loss, grads) =
+            actor_loss_grad(&self.agents[0], 0, rows, batch, self.config.actor_reg)?;
+        let ag = &mut self.agents[0];
+        let actor_info = ag.actor_opt.step(&ag.actor_vars, &grads)?;
+        let tau = self.config.tau;
+        ag.target_actor.soft_update_from(&ag.actor, tau)?;
+        ag.target_critic.soft_update_from(&ag.critic, tau)?;
+        self.updates += 1;
+        Ok(UpdateStats {
+            critic_loss: vec![critic_loss],
+            actor_loss: vec![actor_loss],
+            critic_grad_norm: vec![critic_info.grad_norm],
+            actor_grad_norm: vec![actor_info.grad_norm],
+        })
+    }
+
+    /// Actor i's actions for a batch of its observations `[B, obs_dim]` through candle.
+    pub fn act_batch(&self, i: usize, obs: &Tensor) -> Result<Tensor> {
+        let k = self.net_index(i)?;
+        Ok(self.agents[k].actor.forward_detached(obs)?.out)
+    }
+
+    /// Critic i's Q for joint observations `[B, D]` and joint actions `[B, 2N]` — when shared,
+    /// for agent rows: observations `[B, obs_dim]` and actions `[B, 2]`.
     pub fn q_values(&self, i: usize, x: &Tensor, a: &Tensor) -> Result<Tensor> {
-        self.layout.check_agent(i)?;
+        let k = self.net_index(i)?;
         let input = Tensor::cat(&[x, a], D::Minus1).tensor()?;
-        Ok(self.agents[i].critic.forward_detached(&input)?.out)
+        Ok(self.agents[k].critic.forward_detached(&input)?.out)
     }
 }
 
@@ -398,6 +481,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn shared_learner_serves_every_agent_with_one_actor_of_obs_input() {
+        let cfg = MaddpgConfig {
+            batch_size: 16,
+            actor_hidden: vec![8, 8],
+            critic_hidden: vec![8, 8],
+            buffer_capacity: 64,
+            learning_starts: 16,
+            shared: true,
+            ..MaddpgConfig::default()
+        };
+        let layout = AgentLayout::uniform(3, 4).unwrap();
+        let mut replay = ReplayBuffer::random(&layout, 64, 5).unwrap();
+        let mut m = Maddpg::new(cfg.clone(), layout, 11).unwrap();
+        assert!(m.is_shared());
+        assert_eq!(m.agents().len(), 1);
+        // The critic's input is one agent's observation and action, whatever N.
+        assert_eq!(m.agents()[0].critic.sizes()[0], 4 + ACTION_DIM);
+        let before = m.actor(0).unwrap();
+        let stats = m.update(&mut replay).unwrap();
+        assert_eq!(stats.critic_loss.len(), 1);
+        assert!(stats.critic_loss[0].is_finite() && stats.actor_loss[0].is_finite());
+        let after = m.actor(0).unwrap();
+        assert_ne!(before, after, "the shared actor did not move");
+        for i in 1..3 {
+            assert_eq!(m.actor(i).unwrap(), after);
+        }
+        assert!(m.actor(3).is_err());
+        // Unequal observation sizes cannot share an actor.
+        let mixed = AgentLayout::new(vec![3, 4]).unwrap();
+        assert!(matches!(
+            Maddpg::new(cfg, mixed, 1),
+            Err(MaddpgError::InvalidLayout(_))
+        ));
     }
 
     #[test]

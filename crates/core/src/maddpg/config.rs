@@ -65,6 +65,12 @@ pub struct MaddpgConfig {
     pub update_every: usize,
     /// How minibatches are drawn: "per_agent" (paper) or "shared". Default "per_agent".
     pub minibatch: Minibatch,
+    /// One actor μ(o) and one critic Q(o_i, a_i) shared by all agents (identical robots),
+    /// trained on every agent's rows of each sampled joint transition: a minibatch of
+    /// `batch_size` joint transitions gives `batch_size × N` rows. Neither network's input
+    /// depends on N, so the learner (and its policy) fits any team size. `minibatch` is
+    /// ignored. Default false (MADDPG: one actor and one centralized critic per agent).
+    pub shared: bool,
 }
 
 impl Default for MaddpgConfig {
@@ -86,6 +92,7 @@ impl Default for MaddpgConfig {
             learning_starts: 1024 * 25,
             update_every: 100,
             minibatch: Minibatch::PerAgent,
+            shared: false,
         }
     }
 }
