@@ -109,7 +109,12 @@ fn learning(report: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let agents = r.candidates.iter().map(|c| c.agent + 1).max().unwrap_or(0);
     let series = (0..agents)
         .map(|a| Series {
-            label: format!("agent {a}"),
+            // One agent: a shared learner's single actor (`train.learner.shared`).
+            label: if agents == 1 {
+                "shared actor".to_string()
+            } else {
+                format!("agent {a}")
+            },
             points: r
                 .candidates
                 .iter()

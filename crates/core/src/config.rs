@@ -1170,6 +1170,11 @@ select_every = 0
 # Shipped: fewest contacts among candidates within this success margin of the best (and at
 # least straight's success when the best reaches it), [0, 1].
 select_margin = 0.0
+# Whole hunts (seeds select_seed..) each candidate also plays; its collisions per hunt then
+# count in the rule, 0..=500 (select_seed + select_hunts <= 1000); 0 = none.
+select_hunts = 0
+# Candidates above this path ratio are not shipped while one within it passes; 0 = no limit, else [1, 10].
+select_max_path_ratio = 0.0
 
 [train.observation]
 # Range readings in the ring around the robot, 1..=64.
@@ -1231,6 +1236,8 @@ learning_starts = 25600
 update_every = 100
 # per_agent (each agent draws its own minibatch, as the paper) | shared.
 minibatch = "per_agent"
+# One actor and one critic Q(o_i, a_i) shared by all agents, trained on every agent's rows.
+shared = false
 "#;
 
 #[cfg(test)]

@@ -67,7 +67,8 @@ pub use rng_state::{MaddpgRng, RngState, seeded_rng};
 pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
 pub use tensor::TensorResult;
 pub use train::{
-    Candidate, Progress, Selection, TrainError, TrainReport, TrainRun, Trainer, choose_candidate,
+    Candidate, Progress, SelectRule, Selection, TrainError, TrainReport, TrainRun, Trainer,
+    choose_candidate,
 };
 pub use train_config::TrainConfig;
 pub use update::{AgentNets, Maddpg, UpdateStats};

@@ -32,6 +32,12 @@
 //! candidate's and, when the best reaches it, at least `straight`'s on the same episodes
 //! (ties: higher success, then the earlier candidate, then the lower agent index)
 //! ([`choose_candidate`]). With margin 0 that is the highest success, then fewest contacts.
+//! With `select_hunts` every candidate also plays that many whole hunts (seeds from
+//! `select_seed`), and "fewest contacts" becomes the least contacts/APF's contacts +
+//! collisions per hunt/APF's collisions per hunt, APF scored on the same episodes and hunts;
+//! with `select_max_path_ratio` candidates with longer paths are left out while any within
+//! it passes the success floor. With a shared learner (`MaddpgConfig::shared`) there is one
+//! actor, so one candidate per scoring.
 
 // A TrainError is returned at most once per run (it ends the command), so its size on the
 // error path costs nothing; boxing every variant would only obscure the code.
@@ -46,7 +52,7 @@ use serde::{Deserialize, Serialize};
 
 use super::env::{Episode, ScenarioPool};
 use super::layout::{ACTION_DIM, AgentLayout};
-use super::planner_eval::{EvalSet, eval_hunts, score_planner};
+use super::planner_eval::{EvalSet, PlannerScore, eval_hunts, score_planner};
 use super::replay::{ReplayBuffer, Transition};
 use super::rng_state::{MaddpgRng, RngState, seeded_rng};
 use super::task::{FilterScratch, OBS_LAYOUT_VERSION, command_velocity_filtered};
@@ -58,6 +64,7 @@ use hfc_core::planner::maddpg::{MaddpgPlanner, Policy, PolicyError};
 use hfc_core::planner::{Planner, make_planner};
 use hfc_core::seeding::standard_normal;
 use hfc_core::sim::SimError;
+use hfc_core::sim::eval::evaluate;
 
 /// Version of the trainer state stored in a checkpoint's `extra`.
 const TRAIN_STATE_VERSION: u32 = 1;
@@ -160,45 +167,79 @@ pub struct Candidate {
     pub success_rate: f64,
     /// Contacts per episode on the selection episodes.
     pub contacts_per_episode: f64,
+    /// Mean path ratio of its successful trips on the selection episodes.
+    #[serde(default)]
+    pub path_ratio: Option<f64>,
+    /// Collisions per hunt on the selection hunts (`select_hunts` > 0 only).
+    #[serde(default)]
+    pub hunt_collisions: Option<f64>,
     /// Its policy file, relative to the checkpoint directory.
     pub file: PathBuf,
 }
 
+/// What the selection rule compares the candidates with (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SelectRule {
+    /// `train.select_margin`.
+    pub margin: f64,
+    /// `straight`'s success on the selection episodes.
+    pub straight_success: f64,
+    /// `train.select_max_path_ratio` (0: no limit).
+    pub max_path_ratio: f64,
+    /// APF's contacts per episode on the selection episodes (used with hunts only).
+    pub apf_contacts: f64,
+    /// APF's collisions per hunt on the selection hunts; `None`: no hunts were scored.
+    pub apf_hunt_collisions: Option<f64>,
+}
+
+impl SelectRule {
+    /// What the rule minimises among the candidates that pass the floors.
+    fn cost(&self, c: &Candidate) -> f64 {
+        match (self.apf_hunt_collisions, c.hunt_collisions) {
+            (Some(apf), Some(h)) => {
+                let ratio = |v: f64, base: f64| v / base.max(1e-9);
+                ratio(c.contacts_per_episode, self.apf_contacts) + ratio(h, apf)
+            }
+            _ => c.contacts_per_episode,
+        }
+    }
+}
+
 /// The candidate the selection rule ships (see the module doc): the index into `candidates`,
-/// `None` when there is none. `straight_success` is `straight`'s success on the same episodes.
-pub fn choose_candidate(
-    candidates: &[Candidate],
-    margin: f64,
-    straight_success: f64,
-) -> Option<usize> {
+/// `None` when there is none.
+pub fn choose_candidate(candidates: &[Candidate], rule: &SelectRule) -> Option<usize> {
     const EPS: f64 = 1e-12;
     let best = candidates
         .iter()
         .map(|c| c.success_rate)
         .fold(f64::NEG_INFINITY, f64::max);
-    let mut floor = best - margin;
-    if best + EPS >= straight_success {
-        floor = floor.max(straight_success);
+    let mut floor = best - rule.margin;
+    if best + EPS >= rule.straight_success {
+        floor = floor.max(rule.straight_success);
     }
-    let mut chosen: Option<usize> = None;
+    let passes = |c: &Candidate| c.success_rate + EPS >= floor;
+    let short = |c: &Candidate| {
+        rule.max_path_ratio <= 0.0 || c.path_ratio.is_some_and(|p| p <= rule.max_path_ratio)
+    };
+    let any_short = candidates.iter().any(|c| passes(c) && short(c));
+    let mut chosen: Option<(usize, f64)> = None;
     for (i, c) in candidates.iter().enumerate() {
-        if c.success_rate + EPS < floor {
+        if !passes(c) || (any_short && !short(c)) {
             continue;
         }
+        let cost = rule.cost(c);
         let better = match chosen {
             None => true,
-            Some(j) => {
-                let b = &candidates[j];
-                c.contacts_per_episode < b.contacts_per_episode
-                    || (c.contacts_per_episode == b.contacts_per_episode
-                        && c.success_rate > b.success_rate)
+            Some((j, best_cost)) => {
+                cost < best_cost
+                    || (cost == best_cost && c.success_rate > candidates[j].success_rate)
             }
         };
         if better {
-            chosen = Some(i);
+            chosen = Some((i, cost));
         }
     }
-    chosen
+    chosen.map(|(i, _)| i)
 }
 
 /// One environment's episode: its joint transitions and what happened.
@@ -567,17 +608,18 @@ impl Trainer {
             self.cfg.train.select_seed,
             &self.cfg,
             self.cfg.train.random_dp_fraction,
-            false,
+            // Path ratios need the free-space grids: only when the rule caps them.
+            self.cfg.train.select_max_path_ratio > 0.0,
         )
     }
 
-    /// Scores every agent's actor as the planner of all robots on the selection episodes;
-    /// returns each agent's success rate and contacts per episode.
-    pub fn score_agents(&self) -> Result<Vec<(f64, f64)>, TrainError> {
+    /// Scores every distinct actor (every agent's; the one actor of a shared learner) as the
+    /// planner of all robots on the selection episodes.
+    pub fn score_agents(&self) -> Result<Vec<PlannerScore>, TrainError> {
         let spec = &self.cfg.train.observation;
         let set = self.selection_set();
         let mut out = Vec::new();
-        for i in 0..self.learner.layout().n_agents() {
+        for i in 0..self.learner.agents().len() {
             let policy = Arc::new(Policy::from_actor(
                 self.learner.actor(i)?,
                 spec.clone(),
@@ -593,9 +635,23 @@ impl Trainer {
                 "maddpg",
                 &make,
             );
-            out.push((s.success_rate, s.contacts_per_episode));
+            out.push(s);
         }
         Ok(out)
+    }
+
+    /// Collisions per hunt of `cfg`'s planner on the selection hunts (`select_hunts` hunts
+    /// from seed `select_seed`, as `swarm eval --seed select_seed` plays them).
+    fn hunt_collisions(&self, cfg: &Config) -> Result<f64, TrainError> {
+        let t = &self.cfg.train;
+        let (report, _) = evaluate(
+            cfg,
+            t.select_seed,
+            t.select_hunts as u64,
+            self.threads,
+            &|_| {},
+        )?;
+        Ok(report.collisions_per_hunt)
     }
 
     /// A baseline planner's success rate and contacts per episode on the selection episodes.
@@ -629,18 +685,23 @@ impl Trainer {
     /// `dir/candidates/` (nothing happens if this update count was scored already). Returns
     /// each agent's score.
     pub fn add_candidates(&mut self, dir: &Path) -> Result<Vec<(f64, f64)>, TrainError> {
+        let pairs = |v: &[PlannerScore]| -> Vec<(f64, f64)> {
+            v.iter()
+                .map(|s| (s.success_rate, s.contacts_per_episode))
+                .collect()
+        };
         let updates = self.updates();
         let scores = self.score_agents()?;
         self.last_select = updates;
         if self.candidates.iter().any(|c| c.updates == updates) {
-            return Ok(scores);
+            return Ok(pairs(&scores));
         }
         let cdir = dir.join(CANDIDATES_DIR);
         std::fs::create_dir_all(&cdir).map_err(|e| MaddpgError::Io {
             path: cdir.clone(),
             source: e,
         })?;
-        for (i, &(success_rate, contacts_per_episode)) in scores.iter().enumerate() {
+        for (i, score) in scores.iter().enumerate() {
             let file =
                 PathBuf::from(CANDIDATES_DIR).join(format!("u{updates:07}-agent{i}.safetensors"));
             save_policy(
@@ -648,16 +709,26 @@ impl Trainer {
                 &self.learner.actor(i)?,
                 &self.meta(i, Some(format!("swarm train candidate, {updates} updates"))),
             )?;
+            let hunt_collisions = if self.cfg.train.select_hunts > 0 {
+                let mut cfg = self.cfg.clone();
+                cfg.planner = PlannerKind::Maddpg;
+                cfg.maddpg.policy = Some(dir.join(&file));
+                Some(self.hunt_collisions(&cfg)?)
+            } else {
+                None
+            };
             self.candidates.push(Candidate {
                 updates,
                 env_steps: self.env_steps,
                 agent: i,
-                success_rate,
-                contacts_per_episode,
+                success_rate: score.success_rate,
+                contacts_per_episode: score.contacts_per_episode,
+                path_ratio: score.path_ratio,
+                hunt_collisions,
                 file,
             });
         }
-        Ok(scores)
+        Ok(pairs(&scores))
     }
 
     fn meta(&self, agent: usize, source: Option<String>) -> PolicyMeta {
@@ -682,13 +753,26 @@ impl Trainer {
         let final_scores = self.add_candidates(dir)?;
         let straight = self.score_baseline(PlannerKind::Straight);
         let apf = self.score_baseline(PlannerKind::Apf);
-        let margin = self.cfg.train.select_margin as f64;
-        let chosen = choose_candidate(&self.candidates, margin, straight.0).ok_or_else(|| {
-            TrainError::BadState {
+        let t = &self.cfg.train;
+        let apf_hunt_collisions = if t.select_hunts > 0 {
+            let mut cfg = self.cfg.clone();
+            cfg.planner = PlannerKind::Apf;
+            Some(self.hunt_collisions(&cfg)?)
+        } else {
+            None
+        };
+        let rule = SelectRule {
+            margin: t.select_margin as f64,
+            straight_success: straight.0,
+            max_path_ratio: t.select_max_path_ratio as f64,
+            apf_contacts: apf.1,
+            apf_hunt_collisions,
+        };
+        let chosen =
+            choose_candidate(&self.candidates, &rule).ok_or_else(|| TrainError::BadState {
                 path: dir.to_path_buf(),
                 reason: "no candidate policy was scored".into(),
-            }
-        })?;
+            })?;
         let c = self.candidates[chosen].clone();
         let (actor, mut meta) = load_policy(&dir.join(&c.file), OBS_LAYOUT_VERSION)?;
         meta.source = Some(source.to_string());
@@ -706,6 +790,7 @@ impl Trainer {
             final_scores,
             straight,
             apf,
+            rule,
         })
     }
 }
@@ -721,6 +806,8 @@ pub struct Selection {
     pub straight: (f64, f64),
     /// `apf`'s score on the selection episodes.
     pub apf: (f64, f64),
+    /// What the rule compared (APF's collisions per hunt when hunts were scored).
+    pub rule: SelectRule,
 }
 
 /// The pool of the selection episodes: that of `swarm eval planner --seed select_seed
@@ -1053,7 +1140,14 @@ mod tests {
             agent: 0,
             success_rate,
             contacts_per_episode,
+            path_ratio: Some(1.0),
+            hunt_collisions: None,
             file: PathBuf::new(),
+        };
+        let rule = |margin, straight_success| SelectRule {
+            margin,
+            straight_success,
+            ..SelectRule::default()
         };
         let cands = [
             c(1, 0.80, 1.2),
@@ -1062,15 +1156,50 @@ mod tests {
             c(4, 0.79, 0.2),
         ];
         // Margin 0: the highest success.
-        assert_eq!(choose_candidate(&cands, 0.0, 0.5), Some(0));
+        assert_eq!(choose_candidate(&cands, &rule(0.0, 0.5)), Some(0));
         // Margin 2 points: fewest contacts among 0.78..; the earlier of a tie.
-        assert_eq!(choose_candidate(&cands, 0.02, 0.5), Some(1));
+        assert_eq!(choose_candidate(&cands, &rule(0.02, 0.5)), Some(1));
         // A wide margin never goes below straight's success when the best reaches it ...
-        assert_eq!(choose_candidate(&cands, 0.5, 0.78), Some(1));
-        assert_eq!(choose_candidate(&cands, 0.5, 0.5), Some(2));
+        assert_eq!(choose_candidate(&cands, &rule(0.5, 0.78)), Some(1));
+        assert_eq!(choose_candidate(&cands, &rule(0.5, 0.5)), Some(2));
         // ... and is the only floor when none does.
-        assert_eq!(choose_candidate(&cands, 0.05, 0.9), Some(2));
-        assert_eq!(choose_candidate(&[], 0.0, 0.0), None);
+        assert_eq!(choose_candidate(&cands, &rule(0.05, 0.9)), Some(2));
+        assert_eq!(choose_candidate(&[], &rule(0.0, 0.0)), None);
+    }
+
+    #[test]
+    fn selection_with_hunts_weighs_both_against_apf_and_caps_the_path() {
+        let c = |success_rate, contacts_per_episode, path, hunt| Candidate {
+            updates: 0,
+            env_steps: 0,
+            agent: 0,
+            success_rate,
+            contacts_per_episode,
+            path_ratio: Some(path),
+            hunt_collisions: Some(hunt),
+            file: PathBuf::new(),
+        };
+        let cands = [
+            c(0.80, 0.10, 1.05, 2.0), // 0.5 + 1.0 = 1.5 of APF
+            c(0.80, 0.16, 1.05, 0.8), // 0.8 + 0.4 = 1.2 of APF
+            c(0.80, 0.02, 1.30, 0.2), // best cost, but a long path
+        ];
+        let mut rule = SelectRule {
+            margin: 0.02,
+            straight_success: 0.7,
+            max_path_ratio: 0.0,
+            apf_contacts: 0.2,
+            apf_hunt_collisions: Some(2.0),
+        };
+        assert_eq!(choose_candidate(&cands, &rule), Some(2));
+        rule.max_path_ratio = 1.1;
+        assert_eq!(choose_candidate(&cands, &rule), Some(1));
+        // No hunts scored: planner contacts alone.
+        rule.apf_hunt_collisions = None;
+        assert_eq!(choose_candidate(&cands, &rule), Some(0));
+        // The cap is ignored when no candidate within it passes the success floor.
+        rule.max_path_ratio = 1.01;
+        assert_eq!(choose_candidate(&cands, &rule), Some(2));
     }
 
     #[test]
@@ -1086,6 +1215,15 @@ mod tests {
             Err(ConfigError::Invalid { key, .. }) => assert_eq!(key, "train.learner.gamma"),
             other => panic!("{other:?}"),
         }
+        let mut bad = t.clone();
+        bad.select_seed = 800;
+        bad.select_hunts = 300;
+        assert!(matches!(bad.validate(),
+            Err(ConfigError::Invalid { key, .. }) if key == "train.select_hunts"));
+        let mut bad = t.clone();
+        bad.select_max_path_ratio = 0.5;
+        assert!(matches!(bad.validate(),
+            Err(ConfigError::Invalid { key, .. }) if key == "train.select_max_path_ratio"));
         let mut bad = t;
         bad.envs = 0;
         assert!(

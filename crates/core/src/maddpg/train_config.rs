@@ -50,6 +50,16 @@ pub struct TrainConfig {
     /// higher success, then the earlier candidate). 0: highest success, then fewest contacts.
     /// Range [0, 1]. Default 0.
     pub select_margin: f32,
+    /// Whole hunts each candidate also plays as the planner of all robots (seeds
+    /// `select_seed..select_seed + select_hunts`, those of `swarm eval --seed select_seed
+    /// --planner maddpg`); its collisions per hunt then count in the selection rule. 0: none.
+    /// Range 0..=500, and `select_seed + select_hunts` ≤ 1000 (tuning seeds only).
+    /// Default 0.
+    pub select_hunts: usize,
+    /// Candidates whose path ratio on the selection episodes exceeds this are not shipped
+    /// while any candidate within it passes the success floor. 0: no limit. Range
+    /// 0 or [1, 10]. Default 0.
+    pub select_max_path_ratio: f32,
     /// The observation (stored with the policy).
     pub observation: ObservationSpec,
     /// The reward.
@@ -73,6 +83,8 @@ impl Default for TrainConfig {
             select_seed: 500,
             select_every: 0,
             select_margin: 0.0,
+            select_hunts: 0,
+            select_max_path_ratio: 0.0,
             observation: ObservationSpec::default(),
             reward: RewardConfig::default(),
             learner: MaddpgConfig::default(),
@@ -145,6 +157,26 @@ impl TrainConfig {
         )?;
         count("train.select_seed", self.select_seed, 0, 999)?;
         unit("train.select_margin", self.select_margin, 1.0)?;
+        count("train.select_hunts", self.select_hunts as u64, 0, 500)?;
+        if self.select_seed + self.select_hunts as u64 > 1000 {
+            return Err(invalid(
+                "train.select_hunts",
+                self.select_hunts,
+                format!(
+                    "select_seed + select_hunts must stay within the tuning seeds (≤ 1000), \
+                     select_seed is {}",
+                    self.select_seed
+                ),
+            ));
+        }
+        let cap = self.select_max_path_ratio;
+        if !(cap == 0.0 || (cap.is_finite() && (1.0..=10.0).contains(&cap))) {
+            return Err(invalid(
+                "train.select_max_path_ratio",
+                cap,
+                "allowed: 0 (no limit) or [1, 10]",
+            ));
+        }
         self.observation
             .validate()
             .map_err(|e| nested("train.observation", e))?;
