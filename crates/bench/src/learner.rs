@@ -170,26 +170,6 @@ pub fn bench_act_candle(net: &Mlp, obs: &[f32], iters: usize) -> Result<ActLaten
 mod tests {
     use super::*;
 
-    /// The update of the planner's learner (4 agents, observation 36, batch 1024, 64-64
-    /// networks) per agent (MADDPG) and shared (one actor and critic on 4 × 1024 rows); run
-    /// with `RAYON_NUM_THREADS=1 cargo test --release -p hfc-bench --lib shared_update -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn print_shared_update_timing() {
-        hfc_learn::tune_allocator_for_training();
-        for shared in [false, true, false, true] {
-            let cfg = MaddpgConfig {
-                shared,
-                ..MaddpgConfig::default()
-            };
-            let t = bench_update(&cfg, 4, 36, 3, 15).unwrap();
-            println!(
-                "update 4 agents obs 36 batch 1024 64-64 shared {shared}: median {:.2} ms min {:.2} max {:.2}; thread CPU median {:.2} ms",
-                t.median_ms, t.min_ms, t.max_ms, t.median_thread_cpu_ms
-            );
-        }
-    }
-
     /// Prints update and inference timings; run with
     /// `RAYON_NUM_THREADS=1 cargo test --release -p hfc-bench --lib learner -- --ignored --nocapture`.
     #[test]

@@ -210,3 +210,39 @@ fn shared_resume_is_bit_exact() {
     assert_eq!(all_bits(&a), all_bits(&b));
     assert_eq!(a.agents()[0].optimizers(), b.agents()[0].optimizers());
 }
+
+/// Prints the planner learner's update time (4 agents, observation 36, batch 1024, 64-64
+/// networks) per agent (MADDPG) and shared (one actor and critic on 4 × 1024 rows), median of
+/// 15 after 3 warm-up updates, alternating; run with
+/// `RAYON_NUM_THREADS=1 cargo test --release -p hfc-learn --lib update_timing -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn print_shared_update_timing() {
+    super::tune_allocator_for_training();
+    let layout = AgentLayout::uniform(4, 36).unwrap();
+    for shared in [false, true, false, true] {
+        let cfg = MaddpgConfig {
+            shared,
+            buffer_capacity: 4096,
+            learning_starts: 1024,
+            ..MaddpgConfig::default()
+        };
+        let mut m = Maddpg::new(cfg, layout.clone(), 1).unwrap();
+        let mut replay = ReplayBuffer::random(&layout, 4096, 2).unwrap();
+        for _ in 0..3 {
+            m.update(&mut replay).unwrap();
+        }
+        let mut ms: Vec<f64> = (0..15)
+            .map(|_| {
+                let t0 = std::time::Instant::now();
+                m.update(&mut replay).unwrap();
+                t0.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "update 4 agents obs 36 batch 1024 64-64 shared {shared}: median {:.2} ms (min {:.2}, max {:.2})",
+            ms[7], ms[0], ms[14]
+        );
+    }
+}
