@@ -23,13 +23,8 @@ impl FreeGrid {
     pub fn new(map: &Map, radius: f32, cell: f32) -> FreeGrid {
         let nx = (map.width / cell).floor().max(1.0) as usize;
         let ny = (map.height / cell).floor().max(1.0) as usize;
-        let mut free = vec![false; nx * ny];
-        for j in 0..ny {
-            for i in 0..nx {
-                let c = Vec2::new((i as f32 + 0.5) * cell, (j as f32 + 0.5) * cell);
-                free[j * nx + i] = map.is_free(c, radius, 0.0);
-            }
-        }
+        // Cell (i, j) is free exactly when `map.is_free(centre, radius, 0.0)`.
+        let free = map.free_cells(radius, cell, nx, ny);
         FreeGrid { cell, nx, ny, free }
     }
 
@@ -52,35 +47,40 @@ impl FreeGrid {
         self.free[j * self.nx + i]
     }
 
-    fn neighbours(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
-        let (i, j) = ((k % self.nx) as isize, (k / self.nx) as isize);
-        [(1, 0), (-1, 0), (0, 1), (0, -1)]
-            .into_iter()
-            .filter_map(move |(di, dj)| {
-                let (a, b) = (i + di, j + dj);
-                (a >= 0 && b >= 0 && (a as usize) < self.nx && (b as usize) < self.ny)
-                    .then(|| b as usize * self.nx + a as usize)
-            })
-    }
-
     /// Label the 4-connected free regions; returns (label per cell, region count).
-    /// Blocked cells get `u32::MAX`.
+    /// Blocked cells get `u32::MAX`. Regions are numbered in the order of their first cell
+    /// (row-major).
     pub fn regions(&self) -> (Vec<u32>, u32) {
+        let (nx, ny) = (self.nx, self.ny);
         let mut label = vec![u32::MAX; self.free.len()];
         let mut count = 0;
-        let mut stack = Vec::new();
+        let mut stack: Vec<u32> = Vec::new();
         for start in 0..self.free.len() {
             if !self.free[start] || label[start] != u32::MAX {
                 continue;
             }
             label[start] = count;
-            stack.push(start);
+            stack.push(start as u32);
             while let Some(k) = stack.pop() {
-                for n in self.neighbours(k) {
+                let k = k as usize;
+                let (i, j) = (k % nx, k / nx);
+                let mut visit = |n: usize| {
                     if self.free[n] && label[n] == u32::MAX {
                         label[n] = count;
-                        stack.push(n);
+                        stack.push(n as u32);
                     }
+                };
+                if i + 1 < nx {
+                    visit(k + 1);
+                }
+                if i > 0 {
+                    visit(k - 1);
+                }
+                if j + 1 < ny {
+                    visit(k + nx);
+                }
+                if j > 0 {
+                    visit(k - nx);
                 }
             }
             count += 1;

@@ -27,6 +27,10 @@ use serde::{Deserialize, Serialize};
 pub const CONTACT_GAP: f32 = 1e-4;
 /// How far before the exact contact a stopped move ends, in metres.
 const CONTACT_SKIN: f32 = 1e-3;
+/// How far beyond an obstacle's bounding box, inflated by a disc's radius, [`Map::free_cells`]
+/// still tests cells, metres: far more than f32 rounding of a distance in a 1000 m world
+/// (a few ulps of 1000, about 10⁻⁴), so every cell it leaves out passes the test.
+pub const FAR_CELL: f32 = 0.1;
 
 /// The shape of a static obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -195,8 +199,14 @@ impl PartialEq for LazyGrid {
 #[derive(Debug, Clone, Default)]
 pub struct Surroundings {
     reach: f32,
+    origin: Vec2,
     obstacles: Vec<u32>,
+    /// Each listed obstacle's bounding circle as seen from `origin`: the centre's offset
+    /// and the circle's radius (for [`misses`]).
+    obstacle_circles: Vec<(Vec2, f32)>,
     bodies: Vec<Vec2>,
+    /// Each body's offset from `origin`.
+    body_offsets: Vec<Vec2>,
 }
 
 impl Map {
@@ -268,6 +278,94 @@ impl Map {
             })
     }
 
+    /// For every cell of the `nx` × `ny` raster of squares of side `cell` from the origin
+    /// (row-major, `j * nx + i`), whether a disc of `radius` fits at the cell's centre
+    /// `((i + ½)·cell, (j + ½)·cell)`: exactly `is_free(centre, radius, 0.0)` for each.
+    ///
+    /// Asking [`Map::is_free`] cell by cell looks up the obstacle grid once per cell; here
+    /// each obstacle visits only the cells within [`FAR_CELL`] of its inflated bounding box,
+    /// and tests those of them for which `is_free` would have tested it (a candidate of the
+    /// cell's box, [`ObstacleGrid::cell_span`]), with the same test. A cell farther away
+    /// passes that obstacle's test in any case (its distance exceeds the disc's radius by
+    /// far more than f32 rounding in a world of at most 1000 m), so every cell's answer is
+    /// the same conjunction `is_free` computes.
+    pub fn free_cells(&self, radius: f32, cell: f32, nx: usize, ny: usize) -> Vec<bool> {
+        let center =
+            |i: usize, j: usize| Vec2::new((i as f32 + 0.5) * cell, (j as f32 + 0.5) * cell);
+        let m = radius + 0.0;
+        let (w, h) = (self.width, self.height);
+        let mut free = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = center(i, j);
+                free.push(p.is_finite() && p.x >= m && p.y >= m && p.x <= w - m && p.y <= h - m);
+            }
+        }
+        if nx == 0 || ny == 0 {
+            return free;
+        }
+        let grid =
+            (self.obstacles.len() > super::obstacle_index::BRUTE_FORCE_MAX).then(|| self.grid());
+        // The grid cells each column's and each row's query box spans, as `is_free` would
+        // compute them for a cell's box `[p − m, p + m]` (per axis: the same floats).
+        let spans = |n: usize, axis: usize| -> Option<Vec<[usize; 2]>> {
+            let g = grid?;
+            (0..n)
+                .map(|k| {
+                    let v = (k as f32 + 0.5) * cell;
+                    g.axis_span(v - m, v + m, axis)
+                })
+                .collect()
+        };
+        let (cols, rows) = (spans(nx, 0), spans(ny, 1));
+        // One (obstacle, cell) pair: block the cell if `is_free` at its centre would test the
+        // obstacle (`own`: the cells the obstacle is bucketed in) and find it within `m`.
+        let test =
+            |free: &mut [bool], o: &Obstacle, own: Option<[usize; 4]>, i: usize, j: usize| {
+                let k = j * nx + i;
+                if !free[k] {
+                    return;
+                }
+                if let (Some([a0, a1, b0, b1]), Some(cols), Some(rows)) = (own, &cols, &rows) {
+                    let ([c0, c1], [d0, d1]) = (cols[i], rows[j]);
+                    if c1 < a0 || a1 < c0 || d1 < b0 || b1 < d0 {
+                        return; // not a candidate of this cell's box: `is_free` never tests it
+                    }
+                }
+                // `is_free`'s test, negated as it is there (`all(d >= m)`), NaN included.
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                let near = !(o.distance_to_point(center(i, j)) >= m);
+                if near {
+                    free[k] = false;
+                }
+            };
+        let first = |v: f32, n: usize| ((v / cell - 0.5).floor().max(0.0) as usize).min(n - 1);
+        let last = |v: f32, n: usize| ((v / cell - 0.5).ceil().max(0.0) as usize).min(n - 1);
+        for o in &self.obstacles {
+            let half = o.half_size();
+            let own = grid.and_then(|g| g.cell_span(o.center - half, o.center + half));
+            let reach = half + Vec2::splat(m + FAR_CELL);
+            let (lo, hi) = (o.center - reach, o.center + reach);
+            let [i0, i1, j0, j1] = if lo.is_finite() && hi.is_finite() {
+                [
+                    first(lo.x, nx),
+                    last(hi.x, nx),
+                    first(lo.y, ny),
+                    last(hi.y, ny),
+                ]
+            } else {
+                // Cannot happen for a checked obstacle; every cell then, like `is_free`.
+                [0, nx - 1, 0, ny - 1]
+            };
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    test(&mut free, o, own, i, j);
+                }
+            }
+        }
+        free
+    }
+
     /// Whether `p` is an accessible desired position: a disc of `clearance` fits there.
     pub fn is_accessible(&self, p: Vec2, clearance: f32) -> bool {
         self.is_free(p, clearance, 0.0)
@@ -324,14 +422,53 @@ impl Map {
             }
             true
         });
-        // Only robots that the move (and the gap it keeps) can reach.
+        // Only robots that the move (and the gap it keeps) can reach, gathered into a
+        // buffer of this thread (a fresh one should the buffer be in use).
+        thread_local! {
+            static NEAR: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
         let reach = len + 2.0 * radius + CONTACT_SKIN + CONTACT_GAP;
-        let near: Vec<Vec2> = robots
-            .iter()
-            .copied()
-            .filter(|&r| (r - from).length_squared() <= reach * reach)
-            .collect();
-        let robots = near.as_slice();
+        NEAR.with(|cell| {
+            let mut fresh = Vec::new();
+            let mut held = cell.try_borrow_mut();
+            let near = match held.as_deref_mut() {
+                Ok(near) => near,
+                Err(_) => &mut fresh,
+            };
+            near.clear();
+            near.extend(
+                robots
+                    .iter()
+                    .copied()
+                    .filter(|&r| (r - from).length_squared() <= reach * reach),
+            );
+            self.sweep_robots(from, delta, radius, near, t_hit, contact, normal)
+        })
+    }
+
+    /// The rest of [`Map::sweep_disc`] once walls and obstacles gave `t_hit`, `contact` and
+    /// `normal`: the robots `near` (those the move can reach), then the stop short of the
+    /// first contact.
+    #[allow(clippy::too_many_arguments)]
+    fn sweep_robots(
+        &self,
+        from: Vec2,
+        delta: Vec2,
+        radius: f32,
+        near: &[Vec2],
+        mut t_hit: f32,
+        mut contact: Option<Contact>,
+        mut normal: Vec2,
+    ) -> Sweep {
+        let len = delta.length();
+        let mut consider = |t: f32, kind: Contact, n: Vec2| {
+            if contact.is_none() || t < t_hit {
+                t_hit = t;
+                contact = Some(kind);
+                normal = n;
+            }
+        };
+        let robots = near;
         for &r in robots {
             if (r - from).length_squared() < 1e-12 {
                 continue; // the mover itself
@@ -450,6 +587,15 @@ impl Map {
                 .copied()
                 .filter(|&b| (b - origin).length_squared() <= limit * limit),
         );
+        out.origin = origin;
+        out.body_offsets.clear();
+        out.body_offsets
+            .extend(out.bodies.iter().map(|&b| b - origin));
+        out.obstacle_circles.clear();
+        out.obstacle_circles.extend(out.obstacles.iter().map(|&k| {
+            let o = &self.obstacles[k as usize];
+            (o.center - origin, o.half_size().length())
+        }));
     }
 
     /// [`Map::ray_distance`] from the `origin` of `near` (gathered by [`Map::surroundings`]
@@ -464,12 +610,27 @@ impl Map {
     ) -> f32 {
         debug_assert!(max <= near.reach, "a ray longer than the gathered reach");
         let mut best = self.wall_distance(origin, dir, max);
-        for &k in &near.obstacles {
+        // The offsets were taken from this origin: shapes the ray surely misses (or meets
+        // only beyond the reading so far) are passed over without parry's exact cast, which
+        // would find no hit below `best` for them either.
+        let same = origin == near.origin && is_unit(dir);
+        for (&k, &(offset, rho)) in near.obstacles.iter().zip(&near.obstacle_circles) {
+            if same && misses(offset, rho, dir, best) {
+                continue;
+            }
             if let Some(t) = self.obstacles[k as usize].ray_distance(origin, dir, best) {
                 best = best.min(t);
             }
         }
-        ray_bodies(origin, dir, best, &near.bodies, robot_radius)
+        let ball = Ball::new(robot_radius);
+        let ray = Ray::new(origin, dir);
+        for (&r, &offset) in near.bodies.iter().zip(&near.body_offsets) {
+            if same && misses(offset, robot_radius, dir, best) {
+                continue;
+            }
+            best = ray_body(&ball, &ray, r, best);
+        }
+        best
     }
 
     /// The distance along a ray from `origin` in unit direction `dir` to the world's edge,
@@ -503,14 +664,46 @@ fn ray_bodies(origin: Vec2, dir: Vec2, mut best: f32, robots: &[Vec2], radius: f
     let ball = Ball::new(radius);
     let ray = Ray::new(origin, dir);
     for &r in robots {
-        if (r - origin).length_squared() < 1e-12 {
-            continue;
-        }
-        if let Some(t) = ball.cast_ray(&Pose::from_translation(r), &ray, best, true) {
-            best = best.min(t);
-        }
+        best = ray_body(&ball, &ray, r, best);
     }
     best
+}
+
+/// `best` shortened to where `ray` meets the disc `ball` at `r`, if it does before `best`
+/// (not the robot standing at the ray's origin).
+#[inline]
+fn ray_body(ball: &Ball, ray: &Ray, r: Vec2, best: f32) -> f32 {
+    if (r - ray.origin).length_squared() < 1e-12 {
+        return best;
+    }
+    match ball.cast_ray(&Pose::from_translation(r), ray, best, true) {
+        Some(t) => best.min(t),
+        None => best,
+    }
+}
+
+/// Slack of [`misses`], metres (squared metres for the squared distance): far above f32
+/// rounding of distances of a few metres (~10⁻⁶), far below the sizes of bodies.
+const MISS_SLACK: f32 = 1e-3;
+
+/// Whether `dir` is a unit vector to within f32 rounding (what [`misses`] assumes).
+fn is_unit(dir: Vec2) -> bool {
+    (dir.length_squared() - 1.0).abs() <= 1e-5
+}
+
+/// Whether a ray along unit `dir` from the origin surely neither meets the disc of radius
+/// `rho` centred at `offset` nor meets it before `best`, with [`MISS_SLACK`] to spare: the
+/// line passes farther than `rho` from the centre, or the disc lies behind the origin (which
+/// is outside it), or its nearest point lies beyond `best`. A disc around a shape's bounding
+/// box stands for the shape. Never true for a disc that contains the origin.
+#[inline]
+fn misses(offset: Vec2, rho: f32, dir: Vec2, best: f32) -> bool {
+    let along = offset.dot(dir);
+    let d2 = offset.length_squared();
+    let outside = d2 > rho * rho + MISS_SLACK;
+    (outside && d2 - along * along > rho * rho + MISS_SLACK)
+        || (outside && along < -MISS_SLACK)
+        || along - rho > best + MISS_SLACK
 }
 
 /// Time of impact in [0, 1] of a point moving from `p` by `d` against a disc of radius `rr`
@@ -627,6 +820,37 @@ mod tests {
         // The grid (120 obstacles) and the brute-force list filtered by reach (12).
         for m in [crowded(), scattered(12)] {
             grid_queries_match_brute_force(&m);
+        }
+    }
+
+    #[test]
+    fn free_cells_answer_is_free_cell_by_cell() {
+        let mut maps = vec![crowded(), scattered(12), scattered(400)];
+        // Random maps of the grown world (256 hunters' worth of obstacles) and the default.
+        for (hunters, seed) in [(4, 0), (64, 3), (256, 1)] {
+            let mut cfg = crate::config::Config {
+                hunters,
+                ..crate::config::Config::default()
+            };
+            cfg.world.area_per_hunter = Some(100.0);
+            cfg.scale_world();
+            let mut rng = crate::seeding::owner_rng(seed, crate::seeding::Owner::Map);
+            maps.push(super::super::mapgen::random_map(&cfg, &mut rng, &[]).expect("map"));
+        }
+        for m in &maps {
+            // Odd cells and radii too, so that centres fall on every side of the boundaries.
+            for (radius, cell) in [(0.25, 0.2), (0.3, 0.137), (0.05, 0.5), (1.2, 0.21)] {
+                let nx = (m.width / cell).floor() as usize;
+                let ny = (m.height / cell).floor() as usize;
+                let got = m.free_cells(radius, cell, nx, ny);
+                assert_eq!(got.len(), nx * ny);
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let c = Vec2::new((i as f32 + 0.5) * cell, (j as f32 + 0.5) * cell);
+                        assert_eq!(got[j * nx + i], m.is_free(c, radius, 0.0), "{c} r {radius}");
+                    }
+                }
+            }
         }
     }
 

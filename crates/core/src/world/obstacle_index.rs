@@ -88,17 +88,44 @@ impl ObstacleGrid {
         self.count == 0
     }
 
-    /// Calls `f` with the index of every cell the box `[lo, hi]` overlaps (clamped to the
-    /// grid; a box outside the world still visits the border cells it is closest to).
-    fn for_cells(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
-        let clamp = |v: f32, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+    /// The rectangle of cells the box `[lo, hi]` overlaps, `[i0, i1, j0, j1]` inclusive
+    /// (clamped to the grid; a box outside the world still gets the border cells it is
+    /// closest to; a non-finite box every cell). `None` for a grid that buckets nothing
+    /// (at most [`BRUTE_FORCE_MAX`] obstacles: every one is a candidate of every box).
+    ///
+    /// An obstacle is a candidate of a box exactly when the span of the box and the span of
+    /// the obstacle's bounding box share a cell.
+    pub fn cell_span(&self, lo: Vec2, hi: Vec2) -> Option<[usize; 4]> {
+        self.buckets.as_ref().map(|_| self.span(lo, hi))
+    }
+
+    /// The columns `[i0, i1]` and rows `[j0, j1]` of [`ObstacleGrid::cell_span`] for the
+    /// finite box `[lo, hi]`, one axis at a time: `axis_span(lo.x, hi.x, 0)` and
+    /// `axis_span(lo.y, hi.y, 1)` are the span's two halves. `None` as for `cell_span`.
+    pub fn axis_span(&self, lo: f32, hi: f32, axis: usize) -> Option<[usize; 2]> {
+        self.buckets.as_ref()?;
+        let n = if axis == 0 { self.nx } else { self.ny };
+        let clamp = |v: f32| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+        Some([clamp(lo), clamp(hi)])
+    }
+
+    fn span(&self, lo: Vec2, hi: Vec2) -> [usize; 4] {
         if !(lo.is_finite() && hi.is_finite()) {
-            // A non-finite box: every cell (the caller's exact test decides).
-            (0..self.nx * self.ny).for_each(f);
-            return;
+            return [0, self.nx - 1, 0, self.ny - 1];
         }
-        let (i0, i1) = (clamp(lo.x, self.nx), clamp(hi.x, self.nx));
-        let (j0, j1) = (clamp(lo.y, self.ny), clamp(hi.y, self.ny));
+        let clamp = |v: f32, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+        [
+            clamp(lo.x, self.nx),
+            clamp(hi.x, self.nx),
+            clamp(lo.y, self.ny),
+            clamp(hi.y, self.ny),
+        ]
+    }
+
+    /// Calls `f` with the index of every cell of the box's span (see
+    /// [`ObstacleGrid::cell_span`]).
+    fn for_cells(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
+        let [i0, i1, j0, j1] = self.span(lo, hi);
         for j in j0..=j1 {
             for i in i0..=i1 {
                 f(j * self.nx + i);
