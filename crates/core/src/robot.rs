@@ -38,6 +38,8 @@ pub struct Robot {
     role: Role,
     velocity: Vec2,
     iteration: u32,
+    /// Every slot's pose of the tick being acted on (kept to spare an allocation a tick).
+    bodies: Vec<Vec2>,
 }
 
 impl Robot {
@@ -60,6 +62,7 @@ impl Robot {
             role: Role::None,
             velocity: Vec2::ZERO,
             iteration: 0,
+            bodies: Vec::with_capacity(cfg.hunters),
         }
     }
 
@@ -129,13 +132,14 @@ impl Robot {
             self.role = d.role;
         }
         let dp = self.dp.unwrap_or(pose);
-        let bodies: Vec<Vec2> = tick.slots.iter().map(|s| s.pose).collect();
+        self.bodies.clear();
+        self.bodies.extend(tick.slots.iter().map(|s| s.pose));
         let w = &self.cfg.world;
         let input = PlannerInput {
             pose,
             velocity: self.velocity,
             dp,
-            bodies: &bodies,
+            bodies: &self.bodies,
             map,
             radius: w.robot_radius,
             max_speed: w.max_speed,
