@@ -205,8 +205,11 @@ pub struct Surroundings {
     /// and the circle's radius (for [`misses`]).
     obstacle_circles: Vec<(Vec2, f32)>,
     bodies: Vec<Vec2>,
-    /// Each body's offset from `origin`.
-    body_offsets: Vec<Vec2>,
+    /// Each body's offset from `origin` (x, y) and its squared length, one array each so
+    /// that a ray's sure misses are found many bodies at a time.
+    body_x: Vec<f32>,
+    body_y: Vec<f32>,
+    body_d2: Vec<f32>,
 }
 
 impl Map {
@@ -588,9 +591,15 @@ impl Map {
                 .filter(|&b| (b - origin).length_squared() <= limit * limit),
         );
         out.origin = origin;
-        out.body_offsets.clear();
-        out.body_offsets
-            .extend(out.bodies.iter().map(|&b| b - origin));
+        out.body_x.clear();
+        out.body_y.clear();
+        out.body_d2.clear();
+        for &b in &out.bodies {
+            let d = b - origin;
+            out.body_x.push(d.x);
+            out.body_y.push(d.y);
+            out.body_d2.push(d.length_squared());
+        }
         out.obstacle_circles.clear();
         out.obstacle_circles.extend(out.obstacles.iter().map(|&k| {
             let o = &self.obstacles[k as usize];
@@ -624,11 +633,33 @@ impl Map {
         }
         let ball = Ball::new(robot_radius);
         let ray = Ray::new(origin, dir);
-        for (&r, &offset) in near.bodies.iter().zip(&near.body_offsets) {
-            if same && misses(offset, robot_radius, dir, best) {
-                continue;
+        if !same {
+            return ray_bodies(origin, dir, best, &near.bodies, robot_radius);
+        }
+        // 64 bodies at a time: a mask of those the ray may meet before the reading at the
+        // chunk's start ([`misses`]'s test, without branches), then parry's exact cast for
+        // each of them in index order.
+        let r2 = robot_radius * robot_radius + MISS_SLACK;
+        for base in (0..near.bodies.len()).step_by(64) {
+            let end = (base + 64).min(near.bodies.len());
+            let beyond = best + MISS_SLACK + robot_radius;
+            let mut mask = 0u64;
+            for (bit, ((&x, &y), &d2)) in near.body_x[base..end]
+                .iter()
+                .zip(&near.body_y[base..end])
+                .zip(&near.body_d2[base..end])
+                .enumerate()
+            {
+                let along = x * dir.x + y * dir.y;
+                let miss = (d2 > r2) & ((d2 - along * along > r2) | (along < -MISS_SLACK))
+                    | (along > beyond);
+                mask |= u64::from(!miss) << bit;
             }
-            best = ray_body(&ball, &ray, r, best);
+            while mask != 0 {
+                let i = base + mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                best = ray_body(&ball, &ray, near.bodies[i], best);
+            }
         }
         best
     }
@@ -700,10 +731,10 @@ fn is_unit(dir: Vec2) -> bool {
 fn misses(offset: Vec2, rho: f32, dir: Vec2, best: f32) -> bool {
     let along = offset.dot(dir);
     let d2 = offset.length_squared();
-    let outside = d2 > rho * rho + MISS_SLACK;
-    (outside && d2 - along * along > rho * rho + MISS_SLACK)
-        || (outside && along < -MISS_SLACK)
-        || along - rho > best + MISS_SLACK
+    let r2 = rho * rho + MISS_SLACK;
+    // Evaluated without short cuts: one branch on the answer, not one per clause.
+    (d2 > r2) & ((d2 - along * along > r2) | (along < -MISS_SLACK))
+        | (along - rho > best + MISS_SLACK)
 }
 
 /// Time of impact in [0, 1] of a point moving from `p` by `d` against a disc of radius `rr`
