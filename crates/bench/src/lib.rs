@@ -30,6 +30,7 @@ pub mod payload;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod scale;
 pub mod sim;
 pub mod swarm;
 mod transport;
@@ -79,6 +80,9 @@ pub enum BenchError {
     /// A report input could not be read or an output not written.
     #[error("report: {0}")]
     Report(String),
+    /// Two runs of the same seeded hunt differed (a bug: every hunt is deterministic).
+    #[error("nondeterministic hunt: {0}")]
+    Nondeterministic(String),
 }
 
 impl BenchError {

@@ -18,6 +18,12 @@
 //! Dp direction and distance, own velocity, a 16-ray range ring, the 3 nearest robots — what
 //! a learning planner would consume, like the peers' per-agent observations). Every number is
 //! the median over `repeats` runs.
+//!
+//! Several thread counts (`--threads 1,2`) are measured alternately: each repeat runs every
+//! thread count once, so a change in the machine's load falls on all of them alike. Besides
+//! the wall-clock rate each run reads the process's CPU time, so `cores_used` (CPU time over
+//! wall time) says how much of the machine the threads got, and `cpu_us_per_step` what a step
+//! costs whatever the other processes took.
 
 use super::{BenchError, MachineInfo};
 use hfc_core::config::{Config, StrategyKind};
@@ -38,8 +44,8 @@ pub struct SimBenchOptions {
     pub steps: u64,
     /// Environment counts for the vectorized runs (the single-env run is always done).
     pub envs: Vec<usize>,
-    /// Threads of the vectorized runs; default every core.
-    pub threads: usize,
+    /// Thread counts of the vectorized runs (each measured, alternately); default every core.
+    pub threads: Vec<usize>,
     /// Runs per measurement; the median is reported.
     pub repeats: usize,
     /// Action sources.
@@ -58,7 +64,7 @@ impl Default for SimBenchOptions {
             episode_steps: 100,
             steps: 200_000,
             envs: vec![2, 16, 256],
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads: vec![std::thread::available_parallelism().map_or(1, |n| n.get())],
             repeats: 5,
             strategies: vec![StrategyKind::Hfc, StrategyKind::Random],
             seed: 0,
@@ -85,6 +91,12 @@ pub struct SimResult {
     pub runs: Vec<f64>,
     /// Median microseconds per env step (per thread: threads × 1e6 / rate).
     pub us_per_step_per_thread: f64,
+    /// Median process CPU microseconds per env step (every thread's).
+    #[serde(default)]
+    pub cpu_us_per_step: f64,
+    /// Median CPU time over wall time of the runs: the cores the threads got.
+    #[serde(default)]
+    pub cores_used: f64,
 }
 
 /// The result of `swarm bench sim`.
@@ -120,7 +132,8 @@ pub fn run(
     opts: &SimBenchOptions,
     on_result: &mut dyn FnMut(&SimResult),
 ) -> Result<SimReport, BenchError> {
-    if opts.steps == 0 || opts.repeats == 0 || opts.threads == 0 {
+    if opts.steps == 0 || opts.repeats == 0 || opts.threads.is_empty() || opts.threads.contains(&0)
+    {
         return Err(BenchError::BadInput(
             "--steps, --repeats and --threads must be at least 1".into(),
         ));
@@ -134,32 +147,51 @@ pub fn run(
     let mut results = Vec::new();
     for &strategy in &opts.strategies {
         let cfg = env_config(opts, strategy)?;
-        let mut shapes = vec![(1, 1)];
-        shapes.extend(opts.envs.iter().map(|&e| (e, opts.threads.min(e))));
+        // Each env count with its thread counts (no more threads than envs, no repeats).
+        let mut shapes: Vec<(usize, Vec<usize>)> = vec![(1, vec![1])];
+        for &e in &opts.envs {
+            let mut ts: Vec<usize> = Vec::new();
+            for &t in &opts.threads {
+                if !ts.contains(&t.min(e)) {
+                    ts.push(t.min(e));
+                }
+            }
+            shapes.push((e, ts));
+        }
         let obs_modes: &[bool] = if opts.maddpg_obs {
             &[false, true]
         } else {
             &[false]
         };
         for &obs in obs_modes {
-            for &(envs, threads) in &shapes {
-                let mut runs = Vec::with_capacity(opts.repeats);
+            for (envs, counts) in &shapes {
+                let envs = *envs;
+                let mut runs: Vec<Vec<Measured>> = vec![Vec::new(); counts.len()];
                 for r in 0..opts.repeats {
-                    runs.push(measure(&cfg, opts, envs, threads, r as u64, obs)?);
+                    for (mine, &threads) in runs.iter_mut().zip(counts) {
+                        mine.push(measure(&cfg, opts, envs, threads, r as u64, obs)?);
+                    }
                 }
-                let median = median(&runs);
-                let result = SimResult {
-                    strategy: strategy.name().to_string(),
-                    maddpg_obs: obs,
-                    envs,
-                    threads,
-                    steps: opts.steps,
-                    env_steps_per_s: median,
-                    runs,
-                    us_per_step_per_thread: threads as f64 * 1e6 / median,
-                };
-                on_result(&result);
-                results.push(result);
+                for (mine, &threads) in runs.iter().zip(counts) {
+                    let rates: Vec<f64> = mine.iter().map(|m| m.rate).collect();
+                    let median_rate = median(&rates);
+                    let result = SimResult {
+                        strategy: strategy.name().to_string(),
+                        maddpg_obs: obs,
+                        envs,
+                        threads,
+                        steps: opts.steps,
+                        env_steps_per_s: median_rate,
+                        runs: rates,
+                        us_per_step_per_thread: threads as f64 * 1e6 / median_rate,
+                        cpu_us_per_step: median(
+                            &mine.iter().map(|m| m.cpu_us_per_step).collect::<Vec<_>>(),
+                        ),
+                        cores_used: median(&mine.iter().map(|m| m.cores).collect::<Vec<_>>()),
+                    };
+                    on_result(&result);
+                    results.push(result);
+                }
             }
         }
     }
@@ -183,8 +215,32 @@ pub fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// What one run measured.
+#[derive(Debug, Clone, Copy)]
+struct Measured {
+    /// Env steps per second (wall clock).
+    rate: f64,
+    /// Process CPU µs per env step.
+    cpu_us_per_step: f64,
+    /// CPU time over wall time.
+    cores: f64,
+}
+
+/// CPU time of the whole process (every thread), seconds.
+pub(crate) fn process_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we own.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts);
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 /// One run: `envs` environments stepped round-robin on `threads` threads until `opts.steps`
-/// env steps were taken in all; returns env steps per second.
+/// env steps were taken in all.
 fn measure(
     cfg: &Config,
     opts: &SimBenchOptions,
@@ -192,9 +248,10 @@ fn measure(
     threads: usize,
     run: u64,
     obs: bool,
-) -> Result<f64, BenchError> {
+) -> Result<Measured, BenchError> {
     let per_env = opts.steps.div_ceil(envs as u64);
     let seed = opts.seed.wrapping_add(run.wrapping_mul(1_000_003));
+    let cpu0 = process_cpu_s();
     let start = Instant::now();
     let taken = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
@@ -210,7 +267,12 @@ fn measure(
         Ok::<u64, BenchError>(total)
     })?;
     let secs = start.elapsed().as_secs_f64();
-    Ok(if secs > 0.0 { taken as f64 / secs } else { 0.0 })
+    let cpu = process_cpu_s() - cpu0;
+    Ok(Measured {
+        rate: if secs > 0.0 { taken as f64 / secs } else { 0.0 },
+        cpu_us_per_step: cpu * 1e6 / taken.max(1) as f64,
+        cores: if secs > 0.0 { cpu / secs } else { 0.0 },
+    })
 }
 
 /// Steps each environment of `ids` `per_env` times (round-robin), resetting an environment
@@ -268,19 +330,29 @@ fn step_envs(
 /// The results as an aligned text table.
 pub fn table(results: &[SimResult]) -> String {
     let mut out = format!(
-        "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14}  {:>13}\n",
-        "strategy", "maddpg obs", "envs", "threads", "steps", "env steps/s", "µs/step/core"
+        "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14}  {:>13}  {:>12}  {:>10}\n",
+        "strategy",
+        "maddpg obs",
+        "envs",
+        "threads",
+        "steps",
+        "env steps/s",
+        "µs/step/core",
+        "cpu µs/step",
+        "cores used"
     );
     for r in results {
         out.push_str(&format!(
-            "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14.0}  {:>13.2}\n",
+            "{:<8} {:>9} {:>5} {:>7} {:>9}  {:>14.0}  {:>13.2}  {:>12.2}  {:>10.2}\n",
             r.strategy,
             if r.maddpg_obs { "yes" } else { "no" },
             r.envs,
             r.threads,
             r.steps,
             r.env_steps_per_s,
-            r.us_per_step_per_thread
+            r.us_per_step_per_thread,
+            r.cpu_us_per_step,
+            r.cores_used
         ));
     }
     out

@@ -153,9 +153,10 @@ struct SimArgs {
     /// Environment counts of the vectorized runs, comma-separated.
     #[arg(long, default_value = "2,16,256")]
     envs: String,
-    /// Threads of the vectorized runs [default: the number of cores].
+    /// Threads of the vectorized runs, comma-separated (each measured, alternately)
+    /// [default: the number of cores].
     #[arg(long)]
-    threads: Option<usize>,
+    threads: Option<String>,
     /// Steps per episode before a reset.
     #[arg(long, default_value_t = 100)]
     episode_steps: u32,
@@ -165,6 +166,17 @@ struct SimArgs {
     /// Action sources, comma-separated strategies (hfc, random, ...).
     #[arg(long, default_value = "hfc,random")]
     strategies: String,
+    /// Instead of env steps: the in-process hunt of `bench swarm` at these team sizes
+    /// (comma-separated), the world grown at a fixed density; µs per robot-tick against the
+    /// first size, and the hunt's build time.
+    #[arg(long, value_name = "N,…")]
+    scale: Option<String>,
+    /// With --scale: HFC iterations per hunt (10 ticks each).
+    #[arg(long, default_value_t = 100)]
+    iterations: u32,
+    /// With --scale: m² of world per hunter.
+    #[arg(long, default_value_t = 100.0)]
+    area_per_hunter: f32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -303,6 +315,9 @@ fn bridge(a: BridgeArgs) -> Result<(), CliError> {
 }
 
 fn sim(a: SimArgs) -> Result<(), CliError> {
+    if let Some(sizes) = &a.scale {
+        return scale(&a, sizes);
+    }
     let mut opts = bench::sim::SimBenchOptions {
         steps: a.steps,
         envs: bench::parse_list("--envs", &a.envs)?,
@@ -310,8 +325,8 @@ fn sim(a: SimArgs) -> Result<(), CliError> {
         repeats: a.repeats,
         ..Default::default()
     };
-    if let Some(t) = a.threads {
-        opts.threads = t;
+    if let Some(t) = &a.threads {
+        opts.threads = bench::parse_list("--threads", t)?;
     }
     opts.strategies = a
         .strategies
@@ -326,6 +341,23 @@ fn sim(a: SimArgs) -> Result<(), CliError> {
     }
     let report = bench::sim::run(&opts, &mut |_| {})?;
     json_or_table(a.json, &report, || bench::sim::table(&report.results))
+}
+
+/// `bench sim --scale`: the in-process cost per robot-tick against the team's size.
+fn scale(a: &SimArgs, sizes: &str) -> Result<(), CliError> {
+    let opts = bench::scale::ScaleOptions {
+        hunters: bench::parse_list("--scale", sizes)?,
+        iterations: a.iterations,
+        area_per_hunter: a.area_per_hunter,
+        repeats: a.repeats,
+        ..Default::default()
+    };
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let rounds = opts.repeats;
+    let report = bench::scale::run(&opts, &mut |r| eprintln!("round {r} of {rounds} done"))?;
+    json_or_table(a.json, &report, || bench::scale::table(&report.results))
 }
 
 fn report(a: ReportArgs) -> Result<(), CliError> {

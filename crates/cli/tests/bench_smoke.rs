@@ -191,6 +191,67 @@ fn bench_sim_and_report_render_tables_and_plots() {
     for r in results {
         positive(r, "env_steps_per_s");
         positive(r, "us_per_step_per_thread");
+        positive(r, "cpu_us_per_step");
+        positive(r, "cores_used");
+    }
+
+    // Two thread counts in one invocation, and the in-process scale measurement.
+    let out = run(
+        "swarm",
+        &[
+            "bench",
+            "sim",
+            "--steps",
+            "200",
+            "--envs",
+            "4",
+            "--threads",
+            "1,2",
+            "--repeats",
+            "1",
+            "--episode-steps",
+            "20",
+            "--strategies",
+            "random",
+            "--json",
+        ],
+        LIMIT,
+    );
+    let sim2 = json_of(&out);
+    let threads: Vec<u64> = sim2["results"]
+        .as_array()
+        .expect("results")
+        .iter()
+        .filter(|r| r["envs"] == 4)
+        .map(|r| r["threads"].as_u64().expect("threads"))
+        .collect();
+    assert_eq!(
+        threads,
+        [1, 2, 1, 2],
+        "(without, with obs) × (1, 2 threads): {sim2}"
+    );
+    let out = run(
+        "swarm",
+        &[
+            "bench",
+            "sim",
+            "--scale",
+            "2,8",
+            "--iterations",
+            "2",
+            "--repeats",
+            "1",
+            "--json",
+        ],
+        LIMIT,
+    );
+    let scale = json_of(&out);
+    let rows = scale["results"].as_array().expect("results");
+    assert_eq!(rows.len(), 2, "{scale}");
+    for r in rows {
+        positive(r, "ticks_per_s");
+        positive(r, "us_per_robot_tick");
+        positive(r, "build_ms");
     }
 
     // The report reads what the benchmarks wrote, here one run of ipc and sim.
