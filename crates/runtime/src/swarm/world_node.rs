@@ -143,9 +143,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let snap = world.snapshot();
     admission.restore(&snap.generations, &snap.alive);
     let mut startup_clock = StartupClock::new(admission.joined(), Instant::now());
-    // Pids of robots seen dead: their slot misses each tick at once until a successor joins.
-    let mut dead = std::collections::HashSet::<u32>::new();
-    let mut dead_cursor = 0usize;
+    let mut dead = DeadRobots::default();
     let mut last_connect = Instant::now();
 
     let mut snapshots = opts
@@ -308,7 +306,6 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             &procs,
             &mut startup_clock,
             &mut dead,
-            &mut dead_cursor,
             &mut last_connect,
         ) {
             Err(SwarmError::Ipc(IpcError::Interrupted { .. })) => {
@@ -467,6 +464,62 @@ const CONNECT_EVERY: Duration = Duration::from_millis(20);
 /// bounded at N = 1,024.
 const DEAD_CHECKS_PER_SLICE: usize = 64;
 
+/// Robots whose process died, found by pid: their slot misses each tick at once until a
+/// successor joins (it brings its own pid), instead of at the deadline.
+#[derive(Default)]
+struct DeadRobots {
+    pids: std::collections::HashSet<u32>,
+    /// Where the next slice's existence checks start among the waiting robots.
+    cursor: usize,
+}
+
+impl DeadRobots {
+    /// Miss and skip every waiting slot whose pid was seen dead.
+    fn miss_known(&self, admission: &mut Admission) {
+        for slot in admission.waiting() {
+            if admission
+                .pid(slot)
+                .is_some_and(|pid| self.pids.contains(&pid))
+            {
+                admission.miss(slot);
+                admission.skip(slot);
+            }
+        }
+    }
+
+    /// Check up to [`DEAD_CHECKS_PER_SLICE`] waiting robots' processes (in turn), remember
+    /// the gone ones, and miss them.
+    fn check(&mut self, admission: &mut Admission, waited: Duration) {
+        let waiting = admission.waiting();
+        let checked = waiting.len().min(DEAD_CHECKS_PER_SLICE);
+        let start = self.cursor % waiting.len().max(1);
+        self.cursor = self.cursor.wrapping_add(checked);
+        for &slot in waiting.iter().cycle().skip(start).take(checked) {
+            if let Some(pid) = admission.pid(slot)
+                && pid != shm_layout::robot_to_world::PID_REMOTE
+                && !process_exists(pid)
+            {
+                eprintln!(
+                    "swarm-world: robot {slot} missed tick {} after {} ms: its process is gone",
+                    admission.tick(),
+                    waited.as_millis()
+                );
+                self.pids.insert(pid);
+            }
+        }
+        self.miss_known(admission);
+    }
+
+    /// Forget the pids no slot holds any more, once there are many.
+    fn prune(&mut self, admission: &Admission, slots: usize) {
+        if self.pids.len() > 4 * slots {
+            let held: std::collections::HashSet<u32> =
+                (0..slots).filter_map(|slot| admission.pid(slot)).collect();
+            self.pids.retain(|pid| held.contains(pid));
+        }
+    }
+}
+
 /// Wait until every live robot's state for this tick is admitted, or its deadline passed.
 #[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
 fn wait_for_states(
@@ -479,8 +532,7 @@ fn wait_for_states(
     seen: &mut [Option<shm_layout::RobotState>],
     procs: &OsProcesses,
     startup_clock: &mut StartupClock,
-    dead: &mut std::collections::HashSet<u32>,
-    dead_cursor: &mut usize,
+    dead: &mut DeadRobots,
     last_connect: &mut Instant,
 ) -> Result<(), SwarmError> {
     let sw = &opts.cfg.swarm;
@@ -493,34 +545,19 @@ fn wait_for_states(
     let anyone = OsProcesses { launcher: None };
     // A robot whose process died is not waited for: it misses this tick as soon as that is
     // seen, not at the deadline. Its pid was seen dead in an earlier tick (no wait at all), or
-    // is found gone after the first slice of this one (`process_exists`, one syscall per
-    // robot still waiting, so a tick that every robot answers in time costs nothing extra).
-    let miss_dead = |admission: &mut Admission, dead: &std::collections::HashSet<u32>| {
-        for slot in admission.waiting() {
-            if let Some(pid) = admission.pid(slot)
-                && dead.contains(&pid)
-            {
-                admission.miss(slot);
-                admission.skip(slot);
-            }
-        }
-    };
+    // is found gone after a slice of this one (`DeadRobots::check`, one syscall per robot
+    // still waiting, so a tick that every robot answers in time costs nothing extra).
+    //
     // Slices of a fifth of the deadline: a dead robot is found within one slice, so a kill
     // stalls its tick by about 10 ms at the default 50 ms deadline (RELIABILITY.md, "Soak at
     // 256"). Late joiners are connected every CONNECT_EVERY of wall time, counted across
     // ticks, not every slice or every tick (each `update_connections` reads the services'
     // port lists).
     let slice = (soft / 5).clamp(Duration::from_millis(2), Duration::from_millis(20));
-    miss_dead(admission, dead);
-    if dead.len() > 4 * admission.generations().len() {
-        // Only pids that some slot still holds matter (a successor brings its own pid).
-        let held: std::collections::HashSet<u32> = (0..admission.generations().len())
-            .filter_map(|slot| admission.pid(slot))
-            .collect();
-        dead.retain(|pid| held.contains(pid));
-    }
+    dead.miss_known(admission);
+    dead.prune(admission, opts.cfg.hunters);
     loop {
-        if admission.waiting().is_empty() {
+        if admission.all_answered() {
             return Ok(());
         }
         let until = Instant::now() + slice;
@@ -552,24 +589,7 @@ fn wait_for_states(
         }
         let waited = sent_at.elapsed();
         startup_clock.observe(admission.joined(), Instant::now());
-        let waiting = admission.waiting();
-        let checked = waiting.len().min(DEAD_CHECKS_PER_SLICE);
-        let start = *dead_cursor % waiting.len().max(1);
-        *dead_cursor = dead_cursor.wrapping_add(checked);
-        for &slot in waiting.iter().cycle().skip(start).take(checked) {
-            if let Some(pid) = admission.pid(slot)
-                && pid != shm_layout::robot_to_world::PID_REMOTE
-                && !process_exists(pid)
-            {
-                eprintln!(
-                    "swarm-world: robot {slot} missed tick {} after {} ms: its process is gone",
-                    admission.tick(),
-                    waited.as_millis()
-                );
-                dead.insert(pid);
-            }
-        }
-        miss_dead(admission, dead);
+        dead.check(admission, waited);
         if waited < soft {
             continue;
         }
