@@ -620,14 +620,18 @@ impl Supervisor {
         self.robots.iter_mut().find(|c| c.pid == Some(pid))
     }
 
-    fn on_exit(&mut self, pid: i32, code: Option<i32>, shutting_down: bool) {
+    /// Records a child's exit and decides its restart. Returns whether the child's shared
+    /// memory must be freed now: not for a robot whose successor starts, which cleans the
+    /// dead nodes itself before it opens its ports (one pass over every node's details less
+    /// per kill, RELIABILITY.md "Soak: 256 hunters again").
+    fn on_exit(&mut self, pid: i32, code: Option<i32>, shutting_down: bool) -> bool {
         let now = self.started.elapsed().as_secs_f64();
         let cfg = self.opts.cfg.swarm.clone();
         let is_robot = self.robots.iter().any(|r| r.pid == Some(pid));
         let hunt_over = self.hunt_over;
         let child_name = self.kind_of_pid(pid).map(role_name).unwrap_or_default();
         let Some(child) = self.child_by_pid(pid) else {
-            return;
+            return true;
         };
         child.pid = None;
         child.died_at = Some(Instant::now());
@@ -641,14 +645,14 @@ impl Supervisor {
         );
         if shutting_down {
             child.down = true;
-            return;
+            return true;
         }
         let kind = ExitKind::from_code(code);
         child.refused |= kind == ExitKind::BadInput;
         if is_robot && kind == ExitKind::Done && !hunt_over {
             // Decided once the world's final tick is seen, or the grace has passed.
             child.exited_done = Some(Instant::now());
-            return;
+            return true;
         }
         if child.restart_now {
             child.restart_now = false;
@@ -663,7 +667,7 @@ impl Supervisor {
                 manual = true,
                 "restarting child"
             );
-            return;
+            return !is_robot;
         }
         match child.tracker.on_exit(now, kind, &cfg) {
             RestartDecision::RestartAfter(ms) => {
@@ -676,6 +680,7 @@ impl Supervisor {
                     backoff_ms = ms,
                     "restarting child"
                 );
+                !is_robot
             }
             RestartDecision::GiveUp => {
                 child.down = true;
@@ -684,10 +689,12 @@ impl Supervisor {
                     child = %child_name,
                     "giving up on child: restart intensity exceeded"
                 );
+                true
             }
             RestartDecision::Finished => {
                 child.down = true;
                 child.finished = true;
+                true
             }
         }
     }
@@ -820,13 +827,12 @@ impl Supervisor {
                 outcome_err = None;
                 break;
             }
-            let mut reaped = false;
+            let mut free_now = false;
             while let Some((pid, code)) = reap_one() {
-                self.on_exit(pid, code, false);
-                reaped = true;
+                free_now |= self.on_exit(pid, code, false);
             }
-            if reaped {
-                // A child died: free its shared memory so its successor can connect.
+            if free_now {
+                // A child died and no successor of it cleans up: free its shared memory.
                 node.cleanup_dead_nodes();
             }
             if self.world.finished {
@@ -1245,7 +1251,9 @@ impl Supervisor {
         }
         while self.any_running() {
             match reap_one() {
-                Some((pid, code)) => self.on_exit(pid, code, true),
+                Some((pid, code)) => {
+                    self.on_exit(pid, code, true);
+                }
                 None => std::thread::sleep(Duration::from_millis(2)),
             }
         }

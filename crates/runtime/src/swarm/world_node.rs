@@ -604,7 +604,15 @@ fn wait_for_states(
                 // running (slow robots and a cut link alike miss at the stall timeout).
                 Some(shm_layout::robot_to_world::PID_REMOTE) => (waited >= hard)
                     .then_some("it stalled past stall_timeout_ms (remote, via a bridge)"),
-                Some(pid) if !process_running(pid) => Some("its process is not running"),
+                Some(pid) if !process_running(pid) => {
+                    // A zombie (killed, not yet reaped) or gone process never answers again:
+                    // its later ticks are missed at once, not each at the deadline. A stopped
+                    // one may be continued, so only this tick is missed.
+                    if crate::ipc::process_state(pid).is_none_or(|c| matches!(c, 'Z' | 'X')) {
+                        dead.pids.insert(pid);
+                    }
+                    Some("its process is not running")
+                }
                 Some(_) => (waited >= hard).then_some("it stalled past stall_timeout_ms"),
             };
             if let Some(reason) = reason {
