@@ -147,6 +147,16 @@ pub enum IpcError {
         source: ListenerWaitError,
     },
 
+    /// The swarm's tick clock file ([`crate::ipc::TickClock`]) could not be created or mapped
+    /// (`/dev/shm` missing, full or not writable).
+    #[error("cannot open the tick clock {path:?}: {reason}")]
+    Clock {
+        /// The clock file.
+        path: PathBuf,
+        /// The operating system's reason.
+        reason: String,
+    },
+
     /// A signal (SIGINT, SIGTERM) interrupted a blocking wait; the caller should shut down.
     #[error("interrupted by a signal while waiting on {service:?}")]
     Interrupted {

@@ -22,6 +22,7 @@
 //! in BENCHMARKS.md, "Choosing the default wait strategy" and "Fan-out and fan-in at scale
 //! (issue 18 item 3)").
 
+mod clock;
 mod error;
 mod node;
 mod scope;
@@ -33,6 +34,7 @@ pub(crate) mod wait;
 #[cfg(test)]
 mod tests;
 
+pub use clock::{CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock};
 pub use error::IpcError;
 pub use node::SwarmNode;
 pub use scope::{
@@ -46,7 +48,7 @@ pub use topic::{
 };
 pub use wait::{
     AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy,
-    blocking_waits, wait_loop,
+    Wake, blocking_waits, wait_loop, wait_loop_on,
 };
 
 pub use iceoryx2::prelude::SignalHandlingMode;

@@ -14,6 +14,7 @@
 //! launcher, its children only).
 
 use std::cell::RefCell;
+use std::collections::HashMap;
 
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::prelude::{CallbackProgression, ipc};
@@ -36,10 +37,11 @@ pub struct Sender {
 /// cache starts over when it is reached, so a stream of short-lived publishers cannot grow it.
 const MAX_KNOWN: usize = 1024;
 
-/// Publisher id → pid of its process, filled on first sight.
+/// Publisher id → pid of its process, filled on first sight. A hash map: the world looks up
+/// every robot's state, and a list searched per sample cost O(N²) per tick.
 #[derive(Debug, Default)]
 pub(crate) struct Senders {
-    known: RefCell<Vec<(UniquePublisherId, Option<u32>)>>,
+    known: RefCell<HashMap<UniquePublisherId, Option<u32>>>,
 }
 
 impl Senders {
@@ -50,7 +52,7 @@ impl Senders {
         list: impl FnOnce(&mut dyn FnMut(&PublisherDetails) -> CallbackProgression),
     ) -> Sender {
         let origin = PortOrigin(id);
-        if let Some((_, pid)) = self.known.borrow().iter().find(|(k, _)| *k == id) {
+        if let Some(pid) = self.known.borrow().get(&id) {
             return Sender { origin, pid: *pid };
         }
         let mut pid = None;
@@ -72,7 +74,7 @@ impl Senders {
             if known.len() >= MAX_KNOWN {
                 known.clear();
             }
-            known.push((id, pid));
+            known.insert(id, pid);
         }
         Sender { origin, pid }
     }

@@ -33,7 +33,8 @@ use shm_layout::{MAX_ROBOTS, Service};
 use super::IpcError;
 use super::node::SwarmNode;
 use super::sender::{Sender, Senders};
-use super::wait::{Flow, WaitOutcome, WaitStrategy, wait_loop};
+use super::clock::ClockWord;
+use super::wait::{Flow, Wake, WaitOutcome, WaitStrategy, wait_loop, wait_loop_on};
 
 /// Processes beyond the robots that may attach to a topic: world, trainer, recorder,
 /// launcher, control clients, and a restarted process overlapping its not-yet-cleaned
@@ -416,9 +417,22 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
         &self,
         deadline: Instant,
         strategy: WaitStrategy,
+        on_sample: impl FnMut(&T, Sender) -> Flow,
+    ) -> Result<WaitOutcome, IpcError> {
+        self.receive_until_from_on(deadline, strategy, None, on_sample)
+    }
+
+    /// As [`TopicSubscriber::receive_until_from`], sleeping on `clock` (a word of the
+    /// swarm's tick clock that every sender raises after sending) instead of the topic's
+    /// listener when one is given.
+    pub fn receive_until_from_on(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        clock: Option<ClockWord<'_>>,
         mut on_sample: impl FnMut(&T, Sender) -> Flow,
     ) -> Result<WaitOutcome, IpcError> {
-        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+        wait_loop_on(self.wake(clock), &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
                 let from = self.sender_of(sample.header().publisher_id());
                 if on_sample(sample.payload(), from) == Flow::Stop {
@@ -472,6 +486,10 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicSubscriber<T> {
             .of(id, |f| self.factory.dynamic_config().list_publishers(f))
     }
 
+    fn wake<'a>(&'a self, clock: Option<ClockWord<'a>>) -> Wake<'a> {
+        clock.map_or(Wake::Listener(&self.listener), Wake::Clock)
+    }
+
     /// Waits until at least one sample is queued, then drains the queue and returns the
     /// newest; `None` if `deadline` passed first. A robot waiting for "the current tick" uses
     /// this, so that a backlog never makes it answer an old tick.
@@ -514,10 +532,13 @@ where
     H: Debug + ZeroCopySend + 'static,
 {
     name: String,
+    factory: PubSubFactory<ipc::Service, [T], H>,
     publisher: Publisher<ipc::Service, [T], H>,
     notifier: Notifier<ipc::Service>,
     /// The longest slice the port can send (`None`: it grows).
     max_len: Option<usize>,
+    /// The service's subscribers at the last [`SlicePublisher::update_connections`].
+    subscribers: std::cell::Cell<usize>,
 }
 
 impl<T, H> SlicePublisher<T, H>
@@ -572,14 +593,24 @@ where
         PortOrigin(self.publisher.id())
     }
 
-    /// Connects new subscribers and delivers the history (the map) to them.
+    /// Connects new subscribers and delivers the history (the map) to them, and notifies the
+    /// listeners if the service's subscribers changed since the last call. Only then: the
+    /// world calls this every 20 ms while it waits, and a notification wakes every listener
+    /// that blocked (at N = 256 these wake-ups were 40 % of the world's time, BENCHMARKS.md,
+    /// "A tick's cost: the tick clock").
     pub fn update_connections(&self) -> Result<(), IpcError> {
+        // Counted before connecting: a subscriber that appears in between is connected now
+        // and notified at the next call.
+        let subscribers = self.factory.dynamic_config().number_of_subscribers();
         self.publisher
             .update_connections()
             .map_err(|e| IpcError::Send {
                 service: self.name.clone(),
                 source: iceoryx2::port::SendError::ConnectionError(e),
             })?;
+        if self.subscribers.replace(subscribers) == subscribers {
+            return Ok(());
+        }
         self.notifier
             .notify()
             .map(|_| ())
@@ -674,10 +705,24 @@ where
         &self,
         deadline: Instant,
         strategy: WaitStrategy,
+        admit: impl FnMut(&H, &[T], Sender) -> bool,
+    ) -> Result<Option<(H, Vec<T>)>, IpcError> {
+        self.receive_latest_admitted_until_on(deadline, strategy, None, admit)
+    }
+
+    /// As [`SliceSubscriber::receive_latest_admitted_until`], sleeping on `clock` (a word of
+    /// the swarm's tick clock that the sender raises after sending) instead of the topic's
+    /// listener when one is given.
+    pub fn receive_latest_admitted_until_on(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        clock: Option<ClockWord<'_>>,
         mut admit: impl FnMut(&H, &[T], Sender) -> bool,
     ) -> Result<Option<(H, Vec<T>)>, IpcError> {
         let mut latest = None;
-        wait_loop(&self.listener, &self.name, deadline, strategy, || {
+        let wake = clock.map_or(Wake::Listener(&self.listener), Wake::Clock);
+        wait_loop_on(wake, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
                 let from = self.sender_of(sample.header().publisher_id());
                 if admit(sample.user_header(), sample.payload(), from) {
@@ -881,9 +926,11 @@ impl SwarmNode {
             .map_err(|e| port_error(name.as_str(), "notifier", e))?;
         Ok(SlicePublisher {
             name: name.as_str().to_string(),
+            factory,
             publisher,
             notifier,
             max_len: (!qos.grow_slices).then_some(qos.initial_max_slice_len.max(1)),
+            subscribers: std::cell::Cell::new(usize::MAX),
         })
     }
 

@@ -20,6 +20,7 @@ use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::prelude::ipc;
 
 use super::IpcError;
+use super::clock::ClockWord;
 
 /// How a receiver waits for the next sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,6 +116,16 @@ pub enum Flow {
     Stop,
 }
 
+/// What a blocked receiver sleeps on between polls.
+#[derive(Debug, Clone, Copy)]
+pub enum Wake<'a> {
+    /// The topic's iceoryx2 event listener (every sender notifies it).
+    Listener(&'a Listener<ipc::Service>),
+    /// A word of the swarm's tick clock ([`super::clock`]): one futex, raised by the world
+    /// once per tick or by each robot once per answer.
+    Clock(ClockWord<'a>),
+}
+
 /// Polls with `poll` (which returns `true` when the caller is done) and waits between polls
 /// according to `strategy`, until done or `deadline`.
 pub fn wait_loop(
@@ -122,10 +133,26 @@ pub fn wait_loop(
     service: &str,
     deadline: Instant,
     strategy: WaitStrategy,
+    poll: impl FnMut() -> Result<bool, IpcError>,
+) -> Result<WaitOutcome, IpcError> {
+    wait_loop_on(Wake::Listener(listener), service, deadline, strategy, poll)
+}
+
+/// As [`wait_loop`], sleeping on `wake`. A clock word is read before each poll, so a sample
+/// whose sender raised the word after the poll ends the sleep at once.
+pub fn wait_loop_on(
+    wake: Wake<'_>,
+    service: &str,
+    deadline: Instant,
+    strategy: WaitStrategy,
     mut poll: impl FnMut() -> Result<bool, IpcError>,
 ) -> Result<WaitOutcome, IpcError> {
     let start = Instant::now();
     loop {
+        let mark = match wake {
+            Wake::Clock(word) => word.mark(),
+            Wake::Listener(_) => 0,
+        };
         if poll()? {
             return Ok(WaitOutcome::Done);
         }
@@ -138,24 +165,28 @@ pub fn wait_loop(
             WaitStrategy::Block | WaitStrategy::Auto => true,
             WaitStrategy::SpinThenBlock { spin } => now.duration_since(start) >= spin,
         };
-        if block {
-            BLOCKING_WAITS.with(|c| c.set(c.get() + 1));
-            match listener.timed_wait(|_| {}, deadline - now) {
+        if !block {
+            std::thread::yield_now();
+            continue;
+        }
+        BLOCKING_WAITS.with(|c| c.set(c.get() + 1));
+        let interrupted = || IpcError::Interrupted {
+            service: service.to_string(),
+        };
+        match wake {
+            Wake::Clock(word) => word
+                .sleep(mark, deadline - now)
+                .map_err(|_| interrupted())?,
+            Wake::Listener(listener) => match listener.timed_wait(|_| {}, deadline - now) {
                 Ok(_) => {}
-                Err(ListenerWaitError::InterruptSignal) => {
-                    return Err(IpcError::Interrupted {
-                        service: service.to_string(),
-                    });
-                }
+                Err(ListenerWaitError::InterruptSignal) => return Err(interrupted()),
                 Err(source) => {
                     return Err(IpcError::Wait {
                         service: service.to_string(),
                         source,
                     });
                 }
-            }
-        } else {
-            std::thread::yield_now();
+            },
         }
     }
 }

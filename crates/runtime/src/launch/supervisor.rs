@@ -1002,6 +1002,10 @@ impl Supervisor {
             std::thread::sleep(Duration::from_millis(20));
         }
         self.token.remove(scope);
+        // The world's tick clock is this crate's own file, not iceoryx2's: its swarm is over.
+        if self.opts.role.runs_world() {
+            crate::ipc::TickClock::remove(scope);
+        }
         if let Some(e) = outcome_err {
             return Err(e);
         }

@@ -17,7 +17,9 @@ use super::convert::{map_from_shm, tick_from_shm, tick_view};
 use super::fault::Faults;
 use super::refusals::RefusalReport;
 use super::{SwarmError, Termination};
-use crate::ipc::{Flow, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::ipc::{
+    Flow, OsProcesses, SwarmNode, SwarmScope, TickClock, WaitStrategy, monotonic_ns,
+};
 use crate::trainer::weights::{WeightsGate, decode_actor};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
@@ -165,16 +167,46 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let mut oracle: Option<shm_layout::OracleTarget> = None;
     let mut acted: u64 = 0;
     let mut first_seq: u64 = 0;
+    // The world's tick clock (`ipc::clock`), used while the ticks come from the process that
+    // ticks it: one futex broadcast wakes this robot, and its answer counts toward the one
+    // wake-up of the world. Through a bridge, or without a clock file, the robot waits on
+    // iceoryx2's listener as before.
+    let mut clock = TickClock::open(&opts.scope);
+    let mut clock_tries = 0u32;
+    let mut tick_sender: Option<u32> = None;
+    let mut counting = false;
     loop {
         if term.requested() {
             return Ok(RobotExit::Terminated);
         }
+        if clock.is_none() && tick_sender.is_some() && clock_tries < CLOCK_TRIES {
+            clock_tries += 1;
+            clock = TickClock::open(&opts.scope);
+        }
+        let on_clock = clock
+            .as_ref()
+            .filter(|c| tick_sender.is_some_and(|p| p == c.world_pid()));
+        if let Some(c) = on_clock
+            && !counting
+        {
+            c.count_for(opts.id, pid);
+            counting = true;
+        }
         let until = Instant::now() + Duration::from_millis(100);
-        let Some((t, slots)) =
-            ticks.receive_latest_admitted_until(until, wait, |t, slots, from| {
-                gate.admit(&tick_view(t, slots, from.pid, world_size), &procs)
-                    .is_ok()
-            })?
+        let Some((t, slots)) = ticks.receive_latest_admitted_until_on(
+            until,
+            wait,
+            on_clock.map(TickClock::tick),
+            |t, slots, from| {
+                let admitted = gate
+                    .admit(&tick_view(t, slots, from.pid, world_size), &procs)
+                    .is_ok();
+                if admitted {
+                    tick_sender = from.pid;
+                }
+                admitted
+            },
+        )?
         else {
             continue;
         };
@@ -218,6 +250,9 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             // Not (yet) registered: announce this incarnation, act on nothing.
             state.flags = flags::ANNOUNCE;
             state_pub.send(&state)?;
+            if let Some(c) = on_clock {
+                c.answered();
+            }
             last_answered = Some(key);
             if let Some(l) = &mut learning {
                 l.pending = None;
@@ -266,9 +301,16 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         state.dp = cmd.dp.to_array();
         state.flags = flags::DP_VALID;
         state_pub.send(&state)?;
+        if let Some(c) = on_clock {
+            c.answered();
+        }
         last_answered = Some(key);
     }
 }
+
+/// How many more times a robot that found no tick clock looks for it (once per tick it
+/// receives): a world that could not create one is not asked about every tick.
+const CLOCK_TRIES: u32 = 16;
 
 /// The robot's half of online training: its transitions out, its weights in.
 struct Experience {

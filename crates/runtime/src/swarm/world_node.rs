@@ -13,7 +13,9 @@ use super::convert::{obstacles_to_shm, targets_to_shm, tick_to_shm};
 use super::fault::Faults;
 use super::snapshot_writer::SnapshotWriter;
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_exists, process_running};
-use crate::ipc::{Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, WaitStrategy, monotonic_ns};
+use crate::ipc::{
+    Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, TickClock, WaitStrategy, monotonic_ns,
+};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
 use hfc_core::lockstep::{Admission, RobotReport, StartupClock, Verdict};
@@ -113,6 +115,15 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         None
     };
     let states = node.subscriber::<shm_layout::RobotState>(Service::RobotState)?;
+    // One futex broadcast wakes every robot, and the answers wake the world once
+    // (`ipc::clock`); without the file the swarm runs on iceoryx2's listeners alone.
+    let clock = match TickClock::create(&opts.scope) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            tracing::warn!("no tick clock, waking through iceoryx2 only: {e}");
+            None
+        }
+    };
     let term = Termination::new(&node);
     let faults = Faults::for_world(opts.generation);
     // Which processes may speak for a robot's slot (read once: the parent does not change).
@@ -159,6 +170,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let (mut busy_s, mut snapshot_s, mut states_in) = (0.0f64, 0.0f64, None::<Instant>);
     let mut next_due = Instant::now();
     let mut stopped = false;
+    // The world and its robots share the host's cores (`WaitStrategy::Auto`). Resolved once:
+    // it reads the host's CPU quota from cgroup files.
+    let wait = opts.wait.resolve(opts.cfg.hunters + 1);
     loop {
         if term.requested() {
             stopped = true;
@@ -272,7 +286,11 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         tick_info.header = header;
         tick_to_shm(&tick, &mut tick_info, &mut tick_slots);
+        let answers_before = clock.as_ref().map(|c| c.answers().mark());
         tick_pub.send(&tick_info, &tick_slots)?;
+        if let (Some(c), Some(base)) = (&clock, answers_before) {
+            c.ticked(base, admission.waiting().len());
+        }
         // The robots are computing this tick now: write the previous one meanwhile.
         if let Some(rec) = &mut recorder {
             rec.pump();
@@ -297,8 +315,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         match wait_for_states(
             opts,
+            wait,
             &term,
             &states,
+            clock.as_ref(),
             &mut admission,
             sent_at,
             &connect,
@@ -333,6 +353,11 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     }
     // Let late joiners and robots see the final tick, then report.
     let _ = tick_pub.update_connections();
+    if world.is_done() && !stopped {
+        // The hunt is over: nobody ticks through this clock again (a robot still holding
+        // it keeps its own mapping until it exits on the final tick).
+        TickClock::remove(&opts.scope);
+    }
     let (elapsed, ticks) = match started {
         Some((t0, tick0)) => (
             t0.elapsed().as_secs_f64(),
@@ -524,8 +549,10 @@ impl DeadRobots {
 #[allow(clippy::too_many_arguments)] // the world loop's state, borrowed piecewise
 fn wait_for_states(
     opts: &WorldOptions,
+    wait: WaitStrategy,
     term: &Termination<'_>,
     states: &crate::ipc::TopicSubscriber<shm_layout::RobotState>,
+    clock: Option<&TickClock>,
     admission: &mut Admission,
     sent_at: Instant,
     connect: &dyn Fn(),
@@ -539,8 +566,6 @@ fn wait_for_states(
     let soft = Duration::from_millis(sw.deadline_ms);
     let hard = Duration::from_millis(sw.stall_timeout_ms);
     let startup = Duration::from_millis(opts.startup_timeout_ms);
-    // The world and its robots share the host's cores (`WaitStrategy::Auto`).
-    let wait = opts.wait.resolve(opts.cfg.hunters + 1);
     // An external slot's robot is nobody's child: any live local process is eligible.
     let anyone = OsProcesses { launcher: None };
     // A robot whose process died is not waited for: it misses this tick as soon as that is
@@ -554,14 +579,29 @@ fn wait_for_states(
     // ticks, not every slice or every tick (each `update_connections` reads the services'
     // port lists).
     let slice = (soft / 5).clamp(Duration::from_millis(2), Duration::from_millis(20));
+    let awaited = admission.waiting().len();
     dead.miss_known(admission);
     dead.prune(admission, opts.cfg.hunters);
+    if let Some(c) = clock {
+        c.expect_fewer(awaited.saturating_sub(admission.waiting().len()));
+    }
     loop {
         if admission.all_answered() {
             return Ok(());
         }
         let until = Instant::now() + slice;
-        states.receive_until_from(until, wait, |s, from| {
+        // The clock's answer count wakes the world only if every robot it waits for raises
+        // it (a robot behind a bridge, or one not of this build, does not): else iceoryx2's
+        // listener, which every robot's state notifies.
+        let woken_by = clock
+            .filter(|c| {
+                admission
+                    .waiting()
+                    .iter()
+                    .all(|&k| admission.pid(k).is_some_and(|pid| c.counts(k, pid)))
+            })
+            .map(TickClock::answers);
+        states.receive_until_from_on(until, wait, woken_by, |s, from| {
             let slot = s.header.robot_id as usize;
             let rules = if opts.external.contains(&slot) {
                 &anyone
@@ -589,10 +629,15 @@ fn wait_for_states(
         }
         let waited = sent_at.elapsed();
         startup_clock.observe(admission.joined(), Instant::now());
+        let before = admission.waiting().len();
         dead.check(admission, waited);
+        if let Some(c) = clock {
+            c.expect_fewer(before.saturating_sub(admission.waiting().len()));
+        }
         if waited < soft {
             continue;
         }
+        let waiting_before = admission.waiting().len();
         for slot in admission.waiting() {
             let reason = match admission.pid(slot) {
                 // Never spoke: a (re)starting process gets the start-up allowance.
@@ -624,6 +669,10 @@ fn wait_for_states(
         // child, and a restarted robot cleans up before it opens its ports.
         if admission.waiting().is_empty() {
             return Ok(());
+        }
+        if let Some(c) = clock {
+            // The slots missed above will not answer: the last live one wakes the world.
+            c.expect_fewer(waiting_before.saturating_sub(admission.waiting().len()));
         }
     }
 }

@@ -1,0 +1,283 @@
+//! The tick clock: one small file of shared memory beside a swarm's iceoryx2 services, through
+//! which the world wakes all its robots with one futex broadcast per tick and the robots'
+//! answers wake the world once, when the last one it waits for is in.
+//!
+//! Why: an iceoryx2 0.10 event service notifies listener by listener, one Unix datagram per
+//! listener that blocked, and a listener's timed wait costs `fcntl`, `setsockopt` and two
+//! receives. At N robots that block, a tick cost N sends, N such waits and up to N wake-ups
+//! of the world, each answer waking it again (BENCHMARKS.md, "A tick's cost: the tick
+//! clock"). The clock replaces the *wake-ups* only. Every message still travels through
+//! iceoryx2 and passes every check it passed before (sender, generation, tick, …), so a clock
+//! that lies, or a stranger writing into its file, can delay a wait by one bounded timeout
+//! but never change what a process admits.
+//!
+//! The file (`/dev/shm/hfc_<swarm-id>_v<LAYOUT_VERSION>_<root hash>.clock`, [`CLOCK_BYTES`]
+//! bytes) holds 32-bit words:
+//! - `magic`, `version`: [`CLOCK_MAGIC`], [`CLOCK_VERSION`]; a file with others is not used;
+//! - `world_pid`: the process that ticks through this clock (the world writes it at start);
+//! - `tick`: raised by the world after it sent each world tick; robots sleep on it;
+//! - `answers`: raised by each robot after it sent each state; the world sleeps on it;
+//! - `expected`: the value of `answers` at which the world wants to be woken;
+//! - `counting[k]`: the pid of the process that raises `answers` for robot slot k.
+//!
+//! Invariants: a receiver reads its word *before* it polls its subscriber and sleeps only
+//! while the word still holds what it read ([`ClockWord::mark`], [`ClockWord::sleep`]), and a
+//! sender raises the word *after* its message is in the subscriber's queue, so a message sent
+//! after a poll always ends the sleep that follows; every sleep is bounded. A robot uses the
+//! clock only while the ticks it receives come from the clock's `world_pid` (not through a
+//! bridge); the world sleeps on the clock only while every robot it waits for is counted
+//! (`counting[k]` is the registered pid of slot k), else it waits on iceoryx2's listener as
+//! before. The world creates the file; the launcher removes it when the swarm ends (the file
+//! is this crate's own; iceoryx2's files are never removed by hand).
+
+use std::fs::{File, OpenOptions};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::Duration;
+
+use shm_layout::{LAYOUT_VERSION, MAX_ROBOTS};
+
+use super::{IpcError, SwarmScope};
+
+/// The first word of a clock file.
+pub const CLOCK_MAGIC: u32 = 0x6866_636b; // "hfck"
+
+/// The clock file's own format version (the file name carries the message layout's).
+pub const CLOCK_VERSION: u32 = 1;
+
+/// Words before the per-slot table.
+const HEAD_WORDS: usize = 16;
+
+/// Size of a clock file: the head and one word per robot slot.
+pub const CLOCK_BYTES: usize = 4 * (HEAD_WORDS + MAX_ROBOTS);
+
+/// The words of a clock file, as mapped.
+#[repr(C)]
+struct Page {
+    magic: AtomicU32,
+    version: AtomicU32,
+    world_pid: AtomicU32,
+    tick: AtomicU32,
+    answers: AtomicU32,
+    expected: AtomicU32,
+    _reserved: [AtomicU32; HEAD_WORDS - 6],
+    counting: [AtomicU32; MAX_ROBOTS],
+}
+
+const _: () = assert!(std::mem::size_of::<Page>() == CLOCK_BYTES);
+
+/// A mapped clock file.
+#[derive(Debug)]
+pub struct TickClock {
+    map: memmap2::MmapRaw,
+    path: PathBuf,
+}
+
+/// One futex word of a clock: a value that only grows (wrapping), and the sleep on it.
+#[derive(Debug, Clone, Copy)]
+pub struct ClockWord<'a>(&'a AtomicU32);
+
+impl ClockWord<'_> {
+    /// The word's value now; read it before polling, then [`ClockWord::sleep`] on it.
+    pub fn mark(&self) -> u32 {
+        self.0.load(Ordering::SeqCst)
+    }
+
+    /// Sleeps while the word still holds `mark`, at most `timeout` (a wake-up, a signal or a
+    /// changed value ends it at once). Returns `Err` only when a signal interrupted it.
+    pub fn sleep(&self, mark: u32, timeout: Duration) -> Result<(), Interrupted> {
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs().min(i64::MAX as u64) as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: the word lives in a mapping that outlives `self`; FUTEX_WAIT only reads it.
+        // Not FUTEX_PRIVATE: the waker is another process mapping the same file.
+        let rc = unsafe {
+            libc::syscall(
+                libc::SYS_futex,
+                self.0.as_ptr(),
+                libc::FUTEX_WAIT,
+                mark,
+                &ts as *const libc::timespec,
+                std::ptr::null::<u32>(),
+                0u32,
+            )
+        };
+        if rc == -1 && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) {
+            return Err(Interrupted);
+        }
+        // 0 (woken), EAGAIN (the value had changed), ETIMEDOUT: the caller polls again.
+        Ok(())
+    }
+
+    /// Raises the word by one and wakes up to `sleepers` processes sleeping on it; returns the
+    /// new value.
+    fn raise(&self, sleepers: i32) -> u32 {
+        let v = self.0.fetch_add(1, Ordering::SeqCst).wrapping_add(1);
+        wake(self.0, sleepers);
+        v
+    }
+}
+
+/// A sleep on a clock word was ended by a signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Interrupted;
+
+fn wake(word: &AtomicU32, sleepers: i32) {
+    // SAFETY: as in `ClockWord::sleep`; FUTEX_WAKE does not touch the word.
+    unsafe {
+        libc::syscall(libc::SYS_futex, word.as_ptr(), libc::FUTEX_WAKE, sleepers);
+    }
+}
+
+impl TickClock {
+    /// The clock file of `scope`'s swarm: in `/dev/shm`, named by the swarm id, the layout
+    /// version and the scope's iceoryx2 root (a test swarm in its own root has its own clock).
+    pub fn path_of(scope: &SwarmScope) -> PathBuf {
+        let root = scope.root_path();
+        let mut h: u32 = 0x811c_9dc5;
+        for b in root.as_os_str().as_encoded_bytes() {
+            h = (h ^ u32::from(*b)).wrapping_mul(0x0100_0193);
+        }
+        PathBuf::from(format!(
+            "/dev/shm/hfc_{}_v{LAYOUT_VERSION}_{h:08x}.clock",
+            scope.swarm_id()
+        ))
+    }
+
+    /// The world's side: opens (creating it if need be) the swarm's clock and names this
+    /// process its ticking world. A restarted world takes over its predecessor's file and
+    /// counters.
+    pub fn create(scope: &SwarmScope) -> Result<TickClock, IpcError> {
+        let path = Self::path_of(scope);
+        let fail = |e: std::io::Error| IpcError::Clock {
+            path: path.clone(),
+            reason: e.to_string(),
+        };
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(fail)?;
+        if file.metadata().map_err(fail)?.len() < CLOCK_BYTES as u64 {
+            file.set_len(CLOCK_BYTES as u64).map_err(fail)?;
+        }
+        let clock = Self::map(&file, &path)?;
+        let page = clock.page();
+        page.magic.store(CLOCK_MAGIC, Ordering::SeqCst);
+        page.version.store(CLOCK_VERSION, Ordering::SeqCst);
+        page.world_pid.store(std::process::id(), Ordering::SeqCst);
+        Ok(clock)
+    }
+
+    /// A robot's side: the swarm's clock if a world made one on this host (None otherwise: the
+    /// robot then waits on iceoryx2's listeners alone).
+    pub fn open(scope: &SwarmScope) -> Option<TickClock> {
+        let path = Self::path_of(scope);
+        let file = OpenOptions::new().read(true).write(true).open(&path).ok()?;
+        if file.metadata().ok()?.len() < CLOCK_BYTES as u64 {
+            return None;
+        }
+        let clock = Self::map(&file, &path).ok()?;
+        let page = clock.page();
+        (page.magic.load(Ordering::SeqCst) == CLOCK_MAGIC
+            && page.version.load(Ordering::SeqCst) == CLOCK_VERSION)
+            .then_some(clock)
+    }
+
+    /// Removes the clock file of `scope`'s swarm (the launcher, when the swarm has ended).
+    pub fn remove(scope: &SwarmScope) {
+        let _ = std::fs::remove_file(Self::path_of(scope));
+    }
+
+    fn map(file: &File, path: &Path) -> Result<TickClock, IpcError> {
+        let map = memmap2::MmapOptions::new()
+            .len(CLOCK_BYTES)
+            .map_raw(file)
+            .map_err(|e| IpcError::Clock {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        Ok(TickClock {
+            map,
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn page(&self) -> &Page {
+        // SAFETY: the mapping is CLOCK_BYTES long, page-aligned, shared and writable, and
+        // lives as long as `self`; every field is an atomic u32, for which any bit pattern
+        // (a fresh file's zeros, another process's writes) is valid.
+        unsafe { &*(self.map.as_mut_ptr() as *const Page) }
+    }
+
+    /// Where the file is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The process that ticks through this clock (0: none yet).
+    pub fn world_pid(&self) -> u32 {
+        self.page().world_pid.load(Ordering::SeqCst)
+    }
+
+    /// The word robots sleep on: raised once per world tick.
+    pub fn tick(&self) -> ClockWord<'_> {
+        ClockWord(&self.page().tick)
+    }
+
+    /// The word the world sleeps on: raised once per robot state.
+    pub fn answers(&self) -> ClockWord<'_> {
+        ClockWord(&self.page().answers)
+    }
+
+    /// The world, after it sent a tick: it wants waking once `awaited` answers past `base`
+    /// are in, and it wakes every robot sleeping on the tick word (one system call for all).
+    /// `base` is the answer count read *before* the tick was sent: a robot may answer before
+    /// this call, and a count read after its answer would wait for one answer too many.
+    pub fn ticked(&self, base: u32, awaited: usize) {
+        let page = self.page();
+        page.expected
+            .store(base.wrapping_add(awaited as u32), Ordering::SeqCst);
+        ClockWord(&page.tick).raise(i32::MAX);
+    }
+
+    /// The world: `n` of the robots it waited for will not answer this tick (missed); the
+    /// last of the others wakes it.
+    pub fn expect_fewer(&self, n: usize) {
+        if n > 0 {
+            self.page()
+                .expected
+                .fetch_sub(n as u32, Ordering::SeqCst);
+        }
+    }
+
+    /// A robot, after it sent its state: counts the answer, and wakes the world if it was the
+    /// last the world waited for (or later than that).
+    pub fn answered(&self) {
+        let page = self.page();
+        let v = page.answers.fetch_add(1, Ordering::SeqCst).wrapping_add(1);
+        let expected = page.expected.load(Ordering::SeqCst);
+        // Wrapping comparison: `v` at or past `expected`.
+        if v.wrapping_sub(expected) < u32::MAX / 2 {
+            wake(&page.answers, 1);
+        }
+    }
+
+    /// A robot: its process (`pid`) raises `answers` for slot `slot` from now on.
+    pub fn count_for(&self, slot: usize, pid: u32) {
+        if let Some(w) = self.page().counting.get(slot) {
+            w.store(pid, Ordering::SeqCst);
+        }
+    }
+
+    /// Whether process `pid` said it raises `answers` for slot `slot`.
+    pub fn counts(&self, slot: usize, pid: u32) -> bool {
+        self.page()
+            .counting
+            .get(slot)
+            .is_some_and(|w| w.load(Ordering::SeqCst) == pid)
+    }
+}
