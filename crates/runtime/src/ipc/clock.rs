@@ -31,6 +31,7 @@
 //! is this crate's own; iceoryx2's files are never removed by hand).
 
 use std::fs::{File, OpenOptions};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
@@ -154,11 +155,13 @@ impl TickClock {
             path: path.clone(),
             reason: e.to_string(),
         };
+        // The user's only, as iceoryx2's segments are.
         let file = OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
             .truncate(false)
+            .mode(0o600)
             .open(&path)
             .map_err(fail)?;
         if file.metadata().map_err(fail)?.len() < CLOCK_BYTES as u64 {
@@ -248,9 +251,7 @@ impl TickClock {
     /// last of the others wakes it.
     pub fn expect_fewer(&self, n: usize) {
         if n > 0 {
-            self.page()
-                .expected
-                .fetch_sub(n as u32, Ordering::SeqCst);
+            self.page().expected.fetch_sub(n as u32, Ordering::SeqCst);
         }
     }
 

@@ -47,8 +47,8 @@ pub use topic::{
     TopicSubscriber,
 };
 pub use wait::{
-    AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy,
-    Wake, blocking_waits, wait_loop, wait_loop_on,
+    AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, Wake,
+    blocking_waits, wait_loop, wait_loop_on,
 };
 
 pub use iceoryx2::prelude::SignalHandlingMode;

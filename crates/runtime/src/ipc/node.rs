@@ -1,7 +1,5 @@
 //! The one iceoryx2 node of a process, and the ports it hands out.
 
-use std::time::Duration;
-
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::{NodeBuilder, NodeName, SignalHandlingMode, ipc};
 use shm_layout::Service;
@@ -116,8 +114,12 @@ impl SwarmNode {
     }
 
     /// True once SIGINT or SIGTERM was received (with iceoryx2's signal handling enabled).
+    /// Reads iceoryx2's signal flag: `Node::wait(0)`, which does the same, also sleeps for
+    /// zero seconds, a system call in every robot's tick (BENCHMARKS.md, "A tick's cost: the
+    /// tick clock").
     pub fn termination_requested(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
+        self.node.signal_handling_mode() == SignalHandlingMode::HandleTerminationRequests
+            && iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
     }
 
     /// The service name of `service` in this node's swarm.

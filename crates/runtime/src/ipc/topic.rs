@@ -31,10 +31,10 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use shm_layout::{MAX_ROBOTS, Service};
 
 use super::IpcError;
+use super::clock::ClockWord;
 use super::node::SwarmNode;
 use super::sender::{Sender, Senders};
-use super::clock::ClockWord;
-use super::wait::{Flow, Wake, WaitOutcome, WaitStrategy, wait_loop, wait_loop_on};
+use super::wait::{Flow, WaitOutcome, WaitStrategy, Wake, wait_loop, wait_loop_on};
 
 /// Processes beyond the robots that may attach to a topic: world, trainer, recorder,
 /// launcher, control clients, and a restarted process overlapping its not-yet-cleaned

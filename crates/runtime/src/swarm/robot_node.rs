@@ -17,9 +17,7 @@ use super::convert::{map_from_shm, tick_from_shm, tick_view};
 use super::fault::Faults;
 use super::refusals::RefusalReport;
 use super::{SwarmError, Termination};
-use crate::ipc::{
-    Flow, OsProcesses, SwarmNode, SwarmScope, TickClock, WaitStrategy, monotonic_ns,
-};
+use crate::ipc::{Flow, OsProcesses, SwarmNode, SwarmScope, TickClock, WaitStrategy, monotonic_ns};
 use crate::trainer::weights::{WeightsGate, decode_actor};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
