@@ -274,11 +274,107 @@ impl TickClock {
         }
     }
 
-    /// Whether process `pid` said it raises `answers` for slot `slot`.
+    /// Whether process `pid` said it raises `answers` for slot `slot`. Never for pid 0: a
+    /// slot nobody wrote holds 0, and 0 is also what a remote robot (behind a bridge, which
+    /// raises nothing) reports as its pid.
     pub fn counts(&self, slot: usize, pid: u32) -> bool {
-        self.page()
-            .counting
-            .get(slot)
-            .is_some_and(|w| w.load(Ordering::SeqCst) == pid)
+        pid != 0
+            && self
+                .page()
+                .counting
+                .get(slot)
+                .is_some_and(|w| w.load(Ordering::SeqCst) == pid)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ipc::testing::TestSwarm;
+
+    #[test]
+    fn the_file_is_named_by_swarm_layout_and_root() {
+        let a = TestSwarm::new("clock-name");
+        let b = a.beside("clock-name-2");
+        let c = TestSwarm::new("clock-name");
+        let pa = TickClock::path_of(&a.scope);
+        assert!(pa.starts_with("/dev/shm"));
+        let name = pa.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.contains(a.scope.swarm_id()), "{name}");
+        assert!(name.contains(&format!("_v{LAYOUT_VERSION}_")), "{name}");
+        assert_ne!(pa, TickClock::path_of(&b.scope), "another swarm id");
+        // Same id prefix in another root: another file.
+        let same_id = SwarmScope::with_root(a.scope.swarm_id(), &c.scope.root_path()).unwrap();
+        assert_ne!(pa, TickClock::path_of(&same_id), "another iceoryx2 root");
+    }
+
+    #[test]
+    fn world_and_robot_share_the_words() {
+        let swarm = TestSwarm::new("clock-words");
+        assert!(TickClock::open(&swarm.scope).is_none(), "no world yet");
+        let world = TickClock::create(&swarm.scope).expect("create");
+        let robot = TickClock::open(&swarm.scope).expect("open");
+        assert_eq!(robot.world_pid(), std::process::id());
+        let (tick0, answers0) = (robot.tick().mark(), world.answers().mark());
+        world.ticked(answers0, 2);
+        assert_eq!(robot.tick().mark(), tick0.wrapping_add(1));
+        robot.answered();
+        robot.answered();
+        assert_eq!(world.answers().mark(), answers0.wrapping_add(2));
+        assert!(!world.counts(3, 77));
+        robot.count_for(3, 77);
+        assert!(world.counts(3, 77));
+        assert!(!world.counts(3, 78), "another process");
+        assert!(!world.counts(MAX_ROBOTS, 77), "no such slot");
+        assert!(!world.counts(4, 0), "an unwritten slot is not a remote robot's");
+        // A restarted world takes the file over, counters and all.
+        drop(world);
+        let again = TickClock::create(&swarm.scope).expect("create again");
+        assert_eq!(again.tick().mark(), tick0.wrapping_add(1));
+        assert!(again.counts(3, 77));
+        TickClock::remove(&swarm.scope);
+        assert!(TickClock::open(&swarm.scope).is_none(), "removed");
+    }
+
+    #[test]
+    fn a_file_of_another_format_is_not_used() {
+        let swarm = TestSwarm::new("clock-foreign");
+        let path = TickClock::path_of(&swarm.scope);
+        std::fs::write(&path, vec![0xAB; CLOCK_BYTES]).unwrap();
+        assert!(TickClock::open(&swarm.scope).is_none(), "wrong magic");
+        std::fs::write(&path, [0u8; 16]).unwrap();
+        assert!(TickClock::open(&swarm.scope).is_none(), "too short");
+        TickClock::remove(&swarm.scope);
+    }
+
+    #[test]
+    fn a_sleeper_wakes_on_a_raise_not_at_its_timeout() {
+        let swarm = TestSwarm::new("clock-wake");
+        let world = TickClock::create(&swarm.scope).expect("create");
+        // A changed word ends the sleep at once.
+        let mark = world.tick().mark();
+        world.ticked(world.answers().mark(), 0);
+        let t0 = std::time::Instant::now();
+        world.tick().sleep(mark, Duration::from_secs(30)).unwrap();
+        assert!(t0.elapsed() < Duration::from_secs(20), "slept on a changed word");
+        // A sleeper on the answer word is woken by the answer that completes the count.
+        let scope = swarm.scope.clone();
+        let base = world.answers().mark();
+        world.ticked(base, 1);
+        let sleeper = std::thread::spawn(move || {
+            let robot_side = TickClock::open(&scope).expect("open");
+            let t0 = std::time::Instant::now();
+            robot_side
+                .answers()
+                .sleep(base, Duration::from_secs(30))
+                .unwrap();
+            t0.elapsed()
+        });
+        std::thread::sleep(Duration::from_millis(50));
+        let robot = TickClock::open(&swarm.scope).expect("open");
+        robot.answered();
+        let slept = sleeper.join().unwrap();
+        assert!(slept < Duration::from_secs(20), "not woken: {slept:?}");
+        TickClock::remove(&swarm.scope);
     }
 }

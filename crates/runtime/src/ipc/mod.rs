@@ -11,6 +11,9 @@
 //! - **No blocking backpressure.** A full subscriber buffer drops its oldest sample; a sender
 //!   never waits for a receiver, dead or alive.
 //! - **Bounded waits.** Every receive takes a deadline; nothing here waits forever.
+//! - **Wake-ups beside the data.** The lock-step's fan-out and fan-in wake through the tick
+//!   clock ([`TickClock`]: one futex broadcast per tick, one wake-up of the world per tick)
+//!   where every party can; the messages themselves always go through iceoryx2.
 //! - **Clean exit.** Dropping a process's ports and its [`SwarmNode`] removes everything it
 //!   created; a process that died without dropping is cleaned up through iceoryx2's dead-node
 //!   detection (on node creation, [`SwarmNode::cleanup_dead_nodes`],

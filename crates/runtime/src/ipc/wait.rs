@@ -4,7 +4,10 @@
 //! sender notifies after sending, the receiver polls its subscriber and, when it finds
 //! nothing, waits according to a [`WaitStrategy`]. Whatever the strategy, a receiver always
 //! polls the subscriber before deciding to wait, so no sample is missed: a sample sent after
-//! the poll leaves a pending notification that ends the next block at once.
+//! the poll leaves a pending notification that ends the next block at once. A blocked
+//! receiver sleeps on the topic's listener or, where the swarm's tick clock stands in for it
+//! ([`Wake::Clock`], the robots' wait for a tick and the world's wait for states), on a futex
+//! word read before the poll.
 //!
 //! Spinning pays while the lock-step loop has few processes per core, and stops paying when
 //! they far outnumber the cores: every spinning process (even one that yields) then takes
