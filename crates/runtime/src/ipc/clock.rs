@@ -326,7 +326,10 @@ mod tests {
         assert!(world.counts(3, 77));
         assert!(!world.counts(3, 78), "another process");
         assert!(!world.counts(MAX_ROBOTS, 77), "no such slot");
-        assert!(!world.counts(4, 0), "an unwritten slot is not a remote robot's");
+        assert!(
+            !world.counts(4, 0),
+            "an unwritten slot is not a remote robot's"
+        );
         // A restarted world takes the file over, counters and all.
         drop(world);
         let again = TickClock::create(&swarm.scope).expect("create again");
@@ -356,7 +359,10 @@ mod tests {
         world.ticked(world.answers().mark(), 0);
         let t0 = std::time::Instant::now();
         world.tick().sleep(mark, Duration::from_secs(30)).unwrap();
-        assert!(t0.elapsed() < Duration::from_secs(20), "slept on a changed word");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "slept on a changed word"
+        );
         // A sleeper on the answer word is woken by the answer that completes the count.
         let scope = swarm.scope.clone();
         let base = world.answers().mark();

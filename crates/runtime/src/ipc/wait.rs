@@ -124,7 +124,7 @@ pub enum Flow {
 pub enum Wake<'a> {
     /// The topic's iceoryx2 event listener (every sender notifies it).
     Listener(&'a Listener<ipc::Service>),
-    /// A word of the swarm's tick clock ([`super::clock`]): one futex, raised by the world
+    /// A word of the swarm's tick clock ([`TickClock`](super::TickClock)): one futex, raised by the world
     /// once per tick or by each robot once per answer.
     Clock(ClockWord<'a>),
 }
