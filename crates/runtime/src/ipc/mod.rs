@@ -11,6 +11,9 @@
 //! - **No blocking backpressure.** A full subscriber buffer drops its oldest sample; a sender
 //!   never waits for a receiver, dead or alive.
 //! - **Bounded waits.** Every receive takes a deadline; nothing here waits forever.
+//! - **Wake-ups beside the data.** The lock-step's fan-out and fan-in wake through the tick
+//!   clock ([`TickClock`]: one futex broadcast per tick, one wake-up of the world per tick)
+//!   where every party can; the messages themselves always go through iceoryx2.
 //! - **Clean exit.** Dropping a process's ports and its [`SwarmNode`] removes everything it
 //!   created; a process that died without dropping is cleaned up through iceoryx2's dead-node
 //!   detection (on node creation, [`SwarmNode::cleanup_dead_nodes`],
@@ -22,6 +25,7 @@
 //! in BENCHMARKS.md, "Choosing the default wait strategy" and "Fan-out and fan-in at scale
 //! (issue 18 item 3)").
 
+mod clock;
 mod error;
 mod node;
 mod scope;
@@ -33,6 +37,7 @@ pub(crate) mod wait;
 #[cfg(test)]
 mod tests;
 
+pub use clock::{CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock};
 pub use error::IpcError;
 pub use node::SwarmNode;
 pub use scope::{
@@ -45,8 +50,8 @@ pub use topic::{
     TopicSubscriber,
 };
 pub use wait::{
-    AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy,
-    blocking_waits, wait_loop,
+    AUTO_SPIN_PROCESSES_PER_CORE, DEFAULT_SPIN_MICROS, Flow, WaitOutcome, WaitStrategy, Wake,
+    blocking_waits, wait_loop, wait_loop_on,
 };
 
 pub use iceoryx2::prelude::SignalHandlingMode;
