@@ -235,18 +235,32 @@ pub fn observe_into(
             .ray_distance_in(&scratch.near, p, scratch.directions[k], reach, r);
         out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
     }
-    // Only the robots within range can be neighbours: sort those, not every robot.
+    // The nearest `neighbours` robots within range, by (squared distance, slot): kept sorted
+    // in a list of at most that many while the robots are visited in slot order, so a robot
+    // goes after every kept one it ties with. The same list a sort of every robot in range
+    // by that order would begin with, without sorting them all.
     let range2 = spec.neighbour_range * spec.neighbour_range;
-    scratch.order.clear();
-    for (j, &b) in view.bodies.iter().enumerate() {
-        let d2 = (b - p).length_squared();
-        if d2 >= 1e-12 && d2 <= range2 {
-            scratch.order.push((d2, j));
+    let keep = spec.neighbours;
+    let order = &mut scratch.order;
+    order.clear();
+    if keep > 0 {
+        let before = |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        for (j, &b) in view.bodies.iter().enumerate() {
+            let d2 = (b - p).length_squared();
+            if d2 >= 1e-12 && d2 <= range2 {
+                let entry = (d2, j);
+                let full = order.len() == keep;
+                if full && order.last().is_none_or(|last| before(&entry, last).is_ge()) {
+                    continue;
+                }
+                if full {
+                    order.pop();
+                }
+                let at = order.partition_point(|e| before(e, &entry).is_le());
+                order.insert(at, entry);
+            }
         }
     }
-    scratch
-        .order
-        .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for n in 0..spec.neighbours {
         match scratch.order.get(n) {
             Some(&(d2, j)) if d2 <= range2 => {
@@ -398,6 +412,60 @@ mod tests {
             out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
+    }
+
+    #[test]
+    fn neighbours_are_the_nearest_by_distance_then_slot() {
+        let m = map();
+        // A ring of robots at equal distances (ties), others nearer and farther, some out of
+        // range, in a shuffled slot order.
+        let p = Vec2::new(5.0, 7.0);
+        let mut bodies = vec![p];
+        for k in 0..40u32 {
+            let a = (k * 37 % 40) as f32 * 0.157;
+            let d = [1.0, 2.0, 1.0, 3.5, 0.5, 2.0, 5.0, 1.0][(k % 8) as usize];
+            bodies.push(p + Vec2::new(a.cos(), a.sin()) * d);
+            if k % 5 == 0 {
+                bodies.push(p + Vec2::new(d, 0.0)); // exact ties in distance
+            }
+        }
+        let vels: Vec<Vec2> = (0..bodies.len())
+            .map(|j| Vec2::new(j as f32, 0.0))
+            .collect();
+        for neighbours in [0, 1, 3, 7, 16] {
+            let spec = ObservationSpec {
+                neighbours,
+                ..Default::default()
+            };
+            let view = ObsView {
+                pose: p,
+                velocity: Vec2::ZERO,
+                dp: Vec2::new(1.0, 1.0),
+                bodies: &bodies,
+                body_velocities: &vels,
+                map: &m,
+                radius: 0.25,
+                max_speed: 4.0,
+            };
+            let mut out = Vec::new();
+            observe_into(&spec, &view, &mut ObsScratch::default(), &mut out);
+            // The reference: every robot in range sorted by (distance², slot).
+            let range2 = spec.neighbour_range * spec.neighbour_range;
+            let mut all: Vec<(f32, usize)> = bodies
+                .iter()
+                .enumerate()
+                .map(|(j, &b)| ((b - p).length_squared(), j))
+                .filter(|&(d2, _)| d2 >= 1e-12 && d2 <= range2)
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let start = spec.obs_dim() - NEIGHBOUR_WIDTH * neighbours;
+            for n in 0..neighbours {
+                let got = &out[start + n * NEIGHBOUR_WIDTH..start + (n + 1) * NEIGHBOUR_WIDTH];
+                let (_, j) = all[n];
+                assert_eq!(got[0], 1.0);
+                assert_eq!(got[3] * 4.0, j as f32, "neighbour {n} of {neighbours}");
+            }
+        }
     }
 
     #[test]

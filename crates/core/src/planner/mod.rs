@@ -82,9 +82,42 @@ pub fn make_planner(cfg: &Config) -> Box<dyn Planner> {
 /// The displacement that moves along `want` as far as it is free, then slides the rest along
 /// the surface it met (one slide), using the bodies as the planner sees them.
 pub fn slide_move(input: &PlannerInput<'_>, want: Vec2) -> Vec2 {
-    let first = input
-        .map
-        .sweep_disc(input.pose, want, input.radius, input.bodies);
+    // The slide's three sweeps all stay within |want| of the pose (the second starts where
+    // the first stopped, t·|want| away, and moves at most the (1 − t)·|want| left; the check
+    // is no longer than the two), so each of them only ever looks at the bodies within
+    // |want| + 2 radii (+ its skin and gap) of the pose. Those within twice |want| + 2 radii
+    // (+ slack), gathered once in slot order, hold every robot each sweep would have picked
+    // itself, in the same order: the sweeps' answers are unchanged, bit for bit.
+    thread_local! {
+        static NEAR: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    let reach = 2.0 * want.length() + 2.0 * input.radius + SLIDE_SLACK;
+    NEAR.with(|cell| {
+        let mut fresh = Vec::new();
+        let mut held = cell.try_borrow_mut();
+        let near = match held.as_deref_mut() {
+            Ok(near) => near,
+            Err(_) => &mut fresh,
+        };
+        near.clear();
+        near.extend(
+            input
+                .bodies
+                .iter()
+                .copied()
+                .filter(|&b| (b - input.pose).length_squared() <= reach * reach),
+        );
+        slide_among(input, want, near)
+    })
+}
+
+/// Slack of [`slide_move`]'s gathering, metres: above a sweep's skin and gap (about 10⁻³ m)
+/// and f32 rounding, far below a body's size.
+const SLIDE_SLACK: f32 = 0.01;
+
+/// [`slide_move`] against the bodies `near` instead of `input.bodies`.
+fn slide_among(input: &PlannerInput<'_>, want: Vec2, near: &[Vec2]) -> Vec2 {
+    let first = input.map.sweep_disc(input.pose, want, input.radius, near);
     if first.contact.is_none() {
         return want;
     }
@@ -93,14 +126,10 @@ pub fn slide_move(input: &PlannerInput<'_>, want: Vec2) -> Vec2 {
     let n = first.normal;
     let into = rest.dot(n);
     let tangent = if into < 0.0 { rest - n * into } else { rest };
-    let second = input
-        .map
-        .sweep_disc(first.end, tangent, input.radius, input.bodies);
+    let second = input.map.sweep_disc(first.end, tangent, input.radius, near);
     let total = second.end - input.pose;
     // The world moves along one straight segment: make sure that segment is free too.
-    let check = input
-        .map
-        .sweep_disc(input.pose, total, input.radius, input.bodies);
+    let check = input.map.sweep_disc(input.pose, total, input.radius, near);
     check.end - input.pose
 }
 

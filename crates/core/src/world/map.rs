@@ -259,6 +259,18 @@ impl Map {
         })
     }
 
+    /// [`Map::all_near`] for an `f` whose answer does not depend on the order it is called
+    /// in (a pure test, a minimum): the same obstacles, in the grid's cell order, read in
+    /// place (no buffer, no sort).
+    fn all_near_any_order(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Obstacle) -> bool) -> bool {
+        if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            return self.obstacles.iter().all(f);
+        }
+        let mut cells = 0;
+        self.grid()
+            .all_candidates(lo, hi, |k| f(&self.obstacles[k as usize]), &mut cells)
+    }
+
     /// Smallest distance from `p` to any obstacle surface (infinite with no obstacles).
     pub fn obstacle_distance(&self, p: Vec2) -> f32 {
         self.obstacles
@@ -276,7 +288,7 @@ impl Map {
             && p.y >= m
             && p.x <= self.width - m
             && p.y <= self.height - m
-            && self.all_near(p - Vec2::splat(m), p + Vec2::splat(m), |o| {
+            && self.all_near_any_order(p - Vec2::splat(m), p + Vec2::splat(m), |o| {
                 o.distance_to_point(p) >= m
             })
     }
@@ -529,7 +541,9 @@ impl Map {
     ) -> f32 {
         let mut best = self.wall_distance(origin, dir, max);
         let end = origin + dir * best;
-        self.all_near(origin.min(end), origin.max(end), |o| {
+        // A minimum: parry's hit time of each shape does not depend on the cap it is given
+        // (the cap only filters), so any order gives the same reading.
+        self.all_near_any_order(origin.min(end), origin.max(end), |o| {
             if let Some(t) = o.ray_distance(origin, dir, best) {
                 best = best.min(t);
             }
@@ -579,8 +593,9 @@ impl Map {
                     .map(|(k, _)| k as u32),
             );
         } else {
+            // In cell order: the rays take a minimum over them (see `ray_distance`).
             self.grid()
-                .candidates(origin - r, origin + r, &mut out.obstacles);
+                .candidates_unordered(origin - r, origin + r, &mut out.obstacles);
         }
         let limit = reach + robot_radius;
         out.bodies.clear();
@@ -638,7 +653,9 @@ impl Map {
         }
         // 64 bodies at a time: a mask of those the ray may meet before the reading at the
         // chunk's start ([`misses`]'s test, without branches), then parry's exact cast for
-        // each of them in index order.
+        // each of them in index order. The reading is a minimum (parry's hit time does not
+        // depend on the cap it is given), so skipping a body that cannot lower it changes
+        // no bit.
         let r2 = robot_radius * robot_radius + MISS_SLACK;
         for base in (0..near.bodies.len()).step_by(64) {
             let end = (base + 64).min(near.bodies.len());
@@ -658,6 +675,12 @@ impl Map {
             while mask != 0 {
                 let i = base + mask.trailing_zeros() as usize;
                 mask &= mask - 1;
+                // The mask's last clause again against the reading so far (it only shrinks):
+                // a body whose nearest point lies beyond it cannot lower it.
+                let along = near.body_x[i] * dir.x + near.body_y[i] * dir.y;
+                if along > best + MISS_SLACK + robot_radius {
+                    continue;
+                }
                 best = ray_body(&ball, &ray, near.bodies[i], best);
             }
         }

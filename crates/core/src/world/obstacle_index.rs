@@ -9,8 +9,16 @@
 //! Invariants: [`ObstacleGrid::candidates`] returns, in ascending index order and without
 //! repeats, every obstacle whose bounding box overlaps the queried box (and possibly a few
 //! more from the same cells), so a caller that tests candidates in that order gets exactly
-//! what testing every obstacle in index order gives — bit for bit, ties included. Small maps
-//! (at most [`BRUTE_FORCE_MAX`] obstacles) are not bucketed: every obstacle is a candidate.
+//! what testing every obstacle in index order gives — bit for bit, ties included.
+//! [`ObstacleGrid::candidates_unordered`] and [`ObstacleGrid::all_candidates`] give the same
+//! set in the order the cells are visited, for callers whose answer does not depend on the
+//! order (an `all` of a pure test, a minimum). Small maps (at most [`BRUTE_FORCE_MAX`]
+//! obstacles) are not bucketed: every obstacle is a candidate.
+//!
+//! Repeats are avoided without sorting: an obstacle whose box spans several cells is listed
+//! in each of them, and a query reports it only from its *reference cell*, the lowest column
+//! and row that both the query's span and the obstacle's own span contain (one cell per
+//! obstacle and query, so neither a sort nor a per-query mark is needed).
 
 use glam::Vec2;
 
@@ -30,6 +38,8 @@ pub struct ObstacleGrid {
     ny: usize,
     /// `None`: few obstacles, every one is a candidate.
     buckets: Option<(Vec<u32>, Vec<u32>)>,
+    /// Each obstacle's own span of cells `[i0, i1, j0, j1]` (empty without buckets).
+    spans: Vec<[u32; 4]>,
     count: usize,
 }
 
@@ -43,6 +53,7 @@ impl ObstacleGrid {
                 nx: 0,
                 ny: 0,
                 buckets: None,
+                spans: Vec::new(),
                 count,
             };
         }
@@ -59,11 +70,15 @@ impl ObstacleGrid {
             nx,
             ny,
             buckets: None,
+            spans: Vec::new(),
             count,
         };
+        let mut spans = Vec::with_capacity(count);
         for (k, o) in obstacles.iter().enumerate() {
             let h = o.half_size();
-            grid.for_cells(o.center - h, o.center + h, |c| per_cell[c].push(k as u32));
+            let (lo, hi) = (o.center - h, o.center + h);
+            spans.push(grid.span(lo, hi).map(|v| v as u32));
+            grid.for_cells(lo, hi, |c| per_cell[c].push(k as u32));
         }
         let mut starts = Vec::with_capacity(nx * ny + 1);
         let mut ids = Vec::new();
@@ -74,6 +89,7 @@ impl ObstacleGrid {
         }
         ObstacleGrid {
             buckets: Some((starts, ids)),
+            spans,
             ..grid
         }
     }
@@ -136,21 +152,61 @@ impl ObstacleGrid {
     /// The obstacles whose bounding box may overlap `[lo, hi]`, ascending, without repeats,
     /// into `out` (cleared first).
     pub fn candidates(&self, lo: Vec2, hi: Vec2, out: &mut Vec<u32>) {
-        out.clear();
-        let Some((starts, ids)) = &self.buckets else {
-            out.extend(0..self.count as u32);
-            return;
-        };
-        let mut cells = 0;
-        self.for_cells(lo, hi, |c| {
-            out.extend_from_slice(&ids[starts[c] as usize..starts[c + 1] as usize]);
-            cells += 1;
-        });
-        // One cell's bucket is already ascending and unique (filled in index order).
+        let cells = self.candidates_unordered(lo, hi, out);
+        // One cell's bucket is already ascending (filled in index order).
         if cells > 1 {
             out.sort_unstable();
-            out.dedup();
         }
+    }
+
+    /// The set of [`ObstacleGrid::candidates`], without repeats, in the order the cells are
+    /// visited, into `out` (cleared first); returns the number of cells visited (0 for a
+    /// grid that buckets nothing, which lists every obstacle in index order).
+    pub fn candidates_unordered(&self, lo: Vec2, hi: Vec2, out: &mut Vec<u32>) -> usize {
+        out.clear();
+        let mut cells = 0;
+        self.all_candidates(
+            lo,
+            hi,
+            |k| {
+                out.push(k);
+                true
+            },
+            &mut cells,
+        );
+        cells
+    }
+
+    /// Calls `f` with each candidate of `[lo, hi]` (the set of [`ObstacleGrid::candidates`],
+    /// in the order of [`ObstacleGrid::candidates_unordered`]) until it returns false;
+    /// returns whether it never did. `cells` is set to the number of cells visited.
+    pub fn all_candidates(
+        &self,
+        lo: Vec2,
+        hi: Vec2,
+        mut f: impl FnMut(u32) -> bool,
+        cells: &mut usize,
+    ) -> bool {
+        *cells = 0;
+        let Some((starts, ids)) = &self.buckets else {
+            return (0..self.count as u32).all(f);
+        };
+        let [i0, i1, j0, j1] = self.span(lo, hi);
+        *cells = (i1 - i0 + 1) * (j1 - j0 + 1);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let c = j * self.nx + i;
+                for &k in &ids[starts[c] as usize..starts[c + 1] as usize] {
+                    // Only from the reference cell (see the module doc): the first column
+                    // and row both spans share.
+                    let [a0, _, b0, _] = self.spans[k as usize];
+                    if i == i0.max(a0 as usize) && j == j0.max(b0 as usize) && !f(k) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
 }
 
@@ -193,6 +249,20 @@ mod tests {
             let hi = lo + Vec2::new(1.0 + (q % 7) as f32, 0.5 + (q % 3) as f32);
             grid.candidates(lo, hi, &mut out);
             assert!(out.windows(2).all(|w| w[0] < w[1]), "{out:?}");
+            // Exactly the obstacles of the cells the box spans, each once.
+            let (starts, ids) = grid.buckets.as_ref().expect("bucketed");
+            let mut union = Vec::new();
+            grid.for_cells(lo, hi, |c| {
+                union.extend_from_slice(&ids[starts[c] as usize..starts[c + 1] as usize])
+            });
+            union.sort_unstable();
+            union.dedup();
+            assert_eq!(out, union, "{lo} {hi}");
+            let mut unordered = Vec::new();
+            grid.candidates_unordered(lo, hi, &mut unordered);
+            assert_eq!(unordered.len(), union.len(), "no repeats: {unordered:?}");
+            unordered.sort_unstable();
+            assert_eq!(unordered, union);
             for (k, o) in obstacles.iter().enumerate() {
                 if overlaps(o, lo, hi) {
                     assert!(
