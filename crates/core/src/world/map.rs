@@ -593,9 +593,18 @@ impl Map {
                     .map(|(k, _)| k as u32),
             );
         } else {
-            // In cell order: the rays take a minimum over them (see `ray_distance`).
+            // In cell order: the rays take a minimum over them (see `ray_distance`). The
+            // cells hold obstacles far beyond the reach too; kept are those whose box comes
+            // within the reach (and [`MISS_SLACK`], for rounding) on both axes, as above.
             self.grid()
                 .candidates_unordered(origin - r, origin + r, &mut out.obstacles);
+            let obstacles = &self.obstacles;
+            let within = reach + MISS_SLACK;
+            out.obstacles.retain(|&k| {
+                let o = &obstacles[k as usize];
+                let gap = (o.center - origin).abs() - o.half_size();
+                gap.x <= within && gap.y <= within
+            });
         }
         let limit = reach + robot_radius;
         out.bodies.clear();
@@ -660,17 +669,28 @@ impl Map {
         for base in (0..near.bodies.len()).step_by(64) {
             let end = (base + 64).min(near.bodies.len());
             let beyond = best + MISS_SLACK + robot_radius;
-            let mut mask = 0u64;
-            for (bit, ((&x, &y), &d2)) in near.body_x[base..end]
-                .iter()
-                .zip(&near.body_y[base..end])
-                .zip(&near.body_d2[base..end])
-                .enumerate()
-            {
+            // One byte per body (1: may meet), eight bodies to a word when read back: a
+            // store the compiler vectorises, where shifting bits into one word was not.
+            let mut may = [0u8; 64];
+            for (flag, ((&x, &y), &d2)) in may.iter_mut().zip(
+                near.body_x[base..end]
+                    .iter()
+                    .zip(&near.body_y[base..end])
+                    .zip(&near.body_d2[base..end]),
+            ) {
                 let along = x * dir.x + y * dir.y;
                 let miss = (d2 > r2) & ((d2 - along * along > r2) | (along < -MISS_SLACK))
                     | (along > beyond);
-                mask |= u64::from(!miss) << bit;
+                *flag = u8::from(!miss);
+            }
+            let mut mask = 0u64;
+            for (w, word) in may.chunks_exact(8).enumerate() {
+                let bytes = u64::from_le_bytes(word.try_into().unwrap_or([0; 8]));
+                if bytes != 0 {
+                    // Byte b of the word (0 or 1) becomes bit 8w + b of the mask.
+                    let packed = (bytes.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8;
+                    mask |= u64::from(packed) << (8 * w);
+                }
             }
             while mask != 0 {
                 let i = base + mask.trailing_zeros() as usize;
