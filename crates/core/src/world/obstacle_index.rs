@@ -121,20 +121,18 @@ impl ObstacleGrid {
     pub fn axis_span(&self, lo: f32, hi: f32, axis: usize) -> Option<[usize; 2]> {
         self.buckets.as_ref()?;
         let n = if axis == 0 { self.nx } else { self.ny };
-        let clamp = |v: f32| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
-        Some([clamp(lo), clamp(hi)])
+        Some([cell_index(lo, self.cell, n), cell_index(hi, self.cell, n)])
     }
 
     fn span(&self, lo: Vec2, hi: Vec2) -> [usize; 4] {
         if !(lo.is_finite() && hi.is_finite()) {
             return [0, self.nx - 1, 0, self.ny - 1];
         }
-        let clamp = |v: f32, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
         [
-            clamp(lo.x, self.nx),
-            clamp(hi.x, self.nx),
-            clamp(lo.y, self.ny),
-            clamp(hi.y, self.ny),
+            cell_index(lo.x, self.cell, self.nx),
+            cell_index(hi.x, self.cell, self.nx),
+            cell_index(lo.y, self.cell, self.ny),
+            cell_index(hi.y, self.cell, self.ny),
         ]
     }
 
@@ -210,6 +208,16 @@ impl ObstacleGrid {
     }
 }
 
+/// The cell of coordinate `v` among `n` cells of side `cell`: `⌊v / cell⌋` clamped to
+/// `0..n` (NaN: 0). The float-to-integer cast truncates toward zero and saturates (negative
+/// and NaN to 0, too large to the maximum), which for every `v` is the clamp of the floor:
+/// the floor differs from the truncation only below 0, where both clamp to 0. No call to
+/// `floorf`, which the baseline x86-64 target has no instruction for.
+#[inline]
+fn cell_index(v: f32, cell: f32, n: usize) -> usize {
+    ((v / cell) as usize).min(n - 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,6 +278,32 @@ mod tests {
                         "obstacle {k} missing for {lo} {hi}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn cell_index_is_the_clamped_floor() {
+        let cell = 2.3f32;
+        let mut values = vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1e-30,
+            f32::MIN_POSITIVE,
+            1e30,
+            -1e30,
+        ];
+        for k in -400..400 {
+            let v = k as f32 * 0.173;
+            values.extend([v, v.next_up(), v.next_down(), k as f32 * cell]);
+        }
+        for n in [1, 7, 50] {
+            for &v in &values {
+                let floor = ((v / cell).floor().max(0.0) as usize).min(n - 1);
+                assert_eq!(cell_index(v, cell, n), floor, "{v} of {n} cells");
             }
         }
     }
