@@ -259,6 +259,18 @@ impl Map {
         })
     }
 
+    /// [`Map::all_near`] for an `f` whose answer does not depend on the order it is called
+    /// in (a pure test, a minimum): the same obstacles, in the grid's cell order, read in
+    /// place (no buffer, no sort).
+    fn all_near_any_order(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Obstacle) -> bool) -> bool {
+        if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
+            return self.obstacles.iter().all(f);
+        }
+        let mut cells = 0;
+        self.grid()
+            .all_candidates(lo, hi, |k| f(&self.obstacles[k as usize]), &mut cells)
+    }
+
     /// Smallest distance from `p` to any obstacle surface (infinite with no obstacles).
     pub fn obstacle_distance(&self, p: Vec2) -> f32 {
         self.obstacles
@@ -276,7 +288,7 @@ impl Map {
             && p.y >= m
             && p.x <= self.width - m
             && p.y <= self.height - m
-            && self.all_near(p - Vec2::splat(m), p + Vec2::splat(m), |o| {
+            && self.all_near_any_order(p - Vec2::splat(m), p + Vec2::splat(m), |o| {
                 o.distance_to_point(p) >= m
             })
     }
@@ -529,7 +541,9 @@ impl Map {
     ) -> f32 {
         let mut best = self.wall_distance(origin, dir, max);
         let end = origin + dir * best;
-        self.all_near(origin.min(end), origin.max(end), |o| {
+        // A minimum: parry's hit time of each shape does not depend on the cap it is given
+        // (the cap only filters), so any order gives the same reading.
+        self.all_near_any_order(origin.min(end), origin.max(end), |o| {
             if let Some(t) = o.ray_distance(origin, dir, best) {
                 best = best.min(t);
             }
@@ -579,8 +593,18 @@ impl Map {
                     .map(|(k, _)| k as u32),
             );
         } else {
+            // In cell order: the rays take a minimum over them (see `ray_distance`). The
+            // cells hold obstacles far beyond the reach too; kept are those whose box comes
+            // within the reach (and [`MISS_SLACK`], for rounding) on both axes, as above.
             self.grid()
-                .candidates(origin - r, origin + r, &mut out.obstacles);
+                .candidates_unordered(origin - r, origin + r, &mut out.obstacles);
+            let obstacles = &self.obstacles;
+            let within = reach + MISS_SLACK;
+            out.obstacles.retain(|&k| {
+                let o = &obstacles[k as usize];
+                let gap = (o.center - origin).abs() - o.half_size();
+                gap.x <= within && gap.y <= within
+            });
         }
         let limit = reach + robot_radius;
         out.bodies.clear();
@@ -638,26 +662,45 @@ impl Map {
         }
         // 64 bodies at a time: a mask of those the ray may meet before the reading at the
         // chunk's start ([`misses`]'s test, without branches), then parry's exact cast for
-        // each of them in index order.
+        // each of them in index order. The reading is a minimum (parry's hit time does not
+        // depend on the cap it is given), so skipping a body that cannot lower it changes
+        // no bit.
         let r2 = robot_radius * robot_radius + MISS_SLACK;
         for base in (0..near.bodies.len()).step_by(64) {
             let end = (base + 64).min(near.bodies.len());
             let beyond = best + MISS_SLACK + robot_radius;
-            let mut mask = 0u64;
-            for (bit, ((&x, &y), &d2)) in near.body_x[base..end]
-                .iter()
-                .zip(&near.body_y[base..end])
-                .zip(&near.body_d2[base..end])
-                .enumerate()
-            {
+            // One byte per body (1: may meet), eight bodies to a word when read back: a
+            // store the compiler vectorises, where shifting bits into one word was not.
+            let mut may = [0u8; 64];
+            for (flag, ((&x, &y), &d2)) in may.iter_mut().zip(
+                near.body_x[base..end]
+                    .iter()
+                    .zip(&near.body_y[base..end])
+                    .zip(&near.body_d2[base..end]),
+            ) {
                 let along = x * dir.x + y * dir.y;
                 let miss = (d2 > r2) & ((d2 - along * along > r2) | (along < -MISS_SLACK))
                     | (along > beyond);
-                mask |= u64::from(!miss) << bit;
+                *flag = u8::from(!miss);
+            }
+            let mut mask = 0u64;
+            for (w, word) in may.chunks_exact(8).enumerate() {
+                let bytes = u64::from_le_bytes(word.try_into().unwrap_or([0; 8]));
+                if bytes != 0 {
+                    // Byte b of the word (0 or 1) becomes bit 8w + b of the mask.
+                    let packed = (bytes.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8;
+                    mask |= u64::from(packed) << (8 * w);
+                }
             }
             while mask != 0 {
                 let i = base + mask.trailing_zeros() as usize;
                 mask &= mask - 1;
+                // The mask's last clause again against the reading so far (it only shrinks):
+                // a body whose nearest point lies beyond it cannot lower it.
+                let along = near.body_x[i] * dir.x + near.body_y[i] * dir.y;
+                if along > best + MISS_SLACK + robot_radius {
+                    continue;
+                }
                 best = ray_body(&ball, &ray, near.bodies[i], best);
             }
         }
