@@ -14,10 +14,15 @@
 #
 # The hunt never ends by itself ([world] max_iterations 100000, [capture] radius 0.01) and
 # is stopped with `swarm-ctl stop` after MINUTES. The robots compute the task reward of
-# policies/train-safe.toml (contact penalty 2.0) and the learner uses its learning rates (1e-3);
-# the update schedule is the default one (batch 1024, one update per 100 joint transitions
-# after LEARNING_STARTS, default 25,600). Training seed SEED (default 1); the scores use the
-# tuning seeds (EVAL_SEED 0).
+# policies/train-safe.toml (contact penalty 2.0) and the learner uses its learning rates
+# (ACTOR_LR, CRITIC_LR, default 1e-3; SHARED=1: one actor and one critic for every robot,
+# `[train.learner] shared`);
+# the update schedule is batch 1024, one update per UPDATE_EVERY (default 100) joint
+# transitions after LEARNING_STARTS (default 25,600), the actors held for the first
+# CRITIC_WARMUP updates (unset: the trainer's default). The robots explore with Gaussian noise
+# of σ NOISE_START decaying linearly to NOISE_END over NOISE_DECAY ticks (unset: the
+# `[train]` defaults, 0.5 → 0.05 over 400,000). Training seed SEED (default 1); the scores use
+# the tuning seeds (EVAL_SEED 0).
 # Everything random flows from SEED, but the swarm is unpaced: how many transitions arrive
 # between two updates depends on the machine, so two runs do not give the same actors.
 set -euo pipefail
@@ -29,9 +34,18 @@ EVAL_SEED="${EVAL_SEED:-0}"
 EPISODES="${EPISODES:-300}"
 ACTORS_EVERY="${ACTORS_EVERY:-1000}"
 CHECKPOINT_EVERY="${CHECKPOINT_EVERY:-5000}"
-AGENTS="${AGENTS:-0 1 2 3}"
 START="${START:-}"
 LEARNING_STARTS="${LEARNING_STARTS:-25600}"
+UPDATE_EVERY="${UPDATE_EVERY:-100}"
+CRITIC_WARMUP="${CRITIC_WARMUP:-}"
+NOISE_START="${NOISE_START:-}"
+NOISE_END="${NOISE_END:-}"
+NOISE_DECAY="${NOISE_DECAY:-}"
+ACTOR_LR="${ACTOR_LR:-0.001}"
+CRITIC_LR="${CRITIC_LR:-0.001}"
+SHARED="${SHARED:-}"
+# A shared learner's agents are one actor: score agent 0 only.
+if [ -n "$SHARED" ]; then AGENTS="${AGENTS:-0}"; else AGENTS="${AGENTS:-0 1 2 3}"; fi
 [ -n "${SKIP_BUILD:-}" ] || cargo build --release --workspace
 BIN=target/release
 mkdir -p "$OUT"
@@ -43,6 +57,10 @@ if [ -z "${SKIP_TRAIN:-}" ]; then
   {
     echo "# scripts/online_curve.sh: the online run's configuration"
     [ -z "$START" ] || printf '[maddpg]\npolicy = "%s"\n' "$START"
+    echo "[train]"
+    [ -z "$NOISE_START" ] || echo "noise_start = $NOISE_START"
+    [ -z "$NOISE_END" ] || echo "noise_end = $NOISE_END"
+    [ -z "$NOISE_DECAY" ] || echo "noise_decay_steps = $NOISE_DECAY"
     cat <<'EOF'
 [world]
 max_iterations = 100000
@@ -51,10 +69,13 @@ radius = 0.01
 [train.reward]
 contact = 2.0
 [train.learner]
-actor_lr = 0.001
-critic_lr = 0.001
 EOF
+    echo "actor_lr = $ACTOR_LR"
+    echo "critic_lr = $CRITIC_LR"
+    [ -z "$SHARED" ] || echo "shared = true"
     echo "learning_starts = $LEARNING_STARTS"
+    echo "update_every = $UPDATE_EVERY"
+    [ -z "$CRITIC_WARMUP" ] || echo "critic_warmup = $CRITIC_WARMUP"
   } >"$OUT/online.toml"
 
   ID="online-curve-$$"
@@ -121,10 +142,11 @@ for path in sorted(glob.glob(f"{out}/eval/u*-agent*.json")):
                        minutes=round((made - start_s) / 60, 2), **planner(path)))
 report = {
     "command": f"scripts/online_curve.sh (MINUTES={minutes} SEED={seed}; see online.toml)",
+    "config": open(f"{out}/online.toml").read(),
     "eval": f"swarm eval planner --policy FILE --episodes {episodes} --seed {eval_seed}",
     "seed": int(seed), "minutes": round((end_s - start_s) / 60), "wall_s": end_s - start_s,
     "trainer": {k: trainer.get(k) for k in ["updates", "updates_this_run", "joints",
-        "updates_skipped", "lost_parts", "received_parts", "replay_len", "finished",
+        "updates_skipped", "lost_parts", "received_parts", "learner_overflow", "replay_len", "finished",
         "updates_per_s_learning", "joints_per_s"]},
     "baselines": {"apf": planner(f"{out}/eval/apf.json"),
                   "straight": planner(f"{out}/eval/straight.json")},

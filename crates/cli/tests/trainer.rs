@@ -293,3 +293,70 @@ fn trainer_keeps_receiving_while_it_updates() {
     );
     assert_buffer_sound(&train_dir, t.joints);
 }
+
+/// The robots' stored actions against what the actor they run does on the stored
+/// observations: (agent rows, rows whose action is the actor's bit for bit).
+fn actions_against_the_actor(dir: &Path) -> (usize, usize) {
+    let actor = hfc_core::planner::maddpg::load_shipped()
+        .expect("shipped policy")
+        .actor;
+    let replay = hfc_trainer::learner::newest_replay(dir).expect("a checkpoint's buffer loads");
+    let rows = replay.contents().rows;
+    let d = actor.obs_dim();
+    let n = replay.layout().n_agents();
+    let mut same = 0;
+    for r in 0..rows.len {
+        for i in 0..n {
+            let obs = &rows.obs[(r * n + i) * d..(r * n + i + 1) * d];
+            let a = actor.act(obs).expect("act");
+            same += usize::from(rows.actions[(r * n + i) * 2..(r * n + i) * 2 + 2] == a[..]);
+        }
+    }
+    (rows.len * n, same)
+}
+
+/// While they train, the robots add seeded exploration noise to their actor's actions
+/// (`hfc_core::maddpg::exploration`), and only then: with σ = 0 every stored action is the
+/// actor's own.
+#[test]
+fn training_robots_explore_with_the_noise_schedule_and_only_with_it() {
+    for (name, noise, explores) in [
+        (
+            "trnoise0",
+            "[train]\nnoise_start = 0.0\nnoise_end = 0.0\n",
+            false,
+        ),
+        (
+            "trnoise",
+            "[train]\nnoise_start = 0.3\nnoise_end = 0.1\n",
+            true,
+        ),
+    ] {
+        let id = unique_id(name);
+        // The actors held throughout: every robot runs the shipped actor.
+        let (tmp, cfg) = config_file(&format!("{noise}{CONFIG}critic_warmup = 1000000\n"));
+        let train_dir = tmp.path().join("trainer");
+        let child = launch(&id, &cfg, &train_dir, &[]);
+        assert!(
+            wait_until(LONG, || trainer_status(&train_dir)
+                .is_some_and(|s| s.joints_this_run >= 200)),
+            "transitions joined: {:?}",
+            trainer_status(&train_dir)
+        );
+        let (v, stderr) = stop(child, &id);
+        let t: TrainerStatus =
+            serde_json::from_value(v["trainer"].clone()).expect("trainer status");
+        assert!(t.finished, "{t:?}\nstderr:\n{stderr}");
+        assert!(t.updates_this_run > 0, "{t:?}");
+        let (rows, same) = actions_against_the_actor(&train_dir);
+        assert!(rows >= 800, "{rows}");
+        if explores {
+            assert!(
+                same * 100 < rows,
+                "{same} of {rows} actions are the actor's"
+            );
+        } else {
+            assert_eq!(same, rows, "without noise every action is the actor's");
+        }
+    }
+}

@@ -1238,6 +1238,10 @@ update_every = 100
 minibatch = "per_agent"
 # One actor and one critic Q(o_i, a_i) shared by all agents, trained on every agent's rows.
 shared = false
+# Updates at the start that step the critics only (the actors held). Unset: 0 in `swarm train`
+# (actors and critics start together from the seed), 300 in the online trainer, whose actors
+# start as a trained policy and whose critics do not.
+# critic_warmup = 300
 "#;
 
 #[cfg(test)]

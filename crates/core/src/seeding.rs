@@ -30,6 +30,10 @@ pub enum Owner {
     Faults,
     /// Robot `id` in its `generation`-th incarnation (0 for the first start).
     Robot { id: u32, generation: u32 },
+    /// The exploration noise of robot slot `id` at world tick `tick` while it trains online
+    /// (`maddpg::exploration`): one short stream per tick, so a restarted robot draws what
+    /// its predecessor would have.
+    Exploration { id: u32, tick: u64 },
 }
 
 /// SplitMix64 finaliser: a well-mixed 64-bit hash step.
@@ -51,6 +55,7 @@ pub fn owner_rng(seed: u64, owner: Owner) -> SimRng {
         Owner::Sensing => (4, 0, 0),
         Owner::Faults => (6, 0, 0),
         Owner::Robot { id, generation } => (5, id as u64, generation as u64),
+        Owner::Exploration { id, tick } => (8, id as u64, tick),
     };
     let mut key = [0u8; 32];
     let mut h = mix(seed ^ mix(tag));

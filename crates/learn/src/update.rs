@@ -12,6 +12,8 @@
 //!    critic i as just updated, the other agents' actions taken from the batch; the gradient
 //!    flows through critic i without changing it and is applied to actor i only;
 //!
+//! (during the first `MaddpgConfig::critic_warmup` updates step 4 is left out: the critics
+//! learn while the actors hold, and the actor entries of [`UpdateStats`] are 0;)
 //! then soft-updates every target network, θ' ← θ' + τ(θ − θ'), after all agents stepped, as
 //! the paper's algorithm does. Within one update agent i's steps read no parameter that agent
 //! j ≠ i changes, so agent order changes nothing but the order of minibatch draws.
@@ -327,6 +329,7 @@ impl Maddpg {
         if let Some(rows) = self.row_layout.clone() {
             return self.shared_update(&rows, &mut scratch[0]);
         }
+        let actor_steps = self.actor_steps();
         let mut stats = UpdateStats::default();
         let mut shared_next_act: Option<Vec<f32>> = None;
         for i in 0..self.agents.len() {
@@ -349,18 +352,24 @@ impl Maddpg {
             stats.critic_loss.push(loss);
             stats.critic_grad_norm.push(info.grad_norm);
 
-            // The actor step sees critic i as just updated (as the reference implementation).
-            let (loss, grads) = actor_loss_grad(
-                &self.agents[i],
-                i,
-                &self.layout,
-                batch,
-                self.config.actor_reg,
-            )?;
-            let ag = &mut self.agents[i];
-            let info = ag.actor_opt.step(&ag.actor_vars, &grads)?;
-            stats.actor_loss.push(loss);
-            stats.actor_grad_norm.push(info.grad_norm);
+            if actor_steps {
+                // The actor step sees critic i as just updated (as the reference
+                // implementation).
+                let (loss, grads) = actor_loss_grad(
+                    &self.agents[i],
+                    i,
+                    &self.layout,
+                    batch,
+                    self.config.actor_reg,
+                )?;
+                let ag = &mut self.agents[i];
+                let info = ag.actor_opt.step(&ag.actor_vars, &grads)?;
+                stats.actor_loss.push(loss);
+                stats.actor_grad_norm.push(info.grad_norm);
+            } else {
+                stats.actor_loss.push(0.0);
+                stats.actor_grad_norm.push(0.0);
+            }
             if scratch.len() == 1 {
                 shared_next_act = Some(next_act);
             }
@@ -391,10 +400,15 @@ impl Maddpg {
             critic_loss_grad(ag, 0, rows, batch, &next_act, self.config.gamma)?;
         let ag = &mut self.agents[0];
         let critic_info = ag.critic_opt.step(&ag.critic_vars, &grads)?;
-        let (actor_loss, grads) =
-            actor_loss_grad(&self.agents[0], 0, rows, batch, self.config.actor_reg)?;
+        let (actor_loss, actor_grad_norm) = if self.actor_steps() {
+            let (loss, grads) =
+                actor_loss_grad(&self.agents[0], 0, rows, batch, self.config.actor_reg)?;
+            let ag = &mut self.agents[0];
+            (loss, ag.actor_opt.step(&ag.actor_vars, &grads)?.grad_norm)
+        } else {
+            (0.0, 0.0)
+        };
         let ag = &mut self.agents[0];
-        let actor_info = ag.actor_opt.step(&ag.actor_vars, &grads)?;
         let tau = self.config.tau;
         ag.target_actor.soft_update_from(&ag.actor, tau)?;
         ag.target_critic.soft_update_from(&ag.critic, tau)?;
@@ -403,8 +417,14 @@ impl Maddpg {
             critic_loss: vec![critic_loss],
             actor_loss: vec![actor_loss],
             critic_grad_norm: vec![critic_info.grad_norm],
-            actor_grad_norm: vec![actor_info.grad_norm],
+            actor_grad_norm: vec![actor_grad_norm],
         })
+    }
+
+    /// Whether the update about to run steps the actors: the critic warm-up
+    /// (`MaddpgConfig::critic_warmup`) is over.
+    pub fn actor_steps(&self) -> bool {
+        self.updates >= self.config.warmup()
     }
 
     /// Actor i's actions for a batch of its observations `[B, obs_dim]` through candle.
@@ -517,6 +537,60 @@ mod tests {
             Maddpg::new(cfg, mixed, 1),
             Err(MaddpgError::InvalidLayout(_))
         ));
+    }
+
+    #[test]
+    fn critic_warmup_holds_the_actors_then_releases_them() {
+        for shared in [false, true] {
+            let cfg = MaddpgConfig {
+                batch_size: 16,
+                actor_hidden: vec![8, 8],
+                critic_hidden: vec![8, 8],
+                buffer_capacity: 64,
+                learning_starts: 16,
+                shared,
+                critic_warmup: Some(2),
+                ..MaddpgConfig::default()
+            };
+            let layout = AgentLayout::uniform(3, 4).unwrap();
+            let mut replay = ReplayBuffer::random(&layout, 64, 5).unwrap();
+            let mut m = Maddpg::new(cfg, layout, 11).unwrap();
+            let actors = |m: &Maddpg| (0..3).map(|i| m.actor(i).unwrap()).collect::<Vec<_>>();
+            let critic = |m: &Maddpg| -> Vec<f32> {
+                m.agents()[0].critic.named_vars()[0]
+                    .1
+                    .as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1()
+                    .unwrap()
+            };
+            let (a0, mut c) = (actors(&m), critic(&m));
+            for u in 0..2 {
+                assert!(!m.actor_steps());
+                let stats = m.update(&mut replay).unwrap();
+                assert_eq!(
+                    actors(&m),
+                    a0,
+                    "update {u}: the actors held (shared {shared})"
+                );
+                assert!(stats.actor_loss.iter().all(|&l| l == 0.0));
+                assert_eq!(m.agents()[0].optimizers().0.step_count(), 0);
+                let c1 = critic(&m);
+                assert_ne!(c1, c, "update {u}: the critic learned (shared {shared})");
+                c = c1;
+            }
+            assert!(m.actor_steps());
+            let stats = m.update(&mut replay).unwrap();
+            assert!(stats.actor_loss.iter().all(|&l| l != 0.0 && l.is_finite()));
+            let a1 = actors(&m);
+            for i in 0..3 {
+                assert_ne!(
+                    a1[i], a0[i],
+                    "actor {i} moves after the warm-up (shared {shared})"
+                );
+            }
+        }
     }
 
     #[test]

@@ -5,7 +5,10 @@
 //!   starts as the policy the robots run (`maddpg.policy`, the shipped one by default), so the
 //!   first published weights continue what the swarm already does; critics start fresh from
 //!   `--seed`. The actor shape is the policy's; the other hyperparameters are
-//!   `[train.learner]`.
+//!   `[train.learner]`. Because the critics start untrained beside trained actors, the first
+//!   `critic_warmup` updates step the critics only ([`CRITIC_WARMUP`] unless the config sets
+//!   it): an actor step on an untrained critic's gradient undoes the policy (BENCHMARKS.md,
+//!   "Online training").
 //! - **Learning.** Each joint transition is stored in the replay buffer and
 //!   [`MaddpgConfig::should_update`](hfc_learn::MaddpgConfig::should_update) decides, as in
 //!   `swarm train`, whether an update is due; the learner thread
@@ -48,6 +51,10 @@ use hfc_runtime::trainer::status::StartInfo;
 const STATE_VERSION: u32 = 1;
 const VERSION_FILE: &str = "weights.version";
 const VERSION_KIND: &str = "trainer-weights-version";
+/// Critic-only updates at the start of a fresh online run when `[train.learner]
+/// critic_warmup` is unset: the critics fit the task before the actors, which start trained,
+/// follow them. Chosen with `scripts/online_curve.sh` (BENCHMARKS.md, "Online training").
+pub const CRITIC_WARMUP: u64 = 300;
 /// Subdirectory of the actor snapshots ([`OnlineLearner::save_actors`]).
 pub const ACTORS_DIR: &str = "actors";
 
@@ -169,6 +176,7 @@ impl OnlineLearner {
         let mut learner_cfg = cfg.train.learner.clone();
         let sizes = initial.layer_sizes();
         learner_cfg.actor_hidden = sizes[1..sizes.len() - 1].to_vec();
+        learner_cfg.critic_warmup.get_or_insert(CRITIC_WARMUP);
         let mut learner = Maddpg::new(learner_cfg.clone(), layout.clone(), seed)?;
         for i in 0..cfg.hunters {
             learner.load_actor(i, initial)?;
@@ -421,6 +429,7 @@ mod tests {
         c.train.learner.update_every = 1;
         c.train.learner.buffer_capacity = 64;
         c.train.learner.critic_hidden = vec![8];
+        c.train.learner.critic_warmup = Some(0);
         c
     }
 
@@ -459,6 +468,27 @@ mod tests {
         assert_eq!((r.updates(), r.joints(), r.replay_len()), (3, 6, 6));
         assert_eq!(r.actor(0).unwrap(), l.actor(0).unwrap());
         assert_eq!(r.weights_version(), 2, "versions never repeat across runs");
+    }
+
+    #[test]
+    fn a_fresh_run_warms_its_critics_up_before_the_actors_move() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = actor(3);
+        let mut c = cfg(2);
+        c.train.learner.critic_warmup = None;
+        let l = OnlineLearner::open(dir.path(), &c, 1, &a).unwrap();
+        assert_eq!(l.learner.config().critic_warmup, Some(CRITIC_WARMUP));
+        c.train.learner.critic_warmup = Some(2);
+        let dir2 = tempfile::tempdir().unwrap();
+        let mut l = OnlineLearner::open(dir2.path(), &c, 1, &a).unwrap();
+        let mut updates = 0;
+        while updates < 2 {
+            updates += l.push(&joint(2, 3, updates as f32)).unwrap() as u32;
+        }
+        assert_eq!(l.updates(), 2);
+        assert_eq!(l.actor(0).unwrap(), a, "the actors hold during the warm-up");
+        while !l.push(&joint(2, 3, 5.0)).unwrap() {}
+        assert_ne!(l.actor(0).unwrap(), a, "then they learn");
     }
 
     #[test]

@@ -71,6 +71,15 @@ pub struct MaddpgConfig {
     /// depends on N, so the learner (and its policy) fits any team size. `minibatch` is
     /// ignored. Default false (MADDPG: one actor and one centralized critic per agent).
     pub shared: bool,
+    /// Updates at the start of training that step the critics only: the actors (and their
+    /// targets) stay as they are until `updates() >= critic_warmup`. An actor step follows
+    /// its critic's gradient, so an actor that starts trained beside a critic that starts
+    /// from the seed is steered by noise until the critic has fitted the task; `swarm train`
+    /// starts both from the seed and needs none. Unset: 0 here ([`Self::warmup`]); the
+    /// online trainer sets its own default when it starts its actors from a policy. Range
+    /// ≥ 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub critic_warmup: Option<u64>,
 }
 
 impl Default for MaddpgConfig {
@@ -93,6 +102,7 @@ impl Default for MaddpgConfig {
             update_every: 100,
             minibatch: Minibatch::PerAgent,
             shared: false,
+            critic_warmup: None,
         }
     }
 }
@@ -180,6 +190,11 @@ impl MaddpgConfig {
             return Err(bad("update_every", "must be at least 1"));
         }
         Ok(())
+    }
+
+    /// Critic-only updates at the start (`critic_warmup`, unset = 0).
+    pub fn warmup(&self) -> u64 {
+        self.critic_warmup.unwrap_or(0)
     }
 
     /// Whether a trainer that has taken `env_steps` environment steps and holds

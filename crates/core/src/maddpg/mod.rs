@@ -12,6 +12,7 @@
 pub mod config;
 pub mod env;
 pub mod error;
+pub mod exploration;
 pub mod layout;
 pub mod policy;
 pub mod policy_file;

@@ -25,6 +25,7 @@ use glam::Vec2;
 
 use super::{Experience, Planner, PlannerInput};
 use crate::config::Config;
+use crate::maddpg::exploration::perturb;
 use crate::maddpg::task::{
     FilterScratch, OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec,
     command_velocity_filtered, observe_into, observed_velocities,
@@ -177,6 +178,8 @@ pub struct MaddpgPlanner {
     filter: FilterScratch,
     /// The action of the last tick, `None` before the first or when the actor failed.
     last_action: Option<[f32; 2]>,
+    /// Exploration noise added to the actor's action (online training only).
+    explore: Option<[f32; 2]>,
 }
 
 impl MaddpgPlanner {
@@ -190,6 +193,7 @@ impl MaddpgPlanner {
             scratch: ObsScratch::default(),
             filter: FilterScratch::default(),
             last_action: None,
+            explore: None,
         }
     }
 
@@ -209,6 +213,7 @@ impl MaddpgPlanner {
                     scratch: ObsScratch::default(),
                     filter: FilterScratch::default(),
                     last_action: None,
+                    explore: None,
                 }
             }
         }
@@ -241,6 +246,10 @@ impl Planner for MaddpgPlanner {
         observe_into(&policy.spec, &view, &mut self.scratch, &mut self.obs);
         match policy.actor.act(&self.obs) {
             Ok(a) => {
+                let a = match self.explore {
+                    Some(noise) => perturb(a, noise),
+                    None => a,
+                };
                 self.last_action = Some(a);
                 command_velocity_filtered(a, input, &policy.spec, &self.body_vel, &mut self.filter)
             }
@@ -260,6 +269,10 @@ impl Planner for MaddpgPlanner {
 
     fn actor_sizes(&self) -> Option<Vec<usize>> {
         self.policy.as_ref().map(|p| p.actor.layer_sizes())
+    }
+
+    fn set_exploration(&mut self, noise: Option<[f32; 2]>) {
+        self.explore = noise;
     }
 
     fn swap_actor(&mut self, actor: Actor) -> bool {
@@ -327,6 +340,46 @@ mod tests {
             out
         };
         assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn exploration_noise_moves_the_action_it_reports() {
+        let dir = tempfile::tempdir().unwrap();
+        let policy = Arc::new(load(&policy_in(dir.path())).unwrap());
+        let map = Map::new(20.0, 20.0, vec![]);
+        let bodies = vec![Vec2::new(3.0, 3.0), Vec2::new(4.0, 3.5)];
+        let input = PlannerInput {
+            pose: bodies[0],
+            velocity: Vec2::ZERO,
+            dp: Vec2::new(8.0, 6.0),
+            bodies: &bodies,
+            map: &map,
+            radius: 0.25,
+            max_speed: 4.0,
+            dt: 0.1,
+            new_goal: true,
+        };
+        let step = |noise| {
+            let mut p = MaddpgPlanner::new(policy.clone());
+            p.set_exploration(noise);
+            let v = p.velocity(&input);
+            (v, p.experience().unwrap().action, p.obs.clone())
+        };
+        let (v0, a0, o0) = step(None);
+        assert_eq!(
+            a0,
+            policy.actor.act(&o0).unwrap(),
+            "no noise: the actor's action"
+        );
+        let noise = [0.25, -0.5];
+        let (v1, a1, o1) = step(Some(noise));
+        assert_eq!(o1, o0);
+        assert_eq!(
+            a1,
+            perturb(a0, noise),
+            "the noisy action is the one reported"
+        );
+        assert_ne!(v1, v0, "and the one driven");
     }
 
     #[test]

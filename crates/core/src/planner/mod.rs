@@ -44,7 +44,8 @@ pub struct PlannerInput<'a> {
 pub struct Experience<'a> {
     /// The observation the action was computed from.
     pub obs: &'a [f32],
-    /// The actor's action (before it became a velocity).
+    /// The action that became the velocity: the actor's, plus the exploration noise when
+    /// there is any ([`Planner::set_exploration`]).
     pub action: [f32; 2],
 }
 
@@ -68,6 +69,11 @@ pub trait Planner: Send {
     fn swap_actor(&mut self, _actor: crate::maddpg::Actor) -> bool {
         false
     }
+
+    /// Exploration noise to add to the actor's action from the next [`Planner::velocity`]
+    /// call on, until replaced (`None`: the actor's action as it is). Only a robot that trains
+    /// online sets it (`maddpg::exploration`); planners without an actor ignore it.
+    fn set_exploration(&mut self, _noise: Option<[f32; 2]>) {}
 }
 
 /// A fresh planner of the configured kind, for one robot.

@@ -10,8 +10,11 @@
 //! With a trainer in the swarm (`train`), the robot also publishes one `Transition` per
 //! tick it acted on (see `Experience`) and takes versioned actor weights from its weights
 //! service: newer versions only, swapped in at the first tick of an iteration only
-//! ([`WeightsGate`]), so an iteration is always driven by one policy. Without a trainer none of
-//! this runs and the robot is exactly the lock-step robot of `swarm sim`.
+//! ([`WeightsGate`]), so an iteration is always driven by one policy. While it trains, its
+//! actor's action also gets seeded exploration noise (`hfc_core::maddpg::exploration`: drawn
+//! from the run's seed, the robot's slot and the tick, with `swarm train`'s decaying σ), so the
+//! critic sees more than one action per state. Without a trainer none of this runs and the
+//! robot is exactly the lock-step robot of `swarm sim`.
 
 use super::convert::{map_from_shm, tick_from_shm, tick_view};
 use super::fault::Faults;
@@ -22,6 +25,7 @@ use crate::trainer::weights::{WeightsGate, decode_actor};
 use glam::Vec2;
 use hfc_core::config::{Config, StrategyKind};
 use hfc_core::lockstep::DropReason;
+use hfc_core::maddpg::exploration::exploration_noise;
 use hfc_core::robot::Robot;
 use hfc_core::sender::SenderGate;
 use hfc_core::tick_gate::{TickGate, TickShape};
@@ -236,7 +240,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             None => None,
         };
         if let Some(l) = &mut learning {
-            l.before_act(&mut robot, t.tick_in_iteration == 0, &procs)?;
+            l.before_act(&mut robot, t.tick, t.tick_in_iteration == 0, &procs)?;
         }
         let cmd = robot.act(&tick, &map, oracle_target);
         if let Some(l) = &mut learning {
@@ -274,6 +278,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
 struct Experience {
     id: usize,
     generation: u32,
+    /// The run's seed, for the exploration noise.
+    seed: u64,
     cfg: Config,
     transitions: crate::ipc::TopicPublisher<shm_layout::Transition>,
     weights: crate::ipc::SliceSubscriber<f32, shm_layout::PolicyWeights>,
@@ -313,6 +319,7 @@ impl Experience {
         Ok(Self {
             id: opts.id,
             generation: opts.generation,
+            seed: opts.seed,
             cfg: opts.cfg.clone(),
             transitions: node.publisher(Service::Transition)?,
             weights: node.slice_subscriber(service)?,
@@ -328,16 +335,25 @@ impl Experience {
         })
     }
 
-    /// Takes in weights the trainer sent; swaps the newest in at an iteration's first tick.
+    /// Takes in weights the trainer sent; swaps the newest in at an iteration's first tick;
+    /// sets this tick's exploration noise.
     fn before_act(
         &mut self,
         robot: &mut Robot,
+        tick: u64,
         iteration_start: bool,
         procs: &OsProcesses,
     ) -> Result<(), SwarmError> {
         let Some(sizes) = &self.sizes else {
             return Ok(());
         };
+        let sigma = self.cfg.train.noise(tick);
+        robot.planner_mut().set_exploration(exploration_noise(
+            self.seed,
+            self.id as u32,
+            tick,
+            sigma,
+        ));
         let (gate, errors, id) = (&mut self.gate, &mut self.weights_errors, self.id);
         let (trainer, refused) = (&mut self.trainer, &mut self.refused);
         self.weights.drain_from(|h, flat, from| {
