@@ -8,9 +8,15 @@
 //! given to [`VecHunt::reset_each`]. An env whose hunt ends in a step is reset at once (auto-reset): that step
 //! returns the reward and flags of the finished episode and the first observation of the next.
 //!
+//! Threads: with `threads > 1` a VecHunt owns a rayon pool of `threads − 1` threads, started
+//! once in [`VecHunt::new`] and reused by every step (spawning them on every step cost a fixed
+//! amount per step; BENCHMARKS.md "In-process cost per robot-tick, and the vectorised loop's
+//! threads", `crates/python/tests/vec_threads.rs`); the calling thread steps the first chunk
+//! itself, so a step wakes one thread fewer than a pool that did all the work.
+//!
 //! Invariants: the threads split the envs into contiguous chunks and every env is stepped by
 //! exactly one of them with its own state only, so the results do not depend on the thread
-//! count (each env's floats are those of a single env).
+//! count (each env's floats are those of a single env); errors are reported in chunk order.
 
 use crate::error::{EnvError, Result};
 use crate::hunt::{HuntEnv, RewardWeights};
@@ -35,6 +41,9 @@ pub struct VecHunt {
     episodes: Vec<u64>,
     seeds: Vec<u64>,
     threads: usize,
+    /// The step threads besides the caller's (`None` for one thread: the caller steps every
+    /// env).
+    pool: Option<rayon::ThreadPool>,
     /// The last outputs.
     pub out: Buffers,
 }
@@ -59,6 +68,16 @@ impl VecHunt {
                 "threads = {threads}: allowed range is 1..=256"
             )));
         }
+        let pool = if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads - 1)
+                .thread_name(|k| format!("vec-hunt-{k}"))
+                .build()
+                .map_err(|e| EnvError::Internal(format!("cannot start {threads} threads: {e}")))?;
+            Some(pool)
+        } else {
+            None
+        };
         let envs = (0..n_envs)
             .map(|i| HuntEnv::new(cfg.clone(), weights, seed.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>>>()?;
@@ -67,6 +86,7 @@ impl VecHunt {
             episodes: vec![0; n_envs],
             seeds: (0..n_envs as u64).map(|i| seed.wrapping_add(i)).collect(),
             threads,
+            pool,
             out: Buffers::default(),
         };
         let (n, d) = (v.n_agents(), v.obs_dim());
@@ -151,10 +171,10 @@ impl VecHunt {
                 actions.len()
             )));
         }
-        // Contiguous chunks, one per thread; one chunk runs on the calling thread.
+        // Contiguous chunks, one per thread.
         let chunk = e.div_ceil(self.threads);
         let out = &mut self.out;
-        let mut work = self
+        let work = self
             .envs
             .chunks_mut(chunk)
             .zip(
@@ -180,25 +200,32 @@ impl VecHunt {
                     truncated: trunc,
                 },
             );
-        if self.threads == 1 || chunk >= e {
-            for c in work {
-                c.run()?;
+        let pool = match &self.pool {
+            Some(pool) if chunk < e => pool,
+            _ => {
+                for c in work {
+                    c.run()?;
+                }
+                return Ok(());
             }
-            return Ok(());
-        }
+        };
+        let mut work = work;
         let Some(first) = work.next() else {
             return Ok(());
         };
-        let results: Vec<Result<()>> = std::thread::scope(|s| {
-            let handles: Vec<_> = work.map(|c| s.spawn(move || c.run())).collect();
-            let mine = first.run();
-            std::iter::once(mine)
-                .chain(handles.into_iter().map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(EnvError::Internal("a step thread panicked".into()))
-                    })
-                }))
-                .collect()
+        // The calling thread steps the first chunk while the pool's threads step the others.
+        let mut results: Vec<Result<()>> = (0..e.div_ceil(chunk)).map(|_| Ok(())).collect();
+        let (mine, theirs) = results.split_at_mut(1);
+        pool.in_place_scope(|s| {
+            for (c, slot) in work.zip(theirs.iter_mut()) {
+                s.spawn(move |_| {
+                    *slot = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| c.run()))
+                        .unwrap_or_else(|_| {
+                            Err(EnvError::Internal("a step thread panicked".into()))
+                        });
+                });
+            }
+            mine[0] = first.run();
         });
         results.into_iter().collect()
     }
