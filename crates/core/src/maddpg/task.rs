@@ -200,6 +200,8 @@ pub struct ObsView<'a> {
 #[derive(Debug, Clone, Default)]
 pub struct ObsScratch {
     order: Vec<(f32, usize)>,
+    /// The robots within `neighbour_range` (squared distance, slot), in slot order.
+    candidates: Vec<(f32, usize)>,
     near: crate::world::map::Surroundings,
     /// `spec.ray_direction(k)` for every ray, computed once (the same values).
     directions: Vec<Vec2>,
@@ -224,8 +226,18 @@ pub fn observe_into(
     let r = view.radius;
     // What the rays can reach, gathered once: the rays then cost what is near, not N.
     let reach = spec.ray_range + r;
-    view.map
-        .surroundings(p, reach, view.bodies, r, &mut scratch.near);
+    // The neighbour search's candidates come out of the same pass over the robots.
+    let range2 = spec.neighbour_range * spec.neighbour_range;
+    let keep = spec.neighbours;
+    view.map.surroundings_and_near(
+        p,
+        reach,
+        view.bodies,
+        r,
+        &mut scratch.near,
+        if keep > 0 { range2 } else { -1.0 },
+        &mut scratch.candidates,
+    );
     if scratch.directions.len() != spec.rays {
         scratch.directions = (0..spec.rays).map(|k| spec.ray_direction(k)).collect();
     }
@@ -236,29 +248,23 @@ pub fn observe_into(
         out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
     }
     // The nearest `neighbours` robots within range, by (squared distance, slot): kept sorted
-    // in a list of at most that many while the robots are visited in slot order, so a robot
-    // goes after every kept one it ties with. The same list a sort of every robot in range
-    // by that order would begin with, without sorting them all.
-    let range2 = spec.neighbour_range * spec.neighbour_range;
-    let keep = spec.neighbours;
+    // in a list of at most that many while the robots in range (`candidates`, in slot order)
+    // are visited, so a robot goes after every kept one it ties with. The same list a sort of
+    // every robot in range by that order would begin with, without sorting them all.
     let order = &mut scratch.order;
     order.clear();
     if keep > 0 {
         let before = |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-        for (j, &b) in view.bodies.iter().enumerate() {
-            let d2 = (b - p).length_squared();
-            if d2 >= 1e-12 && d2 <= range2 {
-                let entry = (d2, j);
-                let full = order.len() == keep;
-                if full && order.last().is_none_or(|last| before(&entry, last).is_ge()) {
-                    continue;
-                }
-                if full {
-                    order.pop();
-                }
-                let at = order.partition_point(|e| before(e, &entry).is_le());
-                order.insert(at, entry);
+        for &entry in &scratch.candidates {
+            let full = order.len() == keep;
+            if full && order.last().is_none_or(|last| before(&entry, last).is_ge()) {
+                continue;
             }
+            if full {
+                order.pop();
+            }
+            let at = order.partition_point(|e| before(e, &entry).is_le());
+            order.insert(at, entry);
         }
     }
     for n in 0..spec.neighbours {

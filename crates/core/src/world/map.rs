@@ -576,6 +576,34 @@ impl Map {
         robot_radius: f32,
         out: &mut Surroundings,
     ) {
+        self.surroundings_and_near(
+            origin,
+            reach,
+            robots,
+            robot_radius,
+            out,
+            -1.0,
+            &mut Vec::new(),
+        );
+    }
+
+    /// [`Map::surroundings`], and in the same pass over `robots` the robots a neighbour
+    /// search wants: every one whose squared centre distance `d2` from `origin` satisfies
+    /// `1e-12 <= d2 <= range2` (not the robot standing at `origin`), as `(d2, slot)` in slot
+    /// order, into `near` (cleared first). `d2` is the float `(b - origin).length_squared()`,
+    /// the one a scan of its own would compute. One pass instead of two: both grow with the
+    /// number of robots (BENCHMARKS.md, "In-process cost per robot-tick").
+    #[allow(clippy::too_many_arguments)]
+    pub fn surroundings_and_near(
+        &self,
+        origin: Vec2,
+        reach: f32,
+        robots: &[Vec2],
+        robot_radius: f32,
+        out: &mut Surroundings,
+        range2: f32,
+        near: &mut Vec<(f32, usize)>,
+    ) {
         out.reach = reach;
         let r = Vec2::splat(reach);
         if self.obstacles.len() <= super::obstacle_index::BRUTE_FORCE_MAX {
@@ -607,22 +635,25 @@ impl Map {
             });
         }
         let limit = reach + robot_radius;
-        out.bodies.clear();
-        out.bodies.extend(
-            robots
-                .iter()
-                .copied()
-                .filter(|&b| (b - origin).length_squared() <= limit * limit),
-        );
+        let limit2 = limit * limit;
         out.origin = origin;
+        out.bodies.clear();
         out.body_x.clear();
         out.body_y.clear();
         out.body_d2.clear();
-        for &b in &out.bodies {
+        near.clear();
+        for (j, &b) in robots.iter().enumerate() {
             let d = b - origin;
-            out.body_x.push(d.x);
-            out.body_y.push(d.y);
-            out.body_d2.push(d.length_squared());
+            let d2 = d.length_squared();
+            if d2 <= limit2 {
+                out.bodies.push(b);
+                out.body_x.push(d.x);
+                out.body_y.push(d.y);
+                out.body_d2.push(d2);
+            }
+            if d2 >= 1e-12 && d2 <= range2 {
+                near.push((d2, j));
+            }
         }
         out.obstacle_circles.clear();
         out.obstacle_circles.extend(out.obstacles.iter().map(|&k| {
@@ -933,6 +964,7 @@ mod tests {
             .map(|k| Vec2::new((k as f32 * 11.3) % 60.0, (k as f32 * 5.7) % 40.0))
             .collect();
         let mut near = Surroundings::default();
+        let mut total_near = 0;
         for q in 0..400 {
             let f = q as f32;
             let p = Vec2::new((f * 1.93) % 60.0, (f * 2.71) % 40.0);
@@ -962,6 +994,22 @@ mod tests {
             m.surroundings(p, 6.0, &robots, 0.25, &mut near);
             let fan = m.ray_distance_in(&near, p, dir, 6.0, 0.25);
             assert_eq!(fan.to_bits(), brute.to_bits(), "{p} {dir}");
+            // The same readings with the neighbour candidates gathered in the same pass, and
+            // those candidates are what a scan of every robot keeps, in slot order.
+            let mut around = Vec::new();
+            let range2 = 4.0 * 4.0;
+            m.surroundings_and_near(p, 6.0, &robots, 0.25, &mut near, range2, &mut around);
+            let fan = m.ray_distance_in(&near, p, dir, 6.0, 0.25);
+            assert_eq!(fan.to_bits(), brute.to_bits(), "{p} {dir}");
+            let scan: Vec<(f32, usize)> = robots
+                .iter()
+                .enumerate()
+                .map(|(j, &b)| ((b - p).length_squared(), j))
+                .filter(|&(d2, _)| d2 >= 1e-12 && d2 <= range2)
+                .collect();
+            assert_eq!(around, scan, "{p}");
+            total_near += around.len();
         }
+        assert!(total_near > 0, "some queries had robots within 4 m");
     }
 }
