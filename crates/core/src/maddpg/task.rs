@@ -36,7 +36,7 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::error::{MaddpgError, Result};
-use crate::planner::{PlannerInput, slide_move};
+use crate::planner::{PlannerInput, SLIDE_SLACK, slide_move};
 use crate::world::map::Map;
 
 /// Version of the observation layout above. Bump it whenever the order, scaling or meaning
@@ -300,6 +300,41 @@ pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
     slide_move(input, v * input.dt) / input.dt
 }
 
+/// Margin of [`command_velocity_observed`]'s reach test, metres: far above f32 rounding of
+/// a move's length (a command's length exceeds `max_speed` by at most an ulp or two), far
+/// below a body's size.
+const GATHERED_SLACK: f32 = 0.01;
+
+/// [`command_velocity_filtered`] for the robot whose observation [`observe_into`] has just
+/// built into `obs` from `input`'s pose and bodies: the same velocity, bit for bit. Without
+/// the safety filter the slide ([`slide_move`]) gathers the bodies within its reach, at most
+/// `2·max_speed·dt + 2·radius` (+ its slack) of the pose; when that lies inside what the rays
+/// gathered, it gathers them from the rays' list (the same bodies, in the same order, with
+/// the same distance floats) instead of from every robot — one scan of all N fewer per robot
+/// and tick (BENCHMARKS.md, "In-process cost per robot-tick").
+pub fn command_velocity_observed(
+    action: [f32; 2],
+    input: &PlannerInput<'_>,
+    spec: &ObservationSpec,
+    body_velocities: &[Vec2],
+    scratch: &mut FilterScratch,
+    obs: &ObsScratch,
+) -> Vec2 {
+    let near = &obs.near;
+    let slide_reach = 2.0 * input.max_speed * input.dt + 2.0 * input.radius + SLIDE_SLACK;
+    let inside = slide_reach.is_finite()
+        && slide_reach + GATHERED_SLACK <= near.body_limit()
+        && near.origin() == input.pose;
+    if spec.safety_filter || !inside {
+        return command_velocity_filtered(action, input, spec, body_velocities, scratch);
+    }
+    let narrowed = PlannerInput {
+        bodies: near.bodies(),
+        ..*input
+    };
+    command_velocity(action, &narrowed)
+}
+
 /// Reusable buffer of [`command_velocity_filtered`].
 #[derive(Debug, Clone, Default)]
 pub struct FilterScratch {
@@ -418,6 +453,63 @@ mod tests {
             out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
+    }
+
+    #[test]
+    fn observed_command_is_the_filtered_command_bit_for_bit() {
+        let m = map();
+        let spec = ObservationSpec::default();
+        // A dense pack (spacing 0.55 m: discs 0.05 m apart) around robots near the obstacle
+        // and the walls, plus robots beyond the rays' reach; moves in every direction and at
+        // speeds up to one whose slide reach exceeds what the rays gather (the fallback).
+        let mut bodies = Vec::new();
+        for j in 0..12 {
+            for i in 0..12 {
+                bodies.push(Vec2::new(0.3 + i as f32 * 0.55, 3.3 + j as f32 * 0.55));
+            }
+        }
+        bodies.push(Vec2::new(9.5, 0.5));
+        let (mut obs, mut out) = (ObsScratch::default(), Vec::new());
+        let (mut f1, mut f2) = (FilterScratch::default(), FilterScratch::default());
+        let mut moved = 0;
+        for (k, &pose) in bodies.iter().enumerate().step_by(7) {
+            for (speed, dt) in [(1.0, 0.1), (4.0, 0.1), (2.0, 0.5), (20.0, 0.1)] {
+                let input = PlannerInput {
+                    pose,
+                    velocity: Vec2::ZERO,
+                    dp: pose + Vec2::from_angle(k as f32) * 3.0,
+                    bodies: &bodies,
+                    map: &m,
+                    radius: 0.25,
+                    max_speed: speed,
+                    dt,
+                    new_goal: false,
+                };
+                let view = ObsView {
+                    pose,
+                    velocity: Vec2::ZERO,
+                    dp: input.dp,
+                    bodies: &bodies,
+                    body_velocities: &[],
+                    map: &m,
+                    radius: 0.25,
+                    max_speed: speed,
+                };
+                observe_into(&spec, &view, &mut obs, &mut out);
+                for a in 0..8 {
+                    let action = [(a as f32 * 0.8).cos(), (a as f32 * 0.8).sin()];
+                    let want = command_velocity_filtered(action, &input, &spec, &[], &mut f1);
+                    let got = command_velocity_observed(action, &input, &spec, &[], &mut f2, &obs);
+                    assert_eq!(
+                        [got.x.to_bits(), got.y.to_bits()],
+                        [want.x.to_bits(), want.y.to_bits()],
+                        "{pose} {speed} {dt} {action:?}"
+                    );
+                    moved += usize::from(want.length() > 0.0);
+                }
+            }
+        }
+        assert!(moved > 100, "most commands move: {moved}");
     }
 
     #[test]

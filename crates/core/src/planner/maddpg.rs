@@ -28,7 +28,7 @@ use crate::config::Config;
 use crate::maddpg::exploration::perturb;
 use crate::maddpg::task::{
     FilterScratch, OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec,
-    command_velocity_filtered, observe_into, observed_velocities,
+    command_velocity_observed, observe_into, observed_velocities,
 };
 use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
 
@@ -251,7 +251,14 @@ impl Planner for MaddpgPlanner {
                     None => a,
                 };
                 self.last_action = Some(a);
-                command_velocity_filtered(a, input, &policy.spec, &self.body_vel, &mut self.filter)
+                command_velocity_observed(
+                    a,
+                    input,
+                    &policy.spec,
+                    &self.body_vel,
+                    &mut self.filter,
+                    &self.scratch,
+                )
             }
             Err(_) => {
                 self.last_action = None;

@@ -119,7 +119,7 @@ pub fn slide_move(input: &PlannerInput<'_>, want: Vec2) -> Vec2 {
 
 /// Slack of [`slide_move`]'s gathering, metres: above a sweep's skin and gap (about 10⁻³ m)
 /// and f32 rounding, far below a body's size.
-const SLIDE_SLACK: f32 = 0.01;
+pub(crate) const SLIDE_SLACK: f32 = 0.01;
 
 /// [`slide_move`] against the bodies `near` instead of `input.bodies`.
 fn slide_among(input: &PlannerInput<'_>, want: Vec2, near: &[Vec2]) -> Vec2 {

@@ -199,6 +199,8 @@ impl PartialEq for LazyGrid {
 #[derive(Debug, Clone, Default)]
 pub struct Surroundings {
     reach: f32,
+    /// Every robot whose centre is within this of `origin` is in `bodies` (reach + radius).
+    body_limit: f32,
     origin: Vec2,
     obstacles: Vec<u32>,
     /// Each listed obstacle's bounding circle as seen from `origin`: the centre's offset
@@ -210,6 +212,25 @@ pub struct Surroundings {
     body_x: Vec<f32>,
     body_y: Vec<f32>,
     body_d2: Vec<f32>,
+}
+
+impl Surroundings {
+    /// Where they were gathered from.
+    pub fn origin(&self) -> Vec2 {
+        self.origin
+    }
+
+    /// The robots gathered (centres, in the order given): every one whose squared centre
+    /// distance from [`Surroundings::origin`] is at most [`Surroundings::body_limit`]
+    /// squared, the one standing there included.
+    pub fn bodies(&self) -> &[Vec2] {
+        &self.bodies
+    }
+
+    /// The distance within which every robot was gathered, metres.
+    pub fn body_limit(&self) -> f32 {
+        self.body_limit
+    }
 }
 
 impl Map {
@@ -636,6 +657,7 @@ impl Map {
         }
         let limit = reach + robot_radius;
         let limit2 = limit * limit;
+        out.body_limit = limit;
         out.origin = origin;
         out.bodies.clear();
         out.body_x.clear();
