@@ -36,7 +36,7 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use super::error::{MaddpgError, Result};
-use crate::planner::{PlannerInput, slide_move};
+use crate::planner::{PlannerInput, SLIDE_SLACK, slide_move};
 use crate::world::map::Map;
 
 /// Version of the observation layout above. Bump it whenever the order, scaling or meaning
@@ -200,6 +200,8 @@ pub struct ObsView<'a> {
 #[derive(Debug, Clone, Default)]
 pub struct ObsScratch {
     order: Vec<(f32, usize)>,
+    /// The robots within `neighbour_range` (squared distance, slot), in slot order.
+    candidates: Vec<(f32, usize)>,
     near: crate::world::map::Surroundings,
     /// `spec.ray_direction(k)` for every ray, computed once (the same values).
     directions: Vec<Vec2>,
@@ -224,8 +226,18 @@ pub fn observe_into(
     let r = view.radius;
     // What the rays can reach, gathered once: the rays then cost what is near, not N.
     let reach = spec.ray_range + r;
-    view.map
-        .surroundings(p, reach, view.bodies, r, &mut scratch.near);
+    // The neighbour search's candidates come out of the same pass over the robots.
+    let range2 = spec.neighbour_range * spec.neighbour_range;
+    let keep = spec.neighbours;
+    view.map.surroundings_and_near(
+        p,
+        reach,
+        view.bodies,
+        r,
+        &mut scratch.near,
+        if keep > 0 { range2 } else { -1.0 },
+        &mut scratch.candidates,
+    );
     if scratch.directions.len() != spec.rays {
         scratch.directions = (0..spec.rays).map(|k| spec.ray_direction(k)).collect();
     }
@@ -236,29 +248,23 @@ pub fn observe_into(
         out.push(((d - r) / spec.ray_range).clamp(0.0, 1.0));
     }
     // The nearest `neighbours` robots within range, by (squared distance, slot): kept sorted
-    // in a list of at most that many while the robots are visited in slot order, so a robot
-    // goes after every kept one it ties with. The same list a sort of every robot in range
-    // by that order would begin with, without sorting them all.
-    let range2 = spec.neighbour_range * spec.neighbour_range;
-    let keep = spec.neighbours;
+    // in a list of at most that many while the robots in range (`candidates`, in slot order)
+    // are visited, so a robot goes after every kept one it ties with. The same list a sort of
+    // every robot in range by that order would begin with, without sorting them all.
     let order = &mut scratch.order;
     order.clear();
     if keep > 0 {
         let before = |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-        for (j, &b) in view.bodies.iter().enumerate() {
-            let d2 = (b - p).length_squared();
-            if d2 >= 1e-12 && d2 <= range2 {
-                let entry = (d2, j);
-                let full = order.len() == keep;
-                if full && order.last().is_none_or(|last| before(&entry, last).is_ge()) {
-                    continue;
-                }
-                if full {
-                    order.pop();
-                }
-                let at = order.partition_point(|e| before(e, &entry).is_le());
-                order.insert(at, entry);
+        for &entry in &scratch.candidates {
+            let full = order.len() == keep;
+            if full && order.last().is_none_or(|last| before(&entry, last).is_ge()) {
+                continue;
             }
+            if full {
+                order.pop();
+            }
+            let at = order.partition_point(|e| before(e, &entry).is_le());
+            order.insert(at, entry);
         }
     }
     for n in 0..spec.neighbours {
@@ -292,6 +298,41 @@ pub fn action_velocity(action: [f32; 2], pose: Vec2, dp: Vec2, max_speed: f32, d
 pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
     let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
     slide_move(input, v * input.dt) / input.dt
+}
+
+/// Margin of [`command_velocity_observed`]'s reach test, metres: far above f32 rounding of
+/// a move's length (a command's length exceeds `max_speed` by at most an ulp or two), far
+/// below a body's size.
+const GATHERED_SLACK: f32 = 0.01;
+
+/// [`command_velocity_filtered`] for the robot whose observation [`observe_into`] has just
+/// built into `obs` from `input`'s pose and bodies: the same velocity, bit for bit. Without
+/// the safety filter the slide ([`slide_move`]) gathers the bodies within its reach, at most
+/// `2·max_speed·dt + 2·radius` (+ its slack) of the pose; when that lies inside what the rays
+/// gathered, it gathers them from the rays' list (the same bodies, in the same order, with
+/// the same distance floats) instead of from every robot — one scan of all N fewer per robot
+/// and tick (BENCHMARKS.md, "In-process cost per robot-tick").
+pub fn command_velocity_observed(
+    action: [f32; 2],
+    input: &PlannerInput<'_>,
+    spec: &ObservationSpec,
+    body_velocities: &[Vec2],
+    scratch: &mut FilterScratch,
+    obs: &ObsScratch,
+) -> Vec2 {
+    let near = &obs.near;
+    let slide_reach = 2.0 * input.max_speed * input.dt + 2.0 * input.radius + SLIDE_SLACK;
+    let inside = slide_reach.is_finite()
+        && slide_reach + GATHERED_SLACK <= near.body_limit()
+        && near.origin() == input.pose;
+    if spec.safety_filter || !inside {
+        return command_velocity_filtered(action, input, spec, body_velocities, scratch);
+    }
+    let narrowed = PlannerInput {
+        bodies: near.bodies(),
+        ..*input
+    };
+    command_velocity(action, &narrowed)
 }
 
 /// Reusable buffer of [`command_velocity_filtered`].
@@ -412,6 +453,63 @@ mod tests {
             out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
+    }
+
+    #[test]
+    fn observed_command_is_the_filtered_command_bit_for_bit() {
+        let m = map();
+        let spec = ObservationSpec::default();
+        // A dense pack (spacing 0.55 m: discs 0.05 m apart) around robots near the obstacle
+        // and the walls, plus robots beyond the rays' reach; moves in every direction and at
+        // speeds up to one whose slide reach exceeds what the rays gather (the fallback).
+        let mut bodies = Vec::new();
+        for j in 0..12 {
+            for i in 0..12 {
+                bodies.push(Vec2::new(0.3 + i as f32 * 0.55, 3.3 + j as f32 * 0.55));
+            }
+        }
+        bodies.push(Vec2::new(9.5, 0.5));
+        let (mut obs, mut out) = (ObsScratch::default(), Vec::new());
+        let (mut f1, mut f2) = (FilterScratch::default(), FilterScratch::default());
+        let mut moved = 0;
+        for (k, &pose) in bodies.iter().enumerate().step_by(7) {
+            for (speed, dt) in [(1.0, 0.1), (4.0, 0.1), (2.0, 0.5), (20.0, 0.1)] {
+                let input = PlannerInput {
+                    pose,
+                    velocity: Vec2::ZERO,
+                    dp: pose + Vec2::from_angle(k as f32) * 3.0,
+                    bodies: &bodies,
+                    map: &m,
+                    radius: 0.25,
+                    max_speed: speed,
+                    dt,
+                    new_goal: false,
+                };
+                let view = ObsView {
+                    pose,
+                    velocity: Vec2::ZERO,
+                    dp: input.dp,
+                    bodies: &bodies,
+                    body_velocities: &[],
+                    map: &m,
+                    radius: 0.25,
+                    max_speed: speed,
+                };
+                observe_into(&spec, &view, &mut obs, &mut out);
+                for a in 0..8 {
+                    let action = [(a as f32 * 0.8).cos(), (a as f32 * 0.8).sin()];
+                    let want = command_velocity_filtered(action, &input, &spec, &[], &mut f1);
+                    let got = command_velocity_observed(action, &input, &spec, &[], &mut f2, &obs);
+                    assert_eq!(
+                        [got.x.to_bits(), got.y.to_bits()],
+                        [want.x.to_bits(), want.y.to_bits()],
+                        "{pose} {speed} {dt} {action:?}"
+                    );
+                    moved += usize::from(want.length() > 0.0);
+                }
+            }
+        }
+        assert!(moved > 100, "most commands move: {moved}");
     }
 
     #[test]
