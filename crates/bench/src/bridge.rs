@@ -231,6 +231,9 @@ pub struct RoundTrip {
     pub p99_us: f64,
     pub ticks: u64,
     pub ticks_per_s: f64,
+    /// Robot states the world gave up on (`deadline_misses` of `swarm-launch --json`): a
+    /// split hunt that misses one cannot end with the single-host hash.
+    pub deadline_misses: u64,
 }
 
 /// One seed, both ways.
@@ -258,6 +261,10 @@ pub struct SplitRun {
     pub p50_ratio: f64,
     pub same_hash: bool,
     pub hops: Vec<HopRow>,
+    /// When the hash differs: the last lines both hosts' launchers wrote on stderr (which
+    /// robot missed which tick, what a bridge refused), to find out why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub stderr_when_differs: Vec<String>,
 }
 
 /// One variant over all seeds: medians of the per-seed figures.
@@ -301,6 +308,7 @@ fn round_trip(v: &serde_json::Value) -> Result<(RoundTrip, String), BenchError> 
             p99_us: f(&v["tick_latency_us"]["p99"]),
             ticks: v["ticks"].as_u64().unwrap_or(0),
             ticks_per_s: f(&v["ticks_per_s"]),
+            deadline_misses: v["deadline_misses"].as_u64().unwrap_or(0),
         },
         v["trajectory_hash"]
             .as_str()
@@ -398,10 +406,19 @@ pub fn run(
             };
             let robots = spawn(&hosts.b, args("robots", "2-3", "--zenoh-connect"), "b")?;
             let world = spawn(&hosts.a, args("world", "0-1", "--zenoh-listen"), "a")?;
-            let world = super::swarm::wait_json(world, LIMIT);
-            let robots = super::swarm::wait_json(robots, LIMIT);
-            let (split, split_hash) = round_trip(&world?)?;
-            robots?;
+            let world = super::swarm::wait_json_and_stderr(world, LIMIT);
+            let robots = super::swarm::wait_json_and_stderr(robots, LIMIT);
+            let (world, world_err) = world?;
+            let (_, robots_err) = robots?;
+            let (split, split_hash) = round_trip(&world)?;
+            let same_hash = single_hash == split_hash;
+            let stderr_when_differs = if same_hash {
+                Vec::new()
+            } else {
+                tail_lines("a", &world_err)
+                    .chain(tail_lines("b", &robots_err))
+                    .collect()
+            };
             let hops = hop_rows(
                 &read_stats(&stats_file("a"))?,
                 &read_stats(&stats_file("b"))?,
@@ -415,8 +432,9 @@ pub fn run(
                 } else {
                     0.0
                 },
-                same_hash: single_hash == split_hash,
+                same_hash,
                 hops,
+                stderr_when_differs,
             });
         }
         let first = splits[0].clone();
@@ -461,6 +479,17 @@ pub fn run(
         p50_ratio_median: pick(&|r| r.p50_ratio),
         runs,
     })
+}
+
+/// The last lines of a host's stderr, each prefixed with the host.
+fn tail_lines<'a>(host: &'a str, text: &'a str) -> impl Iterator<Item = String> + 'a {
+    const KEEP: usize = 40;
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let skip = lines.len().saturating_sub(KEEP);
+    lines
+        .into_iter()
+        .skip(skip)
+        .map(move |l| format!("host {host}: {l}"))
 }
 
 /// Removes a directory (the bridges' statistics files) when dropped.
@@ -524,6 +553,9 @@ pub fn row(r: &BridgeRun) -> String {
                 "  (trajectory_hash differs!)"
             }
         );
+        if v.split.deadline_misses > 0 {
+            out += &format!("  {} deadline misses", v.split.deadline_misses);
+        }
     }
     out + "\n"
 }

@@ -451,9 +451,17 @@ fn launch(
 /// its stderr. Both pipes are read while the child runs: a launcher whose stderr fills the
 /// pipe (a 1,024-robot swarm's warnings) would otherwise block on its write and never end.
 pub(super) fn wait_json(
-    mut child: std::process::Child,
+    child: std::process::Child,
     limit: Duration,
 ) -> Result<serde_json::Value, BenchError> {
+    wait_json_and_stderr(child, limit).map(|(v, _)| v)
+}
+
+/// As [`wait_json`], also returning what the child wrote on stderr.
+pub(super) fn wait_json_and_stderr(
+    mut child: std::process::Child,
+    limit: Duration,
+) -> Result<(serde_json::Value, String), BenchError> {
     let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
         std::thread::spawn(move || {
             let mut bytes = Vec::new();
@@ -497,8 +505,9 @@ pub(super) fn wait_json(
             String::from_utf8_lossy(&stderr).trim()
         )));
     }
-    serde_json::from_str(text.trim())
-        .map_err(|e| BenchError::Swarm(format!("swarm-launch printed no JSON ({e}): {text}")))
+    let v = serde_json::from_str(text.trim())
+        .map_err(|e| BenchError::Swarm(format!("swarm-launch printed no JSON ({e}): {text}")))?;
+    Ok((v, String::from_utf8_lossy(&stderr).into_owned()))
 }
 
 /// The results as an aligned text table.

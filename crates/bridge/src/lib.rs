@@ -23,6 +23,10 @@
 //!   (or reconnects after a cut link) gets the current tick and the map.
 //! - **Clean exit.** On a stop request every thread drops its ports and node; nothing is left
 //!   in shared memory.
+//! - **Woken by the tick clock.** On the world's host the tick export sleeps on the world's
+//!   tick clock; on a robots' host the bridge ticks a clock of its own for its robots, as a
+//!   world does (`WakeBy`). Only the wake-ups change: every message still goes through
+//!   iceoryx2 and every check above.
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
@@ -33,7 +37,7 @@ pub mod role;
 mod run;
 pub mod wire;
 
-pub use run::{BridgeOptions, BridgeStats, InjectIn, RESEND_AFTER, run_bridge};
+pub use run::{BridgeOptions, BridgeStats, InjectIn, RESEND_AFTER, WakeBy, run_bridge};
 
 use hfc_runtime::ipc::IpcError;
 

@@ -9,11 +9,12 @@
 //! closed): [`STATS_ENV`] names a file the final statistics, with the per-hop times
 //! ([`crate::hops`]), are written to as JSON; [`ZENOH_ENV`] sets Zenoh configuration entries
 //! after the bridge's own, as `key=json5;key=json5` (e.g.
-//! `transport/unicast/lowlatency=true`), and [`INJECT_ENV`] where messages from Zenoh are
-//! injected ([`crate::InjectIn`]), for tuning without a rebuild.
+//! `transport/unicast/lowlatency=true`), [`INJECT_ENV`] where messages from Zenoh are
+//! injected ([`crate::InjectIn`]) and [`WAKE_ENV`] what wakes the bus side
+//! ([`crate::WakeBy`]), for tuning without a rebuild.
 
 use crate::inbound::LocalParts;
-use crate::{BridgeError, BridgeOptions, InjectIn, run_bridge};
+use crate::{BridgeError, BridgeOptions, InjectIn, WakeBy, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
@@ -24,6 +25,8 @@ pub const STATS_ENV: &str = "HFC_BRIDGE_STATS";
 pub const ZENOH_ENV: &str = "HFC_BRIDGE_ZENOH";
 /// Where messages from Zenoh are injected: `callback` or `thread` ([`crate::InjectIn`]).
 pub const INJECT_ENV: &str = "HFC_BRIDGE_INJECT";
+/// What wakes the bridge's bus side: `clock` or `listener` ([`crate::WakeBy`]).
+pub const WAKE_ENV: &str = "HFC_BRIDGE_WAKE";
 
 /// The `key=value` entries of [`ZENOH_ENV`]'s text (empty parts are skipped).
 pub fn zenoh_overrides(text: &str) -> Result<Vec<(String, String)>, String> {
@@ -120,6 +123,16 @@ pub fn main() -> ExitCode {
         },
         Err(_) => InjectIn::default(),
     };
+    let wake_by = match std::env::var(WAKE_ENV) {
+        Ok(text) => match text.parse::<WakeBy>() {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("swarm-bridge: {WAKE_ENV}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT as u8);
+            }
+        },
+        Err(_) => WakeBy::default(),
+    };
     let opts = BridgeOptions {
         scope,
         listen: args.listen,
@@ -131,6 +144,7 @@ pub fn main() -> ExitCode {
         },
         zenoh_overrides,
         inject_in,
+        wake_by,
     };
     match run_bridge(&opts, stop) {
         Ok(stats) => {

@@ -21,8 +21,9 @@ use super::wire::{self, FORWARDED, Reject, Wire};
 use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
-    Flow, IpcError, OsProcesses, PortOrigin, Sender, SignalHandlingMode, SlicePublisher, SwarmNode,
-    SwarmScope, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy, monotonic_ns,
+    ClockWord, Flow, IpcError, OsProcesses, PortOrigin, Sender, SignalHandlingMode, SlicePublisher,
+    SwarmNode, SwarmScope, TickClock, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy,
+    monotonic_ns,
 };
 use hfc_runtime::swarm::refusals::RefusalReport;
 use hfc_runtime::topics::topic_name;
@@ -61,6 +62,8 @@ pub struct BridgeOptions {
     pub zenoh_overrides: Vec<(String, String)>,
     /// Where messages from Zenoh are injected.
     pub inject_in: InjectIn,
+    /// What wakes the bridge's bus side ([`WakeBy`]).
+    pub wake_by: WakeBy,
 }
 
 /// What a bridge forwarded, by service name tail, and what it refused, by reason.
@@ -93,6 +96,10 @@ struct Shared {
     bridge_id: u64,
     /// Zenoh's low-latency transport is configured: messages above [`MAX_MESSAGE`] are not put.
     lowlatency: bool,
+    wake_by: WakeBy,
+    /// On a robots' host with [`WakeBy::Clock`]: the tick clock this bridge ticks for the
+    /// local robots, as a world does on its host ([`HostClock`]).
+    host_clock: Option<HostClock>,
     /// Per forwarded service, the origin of this bridge's injecting port, once it exists.
     injectors: [OnceLock<PortOrigin>; FORWARDED.len()],
     stats: Mutex<BridgeStats>,
@@ -178,6 +185,8 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         local: opts.local.clone(),
         bridge_id,
         lowlatency,
+        wake_by: opts.wake_by,
+        host_clock: HostClock::make(opts),
         injectors: Default::default(),
         stats: Mutex::new(BridgeStats::default()),
         hops: Mutex::new(HopLog::default()),
@@ -241,6 +250,9 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         }
     }
     let _ = session.close().wait();
+    if let Some(c) = &shared.host_clock {
+        c.remove(&shared.scope);
+    }
     if let Some(e) = first_error {
         return Err(e);
     }
@@ -322,8 +334,20 @@ where
 {
     let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
     let sub = node.subscriber::<T>(service)?;
+    // The robots' pid by robot id, as their states name them (for `HostClock::all_count`).
+    let mut speakers: BTreeMap<u32, u32> = BTreeMap::new();
     export_loop(shared, service, |deadline, on_sample| {
-        sub.receive_until_from(deadline, shared.wait, |v, from| {
+        // The answer word of the clock this bridge ticks, while every local robot raises it.
+        let answers = match (service, &shared.host_clock) {
+            (Service::RobotState, Some(c)) if c.all_count(&shared.local.robots, &speakers) => {
+                Some(c.clock.answers())
+            }
+            _ => None,
+        };
+        sub.receive_until_from_on(deadline, shared.wait, answers, |v, from| {
+            if let Some(pid) = from.pid {
+                speakers.insert(v.header().robot_id, pid);
+            }
             let sent = Sent {
                 ns: v.header().timestamp_ns,
                 tick: v.tick(),
@@ -340,18 +364,98 @@ fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
     let service = Service::WorldTick;
     let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
     let sub = node.slice_subscriber::<RobotSlot, WorldTick>(service)?;
+    let mut wake = TickWake::new(shared);
     export_loop(shared, service, |deadline, on_sample| {
-        sub.receive_until_from(deadline, shared.wait, |t, slots, from| {
+        wake.retry_open(shared);
+        let sleep_on = wake.word();
+        let mut sender = None;
+        let mut to_sample = |t: &WorldTick, slots: &[RobotSlot], from: Sender| {
+            sender = from.pid;
             let sent = Sent {
                 ns: t.header.timestamp_ns,
                 tick: Some(t.tick),
             };
             on_sample(&wire::tick_to_bytes(t, slots), from, sent)
-        })
+        };
+        let outcome = match sleep_on {
+            // Every queued tick is offered, oldest first; the export keeps the newest
+            // eligible one (in lock-step there is one at a time).
+            Some(word) => sub
+                .receive_latest_admitted_until_on(deadline, shared.wait, Some(word), |t, s, f| {
+                    to_sample(t, s, f) == Flow::Stop
+                })
+                .map(|got| {
+                    if got.is_some() {
+                        WaitOutcome::Done
+                    } else {
+                        WaitOutcome::DeadlineReached
+                    }
+                }),
+            None => sub.receive_until_from(deadline, shared.wait, |t, s, f| to_sample(t, s, f)),
+        };
+        wake.saw_sender(sender);
+        outcome
     })?;
+    drop(wake);
     drop(sub);
     drop(node);
     Ok(())
+}
+
+/// How the world's host's tick export is woken: by the tick clock's tick word, which the
+/// world raises after each tick with one futex broadcast for all its sleepers
+/// (`hfc_runtime::ipc::clock`), instead of iceoryx2's listener, whose notification is a
+/// datagram to this thread and whose wait is several system calls (BENCHMARKS.md, "Across
+/// hosts", the hop "world → bridge"). As a robot does, the bridge sleeps on the clock only
+/// while the ticks come from the clock's own world (`world_pid`); a world without the file,
+/// or of another build, is waited for on the listener.
+struct TickWake {
+    clock: Option<TickClock>,
+    /// The pid of the last tick's publisher.
+    sender: Option<u32>,
+    tries: u32,
+    /// [`WakeBy::Clock`] on the world's host.
+    enabled: bool,
+}
+
+impl TickWake {
+    /// Attempts to open the clock after the first tick, when the world that makes it is up.
+    const TRIES: u32 = 16;
+
+    fn new(shared: &Shared) -> Self {
+        let enabled = shared.local.world && shared.wake_by == WakeBy::Clock;
+        TickWake {
+            clock: if enabled {
+                TickClock::open(&shared.scope)
+            } else {
+                None
+            },
+            sender: None,
+            tries: 0,
+            enabled,
+        }
+    }
+
+    fn retry_open(&mut self, shared: &Shared) {
+        if self.enabled && self.clock.is_none() && self.sender.is_some() && self.tries < Self::TRIES
+        {
+            self.tries += 1;
+            self.clock = TickClock::open(&shared.scope);
+        }
+    }
+
+    fn saw_sender(&mut self, pid: Option<u32>) {
+        if pid.is_some() {
+            self.sender = pid;
+        }
+    }
+
+    fn word(&self) -> Option<ClockWord<'_>> {
+        self.clock
+            .as_ref()
+            .filter(|c| self.sender.is_some_and(|p| p == c.world_pid()))
+            .map(TickClock::tick)
+    }
 }
 
 /// Whether a local sample's publisher belongs to this swarm (under a launcher, one of its
@@ -609,6 +713,86 @@ where
     Ok(())
 }
 
+/// The tick clock a robots' host's bridge ticks for its robots: the bridge is the
+/// publisher of their ticks there, so it takes the world's part of `hfc_runtime::ipc::clock`
+/// (the file names this process its `world_pid`): after injecting a tick it raises the tick
+/// word (one futex broadcast instead of an iceoryx2 datagram to each robot's listener), and
+/// its state export sleeps on the answer word, which every local robot raises after its
+/// state. A robot uses it as it uses a world's clock: only while its ticks come from the
+/// clock's `world_pid`. The bridge removes the file when it stops.
+struct HostClock {
+    clock: TickClock,
+}
+
+impl HostClock {
+    fn make(opts: &BridgeOptions) -> Option<HostClock> {
+        if opts.local.world || opts.wake_by != WakeBy::Clock {
+            return None;
+        }
+        match TickClock::create(&opts.scope) {
+            Ok(clock) => Some(HostClock { clock }),
+            Err(e) => {
+                eprintln!(
+                    "swarm-bridge: no tick clock for the local robots ({e}); they wait on iceoryx2"
+                );
+                None
+            }
+        }
+    }
+
+    /// Whether every robot of `robots` raises the answer word: its process (the pid its
+    /// last state came from, in `speakers`) registered for its slot. Until then (a robot
+    /// not yet on the clock, or of a build without it) the state export waits on iceoryx2's
+    /// listener, which every state notifies.
+    fn all_count(&self, robots: &[u32], speakers: &BTreeMap<u32, u32>) -> bool {
+        !robots.is_empty()
+            && robots.iter().all(|id| {
+                speakers
+                    .get(id)
+                    .is_some_and(|&pid| self.clock.counts(*id as usize, pid))
+            })
+    }
+
+    /// After a tick was injected (`base`: the answer count read before): wake the robots,
+    /// and have every answer from now on wake the state export (each state goes out as it
+    /// comes; the world waits for all of them).
+    fn ticked(&self, base: u32) {
+        self.clock.ticked(base, 1);
+    }
+
+    fn remove(&self, scope: &SwarmScope) {
+        // Only the file this bridge made: a world's clock names its own pid.
+        if self.clock.world_pid() == std::process::id() {
+            TickClock::remove(scope);
+        }
+    }
+}
+
+/// What wakes the bridge's bus side: on the world's host the export of the ticks, on a
+/// robots' host the local robots (for the ticks the bridge injects) and the export of their
+/// states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WakeBy {
+    /// The tick clock (`hfc_runtime::ipc::clock`): on the world's host the world's tick word
+    /// ([`TickWake`]); on a robots' host a clock the bridge ticks itself ([`HostClock`]).
+    #[default]
+    Clock,
+    /// iceoryx2's listeners, as before the tick clock.
+    Listener,
+}
+
+impl std::str::FromStr for WakeBy {
+    type Err = String;
+    /// `clock` or `listener`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "clock" => Ok(WakeBy::Clock),
+            "listener" => Ok(WakeBy::Listener),
+            _ => Err(format!("{s:?} is neither clock nor listener")),
+        }
+    }
+}
+
 /// Where a message from Zenoh is injected on the local bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum InjectIn {
@@ -864,7 +1048,12 @@ fn inject_one(
             .and_then(|t| fits(&inj.tick, t))
             .and_then(|t| admit(0).map(|()| t))
             .map(|(t, slots)| {
-                inject_slice(shared, node, &mut inj.tick, service, &t, &slots).map(|()| t.tick())
+                let base = shared.host_clock.as_ref().map(|c| c.clock.answers().mark());
+                inject_slice(shared, node, &mut inj.tick, service, &t, &slots)?;
+                if let (Some(c), Some(base)) = (&shared.host_clock, base) {
+                    c.ticked(base);
+                }
+                Ok(t.tick())
             }),
         Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
             .and_then(|v| admit(v.header.robot_id).map(|()| v))
@@ -885,5 +1074,105 @@ fn inject_one(
     match checked {
         Ok(sent) => Ok(Ok((service, sent?))),
         Err(r) => Ok(Err(r)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hfc_runtime::ipc::testing::TestSwarm;
+
+    fn options(scope: &SwarmScope, world: bool, wake_by: WakeBy) -> BridgeOptions {
+        BridgeOptions {
+            scope: scope.clone(),
+            listen: Vec::new(),
+            connect: Vec::new(),
+            wait: WaitStrategy::Block,
+            local: LocalParts {
+                world,
+                robots: vec![2, 3],
+            },
+            zenoh_overrides: Vec::new(),
+            inject_in: InjectIn::Callback,
+            wake_by,
+        }
+    }
+
+    #[test]
+    fn wake_by_reads_clock_and_listener_only() {
+        assert_eq!("clock".parse::<WakeBy>(), Ok(WakeBy::Clock));
+        assert_eq!("listener".parse::<WakeBy>(), Ok(WakeBy::Listener));
+        assert!("futex".parse::<WakeBy>().is_err());
+        assert_eq!(WakeBy::default(), WakeBy::Clock);
+    }
+
+    #[test]
+    fn only_a_robots_host_bridge_ticks_a_clock_and_removes_it() {
+        let swarm = TestSwarm::new("host-clock");
+        let path = TickClock::path_of(&swarm.scope);
+        assert!(HostClock::make(&options(&swarm.scope, true, WakeBy::Clock)).is_none());
+        assert!(HostClock::make(&options(&swarm.scope, false, WakeBy::Listener)).is_none());
+        assert!(!path.exists());
+        let host = HostClock::make(&options(&swarm.scope, false, WakeBy::Clock)).expect("clock");
+        // The robots find it and see the bridge as the process that ticks it.
+        let robot = TickClock::open(&swarm.scope).expect("the robots open the bridge's clock");
+        assert_eq!(robot.world_pid(), std::process::id());
+        let tick = robot.tick().mark();
+        host.ticked(host.clock.answers().mark());
+        assert_eq!(robot.tick().mark(), tick.wrapping_add(1));
+        host.remove(&swarm.scope);
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn the_state_export_sleeps_on_the_clock_only_when_every_local_robot_counts() {
+        let swarm = TestSwarm::new("host-count");
+        let host = HostClock::make(&options(&swarm.scope, false, WakeBy::Clock)).expect("clock");
+        let robot = TickClock::open(&swarm.scope).expect("open");
+        let speakers = BTreeMap::from([(2, 4242), (3, 4243)]);
+        assert!(!host.all_count(&[2, 3], &speakers), "nobody registered");
+        robot.count_for(2, 4242);
+        assert!(
+            !host.all_count(&[2, 3], &speakers),
+            "robot 3 does not count"
+        );
+        robot.count_for(3, 9999);
+        assert!(
+            !host.all_count(&[2, 3], &speakers),
+            "slot 3 is another process's"
+        );
+        robot.count_for(3, 4243);
+        assert!(host.all_count(&[2, 3], &speakers));
+        assert!(
+            !host.all_count(&[2, 3, 4], &speakers),
+            "robot 4 never spoke"
+        );
+        assert!(!host.all_count(&[], &speakers), "no local robot");
+        host.remove(&swarm.scope);
+    }
+
+    #[test]
+    fn after_a_tick_every_answer_wakes_the_state_export() {
+        let swarm = TestSwarm::new("host-wake");
+        let host = HostClock::make(&options(&swarm.scope, false, WakeBy::Clock)).expect("clock");
+        let robot = TickClock::open(&swarm.scope).expect("open");
+        host.ticked(host.clock.answers().mark());
+        for _ in 0..2 {
+            let mark = host.clock.answers().mark();
+            let started = Instant::now();
+            std::thread::scope(|s| {
+                let sleeper = s.spawn(|| host.clock.answers().sleep(mark, Duration::from_secs(20)));
+                // The answer may come before or after the sleep begins: either ends it.
+                std::thread::sleep(Duration::from_millis(20));
+                robot.answered();
+                assert!(sleeper.join().expect("sleeper").is_ok());
+            });
+            assert!(
+                started.elapsed() < Duration::from_secs(10),
+                "the answer did not wake the sleeper; it timed out"
+            );
+            assert_eq!(host.clock.answers().mark(), mark.wrapping_add(1));
+        }
+        host.remove(&swarm.scope);
     }
 }

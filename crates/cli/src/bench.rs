@@ -411,9 +411,13 @@ fn bridge(a: BridgeArgs) -> Result<(), CliError> {
     if !a.json {
         println!("{}", bench::MachineInfo::current());
     }
+    // Progress on stderr in both modes: a seed takes seconds per variant.
     let report = bench::bridge::run(&opts, &mut |r| {
-        if !a.json {
-            eprint!("{}", bench::bridge::row(r));
+        eprint!("{}", bench::bridge::row(r));
+        for v in &r.variants {
+            for line in &v.stderr_when_differs {
+                eprintln!("  {} seed {}: {line}", v.variant, r.seed);
+            }
         }
     })?;
     json_or_table(a.json, &report, || bench::bridge::summary(&report))
