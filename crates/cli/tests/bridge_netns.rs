@@ -457,5 +457,8 @@ fn swarm_bench_bridge_measures_the_split_hunt_against_one_host() {
         assert!(r[side]["p50_us"].as_f64() > Some(0.0), "{v}");
         assert!(r[side]["ticks"].as_u64() > Some(0), "{v}");
     }
+    // The split hunt's own count of robots given up on (none, or the hash would differ).
+    assert_eq!(r["split"]["deadline_misses"], 0, "{v}");
+    assert!(r["variants"][0]["stderr_when_differs"].is_null(), "{v}");
     assert!(v["p50_ratio_median"].as_f64() > Some(0.0), "{v}");
 }
