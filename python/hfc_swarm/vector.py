@@ -5,7 +5,9 @@
 ``(n_envs, n_agents, 2)`` and returns ``(obs, rewards, terminated, truncated)`` of shapes
 ``(n_envs, n_agents, obs_dim)``, ``(n_envs,)`` (the team reward), ``(n_envs,)``, ``(n_envs,)``;
 there is no Python loop over envs, and with ``threads > 1`` the envs are split over threads
-with the GIL released. Env i's first episode is ``hunt_v0`` reset with ``seed + i`` (or with
+with the GIL released (two threads pay from about 32 envs of 4-hunter hunts; with fewer, the
+hand-off costs more than the second thread saves and ``threads=1`` is faster: BENCHMARKS.md,
+"the vectorised loop's threads"). Env i's first episode is ``hunt_v0`` reset with ``seed + i`` (or with
 ``seeds[i]`` after ``reset(seeds=...)``); an env whose hunt ends is reset at once (episode e
 of env i: its first seed + e·n_envs), so the step that ends an episode returns the next
 episode's first observation.
