@@ -1195,6 +1195,8 @@ safety_filter = false
 progress = 1.0
 # Penalty for a move that stopped at a contact, [0, 100].
 contact = 0.5
+# Penalty per metre moved (charges detours that progress pays back), [0, 100].
+path = 0.0
 # Penalty per tick before arrival, [0, 10].
 time = 0.01
 # Bonus on the tick the robot first arrives, [0, 100].

@@ -366,6 +366,9 @@ impl<'a> Episode<'a> {
             let d0 = (before[i] - self.dps[i]).length();
             let d1 = (self.poses[i] - self.dps[i]).length();
             let mut r = reward.progress * (d0 - d1);
+            if reward.path != 0.0 {
+                r -= reward.path * (self.poses[i] - before[i]).length();
+            }
             if out.contacts[i] {
                 r -= reward.contact;
             }
@@ -481,6 +484,44 @@ mod tests {
         }
         assert!(ep.is_over());
         assert!((ep.path_to_arrival()[0] - 1.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn path_penalty_charges_every_metre_moved() {
+        let map = open_map();
+        let world = WorldConfig::default();
+        let sc = Scenario {
+            map: 0,
+            poses: vec![Vec2::new(2.0, 2.0)],
+            dps: vec![Vec2::new(4.0, 2.0)],
+        };
+        let reward = RewardConfig {
+            path: 0.5,
+            ..RewardConfig::default()
+        };
+        let mut ep = Episode::new(&map, &sc, &world);
+        // Toward Dp: 0.4 m of progress, 0.4 m moved.
+        let o = ep.step(&[Vec2::new(4.0, 0.0)], &reward);
+        assert!(
+            (o.rewards[0] - (0.4 - 0.5 * 0.4 - 0.01)).abs() < 1e-5,
+            "{:?}",
+            o.rewards
+        );
+        // Sideways: 0.4 m moved, a little regress; charged more than the default reward.
+        let o = ep.step(&[Vec2::new(0.0, 4.0)], &reward);
+        let progress = 1.6 - Vec2::new(1.6, 0.4).length();
+        assert!(
+            (o.rewards[0] - (progress - 0.5 * 0.4 - 0.01)).abs() < 1e-5,
+            "{:?}",
+            o.rewards
+        );
+        // Standing still costs only the time.
+        let o = ep.step(&[Vec2::ZERO], &reward);
+        assert!((o.rewards[0] + 0.01).abs() < 1e-6, "{:?}", o.rewards);
+        // The default (0) leaves the serialized reward table as it was.
+        let text = toml::to_string(&RewardConfig::default()).unwrap();
+        assert!(!text.contains("path"), "{text}");
+        assert!(toml::to_string(&reward).unwrap().contains("path = 0.5"));
     }
 
     #[test]

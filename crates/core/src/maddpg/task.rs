@@ -20,8 +20,8 @@
 //! as far as free, slide the rest along the surface met) — [`command_velocity`].
 //!
 //! **Reward** per robot and tick ([`RewardConfig`]): `progress` × the decrease of the distance
-//! to Dp, − `contact` when its move stopped at a contact, − `time` while it has not arrived,
-//! and `arrival` added on the tick it first comes within `arrive_radius` of Dp. Episodes last one
+//! to Dp, − `path` × the distance it moved, − `contact` when its move stopped at a contact,
+//! − `time` while it has not arrived, and `arrival` added on the tick it first comes within `arrive_radius` of Dp. Episodes last one
 //! iteration (`world.ticks_per_iteration` ticks) and end by time limit only, which is a
 //! truncation, not a terminal state: transitions are stored with done = 0, so the TD target
 //! bootstraps from the real next observation (the observation holds no clock, so its value
@@ -135,6 +135,13 @@ pub struct RewardConfig {
     pub progress: f32,
     /// Penalty for a move that stopped at a contact. Range [0, 100]. Default 0.5.
     pub contact: f32,
+    /// Penalty per metre moved. With γ < 1 a detour's progress is almost all paid back when
+    /// the robot turns toward Dp again, so `progress` alone barely charges a detour; this
+    /// charges every metre, the path ratio's numerator. Range [0, 100]. Default 0 (the
+    /// rewards of before this field; left out of the serialized config when 0, so older
+    /// configs and policy files serialize as they did).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub path: f32,
     /// Penalty per tick before arrival. Range [0, 10]. Default 0.01.
     pub time: f32,
     /// Bonus on the tick the robot first arrives. Range [0, 100]. Default 1.
@@ -148,11 +155,16 @@ impl Default for RewardConfig {
         Self {
             progress: 1.0,
             contact: 0.5,
+            path: 0.0,
             time: 0.01,
             arrival: 1.0,
             arrive_radius: 0.1,
         }
     }
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 fn in_range(key: &'static str, v: f32, hi: f32) -> Result<()> {
@@ -168,6 +180,7 @@ impl RewardConfig {
     pub fn validate(&self) -> Result<()> {
         in_range("progress", self.progress, 100.0)?;
         in_range("contact", self.contact, 100.0)?;
+        in_range("path", self.path, 100.0)?;
         in_range("time", self.time, 10.0)?;
         in_range("arrival", self.arrival, 100.0)?;
         positive("arrive_radius", self.arrive_radius, 10.0)
