@@ -382,6 +382,62 @@ fn a_bad_newest_snapshot_falls_back_to_the_previous_one() {
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
 }
 
+/// The tick clock (`hfc_runtime::ipc::TickClock`) is the swarm's own file in /dev/shm: a
+/// world killed with SIGKILL cannot remove it, so the next world started on the host (of any
+/// swarm) does, once neither the killed world nor any robot it counted lives.
+#[test]
+fn a_killed_world_alone_leaves_its_clock_and_the_next_world_removes_it() {
+    let killed = unique_id("fclockkill");
+    let clock =
+        hfc_runtime::ipc::TickClock::path_of(&hfc_runtime::ipc::SwarmScope::new(&killed).unwrap());
+    // No robots: the world waits out their start-up allowance (30 s) at its first tick.
+    let world = spawn(
+        "swarm-world",
+        &["--swarm-id", &killed, "--seed", "0", "--json"],
+    );
+    assert!(
+        wait_until(LONG, || clock.exists()),
+        "the world made no clock"
+    );
+    signal(world.id() as i64, libc::SIGKILL);
+    let _ = wait_output(world, LONG);
+    assert!(clock.exists(), "a SIGKILLed world cannot remove its clock");
+    let next = unique_id("fclocknext");
+    let out = run(
+        "swarm-world",
+        &[
+            "--swarm-id",
+            &next,
+            "--seed",
+            "0",
+            "--startup-timeout-ms",
+            "200",
+            "--json",
+        ],
+        LONG,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !clock.exists(),
+        "the next world left the killed one's clock {}",
+        clock.display()
+    );
+    // Worlds run without a launcher leave iceoryx2's node records: `swarm-ctl cleanup`.
+    for id in [&killed, &next] {
+        let out = run("swarm-ctl", &["--swarm-id", id, "cleanup"], LONG);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(leftovers(id).is_empty(), "{id}: {:?}", leftovers(id));
+    }
+}
+
 #[test]
 fn shared_memory_of_a_swarm_is_owner_only_and_gone_after_the_hunt() {
     use std::os::unix::fs::PermissionsExt;

@@ -27,8 +27,12 @@
 //! clock only while the ticks it receives come from the clock's `world_pid` (not through a
 //! bridge); the world sleeps on the clock only while every robot it waits for is counted
 //! (`counting[k]` is the registered pid of slot k), else it waits on iceoryx2's listener as
-//! before. The world creates the file; the launcher removes it when the swarm ends (the file
-//! is this crate's own; iceoryx2's files are never removed by hand).
+//! before. The world creates the file and removes it when its hunt ends; the launcher removes
+//! it when the swarm ends (the file is this crate's own; iceoryx2's files are never removed by
+//! hand). A file left behind by a process that was killed (a world run alone, a launcher
+//! killed with SIGKILL) is removed by the next world of any swarm on the host
+//! ([`TickClock::remove_abandoned`]): a clock whose world and every robot it counted are gone
+//! belongs to no running swarm (a swarm whose world is restarting still has live robots).
 
 use std::fs::{File, OpenOptions};
 use std::os::unix::fs::OpenOptionsExt;
@@ -120,6 +124,19 @@ impl ClockWord<'_> {
     }
 }
 
+/// Where clock files live (shared memory, beside iceoryx2's segments).
+const CLOCK_DIR: &str = "/dev/shm";
+
+/// Whether a process `pid` exists (a zombie counts: it may still be reaped and replaced).
+fn process_exists(pid: u32) -> bool {
+    let Ok(pid) = i32::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: signal 0 sends nothing; it only asks whether the process exists.
+    let rc = unsafe { libc::kill(pid, 0) };
+    rc == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
 /// A sleep on a clock word was ended by a signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Interrupted;
@@ -141,7 +158,7 @@ impl TickClock {
             h = (h ^ u32::from(*b)).wrapping_mul(0x0100_0193);
         }
         PathBuf::from(format!(
-            "/dev/shm/hfc_{}_v{LAYOUT_VERSION}_{h:08x}.clock",
+            "{CLOCK_DIR}/hfc_{}_v{LAYOUT_VERSION}_{h:08x}.clock",
             scope.swarm_id()
         ))
     }
@@ -151,6 +168,13 @@ impl TickClock {
     /// counters.
     pub fn create(scope: &SwarmScope) -> Result<TickClock, IpcError> {
         let path = Self::path_of(scope);
+        let removed = Self::remove_abandoned(Path::new(CLOCK_DIR), &path);
+        if !removed.is_empty() {
+            tracing::info!(
+                files = removed.len(),
+                "removed the tick clocks of swarms that are over"
+            );
+        }
         let fail = |e: std::io::Error| IpcError::Clock {
             path: path.clone(),
             reason: e.to_string(),
@@ -169,9 +193,11 @@ impl TickClock {
         }
         let clock = Self::map(&file, &path)?;
         let page = clock.page();
-        page.magic.store(CLOCK_MAGIC, Ordering::SeqCst);
-        page.version.store(CLOCK_VERSION, Ordering::SeqCst);
+        // The pid before the magic: a file with the magic and no live pid is abandoned
+        // (`remove_abandoned`).
         page.world_pid.store(std::process::id(), Ordering::SeqCst);
+        page.version.store(CLOCK_VERSION, Ordering::SeqCst);
+        page.magic.store(CLOCK_MAGIC, Ordering::SeqCst);
         Ok(clock)
     }
 
@@ -193,6 +219,58 @@ impl TickClock {
     /// Removes the clock file of `scope`'s swarm (the launcher, when the swarm has ended).
     pub fn remove(scope: &SwarmScope) {
         let _ = std::fs::remove_file(Self::path_of(scope));
+    }
+
+    /// Removes, in `dir`, the clock files (`hfc_*.clock`) of this user that belong to no
+    /// running swarm: of this format, with a world process that is gone and no robot process
+    /// in the slot table that still exists. `keep` (the caller's own clock) is never removed,
+    /// nor a file of another format, another user, or one being created (not yet marked).
+    /// Returns the removed paths. A swarm whose world is being restarted keeps its file: its
+    /// robots live. A pid reused by an unrelated process keeps a file too (it errs on the
+    /// side of leaving a file of 4 KiB).
+    pub fn remove_abandoned(dir: &Path, keep: &Path) -> Vec<PathBuf> {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return Vec::new();
+        };
+        // SAFETY: getuid(2) cannot fail.
+        let uid = unsafe { libc::getuid() };
+        let mut removed = Vec::new();
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let name = name.to_string_lossy();
+            if !(name.starts_with("hfc_") && name.ends_with(".clock")) {
+                continue;
+            }
+            let path = entry.path();
+            if path == keep {
+                continue;
+            }
+            use std::os::unix::fs::MetadataExt;
+            if !entry.metadata().is_ok_and(|m| m.uid() == uid) {
+                continue;
+            }
+            let Ok(bytes) = std::fs::read(&path) else {
+                continue;
+            };
+            if bytes.len() < CLOCK_BYTES {
+                continue;
+            }
+            let word = |i: usize| {
+                u32::from_ne_bytes(bytes[4 * i..4 * i + 4].try_into().unwrap_or_default())
+            };
+            if word(0) != CLOCK_MAGIC || word(1) != CLOCK_VERSION {
+                continue;
+            }
+            let pids =
+                std::iter::once(word(2)).chain((0..MAX_ROBOTS).map(|k| word(HEAD_WORDS + k)));
+            if pids.filter(|&p| p != 0).any(process_exists) {
+                continue;
+            }
+            if std::fs::remove_file(&path).is_ok() {
+                removed.push(path);
+            }
+        }
+        removed
     }
 
     fn map(file: &File, path: &Path) -> Result<TickClock, IpcError> {
@@ -382,5 +460,91 @@ mod tests {
         let slept = sleeper.join().unwrap();
         assert!(slept < Duration::from_secs(20), "not woken: {slept:?}");
         TickClock::remove(&swarm.scope);
+    }
+
+    /// A clock file's bytes: this format, world `world`, robot pids `(slot, pid)`.
+    fn clock_bytes(magic: u32, world: u32, robots: &[(usize, u32)]) -> Vec<u8> {
+        let mut words = vec![0u32; CLOCK_BYTES / 4];
+        words[0] = magic;
+        words[1] = CLOCK_VERSION;
+        words[2] = world;
+        for &(slot, pid) in robots {
+            words[HEAD_WORDS + slot] = pid;
+        }
+        words.iter().flat_map(|w| w.to_ne_bytes()).collect()
+    }
+
+    /// The pid of a process that has exited and been reaped.
+    fn dead_pid() -> u32 {
+        let mut child = std::process::Command::new("true")
+            .spawn()
+            .expect("run true");
+        let pid = child.id();
+        child.wait().expect("reap");
+        assert!(!process_exists(pid), "pid {pid} reused at once");
+        pid
+    }
+
+    #[test]
+    fn only_clocks_of_swarms_that_are_over_are_removed() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let (dead, me) = (dead_pid(), std::process::id());
+        let file = |name: &str, bytes: Vec<u8>| {
+            let p = dir.path().join(name);
+            std::fs::write(&p, bytes).unwrap();
+            p
+        };
+        let over = file(
+            "hfc_a_v1_0.clock",
+            clock_bytes(CLOCK_MAGIC, dead, &[(3, dead)]),
+        );
+        let never_ticked = file("hfc_b_v1_0.clock", clock_bytes(CLOCK_MAGIC, 0, &[]));
+        let world_alive = file("hfc_c_v1_0.clock", clock_bytes(CLOCK_MAGIC, me, &[]));
+        // The world is restarting: its robots still run.
+        let robot_alive = file(
+            "hfc_d_v1_0.clock",
+            clock_bytes(CLOCK_MAGIC, dead, &[(MAX_ROBOTS - 1, me)]),
+        );
+        let foreign = file("hfc_e_v1_0.clock", clock_bytes(0xAB, dead, &[]));
+        let being_created = file("hfc_f_v1_0.clock", Vec::new());
+        let not_a_clock = file("hfc_g_v1_0.other", clock_bytes(CLOCK_MAGIC, dead, &[]));
+        let own = file("hfc_h_v1_0.clock", clock_bytes(CLOCK_MAGIC, dead, &[]));
+        let mut removed = TickClock::remove_abandoned(dir.path(), &own);
+        removed.sort();
+        assert_eq!(removed, vec![over.clone(), never_ticked.clone()]);
+        assert!(!over.exists() && !never_ticked.exists());
+        for kept in [
+            world_alive,
+            robot_alive,
+            foreign,
+            being_created,
+            not_a_clock,
+            own,
+        ] {
+            assert!(kept.exists(), "{} removed", kept.display());
+        }
+    }
+
+    #[test]
+    fn the_next_world_removes_a_clock_left_by_a_killed_one() {
+        let killed = TestSwarm::new("clock-killed");
+        let next = TestSwarm::new("clock-next");
+        let left = TickClock::path_of(&killed.scope);
+        // What a world killed with SIGKILL leaves: its file, its pid and its robots' pids.
+        std::fs::write(
+            &left,
+            clock_bytes(CLOCK_MAGIC, dead_pid(), &[(0, dead_pid())]),
+        )
+        .unwrap();
+        let running = TestSwarm::new("clock-running");
+        let _live = TickClock::create(&running.scope).expect("a running swarm's clock");
+        let _clock = TickClock::create(&next.scope).expect("create");
+        assert!(!left.exists(), "the killed world's clock is still there");
+        assert!(
+            TickClock::path_of(&running.scope).exists(),
+            "a running swarm's clock was removed"
+        );
+        TickClock::remove(&next.scope);
+        TickClock::remove(&running.scope);
     }
 }

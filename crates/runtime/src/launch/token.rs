@@ -112,13 +112,18 @@ impl ControlToken {
 }
 
 /// What of swarm `scope` is left on this machine: its iceoryx2 nodes and services
-/// ([`SwarmScope::residue`]) and a launcher's control token. Empty after a clean shutdown;
+/// ([`SwarmScope::residue`]), a launcher's control token and the world's tick clock file.
+/// Empty after a clean shutdown;
 /// the integration tests check it after every hunt.
 pub fn swarm_residue(scope: &SwarmScope) -> Result<Vec<String>, crate::ipc::IpcError> {
     let mut out = scope.residue()?;
     let token = token_path(scope);
     if token.exists() {
         out.push(token.display().to_string());
+    }
+    let clock = crate::ipc::TickClock::path_of(scope);
+    if clock.exists() {
+        out.push(clock.display().to_string());
     }
     Ok(out)
 }
