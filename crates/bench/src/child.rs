@@ -27,6 +27,18 @@ pub enum ChildSpec {
         /// Socket path or `127.0.0.1:port` (socket transports).
         address: String,
     },
+    /// A robot of the floor round trip: wait for the tick clock's tick, answer on it, nothing
+    /// else ([`super::floor`]).
+    ClockRobot {
+        swarm_id: String,
+        robot_id: u32,
+        /// Resolved `WaitStrategy` text.
+        wait: String,
+        /// Ticks to answer before exiting.
+        rounds: u64,
+        /// Busy wait per tick before answering, ns.
+        work_ns: u64,
+    },
     /// The receiver of the payload sweep: take each payload, touch it in place, acknowledge
     /// with its receive time ([`super::payload`]).
     PayloadReceiver {
@@ -84,6 +96,19 @@ pub fn run_child(spec_json: &str) -> Result<(), BenchError> {
             };
             super::ipc::run_robot(transport, wait, robot_id, &swarm_id, &address)
         }
+        ChildSpec::ClockRobot {
+            swarm_id,
+            robot_id,
+            wait,
+            rounds,
+            work_ns,
+        } => super::floor::run_robot(
+            &swarm_id,
+            robot_id,
+            wait.parse::<hfc_runtime::ipc::WaitStrategy>()?,
+            rounds,
+            work_ns,
+        ),
         ChildSpec::PayloadReceiver {
             transport,
             swarm_id,

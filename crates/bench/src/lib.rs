@@ -3,7 +3,9 @@
 //! iceoryx2, iceoryx2 busy-polling, Unix domain sockets and TCP loopback), `swarm bench
 //! payload` ([`payload`]: one-way latency from 64 B to 4 MiB), `swarm bench swarm`
 //! ([`swarm`]: the real lock-step swarm against the in-process loop on the same hunt) and
-//! `swarm bench sim` ([`sim`]: in-process environment steps per second). [`report`] merges the
+//! `swarm bench sim` ([`sim`]: in-process environment steps per second), `swarm bench floor`
+//! ([`floor`]: the bare tick clock round trip of N processes, the least any tick with one
+//! process per robot costs here). [`report`] merges the
 //! JSON of several runs (medians), renders the tables of `BENCHMARKS.md` and the plots.
 //!
 //! Guarantees:
@@ -24,6 +26,7 @@
 pub mod bridge;
 pub mod child;
 pub mod fanout;
+pub mod floor;
 pub mod ipc;
 pub mod learner;
 pub mod payload;

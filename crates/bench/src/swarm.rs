@@ -306,17 +306,17 @@ fn measure(opts: &SwarmBenchOptions, n: usize) -> Result<SwarmResult, BenchError
 }
 
 /// Time sums of one in-process hunt, microseconds.
-struct Timed {
-    ticks: u64,
-    world_step_us: f64,
-    slowest_robot_us: f64,
-    robots_total_us: f64,
-    hash: String,
+pub(crate) struct Timed {
+    pub(crate) ticks: u64,
+    pub(crate) world_step_us: f64,
+    pub(crate) slowest_robot_us: f64,
+    pub(crate) robots_total_us: f64,
+    pub(crate) hash: String,
 }
 
 /// The in-process loop of [`Hunt::step`], with clocks around the world's part and each
 /// robot's `act`.
-fn timed_hunt(cfg: &Config, seed: u64) -> Result<Timed, BenchError> {
+pub(crate) fn timed_hunt(cfg: &Config, seed: u64) -> Result<Timed, BenchError> {
     let mut world =
         World::new(cfg, seed).map_err(|e| BenchError::Sim(hfc_core::sim::SimError::World(e)))?;
     let mut robots: Vec<Robot> = (0..cfg.hunters)

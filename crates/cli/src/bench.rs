@@ -1,4 +1,4 @@
-//! `swarm bench ipc|payload|swarm|bridge|sim|learner|report`: latency and throughput against the
+//! `swarm bench ipc|payload|swarm|floor|bridge|sim|learner|report`: latency and throughput against the
 //! alternatives, measured in one invocation on one machine (see `BENCHMARKS.md`). The machine
 //! line and progress come first (progress on stderr), then the table, or with `--json` one
 //! JSON object instead. The hidden `bench child` is the far side of a benchmark, started by
@@ -30,6 +30,10 @@ enum Benchmark {
     /// The real lock-step swarm (swarm-launch) against the in-process loop on the same hunt:
     /// ticks/s and a per-tick breakdown.
     Swarm(SwarmArgs),
+    /// The least a tick costs with one process per robot: N bare processes doing the tick
+    /// clock's round trip (no messages), bare and with the in-process loop's work as a busy
+    /// wait, against the in-process loop's tick.
+    Floor(FloorArgs),
     /// Tick round trip of a 4-hunter swarm split over two hosts (network namespaces, each
     /// process with private /dev/shm and /tmp, everything between them over swarm-bridge)
     /// against the same hunt on one host. Needs root.
@@ -68,7 +72,7 @@ struct IpcArgs {
     /// iceoryx2 swarm id of the benchmark's services [default: a fresh one].
     #[arg(long)]
     swarm_id: Option<String>,
-    /// Wait strategy of the iceoryx2 transport: auto (a spin for a few processes per core,
+    /// Wait strategy of the iceoryx2 transport: auto (a spin while every process has a core,
     /// else block), spin, block, or spin-then-block:<µs>
     /// [default: the swarm's].
     #[arg(long)]
@@ -117,7 +121,7 @@ struct SwarmArgs {
     /// In-process runs per N (median reported).
     #[arg(long, default_value_t = 5)]
     sim_repeats: usize,
-    /// How the processes wait: auto (a spin for a few processes per core, else block),
+    /// How the processes wait: auto (a spin while every process has a core, else block),
     /// spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = WaitStrategy::default())]
     wait: WaitStrategy,
@@ -125,6 +129,35 @@ struct SwarmArgs {
     /// default world's density, 100); 0 keeps the default 20 × 20 m world for every N.
     #[arg(long, default_value_t = 100.0)]
     area_per_hunter: f32,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct FloorArgs {
+    /// Swarm sizes N, comma-separated, each 1..=1024.
+    #[arg(long, default_value = "4,16,64")]
+    hunters: String,
+    /// Measured rounds per N and strategy.
+    #[arg(long, default_value_t = 2000)]
+    rounds: usize,
+    /// Unmeasured rounds first.
+    #[arg(long, default_value_t = 200)]
+    warmup: usize,
+    /// Wait strategies of the world and the robots, comma-separated (auto, spin, block,
+    /// spin-then-block:<µs>).
+    #[arg(long, default_value = "block,spin-then-block:50,spin")]
+    waits: String,
+    /// Only the bare round trip, not also with the in-process work as a busy wait.
+    #[arg(long)]
+    no_work: bool,
+    /// HFC iterations of the in-process hunt (10 ticks each; capture off).
+    #[arg(long, default_value_t = 100)]
+    iterations: u32,
+    /// In-process runs per N (median reported).
+    #[arg(long, default_value_t = 5)]
+    sim_repeats: usize,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -252,6 +285,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Benchmark::Ipc(a) => ipc(a),
         Benchmark::Payload(a) => payload(a),
         Benchmark::Swarm(a) => swarm(a),
+        Benchmark::Floor(a) => floor(a),
         Benchmark::Bridge(a) => bridge(a),
         Benchmark::Sim(a) => sim(a),
         Benchmark::Learner(a) => learner(a),
@@ -397,6 +431,26 @@ fn swarm(a: SwarmArgs) -> Result<(), CliError> {
     }
     let report = bench::swarm::run(&opts, &mut |_| {})?;
     json_or_table(a.json, &report, || bench::swarm::table(&report.results))
+}
+
+fn floor(a: FloorArgs) -> Result<(), CliError> {
+    let spawner = spawner()?;
+    let mut opts = bench::floor::FloorOptions::new(bench::parse_list("--hunters", &a.hunters)?);
+    opts.rounds = a.rounds;
+    opts.warmup = a.warmup;
+    opts.waits = bench::parse_list("--waits", &a.waits)?;
+    opts.with_work = !a.no_work;
+    opts.iterations = a.iterations;
+    opts.sim_repeats = a.sim_repeats;
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::floor::run(&opts, &spawner, &mut |r| {
+        if !a.json {
+            eprint!("{}", bench::floor::table(std::slice::from_ref(r)));
+        }
+    })?;
+    json_or_table(a.json, &report, || bench::floor::table(&report.results))
 }
 
 fn bridge(a: BridgeArgs) -> Result<(), CliError> {
