@@ -90,7 +90,7 @@ pub struct SwarmArgs {
     /// different ids never see each other. [A-Za-z0-9_-], at most 64 characters.
     #[arg(long, default_value = "default")]
     pub swarm_id: String,
-    /// How processes wait for messages: auto (a spin for a few processes per core, else
+    /// How processes wait for messages: auto (a spin while every process has a core, else
     /// block), spin, block, or spin-then-block:<µs>.
     #[arg(long, default_value_t = crate::ipc::WaitStrategy::default())]
     pub wait: crate::ipc::WaitStrategy,

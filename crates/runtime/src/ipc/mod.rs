@@ -22,8 +22,8 @@
 //! Wait strategy: [`WaitStrategy::default`] is [`WaitStrategy::Auto`], which each swarm
 //! process resolves for the swarm's size: a 50 µs spin before blocking while the world and
 //! its robots are at most [`AUTO_SPIN_PROCESSES_PER_CORE`] per core, blocking beyond (figures
-//! in BENCHMARKS.md, "Choosing the default wait strategy" and "Fan-out and fan-in at scale
-//! (issue 18 item 3)").
+//! in BENCHMARKS.md, "Fan-out and fan-in at scale (issue 18 item 3)" and "A tick's cost: the
+//! floor of one process per robot").
 
 mod clock;
 mod error;

@@ -9,13 +9,15 @@
 //! ([`Wake::Clock`], the robots' wait for a tick and the world's wait for states), on a futex
 //! word read before the poll.
 //!
-//! Spinning pays while the lock-step loop has few processes per core, and stops paying when
-//! they far outnumber the cores: every spinning process (even one that yields) then takes
-//! the core from the processes it waits for, while a blocked one costs a kernel wake-up per
-//! tick. [`WaitStrategy::Auto`], the default, therefore resolves per process
-//! ([`WaitStrategy::resolve`]) to a short spin up to [`AUTO_SPIN_PROCESSES_PER_CORE`]
-//! processes per core and to [`WaitStrategy::Block`] beyond (BENCHMARKS.md, "Fan-out and
-//! fan-in at scale (issue 18 item 3)").
+//! Spinning pays only while every process of the lock-step loop has a core of its own. With
+//! more processes than cores, a spinning process (even one that yields) takes the core from
+//! the processes it waits for, and each of its yields may hand the core to any other runnable
+//! process of the host (a build) for a whole time slice; a blocked one costs one kernel
+//! wake-up per tick, which the tick clock made cheap. [`WaitStrategy::Auto`], the default,
+//! therefore resolves per process ([`WaitStrategy::resolve`]) to a short spin while the loop
+//! has at most [`AUTO_SPIN_PROCESSES_PER_CORE`] process per core and to
+//! [`WaitStrategy::Block`] beyond (BENCHMARKS.md, "A tick's cost: the floor of one process
+//! per robot").
 
 use std::time::{Duration, Instant};
 
@@ -41,16 +43,17 @@ pub enum WaitStrategy {
     },
     /// Chosen by each process for the swarm it is part of ([`WaitStrategy::resolve`]):
     /// spin-then-block with [`DEFAULT_SPIN_MICROS`] up to [`AUTO_SPIN_PROCESSES_PER_CORE`]
-    /// processes per core, [`WaitStrategy::Block`] beyond. Unresolved (a process that does
+    /// process per core, [`WaitStrategy::Block`] beyond. Unresolved (a process that does
     /// not know the swarm's size) it blocks.
     Auto,
 }
 
 impl Default for WaitStrategy {
-    /// [`WaitStrategy::Auto`]: a 50 µs spin for small swarms, blocking for large ones. On
-    /// the 2-core machine `swarm bench swarm` ran 3.0× faster with the spin at N = 4 and 1.4×
-    /// at N = 16, but 1.45× slower at N = 64, where 65 spinning processes delay the ones they
-    /// wait for (BENCHMARKS.md, "Fan-out and fan-in at scale (issue 18 item 3)").
+    /// [`WaitStrategy::Auto`]: a 50 µs spin while every process has a core, blocking
+    /// otherwise. Before the tick clock a spin won at N = 4 and 16 on 2 cores; with the
+    /// clock, blocking won at both on the shared host, where a yield of a spinning process
+    /// can hand its core to a build for a whole slice (BENCHMARKS.md, "A tick's cost: the
+    /// floor of one process per robot", `swarm bench swarm --wait block` against `auto`).
     fn default() -> Self {
         WaitStrategy::Auto
     }
@@ -59,10 +62,11 @@ impl Default for WaitStrategy {
 /// Spin window of [`WaitStrategy::Auto`] when it spins, microseconds.
 pub const DEFAULT_SPIN_MICROS: u64 = 50;
 
-/// Processes per core up to which [`WaitStrategy::Auto`] spins: measured on 2 cores, the
-/// spin won at 5 and 17 processes and lost at 65 (the crossover in between was not
-/// searched).
-pub const AUTO_SPIN_PROCESSES_PER_CORE: usize = 16;
+/// Processes per core up to which [`WaitStrategy::Auto`] spins: one, so that no spinning
+/// process ever waits for a core held by another. With the tick clock, blocking beat the
+/// spin at 5 and 17 processes on 2 cores (BENCHMARKS.md, "A tick's cost: the floor of one
+/// process per robot"); before it, with a datagram per wake-up, the spin had won there.
+pub const AUTO_SPIN_PROCESSES_PER_CORE: usize = 1;
 
 impl WaitStrategy {
     /// The strategy a process of a loop of `processes` processes (a swarm: its robots and
@@ -265,17 +269,18 @@ mod tests {
     }
 
     #[test]
-    fn auto_spins_only_for_a_few_processes_per_core() {
+    fn auto_spins_only_while_every_process_has_a_core() {
         let spin = WaitStrategy::SpinThenBlock {
             spin: Duration::from_micros(DEFAULT_SPIN_MICROS),
         };
-        // The measured sizes on 2 cores: N = 4 and 16 spin, N = 64 blocks.
-        assert_eq!(WaitStrategy::Auto.resolve_for(5, 2), spin);
-        assert_eq!(WaitStrategy::Auto.resolve_for(17, 2), spin);
-        assert_eq!(WaitStrategy::Auto.resolve_for(32, 2), spin);
-        assert_eq!(WaitStrategy::Auto.resolve_for(33, 2), WaitStrategy::Block);
+        // On 2 cores only a world with one robot spins; N = 4, 16 and 64 block.
+        assert_eq!(WaitStrategy::Auto.resolve_for(2, 2), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(3, 2), WaitStrategy::Block);
+        assert_eq!(WaitStrategy::Auto.resolve_for(5, 2), WaitStrategy::Block);
+        assert_eq!(WaitStrategy::Auto.resolve_for(17, 2), WaitStrategy::Block);
         assert_eq!(WaitStrategy::Auto.resolve_for(65, 2), WaitStrategy::Block);
-        assert_eq!(WaitStrategy::Auto.resolve_for(65, 8), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(8, 8), spin);
+        assert_eq!(WaitStrategy::Auto.resolve_for(9, 8), WaitStrategy::Block);
         // An explicit strategy is kept whatever the host.
         assert_eq!(WaitStrategy::Spin.resolve_for(65, 2), WaitStrategy::Spin);
         assert_eq!(spin.resolve_for(65, 2), spin);
