@@ -253,7 +253,8 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
     use hfc_runtime::ipc::{SwarmNode, SwarmScope};
     use shm_layout::{Header, RobotState, Service};
     let id = unique_id("frogue");
-    let child = launch_env(&base_args(&id, "0"), &[]);
+    // 20 ticks/s (about 12.5 s for seed 0; the pace does not change the trajectory).
+    let child = launch_env(&paced_args(&id, "0", "20"), &[]);
     assert!(wait_until(
         LONG,
         || entry(&status(&id), "world", 0)["last_tick"].as_u64() > Some(10)
@@ -292,8 +293,11 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
                 let mut s = valid;
                 v(&mut s);
                 publisher.send(&s).expect("send");
-                // The world's buffer per publisher is small: let it drain between messages.
-                std::thread::sleep(Duration::from_millis(15));
+                // The world's buffer per publisher holds 4 states, and a world that blocks
+                // between ticks drains it once per tick: one message per two ticks leaves
+                // room for a world delayed by 8 ticks on a loaded host (at one message per
+                // 15 ms against 20 ms ticks, a loaded run lost some and failed).
+                std::thread::sleep(Duration::from_millis(100));
             }
         }
     }
