@@ -136,16 +136,7 @@ pub fn run(
             "--hunters and --waits must not be empty, --rounds at least 1".into(),
         ));
     }
-    if let Some(n) = opts
-        .hunters
-        .iter()
-        .find(|n| **n == 0 || **n > shm_layout::MAX_ROBOTS)
-    {
-        return Err(BenchError::BadInput(format!(
-            "--hunters {n}: each size must be in 1..={}",
-            shm_layout::MAX_ROBOTS
-        )));
-    }
+    super::swarm::check_team_sizes(&opts.hunters)?;
     let machine = MachineInfo::current();
     let scope = SwarmScope::new(&opts.swarm_id)?;
     let mut results = Vec::new();

@@ -188,16 +188,7 @@ pub fn run(
             "--hunters must not be empty; repeats must be at least 1".into(),
         ));
     }
-    if let Some(n) = opts
-        .hunters
-        .iter()
-        .find(|n| **n == 0 || **n > shm_layout::MAX_ROBOTS)
-    {
-        return Err(BenchError::BadInput(format!(
-            "--hunters {n}: each size must be in 1..={}",
-            shm_layout::MAX_ROBOTS
-        )));
-    }
+    check_team_sizes(&opts.hunters)?;
     if !opts.launcher.program.is_file() {
         return Err(BenchError::BadInput(format!(
             "no launcher at {}",
@@ -548,6 +539,21 @@ pub fn table(results: &[SwarmResult]) -> String {
         ));
     }
     out
+}
+
+/// `--hunters`: every team size in 1..=[`shm_layout::MAX_ROBOTS`] (the swarm and floor
+/// benchmarks both start one process per hunter).
+pub(crate) fn check_team_sizes(hunters: &[usize]) -> Result<(), BenchError> {
+    match hunters
+        .iter()
+        .find(|n| **n == 0 || **n > shm_layout::MAX_ROBOTS)
+    {
+        Some(n) => Err(BenchError::BadInput(format!(
+            "--hunters {n}: each size must be in 1..={}",
+            shm_layout::MAX_ROBOTS
+        ))),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]

@@ -774,7 +774,7 @@ impl HostClock {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WakeBy {
     /// The tick clock (`hfc_runtime::ipc::clock`): on the world's host the world's tick word
-    /// ([`TickWake`]); on a robots' host a clock the bridge ticks itself ([`HostClock`]).
+    /// (`TickWake`); on a robots' host a clock the bridge ticks itself (`HostClock`).
     #[default]
     Clock,
     /// iceoryx2's listeners, as before the tick clock.
