@@ -98,21 +98,8 @@ pub fn slide_move(input: &PlannerInput<'_>, want: Vec2) -> Vec2 {
         static NEAR: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
     }
     let reach = 2.0 * want.length() + 2.0 * input.radius + SLIDE_SLACK;
-    NEAR.with(|cell| {
-        let mut fresh = Vec::new();
-        let mut held = cell.try_borrow_mut();
-        let near = match held.as_deref_mut() {
-            Ok(near) => near,
-            Err(_) => &mut fresh,
-        };
-        near.clear();
-        near.extend(
-            input
-                .bodies
-                .iter()
-                .copied()
-                .filter(|&b| (b - input.pose).length_squared() <= reach * reach),
-        );
+    crate::world::map::with_scratch(&NEAR, |near| {
+        crate::world::map::gather_within(input.bodies, input.pose, reach, near);
         slide_among(input, want, near)
     })
 }

@@ -266,15 +266,9 @@ impl Map {
         thread_local! {
             static IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
         }
-        IDS.with(|cell| {
-            // `f` never asks the map again, so the buffer is free; should that change, a
-            // nested query takes a fresh one instead of panicking.
-            let mut fresh = Vec::new();
-            let mut held = cell.try_borrow_mut();
-            let ids = match held.as_deref_mut() {
-                Ok(ids) => ids,
-                Err(_) => &mut fresh,
-            };
+        // `f` never asks the map again, so the buffer is free; should that change, a nested
+        // query takes a fresh one instead of panicking.
+        with_scratch(&IDS, |ids| {
             self.grid().candidates(lo, hi, ids);
             ids.iter().all(|&k| f(&self.obstacles[k as usize]))
         })
@@ -464,20 +458,8 @@ impl Map {
             static NEAR: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
         }
         let reach = len + 2.0 * radius + CONTACT_SKIN + CONTACT_GAP;
-        NEAR.with(|cell| {
-            let mut fresh = Vec::new();
-            let mut held = cell.try_borrow_mut();
-            let near = match held.as_deref_mut() {
-                Ok(near) => near,
-                Err(_) => &mut fresh,
-            };
-            near.clear();
-            near.extend(
-                robots
-                    .iter()
-                    .copied()
-                    .filter(|&r| (r - from).length_squared() <= reach * reach),
-            );
+        with_scratch(&NEAR, |near| {
+            gather_within(robots, from, reach, near);
             self.sweep_robots(from, delta, radius, near, t_hit, contact, normal)
         })
     }
@@ -787,6 +769,29 @@ impl Map {
 
 /// The reading `best` of a ray from `origin` along `dir`, shortened by the robot discs it
 /// meets (the robot standing at `origin` excluded).
+/// Calls `f` with the thread's scratch buffer `key` (allocation-free on the hot path), or
+/// with a fresh one should the thread's be in use by a caller up the stack.
+pub(crate) fn with_scratch<T: 'static, R>(
+    key: &'static std::thread::LocalKey<std::cell::RefCell<Vec<T>>>,
+    f: impl FnOnce(&mut Vec<T>) -> R,
+) -> R {
+    key.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut held) => f(&mut held),
+        Err(_) => f(&mut Vec::new()),
+    })
+}
+
+/// Fills `out` with the `bodies` within `reach` of `centre` (inclusive), in their order.
+pub(crate) fn gather_within(bodies: &[Vec2], centre: Vec2, reach: f32, out: &mut Vec<Vec2>) {
+    out.clear();
+    out.extend(
+        bodies
+            .iter()
+            .copied()
+            .filter(|&b| (b - centre).length_squared() <= reach * reach),
+    );
+}
+
 fn ray_bodies(origin: Vec2, dir: Vec2, mut best: f32, robots: &[Vec2], radius: f32) -> f32 {
     let ball = Ball::new(radius);
     let ray = Ray::new(origin, dir);
