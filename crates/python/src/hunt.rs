@@ -227,12 +227,15 @@ impl HuntEnv {
             });
         }
         let max_speed = self.cfg.world.max_speed;
+        let dt = self.cfg.world.tick_dt;
         for i in 0..n {
             let v = Vec2::new(actions[2 * i], actions[2 * i + 1]);
-            if v.is_finite() {
-                let v = v.clamp_length_max(max_speed);
+            if v.is_finite() && (v * dt).is_finite() {
+                // The world clamps the move itself; passing the command as given keeps its
+                // bits equal to what a brain sends in `swarm sim` (a command a rounding
+                // error above max_speed would otherwise be scaled twice).
                 self.commands[i] = Some(v);
-                self.velocity[i] = v;
+                self.velocity[i] = v.clamp_length_max(max_speed);
             } else {
                 self.commands[i] = None;
                 self.velocity[i] = Vec2::ZERO;

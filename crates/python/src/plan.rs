@@ -7,7 +7,9 @@
 //! `ScenarioPool::episode_rng(pool_seed, k)`, so `reset(seed=k)` is the k-th draw of the
 //! trainer's stream. Observation: layout v1 of `hfc_core::maddpg::task` (`train.observation`);
 //! action: the actor's output in [−1, 1]², turned into a velocity by
-//! `task::command_velocity` (bounded, no overshoot, contact-free slide); reward: the task's
+//! `task::command_velocity_filtered` as `swarm train` does (bounded, no overshoot,
+//! contact-free slide; with `train.observation.safety_filter` also clear of the other robots
+//! one tick ahead at their observed velocities); reward: the task's
 //! (`train.reward`); the episode is truncated after `world.ticks_per_iteration` ticks, never
 //! terminated (the task has no terminal state).
 //!
@@ -19,7 +21,7 @@ use crate::error::{EnvError, Result};
 use glam::Vec2;
 use hfc_core::config::Config;
 use hfc_core::maddpg::env::{Episode, ScenarioPool};
-use hfc_core::maddpg::task::command_velocity;
+use hfc_core::maddpg::task::{FilterScratch, ObservationSpec, command_velocity_filtered};
 use hfc_core::planner::maddpg::{Policy, shared_policy};
 use std::sync::{Arc, Mutex};
 
@@ -50,6 +52,7 @@ pub struct PlanEnv {
     episode: Episode<'static>,
     velocities: Vec<Vec2>,
     one: Vec<f32>,
+    filter: FilterScratch,
     policy: Option<Arc<Policy>>,
 }
 
@@ -66,6 +69,7 @@ impl PlanEnv {
             episode,
             velocities: vec![Vec2::ZERO; n],
             one: Vec::new(),
+            filter: FilterScratch::default(),
             policy: None,
         })
     }
@@ -130,18 +134,34 @@ impl PlanEnv {
                 actions[2 * i].clamp(-1.0, 1.0),
                 actions[2 * i + 1].clamp(-1.0, 1.0),
             ];
-            self.velocities[i] = command_velocity(a, &self.episode.planner_input(i));
+            self.velocities[i] = command_velocity_filtered(
+                a,
+                &self.episode.planner_input(i),
+                &self.cfg.train.observation,
+                self.episode.body_velocities(),
+                &mut self.filter,
+            );
         }
         let out = self.episode.step(&self.velocities, &self.cfg.train.reward);
         Ok((out.rewards, self.episode.is_over()))
     }
 
     /// The configured policy's actions (`maddpg.policy`, default the shipped one) for the
-    /// observations in `obs` (`n_agents × obs_dim`), written to `out` (`n_agents × 2`).
+    /// observations in `obs` (`n_agents × obs_dim`), written to `out` (`n_agents × 2`). The
+    /// policy must have been trained on this env's observation (`train.observation`, the
+    /// safety filter aside: that is how the env moves robots, [`PlanEnv::step`]); with the
+    /// policy's own `safety_filter` as well, the env moves the robots as the policy's planner
+    /// does in `swarm eval planner` and in a hunt.
     pub fn policy_actions(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
         if self.policy.is_none() {
             let p = shared_policy(&self.cfg).map_err(|e| EnvError::Internal(e.to_string()))?;
-            if p.spec != self.cfg.train.observation {
+            // The safety filter is part of how the env moves robots, not of what they
+            // observe: a policy runs on any env whose observation it was trained on.
+            let env_spec = ObservationSpec {
+                safety_filter: p.spec.safety_filter,
+                ..self.cfg.train.observation.clone()
+            };
+            if p.spec != env_spec {
                 return Err(EnvError::Config(format!(
                     "the policy {} was trained on observation {:?}, this env observes {:?} \
                      (train.observation)",
