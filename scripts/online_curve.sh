@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The online-training curve (issue 19, item 3): a 4-hunter swarm with `swarm-launch --train`
-# runs for MINUTES, starting from the policy the swarm ships with (START, default the embedded
-# policies/planner.safetensors, the one with the most contacts); the trainer writes every
+# runs for MINUTES, starting from START (default policies/planner.safetensors, the first
+# shipped policy and the one with the most contacts: a weak start to improve on); the trainer writes every
 # agent's actor as a policy file every ACTORS_EVERY updates (DIR/trainer/actors/); then each
 # snapshot, and the start policy, is scored with
 #   swarm eval planner --policy FILE --episodes EPISODES --seed EVAL_SEED
@@ -34,7 +34,7 @@ EVAL_SEED="${EVAL_SEED:-0}"
 EPISODES="${EPISODES:-300}"
 ACTORS_EVERY="${ACTORS_EVERY:-1000}"
 CHECKPOINT_EVERY="${CHECKPOINT_EVERY:-5000}"
-START="${START:-}"
+START="${START:-policies/planner.safetensors}"
 LEARNING_STARTS="${LEARNING_STARTS:-25600}"
 UPDATE_EVERY="${UPDATE_EVERY:-100}"
 CRITIC_WARMUP="${CRITIC_WARMUP:-}"

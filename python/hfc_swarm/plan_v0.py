@@ -17,7 +17,7 @@ task's (``train.reward``: progress toward Dp − contact penalty − time penalt
 bonus). Episodes are truncated when the iteration's ticks are used up, never terminated.
 
 ``env.policy_actions(observations)`` runs the configured policy (default: the shipped one in
-``policies/planner.safetensors``) on the observations.
+``policies/planner-path.safetensors``) on the observations.
 """
 
 import functools

@@ -551,7 +551,7 @@ impl Default for ApfConfig {
 pub struct MaddpgPlannerConfig {
     /// The policy's weights file (`.safetensors`, its `.json` sidecar beside it), as given
     /// (a relative path is relative to the working directory). Default none: the shipped
-    /// policy (`policies/planner.safetensors` of the source tree), embedded in the executable.
+    /// policy (`policies/planner-path.safetensors` of the source tree), embedded in the executable.
     pub policy: Option<PathBuf>,
 }
 
@@ -1141,8 +1141,8 @@ health_timeout_ms = 10000
 [maddpg]
 # The learned planner's policy file (.safetensors with its .json sidecar beside it); relative
 # paths are relative to the working directory. Unset: the shipped policy, embedded in the
-# executable (policies/planner.safetensors of the source tree).
-# policy = "policies/planner.safetensors"
+# executable (policies/planner-path.safetensors of the source tree).
+# policy = "policies/planner-path.safetensors"
 
 [train]
 # `swarm train`: environments played at once, one episode (one iteration) each per round, 1..=4096.
