@@ -11,13 +11,19 @@ trainer's ``ScenarioPool::episode_rng(pool_seed, k)``).
 Observation: layout v1 of ``crates/core/src/maddpg/task.rs`` (``OBS_LAYOUT_VERSION``): Dp's
 direction and clipped distance (3), own velocity / max_speed (2), ``rays`` range readings /
 ray_range, and ``[present, dx, dy, vx, vy]`` of the nearest ``neighbours`` robots, all in
-[−1, 1]. Action: the actor's output in [−1, 1]², turned into a velocity as the shipped
-planner does (× max_speed, no overshoot of Dp, contact-free slide). Reward per robot: the
+[−1, 1]. Action: the actor's output in [−1, 1]², turned into a velocity as ``swarm train``
+does (× max_speed, no overshoot of Dp, contact-free slide; with
+``train_observation_safety_filter=True`` also clear of the other robots one tick ahead at
+their observed velocities). Reward per robot: the
 task's (``train.reward``: progress toward Dp − contact penalty − time penalty + arrival
 bonus). Episodes are truncated when the iteration's ticks are used up, never terminated.
 
 ``env.policy_actions(observations)`` runs the configured policy (default: the shipped one in
-``policies/planner-path.safetensors``) on the observations.
+``policies/planner-path.safetensors``) on the observations. The policy must have been trained
+on this observation; the safety filter is the env's own setting (default off, as in
+``swarm train``'s default config). The shipped policy was trained with it on: pass
+``train_observation_safety_filter=True`` and the env moves the robots exactly as that
+policy's planner does in ``swarm eval planner`` and in a hunt.
 """
 
 import functools

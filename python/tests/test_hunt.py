@@ -237,8 +237,10 @@ def test_vechunt_hfc_actions_match_the_single_env():
 
 # --- the planning task ---------------------------------------------------------------------
 
-def test_plan_env_episode_and_shipped_policy():
-    env = hfc_swarm.plan_v0.parallel_env(**PLAN_KW)
+@pytest.mark.parametrize("safety_filter", [False, True])
+def test_plan_env_episode_and_shipped_policy(safety_filter):
+    # The shipped policy was trained with the safety filter; it runs in either env.
+    env = hfc_swarm.plan_v0.parallel_env(**PLAN_KW, train_observation_safety_filter=safety_filter)
     obs, _ = env.reset(seed=0)
     assert env.observation_space("robot_0").shape == (3 + 2 + 16 + 5 * 3,)
     assert env.pool_size > 0
