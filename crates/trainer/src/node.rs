@@ -135,7 +135,7 @@ pub fn run_trainer(opts: &TrainerOptions) -> Result<TrainerStatus, TrainerError>
             }
         );
     }
-    let node = SwarmNode::create(&opts.scope, "trainer")?;
+    let node = SwarmNode::create(&opts.scope, "trainer")?.sized_for(cfg.hunters);
     let term = Termination::new(&node);
     let transitions = node.subscriber::<shm_layout::Transition>(Service::Transition)?;
     let weights: Vec<SlicePublisher<f32, PolicyWeights>> = (0..cfg.hunters)

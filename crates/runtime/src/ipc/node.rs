@@ -6,6 +6,7 @@ use shm_layout::Service;
 
 use super::IpcError;
 use super::scope::{CleanupReport, SwarmScope};
+use super::topic::TopicQos;
 
 /// A process's node in a swarm. Every port of the process is created through it; dropping
 /// the node and all its ports removes everything the process created in shared memory.
@@ -18,6 +19,9 @@ pub struct SwarmNode {
     scope: SwarmScope,
     node: iceoryx2::node::Node<ipc::Service>,
     startup_cleanup: CleanupReport,
+    /// The swarm's robots, when this process knows them: the services it creates are sized
+    /// for them ([`TopicQos::for_swarm`]), else for any swarm ([`TopicQos::for_service`]).
+    hunters: Option<usize>,
 }
 
 impl SwarmNode {
@@ -89,7 +93,26 @@ impl SwarmNode {
             scope: scope.clone(),
             node,
             startup_cleanup: CleanupReport::default(),
+            hunters: None,
         })
+    }
+
+    /// This node in a swarm of `hunters` robots: the services it creates from now on are
+    /// sized for them (the world, its robots, the launcher and the trainer know the size;
+    /// observers do not, and create services for any size).
+    pub fn sized_for(self, hunters: usize) -> Self {
+        Self {
+            hunters: Some(hunters),
+            ..self
+        }
+    }
+
+    /// The capacities this node's ports ask for on `service`.
+    pub fn qos(&self, service: Service) -> TopicQos {
+        match self.hunters {
+            Some(n) => TopicQos::for_swarm(service, n),
+            None => TopicQos::for_service(service),
+        }
     }
 
     /// The scope the node lives in.

@@ -281,6 +281,89 @@ fn disagreeing_capacities_are_a_clear_error() {
     swarm.assert_empty();
 }
 
+/// The world tick's service as iceoryx2 has it: its subscriber and listener capacities.
+fn tick_service_capacity(node: &SwarmNode) -> (usize, usize) {
+    use iceoryx2::prelude::PortFactory as _;
+    let name = node
+        .scope()
+        .iceoryx_service_name(Service::WorldTick)
+        .expect("name");
+    let pubsub = node
+        .inner()
+        .service_builder(&name)
+        .publish_subscribe::<[RobotSlot]>()
+        .user_header::<WorldTick>()
+        .open()
+        .expect("open the tick's service");
+    let events = node
+        .inner()
+        .service_builder(&name)
+        .event()
+        .open()
+        .expect("open the tick's events");
+    (
+        pubsub.static_config().max_subscribers(),
+        events.static_config().max_listeners(),
+    )
+}
+
+#[test]
+fn a_swarm_sizes_its_services_and_any_process_opens_them() {
+    let swarm = TestSwarm::new("sized");
+    {
+        // A swarm of 4 creates the tick's service for 4 robots, not for MAX_ROBOTS: every
+        // send walks every subscriber slot.
+        let world = SwarmNode::create(&swarm.scope, "world")
+            .expect("node")
+            .sized_for(4);
+        let ticks = world
+            .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, 4)
+            .expect("pub");
+        let want = TopicQos::for_swarm(Service::WorldTick, 4).max_subscribers;
+        assert_eq!(want, 2 * 4 + SPARE_PORTS);
+        assert_eq!(tick_service_capacity(&world), (want, want));
+        // An observer that does not know the size opens it, and so does a robot of it.
+        let observer = SwarmNode::create(&swarm.scope, "observer").expect("node");
+        let seen = observer
+            .slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)
+            .expect("an observer opens a service sized for 4");
+        let robot = SwarmNode::create(&swarm.scope, "robot-0")
+            .expect("node")
+            .sized_for(4);
+        let got = robot
+            .slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)
+            .expect("sub");
+        ticks
+            .send(&tick(1), &[RobotSlot::default(); 4])
+            .expect("send");
+        for sub in [&seen, &got] {
+            let (t, slots) = sub
+                .receive_latest_until(soon(), WaitStrategy::Block)
+                .expect("receive")
+                .expect("a tick");
+            assert_eq!((t.tick, slots.len()), (1, 4));
+        }
+    }
+    {
+        // Created by a process that does not know the size: sized for any swarm, and a
+        // sized process opens it.
+        let observer = SwarmNode::create(&swarm.scope, "observer").expect("node");
+        let _sub = observer
+            .slice_subscriber::<RobotSlot, WorldTick>(Service::WorldTick)
+            .expect("sub");
+        let any = TopicQos::for_service(Service::WorldTick).max_subscribers;
+        assert_eq!(any, 2 * MAX_ROBOTS + SPARE_PORTS);
+        assert_eq!(tick_service_capacity(&observer), (any, any));
+        let world = SwarmNode::create(&swarm.scope, "world")
+            .expect("node")
+            .sized_for(4);
+        world
+            .slice_publisher_sized::<RobotSlot, WorldTick>(Service::WorldTick, 4)
+            .expect("a sized world opens a service sized for any swarm");
+    }
+    swarm.assert_empty();
+}
+
 #[test]
 fn bad_swarm_ids_are_refused() {
     for bad in ["", "a/b", "a.b", "ä", &"x".repeat(65)] {

@@ -1,16 +1,25 @@
 //! Typed publish-subscribe topics, each paired with an event service of the same name.
 //!
-//! Capacities are explicit and sized for [`MAX_ROBOTS`] robots ([`TopicQos::for_service`]):
-//! iceoryx2's defaults (2 publishers, 8 subscribers, 20 nodes, buffer 2) would refuse the
-//! fifth robot. The service-level numbers must be identical in every process of a swarm (the
-//! creator fixes them; an opener asking for more gets [`IpcError::CapacityMismatch`]), which
-//! is why they come from one table; they do not depend on the swarm's size, so a process that
-//! does not know it (`swarm-ctl echo`, an observer) opens the same services. What grows with
-//! the swarm is per port: the world tick's and the map's slices are as long as the swarm and
-//! its map (the publisher's `initial_max_slice_len`, fixed at its creation, no reallocation:
-//! every reallocation step would multiply the bookkeeping iceoryx2 keeps per connection). Overflow is always the non-blocking kind: a full
-//! subscriber buffer loses its oldest sample, and a sender never waits for a receiver (a dead
-//! receiver must never stall the world).
+//! Capacities are explicit ([`TopicQos::for_swarm`]): iceoryx2's defaults (2 publishers, 8
+//! subscribers, 20 nodes, buffer 2) would refuse the fifth robot. The numbers that grow with
+//! the swarm (the world tick's and the map's subscribers, the robot states' publishers, …)
+//! are sized for the swarm's robots when a process that knows the swarm's size
+//! ([`SwarmNode::sized_for`]) creates the service, and for [`MAX_ROBOTS`] when a process
+//! that does not (`swarm-ctl echo`, an observer) does: iceoryx2 walks every potential
+//! connection of a port on each send (a publisher's subscribers, a listener list on each
+//! notification), so a world tick sized for 1,024 robots cost a swarm of 4 or 64 a pass over
+//! 2,056 connection slots per tick (BENCHMARKS.md, "A tick's cost: the messages"). A process
+//! opening an existing service asks only for what a swarm of one robot needs
+//! ([`TopicQos::to_open`]), so any process opens the services of a swarm of any size; the
+//! numbers that do not grow with the swarm (buffers, history, borrowed samples) must be the
+//! same in every process (the creator fixes them; an opener asking for more gets
+//! [`IpcError::CapacityMismatch`]), which is why they come from one table. What else grows
+//! with the swarm is per port: the world tick's and the map's slices are as long as the swarm
+//! and its map (the publisher's `initial_max_slice_len`, fixed at its creation, no
+//! reallocation: every reallocation step would multiply the bookkeeping iceoryx2 keeps per
+//! connection). Overflow is always the non-blocking kind: a full subscriber buffer loses its
+//! oldest sample, and a sender never waits for a receiver (a dead receiver must never stall the
+//! world).
 
 use std::fmt::Debug;
 use std::time::Instant;
@@ -75,30 +84,41 @@ pub struct TopicQos {
 }
 
 impl TopicQos {
-    /// The capacity table of the swarm's services.
+    /// The capacity table of the swarm's services, for a swarm of any size (up to
+    /// [`MAX_ROBOTS`] robots): what a process that does not know the swarm's size creates.
     pub const fn for_service(service: Service) -> Self {
-        const R: usize = MAX_ROBOTS;
+        Self::for_swarm(service, MAX_ROBOTS)
+    }
+
+    /// The capacity table for a swarm of `hunters` robots (1 to [`MAX_ROBOTS`]; beyond, as
+    /// for [`MAX_ROBOTS`]).
+    pub const fn for_swarm(service: Service, hunters: usize) -> Self {
+        let r = if hunters == 0 || hunters > MAX_ROBOTS {
+            MAX_ROBOTS
+        } else {
+            hunters
+        };
         const S: usize = SPARE_PORTS;
         // (publishers, subscribers, max buffer, history, this subscriber's buffer, slice len)
         let (publishers, subscribers, max_buffer, history, buffer, slice) = match service {
             // One world (plus a restarting one); every robot twice (restart overlap) + others.
             // History 1: a (re)started robot gets the current tick at once.
             // The slice is the swarm's slots: its length is set by the world at launch.
-            Service::WorldTick => (2, 2 * R + S, 8, 1, 4, 1),
+            Service::WorldTick => (2, 2 * r + S, 8, 1, 4, 1),
             // Every robot publishes; the world (twice: restart overlap), the launcher and
             // observers (live view, Foxglove, bridge, `swarm-ctl echo`) subscribe; robots
             // never do, so the subscribers do not grow with the swarm.
-            Service::RobotState => (2 * R, 2 * S, 8, 0, 4, 0),
+            Service::RobotState => (2 * r, 2 * S, 8, 0, 4, 0),
             // Published once (slice sized to the map); history keeps it for late joiners.
-            Service::Map => (2, 2 * R + S, 2, 1, 2, 1),
+            Service::Map => (2, 2 * r + S, 2, 1, 2, 1),
             // Trainer and recorder want every tick.
             Service::TargetState => (2, S, 64, 1, 16, 0),
-            Service::OracleTarget => (2, 2 * R + S, 4, 1, 2, 0),
+            Service::OracleTarget => (2, 2 * r + S, 4, 1, 2, 0),
             // The trainer must not lose transitions between its polls: 256 ticks of the
             // unpaced swarm outlast a scheduler delay of its receive thread on a loaded host
             // (576 B each: 1.2 MB of shared memory per robot at 8 subscribers; BENCHMARKS.md,
             // "The trainer's receive loop").
-            Service::Transition => (2 * R, S, 256, 0, 256, 0),
+            Service::Transition => (2 * r, S, 256, 0, 256, 0),
             // Newest weights in history: a restarted robot gets them at once.
             Service::PolicyWeights { .. } => (2, 4, 2, 1, 2, 16 * 1024),
             Service::ControlRequest => (S, 4, 8, 0, 8, 0),
@@ -107,7 +127,7 @@ impl TopicQos {
             Service::WorldHealth => (2, S, 2, 1, 2, 0),
             // Every process (robots twice) publishes its own; each publisher's newest is in
             // history, and every publisher has its own queue to a subscriber.
-            Service::Refusals => (2 * R + S, S, 2, 1, 2, 0),
+            Service::Refusals => (2 * r + S, S, 2, 1, 2, 0),
         };
         Self {
             max_publishers: publishers,
@@ -120,6 +140,22 @@ impl TopicQos {
             publisher_max_loans: 2,
             initial_max_slice_len: slice,
             grow_slices: !matches!(service, Service::WorldTick | Service::Map),
+        }
+    }
+
+    /// What a process asks of an existing `service`: no more publishers, subscribers and
+    /// nodes than a swarm of one robot needs (a swarm's creator may have sized it for fewer
+    /// robots than `self`), the rest as `self`.
+    pub const fn to_open(self, service: Service) -> Self {
+        let least = Self::for_swarm(service, 1);
+        const fn min(a: usize, b: usize) -> usize {
+            if a < b { a } else { b }
+        }
+        Self {
+            max_publishers: min(self.max_publishers, least.max_publishers),
+            max_subscribers: min(self.max_subscribers, least.max_subscribers),
+            max_nodes: min(self.max_nodes, least.max_nodes),
+            ..self
         }
     }
 }
@@ -227,18 +263,43 @@ fn with_retries<T>(
 fn open_event(
     node: &SwarmNode,
     name: &ServiceName,
+    service: Service,
     qos: &TopicQos,
 ) -> Result<EventFactory<ipc::Service>, IpcError> {
-    with_retries(name.as_str(), "event", || {
+    let open = qos.to_open(service);
+    let builder = |q: &TopicQos| {
         node.inner()
             .service_builder(name)
             .event()
-            .max_notifiers(qos.max_publishers)
-            .max_listeners(qos.max_subscribers)
-            .max_nodes(qos.max_nodes)
-            .open_or_create()
-            .map_err(|e| classify_event(e, name.as_str()))
+            .max_notifiers(q.max_publishers)
+            .max_listeners(q.max_subscribers)
+            .max_nodes(q.max_nodes)
+    };
+    with_retries(name.as_str(), "event", || {
+        match builder(&open).open() {
+            Ok(f) => Ok(f),
+            Err(EventOpenError::DoesNotExist) => builder(qos)
+                .create()
+                .map_err(EventOpenOrCreateError::EventCreateError),
+            Err(e) => Err(EventOpenOrCreateError::EventOpenError(e)),
+        }
+        .map_err(|e| classify_event(e, name.as_str()))
     })
+}
+
+/// Opens `service`'s publish-subscribe service asking for `open` (see
+/// [`TopicQos::to_open`]), or creates it with `create` when it does not exist.
+fn open_or_create_pubsub<F>(
+    open: impl FnOnce() -> Result<F, PublishSubscribeOpenError>,
+    create: impl FnOnce() -> Result<F, PublishSubscribeCreateError>,
+) -> Result<F, PublishSubscribeOpenOrCreateError> {
+    match open() {
+        Ok(f) => Ok(f),
+        Err(PublishSubscribeOpenError::DoesNotExist) => {
+            create().map_err(PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError)
+        }
+        Err(e) => Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(e)),
+    }
 }
 
 fn port_error(service: &str, port: &'static str, e: impl Debug) -> IpcError {
@@ -778,7 +839,7 @@ impl SwarmNode {
     where
         T: Debug + Copy + ZeroCopySend + 'static,
     {
-        self.publisher_with_qos(service, TopicQos::for_service(service))
+        self.publisher_with_qos(service, self.qos(service))
     }
 
     /// A publisher with explicit capacities (service-level fields must match every other
@@ -794,11 +855,14 @@ impl SwarmNode {
         let name = self.scope().iceoryx_service_name(service)?;
         let type_name = type_name_of::<T>();
         let factory = with_retries(name.as_str(), "publish-subscribe", || {
-            pubsub_builder!(self, &name, qos, T, ())
-                .open_or_create()
-                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+            let open = qos.to_open(service);
+            open_or_create_pubsub(
+                || pubsub_builder!(self, &name, open, T, ()).open(),
+                || pubsub_builder!(self, &name, qos, T, ()).create(),
+            )
+            .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
         })?;
-        let events = open_event(self, &name, &qos)?;
+        let events = open_event(self, &name, service, &qos)?;
         let publisher = factory
             .publisher_builder()
             .max_loaned_samples(qos.publisher_max_loans)
@@ -821,7 +885,7 @@ impl SwarmNode {
     where
         T: Debug + Copy + ZeroCopySend + 'static,
     {
-        self.subscriber_with_qos(service, TopicQos::for_service(service))
+        self.subscriber_with_qos(service, self.qos(service))
     }
 
     /// A subscriber with explicit capacities (e.g. a larger `subscriber_buffer` for a
@@ -837,11 +901,14 @@ impl SwarmNode {
         let name = self.scope().iceoryx_service_name(service)?;
         let type_name = type_name_of::<T>();
         let factory = with_retries(name.as_str(), "publish-subscribe", || {
-            pubsub_builder!(self, &name, qos, T, ())
-                .open_or_create()
-                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+            let open = qos.to_open(service);
+            open_or_create_pubsub(
+                || pubsub_builder!(self, &name, open, T, ()).open(),
+                || pubsub_builder!(self, &name, qos, T, ()).create(),
+            )
+            .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
         })?;
-        let events = open_event(self, &name, &qos)?;
+        let events = open_event(self, &name, service, &qos)?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(qos.subscriber_buffer)
@@ -869,7 +936,7 @@ impl SwarmNode {
         T: Debug + Copy + ZeroCopySend + 'static,
         H: Debug + Copy + Default + ZeroCopySend + 'static,
     {
-        self.slice_publisher_with_qos(service, TopicQos::for_service(service))
+        self.slice_publisher_with_qos(service, self.qos(service))
     }
 
     /// A publisher of `[T]` slices of at most `max_len` elements (the tick: the swarm's size;
@@ -885,7 +952,7 @@ impl SwarmNode {
     {
         let qos = TopicQos {
             initial_max_slice_len: max_len.max(1),
-            ..TopicQos::for_service(service)
+            ..self.qos(service)
         };
         self.slice_publisher_with_qos(service, qos)
     }
@@ -903,11 +970,14 @@ impl SwarmNode {
         let name = self.scope().iceoryx_service_name(service)?;
         let type_name = format!("[{}] + {}", type_name_of::<T>(), type_name_of::<H>());
         let factory = with_retries(name.as_str(), "publish-subscribe", || {
-            pubsub_builder!(self, &name, qos, [T], H)
-                .open_or_create()
-                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+            let open = qos.to_open(service);
+            open_or_create_pubsub(
+                || pubsub_builder!(self, &name, open, [T], H).open(),
+                || pubsub_builder!(self, &name, qos, [T], H).create(),
+            )
+            .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
         })?;
-        let events = open_event(self, &name, &qos)?;
+        let events = open_event(self, &name, service, &qos)?;
         let publisher = factory
             .publisher_builder()
             .max_loaned_samples(qos.publisher_max_loans)
@@ -943,7 +1013,7 @@ impl SwarmNode {
         T: Debug + Copy + ZeroCopySend + 'static,
         H: Debug + Copy + ZeroCopySend + 'static,
     {
-        self.slice_subscriber_with_qos(service, TopicQos::for_service(service))
+        self.slice_subscriber_with_qos(service, self.qos(service))
     }
 
     /// A slice subscriber with explicit capacities.
@@ -959,11 +1029,14 @@ impl SwarmNode {
         let name = self.scope().iceoryx_service_name(service)?;
         let type_name = format!("[{}] + {}", type_name_of::<T>(), type_name_of::<H>());
         let factory = with_retries(name.as_str(), "publish-subscribe", || {
-            pubsub_builder!(self, &name, qos, [T], H)
-                .open_or_create()
-                .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
+            let open = qos.to_open(service);
+            open_or_create_pubsub(
+                || pubsub_builder!(self, &name, open, [T], H).open(),
+                || pubsub_builder!(self, &name, qos, [T], H).create(),
+            )
+            .map_err(|e| classify_pubsub(e, name.as_str(), &type_name))
         })?;
-        let events = open_event(self, &name, &qos)?;
+        let events = open_event(self, &name, service, &qos)?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(qos.subscriber_buffer)

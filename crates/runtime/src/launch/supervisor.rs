@@ -786,7 +786,8 @@ impl Supervisor {
             &self.opts.scope,
             "launcher",
             SignalHandlingMode::Disabled,
-        )?;
+        )?
+        .sized_for(self.robots.len());
         self.token
             .write(&self.opts.scope)
             .map_err(|e| LaunchError::RunDir {

@@ -126,7 +126,8 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             crate::ipc::SignalHandlingMode::HandleTerminationRequests,
             &survey,
         )?
-    };
+    }
+    .sized_for(cfg.hunters);
     let ticks =
         node.slice_subscriber::<shm_layout::RobotSlot, shm_layout::WorldTick>(Service::WorldTick)?;
     let map_sub =

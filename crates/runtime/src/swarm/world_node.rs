@@ -98,7 +98,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let mut seen: Vec<Option<shm_layout::RobotState>> = vec![None; cfg.hunters];
     let mut was_alive: Vec<bool> = vec![true; cfg.hunters];
     // --- end recording ---
-    let node = SwarmNode::create(&opts.scope, "world")?;
+    let node = SwarmNode::create(&opts.scope, "world")?.sized_for(cfg.hunters);
     // The tick's slice is the swarm's slots, the map's its obstacles: both sized now, once.
     let tick_pub = node.slice_publisher_sized::<shm_layout::RobotSlot, shm_layout::WorldTick>(
         Service::WorldTick,
