@@ -14,7 +14,8 @@
 //! launcher, its children only).
 
 use std::cell::RefCell;
-use std::collections::HashMap;
+
+use rustc_hash::FxHashMap;
 
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::prelude::{CallbackProgression, ipc};
@@ -38,10 +39,13 @@ pub struct Sender {
 const MAX_KNOWN: usize = 1024;
 
 /// Publisher id → pid of its process, filled on first sight. A hash map: the world looks up
-/// every robot's state, and a list searched per sample cost O(N²) per tick.
+/// every robot's state, and a list searched per sample cost O(N²) per tick. Fx, not SipHash:
+/// the keys are port ids drawn by iceoryx2 in the publishing process and the map is bounded
+/// (`MAX_KNOWN`), so a keyed hash buys nothing, and SipHash showed in the world's profile
+/// (BENCHMARKS.md, "A tick's cost: the messages").
 #[derive(Debug, Default)]
 pub(crate) struct Senders {
-    known: RefCell<HashMap<UniquePublisherId, Option<u32>>>,
+    known: RefCell<FxHashMap<UniquePublisherId, Option<u32>>>,
 }
 
 impl Senders {
