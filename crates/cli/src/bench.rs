@@ -73,7 +73,8 @@ struct IpcArgs {
     #[arg(long)]
     swarm_id: Option<String>,
     /// Wait strategy of the iceoryx2 transport: auto (a spin while every process has a core,
-    /// else block), spin, block, or spin-then-block:<µs>
+    /// else a spin only while the host has no other work), spin, block, spin-then-block:<µs>,
+    /// or spin-while-idle:<µs>
     /// [default: the swarm's].
     #[arg(long)]
     iceoryx2_wait: Option<WaitStrategy>,
@@ -121,8 +122,9 @@ struct SwarmArgs {
     /// In-process runs per N (median reported).
     #[arg(long, default_value_t = 5)]
     sim_repeats: usize,
-    /// How the processes wait: auto (a spin while every process has a core, else block),
-    /// spin, block, or spin-then-block:<µs>.
+    /// How the processes wait: auto (a spin while every process has a core, else a spin only
+    /// while the host has no other work), spin, block, spin-then-block:<µs>, or
+    /// spin-while-idle:<µs>.
     #[arg(long, default_value_t = WaitStrategy::default())]
     wait: WaitStrategy,
     /// The world's area per hunter in m² (world and obstacle count grow with N at the

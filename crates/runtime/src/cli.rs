@@ -90,8 +90,9 @@ pub struct SwarmArgs {
     /// different ids never see each other. [A-Za-z0-9_-], at most 64 characters.
     #[arg(long, default_value = "default")]
     pub swarm_id: String,
-    /// How processes wait for messages: auto (a spin while every process has a core, else
-    /// block), spin, block, or spin-then-block:<µs>.
+    /// How processes wait for messages: auto (a spin while every process has a core, else a
+    /// spin only while the host has no other work), spin, block, spin-then-block:<µs>, or
+    /// spin-while-idle:<µs>.
     #[arg(long, default_value_t = crate::ipc::WaitStrategy::default())]
     pub wait: crate::ipc::WaitStrategy,
     /// Log lines on stderr as text or JSON (one object a line); which ones: RUST_LOG

@@ -18,6 +18,9 @@
 //! - `tick`: raised by the world after it sent each world tick; robots sleep on it;
 //! - `answers`: raised by each robot after it sent each state; the world sleeps on it;
 //! - `expected`: the value of `answers` at which the world wants to be woken;
+//! - `host_idle`: 1 while the world sees no other load on the host ([`super::HostLoad`]),
+//!   so that a process waiting with [`WaitStrategy::SpinWhileIdle`](super::WaitStrategy)
+//!   may spin before it sleeps; 0 (a fresh file, or a world that does not sample) blocks;
 //! - `counting[k]`: the pid of the process that raises `answers` for robot slot k.
 //!
 //! Invariants: a receiver reads its word *before* it polls its subscriber and sleeps only
@@ -65,7 +68,8 @@ struct Page {
     tick: AtomicU32,
     answers: AtomicU32,
     expected: AtomicU32,
-    _reserved: [AtomicU32; HEAD_WORDS - 6],
+    host_idle: AtomicU32,
+    _reserved: [AtomicU32; HEAD_WORDS - 7],
     counting: [AtomicU32; MAX_ROBOTS],
 }
 
@@ -78,14 +82,23 @@ pub struct TickClock {
     path: PathBuf,
 }
 
-/// One futex word of a clock: a value that only grows (wrapping), and the sleep on it.
+/// One futex word of a clock: a value that only grows (wrapping), and the sleep on it; with
+/// the clock's `host_idle` word, which says whether a waiter may spin first.
 #[derive(Debug, Clone, Copy)]
-pub struct ClockWord<'a>(&'a AtomicU32);
+pub struct ClockWord<'a> {
+    word: &'a AtomicU32,
+    host_idle: &'a AtomicU32,
+}
 
 impl ClockWord<'_> {
     /// The word's value now; read it before polling, then [`ClockWord::sleep`] on it.
     pub fn mark(&self) -> u32 {
-        self.0.load(Ordering::SeqCst)
+        self.word.load(Ordering::SeqCst)
+    }
+
+    /// Whether the world last saw the host free of other load ([`TickClock::set_host_idle`]).
+    pub fn host_idle(&self) -> bool {
+        self.host_idle.load(Ordering::Relaxed) == 1
     }
 
     /// Sleeps while the word still holds `mark`, at most `timeout` (a wake-up, a signal or a
@@ -100,7 +113,7 @@ impl ClockWord<'_> {
         let rc = unsafe {
             libc::syscall(
                 libc::SYS_futex,
-                self.0.as_ptr(),
+                self.word.as_ptr(),
                 libc::FUTEX_WAIT,
                 mark,
                 &ts as *const libc::timespec,
@@ -118,8 +131,8 @@ impl ClockWord<'_> {
     /// Raises the word by one and wakes up to `sleepers` processes sleeping on it; returns the
     /// new value.
     fn raise(&self, sleepers: i32) -> u32 {
-        let v = self.0.fetch_add(1, Ordering::SeqCst).wrapping_add(1);
-        wake(self.0, sleepers);
+        let v = self.word.fetch_add(1, Ordering::SeqCst).wrapping_add(1);
+        wake(self.word, sleepers);
         v
     }
 }
@@ -196,6 +209,8 @@ impl TickClock {
         // The pid before the magic: a file with the magic and no live pid is abandoned
         // (`remove_abandoned`).
         page.world_pid.store(std::process::id(), Ordering::SeqCst);
+        // Blocking until this world has sampled the host itself.
+        page.host_idle.store(0, Ordering::Relaxed);
         page.version.store(CLOCK_VERSION, Ordering::SeqCst);
         page.magic.store(CLOCK_MAGIC, Ordering::SeqCst);
         Ok(clock)
@@ -306,12 +321,27 @@ impl TickClock {
 
     /// The word robots sleep on: raised once per world tick.
     pub fn tick(&self) -> ClockWord<'_> {
-        ClockWord(&self.page().tick)
+        self.word(&self.page().tick)
     }
 
     /// The word the world sleeps on: raised once per robot state.
     pub fn answers(&self) -> ClockWord<'_> {
-        ClockWord(&self.page().answers)
+        self.word(&self.page().answers)
+    }
+
+    fn word<'a>(&'a self, word: &'a AtomicU32) -> ClockWord<'a> {
+        ClockWord {
+            word,
+            host_idle: &self.page().host_idle,
+        }
+    }
+
+    /// The world: whether it sees the host free of other load, for every waiter on this
+    /// clock ([`ClockWord::host_idle`]).
+    pub fn set_host_idle(&self, idle: bool) {
+        self.page()
+            .host_idle
+            .store(u32::from(idle), Ordering::Relaxed);
     }
 
     /// The world, after it sent a tick: it wants waking once `awaited` answers past `base`
@@ -322,7 +352,7 @@ impl TickClock {
         let page = self.page();
         page.expected
             .store(base.wrapping_add(awaited as u32), Ordering::SeqCst);
-        ClockWord(&page.tick).raise(i32::MAX);
+        self.word(&page.tick).raise(i32::MAX);
     }
 
     /// The world: `n` of the robots it waited for will not answer this tick (missed); the
@@ -413,6 +443,12 @@ mod tests {
         let again = TickClock::create(&swarm.scope).expect("create again");
         assert_eq!(again.tick().mark(), tick0.wrapping_add(1));
         assert!(again.counts(3, 77));
+        // The host-load verdict reaches every waiter's words.
+        assert!(!robot.tick().host_idle(), "a fresh clock blocks");
+        again.set_host_idle(true);
+        assert!(robot.tick().host_idle() && robot.answers().host_idle());
+        again.set_host_idle(false);
+        assert!(!robot.tick().host_idle());
         TickClock::remove(&swarm.scope);
         assert!(TickClock::open(&swarm.scope).is_none(), "removed");
     }

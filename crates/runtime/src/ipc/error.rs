@@ -182,10 +182,10 @@ pub enum IpcError {
         source: ServiceListError,
     },
 
-    /// A wait strategy's text form is not `auto`, `spin`, `block` or
-    /// `spin-then-block:<µs>`.
+    /// A wait strategy's text form is not `auto`, `spin`, `block`, `spin-then-block:<µs>` or
+    /// `spin-while-idle:<µs>`.
     #[error(
-        "invalid wait strategy {text:?}: expected auto, spin, block or spin-then-block:<microseconds>"
+        "invalid wait strategy {text:?}: expected auto, spin, block, spin-then-block:<microseconds> or spin-while-idle:<microseconds>"
     )]
     InvalidWaitStrategy {
         /// The text given.

@@ -21,12 +21,15 @@
 //!
 //! Wait strategy: [`WaitStrategy::default`] is [`WaitStrategy::Auto`], which each swarm
 //! process resolves for the swarm's size: a 50 µs spin before blocking while the world and
-//! its robots are at most [`AUTO_SPIN_PROCESSES_PER_CORE`] per core, blocking beyond (figures
-//! in BENCHMARKS.md, "Fan-out and fan-in at scale (issue 18 item 3)" and "A tick's cost: the
-//! floor of one process per robot").
+//! its robots are at most [`AUTO_SPIN_PROCESSES_PER_CORE`] per core; beyond,
+//! [`WaitStrategy::SpinWhileIdle`]: the same spin while the world sees no other work on the
+//! host ([`HostLoad`], published in the tick clock), blocking otherwise (figures in
+//! BENCHMARKS.md, "A tick's cost: the floor of one process per robot" and "A tick's cost:
+//! the messages").
 
 mod clock;
 mod error;
+mod host_load;
 mod node;
 mod scope;
 mod sender;
@@ -39,6 +42,7 @@ mod tests;
 
 pub use clock::{CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock};
 pub use error::IpcError;
+pub use host_load::{CpuTimes, HostLoad, NICE_SHARE_MAX, WINDOW as HOST_LOAD_WINDOW, idle_between};
 pub use node::SwarmNode;
 pub use scope::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, Survey, SwarmScope, node_name_prefix,

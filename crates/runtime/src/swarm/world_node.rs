@@ -173,6 +173,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     // The world and its robots share the host's cores (`WaitStrategy::Auto`). Resolved once:
     // it reads the host's CPU quota from cgroup files.
     let wait = opts.wait.resolve(opts.cfg.hunters + 1);
+    // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`).
+    let mut host_load =
+        matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(crate::ipc::HostLoad::new);
     loop {
         if term.requested() {
             stopped = true;
@@ -285,6 +288,9 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
             busy_s += (sent_at - t).as_secs_f64();
         }
         tick_info.header = header;
+        if let (Some(load), Some(c)) = (&mut host_load, &clock) {
+            c.set_host_idle(load.poll(sent_at));
+        }
         tick_to_shm(&tick, &mut tick_info, &mut tick_slots);
         let answers_before = clock.as_ref().map(|c| c.answers().mark());
         tick_pub.send(&tick_info, &tick_slots)?;
