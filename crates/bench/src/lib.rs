@@ -24,6 +24,7 @@
 //!   checks only that the report is complete and its numbers finite and positive.
 
 pub mod bridge;
+pub mod bridge_floor;
 pub mod child;
 pub mod fanout;
 pub mod floor;

@@ -72,6 +72,31 @@ pub struct HopSummary {
     pub p99_us: f64,
 }
 
+impl HopSummary {
+    /// The percentiles (nearest rank) of durations in nanoseconds; all zero for none.
+    pub fn of(ns: &mut [u32]) -> HopSummary {
+        if ns.is_empty() {
+            return HopSummary {
+                samples: 0,
+                p50_us: 0.0,
+                p90_us: 0.0,
+                p99_us: 0.0,
+            };
+        }
+        ns.sort_unstable();
+        let at = |q: f64| {
+            let i = ((ns.len() - 1) as f64 * q).round() as usize;
+            f64::from(ns[i.min(ns.len() - 1)]) / 1e3
+        };
+        HopSummary {
+            samples: ns.len() as u64,
+            p50_us: at(0.5),
+            p90_us: at(0.9),
+            p99_us: at(0.99),
+        }
+    }
+}
+
 /// The recorded durations, by service (topic name tail, e.g. `world/tick`) and hop.
 #[derive(Debug, Clone, Default)]
 pub struct HopLog {
@@ -103,20 +128,9 @@ impl HopLog {
             .flat_map(|(service, hops)| hops.iter().map(move |(hop, v)| (service, hop, v)))
             .filter(|(_, _, v)| !v.is_empty())
             .map(|(service, hop, v)| {
-                let mut s = v.clone();
-                s.sort_unstable();
-                let at = |q: f64| {
-                    let i = ((s.len() - 1) as f64 * q).round() as usize;
-                    f64::from(s[i.min(s.len() - 1)]) / 1e3
-                };
                 (
                     format!("{service}/{}", hop.name()),
-                    HopSummary {
-                        samples: s.len() as u64,
-                        p50_us: at(0.5),
-                        p90_us: at(0.9),
-                        p99_us: at(0.99),
-                    },
+                    HopSummary::of(&mut v.clone()),
                 )
             })
             .collect()

@@ -27,17 +27,27 @@
 //!   tick clock; on a robots' host the bridge ticks a clock of its own for its robots, as a
 //!   world does (`WakeBy`). Only the wake-ups change: every message still goes through
 //!   iceoryx2 and every check above.
+//! - **One write per message.** Zenoh runs its low-latency transport (the putting thread
+//!   writes to the socket) on one runtime thread per bridge (`role::ZENOH_RUNTIME`); a
+//!   message over a frame ([`MAX_MESSAGE`]) goes in ordered parts and is injected only when
+//!   whole ([`parts`]). The bridge's threads run at [`sched::Priority::DEFAULT`] where the
+//!   host allows it, so a tick or a state is not left waiting for a core behind robots.
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
 pub mod hops;
 pub mod inbound;
 pub mod netns;
+pub mod parts;
+pub mod probe;
 pub mod role;
 mod run;
+pub mod sched;
 pub mod wire;
 
-pub use run::{BridgeOptions, BridgeStats, InjectIn, RESEND_AFTER, WakeBy, run_bridge};
+pub use run::{
+    BridgeOptions, BridgeStats, InjectIn, MAX_MESSAGE, RESEND_AFTER, WakeBy, run_bridge,
+};
 
 use hfc_runtime::ipc::IpcError;
 

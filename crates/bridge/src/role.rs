@@ -10,10 +10,12 @@
 //! ([`crate::hops`]), are written to as JSON; [`ZENOH_ENV`] sets Zenoh configuration entries
 //! after the bridge's own, as `key=json5;key=json5` (e.g.
 //! `transport/unicast/lowlatency=true`), [`INJECT_ENV`] where messages from Zenoh are
-//! injected ([`crate::InjectIn`]) and [`WAKE_ENV`] what wakes the bus side
-//! ([`crate::WakeBy`]), for tuning without a rebuild.
+//! injected ([`crate::InjectIn`]), [`WAKE_ENV`] what wakes the bus side
+//! ([`crate::WakeBy`]) and [`PRIORITY_ENV`] the bridge's CPU priority
+//! ([`crate::sched::Priority`]), for tuning without a rebuild.
 
 use crate::inbound::LocalParts;
+use crate::sched::Priority;
 use crate::{BridgeError, BridgeOptions, InjectIn, WakeBy, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
@@ -27,6 +29,31 @@ pub const ZENOH_ENV: &str = "HFC_BRIDGE_ZENOH";
 pub const INJECT_ENV: &str = "HFC_BRIDGE_INJECT";
 /// What wakes the bridge's bus side: `clock` or `listener` ([`crate::WakeBy`]).
 pub const WAKE_ENV: &str = "HFC_BRIDGE_WAKE";
+/// The bridge's CPU priority: `normal`, `nice:N` or `fifo:N` ([`crate::sched::Priority`]).
+pub const PRIORITY_ENV: &str = "HFC_BRIDGE_PRIORITY";
+
+/// Zenoh's thread pools for a bridge, as Zenoh reads them from `ZENOH_RUNTIME` (RON): one
+/// runtime with one worker thread that every other runtime hands over to, instead of six
+/// threads (two receive workers, transmit, application, network, acceptor). On a host whose
+/// cores the swarm's processes already share, each extra thread on a message's way is one
+/// more wake-up and context switch (BENCHMARKS.md, "Across hosts", the Zenoh hop); with the
+/// low-latency transport the bridge's own threads write to the socket themselves, so the one
+/// worker only reads.
+pub const ZENOH_RUNTIME: &str = "(rx:(worker_threads:1),app:(handover:rx),acc:(handover:rx),\
+                                  net:(handover:rx),tx:(handover:rx))";
+
+/// Sets `ZENOH_RUNTIME` to [`ZENOH_RUNTIME`] unless the environment already names one (a
+/// value given is kept, for trials).
+///
+/// # Safety
+/// Changes the process environment: call it before any thread is started (no other thread
+/// may read or write the environment at the same time).
+pub unsafe fn default_zenoh_runtime() {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // SAFETY: the caller guarantees no other thread exists yet.
+        unsafe { std::env::set_var("ZENOH_RUNTIME", ZENOH_RUNTIME) };
+    }
+}
 
 /// The `key=value` entries of [`ZENOH_ENV`]'s text (empty parts are skipped).
 pub fn zenoh_overrides(text: &str) -> Result<Vec<(String, String)>, String> {
@@ -84,6 +111,8 @@ enum Host {
 
 /// The bridge role's entry point (`swarm-bridge` and the launcher's bridge child).
 pub fn main() -> ExitCode {
+    // SAFETY: first thing in the bridge's process, before any thread is started.
+    unsafe { default_zenoh_runtime() };
     hfc_runtime::launch::role::set_process_name("swarm-bridge");
     let args = Args::parse();
     let _log = args.swarm.init_logs("bridge", 0);
@@ -133,6 +162,24 @@ pub fn main() -> ExitCode {
         },
         Err(_) => WakeBy::default(),
     };
+    let (priority, asked) = match std::env::var(PRIORITY_ENV) {
+        Ok(text) => match text.parse::<Priority>() {
+            Ok(p) => (p, true),
+            Err(e) => {
+                eprintln!("swarm-bridge: {PRIORITY_ENV}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT as u8);
+            }
+        },
+        Err(_) => (Priority::DEFAULT, false),
+    };
+    // Before the Zenoh session: its threads inherit it. Without the privilege the bridge
+    // still works, at the priority it was started with; only a priority asked for by name
+    // says so.
+    if let Err(e) = priority.apply()
+        && asked
+    {
+        eprintln!("swarm-bridge: {e}; running at the inherited priority");
+    }
     let opts = BridgeOptions {
         scope,
         listen: args.listen,

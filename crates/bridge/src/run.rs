@@ -17,6 +17,7 @@ use zenoh::sample::Locality;
 use super::BridgeError;
 use super::hops::{Hop, HopLog, HopSummary, TickMarks};
 use super::inbound::{Inbound, LocalParts};
+use super::parts::{self, Part, Reassembly};
 use super::wire::{self, FORWARDED, Reject, Wire};
 use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
@@ -33,12 +34,11 @@ use shm_layout::header::SENDER_BRIDGE;
 /// nothing new came for this long: a host that (re)connects gets the current state.
 pub const RESEND_AFTER: Duration = Duration::from_millis(200);
 
-/// The largest message the bridge puts on Zenoh's low-latency transport, which cannot
-/// fragment: a batch (65,535 bytes) less room for Zenoh's framing, the key and the
+/// The largest message the bridge puts on Zenoh's low-latency transport in one piece, which
+/// cannot fragment: a batch (65,535 bytes) less room for Zenoh's framing, the key and the
 /// attachment. A world tick is 56 + 20·N bytes (20.5 kB at N = 1024); a map has
-/// 64 + 20 bytes per obstacle, so a map of more than ~3,200 obstacles does not fit and is
-/// not sent (an error says so; Zenoh's default transport carries it:
-/// `HFC_BRIDGE_ZENOH='transport/unicast/lowlatency=false;transport/unicast/qos/enabled=true'`).
+/// 64 + 20 bytes per obstacle, so a map of more than ~3,200 obstacles is larger and goes out
+/// in parts ([`crate::parts`]).
 pub const MAX_MESSAGE: usize = 64 * 1024 - 1024;
 
 /// How long a thread waits for traffic before it looks at the stop flag again.
@@ -80,9 +80,11 @@ pub struct BridgeStats {
     pub loops_prevented: u64,
     /// Local samples not exported because a process outside the swarm published them.
     pub strangers_not_exported: u64,
-    /// Local samples not put on Zenoh because the low-latency transport cannot carry them
-    /// (`MAX_MESSAGE`), by service.
-    pub too_large: BTreeMap<String, u64>,
+    /// Local samples put on Zenoh in parts because the low-latency transport cannot carry
+    /// them whole (`MAX_MESSAGE`), by service.
+    pub split: BTreeMap<String, u64>,
+    /// Split messages from Zenoh dropped because a part was missing or out of place.
+    pub parts_dropped: u64,
     /// Per-hop times by `<service>/<hop>` ([`crate::hops`]).
     pub hops: BTreeMap<String, HopSummary>,
 }
@@ -94,7 +96,7 @@ struct Shared {
     wait: WaitStrategy,
     local: LocalParts,
     bridge_id: u64,
-    /// Zenoh's low-latency transport is configured: messages above [`MAX_MESSAGE`] are not put.
+    /// Zenoh's low-latency transport is configured: messages above [`MAX_MESSAGE`] go in parts.
     lowlatency: bool,
     wake_by: WakeBy,
     /// On a robots' host with [`WakeBy::Clock`]: the tick clock this bridge ticks for the
@@ -130,7 +132,7 @@ fn index_of(service: Service) -> usize {
     FORWARDED.iter().position(|s| *s == service).unwrap_or(0)
 }
 
-fn zenoh_err(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeError {
+pub(crate) fn zenoh_err(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeError {
     let what = what.into();
     move |e| BridgeError::Zenoh {
         what,
@@ -139,6 +141,15 @@ fn zenoh_err(what: impl Into<String>) -> impl FnOnce(zenoh::Error) -> BridgeErro
 }
 
 fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
+    session_config(&opts.listen, &opts.connect, &opts.zenoh_overrides)
+}
+
+/// A bridge's Zenoh configuration: peer mode, only the endpoints given, then `overrides`.
+pub(crate) fn session_config(
+    listen: &[String],
+    connect: &[String],
+    overrides: &[(String, String)],
+) -> Result<zenoh::Config, BridgeError> {
     let mut c = zenoh::Config::default();
     let mut set = |key: &str, value: String| {
         c.insert_json5(key, &value)
@@ -152,16 +163,20 @@ fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
     // Only the endpoints given: no multicast discovery on whatever network the host has.
     set("scouting/multicast/enabled", "false".into())?;
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    set("listen/endpoints", list(&opts.listen))?;
-    set("connect/endpoints", list(&opts.connect))?;
-    // Zenoh's low-latency transport (a put writes to the socket on the calling thread
-    // instead of queueing for the transmit thread) stays off: it took 80–170 µs off the
-    // split round trip but one split hunt in nine with it ended with another trajectory
-    // than the single-host one (BENCHMARKS.md, "Across hosts"), and it cannot fragment
-    // ([`MAX_MESSAGE`]). `HFC_BRIDGE_ZENOH` turns it on for trials.
+    set("listen/endpoints", list(listen))?;
+    set("connect/endpoints", list(connect))?;
+    // Zenoh's low-latency transport: a put writes to the socket on the calling thread
+    // instead of waking Zenoh's transmit thread, one thread wake-up less per message and
+    // direction (BENCHMARKS.md, "Across hosts", `swarm bench bridge` and `bridge-floor`).
+    // It has no QoS (priorities) and cannot fragment: larger messages go in parts
+    // ([`MAX_MESSAGE`], [`crate::parts`]). Every bridge of a swarm must agree on it;
+    // `HFC_BRIDGE_ZENOH='transport/unicast/lowlatency=false;transport/unicast/qos/enabled=true'`
+    // gives Zenoh's default transport.
+    set("transport/unicast/lowlatency", "true".into())?;
+    set("transport/unicast/qos/enabled", "false".into())?;
     // A peer that is not up yet, or a cut link, is retried forever (zenoh's peer default:
     // every 1 s, backing off to 4 s).
-    for (key, value) in &opts.zenoh_overrides {
+    for (key, value) in overrides {
         set(key, value.clone())?;
     }
     Ok(c)
@@ -274,8 +289,15 @@ fn declare_publisher(
     service: Service,
 ) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
     let key = wire::key_of(shared.scope.swarm_id(), service)?;
-    shared
-        .session
+    declare_publisher_on(&shared.session, key)
+}
+
+/// A publisher with the bridge's settings on `key`.
+pub(crate) fn declare_publisher_on(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
+    session
         .declare_publisher(key.clone())
         // Never wait on a slow or cut link: a lost tick is resent, a lost state is a miss.
         .congestion_control(CongestionControl::Drop)
@@ -285,9 +307,9 @@ fn declare_publisher(
         .map_err(zenoh_err(format!("publisher on {key}")))
 }
 
-/// Puts `bytes` with this bridge's attachment (send time `sent_ns`), unless the low-latency
-/// transport cannot carry them ([`MAX_MESSAGE`]): then says so on stderr, once per service
-/// and bridge, and counts it in [`BridgeStats::too_large`].
+/// Puts `bytes` with this bridge's attachment (send time `sent_ns`); on the low-latency
+/// transport a message over [`MAX_MESSAGE`] goes as consecutive parts ([`crate::parts`]),
+/// counted in [`BridgeStats::split`].
 fn put_checked(
     shared: &Shared,
     publisher: &zenoh::pubsub::Publisher<'static>,
@@ -295,28 +317,25 @@ fn put_checked(
     bytes: &[u8],
     sent_ns: u64,
 ) {
-    if shared.lowlatency && bytes.len() > MAX_MESSAGE {
-        let mut first = false;
-        shared.count(|s| {
-            let n = s.too_large.entry(topic_name(service)).or_default();
-            first = *n == 0;
-            *n += 1;
-        });
-        if first {
-            eprintln!(
-                "swarm-bridge: a {} message of {} bytes is over the {MAX_MESSAGE} bytes Zenoh's \
-                 low-latency transport carries and is not sent; run the bridges with \
-                 HFC_BRIDGE_ZENOH='transport/unicast/lowlatency=false;\
-                 transport/unicast/qos/enabled=true'",
-                topic_name(service),
-                bytes.len()
-            );
-        }
+    // A put fails only when the session is closing; the stop flag ends the loop then.
+    if !shared.lowlatency || bytes.len() <= MAX_MESSAGE {
+        let a = wire::attachment(shared.bridge_id, sent_ns);
+        let _ = publisher.put(bytes.to_vec()).attachment(&a[..]).wait();
         return;
     }
-    let a = wire::attachment(shared.bridge_id, sent_ns);
-    // A put fails only when the session is closing; the stop flag ends the loop then.
-    let _ = publisher.put(bytes.to_vec()).attachment(&a[..]).wait();
+    let count = bytes.len().div_ceil(MAX_MESSAGE) as u32;
+    for (index, part) in parts::split(bytes, MAX_MESSAGE).enumerate() {
+        let a = wire::part_attachment(shared.bridge_id, sent_ns, index as u32, count);
+        if publisher
+            .put(part.to_vec())
+            .attachment(&a[..])
+            .wait()
+            .is_err()
+        {
+            return;
+        }
+    }
+    shared.count(|s| *s.split.entry(topic_name(service)).or_default() += 1);
 }
 
 /// Ignores a wait interrupted by a signal (the stop flag decides).
@@ -823,6 +842,8 @@ impl std::str::FromStr for InjectIn {
 struct InjectSide {
     inj: Injectors,
     inbound: Inbound,
+    /// Split messages being put back together ([`crate::parts`]).
+    reassembly: Reassembly,
     refusals: RefusalReport,
     drops: BTreeMap<DropReason, u64>,
     last_connect: Instant,
@@ -856,6 +877,7 @@ fn import(shared: Arc<Shared>, mode: InjectIn) -> Result<(), BridgeError> {
             map: None,
         },
         inbound: Inbound::new(shared.local.clone()),
+        reassembly: Reassembly::default(),
         refusals,
         drops: BTreeMap::new(),
         last_connect: Instant::now(),
@@ -990,11 +1012,16 @@ fn handle(
         &s.node,
         &mut s.inj,
         &mut s.inbound,
+        &mut s.reassembly,
         swarm_id,
         sample,
     )?;
+    let dropped = s.reassembly.dropped;
+    shared.count(|s| s.parts_dropped = dropped);
     match outcome {
-        Ok((service, tick)) => {
+        // A part of a split message, kept until the last.
+        Ok(None) => {}
+        Ok(Some((service, tick))) => {
             let done_ns = monotonic_ns();
             let name = topic_name(service);
             let sent_ns = sample
@@ -1029,9 +1056,10 @@ fn inject_one(
     node: &SwarmNode,
     inj: &mut Injectors,
     inbound: &mut Inbound,
+    reassembly: &mut Reassembly,
     swarm_id: &str,
     sample: &zenoh::sample::Sample,
-) -> Result<Result<(Service, Option<u64>), Reject>, BridgeError> {
+) -> Result<Result<Option<(Service, Option<u64>)>, Reject>, BridgeError> {
     let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
         return Ok(Err(Reject::NotForwarded));
     };
@@ -1040,11 +1068,31 @@ fn inject_one(
         Ok(o) => o,
         Err(r) => return Ok(Err(r)),
     };
-    let bytes = sample.payload().to_bytes();
+    let payload = sample.payload().to_bytes();
+    let whole = match attachment.as_deref().and_then(parts::part_of) {
+        None => None,
+        Some((index, count)) => {
+            let part = Part {
+                origin,
+                sent_ns: attachment
+                    .as_deref()
+                    .and_then(wire::sent_ns_of)
+                    .unwrap_or(0),
+                index,
+                count,
+                bytes: &payload[..],
+            };
+            match reassembly.add(index_of(service), part) {
+                Some(whole) => Some(whole),
+                None => return Ok(Ok(None)),
+            }
+        }
+    };
+    let bytes: &[u8] = whole.as_deref().unwrap_or(&payload);
     // Well formed, then wanted here and from the bridge bound to its sender, then injected.
     let mut admit = |robot: u32| inbound.admit(service, robot, origin, Instant::now());
     let checked = match service {
-        Service::WorldTick => wire::tick_from_bytes(&bytes)
+        Service::WorldTick => wire::tick_from_bytes(bytes)
             .and_then(|t| fits(&inj.tick, t))
             .and_then(|t| admit(0).map(|()| t))
             .map(|(t, slots)| {
@@ -1055,16 +1103,16 @@ fn inject_one(
                 }
                 Ok(t.tick())
             }),
-        Service::RobotState => wire::from_bytes::<RobotState>(&bytes)
+        Service::RobotState => wire::from_bytes::<RobotState>(bytes)
             .and_then(|v| admit(v.header.robot_id).map(|()| v))
             .map(|v| {
                 inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))
                     .map(|()| v.tick())
             }),
-        Service::OracleTarget => wire::from_bytes::<OracleTarget>(&bytes)
+        Service::OracleTarget => wire::from_bytes::<OracleTarget>(bytes)
             .and_then(|v| admit(0).map(|()| v))
             .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v).map(|()| v.tick())),
-        _ => wire::map_from_bytes(&bytes)
+        _ => wire::map_from_bytes(bytes)
             .and_then(|m| fits(&inj.map, m))
             .and_then(|m| admit(0).map(|()| m))
             .map(|(info, obstacles)| {
@@ -1072,7 +1120,7 @@ fn inject_one(
             }),
     };
     match checked {
-        Ok(sent) => Ok(Ok((service, sent?))),
+        Ok(sent) => Ok(Ok(Some((service, sent?)))),
         Err(r) => Ok(Err(r)),
     }
 }

@@ -180,6 +180,23 @@ pub fn attachment(bridge_id: u64, sent_ns: u64) -> [u8; 20] {
     a
 }
 
+/// The attachment of one part of a split message ([`crate::parts`]): the [`attachment`], then
+/// the part's index and the part count (`u32`, little-endian each).
+pub fn part_attachment(bridge_id: u64, sent_ns: u64, index: u32, count: u32) -> [u8; 28] {
+    let mut a = [0u8; 28];
+    a[..20].copy_from_slice(&attachment(bridge_id, sent_ns));
+    a[20..24].copy_from_slice(&index.to_le_bytes());
+    a[24..].copy_from_slice(&count.to_le_bytes());
+    a
+}
+
+/// The part index and count a [`part_attachment`] carries (`None` for a whole message).
+pub fn part_index_of(attachment: &[u8]) -> Option<(u32, u32)> {
+    let index: [u8; 4] = attachment.get(20..24)?.try_into().ok()?;
+    let count: [u8; 4] = attachment.get(24..28)?.try_into().ok()?;
+    Some((u32::from_le_bytes(index), u32::from_le_bytes(count)))
+}
+
 /// The send time an [`attachment`] carries (`None` for a bare origin marker).
 pub fn sent_ns_of(attachment: &[u8]) -> Option<u64> {
     let t: [u8; 8] = attachment.get(12..20)?.try_into().ok()?;
@@ -189,10 +206,10 @@ pub fn sent_ns_of(attachment: &[u8]) -> Option<u64> {
 /// The bridge that sent a message with `attachment`, if bridge `own_id` may inject it: it
 /// must carry another bridge's marker (a message without one did not come from a bridge and
 /// one with ours is our own coming back); the marker may be followed by a send time
-/// ([`attachment`]).
+/// ([`attachment`]) and a part's place ([`part_attachment`]).
 pub fn accept_origin(attachment: Option<&[u8]>, own_id: u64) -> Result<u64, Reject> {
     match attachment {
-        Some(a) if (a.len() == 12 || a.len() == 20) && &a[..4] == b"HFCB" => {
+        Some(a) if matches!(a.len(), 12 | 20 | 28) && &a[..4] == b"HFCB" => {
             let mut id = [0u8; 8];
             id.copy_from_slice(&a[4..12]);
             let id = u64::from_le_bytes(id);
@@ -332,6 +349,12 @@ mod tests {
         assert_eq!(sent_ns_of(&timed), Some(12_345));
         assert_eq!(sent_ns_of(&mine), None);
         assert_eq!(accept_origin(Some(&timed[..19]), 7), Err(Reject::Unmarked));
+        let part = part_attachment(8, 12_345, 2, 5);
+        assert_eq!(accept_origin(Some(&part), 7), Ok(8));
+        assert_eq!(sent_ns_of(&part), Some(12_345));
+        assert_eq!(part_index_of(&part), Some((2, 5)));
+        assert_eq!(part_index_of(&timed), None);
+        assert_eq!(accept_origin(Some(&part[..27]), 7), Err(Reject::Unmarked));
     }
 
     #[test]

@@ -38,6 +38,9 @@ enum Benchmark {
     /// process with private /dev/shm and /tmp, everything between them over swarm-bridge)
     /// against the same hunt on one host. Needs root.
     Bridge(BridgeArgs),
+    /// Zenoh's own put() → callback between the bridge benchmark's two namespace hosts, with
+    /// the bridge's Zenoh settings: a ping-pong idle and beside single-host hunts. Needs root.
+    BridgeFloor(BridgeFloorArgs),
     /// In-process environment steps per second (4 hunters, 1 target, 4 obstacles), one
     /// environment on one core and vectorized over every core.
     Sim(SimArgs),
@@ -50,6 +53,9 @@ enum Benchmark {
     /// (internal) The far side of a benchmark, started by the benchmark itself.
     #[command(hide = true)]
     Child(ChildArgs),
+    /// (internal) One side of `bridge-floor`'s ping-pong, started by the benchmark itself.
+    #[command(hide = true)]
+    ZenohPeer(ZenohPeerArgs),
 }
 
 #[derive(clap::Args)]
@@ -183,6 +189,48 @@ struct BridgeArgs {
 }
 
 #[derive(clap::Args)]
+struct BridgeFloorArgs {
+    /// Rounds; each runs every variant idle and beside hunts (medians reported).
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
+    /// Timed messages per ping-pong.
+    #[arg(long, default_value_t = 2000)]
+    pings: usize,
+    /// Bytes per message (136: a 4-hunter world tick).
+    #[arg(long, default_value_t = 136)]
+    size: usize,
+    /// Pause between an answer and the next message, µs.
+    #[arg(long, default_value_t = 200)]
+    gap_us: u64,
+    /// Only idle, not also beside hunts.
+    #[arg(long)]
+    idle_only: bool,
+    /// A ping-pong per round with this environment for both peers, `NAME:VAR=VALUE …`
+    /// (repeatable; default: the build's defaults), as for `bench bridge`.
+    #[arg(long = "variant", value_name = "NAME:ENV")]
+    variants: Vec<bench::bridge::Variant>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct ZenohPeerArgs {
+    /// `ping` (listens, times) or `pong` (connects, answers).
+    role: String,
+    #[arg(long)]
+    listen: Vec<String>,
+    #[arg(long)]
+    connect: Vec<String>,
+    #[arg(long, default_value_t = 136)]
+    size: usize,
+    #[arg(long, default_value_t = 2000)]
+    pings: usize,
+    #[arg(long, default_value_t = 200)]
+    gap_us: u64,
+}
+
+#[derive(clap::Args)]
 struct SimArgs {
     /// Env steps per measurement.
     #[arg(long, default_value_t = 200_000)]
@@ -287,6 +335,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         Benchmark::Swarm(a) => swarm(a),
         Benchmark::Floor(a) => floor(a),
         Benchmark::Bridge(a) => bridge(a),
+        Benchmark::BridgeFloor(a) => bridge_floor(a),
+        Benchmark::ZenohPeer(a) => zenoh_peer(a),
         Benchmark::Sim(a) => sim(a),
         Benchmark::Learner(a) => learner(a),
         Benchmark::Report(a) => report(a),
@@ -475,6 +525,60 @@ fn bridge(a: BridgeArgs) -> Result<(), CliError> {
         }
     })?;
     json_or_table(a.json, &report, || bench::bridge::summary(&report))
+}
+
+fn bridge_floor(a: BridgeFloorArgs) -> Result<(), CliError> {
+    let mut opts = bench::bridge_floor::FloorOptions {
+        rounds: a.rounds,
+        pings: a.pings,
+        size: a.size,
+        gap: std::time::Duration::from_micros(a.gap_us),
+        beside_hunts: !a.idle_only,
+        ..Default::default()
+    };
+    if !a.variants.is_empty() {
+        opts.variants = a.variants;
+    }
+    if !a.json {
+        println!("{}", bench::MachineInfo::current());
+    }
+    let report = bench::bridge_floor::run(&opts, &mut |r| {
+        eprint!("{}", bench::bridge_floor::row(r));
+    })?;
+    json_or_table(a.json, &report, || bench::bridge_floor::summary(&report))
+}
+
+fn zenoh_peer(a: ZenohPeerArgs) -> Result<(), CliError> {
+    use hfc_bridge::probe::{ProbeOptions, run_ping, run_pong};
+    // The bridge's Zenoh threads, so the probe measures the bridge's Zenoh.
+    // SAFETY: this process runs only the probe; no thread has been started yet.
+    unsafe { hfc_bridge::role::default_zenoh_runtime() };
+    let zenoh_overrides = hfc_bridge::role::zenoh_overrides(
+        &std::env::var(hfc_bridge::role::ZENOH_ENV).unwrap_or_default(),
+    )
+    .map_err(BenchError::BadInput)?;
+    let opts = ProbeOptions {
+        listen: a.listen,
+        connect: a.connect,
+        zenoh_overrides,
+        size: a.size,
+        pings: a.pings,
+        warmup: a.pings / 10 + 1,
+        gap: std::time::Duration::from_micros(a.gap_us),
+    };
+    let failed = |e: hfc_bridge::BridgeError| BenchError::Child(format!("zenoh peer: {e}"));
+    match a.role.as_str() {
+        "ping" => {
+            let report = run_ping(&opts).map_err(failed)?;
+            json_or_table(true, &report, String::new)
+        }
+        "pong" => {
+            let stop = std::sync::atomic::AtomicBool::new(false);
+            run_pong(&opts, &stop).map_err(failed)?;
+            Ok(())
+        }
+        other => Err(BenchError::BadInput(format!("{other:?} is neither ping nor pong")).into()),
+    }
 }
 
 fn sim(a: SimArgs) -> Result<(), CliError> {

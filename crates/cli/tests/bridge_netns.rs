@@ -281,6 +281,12 @@ fn foreign_peer(ns: &str, endpoints: Vec<String>, id: &str, seed: u64) -> BTreeM
         c.insert_json5("mode", "\"peer\"").expect("mode");
         c.insert_json5("scouting/multicast/enabled", "false")
             .expect("scouting");
+        // The bridges' transport (`hfc_bridge` sets it): a peer on another one is not
+        // even let in, and this one must be, to try its messages.
+        c.insert_json5("transport/unicast/lowlatency", "true")
+            .expect("lowlatency");
+        c.insert_json5("transport/unicast/qos/enabled", "false")
+            .expect("qos");
         c.insert_json5(
             "connect/endpoints",
             &serde_json::to_string(&endpoints).unwrap(),
