@@ -115,11 +115,11 @@ fn session(opts: &ProbeOptions) -> Result<zenoh::Session, BridgeError> {
         .map_err(super::run::zenoh_err("opening the session"))
 }
 
+/// A subscriber and the messages its callback hands over, each with its arrival time.
+type Arrivals = (zenoh::pubsub::Subscriber<()>, Receiver<(Stamps, u64)>);
+
 /// Messages from Zenoh with their arrival time, handed from the callback to a plain thread.
-fn subscribe(
-    session: &zenoh::Session,
-    key: &'static str,
-) -> Result<(zenoh::pubsub::Subscriber<()>, Receiver<(Stamps, u64)>), BridgeError> {
+fn subscribe(session: &zenoh::Session, key: &'static str) -> Result<Arrivals, BridgeError> {
     let (tx, rx) = sync_channel::<(Stamps, u64)>(64);
     let sub = session
         .declare_subscriber(key)

@@ -1051,6 +1051,10 @@ fn handle(
     Ok(())
 }
 
+/// A message injected: its service and the tick it is of or answers. `None` in its place: a
+/// part of a split message, kept until the last.
+type Injected = (Service, Option<u64>);
+
 fn inject_one(
     shared: &Shared,
     node: &SwarmNode,
@@ -1059,7 +1063,7 @@ fn inject_one(
     reassembly: &mut Reassembly,
     swarm_id: &str,
     sample: &zenoh::sample::Sample,
-) -> Result<Result<Option<(Service, Option<u64>)>, Reject>, BridgeError> {
+) -> Result<Result<Option<Injected>, Reject>, BridgeError> {
     let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
         return Ok(Err(Reject::NotForwarded));
     };
