@@ -1189,6 +1189,9 @@ neighbour_range = 4.0
 goal_clip = 5.0
 # Also check each move against the other robots one tick ahead at their observed velocity.
 safety_filter = false
+# How an action a in [-1, 1]^2 becomes a velocity: "absolute" = a * max_speed, "residual" =
+# max_speed * (unit(Dp - pose) + a), a deviation from driving straight at Dp.
+action = "absolute"
 
 [train.reward]
 # Reward per metre of progress toward Dp, [0, 100].

@@ -7,7 +7,8 @@
 //! `ScenarioPool::episode_rng(pool_seed, k)`, so `reset(seed=k)` is the k-th draw of the
 //! trainer's stream. Observation: layout v1 of `hfc_core::maddpg::task` (`train.observation`);
 //! action: the actor's output in [−1, 1]², turned into a velocity by
-//! `task::command_velocity` (bounded, no overshoot, contact-free slide); reward: the task's
+//! `task::command_velocity` under `train.observation.action` (absolute or residual; bounded,
+//! no overshoot, contact-free slide); reward: the task's
 //! (`train.reward`); the episode is truncated after `world.ticks_per_iteration` ticks, never
 //! terminated (the task has no terminal state).
 //!
@@ -130,7 +131,11 @@ impl PlanEnv {
                 actions[2 * i].clamp(-1.0, 1.0),
                 actions[2 * i + 1].clamp(-1.0, 1.0),
             ];
-            self.velocities[i] = command_velocity(a, &self.episode.planner_input(i));
+            self.velocities[i] = command_velocity(
+                a,
+                &self.episode.planner_input(i),
+                self.cfg.train.observation.action,
+            );
         }
         let out = self.episode.step(&self.velocities, &self.cfg.train.reward);
         Ok((out.rewards, self.episode.is_over()))

@@ -29,5 +29,5 @@ pub use policy_file::{
     save_policy,
 };
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
-pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
+pub use task::{ActionMode, OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
 pub use train_config::TrainConfig;

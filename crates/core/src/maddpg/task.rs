@@ -14,10 +14,13 @@
 //!    `neighbour_range`, its position relative to ours / `neighbour_range` and its velocity as
 //!    observed between the last two ticks / `max_speed`; absent or farther robots give zeros.
 //!
-//! **Action**: the actor's 2-D tanh output a ∈ [−1, 1]² is the velocity a·max_speed, its
-//! length clamped to `max_speed` and to what reaches Dp this tick (no overshoot), then passed
-//! through the same contact-free slide as the baseline planners (`planner::slide_move`: move
-//! as far as free, slide the rest along the surface met) — [`command_velocity`].
+//! **Action**: the actor's 2-D tanh output a ∈ [−1, 1]² is turned into a velocity by the
+//! policy's [`ActionMode`]: `absolute` (the default) commands a·max_speed, `residual` commands
+//! max_speed·(unit(Dp − pose) + a), so a = 0 drives straight at Dp and the actor learns only
+//! the deviation from it. Either way the velocity's length is clamped to `max_speed` and to
+//! what reaches Dp this tick (no overshoot), then passed through the same contact-free slide
+//! as the baseline planners (`planner::slide_move`: move as far as free, slide the rest along
+//! the surface met) — [`command_velocity`].
 //!
 //! **Reward** per robot and tick ([`RewardConfig`]): `progress` × the decrease of the distance
 //! to Dp, − `path` × the distance it moved, − `contact` when its move stopped at a contact,
@@ -30,7 +33,9 @@
 //! Invariants: [`observe_into`] is a pure function of its inputs, sums in a fixed order and
 //! allocates nothing once its scratch has grown, so the same tick gives bit-identical
 //! observations in the simulator, in a robot process and in training. Every policy file stores
-//! the [`ObservationSpec`] and the layout version it was trained with; loading checks both.
+//! the [`ObservationSpec`] (action mode included) and the layout version it was trained with;
+//! loading checks both. Every place a policy acts turns its action into a move through
+//! [`action_velocity`] with the spec's mode, so an actor drives the same everywhere.
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
@@ -70,6 +75,34 @@ pub struct ObservationSpec {
     /// says how its actions were turned into moves in training. Default false (the policies
     /// of before this field).
     pub safety_filter: bool,
+    /// How the actor's action becomes a velocity ([`ActionMode`], [`action_velocity`]). Like
+    /// `safety_filter`, part of the action, stored here so that every policy file says how
+    /// its actions were turned into moves. Default `absolute` (the policies of before this
+    /// field; left out of the serialized spec when absolute, so older configs and policy files
+    /// serialize as they did).
+    #[serde(skip_serializing_if = "ActionMode::is_absolute")]
+    pub action: ActionMode,
+}
+
+/// How an action a ∈ [−1, 1]² becomes a velocity before the clamps and the slide
+/// ([`action_velocity`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionMode {
+    /// a·max_speed: the actor commands the velocity itself, so driving straight at Dp must be
+    /// learned (the policies of before the residual mode).
+    #[default]
+    Absolute,
+    /// max_speed·(unit(Dp − pose) + a): a residual on driving straight at Dp, so a = 0 is the
+    /// `straight` planner and the actor learns only the deviation near obstacles and robots.
+    Residual,
+}
+
+impl ActionMode {
+    /// Whether this is the default mode (serde leaves it out of a serialized spec).
+    pub fn is_absolute(&self) -> bool {
+        *self == ActionMode::Absolute
+    }
 }
 
 impl Default for ObservationSpec {
@@ -81,6 +114,7 @@ impl Default for ObservationSpec {
             neighbour_range: 4.0,
             goal_clip: 5.0,
             safety_filter: false,
+            action: ActionMode::Absolute,
         }
     }
 }
@@ -292,24 +326,43 @@ pub fn observe_into(
     }
 }
 
-/// The velocity an action commands (see the module doc): a·max_speed, no longer than
-/// `max_speed` nor than what reaches `dp` from `pose` in one tick of `dt`.
-pub fn action_velocity(action: [f32; 2], pose: Vec2, dp: Vec2, max_speed: f32, dt: f32) -> Vec2 {
+/// The velocity an action commands under `mode` (see the module doc): a·max_speed
+/// (absolute) or max_speed·(unit(dp − pose) + a) (residual; unit(0) = 0), no longer than
+/// `max_speed` nor than what reaches `dp` from `pose` in one tick of `dt`. A non-finite action
+/// commands standing still in either mode.
+pub fn action_velocity(
+    mode: ActionMode,
+    action: [f32; 2],
+    pose: Vec2,
+    dp: Vec2,
+    max_speed: f32,
+    dt: f32,
+) -> Vec2 {
     let a = Vec2::new(action[0], action[1]);
     if !a.is_finite() {
         return Vec2::ZERO;
     }
-    let reach = (dp - pose).length() / dt.max(f32::MIN_POSITIVE);
-    (a * max_speed)
-        .clamp_length_max(max_speed)
-        .clamp_length_max(reach)
+    let to_goal = dp - pose;
+    let reach = to_goal.length() / dt.max(f32::MIN_POSITIVE);
+    let v = match mode {
+        ActionMode::Absolute => a * max_speed,
+        ActionMode::Residual => (to_goal.normalize_or_zero() + a) * max_speed,
+    };
+    v.clamp_length_max(max_speed).clamp_length_max(reach)
 }
 
-/// The velocity command of an action for the robot `input` describes: [`action_velocity`],
-/// then the contact-free slide of the baseline planners, so the command never drives into
-/// what the robot sees at this tick.
-pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
-    let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
+/// The velocity command of an action for the robot `input` describes: [`action_velocity`]
+/// under `mode`, then the contact-free slide of the baseline planners, so the command never
+/// drives into what the robot sees at this tick.
+pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>, mode: ActionMode) -> Vec2 {
+    let v = action_velocity(
+        mode,
+        action,
+        input.pose,
+        input.dp,
+        input.max_speed,
+        input.dt,
+    );
     slide_move(input, v * input.dt) / input.dt
 }
 
@@ -345,7 +398,7 @@ pub fn command_velocity_observed(
         bodies: near.bodies(),
         ..*input
     };
-    command_velocity(action, &narrowed)
+    command_velocity(action, &narrowed, spec.action)
 }
 
 /// Reusable buffer of [`command_velocity_filtered`].
@@ -369,9 +422,16 @@ pub fn command_velocity_filtered(
     scratch: &mut FilterScratch,
 ) -> Vec2 {
     if !spec.safety_filter {
-        return command_velocity(action, input);
+        return command_velocity(action, input, spec.action);
     }
-    let v = action_velocity(action, input.pose, input.dp, input.max_speed, input.dt);
+    let v = action_velocity(
+        spec.action,
+        action,
+        input.pose,
+        input.dp,
+        input.max_speed,
+        input.dt,
+    );
     let b = &mut scratch.bodies;
     b.clear();
     b.extend_from_slice(input.bodies);
@@ -582,14 +642,89 @@ mod tests {
     #[test]
     fn action_is_bounded_and_never_overshoots() {
         let p = Vec2::ZERO;
-        let v = action_velocity([1.0, 1.0], p, Vec2::new(10.0, 10.0), 4.0, 0.1);
-        assert!((v.length() - 4.0).abs() < 1e-5);
-        let v = action_velocity([1.0, 0.0], p, Vec2::new(0.1, 0.0), 4.0, 0.1);
-        assert!((v.length() - 1.0).abs() < 1e-5, "{v}");
+        for mode in [ActionMode::Absolute, ActionMode::Residual] {
+            let v = action_velocity(mode, [1.0, 1.0], p, Vec2::new(10.0, 10.0), 4.0, 0.1);
+            assert!((v.length() - 4.0).abs() < 1e-5, "{mode:?} {v}");
+            let v = action_velocity(mode, [1.0, 0.0], p, Vec2::new(0.1, 0.0), 4.0, 0.1);
+            assert!((v.length() - 1.0).abs() < 1e-5, "{mode:?} {v}");
+            assert_eq!(
+                action_velocity(mode, [f32::NAN, 0.0], p, Vec2::X, 4.0, 0.1),
+                Vec2::ZERO
+            );
+            // At Dp nothing moves the robot away from it.
+            let v = action_velocity(mode, [0.7, -0.3], Vec2::X, Vec2::X, 4.0, 0.1);
+            assert_eq!(v, Vec2::ZERO, "{mode:?}");
+        }
+    }
+
+    #[test]
+    fn residual_action_is_a_deviation_from_straight() {
+        let (p, dp) = (Vec2::new(1.0, 1.0), Vec2::new(1.0, 9.0));
+        let r = |a| action_velocity(ActionMode::Residual, a, p, dp, 4.0, 0.1);
+        // a = 0 drives straight at Dp at full speed; in absolute mode it stands still.
+        assert_eq!(r([0.0, 0.0]), Vec2::new(0.0, 4.0));
         assert_eq!(
-            action_velocity([f32::NAN, 0.0], p, Vec2::X, 4.0, 0.1),
+            action_velocity(ActionMode::Absolute, [0.0, 0.0], p, dp, 4.0, 0.1),
             Vec2::ZERO
         );
+        // A sideways residual turns the move and keeps it at max_speed.
+        let v = r([1.0, 0.0]);
+        assert!(
+            (v.length() - 4.0).abs() < 1e-5 && v.x > 0.0 && v.y > 0.0,
+            "{v}"
+        );
+        assert!(
+            (v.x - v.y).abs() < 1e-5,
+            "45° between Dp and the residual: {v}"
+        );
+        // The opposite of Dp's direction stops the robot; half of it halves the speed.
+        assert_eq!(r([0.0, -1.0]), Vec2::ZERO);
+        assert!((r([0.0, -0.5]) - Vec2::new(0.0, 2.0)).length() < 1e-6);
+        // The straight planner's own command equals the residual mode's a = 0.
+        let m = map();
+        let bodies = [p];
+        let input = PlannerInput {
+            pose: p,
+            velocity: Vec2::ZERO,
+            dp,
+            bodies: &bodies,
+            map: &m,
+            radius: 0.25,
+            max_speed: 4.0,
+            dt: 0.1,
+            new_goal: false,
+        };
+        let spec = ObservationSpec {
+            action: ActionMode::Residual,
+            ..Default::default()
+        };
+        let mut f = FilterScratch::default();
+        let got = command_velocity_filtered([0.0, 0.0], &input, &spec, &[], &mut f);
+        let mut straight = crate::planner::straight::Straight;
+        let want = crate::planner::Planner::velocity(&mut straight, &input);
+        assert!(
+            (got - want).length() < 1e-5,
+            "{got} against straight's {want}"
+        );
+    }
+
+    #[test]
+    fn action_mode_is_stored_only_when_residual() {
+        let old = ObservationSpec::default();
+        let json = serde_json::to_string(&old).unwrap();
+        assert!(!json.contains("action"), "{json}");
+        let back: ObservationSpec = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.action, ActionMode::Absolute);
+        let res = ObservationSpec {
+            action: ActionMode::Residual,
+            ..Default::default()
+        };
+        let json = serde_json::to_string(&res).unwrap();
+        assert!(json.contains(r#""action":"residual""#), "{json}");
+        assert_eq!(serde_json::from_str::<ObservationSpec>(&json).unwrap(), res);
+        let bad = json.replace("residual", "sideways");
+        let err = serde_json::from_str::<ObservationSpec>(&bad).unwrap_err();
+        assert!(err.to_string().contains("sideways"), "{err}");
     }
 
     #[test]
@@ -607,7 +742,7 @@ mod tests {
             dt: 0.1,
             new_goal: true,
         };
-        let v = command_velocity([1.0, 1.0], &input);
+        let v = command_velocity([1.0, 1.0], &input, ActionMode::Absolute);
         let end = input.pose + v * 0.1;
         assert!(m.is_free(end, 0.25, 0.0), "{end}");
         assert!(v.y > 1.0, "slides north along the wall: {v}");

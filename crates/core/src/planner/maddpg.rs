@@ -3,8 +3,9 @@
 //!
 //! Each tick it builds the planning task's observation (`maddpg::task`: Dp, own velocity, a
 //! ring of range readings, the nearest robots with their velocities as observed between the
-//! last two ticks) and turns the actor's action into a velocity (`task::command_velocity`:
-//! bounded, no overshoot, and the same contact-free slide as the baseline planners).
+//! last two ticks) and turns the actor's action into a velocity under the policy's stored
+//! action mode (`task::command_velocity`: absolute or residual, bounded, no overshoot, and the
+//! same contact-free slide as the baseline planners).
 //! Inference is [`crate::maddpg::Actor::act`]: single-threaded, allocation-free, fixed
 //! summation order — so `swarm sim` and a robot process compute bit-identical commands from
 //! the same ticks.
