@@ -304,7 +304,10 @@ mod tests {
     use crate::world::map::Map;
 
     fn policy_in(dir: &Path) -> PathBuf {
-        let spec = ObservationSpec::default();
+        policy_with(dir, ObservationSpec::default())
+    }
+
+    fn policy_with(dir: &Path, spec: ObservationSpec) -> PathBuf {
         let actor = Actor::random(&[spec.obs_dim(), 16, 2], 1).unwrap();
         let path = dir.join("p.safetensors");
         let meta = PolicyMeta {
@@ -348,6 +351,52 @@ mod tests {
             out
         };
         assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn a_residual_policy_drives_its_action_as_a_deviation_from_straight() {
+        use crate::maddpg::ActionMode;
+        use crate::maddpg::task::{action_velocity, command_velocity_filtered};
+        let dir = tempfile::tempdir().unwrap();
+        let spec = ObservationSpec {
+            action: ActionMode::Residual,
+            safety_filter: true,
+            ..Default::default()
+        };
+        let policy = Arc::new(load(&policy_with(dir.path(), spec.clone())).unwrap());
+        assert_eq!(
+            policy.spec, spec,
+            "the mode is stored in the file and read back"
+        );
+        let map = Map::new(20.0, 20.0, vec![]);
+        let bodies = vec![Vec2::new(3.0, 3.0), Vec2::new(9.0, 9.5)];
+        let input = PlannerInput {
+            pose: bodies[0],
+            velocity: Vec2::ZERO,
+            dp: Vec2::new(3.2, 3.1),
+            bodies: &bodies,
+            map: &map,
+            radius: 0.25,
+            max_speed: 4.0,
+            dt: 0.1,
+            new_goal: true,
+        };
+        let mut p = MaddpgPlanner::new(policy.clone());
+        let v = p.velocity(&input);
+        let a = p.experience().unwrap().action;
+        let want = command_velocity_filtered(a, &input, &spec, &[], &mut FilterScratch::default());
+        assert_eq!(
+            v.to_array().map(f32::to_bits),
+            want.to_array().map(f32::to_bits)
+        );
+        let (pose, dp) = (input.pose, input.dp);
+        let r = action_velocity(ActionMode::Residual, a, pose, dp, 4.0, 0.1);
+        let abs = action_velocity(ActionMode::Absolute, a, pose, dp, 4.0, 0.1);
+        assert!(
+            (v - r).length() < 1e-5,
+            "free space: no slide ({v} against {r})"
+        );
+        assert!((r - abs).length() > 1e-3, "the modes differ: {r} {abs}");
     }
 
     #[test]
