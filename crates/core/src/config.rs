@@ -1192,6 +1192,9 @@ safety_filter = false
 # How an action a in [-1, 1]^2 becomes a velocity: "absolute" = a * max_speed, "residual" =
 # max_speed * (unit(Dp - pose) + a), a deviation from driving straight at Dp.
 action = "absolute"
+# Largest angle between a move and the direction to Dp, degrees, [0, 90]; a command beyond it
+# keeps its part toward Dp, its sideways part cut (pointing away: stop); 0 = no limit.
+max_turn = 0.0
 
 [train.reward]
 # Reward per metre of progress toward Dp, [0, 100].

@@ -7,7 +7,7 @@
 //! `ScenarioPool::episode_rng(pool_seed, k)`, so `reset(seed=k)` is the k-th draw of the
 //! trainer's stream. Observation: layout v1 of `hfc_core::maddpg::task` (`train.observation`);
 //! action: the actor's output in [−1, 1]², turned into a velocity by
-//! `task::command_velocity` under `train.observation.action` (absolute or residual; bounded,
+//! `task::command_velocity` under `train.observation` (its action mode and turn limit; bounded,
 //! no overshoot, contact-free slide); reward: the task's
 //! (`train.reward`); the episode is truncated after `world.ticks_per_iteration` ticks, never
 //! terminated (the task has no terminal state).
@@ -134,7 +134,7 @@ impl PlanEnv {
             self.velocities[i] = command_velocity(
                 a,
                 &self.episode.planner_input(i),
-                self.cfg.train.observation.action,
+                &self.cfg.train.observation,
             );
         }
         let out = self.episode.step(&self.velocities, &self.cfg.train.reward);

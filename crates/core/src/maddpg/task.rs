@@ -82,6 +82,14 @@ pub struct ObservationSpec {
     /// serialize as they did).
     #[serde(skip_serializing_if = "ActionMode::is_absolute")]
     pub action: ActionMode,
+    /// Largest angle between a commanded move and the direction to Dp, degrees
+    /// ([`action_velocity`]): a command beyond it keeps its component toward Dp and has its
+    /// sideways part cut to this angle; a command pointing away from Dp stops the robot.
+    /// Bounds the detour an action can ask for (the slide along a surface met is not
+    /// bounded). Range [0, 90]; 0 = no limit (default: the policies of before this field;
+    /// left out of the serialized spec when 0); 90 removes only the backward part.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub max_turn: f32,
 }
 
 /// How an action a ∈ [−1, 1]² becomes a velocity before the clamps and the slide
@@ -115,6 +123,7 @@ impl Default for ObservationSpec {
             goal_clip: 5.0,
             safety_filter: false,
             action: ActionMode::Absolute,
+            max_turn: 0.0,
         }
     }
 }
@@ -150,7 +159,8 @@ impl ObservationSpec {
         }
         positive("ray_range", self.ray_range, 100.0)?;
         positive("neighbour_range", self.neighbour_range, 100.0)?;
-        positive("goal_clip", self.goal_clip, 100.0)
+        positive("goal_clip", self.goal_clip, 100.0)?;
+        in_range("max_turn", self.max_turn, 90.0)
     }
 
     /// The unit direction of ray `k`.
@@ -326,12 +336,13 @@ pub fn observe_into(
     }
 }
 
-/// The velocity an action commands under `mode` (see the module doc): a·max_speed
-/// (absolute) or max_speed·(unit(dp − pose) + a) (residual; unit(0) = 0), no longer than
-/// `max_speed` nor than what reaches `dp` from `pose` in one tick of `dt`. A non-finite action
-/// commands standing still in either mode.
+/// The velocity an action commands under `spec.action` (see the module doc): a·max_speed
+/// (absolute) or max_speed·(unit(dp − pose) + a) (residual; unit(0) = 0); with
+/// `spec.max_turn` > 0 its angle to unit(dp − pose) cut to `max_turn` (the component toward
+/// Dp kept, none when negative); no longer than `max_speed` nor than what reaches `dp` from
+/// `pose` in one tick of `dt`. A non-finite action commands standing still in either mode.
 pub fn action_velocity(
-    mode: ActionMode,
+    spec: &ObservationSpec,
     action: [f32; 2],
     pose: Vec2,
     dp: Vec2,
@@ -344,19 +355,34 @@ pub fn action_velocity(
     }
     let to_goal = dp - pose;
     let reach = to_goal.length() / dt.max(f32::MIN_POSITIVE);
-    let v = match mode {
+    let u = to_goal.normalize_or_zero();
+    let mut v = match spec.action {
         ActionMode::Absolute => a * max_speed,
-        ActionMode::Residual => (to_goal.normalize_or_zero() + a) * max_speed,
+        ActionMode::Residual => (u + a) * max_speed,
     };
+    if spec.max_turn > 0.0 {
+        let along = v.dot(u).max(0.0);
+        let side = v - u * v.dot(u);
+        let limit = if spec.max_turn >= 90.0 {
+            f32::INFINITY
+        } else {
+            along * spec.max_turn.to_radians().tan()
+        };
+        v = u * along + side.clamp_length_max(limit);
+    }
     v.clamp_length_max(max_speed).clamp_length_max(reach)
 }
 
 /// The velocity command of an action for the robot `input` describes: [`action_velocity`]
-/// under `mode`, then the contact-free slide of the baseline planners, so the command never
+/// under `spec`, then the contact-free slide of the baseline planners, so the command never
 /// drives into what the robot sees at this tick.
-pub fn command_velocity(action: [f32; 2], input: &PlannerInput<'_>, mode: ActionMode) -> Vec2 {
+pub fn command_velocity(
+    action: [f32; 2],
+    input: &PlannerInput<'_>,
+    spec: &ObservationSpec,
+) -> Vec2 {
     let v = action_velocity(
-        mode,
+        spec,
         action,
         input.pose,
         input.dp,
@@ -398,7 +424,7 @@ pub fn command_velocity_observed(
         bodies: near.bodies(),
         ..*input
     };
-    command_velocity(action, &narrowed, spec.action)
+    command_velocity(action, &narrowed, spec)
 }
 
 /// Reusable buffer of [`command_velocity_filtered`].
@@ -422,10 +448,10 @@ pub fn command_velocity_filtered(
     scratch: &mut FilterScratch,
 ) -> Vec2 {
     if !spec.safety_filter {
-        return command_velocity(action, input, spec.action);
+        return command_velocity(action, input, spec);
     }
     let v = action_velocity(
-        spec.action,
+        spec,
         action,
         input.pose,
         input.dp,
@@ -643,6 +669,10 @@ mod tests {
     fn action_is_bounded_and_never_overshoots() {
         let p = Vec2::ZERO;
         for mode in [ActionMode::Absolute, ActionMode::Residual] {
+            let mode = &ObservationSpec {
+                action: mode,
+                ..Default::default()
+            };
             let v = action_velocity(mode, [1.0, 1.0], p, Vec2::new(10.0, 10.0), 4.0, 0.1);
             assert!((v.length() - 4.0).abs() < 1e-5, "{mode:?} {v}");
             let v = action_velocity(mode, [1.0, 0.0], p, Vec2::new(0.1, 0.0), 4.0, 0.1);
@@ -660,11 +690,15 @@ mod tests {
     #[test]
     fn residual_action_is_a_deviation_from_straight() {
         let (p, dp) = (Vec2::new(1.0, 1.0), Vec2::new(1.0, 9.0));
-        let r = |a| action_velocity(ActionMode::Residual, a, p, dp, 4.0, 0.1);
+        let res = ObservationSpec {
+            action: ActionMode::Residual,
+            ..Default::default()
+        };
+        let r = |a| action_velocity(&res, a, p, dp, 4.0, 0.1);
         // a = 0 drives straight at Dp at full speed; in absolute mode it stands still.
         assert_eq!(r([0.0, 0.0]), Vec2::new(0.0, 4.0));
         assert_eq!(
-            action_velocity(ActionMode::Absolute, [0.0, 0.0], p, dp, 4.0, 0.1),
+            action_velocity(&ObservationSpec::default(), [0.0, 0.0], p, dp, 4.0, 0.1),
             Vec2::ZERO
         );
         // A sideways residual turns the move and keeps it at max_speed.
@@ -709,10 +743,56 @@ mod tests {
     }
 
     #[test]
+    fn max_turn_bounds_the_angle_to_dp_and_never_backs_up() {
+        let (p, dp) = (Vec2::ZERO, Vec2::new(10.0, 0.0));
+        for action in [ActionMode::Absolute, ActionMode::Residual] {
+            let spec = |max_turn| ObservationSpec {
+                action,
+                max_turn,
+                ..Default::default()
+            };
+            for k in 0..16 {
+                let a = Vec2::from_angle(k as f32 * 0.39) * 0.9;
+                let free = action_velocity(&spec(0.0), a.into(), p, dp, 4.0, 0.1);
+                let cut = action_velocity(&spec(30.0), a.into(), p, dp, 4.0, 0.1);
+                assert!(cut.x >= 0.0, "{action:?} {a}: never away from Dp: {cut}");
+                let angle = cut.y.abs().atan2(cut.x).to_degrees();
+                assert!(cut == Vec2::ZERO || angle <= 30.0 + 1e-3, "{angle}");
+                // The cut never takes from the part toward Dp (the speed clamp may add to it).
+                assert!(cut.x >= free.x.max(0.0) - 1e-4, "{free} {cut}");
+                // 90° changes only commands that point away from Dp.
+                let only_back = action_velocity(&spec(90.0), a.into(), p, dp, 4.0, 0.1);
+                if free.x >= 0.0 {
+                    assert_eq!(only_back, free);
+                } else {
+                    assert!(
+                        only_back.x == 0.0 && only_back.y * free.y >= 0.0,
+                        "{only_back}"
+                    );
+                }
+            }
+        }
+        let bad = ObservationSpec {
+            max_turn: 91.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(MaddpgError::InvalidConfig {
+                key: "max_turn",
+                ..
+            })
+        ));
+    }
+
+    #[test]
     fn action_mode_is_stored_only_when_residual() {
         let old = ObservationSpec::default();
         let json = serde_json::to_string(&old).unwrap();
-        assert!(!json.contains("action"), "{json}");
+        assert!(
+            !json.contains("action") && !json.contains("max_turn"),
+            "{json}"
+        );
         let back: ObservationSpec = serde_json::from_str(&json).unwrap();
         assert_eq!(back.action, ActionMode::Absolute);
         let res = ObservationSpec {
@@ -742,7 +822,7 @@ mod tests {
             dt: 0.1,
             new_goal: true,
         };
-        let v = command_velocity([1.0, 1.0], &input, ActionMode::Absolute);
+        let v = command_velocity([1.0, 1.0], &input, &ObservationSpec::default());
         let end = input.pose + v * 0.1;
         assert!(m.is_free(end, 0.25, 0.0), "{end}");
         assert!(v.y > 1.0, "slides north along the wall: {v}");

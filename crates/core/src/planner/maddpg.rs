@@ -390,8 +390,8 @@ mod tests {
             want.to_array().map(f32::to_bits)
         );
         let (pose, dp) = (input.pose, input.dp);
-        let r = action_velocity(ActionMode::Residual, a, pose, dp, 4.0, 0.1);
-        let abs = action_velocity(ActionMode::Absolute, a, pose, dp, 4.0, 0.1);
+        let r = action_velocity(&spec, a, pose, dp, 4.0, 0.1);
+        let abs = action_velocity(&ObservationSpec::default(), a, pose, dp, 4.0, 0.1);
         assert!(
             (v - r).length() < 1e-5,
             "free space: no slide ({v} against {r})"
