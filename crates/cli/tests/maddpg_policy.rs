@@ -180,3 +180,86 @@ fn eval_planner_reports_every_planner_and_plain_eval_still_works() {
     assert_eq!(hunts["episodes"], 3);
     assert!(hunts["capture_rate"].as_f64().is_some());
 }
+
+/// `policies/planner-residual.safetensors` acts as a residual on driving straight in the
+/// simulator and in the robot processes alike, and the mode stored in its sidecar is what
+/// makes it so: the same weights read as an absolute-mode policy drive another hunt.
+#[test]
+fn sim_and_launch_agree_with_a_residual_policy_and_the_mode_matters() {
+    let tmp = tempfile::tempdir().unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../policies");
+    let weights = std::fs::read(shipped.join("planner-residual.safetensors")).unwrap();
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(shipped.join("planner-residual.json")).unwrap())
+            .unwrap();
+    assert_eq!(sidecar["meta"]["observation"]["action"], "residual");
+    let residual = tmp.path().join("residual.safetensors");
+    std::fs::write(&residual, &weights).unwrap();
+    let mut v = sidecar.clone();
+    v["weights_file"] = serde_json::json!("residual.safetensors");
+    std::fs::write(
+        residual.with_extension("json"),
+        serde_json::to_vec(&v).unwrap(),
+    )
+    .unwrap();
+    let cfg = config_with(tmp.path(), &residual);
+    let cfg = cfg.to_string_lossy();
+    let sim = json_of(&run(
+        "swarm",
+        &["sim", "--json", "--seed", "3", "--config", &cfg],
+        LONG,
+    ));
+    let id = unique_id("residual3");
+    let l = [
+        "--swarm-id",
+        &id,
+        "--json",
+        "--quiet",
+        "--hunters",
+        "4",
+        "--seed",
+        "3",
+        "--config",
+        &cfg,
+    ];
+    let swarm = json_of(&run("swarm-launch", &l, LONG));
+    assert!(
+        leftovers(&id).is_empty(),
+        "left behind: {:?}",
+        leftovers(&id)
+    );
+    for key in ["captured", "collisions", "trajectory_hash", "path_length"] {
+        assert_eq!(sim[key], swarm[key], "{key} differs");
+    }
+
+    // The same weights without the stored mode: absolute, the default.
+    let absolute = tmp.path().join("absolute.safetensors");
+    std::fs::write(&absolute, &weights).unwrap();
+    let mut v = sidecar;
+    v["weights_file"] = serde_json::json!("absolute.safetensors");
+    v["meta"]["observation"]
+        .as_object_mut()
+        .unwrap()
+        .remove("action");
+    std::fs::write(
+        absolute.with_extension("json"),
+        serde_json::to_vec(&v).unwrap(),
+    )
+    .unwrap();
+    let sub = tmp.path().join("abs");
+    std::fs::create_dir(&sub).unwrap();
+    let cfg = config_with(&sub, &absolute);
+    let other = json_of(&run(
+        "swarm",
+        &[
+            "sim",
+            "--json",
+            "--seed",
+            "3",
+            "--config",
+            &cfg.to_string_lossy(),
+        ],
+        LONG,
+    ));
+    assert_ne!(other["trajectory_hash"], sim["trajectory_hash"]);
+}
