@@ -7,9 +7,10 @@
 //! `ScenarioPool::episode_rng(pool_seed, k)`, so `reset(seed=k)` is the k-th draw of the
 //! trainer's stream. Observation: layout v1 of `hfc_core::maddpg::task` (`train.observation`);
 //! action: the actor's output in [−1, 1]², turned into a velocity by
-//! `task::command_velocity_filtered` as `swarm train` does (bounded, no overshoot,
-//! contact-free slide; with `train.observation.safety_filter` also clear of the other robots
-//! one tick ahead at their observed velocities); reward: the task's
+//! `task::command_velocity_filtered` under `train.observation` as `swarm train` does (its
+//! action mode and turn limit; bounded, no overshoot, contact-free slide; with
+//! `safety_filter` also clear of the other robots one tick ahead at their observed
+//! velocities); reward: the task's
 //! (`train.reward`); the episode is truncated after `world.ticks_per_iteration` ticks, never
 //! terminated (the task has no terminal state).
 //!
