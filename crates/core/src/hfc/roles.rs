@@ -104,9 +104,101 @@ pub fn assign_roles_with_readings(
     roles
 }
 
+/// One robot's entry of [`assign_roles_with_readings`] and the leader's slot, without
+/// building every robot's role: `role_of(fitness, alive, reading, antagonists, me)` is
+/// `(roles[me], roles.iter().position(|r| *r == Role::Leader))` of that function, for the
+/// same inputs. One pass to elect the leader and one to rank `me` among the rest (the
+/// antagonists are the first `antagonists` of the rest in the order the sort of
+/// [`assign_roles`] uses: fitness ascending, ties to the higher id, which orders every pair),
+/// so a robot's decision costs O(n) instead of a sort of all n and six buffers — each of the
+/// n robots decides every iteration (BENCHMARKS.md, "In-process cost per robot-tick").
+pub fn role_of(
+    fitness: &dyn Fn(usize) -> f32,
+    alive: &dyn Fn(usize) -> bool,
+    reading: &dyn Fn(usize) -> bool,
+    n: usize,
+    antagonists: usize,
+    me: usize,
+) -> (Role, Option<usize>) {
+    let sensing = |i: usize| alive(i) && reading(i);
+    // `elect_leader` over the sensing robots, the same comparisons in the same order.
+    let mut leader: Option<usize> = None;
+    for i in 0..n {
+        if !sensing(i) {
+            continue;
+        }
+        match leader {
+            Some(b) if fitness(i) <= fitness(b) => {}
+            _ => leader = Some(i),
+        }
+    }
+    if me >= n {
+        return (Role::None, leader);
+    }
+    if !sensing(me) {
+        let role = if alive(me) {
+            Role::Follower
+        } else {
+            Role::None
+        };
+        return (role, leader);
+    }
+    let Some(l) = leader else {
+        // Unreachable (`me` senses, so someone leads); `assign_roles` would say Follower.
+        return (Role::Follower, None);
+    };
+    if l == me {
+        return (Role::Leader, leader);
+    }
+    let mine = fitness(me);
+    let ahead = (0..n)
+        .filter(|&j| j != me && j != l && sensing(j))
+        .filter(|&j| match fitness(j).total_cmp(&mine) {
+            std::cmp::Ordering::Less => true,
+            std::cmp::Ordering::Equal => j > me,
+            std::cmp::Ordering::Greater => false,
+        })
+        .count();
+    let role = if ahead < antagonists {
+        Role::Antagonist
+    } else {
+        Role::Follower
+    };
+    (role, leader)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// `role_of` is `assign_roles_with_readings`'s entry and leader for every slot:
+        /// fitness values with many ties, NaN and no-reading slots, dead slots.
+        #[test]
+        fn role_of_is_every_slots_entry_of_the_full_assignment(
+            robots in proptest::collection::vec((0u8..6, proptest::prelude::any::<bool>(), 0u8..8), 0..24),
+            antagonists in 0usize..30,
+        ) {
+            let fitness: Vec<f32> = robots
+                .iter()
+                .map(|&(f, _, _)| match f {
+                    5 => f32::NAN,
+                    4 => -0.0,
+                    f => -(f as f32),
+                })
+                .collect();
+            let alive: Vec<bool> = robots.iter().map(|&(_, a, _)| a).collect();
+            let reading: Vec<bool> = robots.iter().map(|&(_, _, r)| r != 0).collect();
+            let n = robots.len();
+            let all = assign_roles_with_readings(&fitness, &alive, &reading, antagonists);
+            let leader = all.iter().position(|r| *r == Role::Leader);
+            for me in 0..n + 1 {
+                let got = role_of(&|i| fitness[i], &|i| alive[i], &|i| reading[i], n, antagonists, me);
+                let want = (all.get(me).copied().unwrap_or(Role::None), leader);
+                proptest::prop_assert_eq!(got, want, "slot {}", me);
+            }
+        }
+    }
 
     #[test]
     fn antagonist_count_follows_lambda_interval() {

@@ -11,6 +11,7 @@ use crate::config::Config;
 use crate::hfc::antagonist::{AntagonistSearch, SearchParams};
 use crate::hfc::follower::{self, StepVectors};
 use crate::hfc::leader::LeaderProbe;
+use crate::hfc::roles::role_of;
 use crate::hfc::{Role, assign_roles_with_readings, correct_desired_position};
 use crate::seeding::SimRng;
 use glam::Vec2;
@@ -67,6 +68,25 @@ impl Hfc {
             AntagonistRule::Fixed(k) => k.min(n_sensing.saturating_sub(1)),
         };
         assign_roles_with_readings(&fitness, &alive, &reading, na)
+    }
+
+    /// This robot's role in [`Hfc::roles`] and the leader's slot, without the roles of the
+    /// others ([`role_of`]: O(n), nothing allocated).
+    pub fn role_and_leader(&self, view: &SwarmView<'_>) -> (Role, Option<usize>) {
+        let n = view.peers.len();
+        let n_sensing = (0..n).filter(|&i| view.has_reading(i)).count();
+        let na = match self.rule {
+            AntagonistRule::Configured => self.cfg.antagonist_count(n_sensing),
+            AntagonistRule::Fixed(k) => k.min(n_sensing.saturating_sub(1)),
+        };
+        role_of(
+            &|i| view.peers[i].fitness,
+            &|i| view.peers[i].alive,
+            &|i| view.has_reading(i),
+            n,
+            na,
+            view.me,
+        )
     }
 
     /// The leader's desired position (the probe), corrected.
@@ -131,9 +151,7 @@ impl Hfc {
 
 impl Strategy for Hfc {
     fn decide(&mut self, view: &SwarmView<'_>, rng: &mut SimRng) -> Decision {
-        let roles = self.roles(view);
-        let role = roles[view.me];
-        let leader = roles.iter().position(|r| *r == Role::Leader);
+        let (role, leader) = self.role_and_leader(view);
         let dp = match (role, leader) {
             (Role::Follower, None) => self.last_dp.unwrap_or(view.own().pose),
             (Role::Leader, _) => self.leader_dp(view, rng),
