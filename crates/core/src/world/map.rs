@@ -206,6 +206,10 @@ pub struct Surroundings {
     /// Each listed obstacle's bounding circle as seen from `origin`: the centre's offset
     /// and the circle's radius (for [`misses`]).
     obstacle_circles: Vec<(Vec2, f32)>,
+    /// The gathered robots are the first `count` entries of `bodies` and of the three
+    /// arrays below; the entries beyond are left over from other robots (the arrays are
+    /// never shortened, so gathering writes without growing them).
+    count: usize,
     bodies: Vec<Vec2>,
     /// Each body's offset from `origin` (x, y) and its squared length, one array each so
     /// that a ray's sure misses are found many bodies at a time.
@@ -224,7 +228,7 @@ impl Surroundings {
     /// distance from [`Surroundings::origin`] is at most [`Surroundings::body_limit`]
     /// squared, the one standing there included.
     pub fn bodies(&self) -> &[Vec2] {
-        &self.bodies
+        &self.bodies[..self.count]
     }
 
     /// The distance within which every robot was gathered, metres.
@@ -641,24 +645,38 @@ impl Map {
         let limit2 = limit * limit;
         out.body_limit = limit;
         out.origin = origin;
-        out.bodies.clear();
-        out.body_x.clear();
-        out.body_y.clear();
-        out.body_d2.clear();
-        near.clear();
+        // Without branches: every robot is written at the next free entry of each list,
+        // which only the robots kept advance. Whether a robot of a pack is within reach is
+        // close to a coin toss, which a branch per robot mispredicts (BENCHMARKS.md,
+        // "In-process cost per robot-tick ... third stop"); the lists kept are the same.
+        let n = robots.len();
+        if out.bodies.len() < n {
+            out.bodies.resize(n, Vec2::ZERO);
+            out.body_x.resize(n, 0.0);
+            out.body_y.resize(n, 0.0);
+            out.body_d2.resize(n, 0.0);
+        }
+        if near.len() < n {
+            near.resize(n, (0.0, 0));
+        }
+        let (bodies, xs) = (&mut out.bodies[..n], &mut out.body_x[..n]);
+        let (ys, d2s) = (&mut out.body_y[..n], &mut out.body_d2[..n]);
+        let close = &mut near[..n];
+        let (mut kept, mut within) = (0, 0);
         for (j, &b) in robots.iter().enumerate() {
             let d = b - origin;
             let d2 = d.length_squared();
-            if d2 <= limit2 {
-                out.bodies.push(b);
-                out.body_x.push(d.x);
-                out.body_y.push(d.y);
-                out.body_d2.push(d2);
-            }
-            if d2 >= 1e-12 && d2 <= range2 {
-                near.push((d2, j));
-            }
+            // `kept` and `within` are at most `j`, below `n`.
+            bodies[kept] = b;
+            xs[kept] = d.x;
+            ys[kept] = d.y;
+            d2s[kept] = d2;
+            kept += usize::from(d2 <= limit2);
+            close[within] = (d2, j);
+            within += usize::from(d2 >= 1e-12 && d2 <= range2);
         }
+        out.count = kept;
+        near.truncate(within);
         out.obstacle_circles.clear();
         out.obstacle_circles.extend(out.obstacles.iter().map(|&k| {
             let o = &self.obstacles[k as usize];
@@ -693,7 +711,7 @@ impl Map {
         let ball = Ball::new(robot_radius);
         let ray = Ray::new(origin, dir);
         if !same {
-            return ray_bodies(origin, dir, best, &near.bodies, robot_radius);
+            return ray_bodies(origin, dir, best, near.bodies(), robot_radius);
         }
         // 64 bodies at a time: a mask of those the ray may meet before the reading at the
         // chunk's start ([`misses`]'s test, without branches), then parry's exact cast for
@@ -701,8 +719,8 @@ impl Map {
         // depend on the cap it is given), so skipping a body that cannot lower it changes
         // no bit.
         let r2 = robot_radius * robot_radius + MISS_SLACK;
-        for base in (0..near.bodies.len()).step_by(64) {
-            let end = (base + 64).min(near.bodies.len());
+        for base in (0..near.count).step_by(64) {
+            let end = (base + 64).min(near.count);
             let beyond = best + MISS_SLACK + robot_radius;
             // One byte per body (1: may meet), eight bodies to a word when read back: a
             // store the compiler vectorises, where shifting bits into one word was not.
