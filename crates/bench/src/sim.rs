@@ -306,7 +306,7 @@ fn step_envs(
                         velocity: c.velocity,
                         dp: c.dp,
                         bodies: world.poses(),
-                        body_velocities: &[],
+                        body_velocities: hfc_learn::task::BodyVelocities::Given(&[]),
                         map: world.map(),
                         radius: cfg.world.robot_radius,
                         max_speed: cfg.world.max_speed,

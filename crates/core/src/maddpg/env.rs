@@ -21,7 +21,9 @@ use glam::Vec2;
 use rand::Rng;
 
 use super::rng_state::{MaddpgRng, seeded_rng};
-use super::task::{ObsScratch, ObsView, ObservationSpec, RewardConfig, observe_into};
+use super::task::{
+    BodyVelocities, ObsScratch, ObsView, ObservationSpec, RewardConfig, observe_into,
+};
 use crate::config::{Config, PlannerKind, WorldConfig};
 use crate::planner::PlannerInput;
 use crate::sim::{Hunt, SimError};
@@ -312,7 +314,7 @@ impl<'a> Episode<'a> {
             velocity: self.commanded[i],
             dp: self.dps[i],
             bodies: &self.poses,
-            body_velocities: &self.body_vel,
+            body_velocities: BodyVelocities::Given(&self.body_vel),
             map: self.map,
             radius: self.world.robot_radius,
             max_speed: self.world.max_speed,

@@ -198,15 +198,50 @@ pub struct ObsView<'a> {
     pub dp: Vec2,
     /// Every robot's body centre at this tick, its own included.
     pub bodies: &'a [Vec2],
-    /// Each body's velocity as observed between the previous tick and this one (same order
-    /// as `bodies`; zero when unknown). May be shorter than `bodies` (missing = zero).
-    pub body_velocities: &'a [Vec2],
+    /// Each body's velocity as observed between the previous tick and this one (zero when
+    /// unknown).
+    pub body_velocities: BodyVelocities<'a>,
     /// The static map.
     pub map: &'a Map,
     /// Robot body radius, metres.
     pub radius: f32,
     /// Speed limit, m/s.
     pub max_speed: f32,
+}
+
+/// The other robots' velocities as an observation reads them.
+#[derive(Debug, Clone, Copy)]
+pub enum BodyVelocities<'a> {
+    /// One per body, in the order of the bodies; may be shorter (missing = zero).
+    Given(&'a [Vec2]),
+    /// Observed between the snapshot `prev` and the bodies now, `dt` apart: body j's
+    /// velocity is the one [`observed_velocities`] gives it (the same float), computed only
+    /// for the bodies the observation reads — the nearest few, not all N of every robot's
+    /// tick (BENCHMARKS.md, "In-process cost per robot-tick").
+    Between {
+        /// The bodies of the previous snapshot.
+        prev: &'a [Vec2],
+        /// The time between the two snapshots, seconds.
+        dt: f32,
+    },
+}
+
+impl BodyVelocities<'_> {
+    /// Body `j`'s velocity, `now` being the bodies of this snapshot.
+    pub fn get(&self, now: &[Vec2], j: usize) -> Vec2 {
+        match *self {
+            BodyVelocities::Given(v) => v.get(j).copied().unwrap_or(Vec2::ZERO),
+            BodyVelocities::Between { prev, dt } => {
+                if prev.len() != now.len() || dt <= 0.0 {
+                    return Vec2::ZERO;
+                }
+                match (now.get(j), prev.get(j)) {
+                    (Some(&n), Some(&p)) => (n - p) / dt,
+                    _ => Vec2::ZERO,
+                }
+            }
+        }
+    }
 }
 
 /// Reusable buffers of [`observe_into`].
@@ -284,7 +319,7 @@ pub fn observe_into(
         match scratch.order.get(n) {
             Some(&(d2, j)) if d2 <= range2 => {
                 let rel = (view.bodies[j] - p) / spec.neighbour_range;
-                let vel = view.body_velocities.get(j).copied().unwrap_or(Vec2::ZERO) / speed;
+                let vel = view.body_velocities.get(view.bodies, j) / speed;
                 out.extend_from_slice(&[1.0, rel.x, rel.y, vel.x, vel.y]);
             }
             _ => out.extend_from_slice(&[0.0; NEIGHBOUR_WIDTH]),
@@ -438,7 +473,7 @@ mod tests {
             velocity: Vec2::new(0.0, -4.0),
             dp: Vec2::new(12.0, 2.0),
             bodies: &bodies,
-            body_velocities: &vels,
+            body_velocities: BodyVelocities::Given(&vels),
             map: &m,
             radius: 0.25,
             max_speed: 4.0,
@@ -503,7 +538,7 @@ mod tests {
                     velocity: Vec2::ZERO,
                     dp: input.dp,
                     bodies: &bodies,
-                    body_velocities: &[],
+                    body_velocities: BodyVelocities::Given(&[]),
                     map: &m,
                     radius: 0.25,
                     max_speed: speed,
@@ -553,7 +588,7 @@ mod tests {
                 velocity: Vec2::ZERO,
                 dp: Vec2::new(1.0, 1.0),
                 bodies: &bodies,
-                body_velocities: &vels,
+                body_velocities: BodyVelocities::Given(&vels),
                 map: &m,
                 radius: 0.25,
                 max_speed: 4.0,
@@ -575,6 +610,55 @@ mod tests {
                 let (_, j) = all[n];
                 assert_eq!(got[0], 1.0);
                 assert_eq!(got[3] * 4.0, j as f32, "neighbour {n} of {neighbours}");
+            }
+        }
+    }
+
+    #[test]
+    fn velocities_between_snapshots_are_the_observed_velocities() {
+        let m = map();
+        let spec = ObservationSpec::default();
+        let now: Vec<Vec2> = (0..30)
+            .map(|j| Vec2::new(1.0 + (j as f32 * 0.77) % 8.0, 4.0 + (j as f32 * 0.31) % 5.0))
+            .collect();
+        let prev: Vec<Vec2> = now
+            .iter()
+            .enumerate()
+            .map(|(j, &b)| b - Vec2::new((j as f32).sin(), (j as f32 * 0.3).cos()) * 0.37)
+            .collect();
+        for (prev, dt) in [(&prev[..], 0.1), (&prev[..3], 0.1), (&prev[..], 0.0)] {
+            let mut vels = Vec::new();
+            observed_velocities(prev, &now, dt, &mut vels);
+            for (k, &pose) in now.iter().enumerate() {
+                let view = |body_velocities| ObsView {
+                    pose,
+                    velocity: Vec2::ZERO,
+                    dp: Vec2::new(5.0, 5.0),
+                    bodies: &now,
+                    body_velocities,
+                    map: &m,
+                    radius: 0.25,
+                    max_speed: 4.0,
+                };
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                let given = view(BodyVelocities::Given(&vels));
+                observe_into(&spec, &given, &mut ObsScratch::default(), &mut a);
+                let between = view(BodyVelocities::Between { prev, dt });
+                observe_into(&spec, &between, &mut ObsScratch::default(), &mut b);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&a),
+                    bits(&b),
+                    "robot {k}, dt {dt}, {} prev",
+                    prev.len()
+                );
+                for j in 0..now.len() {
+                    let v = between.body_velocities.get(&now, j);
+                    assert_eq!(
+                        [v.x.to_bits(), v.y.to_bits()],
+                        [vels[j].x.to_bits(), vels[j].y.to_bits()]
+                    );
+                }
             }
         }
     }

@@ -27,7 +27,7 @@ use super::{Experience, Planner, PlannerInput};
 use crate::config::Config;
 use crate::maddpg::exploration::perturb;
 use crate::maddpg::task::{
-    FilterScratch, OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec,
+    BodyVelocities, FilterScratch, OBS_LAYOUT_VERSION, ObsScratch, ObsView, ObservationSpec,
     command_velocity_observed, observe_into, observed_velocities,
 };
 use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
@@ -225,25 +225,38 @@ impl Planner for MaddpgPlanner {
         let Some(policy) = &self.policy else {
             return Vec2::ZERO;
         };
-        observed_velocities(
-            &self.prev_bodies,
-            input.bodies,
-            input.dt,
-            &mut self.body_vel,
-        );
-        self.prev_bodies.clear();
-        self.prev_bodies.extend_from_slice(input.bodies);
+        // Every body's velocity only for the safety filter, which extrapolates them all; the
+        // observation reads those of its few neighbours, each computed where it is read.
+        let filtered = policy.spec.safety_filter;
+        self.body_vel.clear();
+        if filtered {
+            observed_velocities(
+                &self.prev_bodies,
+                input.bodies,
+                input.dt,
+                &mut self.body_vel,
+            );
+        }
         let view = ObsView {
             pose: input.pose,
             velocity: input.velocity,
             dp: input.dp,
             bodies: input.bodies,
-            body_velocities: &self.body_vel,
+            body_velocities: if filtered {
+                BodyVelocities::Given(&self.body_vel)
+            } else {
+                BodyVelocities::Between {
+                    prev: &self.prev_bodies,
+                    dt: input.dt,
+                }
+            },
             map: input.map,
             radius: input.radius,
             max_speed: input.max_speed,
         };
         observe_into(&policy.spec, &view, &mut self.scratch, &mut self.obs);
+        self.prev_bodies.clear();
+        self.prev_bodies.extend_from_slice(input.bodies);
         match policy.actor.act(&self.obs) {
             Ok(a) => {
                 let a = match self.explore {
