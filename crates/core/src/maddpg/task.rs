@@ -652,11 +652,12 @@ mod tests {
                     "robot {k}, dt {dt}, {} prev",
                     prev.len()
                 );
-                for j in 0..now.len() {
+                assert_eq!(vels.len(), now.len());
+                for (j, want) in vels.iter().enumerate() {
                     let v = between.body_velocities.get(&now, j);
                     assert_eq!(
                         [v.x.to_bits(), v.y.to_bits()],
-                        [vels[j].x.to_bits(), vels[j].y.to_bits()]
+                        [want.x.to_bits(), want.y.to_bits()]
                     );
                 }
             }
