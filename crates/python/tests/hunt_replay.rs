@@ -38,10 +38,12 @@ fn hfc_commands_replay_swarm_sim_with_every_shipped_policy() {
         "planner-path.safetensors",
     ] {
         for (hunters, targets, seed) in [(4, 1, 3), (8, 2, 1)] {
-            let mut cfg = Config::default();
-            cfg.planner = PlannerKind::Maddpg;
+            let mut cfg = Config {
+                planner: PlannerKind::Maddpg,
+                hunters,
+                ..Config::default()
+            };
             cfg.maddpg.policy = Some(policy(file));
-            cfg.hunters = hunters;
             cfg.target.count = targets;
             cfg.validate().expect("config");
             let (env, sim) = replay(&cfg, seed);
