@@ -247,6 +247,10 @@ struct ChildProc {
     early_exits: u32,
 }
 
+/// The least time a restarted robot that has not acted yet may stay lost before the health
+/// timeout kills it ([`Supervisor`]'s health check): its start under load, not a hang.
+const STARTUP_GRACE: Duration = Duration::from_millis(5000);
+
 /// How long a robot's "the hunt is over" exit waits for the world's final tick before it
 /// counts as an early exit: the world publishes that tick before it exits, and the robots
 /// see it at once, so this only covers the launcher's own polling.
@@ -1088,10 +1092,18 @@ impl Supervisor {
     }
 
     /// Kill a robot the world has had marked lost for longer than the health timeout while
-    /// its process is still there (hung or stopped); the restart path then replaces it.
+    /// its process is still there (hung or stopped); the restart path then replaces it. A
+    /// restarted robot that has not acted yet is starting (exec, policy, ports), not hung:
+    /// it gets at least [`STARTUP_GRACE`], so a loaded host does not kill each successor
+    /// before its first state.
     fn enforce_health_timeout(&mut self, world_alive: &[bool]) {
-        let limit = self.opts.cfg.swarm.health_timeout_ms;
+        let timeout = self.opts.cfg.swarm.health_timeout_ms;
         for (r, &alive) in self.robots.iter_mut().zip(world_alive) {
+            let limit = if r.died_at.is_some() && timeout > 0 {
+                timeout.max(STARTUP_GRACE.as_millis() as u64)
+            } else {
+                timeout
+            };
             let Some(pid) = r.pid else {
                 r.lost_since = None;
                 continue;
