@@ -216,7 +216,10 @@ fn a_world_that_cannot_be_built_ends_the_launch_before_any_process_starts() {
     assert!(leftovers(&id).is_empty());
 }
 
-/// A hunt slowed to wall-clock pace so that tests can act on it while it runs.
+/// A hunt slowed to wall-clock pace so that tests can act on it while it runs. At 20 ticks/s
+/// seed 0's hunt (176 ticks with the default policy) lasts several times what a kill, the
+/// restart and the `swarm-ctl status` polls that must see it take; at 50 ticks/s it could
+/// end before a test saw the restarted robot.
 fn slow_hunt(id: &str, seed: &str) -> std::process::Child {
     spawn(
         "swarm-launch",
@@ -228,7 +231,7 @@ fn slow_hunt(id: &str, seed: &str) -> std::process::Child {
             "--seed",
             seed,
             "--rate",
-            "50",
+            "20",
         ],
     )
 }
