@@ -217,9 +217,9 @@ fn a_world_that_cannot_be_built_ends_the_launch_before_any_process_starts() {
 }
 
 /// A hunt slowed to wall-clock pace so that tests can act on it while it runs. At 20 ticks/s
-/// seed 0's hunt (176 ticks with the default policy) lasts several times what a kill, the
-/// restart and the `swarm-ctl status` polls that must see it take; at 50 ticks/s it could
-/// end before a test saw the restarted robot.
+/// seed 0's hunt (with the default policy 251 ticks, 176 when robot 2 is killed and
+/// restarted) lasts several times what a kill, the restart and the `swarm-ctl status` polls
+/// that must see it take; at 50 ticks/s it could end before a test saw the restarted robot.
 fn slow_hunt(id: &str, seed: &str) -> std::process::Child {
     spawn(
         "swarm-launch",
