@@ -408,6 +408,18 @@ pub fn action_velocity(
     v.clamp_length_max(max_speed).clamp_length_max(reach)
 }
 
+/// [`action_velocity`] of `action` for the robot `input` describes, before any slide.
+fn input_velocity(spec: &ObservationSpec, action: [f32; 2], input: &PlannerInput<'_>) -> Vec2 {
+    action_velocity(
+        spec,
+        action,
+        input.pose,
+        input.dp,
+        input.max_speed,
+        input.dt,
+    )
+}
+
 /// The velocity command of an action for the robot `input` describes: [`action_velocity`]
 /// under `spec`, then the contact-free slide of the baseline planners, so the command never
 /// drives into what the robot sees at this tick.
@@ -416,14 +428,7 @@ pub fn command_velocity(
     input: &PlannerInput<'_>,
     spec: &ObservationSpec,
 ) -> Vec2 {
-    let v = action_velocity(
-        spec,
-        action,
-        input.pose,
-        input.dp,
-        input.max_speed,
-        input.dt,
-    );
+    let v = input_velocity(spec, action, input);
     slide_move(input, v * input.dt) / input.dt
 }
 
@@ -485,14 +490,7 @@ pub fn command_velocity_filtered(
     if !spec.safety_filter {
         return command_velocity(action, input, spec);
     }
-    let v = action_velocity(
-        spec,
-        action,
-        input.pose,
-        input.dp,
-        input.max_speed,
-        input.dt,
-    );
+    let v = input_velocity(spec, action, input);
     let b = &mut scratch.bodies;
     b.clear();
     b.extend_from_slice(input.bodies);
