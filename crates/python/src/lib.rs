@@ -8,8 +8,8 @@
 //! of `swarm train`), [`render`] (RGB and text pictures), [`error`] (errors and the Python
 //! exceptions they become), [`bindings`] (the `#[pyclass]`es).
 //!
-//! Invariants: it depends on hfc-core alone (no transport, no tensor library; rayon only for
-//! VecHunt's thread pool); the world, the brains, the planning episode and the observations
+//! Invariants: it depends on hfc-core alone (no transport, no tensor library; libc only for
+//! VecHunt's step threads); the world, the brains, the planning episode and the observations
 //! are hfc-core's own code, so what Python steps is what `swarm sim` and `swarm train` step;
 //! no call panics across the FFI.
 

@@ -8,19 +8,30 @@
 //! given to [`VecHunt::reset_each`]. An env whose hunt ends in a step is reset at once (auto-reset): that step
 //! returns the reward and flags of the finished episode and the first observation of the next.
 //!
-//! Threads: with `threads > 1` a VecHunt owns a rayon pool of `threads − 1` threads, started
-//! once in [`VecHunt::new`] and reused by every step (spawning them on every step cost a fixed
-//! amount per step; BENCHMARKS.md "In-process cost per robot-tick, and the vectorised loop's
-//! threads", `crates/python/tests/vec_threads.rs`); the calling thread steps the first chunk
-//! itself, so a step wakes one thread fewer than a pool that did all the work.
+//! Threads: with `threads > 1` a VecHunt owns a [`pool::StepPool`] of `threads − 1` threads,
+//! started once in [`VecHunt::new`] and reused by every step (spawning them on every step cost
+//! a fixed amount per step). A step cuts the envs into [`CHUNKS_PER_THREAD`] contiguous chunks
+//! per thread; the calling thread and the pool's threads claim chunks from one counter, and the
+//! caller waits only for chunks another thread has started, so a pool thread slow to wake costs
+//! the step nothing (a rayon scope, used before, waited for every chunk handed to it, which lost
+//! to one thread at small env counts: BENCHMARKS.md "VecHunt's threads at 16 envs",
+//! `crates/python/tests/vec_threads.rs`).
 //!
-//! Invariants: the threads split the envs into contiguous chunks and every env is stepped by
-//! exactly one of them with its own state only, so the results do not depend on the thread
-//! count (each env's floats are those of a single env); errors are reported in chunk order.
+//! Invariants: every env is stepped by exactly one thread with its own state only, so the
+//! results do not depend on the thread count or on which thread claimed which chunk (each env's
+//! floats are those of a single env); errors are reported in chunk order.
+
+pub mod pool;
 
 use crate::error::{EnvError, Result};
 use crate::hunt::{HuntEnv, RewardWeights};
 use hfc_core::config::Config;
+use std::sync::{Mutex, PoisonError};
+
+/// Chunks per thread in a step: more than one, so that a thread that starts late or runs slow
+/// leaves its share to the others in small pieces, and few enough that claiming stays a small
+/// part of a chunk (one atomic add per chunk; chunks are at least one env).
+pub const CHUNKS_PER_THREAD: usize = 8;
 
 /// The outputs of the last reset or step, flat (env-major, then agent).
 #[derive(Debug, Clone, Default)]
@@ -43,7 +54,7 @@ pub struct VecHunt {
     threads: usize,
     /// The step threads besides the caller's (`None` for one thread: the caller steps every
     /// env).
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<pool::StepPool>,
     /// The last outputs.
     pub out: Buffers,
 }
@@ -69,10 +80,7 @@ impl VecHunt {
             )));
         }
         let pool = if threads > 1 {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads - 1)
-                .thread_name(|k| format!("vec-hunt-{k}"))
-                .build()
+            let pool = pool::StepPool::new(threads - 1)
                 .map_err(|e| EnvError::Internal(format!("cannot start {threads} threads: {e}")))?;
             Some(pool)
         } else {
@@ -171,8 +179,11 @@ impl VecHunt {
                 actions.len()
             )));
         }
-        // Contiguous chunks, one per thread.
-        let chunk = e.div_ceil(self.threads);
+        let chunk = if self.pool.is_some() {
+            e.div_ceil(self.threads * CHUNKS_PER_THREAD)
+        } else {
+            e
+        };
         let out = &mut self.out;
         let work = self
             .envs
@@ -200,38 +211,31 @@ impl VecHunt {
                     truncated: trunc,
                 },
             );
-        let pool = match &self.pool {
-            Some(pool) if chunk < e => pool,
-            _ => {
-                for c in work {
-                    c.run()?;
-                }
-                return Ok(());
+        let Some(pool) = self.pool.as_mut().filter(|_| chunk < e) else {
+            for c in work {
+                c.run()?;
             }
-        };
-        let mut work = work;
-        let Some(first) = work.next() else {
             return Ok(());
         };
-        // The calling thread steps the first chunk while the pool's threads step the others.
-        let mut results: Vec<Result<()>> = (0..e.div_ceil(chunk)).map(|_| Ok(())).collect();
-        let (mine, theirs) = results.split_at_mut(1);
-        pool.in_place_scope(|s| {
-            for (c, slot) in work.zip(theirs.iter_mut()) {
-                s.spawn(move |_| {
-                    *slot = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| c.run()))
-                        .unwrap_or_else(|_| {
-                            Err(EnvError::Internal("a step thread panicked".into()))
-                        });
-                });
+        // Each chunk with its result; a chunk is taken by the one thread that claimed it.
+        let slots: Vec<Mutex<(Option<Chunk>, Result<()>)>> =
+            work.map(|c| Mutex::new((Some(c), Ok(())))).collect();
+        let all_ran = pool.run(slots.len(), &|i| {
+            let mut slot = slots[i].lock().unwrap_or_else(PoisonError::into_inner);
+            if let Some(c) = slot.0.take() {
+                slot.1 = c.run();
             }
-            mine[0] = first.run();
         });
-        results.into_iter().collect()
+        if !all_ran {
+            return Err(EnvError::Internal("a step thread panicked".into()));
+        }
+        slots
+            .into_iter()
+            .try_for_each(|s| s.into_inner().unwrap_or_else(PoisonError::into_inner).1)
     }
 }
 
-/// One thread's share of a step: contiguous envs and their slices of every buffer.
+/// A piece of a step: contiguous envs and their slices of every buffer.
 struct Chunk<'a> {
     n_envs: usize,
     seeds: &'a [u64],
