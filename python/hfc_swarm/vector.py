@@ -5,9 +5,12 @@
 ``(n_envs, n_agents, 2)`` and returns ``(obs, rewards, terminated, truncated)`` of shapes
 ``(n_envs, n_agents, obs_dim)``, ``(n_envs,)`` (the team reward), ``(n_envs,)``, ``(n_envs,)``;
 there is no Python loop over envs, and with ``threads > 1`` the envs are split over threads
-with the GIL released (two threads pay from about 32 envs of 4-hunter hunts; with fewer, the
-hand-off costs more than the second thread saves and ``threads=1`` is faster: BENCHMARKS.md,
-"the vectorised loop's threads"). Env i's first episode is ``hunt_v0`` reset with ``seed + i`` (or with
+with the GIL released. The calling thread steps envs itself and never waits for a share no
+other thread has started, so on free cores two threads pay from a few envs up (4-hunter hunts:
+about 1.2× one thread at 4 envs, 1.5-1.8× at 8 to 64), and on a busy host they cost about what
+one thread does; between steps a step thread spins briefly, only while the host has no other
+work, then sleeps (BENCHMARKS.md, "VecHunt's threads at 16 envs"). The results are the same
+for every thread count. Env i's first episode is ``hunt_v0`` reset with ``seed + i`` (or with
 ``seeds[i]`` after ``reset(seeds=...)``); an env whose hunt ends is reset at once (episode e
 of env i: its first seed + e·n_envs), so the step that ends an episode returns the next
 episode's first observation.
