@@ -10,7 +10,7 @@
 //! (BENCHMARKS.md, "VecHunt's threads at 16 envs").
 //!
 //! Waiting between jobs: a pool thread spins for at most [`SPIN`] before it parks, but only
-//! while [`HostIdle`] sees no work on the host besides this process's and there are no more
+//! while `HostIdle` sees no work on the host besides this process's and there are no more
 //! threads than cores; otherwise it parks at once. Waking a parked thread on another core takes
 //! tens of microseconds on a virtual machine, a large share of a small step, and a kernel that
 //! packs wake-ups onto the waker's core may put the woken thread on the caller's own core,
@@ -116,7 +116,8 @@ impl StepPool {
     }
 
     /// Runs `f(0)`, …, `f(n − 1)` on the caller and the pool threads, each exactly once;
-    /// returns when all have finished. False if one panicked.
+    /// returns when all have finished. False if one panicked. `n` must be below 2³² (a
+    /// VecHunt's chunks are at most its 65,536 envs).
     pub fn run(&mut self, n: usize, f: &(dyn Fn(usize) + Sync)) -> bool {
         let n = u32::try_from(n).expect("at most 2^32 − 1 chunks") as u64;
         let spin = self.threads.len() < self.cores && HostIdle::poll_shared(Instant::now());
@@ -204,7 +205,8 @@ fn worker(sh: &Shared, k: usize) {
             // Park; the caller stores the claim word before it reads `parked`, this thread
             // stores `parked` before it reads the claim word (both SeqCst): one sees the other.
             sh.parked[k].store(true, Ordering::SeqCst);
-            if !sh.open() && !sh.stop.load(Ordering::SeqCst) {
+            let w = sh.claims.load(Ordering::SeqCst);
+            if (w & LOW) >= (w >> 32) && !sh.stop.load(Ordering::SeqCst) {
                 std::thread::park();
             }
             sh.parked[k].store(false, Ordering::SeqCst);
