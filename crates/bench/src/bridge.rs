@@ -261,6 +261,10 @@ pub struct SplitRun {
     pub p50_ratio: f64,
     pub same_hash: bool,
     pub hops: Vec<HopRow>,
+    /// Ticks the world's host's bridge put from its injecting thread, after the last remote
+    /// answer to the tick before (`hfc_bridge::follow`), and its spins that ended without one.
+    pub followed: u64,
+    pub not_followed: u64,
     /// When the hash differs: the last lines both hosts' launchers wrote on stderr (which
     /// robot missed which tick, what a bridge refused), to find out why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -419,11 +423,8 @@ pub fn run(
                     .chain(tail_lines("b", &robots_err))
                     .collect()
             };
-            let hops = hop_rows(
-                &read_stats(&stats_file("a"))?,
-                &read_stats(&stats_file("b"))?,
-                &split,
-            );
+            let stats_a = read_stats(&stats_file("a"))?;
+            let hops = hop_rows(&stats_a, &read_stats(&stats_file("b"))?, &split);
             splits.push(SplitRun {
                 variant: variant.name.clone(),
                 split,
@@ -434,6 +435,8 @@ pub fn run(
                 },
                 same_hash,
                 hops,
+                followed: stats_a.followed,
+                not_followed: stats_a.not_followed,
                 stderr_when_differs,
             });
         }

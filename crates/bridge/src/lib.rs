@@ -32,9 +32,16 @@
 //!   message over a frame ([`MAX_MESSAGE`]) goes in ordered parts and is injected only when
 //!   whole ([`parts`]). The bridge's threads run at [`sched::Priority::DEFAULT`] where the
 //!   host allows it, so a tick or a state is not left waiting for a core behind robots.
+//! - **Robots first.** On a robots' host an injected tick wakes the robots on the bridge's
+//!   clock before iceoryx2's listeners are notified.
+//! - **A spin for the next tick, on request.** On the world's host [`TickSpin`] can have the
+//!   thread that injected a tick's last remote answer ([`follow`]), or the tick export
+//!   thread shortly before the tick is due, spin for it where the wait strategy allows a
+//!   spin; off by default, the tick export thread's wake-up takes it.
 //! - **Peer-to-peer.** No router is needed: one side listens, the others connect (multicast
 //!   scouting is off, so traffic goes only to the endpoints given).
 
+pub mod follow;
 pub mod hops;
 pub mod inbound;
 pub mod netns;
@@ -46,7 +53,8 @@ pub mod sched;
 pub mod wire;
 
 pub use run::{
-    BridgeOptions, BridgeStats, InjectIn, MAX_MESSAGE, RESEND_AFTER, WakeBy, run_bridge,
+    AHEAD_LEAD, AHEAD_MAX_INTERVAL, BridgeOptions, BridgeStats, FOLLOW_MAX, InjectIn, MAX_MESSAGE,
+    RESEND_AFTER, TickSpin, WakeBy, run_bridge,
 };
 
 use hfc_runtime::ipc::IpcError;

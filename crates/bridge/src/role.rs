@@ -11,12 +11,13 @@
 //! after the bridge's own, as `key=json5;key=json5` (e.g.
 //! `transport/unicast/lowlatency=true`), [`INJECT_ENV`] where messages from Zenoh are
 //! injected ([`crate::InjectIn`]), [`WAKE_ENV`] what wakes the bus side
-//! ([`crate::WakeBy`]) and [`PRIORITY_ENV`] the bridge's CPU priority
-//! ([`crate::sched::Priority`]), for tuning without a rebuild.
+//! ([`crate::WakeBy`]), [`PRIORITY_ENV`] the bridge's CPU priority
+//! ([`crate::sched::Priority`]) and [`TICK_SPIN_ENV`] who spins for the next tick on the
+//! world's host ([`crate::TickSpin`]), for tuning without a rebuild.
 
 use crate::inbound::LocalParts;
 use crate::sched::Priority;
-use crate::{BridgeError, BridgeOptions, InjectIn, WakeBy, run_bridge};
+use crate::{BridgeError, BridgeOptions, InjectIn, TickSpin, WakeBy, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
@@ -31,6 +32,9 @@ pub const INJECT_ENV: &str = "HFC_BRIDGE_INJECT";
 pub const WAKE_ENV: &str = "HFC_BRIDGE_WAKE";
 /// The bridge's CPU priority: `normal`, `nice:N` or `fifo:N` ([`crate::sched::Priority`]).
 pub const PRIORITY_ENV: &str = "HFC_BRIDGE_PRIORITY";
+/// Who spins for the next tick on the world's host: `off`, `follow` or `ahead`
+/// ([`crate::TickSpin`]).
+pub const TICK_SPIN_ENV: &str = "HFC_BRIDGE_TICK_SPIN";
 
 /// Zenoh's thread pools for a bridge, as Zenoh reads them from `ZENOH_RUNTIME` (RON): one
 /// runtime with one worker thread that every other runtime hands over to, instead of six
@@ -162,6 +166,16 @@ pub fn main() -> ExitCode {
         },
         Err(_) => WakeBy::default(),
     };
+    let tick_spin = match std::env::var(TICK_SPIN_ENV) {
+        Ok(text) => match text.parse::<TickSpin>() {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("swarm-bridge: {TICK_SPIN_ENV}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT as u8);
+            }
+        },
+        Err(_) => TickSpin::default(),
+    };
     let (priority, asked) = match std::env::var(PRIORITY_ENV) {
         Ok(text) => match text.parse::<Priority>() {
             Ok(p) => (p, true),
@@ -192,6 +206,7 @@ pub fn main() -> ExitCode {
         zenoh_overrides,
         inject_in,
         wake_by,
+        tick_spin,
     };
     match run_bridge(&opts, stop) {
         Ok(stats) => {

@@ -1,11 +1,14 @@
 //! The bridge's transport: one Zenoh session, one thread per forwarded service reading the
 //! local bus and putting on Zenoh, and one thread taking everything of the swarm from Zenoh
-//! and injecting it locally. iceoryx2 ports are not `Send`, so each thread has its own node.
+//! and injecting it locally. iceoryx2 ports are not `Send`, so each thread has its own node;
+//! the two sets of ports that two threads use (the injecting side, and on the world's host
+//! the tick export, which the injecting thread also drives after a tick's last remote answer,
+//! [`crate::follow`]) each live with their node behind one mutex.
 
 use std::collections::BTreeMap;
 use std::fmt::Debug;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock, TryLockError};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::ZeroCopySend;
@@ -15,6 +18,7 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Locality;
 
 use super::BridgeError;
+use super::follow::FollowOn;
 use super::hops::{Hop, HopLog, HopSummary, TickMarks};
 use super::inbound::{Inbound, LocalParts};
 use super::parts::{self, Part, Reassembly};
@@ -23,8 +27,8 @@ use hfc_core::lockstep::DropReason;
 use hfc_core::sender::Processes as _;
 use hfc_runtime::ipc::{
     ClockWord, Flow, IpcError, OsProcesses, PortOrigin, Sender, SignalHandlingMode, SlicePublisher,
-    SwarmNode, SwarmScope, TickClock, TopicPublisher, TopicQos, WaitOutcome, WaitStrategy,
-    monotonic_ns,
+    SliceSubscriber, SwarmNode, SwarmScope, TickClock, TopicPublisher, TopicQos, WaitOutcome,
+    WaitStrategy, Wake, monotonic_ns, wait_loop_on,
 };
 use hfc_runtime::swarm::refusals::RefusalReport;
 use hfc_runtime::topics::topic_name;
@@ -43,6 +47,19 @@ pub const MAX_MESSAGE: usize = 64 * 1024 - 1024;
 
 /// How long a thread waits for traffic before it looks at the stop flag again.
 const POLL: Duration = Duration::from_millis(50);
+
+/// The longest the injecting thread spins for the next tick after a tick's last remote
+/// answer ([`crate::follow`]): it is Zenoh's receiving thread, and a world step is far
+/// shorter.
+pub const FOLLOW_MAX: Duration = Duration::from_micros(200);
+
+/// With [`TickSpin::Ahead`], how long before the next tick is due the tick export starts to
+/// spin: more than a vCPU's wake-up from its timer and the ticks' jitter.
+pub const AHEAD_LEAD: Duration = Duration::from_micros(60);
+
+/// With [`TickSpin::Ahead`], the longest interval between ticks that is spun ahead of (a
+/// paced swarm waits far longer, and is not spun for).
+pub const AHEAD_MAX_INTERVAL: Duration = Duration::from_millis(1);
 
 /// How to run a bridge.
 #[derive(Debug, Clone)]
@@ -64,6 +81,9 @@ pub struct BridgeOptions {
     pub inject_in: InjectIn,
     /// What wakes the bridge's bus side ([`WakeBy`]).
     pub wake_by: WakeBy,
+    /// On the world's host: who spins for the next tick, where the wait strategy allows a
+    /// spin ([`TickSpin`]).
+    pub tick_spin: TickSpin,
 }
 
 /// What a bridge forwarded, by service name tail, and what it refused, by reason.
@@ -85,6 +105,11 @@ pub struct BridgeStats {
     pub split: BTreeMap<String, u64>,
     /// Split messages from Zenoh dropped because a part was missing or out of place.
     pub parts_dropped: u64,
+    /// World's host: ticks taken by a spin for the next tick ([`TickSpin`]).
+    pub followed: u64,
+    /// World's host: spins for the next tick that ended without it (the window passed, or
+    /// another thread took it).
+    pub not_followed: u64,
     /// Per-hop times by `<service>/<hop>` ([`crate::hops`]).
     pub hops: BTreeMap<String, HopSummary>,
 }
@@ -104,6 +129,18 @@ struct Shared {
     host_clock: Option<HostClock>,
     /// Per forwarded service, the origin of this bridge's injecting port, once it exists.
     injectors: [OnceLock<PortOrigin>; FORWARDED.len()],
+    /// World's host: the world's tick clock, once the tick export opened it ([`TickWake`]).
+    world_clock: OnceLock<TickClock>,
+    /// World's host: the newest tick came from the clock's world, so its tick word is raised
+    /// for every tick.
+    ticks_on_clock: AtomicBool,
+    /// World's host: the tick export's ports, made by its thread ([`TickOut`]).
+    tick_out: Mutex<Option<TickOutCell>>,
+    /// World's host with [`BridgeOptions::follow`]: how the injecting thread may wait for
+    /// the next tick (the bridge's wait strategy, resolved for this host's processes).
+    follow_wait: Option<WaitStrategy>,
+    tick_spin: TickSpin,
+    follow: Mutex<FollowOn>,
     stats: Mutex<BridgeStats>,
     hops: Mutex<HopLog>,
     marks: Mutex<TickMarks>,
@@ -122,6 +159,9 @@ impl Shared {
     }
     fn marks<R>(&self, f: impl FnOnce(&mut TickMarks) -> R) -> Option<R> {
         self.marks.lock().ok().map(|mut m| f(&mut m))
+    }
+    fn follow<R>(&self, f: impl FnOnce(&mut FollowOn) -> R) -> Option<R> {
+        self.follow.lock().ok().map(|mut m| f(&mut m))
     }
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::SeqCst)
@@ -203,6 +243,15 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         wake_by: opts.wake_by,
         host_clock: HostClock::make(opts),
         injectors: Default::default(),
+        world_clock: OnceLock::new(),
+        ticks_on_clock: AtomicBool::new(false),
+        tick_out: Mutex::new(None),
+        tick_spin: opts.tick_spin,
+        follow_wait: (opts.tick_spin != TickSpin::Off && opts.local.world).then(|| {
+            // This host's processes: its robots, the world and the bridge.
+            opts.wait.resolve(opts.local.robots.len() + 2)
+        }),
+        follow: Mutex::new(FollowOn::default()),
         stats: Mutex::new(BridgeStats::default()),
         hops: Mutex::new(HopLog::default()),
         marks: Mutex::new(TickMarks::default()),
@@ -383,42 +432,261 @@ fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
     let service = Service::WorldTick;
     let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
     let sub = node.slice_subscriber::<RobotSlot, WorldTick>(service)?;
+    let out = Exporter::new(shared, service)?;
+    if let Ok(mut slot) = shared.tick_out.lock() {
+        *slot = Some(TickOutCell(TickOut {
+            out,
+            sub,
+            sender: None,
+            newest: None,
+            interval_ns: None,
+            _node: node,
+        }));
+    }
+    let name = topic_name(service);
     let mut wake = TickWake::new(shared);
-    export_loop(shared, service, |deadline, on_sample| {
+    let mut result = Ok(());
+    while !shared.stopped() && result.is_ok() {
         wake.retry_open(shared);
-        let sleep_on = wake.word();
-        let mut sender = None;
-        let mut to_sample = |t: &WorldTick, slots: &[RobotSlot], from: Sender| {
-            sender = from.pid;
-            let sent = Sent {
-                ns: t.header.timestamp_ns,
-                tick: Some(t.tick),
-            };
-            on_sample(&wire::tick_to_bytes(t, slots), from, sent)
+        let deadline = Instant::now() + POLL;
+        let poll = || with_tick_out(shared, |t| t.poll(shared)).unwrap_or(Ok(false));
+        let round = match wake.word(shared) {
+            // Sleeps on the world's tick word, polling (behind the lock) each time it moves:
+            // the injecting thread may have taken the tick already ([`follow_on`]).
+            Some(word) => spin_ahead(shared, word, &name, &poll).and_then(|done| {
+                if done {
+                    return Ok(());
+                }
+                wait_loop_on(Wake::Clock(word), &name, deadline, shared.wait, poll).map(|_| ())
+            }),
+            // Waits on the listener holding the lock: the injecting thread follows only ticks
+            // on the clock.
+            None => with_tick_out(shared, |t| t.receive_until(shared, deadline)).unwrap_or(Ok(())),
         };
-        let outcome = match sleep_on {
-            // Every queued tick is offered, oldest first; the export keeps the newest
-            // eligible one (in lock-step there is one at a time).
-            Some(word) => sub
-                .receive_latest_admitted_until_on(deadline, shared.wait, Some(word), |t, s, f| {
-                    to_sample(t, s, f) == Flow::Stop
-                })
-                .map(|got| {
-                    if got.is_some() {
-                        WaitOutcome::Done
-                    } else {
-                        WaitOutcome::DeadlineReached
-                    }
-                }),
-            None => sub.receive_until_from(deadline, shared.wait, |t, s, f| to_sample(t, s, f)),
-        };
-        wake.saw_sender(sender);
-        outcome
-    })?;
-    drop(wake);
-    drop(sub);
-    drop(node);
-    Ok(())
+        result = tolerate_interrupt(round).map(|_| ());
+        let sender = with_tick_out(shared, |t| {
+            // The newest again if nothing new came for a while.
+            t.out.flush(shared);
+            t.sender
+        });
+        wake.saw_sender(shared, sender.flatten());
+    }
+    let taken = shared.tick_out.lock().ok().and_then(|mut t| t.take());
+    if let Some(TickOutCell(t)) = taken {
+        t.out.finish(shared);
+        // The ports, then the node, on this thread.
+        drop(t);
+    }
+    result
+}
+
+/// Runs `f` on the tick export's ports, if they are still there (they are taken at the stop).
+fn with_tick_out<R>(shared: &Shared, f: impl FnOnce(&mut TickOut) -> R) -> Option<R> {
+    let mut g = shared.tick_out.lock().ok()?;
+    g.as_mut().map(|TickOutCell(t)| f(t))
+}
+
+/// The world's host's tick export: its ports and its Zenoh side. The tick export thread uses
+/// them, and so does the injecting thread after a tick's last remote answer
+/// ([`follow_on`]): both take ticks from the one subscriber, behind one lock, so each tick is
+/// put once whichever thread finds it.
+struct TickOut {
+    out: Exporter,
+    sub: SliceSubscriber<RobotSlot, WorldTick>,
+    /// The pid of the newest tick's publisher.
+    sender: Option<u32>,
+    /// The newest tick taken and its publish time, and the time since the one before it
+    /// (when that was the tick before), for [`TickSpin::Ahead`].
+    newest: Option<(u64, u64)>,
+    interval_ns: Option<u64>,
+    // Held for the subscriber, which is made from it; dropped last.
+    _node: SwarmNode,
+}
+
+/// [`TickOut`] behind its mutex.
+struct TickOutCell(TickOut);
+
+// SAFETY: as for `Exclusive`: a `TickOut` owns its node and the subscriber made from it, and
+// it is reached only through `Shared::tick_out`'s mutex (and moved out of it only to be
+// dropped), so the non-atomic reference counts between them are never touched by two threads
+// at once.
+unsafe impl Send for TickOutCell {}
+
+impl TickOut {
+    /// Takes every queued tick without waiting and puts the newest of this swarm's on Zenoh
+    /// (or the newest again when due): whether a new one was put.
+    fn poll(&mut self, shared: &Shared) -> Result<bool, IpcError> {
+        let (out, sender) = (&mut self.out, &mut self.sender);
+        let mut taken = None;
+        // Every queued tick is offered, oldest first; the export keeps the newest eligible
+        // one (in lock-step there is one at a time).
+        self.sub.drain_from(|t, slots, from| {
+            if out.offer(shared, &tick_bytes(t, slots), from, tick_sent(t), sender) == Flow::Stop {
+                taken = Some((t.tick, slots.len(), t.header.timestamp_ns));
+            }
+            Flow::Continue
+        })?;
+        Ok(self.flush_taken(shared, taken))
+    }
+
+    /// Waits on the tick service's listener until a tick of this swarm's is taken (or
+    /// `deadline`), then puts it.
+    fn receive_until(&mut self, shared: &Shared, deadline: Instant) -> Result<(), IpcError> {
+        let (out, sender) = (&mut self.out, &mut self.sender);
+        let mut taken = None;
+        self.sub
+            .receive_until_from(deadline, shared.wait, |t, slots, from| {
+                let flow = out.offer(shared, &tick_bytes(t, slots), from, tick_sent(t), sender);
+                if flow == Flow::Stop {
+                    taken = Some((t.tick, slots.len(), t.header.timestamp_ns));
+                }
+                flow
+            })?;
+        self.flush_taken(shared, taken);
+        Ok(())
+    }
+
+    fn flush_taken(&mut self, shared: &Shared, taken: Option<(u64, usize, u64)>) -> bool {
+        let put = self.out.flush(shared);
+        if put && let Some((tick, robots, published_ns)) = taken {
+            shared.follow(|f| f.tick_exported(tick, robots, &shared.local.robots));
+            self.interval_ns = self
+                .newest
+                .filter(|(t, _)| t.wrapping_add(1) == tick)
+                .and_then(|(_, ns)| published_ns.checked_sub(ns));
+            self.newest = Some((tick, published_ns));
+        }
+        put
+    }
+
+    /// When the next tick is due, if the last two came one after the other, close enough
+    /// ([`AHEAD_MAX_INTERVAL`]) for a spin to pay.
+    fn next_due_ns(&self) -> Option<u64> {
+        let (_, at) = self.newest?;
+        self.interval_ns
+            .filter(|i| *i <= AHEAD_MAX_INTERVAL.as_nanos() as u64)
+            .map(|i| at + i)
+    }
+}
+
+fn tick_bytes(t: &WorldTick, slots: &[RobotSlot]) -> Vec<u8> {
+    wire::tick_to_bytes(t, slots)
+}
+
+fn tick_sent(t: &WorldTick) -> Sent {
+    Sent {
+        ns: t.header.timestamp_ns,
+        tick: Some(t.tick),
+    }
+}
+
+/// After the last remote answer to a tick was injected on the world's host
+/// ([`crate::follow`]): spins on the world's tick word for the bridge's spin window and puts
+/// the next tick from this thread, saving the tick export thread's wake-up. Spins only
+/// where the bridge's wait strategy would (a [`WaitStrategy::SpinWhileIdle`] bridge while
+/// the world sees the host idle), at most [`FOLLOW_MAX`]; a tick that comes later is the
+/// export thread's, which sleeps on the same word.
+fn follow_on(shared: &Shared) -> Result<(), BridgeError> {
+    let (Some(wait), Some(clock)) = (shared.follow_wait, shared.world_clock.get()) else {
+        return Ok(());
+    };
+    if !shared.ticks_on_clock.load(Ordering::SeqCst) {
+        return Ok(());
+    }
+    let word = clock.tick();
+    let Some(window) = follow_window(wait, word) else {
+        return Ok(());
+    };
+    let name = topic_name(Service::WorldTick);
+    let mut followed = false;
+    let polled = wait_loop_on(
+        Wake::Clock(word),
+        &name,
+        Instant::now() + window,
+        WaitStrategy::Spin,
+        || match shared.tick_out.try_lock() {
+            Ok(mut g) => match g.as_mut() {
+                Some(TickOutCell(t)) => {
+                    followed = t.poll(shared)?;
+                    Ok(followed)
+                }
+                None => Ok(true),
+            },
+            // The export thread has the ports: it is taking the tick.
+            Err(TryLockError::WouldBlock) | Err(TryLockError::Poisoned(_)) => Ok(true),
+        },
+    );
+    shared.count(|s| {
+        if followed {
+            s.followed += 1;
+        } else {
+            s.not_followed += 1;
+        }
+    });
+    tolerate_interrupt(polled).map(|_| ())
+}
+
+/// With [`TickSpin::Ahead`]: sleeps on the tick word until [`AHEAD_LEAD`] before the next
+/// tick is due (the last tick's publish time plus the interval before it), then spins on it
+/// for [`AHEAD_LEAD`] and the bridge's spin window, so that the tick finds this thread (and
+/// its vCPU) awake; true if a tick was put. Only where [`follow_window`] allows a spin.
+fn spin_ahead(
+    shared: &Shared,
+    word: ClockWord<'_>,
+    name: &str,
+    poll: &dyn Fn() -> Result<bool, IpcError>,
+) -> Result<bool, IpcError> {
+    let (TickSpin::Ahead, Some(wait)) = (shared.tick_spin, shared.follow_wait) else {
+        return Ok(false);
+    };
+    let Some(window) = follow_window(wait, word) else {
+        return Ok(false);
+    };
+    let Some(due) = with_tick_out(shared, |t| t.next_due_ns()).flatten() else {
+        return Ok(false);
+    };
+    let lead = AHEAD_LEAD.as_nanos() as u64;
+    let now = monotonic_ns();
+    if let Some(until) = due.saturating_sub(lead).checked_sub(now).filter(|d| *d > 0) {
+        let slept = wait_loop_on(
+            Wake::Clock(word),
+            name,
+            Instant::now() + Duration::from_nanos(until),
+            WaitStrategy::Block,
+            poll,
+        )?;
+        if slept == WaitOutcome::Done {
+            return Ok(true);
+        }
+    }
+    let spun = wait_loop_on(
+        Wake::Clock(word),
+        name,
+        Instant::now() + (AHEAD_LEAD + window).min(FOLLOW_MAX),
+        WaitStrategy::Spin,
+        poll,
+    )?;
+    shared.count(|s| {
+        if spun == WaitOutcome::Done {
+            s.followed += 1;
+        } else {
+            s.not_followed += 1;
+        }
+    });
+    Ok(spun == WaitOutcome::Done)
+}
+
+/// How long the injecting thread may spin for the next tick under `wait` ([`follow_on`]):
+/// never for a blocking strategy, or for [`WaitStrategy::SpinWhileIdle`] while `word`'s clock
+/// says the host has other work.
+fn follow_window(wait: WaitStrategy, word: ClockWord<'_>) -> Option<Duration> {
+    match wait {
+        WaitStrategy::Spin => Some(FOLLOW_MAX),
+        WaitStrategy::SpinThenBlock { spin } => Some(spin.min(FOLLOW_MAX)),
+        WaitStrategy::SpinWhileIdle { spin } if word.host_idle() => Some(spin.min(FOLLOW_MAX)),
+        _ => None,
+    }
+    .filter(|w| !w.is_zero())
 }
 
 /// How the world's host's tick export is woken: by the tick clock's tick word, which the
@@ -427,9 +695,9 @@ fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
 /// datagram to this thread and whose wait is several system calls (BENCHMARKS.md, "Across
 /// hosts", the hop "world → bridge"). As a robot does, the bridge sleeps on the clock only
 /// while the ticks come from the clock's own world (`world_pid`); a world without the file,
-/// or of another build, is waited for on the listener.
+/// or of another build, is waited for on the listener. The clock, once open, is the bridge's
+/// ([`Shared`]'s `world_clock`), for the injecting thread's [`follow_on`] too.
 struct TickWake {
-    clock: Option<TickClock>,
     /// The pid of the last tick's publisher.
     sender: Option<u32>,
     tries: u32,
@@ -443,35 +711,48 @@ impl TickWake {
 
     fn new(shared: &Shared) -> Self {
         let enabled = shared.local.world && shared.wake_by == WakeBy::Clock;
-        TickWake {
-            clock: if enabled {
-                TickClock::open(&shared.scope)
-            } else {
-                None
-            },
+        let wake = TickWake {
             sender: None,
             tries: 0,
             enabled,
+        };
+        wake.open(shared);
+        wake
+    }
+
+    fn open(&self, shared: &Shared) {
+        if self.enabled
+            && shared.world_clock.get().is_none()
+            && let Some(c) = TickClock::open(&shared.scope)
+        {
+            let _ = shared.world_clock.set(c);
         }
     }
 
     fn retry_open(&mut self, shared: &Shared) {
-        if self.enabled && self.clock.is_none() && self.sender.is_some() && self.tries < Self::TRIES
+        if self.enabled
+            && shared.world_clock.get().is_none()
+            && self.sender.is_some()
+            && self.tries < Self::TRIES
         {
             self.tries += 1;
-            self.clock = TickClock::open(&shared.scope);
+            self.open(shared);
         }
     }
 
-    fn saw_sender(&mut self, pid: Option<u32>) {
+    fn saw_sender(&mut self, shared: &Shared, pid: Option<u32>) {
         if pid.is_some() {
             self.sender = pid;
         }
+        shared
+            .ticks_on_clock
+            .store(self.word(shared).is_some(), Ordering::SeqCst);
     }
 
-    fn word(&self) -> Option<ClockWord<'_>> {
-        self.clock
-            .as_ref()
+    fn word<'a>(&self, shared: &'a Shared) -> Option<ClockWord<'a>> {
+        shared
+            .world_clock
+            .get()
             .filter(|c| self.sender.is_some_and(|p| p == c.world_pid()))
             .map(TickClock::tick)
     }
@@ -521,11 +802,135 @@ struct Sent {
     tick: Option<u64>,
 }
 
-/// Puts on Zenoh what `receive` hands over (a sample's wire bytes, its sender and send time),
-/// until the stop flag: only this swarm's own processes' samples, never what this bridge
-/// injected, and for a service with history its newest sample again after [`RESEND_AFTER`]
-/// of silence. Times the hops [`Hop::BusToBridge`], [`Hop::Encode`] and [`Hop::PutCall`]
-/// (and the cross-direction ones of [`TickMarks`]).
+/// A local sample taken for export: its wire bytes, send time and when the bridge had it.
+struct Fresh {
+    bytes: Vec<u8>,
+    sent: Sent,
+    got_ns: u64,
+}
+
+/// The Zenoh side of one exported service: its publisher, which local samples may leave the
+/// host (only this swarm's own processes' samples, never what this bridge injected), and the
+/// newest put, which for a service with history goes out again after [`RESEND_AFTER`] of
+/// silence. Times the hops [`Hop::BusToBridge`], [`Hop::Encode`] and [`Hop::PutCall`] (and
+/// the cross-direction ones of [`TickMarks`]).
+struct Exporter {
+    service: Service,
+    idx: usize,
+    name: String,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    resend: bool,
+    latest: Option<Vec<u8>>,
+    last_put: Instant,
+    // Only what this swarm's own processes publish leaves the host: under a launcher, its
+    // children (`hfc_runtime::ipc::OsProcesses`); a stranger's sample is not exported.
+    procs: Eligible,
+    /// The sample taken in this round, if any.
+    fresh: Option<Fresh>,
+    /// Samples of this round not exported because this bridge had injected them.
+    looped: u64,
+}
+
+impl Exporter {
+    fn new(shared: &Shared, service: Service) -> Result<Self, BridgeError> {
+        Ok(Exporter {
+            service,
+            idx: index_of(service),
+            name: topic_name(service),
+            publisher: declare_publisher(shared, service)?,
+            resend: TopicQos::for_service(service).history > 0,
+            latest: None,
+            last_put: Instant::now(),
+            procs: Eligible::new(),
+            fresh: None,
+            looped: 0,
+        })
+    }
+
+    /// A local sample (its wire bytes, sender and send time) offered for export:
+    /// [`Flow::Stop`] if it is taken (the newest taken in a round is put), and its sender's
+    /// pid noted in `sender`.
+    fn offer(
+        &mut self,
+        shared: &Shared,
+        v: &[u8],
+        from: Sender,
+        sent: Sent,
+        sender: &mut Option<u32>,
+    ) -> Flow {
+        let got_ns = monotonic_ns();
+        if from.pid.is_some() {
+            *sender = from.pid;
+        }
+        if !self.procs.eligible(from) {
+            shared.count(|s| s.strangers_not_exported += 1);
+            return Flow::Continue;
+        }
+        // Read per sample: the injecting port may appear while this thread waits.
+        let own = shared.injectors[self.idx].get().copied();
+        if wire::export_local(from.origin, own) {
+            self.fresh = Some(Fresh {
+                bytes: v.to_vec(),
+                sent,
+                got_ns,
+            });
+            Flow::Stop
+        } else {
+            self.looped += 1;
+            Flow::Continue
+        }
+    }
+
+    fn put(&self, shared: &Shared, v: &[u8]) -> u64 {
+        let sent_ns = monotonic_ns();
+        put_checked(shared, &self.publisher, self.service, v, sent_ns);
+        sent_ns
+    }
+
+    /// Ends a round: puts the sample taken, or else the newest again when it is due; whether
+    /// a new sample was put.
+    fn flush(&mut self, shared: &Shared) -> bool {
+        if self.looped > 0 {
+            let looped = std::mem::take(&mut self.looped);
+            shared.count(|s| s.loops_prevented += looped);
+        }
+        if let Some(f) = self.fresh.take() {
+            let put_ns = self.put(shared, &f.bytes);
+            let done_ns = monotonic_ns();
+            shared.hop(&self.name, Hop::BusToBridge, f.sent.ns, f.got_ns);
+            shared.hop(&self.name, Hop::Encode, f.got_ns, put_ns);
+            shared.hop(&self.name, Hop::PutCall, put_ns, done_ns);
+            if let Some(tick) = f.sent.tick {
+                cross_direction_hops(shared, self.service, tick, f.sent.ns);
+            }
+            self.latest = Some(f.bytes);
+            self.last_put = Instant::now();
+            shared.count(|s| *s.exported.entry(self.name.clone()).or_default() += 1);
+            true
+        } else {
+            if self.resend
+                && let Some(v) = &self.latest
+                && self.last_put.elapsed() >= RESEND_AFTER
+            {
+                self.put(shared, v);
+                self.last_put = Instant::now();
+            }
+            false
+        }
+    }
+
+    /// At the stop: the last tick (the hunt's `done`) must reach hosts that missed it.
+    fn finish(&self, shared: &Shared) {
+        if self.resend
+            && let Some(v) = &self.latest
+        {
+            self.put(shared, v);
+        }
+    }
+}
+
+/// Puts on Zenoh what `receive` hands over (a sample's wire bytes, its sender and send time)
+/// through an [`Exporter`], until the stop flag.
 fn export_loop(
     shared: &Shared,
     service: Service,
@@ -534,66 +939,15 @@ fn export_loop(
         &mut dyn FnMut(&[u8], Sender, Sent) -> Flow,
     ) -> Result<WaitOutcome, IpcError>,
 ) -> Result<(), BridgeError> {
-    let idx = index_of(service);
-    let publisher = declare_publisher(shared, service)?;
-    let resend = TopicQos::for_service(service).history > 0;
-    let name = topic_name(service);
-    let mut latest: Option<Vec<u8>> = None;
-    let mut last_put = Instant::now();
-    // Only what this swarm's own processes publish leaves the host: under a launcher, its
-    // children (`hfc_runtime::ipc::OsProcesses`); a stranger's sample is not exported.
-    let mut procs = Eligible::new();
-    let put = |v: &[u8]| {
-        let sent_ns = monotonic_ns();
-        put_checked(shared, &publisher, service, v, sent_ns);
-        sent_ns
-    };
+    let mut out = Exporter::new(shared, service)?;
+    let mut sender = None;
     while !shared.stopped() {
-        let mut fresh: Option<(Vec<u8>, Sent, u64)> = None;
-        let mut looped = 0u64;
         tolerate_interrupt(receive(Instant::now() + POLL, &mut |v, from, sent| {
-            let got_ns = monotonic_ns();
-            if !procs.eligible(from) {
-                shared.count(|s| s.strangers_not_exported += 1);
-                return Flow::Continue;
-            }
-            // Read per sample: the injecting port may appear while this thread waits.
-            let own = shared.injectors[idx].get().copied();
-            if wire::export_local(from.origin, own) {
-                fresh = Some((v.to_vec(), sent, got_ns));
-                Flow::Stop
-            } else {
-                looped += 1;
-                Flow::Continue
-            }
+            out.offer(shared, v, from, sent, &mut sender)
         }))?;
-        if looped > 0 {
-            shared.count(|s| s.loops_prevented += looped);
-        }
-        if let Some((v, sent, got_ns)) = fresh {
-            let put_ns = put(&v);
-            let done_ns = monotonic_ns();
-            shared.hop(&name, Hop::BusToBridge, sent.ns, got_ns);
-            shared.hop(&name, Hop::Encode, got_ns, put_ns);
-            shared.hop(&name, Hop::PutCall, put_ns, done_ns);
-            if let Some(tick) = sent.tick {
-                cross_direction_hops(shared, service, tick, sent.ns);
-            }
-            latest = Some(v);
-            last_put = Instant::now();
-            shared.count(|s| *s.exported.entry(name.clone()).or_default() += 1);
-        } else if resend
-            && let Some(v) = &latest
-            && last_put.elapsed() >= RESEND_AFTER
-        {
-            put(v);
-            last_put = Instant::now();
-        }
+        out.flush(shared);
     }
-    // The last tick (the hunt's `done`) must reach hosts that missed it.
-    if resend && let Some(v) = &latest {
-        put(v);
-    }
+    out.finish(shared);
     Ok(())
 }
 
@@ -708,6 +1062,9 @@ where
     }
 }
 
+/// Injects a slice sample: sent, then `wake` (the robots on the host's clock), then
+/// iceoryx2's notification of the listeners, so a robot on the clock is not woken after a
+/// system call per listener.
 fn inject_slice<T, H>(
     shared: &Shared,
     node: &SwarmNode,
@@ -715,6 +1072,7 @@ fn inject_slice<T, H>(
     service: Service,
     head: &H,
     items: &[T],
+    wake: impl FnOnce(),
 ) -> Result<(), BridgeError>
 where
     T: Debug + Copy + ZeroCopySend + 'static,
@@ -727,7 +1085,9 @@ where
         *slot = Some(p);
     }
     if let Some(p) = slot {
-        p.send(head, items)?;
+        p.send_quiet(head, items)?;
+        wake();
+        p.notify()?;
     }
     Ok(())
 }
@@ -808,6 +1168,35 @@ impl std::str::FromStr for WakeBy {
             "clock" => Ok(WakeBy::Clock),
             "listener" => Ok(WakeBy::Listener),
             _ => Err(format!("{s:?} is neither clock nor listener")),
+        }
+    }
+}
+
+/// On the world's host, who spins for the next tick so that it does not wait for a thread's
+/// wake-up on a halted vCPU; each only where the bridge's wait strategy allows a spin
+/// ([`WaitStrategy::SpinWhileIdle`] while the world's clock says the host is idle).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TickSpin {
+    /// Nobody: the tick export thread sleeps on the tick word. The default: neither spin
+    /// shortened the split round trip measurably on the shared 2-core machine
+    /// (BENCHMARKS.md, "The split path's wake-ups").
+    #[default]
+    Off,
+    /// The thread that injected the tick's last remote answer ([`crate::follow`]).
+    Follow,
+    /// The tick export thread, from shortly before the next tick is due ([`AHEAD_LEAD`]).
+    Ahead,
+}
+
+impl std::str::FromStr for TickSpin {
+    type Err = String;
+    /// `off`, `follow` or `ahead`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "off" => Ok(TickSpin::Off),
+            "follow" => Ok(TickSpin::Follow),
+            "ahead" => Ok(TickSpin::Ahead),
+            _ => Err(format!("{s:?} is none of off, follow, ahead")),
         }
     }
 }
@@ -905,9 +1294,11 @@ fn import(shared: Arc<Shared>, mode: InjectIn) -> Result<(), BridgeError> {
                     let _ = tx.send((sample, arrived_ns));
                     return;
                 }
-                if let Err(e) = with_side(&side, |s| {
+                let handled = with_side(&side, |s| {
                     handle(&shared, s, &swarm_id, &sample, arrived_ns, arrived_ns)
-                }) {
+                })
+                .and_then(|last| if last { follow_on(&shared) } else { Ok(()) });
+                if let Err(e) = handled {
                     shared.stop.store(true, Ordering::SeqCst);
                     if let Ok(mut f) = failed.lock() {
                         f.get_or_insert(e);
@@ -928,7 +1319,8 @@ fn import(shared: Arc<Shared>, mode: InjectIn) -> Result<(), BridgeError> {
                 let got_ns = monotonic_ns();
                 result = with_side(&side, |s| {
                     handle(&shared, s, &swarm_id, &sample, arrived_ns, got_ns)
-                });
+                })
+                .and_then(|last| if last { follow_on(&shared) } else { Ok(()) });
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
@@ -950,14 +1342,14 @@ fn import(shared: Arc<Shared>, mode: InjectIn) -> Result<(), BridgeError> {
 }
 
 /// Runs `f` on the injecting side, if it is still there (it is taken at the stop).
-fn with_side(
+fn with_side<R: Default>(
     side: &Guarded,
-    f: impl FnOnce(&mut InjectSide) -> Result<(), BridgeError>,
-) -> Result<(), BridgeError> {
+    f: impl FnOnce(&mut InjectSide) -> Result<R, BridgeError>,
+) -> Result<R, BridgeError> {
     match side.lock() {
         Ok(mut g) => match g.as_mut() {
             Some(Exclusive(s)) => f(s),
-            None => Ok(()),
+            None => Ok(R::default()),
         },
         Err(_) => Err(BridgeError::Thread {
             name: "bridge-in".into(),
@@ -998,7 +1390,8 @@ fn housekeeping(shared: &Shared, s: &mut InjectSide) -> Result<(), BridgeError> 
 
 /// One message from Zenoh: checked, injected, counted and timed ([`Hop::Zenoh`] from the
 /// attachment's send time to `arrived_ns` in the callback, [`Hop::Handoff`] to `got_ns` on
-/// the injecting thread, [`Hop::Inject`]).
+/// the injecting thread, [`Hop::Inject`]). True when it was the last remote answer to the
+/// newest tick exported, for [`follow_on`] once the injecting side's lock is released.
 fn handle(
     shared: &Shared,
     s: &mut InjectSide,
@@ -1006,7 +1399,7 @@ fn handle(
     sample: &zenoh::sample::Sample,
     arrived_ns: u64,
     got_ns: u64,
-) -> Result<(), BridgeError> {
+) -> Result<bool, BridgeError> {
     let outcome = inject_one(
         shared,
         &s.node,
@@ -1018,10 +1411,11 @@ fn handle(
     )?;
     let dropped = s.reassembly.dropped;
     shared.count(|s| s.parts_dropped = dropped);
+    let mut last = false;
     match outcome {
         // A part of a split message, kept until the last.
         Ok(None) => {}
-        Ok(Some((service, tick))) => {
+        Ok(Some((service, tick, robot))) => {
             let done_ns = monotonic_ns();
             let name = topic_name(service);
             let sent_ns = sample
@@ -1038,6 +1432,11 @@ fn handle(
                 }
                 (Service::RobotState, Some(t)) => {
                     shared.marks(|m| m.state_injected(t, done_ns));
+                    last = shared.tick_spin == TickSpin::Follow
+                        && shared.follow_wait.is_some()
+                        && shared
+                            .follow(|f| f.state_injected(t, robot))
+                            .unwrap_or(false);
                 }
                 _ => {}
             }
@@ -1048,12 +1447,13 @@ fn handle(
             shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1);
         }
     }
-    Ok(())
+    Ok(last)
 }
 
-/// A message injected: its service and the tick it is of or answers. `None` in its place: a
-/// part of a split message, kept until the last.
-type Injected = (Service, Option<u64>);
+/// A message injected: its service, the tick it is of or answers, and the robot a state is
+/// of (0 for the world's services). `None` in its place: a part of a split message, kept
+/// until the last.
+type Injected = (Service, Option<u64>, u32);
 
 fn inject_one(
     shared: &Shared,
@@ -1101,30 +1501,44 @@ fn inject_one(
             .and_then(|t| admit(0).map(|()| t))
             .map(|(t, slots)| {
                 let base = shared.host_clock.as_ref().map(|c| c.clock.answers().mark());
-                inject_slice(shared, node, &mut inj.tick, service, &t, &slots)?;
-                if let (Some(c), Some(base)) = (&shared.host_clock, base) {
-                    c.ticked(base);
-                }
-                Ok(t.tick())
+                // The robots on the clock are woken first, then iceoryx2's listeners.
+                let wake = || {
+                    if let (Some(c), Some(base)) = (&shared.host_clock, base) {
+                        c.ticked(base);
+                    }
+                };
+                inject_slice(shared, node, &mut inj.tick, service, &t, &slots, wake)?;
+                Ok((t.tick(), 0))
             }),
         Service::RobotState => wire::from_bytes::<RobotState>(bytes)
             .and_then(|v| admit(v.header.robot_id).map(|()| v))
             .map(|v| {
                 inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))
-                    .map(|()| v.tick())
+                    .map(|()| (v.tick(), v.header.robot_id))
             }),
         Service::OracleTarget => wire::from_bytes::<OracleTarget>(bytes)
             .and_then(|v| admit(0).map(|()| v))
-            .map(|v| inject_fixed(shared, node, &mut inj.oracle, service, &v).map(|()| v.tick())),
+            .map(|v| {
+                inject_fixed(shared, node, &mut inj.oracle, service, &v).map(|()| (v.tick(), 0))
+            }),
         _ => wire::map_from_bytes(bytes)
             .and_then(|m| fits(&inj.map, m))
             .and_then(|m| admit(0).map(|()| m))
             .map(|(info, obstacles)| {
-                inject_slice(shared, node, &mut inj.map, service, &info, &obstacles).map(|()| None)
+                inject_slice(
+                    shared,
+                    node,
+                    &mut inj.map,
+                    service,
+                    &info,
+                    &obstacles,
+                    || {},
+                )
+                .map(|()| (None, 0))
             }),
     };
     match checked {
-        Ok(sent) => Ok(Ok(Some((service, sent?)))),
+        Ok(sent) => sent.map(|(tick, robot)| Ok(Some((service, tick, robot)))),
         Err(r) => Ok(Err(r)),
     }
 }
@@ -1147,7 +1561,16 @@ mod tests {
             zenoh_overrides: Vec::new(),
             inject_in: InjectIn::Callback,
             wake_by,
+            tick_spin: TickSpin::default(),
         }
+    }
+
+    #[test]
+    fn tick_spin_reads_its_three_names_only() {
+        assert_eq!("off".parse::<TickSpin>(), Ok(TickSpin::Off));
+        assert_eq!("follow".parse::<TickSpin>(), Ok(TickSpin::Follow));
+        assert_eq!("ahead".parse::<TickSpin>(), Ok(TickSpin::Ahead));
+        assert!("on".parse::<TickSpin>().is_err());
     }
 
     #[test]
