@@ -48,9 +48,8 @@ pub const MAX_MESSAGE: usize = 64 * 1024 - 1024;
 /// How long a thread waits for traffic before it looks at the stop flag again.
 const POLL: Duration = Duration::from_millis(50);
 
-/// The longest the injecting thread spins for the next tick after a tick's last remote
-/// answer ([`crate::follow`]): it is Zenoh's receiving thread, and a world step is far
-/// shorter.
+/// The longest a [`TickSpin`] spins for the next tick: with [`TickSpin::Follow`] the
+/// spinning thread is Zenoh's receiving thread, and a world step is far shorter.
 pub const FOLLOW_MAX: Duration = Duration::from_micros(200);
 
 /// With [`TickSpin::Ahead`], how long before the next tick is due the tick export starts to
@@ -136,8 +135,8 @@ struct Shared {
     ticks_on_clock: AtomicBool,
     /// World's host: the tick export's ports, made by its thread ([`TickOut`]).
     tick_out: Mutex<Option<TickOutCell>>,
-    /// World's host with [`BridgeOptions::follow`]: how the injecting thread may wait for
-    /// the next tick (the bridge's wait strategy, resolved for this host's processes).
+    /// World's host with a [`TickSpin`] other than off: how a thread may wait for the next
+    /// tick (the bridge's wait strategy, resolved for this host's processes).
     follow_wait: Option<WaitStrategy>,
     tick_spin: TickSpin,
     follow: Mutex<FollowOn>,

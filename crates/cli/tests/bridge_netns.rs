@@ -4,8 +4,9 @@
 //! pair's addresses, which exist nowhere else). Needs root (CI runs as root); elsewhere every
 //! test prints why it skipped. Namespaces are removed by a guard even when a test fails. One
 //! test lets a foreign Zenoh peer (this test process, on host b's network) flood the bridges'
-//! keys during a split hunt; the last runs `swarm bench bridge` once (it makes its own
-//! namespaces).
+//! keys during a split hunt; one has the world host's bridge take each next tick on its
+//! Zenoh thread (`HFC_BRIDGE_TICK_SPIN=follow`); the last runs `swarm bench bridge` once (it
+//! makes its own namespaces).
 
 mod common;
 
@@ -154,6 +155,51 @@ fn a_hunt_split_over_two_hosts_reproduces_the_single_host_hash() {
     );
     // Everything went through the private tmpfs of each host: nothing on the real one.
     assert!(leftovers(&id).is_empty(), "{:?}", leftovers(&id));
+}
+
+#[test]
+fn a_split_hunt_whose_zenoh_thread_takes_the_next_tick_keeps_the_hash() {
+    let Some(hosts) = hosts_or_skip("a_split_hunt_with_follow", "f") else {
+        return;
+    };
+    let id = unique_id("netnsfollow");
+    let seed = "4";
+    let expected = sim_hash(seed, &["--hunters", "4"]);
+    let stats = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{id}-a.json"));
+    let _ = std::fs::remove_file(&stats);
+    // A spin that does not depend on the host being idle, so the spin always runs.
+    let extra = ["--seed", seed, "--wait", "spin-then-block:200"];
+    let spawn = |ns: &str, world: bool| {
+        let a = argv("swarm-launch", &host_args(&id, world, &extra));
+        let mut c = Hosts::command(ns, &kept_dirs(), &a[0], &a[1..]);
+        c.env(hfc_bridge::role::TICK_SPIN_ENV, "follow")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        if world {
+            c.env(hfc_bridge::role::STATS_ENV, &stats);
+        }
+        c.spawn().expect("spawn on host")
+    };
+    let robots = spawn(&hosts.b, false);
+    let world = spawn(&hosts.a, true);
+    let v = finish(world, robots);
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["deadline_misses"], 0, "{v}");
+    assert_eq!(
+        v["trajectory_hash"], expected,
+        "split hunt with the tick taken on the Zenoh thread differs from `swarm sim`: {v}"
+    );
+    let text = std::fs::read_to_string(&stats).expect("the world host's bridge statistics");
+    let s: serde_json::Value = serde_json::from_str(&text).expect("statistics JSON");
+    // Each tick's last remote answer started a spin (whether the tick came within it
+    // depends on the machine's load).
+    let spins = s["followed"].as_u64().unwrap_or(0) + s["not_followed"].as_u64().unwrap_or(0);
+    assert!(
+        spins > 0,
+        "the Zenoh thread never spun for the next tick: {s}"
+    );
+    let _ = std::fs::remove_file(&stats);
 }
 
 #[test]
