@@ -404,8 +404,8 @@ impl Supervisor {
         })?;
         let snapshot_path = dir.join("world.snapshot");
         let result_path = dir.join("world.result");
-        let previous = crate::swarm::world_node::previous(&snapshot_path);
-        for stale in [&snapshot_path, &previous, &result_path] {
+        let snapshots = crate::swarm::snapshot_writer::SnapshotFiles::of(&snapshot_path);
+        for stale in snapshots.all().into_iter().chain([result_path.as_path()]) {
             let _ = std::fs::remove_file(stale);
         }
         let n = opts.cfg.hunters;
@@ -1127,13 +1127,8 @@ impl Supervisor {
     /// The hunt so far from the world's newest snapshot, when the world could not write its
     /// result (it was killed at the end of the grace period, or crashed during the stop).
     fn result_from_snapshot(&self) -> Option<WorldResult> {
-        #[derive(serde::Deserialize)]
-        struct SnapshotFile {
-            world: hfc_core::world::WorldSnapshot,
-        }
-        let snap: SnapshotFile =
-            persist::read_json(&self.snapshot_path, crate::swarm::world_node::SNAPSHOT_KIND)
-                .ok()?;
+        let snap =
+            crate::swarm::world_node::load_snapshot(&self.snapshot_path, self.opts.seed).ok()?;
         let world =
             hfc_core::world::World::restore(&self.opts.cfg, self.opts.seed, &snap.world).ok()?;
         Some(WorldResult {

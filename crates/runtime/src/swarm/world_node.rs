@@ -11,7 +11,7 @@
 
 use super::convert::{obstacles_to_shm, targets_to_shm, tick_to_shm};
 use super::fault::Faults;
-use super::snapshot_writer::SnapshotWriter;
+use super::snapshot_writer::{SnapshotFiles, SnapshotWriter};
 use super::{LatencyStats, SwarmError, Termination, WorldResult, process_exists, process_running};
 use crate::ipc::{
     Flow, IpcError, OsProcesses, SwarmNode, SwarmScope, TickClock, WaitStrategy, monotonic_ns,
@@ -64,9 +64,9 @@ pub struct WorldOptions {
 
 /// A snapshot and the registrations it had, in one file.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-struct SnapshotFile {
-    seed: u64,
-    world: WorldSnapshot,
+pub(crate) struct SnapshotFile {
+    pub(crate) seed: u64,
+    pub(crate) world: WorldSnapshot,
 }
 
 /// Run the world until the hunt ends or a termination request; returns the result (also
@@ -74,7 +74,12 @@ struct SnapshotFile {
 pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let cfg = &opts.cfg;
     let mut world = match (&opts.snapshot, opts.resume) {
-        (Some(path), true) if path.exists() || previous(path).exists() => {
+        (Some(path), true)
+            if SnapshotFiles::of(path)
+                .readable()
+                .iter()
+                .any(|p| p.exists()) =>
+        {
             let snap = load_snapshot(path, opts.seed)?;
             World::restore(cfg, opts.seed, &snap.world)?
         }
@@ -160,7 +165,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let mut snapshots = opts
         .snapshot
         .as_ref()
-        .map(|p| SnapshotWriter::<SnapshotFile>::start(p.clone(), previous(p), SNAPSHOT_KIND));
+        .map(|p| SnapshotWriter::<SnapshotFile>::start(SnapshotFiles::of(p), SNAPSHOT_KIND));
     let mut seq = 0u64;
     let mut latencies: Vec<f64> = Vec::new();
     // Throughput and latency are measured from the end of the first tick: the first one
@@ -224,6 +229,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         let tick = world.observe();
         let snapshot_started = Instant::now();
+        let mut snapshot = None;
         if tick.tick_in_iteration == 0
             && let Some(path) = &opts.snapshot
         {
@@ -237,11 +243,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
                 }
                 crash_mid_write(path, &file);
             }
-            // Written by the writer thread, which keeps the last good snapshot as `.prev`
-            // until the new one is complete.
-            if let Some(w) = &mut snapshots {
-                w.submit(file)?;
-            }
+            snapshot = Some(file);
         }
         if started.is_some() {
             snapshot_s += snapshot_started.elapsed().as_secs_f64();
@@ -296,6 +298,21 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         tick_pub.send(&tick_info, &tick_slots)?;
         if let (Some(c), Some(base)) = (&clock, answers_before) {
             c.ticked(base, admission.waiting().len());
+        }
+        // Handed to the writer thread only now, while the robots compute: waking it before
+        // the tick was published put its wake-up (and, on a busy core, the thread itself)
+        // in front of the robots' (BENCHMARKS.md, "A tick's cost: the snapshot writer").
+        // `path` is always a complete snapshot, `.prev` the one before, `.durable` at most
+        // `DURABLE_EVERY` old and fsynced.
+        if let (Some(file), Some(w)) = (snapshot.take(), &mut snapshots) {
+            let handed = Instant::now();
+            w.submit(file)?;
+            if started.is_some() {
+                // Still the world's own work (`world_busy_us`, of it `snapshot_us`).
+                let spent = handed.elapsed().as_secs_f64();
+                snapshot_s += spent;
+                busy_s += spent;
+            }
         }
         // The robots are computing this tick now: write the previous one meanwhile.
         if let Some(rec) = &mut recorder {
@@ -445,24 +462,26 @@ pub fn previous(path: &std::path::Path) -> PathBuf {
     PathBuf::from(p)
 }
 
-/// The newest complete snapshot: `path`, else its `.prev`. A snapshot of another seed, or two
-/// unreadable files, is an error naming the files — never a silent fresh start.
-fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<SnapshotFile, SwarmError> {
+/// The newest complete snapshot of `path`'s files ([`SnapshotFiles::readable`]: `path`, its
+/// `.prev`, its `.durable`), by tick: after a process crash that is `path`, after a host crash
+/// whichever survived complete. A snapshot of another seed, or no readable file, is an error
+/// naming the files — never a silent fresh start.
+pub(crate) fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<SnapshotFile, SwarmError> {
+    let files = SnapshotFiles::of(path);
     let mut errors = Vec::new();
-    for p in [path.to_path_buf(), previous(path)] {
+    let mut best: Option<(SnapshotFile, &std::path::Path)> = None;
+    for p in files.readable() {
         if !p.exists() {
             continue;
         }
-        match persist::read_json::<SnapshotFile>(&p, SNAPSHOT_KIND) {
+        match persist::read_json::<SnapshotFile>(p, SNAPSHOT_KIND) {
             Ok(s) if s.seed == seed => {
-                if !errors.is_empty() {
-                    eprintln!(
-                        "swarm-world: {}; resuming from the previous snapshot {}",
-                        errors.join("; "),
-                        p.display()
-                    );
+                if best
+                    .as_ref()
+                    .is_none_or(|(b, _)| s.world.tick > b.world.tick)
+                {
+                    best = Some((s, p));
                 }
-                return Ok(s);
             }
             Ok(s) => errors.push(format!(
                 "{}: snapshot of seed {}, not {seed}",
@@ -472,18 +491,33 @@ fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<SnapshotFile, Swar
             Err(e) => errors.push(e.to_string()),
         }
     }
-    Err(SwarmError::Persist(persist::PersistError::Corrupt {
-        path: path.to_path_buf(),
-        reason: format!("no usable snapshot: {}", errors.join("; ")),
-    }))
+    match best {
+        Some((s, p)) => {
+            if !errors.is_empty() || p != path {
+                let why = if errors.is_empty() {
+                    format!("{} is older", path.display())
+                } else {
+                    errors.join("; ")
+                };
+                eprintln!(
+                    "swarm-world: {why}; resuming from the previous snapshot {}",
+                    p.display()
+                );
+            }
+            Ok(s)
+        }
+        None => Err(SwarmError::Persist(persist::PersistError::Corrupt {
+            path: path.to_path_buf(),
+            reason: format!("no usable snapshot: {}", errors.join("; ")),
+        })),
+    }
 }
 
 /// Fault fixture: die like a process killed in the middle of writing its snapshot (half the
-/// bytes in the temp file, no rename).
+/// bytes in the spare, no exchange).
 fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
-    let bytes = serde_json::to_vec(file).unwrap_or_default();
-    let tmp = path.with_extension("partial");
-    let _ = std::fs::write(&tmp, &bytes[..bytes.len() / 2]);
+    let bytes = super::snapshot_writer::encode(path, SNAPSHOT_KIND, file).unwrap_or_default();
+    let _ = std::fs::write(SnapshotFiles::of(path).spare, &bytes[..bytes.len() / 2]);
     std::process::abort();
 }
 
@@ -717,4 +751,75 @@ pub fn well_formed(s: &shm_layout::RobotState) -> bool {
     s.role <= role::NONE
         && s.flags & !KNOWN == 0
         && (s.flags & flags::DP_VALID == 0 || Vec2::from(s.dp).is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn snapshot_at(cfg: &Config, seed: u64, steps: usize) -> SnapshotFile {
+        let mut world = World::new(cfg, seed).unwrap();
+        for _ in 0..steps {
+            world.step(&vec![None; cfg.hunters]);
+        }
+        SnapshotFile {
+            seed,
+            world: world.snapshot(),
+        }
+    }
+
+    fn put(path: &std::path::Path, file: &SnapshotFile) {
+        let bytes = super::super::snapshot_writer::encode(path, SNAPSHOT_KIND, file).unwrap();
+        std::fs::write(path, bytes).unwrap();
+    }
+
+    /// After a host crash any of the three files may be torn or hold an older snapshot than
+    /// another: the newest complete one of the seed is resumed, whichever file holds it.
+    #[test]
+    fn the_newest_complete_snapshot_of_the_three_is_resumed() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = SnapshotFiles::of(&dir.path().join("world.snapshot"));
+        let cfg = Config::default();
+        let (old, mid, new) = (
+            snapshot_at(&cfg, 3, 5),
+            snapshot_at(&cfg, 3, 15),
+            snapshot_at(&cfg, 3, 25),
+        );
+        put(&f.path, &new);
+        put(&f.previous, &mid);
+        put(&f.durable, &old);
+        assert_eq!(
+            load_snapshot(&f.path, 3).unwrap().world.tick,
+            new.world.tick
+        );
+        // `path` torn: `.prev`.
+        std::fs::write(&f.path, b"HFCF torn").unwrap();
+        assert_eq!(
+            load_snapshot(&f.path, 3).unwrap().world.tick,
+            mid.world.tick
+        );
+        // `path` holds an older complete snapshot than `.durable` (its newest pages lost).
+        put(&f.path, &old);
+        std::fs::remove_file(&f.previous).unwrap();
+        put(&f.durable, &mid);
+        assert_eq!(
+            load_snapshot(&f.path, 3).unwrap().world.tick,
+            mid.world.tick
+        );
+        // Only `.durable` is complete.
+        std::fs::write(&f.path, b"x").unwrap();
+        std::fs::write(&f.previous, b"x").unwrap();
+        assert_eq!(
+            load_snapshot(&f.path, 3).unwrap().world.tick,
+            mid.world.tick
+        );
+        // A snapshot of another seed is not resumed; nothing usable is an error naming them.
+        let err = load_snapshot(&f.path, 4).unwrap_err().to_string();
+        assert!(
+            err.contains("not 4") && err.contains("world.snapshot"),
+            "{err}"
+        );
+        std::fs::write(&f.durable, b"x").unwrap();
+        assert!(load_snapshot(&f.path, 3).is_err());
+    }
 }
