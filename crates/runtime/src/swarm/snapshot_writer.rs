@@ -246,6 +246,23 @@ pub fn encode<T: Serialize>(path: &Path, kind: &str, value: &T) -> Result<Vec<u8
     Ok(persist::frame(kind, &json))
 }
 
+/// The writer thread's nice value. Woken at its normal priority it took the core from the
+/// world or a robot at every hand-over, in the middle of the tick (BENCHMARKS.md, "A tick's
+/// cost: the snapshot writer"); at this one it writes when a core is free or in its small
+/// share of a busy one, and falls behind (coalescing) rather than delay the hunt.
+const WRITER_NICE: libc::c_int = 19;
+
+/// Set the calling thread's nice value to [`WRITER_NICE`] (Linux: nice is per thread). Best
+/// effort: a thread that cannot lower its priority writes at the process's own.
+fn lower_this_threads_priority() {
+    // SAFETY: gettid and setpriority take no pointers; setpriority on our own thread id only
+    // changes this thread's scheduling weight.
+    unsafe {
+        let tid = libc::gettid();
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, WRITER_NICE);
+    }
+}
+
 struct Slot<T> {
     pending: Option<T>,
     error: Option<PersistError>,
@@ -283,6 +300,7 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
         let thread = std::thread::Builder::new()
             .name("snapshot-writer".into())
             .spawn(move || {
+                lower_this_threads_priority();
                 let (lock, cv) = &*worker;
                 loop {
                     let next = {
