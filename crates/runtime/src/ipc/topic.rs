@@ -779,15 +779,34 @@ where
         deadline: Instant,
         strategy: WaitStrategy,
         clock: Option<ClockWord<'_>>,
-        mut admit: impl FnMut(&H, &[T], Sender) -> bool,
+        admit: impl FnMut(&H, &[T], Sender) -> bool,
     ) -> Result<Option<(H, Vec<T>)>, IpcError> {
+        let mut items = Vec::new();
+        Ok(self
+            .receive_latest_admitted_into_on(deadline, strategy, clock, &mut items, admit)?
+            .map(|h| (h, items)))
+    }
+
+    /// As [`SliceSubscriber::receive_latest_admitted_until_on`], copying the newest accepted
+    /// sample's items into `items` (its allocation reused: a robot reads a tick of N slots
+    /// every tick) and returning its header; `items` is left as it was when none is accepted.
+    pub fn receive_latest_admitted_into_on(
+        &self,
+        deadline: Instant,
+        strategy: WaitStrategy,
+        clock: Option<ClockWord<'_>>,
+        items: &mut Vec<T>,
+        mut admit: impl FnMut(&H, &[T], Sender) -> bool,
+    ) -> Result<Option<H>, IpcError> {
         let mut latest = None;
         let wake = clock.map_or(Wake::Listener(&self.listener), Wake::Clock);
         wait_loop_on(wake, &self.name, deadline, strategy, || {
             while let Some(sample) = self.take()? {
                 let from = self.sender_of(sample.header().publisher_id());
                 if admit(sample.user_header(), sample.payload(), from) {
-                    latest = Some((*sample.user_header(), sample.payload().to_vec()));
+                    latest = Some(*sample.user_header());
+                    items.clear();
+                    items.extend_from_slice(sample.payload());
                 }
             }
             Ok(latest.is_some())

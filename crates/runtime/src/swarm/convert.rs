@@ -35,22 +35,36 @@ pub fn tick_to_shm(
 
 /// The shared-memory world tick (user header and slots) as the library's type.
 pub fn tick_from_shm(t: &shm_layout::WorldTick, slots: &[shm_layout::RobotSlot]) -> WorldTick {
-    WorldTick {
-        iteration: t.iteration,
-        tick: t.tick,
-        tick_in_iteration: t.tick_in_iteration,
-        slots: slots
-            .iter()
-            .map(|s| Slot {
-                pose: Vec2::from(s.pose),
-                fitness: s.fitness,
-                alive: s.alive != 0,
-                generation: s.generation,
-            })
-            .collect(),
-        captured: t.captured != 0,
-        done: t.done != 0,
-    }
+    let mut out = WorldTick {
+        iteration: 0,
+        tick: 0,
+        tick_in_iteration: 0,
+        slots: Vec::with_capacity(slots.len()),
+        captured: false,
+        done: false,
+    };
+    tick_from_shm_into(t, slots, &mut out);
+    out
+}
+
+/// [`tick_from_shm`] into `out`, reusing its slots' allocation (a robot converts every tick).
+pub fn tick_from_shm_into(
+    t: &shm_layout::WorldTick,
+    slots: &[shm_layout::RobotSlot],
+    out: &mut WorldTick,
+) {
+    out.iteration = t.iteration;
+    out.tick = t.tick;
+    out.tick_in_iteration = t.tick_in_iteration;
+    out.slots.clear();
+    out.slots.extend(slots.iter().map(|s| Slot {
+        pose: Vec2::from(s.pose),
+        fitness: s.fitness,
+        alive: s.alive != 0,
+        generation: s.generation,
+    }));
+    out.captured = t.captured != 0;
+    out.done = t.done != 0;
 }
 
 /// The world's targets at tick `tick` of iteration `iteration` as the shared-memory target

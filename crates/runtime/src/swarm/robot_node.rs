@@ -16,7 +16,7 @@
 //! critic sees more than one action per state. Without a trainer none of this runs and the
 //! robot is exactly the lock-step robot of `swarm sim`.
 
-use super::convert::{map_from_shm, tick_from_shm, tick_view};
+use super::convert::{map_from_shm, tick_from_shm, tick_from_shm_into, tick_view};
 use super::fault::Faults;
 use super::refusals::RefusalReport;
 use super::{SwarmError, Termination};
@@ -178,6 +178,9 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
     let mut clock_tries = 0u32;
     let mut tick_sender: Option<u32> = None;
     let mut counting = false;
+    // The tick's slots as received and as the library's type, reused every tick.
+    let mut slots: Vec<shm_layout::RobotSlot> = Vec::with_capacity(cfg.hunters);
+    let mut tick = tick_from_shm(&shm_layout::WorldTick::default(), &[]);
     loop {
         if term.requested() {
             return Ok(RobotExit::Terminated);
@@ -196,10 +199,11 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
             counting = true;
         }
         let until = Instant::now() + Duration::from_millis(100);
-        let Some((t, slots)) = ticks.receive_latest_admitted_until_on(
+        let Some(t) = ticks.receive_latest_admitted_into_on(
             until,
             wait,
             on_clock.map(TickClock::tick),
+            &mut slots,
             |t, slots, from| {
                 let admitted = gate
                     .admit(&tick_view(t, slots, from.pid, world_size), &procs)
@@ -231,7 +235,7 @@ fn robot_loop(opts: &RobotOptions) -> Result<RobotExit, SwarmError> {
         if last_answered == Some(key) {
             continue;
         }
-        let tick = tick_from_shm(&t, &slots);
+        tick_from_shm_into(&t, &slots, &mut tick);
         let Some(slot) = tick.slots.get(opts.id).copied() else {
             continue;
         };
