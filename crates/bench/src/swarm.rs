@@ -11,8 +11,8 @@
 //! The per-tick breakdown (means, µs): `tick` is the swarm's wall time per tick
 //! (1 / ticks per second, start-up tick excluded by the world); `world_step` is the world
 //! process's own work per tick as it measures it (`WorldResult::world_busy_us`: step,
-//! observation, publishes and the per-iteration snapshot, an atomic fsynced file, whose share
-//! is `snapshot`); `slowest_robot` (the slowest robot's strategy and planner of each tick) is
+//! observation, publishes and the per-iteration snapshot, taken and handed to the world's
+//! writer thread, whose share is `snapshot`); `slowest_robot` (the slowest robot's strategy and planner of each tick) is
 //! timed in-process on the identical hunt — the robots' work is the same code on the same
 //! inputs, but timing it inside the robot processes would need a field the message layout
 //! does not have; `ipc_wait` is the rest, `tick − world_step − slowest_robot`: publishing,
