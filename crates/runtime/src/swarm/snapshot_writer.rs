@@ -27,8 +27,12 @@
 //! write under way), never the hunt: the reader takes the newest complete snapshot of the
 //! three (by tick), and `<path>.durable` is always complete.
 //!
+//! The thread runs at nice 19 ([`WRITER_NICE`]), so handing it a snapshot never takes a core
+//! from the world or a robot; under load it falls behind and coalesces instead.
+//!
 //! Invariants: snapshots are written in the order they were taken, and when the disk is slower
-//! than the hunt an unwritten older snapshot is replaced by the newer one (only the newest
+//! than the hunt (or the thread gets no core) an unwritten older snapshot is replaced by the
+//! newer one (only the newest
 //! matters for a resume); [`SnapshotWriter::finish`] returns once the newest snapshot handed
 //! over is on disk and fsynced, and removes the spare. A write error is kept and returned by
 //! the next [`SnapshotWriter::submit`] or by `finish`, so the world stops on it as it did when
@@ -250,7 +254,7 @@ pub fn encode<T: Serialize>(path: &Path, kind: &str, value: &T) -> Result<Vec<u8
 /// world or a robot at every hand-over, in the middle of the tick (BENCHMARKS.md, "A tick's
 /// cost: the snapshot writer"); at this one it writes when a core is free or in its small
 /// share of a busy one, and falls behind (coalescing) rather than delay the hunt.
-const WRITER_NICE: libc::c_int = 19;
+pub const WRITER_NICE: libc::c_int = 19;
 
 /// Set the calling thread's nice value to [`WRITER_NICE`] (Linux: nice is per thread). Best
 /// effort: a thread that cannot lower its priority writes at the process's own.
