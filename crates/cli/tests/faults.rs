@@ -369,9 +369,16 @@ fn a_bad_newest_snapshot_falls_back_to_the_previous_one() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("previous snapshot"), "{err}");
-    // Both unreadable: a clear error naming the file, exit 2 — never a silent fresh start.
-    std::fs::write(&snap, b"garbage").expect("write");
-    std::fs::write(&prev, b"garbage").expect("write");
+    // None readable (the newest, the previous and the durable one): a clear error naming the
+    // file, exit 2 — never a silent fresh start.
+    let durable = hfc_runtime::swarm::snapshot_writer::SnapshotFiles::of(&snap).durable;
+    assert!(
+        durable.exists(),
+        "the first snapshot is also written durably"
+    );
+    for bad in [&snap, &prev, &durable] {
+        std::fs::write(bad, b"garbage").expect("write");
+    }
     let out = run_world(true);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
