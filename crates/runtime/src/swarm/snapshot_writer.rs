@@ -32,9 +32,8 @@
 //!
 //! Invariants: snapshots are written in the order they were taken, and when the disk is slower
 //! than the hunt (or the thread gets no core) an unwritten older snapshot is replaced by the
-//! newer one (only the newest
-//! matters for a resume); [`SnapshotWriter::finish`] returns once the newest snapshot handed
-//! over is on disk and fsynced, and removes the spare. A write error is kept and returned by
+//! newer one (only the newest matters for a resume); [`SnapshotWriter::finish`] returns once
+//! the newest snapshot handed over is on disk and fsynced, and removes the spare. A write error is kept and returned by
 //! the next [`SnapshotWriter::submit`] or by `finish`, so the world stops on it as it did when
 //! it wrote in line.
 
