@@ -1195,6 +1195,12 @@ action = "absolute"
 # Largest angle between a move and the direction to Dp, degrees, [0, 90]; a command beyond it
 # keeps its part toward Dp, its sideways part cut (pointing away: stop); 0 = no limit.
 max_turn = 0.0
+# With max_turn: a command pointing away from Dp backs off (its sideways part cut to max_turn
+# from the line through Dp) instead of stopping the robot.
+turn_back = false
+# Within this distance of Dp, metres, a command's sideways part (across the direction to Dp)
+# is scaled by distance / lateral_radius, [0, 100]; 0 = no scaling.
+lateral_radius = 0.0
 
 [train.reward]
 # Reward per metre of progress toward Dp, [0, 100].

@@ -17,7 +17,10 @@
 //! **Action**: the actor's 2-D tanh output a ∈ [−1, 1]² is turned into a velocity by the
 //! policy's [`ActionMode`]: `absolute` (the default) commands a·max_speed, `residual` commands
 //! max_speed·(unit(Dp − pose) + a), so a = 0 drives straight at Dp and the actor learns only
-//! the deviation from it. Either way the velocity's length is clamped to `max_speed` and to
+//! the deviation from it. Two optional bounds shape the command before the clamps: within
+//! `lateral_radius` of Dp its part perpendicular to the direction to Dp shrinks with the
+//! distance (short trips cannot sidestep far), and `max_turn` cuts its angle to Dp (with
+//! `turn_back` to the line through Dp, so backing off stays possible). Either way the velocity's length is clamped to `max_speed` and to
 //! what reaches Dp this tick (no overshoot), then passed through the same contact-free slide
 //! as the baseline planners (`planner::slide_move`: move as far as free, slide the rest along
 //! the surface met) — [`command_velocity`].
@@ -90,6 +93,21 @@ pub struct ObservationSpec {
     /// left out of the serialized spec when 0); 90 removes only the backward part.
     #[serde(skip_serializing_if = "is_zero")]
     pub max_turn: f32,
+    /// With `max_turn`, whether a command pointing away from Dp keeps its part away from Dp
+    /// (the robot backs off) instead of stopping the robot: the sideways part is then cut to
+    /// `max_turn` from the line through Dp, forward or backward. Default false (the
+    /// policies of before this field; left out of the serialized spec when false).
+    #[serde(skip_serializing_if = "is_false")]
+    pub turn_back: bool,
+    /// Within this distance of Dp, metres, the sideways part of a command (perpendicular to
+    /// the direction to Dp) is scaled by distance / `lateral_radius` ([`action_velocity`]):
+    /// the nearer Dp, the less a command can sidestep, while braking and backing off stay
+    /// free. Bounds the detour of short trips, whose sidesteps are a large part of the trip
+    /// (BENCHMARKS.md, "The residual action and a turn limit"). Range [0, 100]; 0 = no
+    /// scaling (default: the policies of before this field; left out of the serialized spec
+    /// when 0).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub lateral_radius: f32,
 }
 
 /// How an action a ∈ [−1, 1]² becomes a velocity before the clamps and the slide
@@ -124,6 +142,8 @@ impl Default for ObservationSpec {
             safety_filter: false,
             action: ActionMode::Absolute,
             max_turn: 0.0,
+            turn_back: false,
+            lateral_radius: 0.0,
         }
     }
 }
@@ -160,7 +180,8 @@ impl ObservationSpec {
         positive("ray_range", self.ray_range, 100.0)?;
         positive("neighbour_range", self.neighbour_range, 100.0)?;
         positive("goal_clip", self.goal_clip, 100.0)?;
-        in_range("max_turn", self.max_turn, 90.0)
+        in_range("max_turn", self.max_turn, 90.0)?;
+        in_range("lateral_radius", self.lateral_radius, 100.0)
     }
 
     /// The unit direction of ray `k`.
@@ -209,6 +230,10 @@ impl Default for RewardConfig {
 
 fn is_zero(v: &f32) -> bool {
     *v == 0.0
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 fn in_range(key: &'static str, v: f32, hi: f32) -> Result<()> {
@@ -373,8 +398,11 @@ pub fn observe_into(
 
 /// The velocity an action commands under `spec.action` (see the module doc): a·max_speed
 /// (absolute) or max_speed·(unit(dp − pose) + a) (residual; unit(0) = 0); with
-/// `spec.max_turn` > 0 its angle to unit(dp − pose) cut to `max_turn` (the component toward
-/// Dp kept, none when negative); no longer than `max_speed` nor than what reaches `dp` from
+/// `spec.lateral_radius` > 0 its part perpendicular to unit(dp − pose) scaled by
+/// min(1, |dp − pose| / `lateral_radius`); with `spec.max_turn` > 0 its angle to
+/// unit(dp − pose) cut to `max_turn` (the component toward Dp kept, none when negative, or —
+/// with `spec.turn_back` — its angle to the line through Dp cut, the component along it kept
+/// in either sign); no longer than `max_speed` nor than what reaches `dp` from
 /// `pose` in one tick of `dt`. A non-finite action commands standing still in either mode.
 pub fn action_velocity(
     spec: &ObservationSpec,
@@ -395,13 +423,23 @@ pub fn action_velocity(
         ActionMode::Absolute => a * max_speed,
         ActionMode::Residual => (u + a) * max_speed,
     };
+    if spec.lateral_radius > 0.0 {
+        let along = v.dot(u);
+        let side = v - u * along;
+        let scale = (to_goal.length() / spec.lateral_radius).min(1.0);
+        v = u * along + side * scale;
+    }
     if spec.max_turn > 0.0 {
-        let along = v.dot(u).max(0.0);
+        let along = if spec.turn_back {
+            v.dot(u)
+        } else {
+            v.dot(u).max(0.0)
+        };
         let side = v - u * v.dot(u);
         let limit = if spec.max_turn >= 90.0 {
             f32::INFINITY
         } else {
-            along * spec.max_turn.to_radians().tan()
+            along.abs() * spec.max_turn.to_radians().tan()
         };
         v = u * along + side.clamp_length_max(limit);
     }
@@ -869,11 +907,76 @@ mod tests {
     }
 
     #[test]
+    fn turn_back_backs_off_within_the_angle() {
+        let (p, dp) = (Vec2::ZERO, Vec2::new(10.0, 0.0));
+        let spec = |turn_back| ObservationSpec {
+            max_turn: 45.0,
+            turn_back,
+            ..Default::default()
+        };
+        for k in 0..16 {
+            let a = Vec2::from_angle(k as f32 * 0.39 + 0.05) * 0.9;
+            let free = action_velocity(&ObservationSpec::default(), a.into(), p, dp, 4.0, 0.1);
+            let old = action_velocity(&spec(false), a.into(), p, dp, 4.0, 0.1);
+            let back = action_velocity(&spec(true), a.into(), p, dp, 4.0, 0.1);
+            // Toward Dp both cut alike; away from Dp the old limit stops, turn_back backs off.
+            if free.x >= 0.0 {
+                assert_eq!(back, old, "{a}");
+            } else {
+                assert_eq!(old, Vec2::ZERO, "{a}");
+                assert_eq!(back.x, free.x, "keeps its part away from Dp: {a}");
+            }
+            assert!(back.y.abs() <= back.x.abs() + 1e-4, "45° to the line: {back}");
+        }
+    }
+
+    #[test]
+    fn lateral_radius_shrinks_sidesteps_near_dp_only() {
+        let p = Vec2::ZERO;
+        let spec = ObservationSpec {
+            lateral_radius: 1.0,
+            ..Default::default()
+        };
+        let off = ObservationSpec::default();
+        let a = [0.3, 0.8];
+        // Farther than the radius nothing changes.
+        let far = Vec2::new(2.0, 0.0);
+        assert_eq!(
+            action_velocity(&spec, a, p, far, 4.0, 0.1),
+            action_velocity(&off, a, p, far, 4.0, 0.1)
+        );
+        // At a quarter of the radius the sideways part is a quarter, the part toward Dp kept.
+        let near = Vec2::new(0.25, 0.0);
+        let v = action_velocity(&spec, a, p, near, 4.0, 0.01);
+        assert!((v - Vec2::new(1.2, 0.8)).length() < 1e-5, "{v}");
+        // Braking and backing off stay free: a command straight away from Dp is unchanged.
+        let back = [-0.5, 0.0];
+        assert_eq!(
+            action_velocity(&spec, back, p, near, 4.0, 0.1),
+            action_velocity(&off, back, p, near, 4.0, 0.1)
+        );
+        let bad = ObservationSpec {
+            lateral_radius: -1.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(MaddpgError::InvalidConfig {
+                key: "lateral_radius",
+                ..
+            })
+        ));
+    }
+
+    #[test]
     fn action_mode_is_stored_only_when_residual() {
         let old = ObservationSpec::default();
         let json = serde_json::to_string(&old).unwrap();
         assert!(
-            !json.contains("action") && !json.contains("max_turn"),
+            !json.contains("action")
+                && !json.contains("max_turn")
+                && !json.contains("turn_back")
+                && !json.contains("lateral_radius"),
             "{json}"
         );
         let back: ObservationSpec = serde_json::from_str(&json).unwrap();
