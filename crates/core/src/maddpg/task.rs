@@ -20,10 +20,11 @@
 //! the deviation from it. Two optional bounds shape the command before the clamps: within
 //! `lateral_radius` of Dp its part perpendicular to the direction to Dp shrinks with the
 //! distance (short trips cannot sidestep far), and `max_turn` cuts its angle to Dp (with
-//! `turn_back` to the line through Dp, so backing off stays possible). Either way the velocity's length is clamped to `max_speed` and to
-//! what reaches Dp this tick (no overshoot), then passed through the same contact-free slide
-//! as the baseline planners (`planner::slide_move`: move as far as free, slide the rest along
-//! the surface met) — [`command_velocity`].
+//! `turn_back` to the line through Dp, so backing off stays possible). Either way the
+//! velocity's length is clamped to `max_speed` and to what reaches Dp this tick (no
+//! overshoot), then passed through the same contact-free slide as the baseline planners
+//! (`planner::slide_move`: move as far as free, slide the rest along the surface met) —
+//! [`command_velocity`].
 //!
 //! **Reward** per robot and tick ([`RewardConfig`]): `progress` × the decrease of the distance
 //! to Dp, − `path` × the distance it moved, − `contact` when its move stopped at a contact,
@@ -926,7 +927,10 @@ mod tests {
                 assert_eq!(old, Vec2::ZERO, "{a}");
                 assert_eq!(back.x, free.x, "keeps its part away from Dp: {a}");
             }
-            assert!(back.y.abs() <= back.x.abs() + 1e-4, "45° to the line: {back}");
+            assert!(
+                back.y.abs() <= back.x.abs() + 1e-4,
+                "45° to the line: {back}"
+            );
         }
     }
 
