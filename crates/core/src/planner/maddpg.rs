@@ -414,6 +414,44 @@ mod tests {
     }
 
     #[test]
+    fn the_lateral_policy_is_planner_path_with_the_bound_near_dp() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../policies");
+        let path = load(&root.join("planner-path.safetensors")).unwrap();
+        let lateral = load(&root.join("planner-lateral.safetensors")).unwrap();
+        assert_eq!(lateral.actor, path.actor, "the same weights");
+        let want = ObservationSpec {
+            lateral_radius: 1.0,
+            ..path.spec.clone()
+        };
+        assert_eq!(lateral.spec, want, "planner-path's spec plus the bound");
+        // Near Dp the two files drive differently (the bound), far from it alike.
+        let map = Map::new(20.0, 20.0, vec![]);
+        let bodies = vec![Vec2::new(3.0, 3.0), Vec2::new(3.0, 3.6)];
+        let drive = |policy: &Arc<Policy>, dp: Vec2| {
+            let input = PlannerInput {
+                pose: bodies[0],
+                velocity: Vec2::ZERO,
+                dp,
+                bodies: &bodies,
+                map: &map,
+                radius: 0.25,
+                max_speed: 4.0,
+                dt: 0.1,
+                new_goal: true,
+            };
+            MaddpgPlanner::new(policy.clone()).velocity(&input)
+        };
+        let (path, lateral) = (Arc::new(path), Arc::new(lateral));
+        let far = Vec2::new(9.0, 7.0);
+        assert_eq!(drive(&path, far), drive(&lateral, far));
+        let near = Vec2::new(3.3, 3.1);
+        let (a, b) = (drive(&path, near), drive(&lateral, near));
+        let u = (near - bodies[0]).normalize();
+        let side = |v: Vec2| (v - u * v.dot(u)).length();
+        assert!(side(b) < side(a), "{a} {b}");
+    }
+
+    #[test]
     fn exploration_noise_moves_the_action_it_reports() {
         let dir = tempfile::tempdir().unwrap();
         let policy = Arc::new(load(&policy_in(dir.path())).unwrap());
