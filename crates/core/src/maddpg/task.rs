@@ -399,11 +399,11 @@ pub fn observe_into(
 
 /// The velocity an action commands under `spec.action` (see the module doc): a·max_speed
 /// (absolute) or max_speed·(unit(dp − pose) + a) (residual; unit(0) = 0); with
-/// `spec.lateral_radius` > 0 its part perpendicular to unit(dp − pose) scaled by
-/// min(1, |dp − pose| / `lateral_radius`); with `spec.max_turn` > 0 its angle to
-/// unit(dp − pose) cut to `max_turn` (the component toward Dp kept, none when negative, or —
-/// with `spec.turn_back` — its angle to the line through Dp cut, the component along it kept
-/// in either sign); no longer than `max_speed` nor than what reaches `dp` from
+/// `spec.lateral_radius` > 0 and |dp − pose| below it, its part perpendicular to
+/// unit(dp − pose) scaled by |dp − pose| / `lateral_radius`; with `spec.max_turn` > 0 its
+/// angle to unit(dp − pose) cut to `max_turn` (the component toward Dp kept, none when
+/// negative, or — with `spec.turn_back` — its angle to the line through Dp cut, the component
+/// along it kept in either sign); no longer than `max_speed` nor than what reaches `dp` from
 /// `pose` in one tick of `dt`. A non-finite action commands standing still in either mode.
 pub fn action_velocity(
     spec: &ObservationSpec,
@@ -424,11 +424,12 @@ pub fn action_velocity(
         ActionMode::Absolute => a * max_speed,
         ActionMode::Residual => (u + a) * max_speed,
     };
-    if spec.lateral_radius > 0.0 {
+    // Farther than the radius the command is left as it is, bit for bit.
+    let dist = to_goal.length();
+    if spec.lateral_radius > 0.0 && dist < spec.lateral_radius {
         let along = v.dot(u);
         let side = v - u * along;
-        let scale = (to_goal.length() / spec.lateral_radius).min(1.0);
-        v = u * along + side * scale;
+        v = u * along + side * (dist / spec.lateral_radius);
     }
     if spec.max_turn > 0.0 {
         let along = if spec.turn_back {
