@@ -294,10 +294,12 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
                 v(&mut s);
                 publisher.send(&s).expect("send");
                 // The world's buffer per publisher holds 4 states, and a world that blocks
-                // between ticks drains it once per tick: one message per two ticks leaves
-                // room for a world delayed by 8 ticks on a loaded host (at one message per
-                // 15 ms against 20 ms ticks, a loaded run lost some and failed).
-                std::thread::sleep(Duration::from_millis(100));
+                // between ticks drains it once per tick: one message per five ticks leaves
+                // room for a world delayed by 20 ticks on a loaded host (one per 15 ms against
+                // 20 ms ticks lost some on a loaded run, and one per 100 ms against 50 ms ticks
+                // lost one beside three full test suites). The 21 messages take about 5 s of
+                // seed 0's 12.5 s hunt.
+                std::thread::sleep(Duration::from_millis(250));
             }
         }
     }
