@@ -123,16 +123,21 @@ pub fn atomic_write_with<E: From<PersistError>>(
         .and_then(|f| f.sync_all())
         .map_err(io(&tmp))?;
     fs::rename(&tmp, path).map_err(io(path))?;
-    // The rename is durable only once the directory is synced. A file system that cannot
-    // sync a directory says so with EINVAL / ENOTSUP; anything else is a real failure.
-    match File::open(&dir).and_then(|d| d.sync_all()) {
+    // The rename is durable only once the directory is synced.
+    sync_dir(&dir).map_err(|e| io(&dir)(e).into())
+}
+
+/// Syncs directory `dir`, so the renames into it are durable. A file system that cannot sync
+/// a directory says so with EINVAL / ENOTSUP, which is not an error; anything else is.
+pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    match File::open(dir).and_then(|d| d.sync_all()) {
         Err(e)
             if !matches!(
                 e.kind(),
                 std::io::ErrorKind::InvalidInput | std::io::ErrorKind::Unsupported
             ) =>
         {
-            Err(io(&dir)(e).into())
+            Err(e)
         }
         _ => Ok(()),
     }

@@ -226,17 +226,7 @@ impl Disk {
             .and_then(|f| f.sync_all())
             .map_err(io(path))?;
         let dir = persist::parent_dir(path);
-        match File::open(&dir).and_then(|d| d.sync_all()) {
-            Err(e)
-                if !matches!(
-                    e.kind(),
-                    std::io::ErrorKind::InvalidInput | std::io::ErrorKind::Unsupported
-                ) =>
-            {
-                Err(io(&dir)(e))
-            }
-            _ => Ok(()),
-        }
+        persist::sync_dir(&dir).map_err(io(&dir))
     }
 }
 
