@@ -200,17 +200,27 @@ pub fn unframe<'a>(path: &Path, kind: &str, bytes: &'a [u8]) -> Result<&'a [u8],
     Ok(payload)
 }
 
+/// The bytes of a framed file of `kind` holding `value` as JSON (`path` names the file in
+/// the error).
+pub fn encode_json<T: serde::Serialize>(
+    path: &Path,
+    kind: &str,
+    value: &T,
+) -> Result<Vec<u8>, PersistError> {
+    let json = serde_json::to_vec(value).map_err(|e| PersistError::Corrupt {
+        path: path.to_path_buf(),
+        reason: format!("cannot encode: {e}"),
+    })?;
+    Ok(frame(kind, &json))
+}
+
 /// Write `value` as JSON in a framed file of `kind`, atomically.
 pub fn write_json<T: serde::Serialize>(
     path: &Path,
     kind: &str,
     value: &T,
 ) -> Result<(), PersistError> {
-    let json = serde_json::to_vec(value).map_err(|e| PersistError::Corrupt {
-        path: path.to_path_buf(),
-        reason: format!("cannot encode: {e}"),
-    })?;
-    atomic_write(path, &frame(kind, &json))
+    atomic_write(path, &encode_json(path, kind, value)?)
 }
 
 /// Read a framed JSON file of `kind` written by [`write_json`].

@@ -230,15 +230,6 @@ impl Disk {
     }
 }
 
-/// One snapshot as the bytes of its file: `value` as JSON, framed as `kind`.
-pub fn encode<T: Serialize>(path: &Path, kind: &str, value: &T) -> Result<Vec<u8>, PersistError> {
-    let json = serde_json::to_vec(value).map_err(|e| PersistError::Corrupt {
-        path: path.to_path_buf(),
-        reason: format!("cannot encode: {e}"),
-    })?;
-    Ok(persist::frame(kind, &json))
-}
-
 /// The writer thread's nice value. Woken at its normal priority it took the core from the
 /// world or a robot at every hand-over, in the middle of the tick (BENCHMARKS.md, "A tick's
 /// cost: the snapshot writer"); at this one it writes when a core is free or in its small
@@ -309,7 +300,8 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
                             None => break,
                         }
                     };
-                    let result = encode(&disk.files.path, kind, &next).and_then(|b| disk.write(&b));
+                    let result = persist::encode_json(&disk.files.path, kind, &next)
+                        .and_then(|b| disk.write(&b));
                     let mut slot = lock.lock().unwrap_or_else(|p| p.into_inner());
                     slot.writing = false;
                     if let Err(e) = result
@@ -341,7 +333,7 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
     /// Without a writer thread (it could not be started) the snapshot is written in line.
     pub fn submit(&mut self, snapshot: T) -> Result<(), PersistError> {
         if let Some(disk) = &mut self.inline {
-            let bytes = encode(&disk.files.path, self.kind, &snapshot)?;
+            let bytes = persist::encode_json(&disk.files.path, self.kind, &snapshot)?;
             return disk.write(&bytes);
         }
         let (lock, cv) = &*self.shared;
@@ -467,7 +459,7 @@ mod tests {
         // its tail behind.
         let values: Vec<String> = (0..40).map(|i| "x".repeat((i * 37) % 101)).collect();
         for (i, v) in values.iter().enumerate() {
-            disk.write(&encode(&f.path, "snapshot", v).unwrap())
+            disk.write(&persist::encode_json(&f.path, "snapshot", v).unwrap())
                 .unwrap();
             assert_eq!(
                 &persist::read_json::<String>(&f.path, "snapshot").unwrap(),
@@ -488,13 +480,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let f = files(&dir);
         let mut disk = Disk::new(f.clone());
-        disk.write(&encode(&f.path, "snapshot", &7u64).unwrap())
+        disk.write(&persist::encode_json(&f.path, "snapshot", &7u64).unwrap())
             .unwrap();
         // A world killed mid-write leaves a long, torn spare.
         std::fs::write(&f.spare, vec![0xAB; 4096]).unwrap();
         assert_eq!(persist::read_json::<u64>(&f.path, "snapshot").unwrap(), 7);
         let mut disk = Disk::new(f.clone());
-        disk.write(&encode(&f.path, "snapshot", &8u64).unwrap())
+        disk.write(&persist::encode_json(&f.path, "snapshot", &8u64).unwrap())
             .unwrap();
         assert_eq!(persist::read_json::<u64>(&f.path, "snapshot").unwrap(), 8);
         assert_eq!(
@@ -513,7 +505,7 @@ mod tests {
         let mut disk = Disk::new(f.clone());
         disk.exchange = false;
         for i in 0..5u32 {
-            disk.write(&encode(&f.path, "snapshot", &i).unwrap())
+            disk.write(&persist::encode_json(&f.path, "snapshot", &i).unwrap())
                 .unwrap();
         }
         assert_eq!(persist::read_json::<u32>(&f.path, "snapshot").unwrap(), 4);

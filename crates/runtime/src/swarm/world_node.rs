@@ -516,7 +516,7 @@ pub(crate) fn load_snapshot(path: &std::path::Path, seed: u64) -> Result<Snapsho
 /// Fault fixture: die like a process killed in the middle of writing its snapshot (half the
 /// bytes in the spare, no exchange).
 fn crash_mid_write(path: &std::path::Path, file: &SnapshotFile) -> ! {
-    let bytes = super::snapshot_writer::encode(path, SNAPSHOT_KIND, file).unwrap_or_default();
+    let bytes = hfc_core::persist::encode_json(path, SNAPSHOT_KIND, file).unwrap_or_default();
     let _ = std::fs::write(SnapshotFiles::of(path).spare, &bytes[..bytes.len() / 2]);
     std::process::abort();
 }
@@ -769,7 +769,7 @@ mod tests {
     }
 
     fn put(path: &std::path::Path, file: &SnapshotFile) {
-        let bytes = super::super::snapshot_writer::encode(path, SNAPSHOT_KIND, file).unwrap();
+        let bytes = hfc_core::persist::encode_json(path, SNAPSHOT_KIND, file).unwrap();
         std::fs::write(path, bytes).unwrap();
     }
 
