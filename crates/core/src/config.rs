@@ -551,7 +551,8 @@ impl Default for ApfConfig {
 pub struct MaddpgPlannerConfig {
     /// The policy's weights file (`.safetensors`, its `.json` sidecar beside it), as given
     /// (a relative path is relative to the working directory). Default none: the shipped
-    /// policy (`policies/planner-path.safetensors` of the source tree), embedded in the executable.
+    /// policy (`policies/planner-lateral.safetensors` of the source tree), embedded in the
+    /// executable.
     pub policy: Option<PathBuf>,
 }
 
@@ -1141,8 +1142,8 @@ health_timeout_ms = 10000
 [maddpg]
 # The learned planner's policy file (.safetensors with its .json sidecar beside it); relative
 # paths are relative to the working directory. Unset: the shipped policy, embedded in the
-# executable (policies/planner-path.safetensors of the source tree).
-# policy = "policies/planner-path.safetensors"
+# executable (policies/planner-lateral.safetensors of the source tree).
+# policy = "policies/planner-lateral.safetensors"
 
 [train]
 # `swarm train`: environments played at once, one episode (one iteration) each per round, 1..=4096.
@@ -1175,6 +1176,9 @@ select_margin = 0.0
 select_hunts = 0
 # Candidates above this path ratio are not shipped while one within it passes; 0 = no limit, else [1, 10].
 select_max_path_ratio = 0.0
+# Lateral bound (metres) written into the shipped policy's spec after the selection; training
+# and the candidates' scores run without it; [0, 100], 0 = none (see [train.observation]).
+ship_lateral_radius = 0.0
 
 [train.observation]
 # Range readings in the ring around the robot, 1..=64.

@@ -37,7 +37,9 @@
 //! collisions per hunt/APF's collisions per hunt, APF scored on the same episodes and hunts;
 //! with `select_max_path_ratio` candidates with longer paths are left out while any within
 //! it passes the success floor. With a shared learner (`MaddpgConfig::shared`) there is one
-//! actor, so one candidate per scoring.
+//! actor, so one candidate per scoring. The shipped file's spec is the training spec, plus
+//! `ship_lateral_radius` as its lateral bound when that is set (an action bound applied to the
+//! trained actor, not in the loop: candidates are trained and scored without it).
 
 // A TrainError is returned at most once per run (it ends the command), so its size on the
 // error path costs nothing; boxing every variant would only obscure the code.
@@ -776,6 +778,9 @@ impl Trainer {
         let c = self.candidates[chosen].clone();
         let (actor, mut meta) = load_policy(&dir.join(&c.file), OBS_LAYOUT_VERSION)?;
         meta.source = Some(source.to_string());
+        // The candidate was trained and scored with the training spec; the shipped file acts
+        // with its bound as well (`train.ship_lateral_radius`).
+        meta.observation = Some(t.shipped_observation());
         if let Some(parent) = path.parent()
             && !parent.as_os_str().is_empty()
         {
@@ -1063,6 +1068,7 @@ impl hfc_core::failure::Failure for TrainError {
 mod tests {
     use super::*;
     use crate::TrainConfig;
+    use hfc_core::maddpg::task::ObservationSpec;
 
     /// A tiny config: two envs, small networks, learning after 64 transitions.
     pub(crate) fn tiny() -> Config {
@@ -1200,6 +1206,42 @@ mod tests {
         // The cap is ignored when no candidate within it passes the success floor.
         rule.max_path_ratio = 1.01;
         assert_eq!(choose_candidate(&cands, &rule), Some(2));
+    }
+
+    #[test]
+    fn ship_lateral_radius_bounds_only_the_shipped_file() {
+        let mut cfg = tiny();
+        cfg.train.ship_lateral_radius = 0.75;
+        let mut t = Trainer::new(&cfg, 3, 1).unwrap();
+        for _ in 0..3 {
+            t.round().unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let shipped = dir.path().join("shipped.safetensors");
+        let sel = t.save_best_policy(dir.path(), &shipped, "test").unwrap();
+        let (actor, meta) = load_policy(&shipped, OBS_LAYOUT_VERSION).unwrap();
+        let spec = meta.observation.unwrap();
+        assert_eq!(spec.lateral_radius, 0.75);
+        assert_eq!(
+            ObservationSpec {
+                lateral_radius: 0.0,
+                ..spec
+            },
+            cfg.train.observation,
+            "only the bound is added"
+        );
+        // The candidate it came from was saved and scored with the training spec, and the
+        // weights are the candidate's.
+        let (cand, cmeta) =
+            load_policy(&dir.path().join(&sel.chosen.file), OBS_LAYOUT_VERSION).unwrap();
+        assert_eq!(cmeta.observation.unwrap(), cfg.train.observation);
+        let probe = vec![0.3f32; cfg.train.observation.obs_dim()];
+        assert_eq!(actor.act(&probe).unwrap(), cand.act(&probe).unwrap());
+
+        let mut both = cfg.train.clone();
+        both.observation.lateral_radius = 1.0;
+        assert!(matches!(both.validate(),
+            Err(ConfigError::Invalid { key, .. }) if key == "train.ship_lateral_radius"));
     }
 
     #[test]

@@ -60,6 +60,14 @@ pub struct TrainConfig {
     /// while any candidate within it passes the success floor. 0: no limit. Range
     /// 0 or [1, 10]. Default 0.
     pub select_max_path_ratio: f32,
+    /// The lateral bound (metres, `ObservationSpec::lateral_radius`) written into the shipped
+    /// policy's spec after the selection: the actor is trained and its candidates scored
+    /// without it, and the policy file acts with it wherever it is used. 0: the shipped spec
+    /// is the training spec. Range [0, 100]; must be 0 when `observation.lateral_radius` is
+    /// set (the bound is then in the loop already). Default 0 (left out of the serialized
+    /// config when 0, so the digests of configs from before this key stay the same).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub ship_lateral_radius: f32,
     /// The observation (stored with the policy).
     pub observation: ObservationSpec,
     /// The reward.
@@ -85,11 +93,16 @@ impl Default for TrainConfig {
             select_margin: 0.0,
             select_hunts: 0,
             select_max_path_ratio: 0.0,
+            ship_lateral_radius: 0.0,
             observation: ObservationSpec::default(),
             reward: RewardConfig::default(),
             learner: MaddpgConfig::default(),
         }
     }
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 fn invalid(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> ConfigError {
@@ -177,6 +190,18 @@ impl TrainConfig {
                 "allowed: 0 (no limit) or [1, 10]",
             ));
         }
+        unit("train.ship_lateral_radius", self.ship_lateral_radius, 100.0)?;
+        if self.ship_lateral_radius > 0.0 && self.observation.lateral_radius > 0.0 {
+            return Err(invalid(
+                "train.ship_lateral_radius",
+                self.ship_lateral_radius,
+                format!(
+                    "train.observation.lateral_radius is {} already (the bound is in the \
+                     training loop); set one of the two",
+                    self.observation.lateral_radius
+                ),
+            ));
+        }
         self.observation
             .validate()
             .map_err(|e| nested("train.observation", e))?;
@@ -186,6 +211,16 @@ impl TrainConfig {
         self.learner
             .validate()
             .map_err(|e| nested("train.learner", e))
+    }
+
+    /// The observation spec the shipped policy is saved with: `observation`, with
+    /// `ship_lateral_radius` as its lateral bound when that is set.
+    pub fn shipped_observation(&self) -> ObservationSpec {
+        let mut spec = self.observation.clone();
+        if self.ship_lateral_radius > 0.0 {
+            spec.lateral_radius = self.ship_lateral_radius;
+        }
+        spec
     }
 
     /// Exploration noise after `env_steps` transitions.
