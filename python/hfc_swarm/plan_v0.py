@@ -19,11 +19,13 @@ task's (``train.reward``: progress toward Dp − contact penalty − time penalt
 bonus). Episodes are truncated when the iteration's ticks are used up, never terminated.
 
 ``env.policy_actions(observations)`` runs the configured policy (default: the shipped one in
-``policies/planner-path.safetensors``) on the observations. The policy must have been trained
-on this observation; the safety filter is the env's own setting (default off, as in
-``swarm train``'s default config). The shipped policy was trained with it on: pass
-``train_observation_safety_filter=True`` and the env moves the robots exactly as that
-policy's planner does in ``swarm eval planner`` and in a hunt.
+``policies/planner-lateral.safetensors``) on the observations. The policy must have been
+trained on this observation and action mode; the safety filter and the command bounds
+(``max_turn``, ``turn_back``, ``lateral_radius``) are the env's own settings (default off, as
+in ``swarm train``'s default config). The shipped policy uses the safety filter and a lateral
+bound of 1 m: pass ``train_observation_safety_filter=True,
+train_observation_lateral_radius=1.0`` and the env moves the robots exactly as that policy's
+planner does in ``swarm eval planner`` and in a hunt.
 """
 
 import functools

@@ -237,10 +237,15 @@ def test_vechunt_hfc_actions_match_the_single_env():
 
 # --- the planning task ---------------------------------------------------------------------
 
-@pytest.mark.parametrize("safety_filter", [False, True])
-def test_plan_env_episode_and_shipped_policy(safety_filter):
-    # The shipped policy was trained with the safety filter; it runs in either env.
-    env = hfc_swarm.plan_v0.parallel_env(**PLAN_KW, train_observation_safety_filter=safety_filter)
+@pytest.mark.parametrize("safety_filter,lateral_radius", [(False, 0.0), (True, 0.0), (True, 1.0)])
+def test_plan_env_episode_and_shipped_policy(safety_filter, lateral_radius):
+    # The shipped policy was trained with the safety filter and ships with a lateral bound of
+    # 1 m; both are how the env moves robots, so it runs in an env with or without them.
+    env = hfc_swarm.plan_v0.parallel_env(
+        **PLAN_KW,
+        train_observation_safety_filter=safety_filter,
+        train_observation_lateral_radius=lateral_radius,
+    )
     obs, _ = env.reset(seed=0)
     assert env.observation_space("robot_0").shape == (3 + 2 + 16 + 5 * 3,)
     assert env.pool_size > 0

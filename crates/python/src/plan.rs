@@ -149,17 +149,23 @@ impl PlanEnv {
 
     /// The configured policy's actions (`maddpg.policy`, default the shipped one) for the
     /// observations in `obs` (`n_agents × obs_dim`), written to `out` (`n_agents × 2`). The
-    /// policy must have been trained on this env's observation (`train.observation`, the
-    /// safety filter aside: that is how the env moves robots, [`PlanEnv::step`]); with the
-    /// policy's own `safety_filter` as well, the env moves the robots as the policy's planner
-    /// does in `swarm eval planner` and in a hunt.
+    /// policy must have been trained on this env's observation and action mode
+    /// (`train.observation`, the safety filter and the command bounds `max_turn`,
+    /// `turn_back`, `lateral_radius` aside: they are how the env moves robots,
+    /// [`PlanEnv::step`]); with the policy's own values of those as well, the env moves the
+    /// robots as the policy's planner does in `swarm eval planner` and in a hunt.
     pub fn policy_actions(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
         if self.policy.is_none() {
             let p = shared_policy(&self.cfg).map_err(|e| EnvError::Internal(e.to_string()))?;
-            // The safety filter is part of how the env moves robots, not of what they
-            // observe: a policy runs on any env whose observation it was trained on.
+            // The safety filter and the bounds on a command (turn limit, lateral bound) are
+            // part of how the env moves robots, not of what they observe or what an action
+            // means: a policy runs on any env whose observation and action mode it was
+            // trained on.
             let env_spec = ObservationSpec {
                 safety_filter: p.spec.safety_filter,
+                max_turn: p.spec.max_turn,
+                turn_back: p.spec.turn_back,
+                lateral_radius: p.spec.lateral_radius,
                 ..self.cfg.train.observation.clone()
             };
             if p.spec != env_spec {

@@ -36,6 +36,7 @@ fn hfc_commands_replay_swarm_sim_with_every_shipped_policy() {
         "planner-safe.safetensors",
         "planner-shared.safetensors",
         "planner-path.safetensors",
+        "planner-lateral.safetensors",
     ] {
         for (hunters, targets, seed) in [(4, 1, 3), (8, 2, 1)] {
             let mut cfg = Config {

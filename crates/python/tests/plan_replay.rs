@@ -23,7 +23,11 @@ fn bits(v: &[Vec2]) -> Vec<(u32, u32)> {
 
 #[test]
 fn policy_actions_in_the_env_move_robots_as_the_planner_does() {
-    for file in ["planner.safetensors", "planner-path.safetensors"] {
+    for file in [
+        "planner.safetensors",
+        "planner-path.safetensors",
+        "planner-lateral.safetensors",
+    ] {
         let mut cfg = Config::default();
         cfg.maddpg.policy = Some(policy(file));
         cfg.train.hunts = 4;
