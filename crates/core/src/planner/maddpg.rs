@@ -11,8 +11,8 @@
 //! the same ticks.
 //!
 //! The policy file is `maddpg.policy`; without one it is the shipped policy
-//! (`policies/planner-path.safetensors` and its sidecar, docs/PLANNER.md "The path-cost
-//! recipe"), embedded in the executable at build time,
+//! (`policies/planner-lateral.safetensors` and its sidecar, docs/PLANNER.md "The lateral
+//! bound near Dp"), embedded in the executable at build time,
 //! so a binary that is installed or copied anywhere still has it. It is loaded once per
 //! process and shared
 //! ([`shared_policy`]); loading checks the format and observation-layout versions, the
@@ -35,11 +35,12 @@ use crate::maddpg::task::{
 use crate::maddpg::{Actor, MaddpgError, PolicyMeta, load_policy, load_policy_bytes};
 
 /// The shipped policy's weights (produced by `swarm train`, see README), embedded.
-pub const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../../policies/planner-path.safetensors");
-/// The shipped policy's sidecar (`planner-path.json`), embedded.
-pub const SHIPPED_SIDECAR: &[u8] = include_bytes!("../../../../policies/planner-path.json");
+pub const SHIPPED_WEIGHTS: &[u8] =
+    include_bytes!("../../../../policies/planner-lateral.safetensors");
+/// The shipped policy's sidecar (`planner-lateral.json`), embedded.
+pub const SHIPPED_SIDECAR: &[u8] = include_bytes!("../../../../policies/planner-lateral.json");
 /// The name the shipped policy goes by in messages (it is no file of the running system).
-pub const SHIPPED_POLICY_NAME: &str = "(shipped) policies/planner-path.safetensors";
+pub const SHIPPED_POLICY_NAME: &str = "(shipped) policies/planner-lateral.safetensors";
 
 /// Why a policy could not be used. The message always names the file.
 #[derive(Debug, thiserror::Error)]
