@@ -41,6 +41,17 @@ def test_config_keys_are_keywords_in_every_spelling():
     # Nested tables resolve too: train.observation.rays shapes the observation.
     env = hfc_swarm.hunt_v0.parallel_env(train_observation_rays=8)
     assert env.observation_space("hunter_0").shape == (6 + 5 * 3 + 8,)
+    # Keys left out of the serialized config at their defaults are keywords too.
+    for kw in ({"train_observation_lateral_radius": 0.5}, {"train_observation_max_turn": 30.0},
+               {"train_observation_turn_back": True}, {"train_reward_path": 0.25},
+               {"train_ship_lateral_radius": 1.0}, {"train_observation_action": "residual"}):
+        (key, value), = kw.items()
+        env = hfc_swarm.hunt_v0.parallel_env(**kw)
+        node = env.config
+        for part in ("train", "observation", "reward"):
+            if key.startswith(part + "_"):
+                node, key = node[part], key[len(part) + 1:]
+        assert node[key] == value, kw
 
 
 @pytest.mark.parametrize("kw, words", [

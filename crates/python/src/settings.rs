@@ -8,10 +8,11 @@
 //! defaults). Invariants: an unknown key, a value of the wrong type and a value out of range
 //! are all errors whose message names the dotted key (the range check is
 //! `Config::validate`'s, so the message is the one `swarm config --check` prints); a `Config`
-//! returned from here has passed `validate()`.
+//! returned from here has passed `validate()`. The key tree is the config's JSON form
+//! completed from `DEFAULT_CONFIG_TOML`, so keys serde omits at their defaults are keys too.
 
 use crate::error::{EnvError, Result};
-use hfc_core::config::Config;
+use hfc_core::config::{Config, DEFAULT_CONFIG_TOML};
 use serde_json::{Map, Value};
 use std::path::Path;
 
@@ -24,6 +25,11 @@ pub fn build_config(file: Option<&Path>, overrides: &str) -> Result<Config> {
     };
     let mut tree = serde_json::to_value(&base)
         .map_err(|e| EnvError::Internal(format!("config does not serialize: {e}")))?;
+    // Keys serde leaves out at their defaults (the policy spec's newer action bounds, …) are
+    // still keys: take them from the commented default file, which lists every key.
+    let every_key: Value = toml::from_str(DEFAULT_CONFIG_TOML)
+        .map_err(|e| EnvError::Internal(format!("the default config does not parse: {e}")))?;
+    add_missing(&mut tree, &every_key);
     let overrides: Map<String, Value> = serde_json::from_str(overrides)
         .map_err(|e| EnvError::Argument(format!("config overrides are not a JSON object: {e}")))?;
     for (key, value) in overrides {
@@ -44,6 +50,21 @@ pub fn build_config(file: Option<&Path>, overrides: &str) -> Result<Config> {
         .map_err(|e| EnvError::Config(format!("invalid config: {e}")))?;
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// Inserts into `tree` every key of `defaults` it lacks, with its default value, at any depth.
+fn add_missing(tree: &mut Value, defaults: &Value) {
+    let (Some(t), Some(d)) = (tree.as_object_mut(), defaults.as_object()) else {
+        return;
+    };
+    for (k, dv) in d {
+        match t.get_mut(k) {
+            Some(tv) => add_missing(tv, dv),
+            None => {
+                t.insert(k.clone(), dv.clone());
+            }
+        }
+    }
 }
 
 /// The path of `key` in `tree`: dotted, or flat with underscores between the parts.
