@@ -7,6 +7,9 @@
 //! parameters only (eq. 11); the actor gradient flows through critic i's weights without
 //! forming their gradient and reaches actor i's parameters only (eq. 13, the deterministic
 //! policy gradient ∇θ μ_i(o_i) · ∇a_i Q_i); the other agents' actions come from the batch.
+//! The `_with` forms take the critic's action block explicitly (`[B, aw]`, the critic's
+//! input being `[x | block]`): the joint action for MADDPG, `[a_i | a_j1..a_jk]` for a shared
+//! critic that sees its neighbours' actions; the plain forms pass the batch's joint action.
 
 use super::backprop::{backward, forward, sorted_param_grads};
 use super::error::{MaddpgError, Result};
@@ -75,15 +78,31 @@ pub(crate) fn critic_loss_grad(
     next_act: &[f32],
     gamma: f64,
 ) -> Result<LossGrad> {
+    let na = layout.n_agents() * ACTION_DIM;
+    critic_loss_grad_with(ag, i, layout, b, &b.actions, next_act, na, gamma)
+}
+
+/// [`critic_loss_grad`] with the critic's action blocks given: `actions` at x and
+/// `next_act` (target actions) at x', `[B, aw]` each.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn critic_loss_grad_with(
+    ag: &AgentNets,
+    i: usize,
+    layout: &AgentLayout,
+    b: &Batch,
+    actions: &[f32],
+    next_act: &[f32],
+    aw: usize,
+    gamma: f64,
+) -> Result<LossGrad> {
     let (d, n, bs) = (layout.joint_obs_dim(), layout.n_agents(), b.len);
-    let na = n * ACTION_DIM;
     let (q_next, _) = forward(
         &ag.target_critic,
-        concat_cols(&b.next_obs, d, next_act, na),
+        concat_cols(&b.next_obs, d, next_act, aw),
         bs,
         false,
     )?;
-    let (q, tape) = forward(&ag.critic, concat_cols(&b.obs, d, &b.actions, na), bs, true)?;
+    let (q, tape) = forward(&ag.critic, concat_cols(&b.obs, d, actions, aw), bs, true)?;
     let tape = tape.ok_or_else(|| MaddpgError::InvalidLayout("forward kept no tape".into()))?;
     let gamma = gamma as f32;
     let inv_b = 1.0 / bs as f32;
@@ -114,14 +133,32 @@ pub(crate) fn actor_loss_grad(
     b: &Batch,
     reg: f64,
 ) -> Result<LossGrad> {
-    let (d, n, bs) = (layout.joint_obs_dim(), layout.n_agents(), b.len);
-    let na = n * ACTION_DIM;
+    let na = layout.n_agents() * ACTION_DIM;
+    actor_loss_grad_with(ag, i, layout, b, &b.actions, na, i * ACTION_DIM, reg)
+}
+
+/// [`actor_loss_grad`] on the critic's action block `actions` (`[B, aw]`), actor i's own
+/// action at columns `own..own + 2` of it: μ_i(o_i) replaces those, the rest is held, and
+/// the gradient flows through those columns only.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn actor_loss_grad_with(
+    ag: &AgentNets,
+    i: usize,
+    layout: &AgentLayout,
+    b: &Batch,
+    actions: &[f32],
+    aw: usize,
+    own: usize,
+    reg: f64,
+) -> Result<LossGrad> {
+    let (d, bs) = (layout.joint_obs_dim(), b.len);
+    let na = aw;
     let o = gather_cols(&b.obs, d, layout.obs_offset(i), layout.obs_dim(i));
     let (pre, tape) = forward(&ag.actor, o, bs, true)?;
     let act: Vec<f32> = pre.iter().map(|v| v.tanh()).collect();
-    let mut joint = b.actions.clone();
+    let mut joint = actions.to_vec();
     for (row, a) in joint.chunks_exact_mut(na).zip(act.chunks_exact(ACTION_DIM)) {
-        row[i * ACTION_DIM..(i + 1) * ACTION_DIM].copy_from_slice(a);
+        row[own..own + ACTION_DIM].copy_from_slice(a);
     }
     let (q, ctape) = forward(&ag.critic, concat_cols(&b.obs, d, &joint, na), bs, true)?;
     let no_tape = || MaddpgError::InvalidLayout("forward kept no tape".into());
@@ -132,7 +169,7 @@ pub(crate) fn actor_loss_grad(
     let reg_mean = pre.iter().map(|&v| (v as f64) * (v as f64)).sum::<f64>() / pre.len() as f64;
     let loss = -q_mean + reg * reg_mean;
 
-    let a_cols = d + i * ACTION_DIM..d + (i + 1) * ACTION_DIM;
+    let a_cols = d + own..d + own + ACTION_DIM;
     let dq = vec![-inv_b; bs];
     let da = backward(&ag.critic, &ctape, dq, false, Some(a_cols))?
         .input

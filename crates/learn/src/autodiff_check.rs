@@ -265,3 +265,166 @@ fn each_step_changes_only_its_own_network() {
         }
     }
 }
+
+/// A shared learner whose critic sees `K` neighbours' actions, a few updates in, and its
+/// buffer (N = 3 agents of 4 observation values).
+const K: usize = 2;
+fn small_neighbours() -> (Maddpg, ReplayBuffer) {
+    let cfg = MaddpgConfig {
+        batch_size: 16,
+        actor_hidden: vec![8, 8],
+        critic_hidden: vec![8, 8],
+        buffer_capacity: 64,
+        learning_starts: 16,
+        shared: true,
+        critic_neighbour_actions: true,
+        ..MaddpgConfig::default()
+    };
+    let layout = AgentLayout::uniform(3, 4).unwrap();
+    let mut replay = ReplayBuffer::random_with_neighbours(&layout, 64, 5, K).unwrap();
+    let mut m = Maddpg::with_neighbours(cfg, layout, 11, K).unwrap();
+    for _ in 0..3 {
+        m.update(&mut replay).unwrap();
+    }
+    (m, replay)
+}
+
+/// `rows [B·N, 2]` gathered by neighbour slots `[B, N·K]` into `[B·N, 2K]`, written with
+/// candle (index_select on the rows plus one zero row for an absent slot).
+fn gather_neighbours(rows: &Tensor, slots: &[f32], n: usize) -> Tensor {
+    let total = rows.dims()[0];
+    let idx: Vec<u32> = slots
+        .iter()
+        .enumerate()
+        .map(|(s, &j)| {
+            if j < 0.0 {
+                total as u32
+            } else {
+                ((s / K) / n * n + j as usize) as u32
+            }
+        })
+        .collect();
+    let zero = Tensor::zeros((1, ACTION_DIM), candle_core::DType::F32, &Device::Cpu).unwrap();
+    let padded = Tensor::cat(&[rows, &zero], 0).unwrap();
+    let idx = Tensor::from_vec(idx, slots.len(), &Device::Cpu).unwrap();
+    padded
+        .index_select(&idx, 0)
+        .unwrap()
+        .reshape((total, ACTION_DIM * K))
+        .unwrap()
+}
+
+#[test]
+fn neighbour_critic_gradients_equal_autodiff_and_flow_through_the_own_action_only() {
+    use super::agent_step::{actor_loss_grad_with, critic_loss_grad_with};
+    use super::replay::NeighbourBatch;
+    use super::update::neighbour_block;
+    let (m, mut replay) = small_neighbours();
+    let (n, d, dev) = (3, 4, &Device::Cpu);
+    let aw = ACTION_DIM * (K + 1);
+    assert_eq!(m.agents()[0].critic.sizes()[0], d + aw);
+    let rows = AgentLayout::uniform(1, d).unwrap();
+    let ag = &m.agents()[0];
+    for _ in 0..3 {
+        let (mut batch, mut nb) = (Batch::default(), NeighbourBatch::default());
+        replay
+            .sample_with_neighbours(16, &mut batch, &mut nb)
+            .unwrap();
+        assert_eq!(nb.neighbours.len(), 16 * n * K);
+        batch.len *= n; // agent rows
+        let bl = batch.len;
+        let t = |v: &[f32], w: usize| Tensor::from_slice(v, (bl, w), dev).unwrap();
+        let (x, a, r, xn) = (
+            t(&batch.obs, d),
+            t(&batch.actions, ACTION_DIM),
+            t(&batch.rewards, 1),
+            t(&batch.next_obs, d),
+        );
+        let not_done = t(&batch.done, 1).affine(-1.0, 1.0).unwrap();
+
+        // Reference critic loss: y from the target actor's actions of the next neighbours.
+        let next_act = ag.target_actor.forward_detached(&xn).unwrap().out;
+        let next_in = Tensor::cat(
+            &[
+                &xn,
+                &next_act,
+                &gather_neighbours(&next_act, &nb.next_neighbours, n),
+            ],
+            1,
+        )
+        .unwrap();
+        let q_next = ag.target_critic.forward_detached(&next_in).unwrap().out;
+        let y = (&r + (not_done * q_next).unwrap().affine(m.config().gamma, 0.0))
+            .unwrap()
+            .detach();
+        let a_nbr = gather_neighbours(&a, &nb.neighbours, n);
+        let cur_in = Tensor::cat(&[&x, &a, &a_nbr], 1).unwrap();
+        let q = ag.critic.forward(&cur_in).unwrap().out;
+        let reference = (q - y).unwrap().sqr().unwrap().mean_all().unwrap();
+        let grads = reference.backward().unwrap();
+        assert_grads_only_under(&m, &grads, "shared.critic.");
+
+        let next = target_actions(m.agents(), &rows, &batch.next_obs, bl).unwrap();
+        let cur = neighbour_block(&batch.actions, &nb.neighbours, n, K);
+        let next_block = neighbour_block(&next, &nb.next_neighbours, n, K);
+        assert_close(
+            &[("block".into(), cur.clone())],
+            &[(
+                "block".into(),
+                cur_in
+                    .narrow(1, d, aw)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1()
+                    .unwrap(),
+            )],
+        );
+        let (loss, ours) = critic_loss_grad_with(
+            ag,
+            0,
+            &rows,
+            &batch,
+            &cur,
+            &next_block,
+            aw,
+            m.config().gamma,
+        )
+        .unwrap();
+        assert_close(
+            &ours,
+            &grads_from_store(&ag.critic.named_vars(), &grads).unwrap(),
+        );
+        let want = reference.to_scalar::<f32>().unwrap();
+        assert!(
+            (loss - want).abs() <= 1e-5 * (1.0 + want.abs()),
+            "{loss} vs {want}"
+        );
+
+        // Reference actor loss: μ(o_i) in the own-action columns only, the neighbours'
+        // actions from the batch, the critic detached.
+        let f = ag.actor.forward(&x).unwrap();
+        let q = ag
+            .critic
+            .forward_detached(&Tensor::cat(&[&x, &f.out, &a_nbr], 1).unwrap())
+            .unwrap()
+            .out;
+        let reg = f.pre.sqr().unwrap().mean_all().unwrap();
+        let reference = (q.mean_all().unwrap().neg().unwrap()
+            + reg.affine(m.config().actor_reg, 0.0).unwrap())
+        .unwrap();
+        let grads = reference.backward().unwrap();
+        assert_grads_only_under(&m, &grads, "shared.actor.");
+        let (loss, ours) =
+            actor_loss_grad_with(ag, 0, &rows, &batch, &cur, aw, 0, m.config().actor_reg).unwrap();
+        assert_close(
+            &ours,
+            &grads_from_store(&ag.actor.named_vars(), &grads).unwrap(),
+        );
+        let want = reference.to_scalar::<f32>().unwrap();
+        assert!(
+            (loss - want).abs() <= 1e-5 * (1.0 + want.abs()),
+            "{loss} vs {want}"
+        );
+    }
+}

@@ -13,6 +13,11 @@
 //! tensor is there; every error names the file. [`load_latest`] falls back to older
 //! checkpoints. Resuming is bit-exact only when the replay buffer was saved with the learner:
 //! its rows and its sampling RNG position are not reconstructible otherwise.
+//!
+//! A learner whose critic sees k neighbours' actions (`critic_neighbour_actions`) records k
+//! in the sidecar (`critic_neighbours`) and its buffer's neighbour slots as
+//! `replay.neighbours` and `replay.next_neighbours` `[len, N·k]`; for every other learner
+//! neither is written, so its files are what they were.
 
 use crate::tensor::TensorResult;
 use std::collections::{BTreeMap, HashMap};
@@ -25,7 +30,7 @@ use super::adam::Moments;
 use super::config::MaddpgConfig;
 use super::error::{MaddpgError, Result};
 use super::layout::{ACTION_DIM, AgentLayout};
-use super::replay::{Batch, ReplayBuffer, ReplayContents};
+use super::replay::{Batch, NeighbourBatch, ReplayBuffer, ReplayContents};
 use super::rng_state::RngState;
 use super::update::Maddpg;
 use hfc_core::persist::{self, atomic_write_with, checksum_hex, parent_dir};
@@ -63,6 +68,9 @@ struct CheckpointSidecar {
     /// Adam step counts per agent: `[actor, critic]`.
     adam_steps: Vec<[u64; 2]>,
     replay: Option<ReplaySidecar>,
+    /// Neighbours whose actions the critic sees (`Maddpg::neighbours`); 0 is not written.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    critic_neighbours: usize,
     /// The caller's state, stored and returned as is.
     #[serde(default)]
     extra: serde_json::Value,
@@ -83,6 +91,10 @@ pub struct LoadedCheckpoint {
     pub skipped: Vec<String>,
     /// The caller's state saved with [`save_checkpoint_with`] (`Null` otherwise).
     pub extra: serde_json::Value,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 fn sidecar_name(step: u64) -> String {
@@ -159,6 +171,13 @@ pub fn save_checkpoint_with(
             "replay buffer and learner have different agent layouts".into(),
         ));
     }
+    if let Some(r) = replay
+        && r.neighbours_per_agent() != learner.neighbours()
+    {
+        return Err(MaddpgError::InvalidLayout(
+            "replay buffer and learner have different neighbour slots".into(),
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| MaddpgError::io(dir, e))?;
     let dev = Device::Cpu;
     let mut tensors: HashMap<String, Tensor> = HashMap::new();
@@ -193,6 +212,18 @@ pub fn save_checkpoint_with(
                         Tensor::from_slice(data, (c.rows.len, width), &dev).tensor()?,
                     );
                 }
+                if let Some(nb) = r.neighbour_contents() {
+                    let width = nb.neighbours.len() / len;
+                    for (field, data) in [
+                        ("neighbours", &nb.neighbours),
+                        ("next_neighbours", &nb.next_neighbours),
+                    ] {
+                        tensors.insert(
+                            format!("replay.{field}"),
+                            Tensor::from_slice(data, (c.rows.len, width), &dev).tensor()?,
+                        );
+                    }
+                }
             }
             Some(ReplaySidecar {
                 capacity: c.capacity,
@@ -226,6 +257,7 @@ pub fn save_checkpoint_with(
         weights_fnv1a64: digest.1,
         adam_steps,
         replay: replay_meta,
+        critic_neighbours: learner.neighbours(),
         extra: extra.clone(),
     };
     let sidecar_path = dir.join(sidecar_name(step));
@@ -357,8 +389,19 @@ pub fn load_checkpoint(sidecar_path: &Path, layout_version: u32) -> Result<Loade
     }
     let layout = AgentLayout::new(sc.obs_dims.clone())
         .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?;
-    let mut learner = Maddpg::new(sc.config.clone(), layout.clone(), sc.seed)
-        .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?;
+    let mut learner = Maddpg::with_neighbours(
+        sc.config.clone(),
+        layout.clone(),
+        sc.seed,
+        sc.critic_neighbours,
+    )
+    .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?;
+    if learner.neighbours() != sc.critic_neighbours {
+        return Err(MaddpgError::corrupt(
+            sidecar_path,
+            "critic_neighbours is set but the config has no critic_neighbour_actions",
+        ));
+    }
     if sc.adam_steps.len() != learner.agents().len() {
         return Err(MaddpgError::corrupt(
             sidecar_path,
@@ -410,16 +453,28 @@ pub fn load_checkpoint(sidecar_path: &Path, layout_version: u32) -> Result<Loade
                 next_obs: field("next_obs", d)?,
                 done: field("done", n)?,
             };
+            let k = sc.critic_neighbours;
+            let nb = if k > 0 {
+                Some(NeighbourBatch {
+                    neighbours: field("neighbours", n * k)?,
+                    next_neighbours: field("next_neighbours", n * k)?,
+                })
+            } else {
+                None
+            };
             let contents = ReplayContents {
                 capacity: r.capacity,
                 cursor: r.cursor,
                 rng: r.rng.clone(),
                 rows,
             };
-            Some(
-                ReplayBuffer::from_contents(layout.clone(), contents)
-                    .map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?,
-            )
+            let buf = match nb {
+                None => ReplayBuffer::from_contents(layout.clone(), contents),
+                Some(nb) => {
+                    ReplayBuffer::from_contents_with_neighbours(layout.clone(), contents, k, nb)
+                }
+            };
+            Some(buf.map_err(|e| MaddpgError::corrupt(sidecar_path, e.to_string()))?)
         }
     };
     reject_leftovers(&tensors, &wpath)?;

@@ -62,7 +62,7 @@ pub use policy_file::{
     POLICY_FORMAT_VERSION, PolicyMeta, load_policy, load_policy_bytes, policy_sidecar_path,
     save_policy,
 };
-pub use replay::{Batch, ReplayBuffer, ReplayContents, Transition};
+pub use replay::{Batch, NeighbourBatch, ReplayBuffer, ReplayContents, Transition};
 pub use rng_state::{MaddpgRng, RngState, seeded_rng};
 pub use task::{OBS_LAYOUT_VERSION, ObservationSpec, RewardConfig};
 pub use tensor::TensorResult;

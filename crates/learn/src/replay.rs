@@ -9,6 +9,13 @@
 //! reference implementation) from the buffer's own seeded ChaCha generator, whose position is
 //! part of the buffer's saved state: a restored buffer samples exactly what the original would.
 //! Non-finite values are rejected at `push`, so the buffer never holds NaN or infinity.
+//!
+//! A buffer made [`ReplayBuffer::with_neighbours`] also holds, per row, each agent's observed
+//! neighbours at x and at x' (`k` slots per agent, in the order of the observation's
+//! neighbour entries, −1.0 for an absent one; `critic_neighbour_actions`): pushed with
+//! [`ReplayBuffer::push_with_neighbours`], sampled with the same draws as the row
+//! ([`ReplayBuffer::sample_with_neighbours`]). Every stored slot is −1 or another agent's
+//! index. A buffer without them (k = 0) stores, samples and saves exactly what it did before.
 
 use rand::Rng;
 
@@ -51,10 +58,26 @@ pub struct Batch {
     pub done: Vec<f32>,
 }
 
+/// The neighbour slots of a minibatch's rows (`[len, N·k]` each, −1.0 = absent), drawn with
+/// the rows of a [`Batch`]; empty when the buffer holds none.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NeighbourBatch {
+    /// Each agent's neighbours at x.
+    pub neighbours: Vec<f32>,
+    /// Each agent's neighbours at x'.
+    pub next_neighbours: Vec<f32>,
+}
+
 /// Ring buffer of joint transitions with its own sampling generator.
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
     layout: AgentLayout,
+    /// Neighbour slots per agent (0: none stored).
+    k: usize,
+    /// `[len, N·k]`: each agent's neighbours at x.
+    nbr: Vec<f32>,
+    /// `[len, N·k]`: each agent's neighbours at x'.
+    next_nbr: Vec<f32>,
     capacity: usize,
     /// Rows written so far, capped at `capacity`.
     len: usize,
@@ -139,8 +162,69 @@ impl ReplayBuffer {
             next_obs: reserve(d)?,
             done: reserve(n)?,
             rng: seeded_rng(seed, REPLAY_STREAM),
+            k: 0,
+            nbr: Vec::new(),
+            next_nbr: Vec::new(),
             layout,
         })
+    }
+
+    /// An empty buffer that also stores `k` neighbour slots per agent at x and x' (module
+    /// doc). `k` = 0 is [`ReplayBuffer::new`].
+    pub fn with_neighbours(
+        layout: AgentLayout,
+        capacity: usize,
+        seed: u64,
+        k: usize,
+    ) -> Result<Self> {
+        let mut buf = Self::new(layout, capacity, seed)?;
+        buf.k = k;
+        Ok(buf)
+    }
+
+    /// [`ReplayBuffer::random`] with `k` random neighbour slots per agent (another agent's
+    /// index or −1), for the learner's tests and benchmarks.
+    pub fn random_with_neighbours(
+        layout: &AgentLayout,
+        rows: usize,
+        seed: u64,
+        k: usize,
+    ) -> Result<ReplayBuffer> {
+        let plain = Self::random(layout, rows, seed)?;
+        let mut buf = Self::with_neighbours(layout.clone(), rows.max(1), seed, k)?;
+        let n = layout.n_agents();
+        let mut rng = seeded_rng(seed, 8);
+        let mut draw = |i: usize| -> f32 {
+            let j = rng.random_range(0..n + 1);
+            if j == n || j == i { -1.0 } else { j as f32 }
+        };
+        let c = plain.contents().rows;
+        let (d, a) = (layout.joint_obs_dim(), n * ACTION_DIM);
+        for r in 0..rows {
+            let nbr: Vec<f32> = (0..n * k).map(|s| draw(s / k)).collect();
+            let next: Vec<f32> = (0..n * k).map(|s| draw(s / k)).collect();
+            let done: Vec<bool> = c.done[r * n..(r + 1) * n]
+                .iter()
+                .map(|&v| v == 1.0)
+                .collect();
+            buf.push_with_neighbours(
+                &Transition {
+                    obs: &c.obs[r * d..(r + 1) * d],
+                    actions: &c.actions[r * a..(r + 1) * a],
+                    rewards: &c.rewards[r * n..(r + 1) * n],
+                    next_obs: &c.next_obs[r * d..(r + 1) * d],
+                    done: &done,
+                },
+                &nbr,
+                &next,
+            )?;
+        }
+        Ok(buf)
+    }
+
+    /// Neighbour slots stored per agent (0: none).
+    pub fn neighbours_per_agent(&self) -> usize {
+        self.k
     }
 
     /// The agent layout of stored rows.
@@ -164,8 +248,64 @@ impl ReplayBuffer {
     }
 
     /// Stores one transition, overwriting the oldest when full. Checks every length and that
-    /// every value is finite; on error nothing is stored.
+    /// every value is finite; on error nothing is stored. A buffer that stores neighbours
+    /// takes [`ReplayBuffer::push_with_neighbours`] only.
     pub fn push(&mut self, t: &Transition<'_>) -> Result<()> {
+        if self.k > 0 {
+            return Err(MaddpgError::InputLength {
+                what: "neighbour slots (this buffer stores them: push_with_neighbours)".into(),
+                expected: self.layout.n_agents() * self.k,
+                got: 0,
+            });
+        }
+        self.push_rows(t)
+    }
+
+    /// [`ReplayBuffer::push`] with each agent's `k` neighbour slots at x (`neighbours`) and at
+    /// x' (`next_neighbours`), `N·k` values each, agent by agent: −1.0 (absent) or another
+    /// agent's index. On error nothing is stored.
+    pub fn push_with_neighbours(
+        &mut self,
+        t: &Transition<'_>,
+        neighbours: &[f32],
+        next_neighbours: &[f32],
+    ) -> Result<()> {
+        let (n, k) = (self.layout.n_agents(), self.k);
+        for (what, v) in [
+            ("neighbours", neighbours),
+            ("next neighbours", next_neighbours),
+        ] {
+            if v.len() != n * k {
+                return Err(MaddpgError::InputLength {
+                    what: what.into(),
+                    expected: n * k,
+                    got: v.len(),
+                });
+            }
+            if let Some(index) = v.iter().enumerate().position(|(s, &j)| {
+                !(j == -1.0
+                    || (j >= 0.0 && j < n as f32 && j.fract() == 0.0 && j as usize != s / k))
+            }) {
+                return Err(MaddpgError::InvalidLayout(format!(
+                    "{what}: slot {index} holds {}, not −1 nor another agent's index",
+                    v[index]
+                )));
+            }
+        }
+        let (len, cursor) = (self.len, self.cursor);
+        self.push_rows(t)?;
+        if len < self.capacity {
+            self.nbr.extend_from_slice(neighbours);
+            self.next_nbr.extend_from_slice(next_neighbours);
+        } else {
+            let w = n * k;
+            self.nbr[cursor * w..(cursor + 1) * w].copy_from_slice(neighbours);
+            self.next_nbr[cursor * w..(cursor + 1) * w].copy_from_slice(next_neighbours);
+        }
+        Ok(())
+    }
+
+    fn push_rows(&mut self, t: &Transition<'_>) -> Result<()> {
         let (d, n) = (self.layout.joint_obs_dim(), self.layout.n_agents());
         check_input(|| "joint observation".into(), t.obs, d)?;
         check_input(|| "joint action".into(), t.actions, n * ACTION_DIM)?;
@@ -203,6 +343,30 @@ impl ReplayBuffer {
 
     /// Draws `batch_size` rows uniformly with replacement into `out` (reusing its storage).
     pub fn sample_into(&mut self, batch_size: usize, out: &mut Batch) -> Result<()> {
+        self.sample_rows(batch_size, out, None)
+    }
+
+    /// [`ReplayBuffer::sample_into`] (the same draws) with the rows' neighbour slots in `nb`.
+    pub fn sample_with_neighbours(
+        &mut self,
+        batch_size: usize,
+        out: &mut Batch,
+        nb: &mut NeighbourBatch,
+    ) -> Result<()> {
+        self.sample_rows(batch_size, out, Some(nb))
+    }
+
+    fn sample_rows(
+        &mut self,
+        batch_size: usize,
+        out: &mut Batch,
+        mut nb: Option<&mut NeighbourBatch>,
+    ) -> Result<()> {
+        if let Some(nb) = nb.as_deref_mut() {
+            nb.neighbours.clear();
+            nb.next_neighbours.clear();
+        }
+        let w = self.layout.n_agents() * self.k;
         if self.len == 0 {
             return Err(MaddpgError::EmptyReplay);
         }
@@ -228,8 +392,57 @@ impl ReplayBuffer {
             out.next_obs
                 .extend_from_slice(&self.next_obs[k * d..(k + 1) * d]);
             out.done.extend_from_slice(&self.done[k * n..(k + 1) * n]);
+            if let Some(nb) = nb.as_deref_mut() {
+                nb.neighbours
+                    .extend_from_slice(&self.nbr[k * w..(k + 1) * w]);
+                nb.next_neighbours
+                    .extend_from_slice(&self.next_nbr[k * w..(k + 1) * w]);
+            }
         }
         Ok(())
+    }
+
+    /// The stored rows' neighbour slots, in row order 0..len (what a checkpoint stores with
+    /// [`ReplayBuffer::contents`]); `None` for a buffer without them.
+    pub fn neighbour_contents(&self) -> Option<NeighbourBatch> {
+        (self.k > 0).then(|| NeighbourBatch {
+            neighbours: self.nbr.clone(),
+            next_neighbours: self.next_nbr.clone(),
+        })
+    }
+
+    /// [`ReplayBuffer::from_contents`] of a buffer with `k` neighbour slots per agent, and
+    /// those slots ([`ReplayBuffer::neighbour_contents`]), checking their lengths and values.
+    pub fn from_contents_with_neighbours(
+        layout: AgentLayout,
+        c: ReplayContents,
+        k: usize,
+        nb: NeighbourBatch,
+    ) -> Result<Self> {
+        let rows = c.rows.len;
+        let n = layout.n_agents();
+        let mut buf = Self::from_contents(layout, c)?;
+        let w = n * k;
+        if nb.neighbours.len() != rows * w || nb.next_neighbours.len() != rows * w {
+            return Err(MaddpgError::InvalidLayout(
+                "replay contents: the neighbour slots have the wrong length".into(),
+            ));
+        }
+        let valid = |s: usize, j: f32| {
+            j == -1.0
+                || (j >= 0.0 && j < n as f32 && j.fract() == 0.0 && j as usize != s % w / k.max(1))
+        };
+        for v in [&nb.neighbours, &nb.next_neighbours] {
+            if v.iter().enumerate().any(|(s, &j)| !valid(s, j)) {
+                return Err(MaddpgError::InvalidLayout(
+                    "replay contents: a neighbour slot is not −1 nor another agent's index".into(),
+                ));
+            }
+        }
+        buf.k = k;
+        buf.nbr = nb.neighbours;
+        buf.next_nbr = nb.next_neighbours;
+        Ok(buf)
     }
 
     /// Row the next push writes.
@@ -359,6 +572,55 @@ mod tests {
             buf.sample_into(2, &mut Batch::default()),
             Err(MaddpgError::EmptyReplay)
         ));
+    }
+
+    #[test]
+    fn neighbour_slots_ride_with_their_rows() {
+        let layout = AgentLayout::uniform(2, 3).unwrap();
+        let mut buf = ReplayBuffer::with_neighbours(layout.clone(), 3, 9, 1).unwrap();
+        let row = |k: f32| (vec![k; 6], vec![k; 4], vec![k; 2], vec![k + 0.5; 6]);
+        let done = [false, false];
+        for k in 0..5 {
+            let (o, a, r, x) = row(k as f32);
+            let t = Transition {
+                obs: &o,
+                actions: &a,
+                rewards: &r,
+                next_obs: &x,
+                done: &done,
+            };
+            assert!(
+                buf.push(&t).is_err(),
+                "a plain push into a buffer of neighbours"
+            );
+            // Agent 0 sees agent 1 on even rows, nobody on odd ones; agent 1 sees agent 0.
+            let nb = if k % 2 == 0 { [1.0, 0.0] } else { [-1.0, 0.0] };
+            buf.push_with_neighbours(&t, &nb, &[-1.0, -1.0]).unwrap();
+            for bad in [[0.0, 0.0], [1.0, 2.0], [0.5, 0.0], [f32::NAN, 0.0]] {
+                assert!(buf.push_with_neighbours(&t, &bad, &nb).is_err(), "{bad:?}");
+            }
+            assert!(buf.push_with_neighbours(&t, &[1.0], &nb).is_err());
+        }
+        // Rows 0 and 1 were overwritten by transitions 3 and 4.
+        let nb = buf.neighbour_contents().unwrap();
+        assert_eq!(nb.neighbours, vec![-1.0, 0.0, 1.0, 0.0, 1.0, 0.0]);
+        let (mut b, mut s) = (Batch::default(), NeighbourBatch::default());
+        buf.sample_with_neighbours(8, &mut b, &mut s).unwrap();
+        for (reward, slots) in b.rewards.chunks_exact(2).zip(s.neighbours.chunks_exact(2)) {
+            let even = reward[0] as i32 % 2 == 0;
+            assert_eq!(slots, if even { [1.0, 0.0] } else { [-1.0, 0.0] });
+        }
+        let mut c = ReplayBuffer::from_contents_with_neighbours(
+            layout,
+            buf.contents(),
+            1,
+            buf.neighbour_contents().unwrap(),
+        )
+        .unwrap();
+        let (mut b2, mut s2) = (Batch::default(), NeighbourBatch::default());
+        buf.sample_with_neighbours(8, &mut b, &mut s).unwrap();
+        c.sample_with_neighbours(8, &mut b2, &mut s2).unwrap();
+        assert_eq!((b, s), (b2, s2));
     }
 
     #[test]

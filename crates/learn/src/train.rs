@@ -40,6 +40,12 @@
 //! actor, so one candidate per scoring. The shipped file's spec is the training spec, plus
 //! `ship_lateral_radius` as its lateral bound when that is set (an action bound applied to the
 //! trained actor, not in the loop: candidates are trained and scored without it).
+//!
+//! With `train.learner.critic_neighbour_actions` each episode also records, per tick and
+//! robot, the slots of the robots its observation holds as neighbours (as
+//! `Episode::observe_with_neighbours` chose them: the same observation, float for float),
+//! and the replay buffer stores them at x and x' for the learner's critic
+//! (`update`, "Neighbour actions"); k is `train.observation.neighbours`.
 
 // A TrainError is returned at most once per run (it ends the command), so its size on the
 // error path costs nothing; boxing every variant would only obscure the code.
@@ -58,6 +64,7 @@ use super::planner_eval::{EvalSet, PlannerScore, eval_hunts, score_planner};
 use super::replay::{ReplayBuffer, Transition};
 use super::rng_state::{MaddpgRng, RngState, seeded_rng};
 use super::task::{FilterScratch, OBS_LAYOUT_VERSION, command_velocity_filtered};
+use super::train_config::TrainConfig;
 use super::{
     Actor, MaddpgError, PolicyMeta, load_latest, load_policy, save_checkpoint_with, save_policy,
 };
@@ -252,6 +259,9 @@ struct EpisodeRecord {
     actions: Vec<f32>,
     /// Rewards `[T, N]`.
     rewards: Vec<f32>,
+    /// Each robot's neighbour slots at ticks 0..=T, `[T + 1, N·k]` (−1 = absent); empty
+    /// unless the critic sees the neighbours' actions.
+    neighbours: Vec<f32>,
     ticks: usize,
     returns: Vec<f32>,
     arrived: usize,
@@ -318,8 +328,9 @@ impl Trainer {
         cfg.train.validate()?;
         let t = &cfg.train;
         let layout = AgentLayout::uniform(cfg.hunters, t.observation.obs_dim())?;
-        let learner = super::Maddpg::new(t.learner.clone(), layout.clone(), seed)?;
-        let replay = ReplayBuffer::new(layout, t.learner.buffer_capacity, seed)?;
+        let k = critic_neighbours(t);
+        let learner = super::Maddpg::with_neighbours(t.learner.clone(), layout.clone(), seed, k)?;
+        let replay = ReplayBuffer::with_neighbours(layout, t.learner.buffer_capacity, seed, k)?;
         let env_rngs = (0..t.envs)
             .map(|e| seeded_rng(seed, ENV_STREAM + e as u64))
             .collect();
@@ -415,6 +426,18 @@ impl Trainer {
                 reason: "the learner's hyperparameters differ from the stored config".into(),
             });
         }
+        let k = critic_neighbours(&cfg.train);
+        if loaded.learner.neighbours() != k || replay.neighbours_per_agent() != k {
+            return Err(TrainError::BadState {
+                path,
+                reason: format!(
+                    "the critic sees {} neighbours' actions and the buffer holds {}; the \
+                     config says {k}",
+                    loaded.learner.neighbours(),
+                    replay.neighbours_per_agent()
+                ),
+            });
+        }
         let pool = Arc::new(ScenarioPool::from_hunts(
             &cfg,
             state.seed,
@@ -483,16 +506,26 @@ impl Trainer {
         let d = self.learner.layout().joint_obs_dim();
         let done = vec![false; n];
         let learner_cfg = self.cfg.train.learner.clone();
+        let w = n * self.learner.neighbours();
         for rec in &records {
             for t in 0..rec.ticks {
-                self.replay.push(&Transition {
+                let tr = Transition {
                     obs: &rec.obs[t * d..(t + 1) * d],
                     actions: &rec.actions[t * n * ACTION_DIM..(t + 1) * n * ACTION_DIM],
                     rewards: &rec.rewards[t * n..(t + 1) * n],
                     next_obs: &rec.obs[(t + 1) * d..(t + 2) * d],
                     // Time-limit ends are truncations: bootstrap (see the `task` module doc).
                     done: &done,
-                })?;
+                };
+                if w > 0 {
+                    self.replay.push_with_neighbours(
+                        &tr,
+                        &rec.neighbours[t * w..(t + 1) * w],
+                        &rec.neighbours[(t + 1) * w..(t + 2) * w],
+                    )?;
+                } else {
+                    self.replay.push(&tr)?;
+                }
                 self.env_steps += 1;
                 self.window.env_steps += 1;
                 if learner_cfg.should_update(self.env_steps, self.replay.len()) {
@@ -959,6 +992,16 @@ pub fn run(
     })
 }
 
+/// Neighbours whose actions the critic sees under `t`: the observation's neighbour count
+/// with `critic_neighbour_actions`, else 0.
+fn critic_neighbours(t: &TrainConfig) -> usize {
+    if t.learner.critic_neighbour_actions {
+        t.observation.neighbours
+    } else {
+        0
+    }
+}
+
 /// One environment's episode with the current actors and exploration noise `noise`.
 fn play_episode(
     cfg: &Config,
@@ -979,15 +1022,21 @@ fn play_episode(
         obs: Vec::with_capacity((ticks + 1) * n * d),
         actions: Vec::with_capacity(ticks * n * ACTION_DIM),
         rewards: Vec::with_capacity(ticks * n),
+        neighbours: Vec::new(),
         ticks,
         returns: Vec::new(),
         arrived: 0,
         contacts: 0,
     };
     let mut one = Vec::with_capacity(d);
+    let with_neighbours = critic_neighbours(t) > 0;
     let observe_all = |ep: &mut Episode<'_>, rec: &mut EpisodeRecord, one: &mut Vec<f32>| {
         for i in 0..n {
-            ep.observe(&t.observation, i, one);
+            if with_neighbours {
+                ep.observe_with_neighbours(&t.observation, i, one, &mut rec.neighbours);
+            } else {
+                ep.observe(&t.observation, i, one);
+            }
             rec.obs.extend_from_slice(one);
         }
     };
@@ -1096,6 +1145,79 @@ mod tests {
                 (n, vals.into_iter().map(f32::to_bits).collect())
             })
             .collect()
+    }
+
+    #[test]
+    fn neighbour_critic_resumes_exactly_and_records_the_observed_neighbours() {
+        let mut cfg = tiny();
+        cfg.train.learner.shared = true;
+        cfg.train.learner.critic_neighbour_actions = true;
+        let k = cfg.train.observation.neighbours;
+        let mut a = Trainer::new(&cfg, 5, 1).unwrap();
+        assert_eq!(a.learner().neighbours(), k);
+        let d = cfg.train.observation.obs_dim();
+        assert_eq!(
+            a.learner().agents()[0].critic.sizes()[0],
+            d + ACTION_DIM * (k + 1)
+        );
+        // The recorded slots are the robots the observation holds, in its order: slot s of
+        // robot i present exactly when o_i's neighbour entry s is, and never robot i.
+        const NW: usize = 5; // values per neighbour entry (`task` module doc)
+        let mut rng = seeded_rng(5, ENV_STREAM);
+        let actors = vec![a.learner().actor(0).unwrap(); cfg.hunters];
+        let rec = play_episode(&cfg, &a.pool, &actors, 0.3, &mut rng).unwrap();
+        let n = cfg.hunters;
+        assert_eq!(rec.neighbours.len(), (rec.ticks + 1) * n * k);
+        let first = d - k * NW;
+        let mut present = 0;
+        let rows = rec.obs.chunks_exact(d).zip(rec.neighbours.chunks_exact(k));
+        for (r, (row, slots)) in rows.enumerate() {
+            for (s, &j) in slots.iter().enumerate() {
+                let entry = &row[first + s * NW..];
+                assert_eq!(entry[0] == 1.0, j >= 0.0, "slot {s}: {j}");
+                assert_ne!(j, (r % n) as f32, "a robot is not its own neighbour");
+                present += usize::from(j >= 0.0);
+            }
+        }
+        assert!(present > 0, "no neighbour was ever observed");
+        // The same observations as without recording, float for float.
+        let mut plain = cfg.clone();
+        plain.train.learner.critic_neighbour_actions = false;
+        let mut rng = seeded_rng(5, ENV_STREAM);
+        let p = Trainer::new(&plain, 5, 1).unwrap();
+        let rec2 = play_episode(&plain, &p.pool, &actors, 0.3, &mut rng).unwrap();
+        assert_eq!(rec.obs, rec2.obs);
+        assert!(rec2.neighbours.is_empty());
+
+        for _ in 0..8 {
+            a.round().unwrap();
+        }
+        assert!(a.updates() > 0, "learning never started");
+        let mut b = Trainer::new(&cfg, 5, 2).unwrap();
+        for _ in 0..5 {
+            b.round().unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        b.checkpoint(dir.path()).unwrap();
+        drop(b);
+        let (mut b, _) = Trainer::resume(dir.path(), Some(&cfg), Some(5), 2).unwrap();
+        assert_eq!(b.learner().neighbours(), k);
+        for _ in 0..3 {
+            b.round().unwrap();
+        }
+        assert_eq!(a.updates(), b.updates());
+        assert_eq!(bits(&a), bits(&b));
+        // The option trains other weights than the plain shared critic.
+        let mut c = Trainer::new(&plain, 5, 1).unwrap();
+        for _ in 0..8 {
+            c.round().unwrap();
+        }
+        let actor = |t: &Trainer| t.learner().actor(0).unwrap();
+        assert_ne!(actor(&a), actor(&c));
+        // Without `shared` the option is refused.
+        let mut bad = cfg.clone();
+        bad.train.learner.shared = false;
+        assert!(Trainer::new(&bad, 5, 1).is_err());
     }
 
     #[test]

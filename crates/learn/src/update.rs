@@ -30,18 +30,31 @@
 //! the TD target r_i + γ·Q'(o'_i, μ'(o'_i)). Nothing in either network's input depends on N,
 //! so a shared learner and its actor fit any team size; `actor(i)` is the same actor for
 //! every i.
+//!
+//! **Neighbour actions** (`MaddpgConfig::critic_neighbour_actions`, shared only;
+//! [`Maddpg::with_neighbours`]): the critic is Q(o_i, a_i, a_j1..a_jk) — besides its own
+//! action, the actions of the k robots agent i observes as neighbours, in the order of
+//! o_i's neighbour entries, (0, 0) for an absent entry. The replay buffer holds each
+//! agent's neighbour slots at x and at x' (`ReplayBuffer::with_neighbours`); a_j at x comes
+//! from the batch, and the TD target is r_i + γ·Q'(o'_i, μ'(o'_i), μ'(o'_j'1)..μ'(o'_j'k))
+//! with j' the neighbours observed at x' (the target actor run on every agent's o'). The
+//! actor loss −mean(Q(o_i, μ(o_i), a_j1..a_jk)) takes the neighbours' actions from the batch
+//! and its gradient flows through agent i's own action only. The input is still
+//! N-independent (k is the observation's neighbour count). Without it nothing changes.
 
 use crate::tensor::TensorResult;
 use candle_core::{D, Device, Tensor, Var};
 
 use super::adam::{Adam, AdamParams};
-use super::agent_step::{actor_loss_grad, critic_loss_grad, target_actions};
+use super::agent_step::{
+    actor_loss_grad, actor_loss_grad_with, critic_loss_grad, critic_loss_grad_with, target_actions,
+};
 use super::config::{MaddpgConfig, Minibatch};
 use super::error::{MaddpgError, Result};
 use super::layout::{ACTION_DIM, AgentLayout};
 use super::network::{Mlp, OutputActivation};
 use super::policy::Actor;
-use super::replay::{Batch, ReplayBuffer};
+use super::replay::{Batch, NeighbourBatch, ReplayBuffer};
 use super::rng_state::seeded_rng;
 
 /// RNG stream of weight initialisation.
@@ -106,13 +119,40 @@ pub struct Maddpg {
     scratch: Vec<Batch>,
     /// The layout of one agent's rows (`shared` only): one agent of the common obs size.
     row_layout: Option<AgentLayout>,
+    /// Neighbours whose actions the critic sees (`critic_neighbour_actions`; 0: none).
+    neighbours: usize,
+    /// The neighbour slots of the last minibatch (when `neighbours` > 0).
+    nb_scratch: NeighbourBatch,
 }
 
 impl Maddpg {
     /// Fresh networks for `layout`, initialised from `seed` (targets start as copies of the
     /// online networks). Validates `config`.
     pub fn new(config: MaddpgConfig, layout: AgentLayout, seed: u64) -> Result<Self> {
+        Self::with_neighbours(config, layout, seed, 0)
+    }
+
+    /// [`Maddpg::new`] for a critic that sees the actions of `neighbours` observed
+    /// neighbours (module doc, "Neighbour actions"): `config.critic_neighbour_actions` needs
+    /// `neighbours` ≥ 1; without that key `neighbours` is ignored.
+    pub fn with_neighbours(
+        config: MaddpgConfig,
+        layout: AgentLayout,
+        seed: u64,
+        neighbours: usize,
+    ) -> Result<Self> {
         config.validate()?;
+        let neighbours = if config.critic_neighbour_actions {
+            if neighbours == 0 {
+                return Err(MaddpgError::InvalidConfig {
+                    key: "critic_neighbour_actions",
+                    reason: "the observation holds no neighbours".into(),
+                });
+            }
+            neighbours
+        } else {
+            0
+        };
         let device = Device::Cpu;
         let mut rng = seeded_rng(seed, INIT_STREAM);
         let actor_adam = AdamParams {
@@ -153,7 +193,7 @@ impl Maddpg {
             let mut a_sizes = vec![net_layout.obs_dim(i)];
             a_sizes.extend(&config.actor_hidden);
             a_sizes.push(ACTION_DIM);
-            let mut c_sizes = vec![net_layout.critic_input_dim()];
+            let mut c_sizes = vec![net_layout.critic_input_dim() + neighbours * ACTION_DIM];
             c_sizes.extend(&config.critic_hidden);
             c_sizes.push(1);
             let actor = Mlp::new(
@@ -193,7 +233,14 @@ impl Maddpg {
             updates: 0,
             scratch: Vec::new(),
             row_layout,
+            neighbours,
+            nb_scratch: NeighbourBatch::default(),
         })
+    }
+
+    /// Neighbours whose actions the critic sees (0 unless `critic_neighbour_actions`).
+    pub fn neighbours(&self) -> usize {
+        self.neighbours
     }
 
     /// Whether one actor and one critic serve every agent (`MaddpgConfig::shared`).
@@ -305,6 +352,13 @@ impl Maddpg {
                 self.layout.obs_dims()
             )));
         }
+        if replay.neighbours_per_agent() != self.neighbours {
+            return Err(MaddpgError::InvalidLayout(format!(
+                "replay buffer holds {} neighbour slots per agent, the critic sees {}",
+                replay.neighbours_per_agent(),
+                self.neighbours
+            )));
+        }
         let n = self.agents.len();
         let n_batches = match self.config.minibatch {
             _ if self.is_shared() => 1,
@@ -323,8 +377,16 @@ impl Maddpg {
         replay: &mut ReplayBuffer,
         scratch: &mut [Batch],
     ) -> Result<UpdateStats> {
-        for b in scratch.iter_mut() {
-            replay.sample_into(self.config.batch_size, b)?;
+        if self.neighbours > 0 {
+            replay.sample_with_neighbours(
+                self.config.batch_size,
+                &mut scratch[0],
+                &mut self.nb_scratch,
+            )?;
+        } else {
+            for b in scratch.iter_mut() {
+                replay.sample_into(self.config.batch_size, b)?;
+            }
         }
         if let Some(rows) = self.row_layout.clone() {
             return self.shared_update(&rows, &mut scratch[0]);
@@ -396,13 +458,33 @@ impl Maddpg {
     fn shared_step(&mut self, rows: &AgentLayout, batch: &Batch) -> Result<UpdateStats> {
         let next_act = target_actions(&self.agents, rows, &batch.next_obs, batch.len)?;
         let ag = &self.agents[0];
-        let (critic_loss, grads) =
-            critic_loss_grad(ag, 0, rows, batch, &next_act, self.config.gamma)?;
+        // With neighbour actions: the critic's action blocks [a_i | a_j1..a_jk] at x (from
+        // the batch) and at x' (target actions).
+        let k = self.neighbours;
+        let blocks = (k > 0).then(|| {
+            let n = self.layout.n_agents();
+            (
+                neighbour_block(&batch.actions, &self.nb_scratch.neighbours, n, k),
+                neighbour_block(&next_act, &self.nb_scratch.next_neighbours, n, k),
+            )
+        });
+        let aw = (k + 1) * ACTION_DIM;
+        let (critic_loss, grads) = match &blocks {
+            None => critic_loss_grad(ag, 0, rows, batch, &next_act, self.config.gamma)?,
+            Some((cur, next)) => {
+                critic_loss_grad_with(ag, 0, rows, batch, cur, next, aw, self.config.gamma)?
+            }
+        };
         let ag = &mut self.agents[0];
         let critic_info = ag.critic_opt.step(&ag.critic_vars, &grads)?;
         let (actor_loss, actor_grad_norm) = if self.actor_steps() {
-            let (loss, grads) =
-                actor_loss_grad(&self.agents[0], 0, rows, batch, self.config.actor_reg)?;
+            let reg = self.config.actor_reg;
+            let (loss, grads) = match &blocks {
+                None => actor_loss_grad(&self.agents[0], 0, rows, batch, reg)?,
+                Some((cur, _)) => {
+                    actor_loss_grad_with(&self.agents[0], 0, rows, batch, cur, aw, 0, reg)?
+                }
+            };
             let ag = &mut self.agents[0];
             (loss, ag.actor_opt.step(&ag.actor_vars, &grads)?.grad_norm)
         } else {
@@ -434,12 +516,37 @@ impl Maddpg {
     }
 
     /// Critic i's Q for joint observations `[B, D]` and joint actions `[B, 2N]` — when shared,
-    /// for agent rows: observations `[B, obs_dim]` and actions `[B, 2]`.
+    /// for agent rows: observations `[B, obs_dim]` and actions `[B, 2]` (with neighbour
+    /// actions `[B, 2 + 2k]`: own action, then the neighbours' in observation order).
     pub fn q_values(&self, i: usize, x: &Tensor, a: &Tensor) -> Result<Tensor> {
         let k = self.net_index(i)?;
         let input = Tensor::cat(&[x, a], D::Minus1).tensor()?;
         Ok(self.agents[k].critic.forward_detached(&input)?.out)
     }
+}
+
+/// The critic's action blocks `[B·N, 2 + 2k]` of agent rows: row b·N + i is agent i's action
+/// (`own`, `[B·N, 2]`) followed by the actions of its neighbour slots (`slots`, `[B, N·k]`,
+/// indices into the same joint row b; −1 gives (0, 0)).
+pub(crate) fn neighbour_block(own: &[f32], slots: &[f32], n: usize, k: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(own.len() * (k + 1));
+    for (r, (a, js)) in own
+        .chunks_exact(ACTION_DIM)
+        .zip(slots.chunks_exact(k))
+        .enumerate()
+    {
+        out.extend_from_slice(a);
+        let base = r / n * n;
+        for &j in js {
+            if j >= 0.0 {
+                let q = (base + j as usize) * ACTION_DIM;
+                out.extend_from_slice(&own[q..q + ACTION_DIM]);
+            } else {
+                out.extend_from_slice(&[0.0; ACTION_DIM]);
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -591,6 +698,68 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn neighbour_block_puts_the_neighbours_actions_after_the_own() {
+        // Two joint rows of N = 3 agents, k = 2 slots each.
+        let own: Vec<f32> = (0..12).map(|v| v as f32).collect();
+        let slots = [
+            1.0, 2.0, /* agent 1 */ -1.0, 0.0, /* agent 2 */ 0.0, -1.0, // row 0
+            2.0, -1.0, /* */ -1.0, -1.0, /* */ 1.0, 0.0, // row 1
+        ];
+        let b = neighbour_block(&own, &slots, 3, 2);
+        #[rustfmt::skip]
+        let want = [
+            0.0, 1.0, 2.0, 3.0, 4.0, 5.0,
+            2.0, 3.0, 0.0, 0.0, 0.0, 1.0,
+            4.0, 5.0, 0.0, 1.0, 0.0, 0.0,
+            6.0, 7.0, 10.0, 11.0, 0.0, 0.0,
+            8.0, 9.0, 0.0, 0.0, 0.0, 0.0,
+            10.0, 11.0, 8.0, 9.0, 6.0, 7.0,
+        ];
+        assert_eq!(b, want);
+    }
+
+    #[test]
+    fn neighbour_critic_sees_k_more_actions_and_needs_its_buffer() {
+        let cfg = MaddpgConfig {
+            batch_size: 16,
+            actor_hidden: vec![8, 8],
+            critic_hidden: vec![8, 8],
+            buffer_capacity: 64,
+            learning_starts: 16,
+            shared: true,
+            critic_neighbour_actions: true,
+            ..MaddpgConfig::default()
+        };
+        let layout = AgentLayout::uniform(3, 4).unwrap();
+        let mut m = Maddpg::with_neighbours(cfg.clone(), layout.clone(), 11, 2).unwrap();
+        assert_eq!(m.neighbours(), 2);
+        assert_eq!(m.agents()[0].critic.sizes()[0], 4 + 3 * ACTION_DIM);
+        let mut plain = ReplayBuffer::random(&layout, 64, 5).unwrap();
+        assert!(matches!(
+            m.update(&mut plain),
+            Err(MaddpgError::InvalidLayout(_))
+        ));
+        let mut replay = ReplayBuffer::random_with_neighbours(&layout, 64, 5, 2).unwrap();
+        let before = m.actor(0).unwrap();
+        let stats = m.update(&mut replay).unwrap();
+        assert!(stats.critic_loss[0].is_finite() && stats.actor_loss[0].is_finite());
+        assert_ne!(m.actor(0).unwrap(), before);
+        // The key needs neighbours and a shared learner; without it k is ignored.
+        assert!(Maddpg::new(cfg.clone(), layout.clone(), 1).is_err());
+        let unshared = MaddpgConfig {
+            shared: false,
+            ..cfg.clone()
+        };
+        assert!(Maddpg::with_neighbours(unshared, layout.clone(), 1, 2).is_err());
+        let off = MaddpgConfig {
+            critic_neighbour_actions: false,
+            ..cfg
+        };
+        let m = Maddpg::with_neighbours(off, layout, 1, 2).unwrap();
+        assert_eq!((m.neighbours(), m.agents()[0].critic.sizes()[0]), (0, 6));
     }
 
     #[test]

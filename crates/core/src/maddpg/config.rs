@@ -80,6 +80,16 @@ pub struct MaddpgConfig {
     /// ≥ 0.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub critic_warmup: Option<u64>,
+    /// With `shared`: the critic also sees the actions of the robot's observed neighbours,
+    /// Q(o_i, a_i, a_j1..a_jk) — the k nearest robots of its observation, in the order they
+    /// appear there, zeros for an absent one (its "present" flag in o_i is 0). The TD target
+    /// takes the target actor's actions of the neighbours observed at the next tick; the
+    /// actor's gradient flows through its own action only. k is the observation's
+    /// neighbour count, given to the learner by its owner. Default false (the critic sees
+    /// o_i and a_i only); when false it is not written, so existing configs and checkpoints
+    /// read and write unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub critic_neighbour_actions: bool,
 }
 
 impl Default for MaddpgConfig {
@@ -103,6 +113,7 @@ impl Default for MaddpgConfig {
             minibatch: Minibatch::PerAgent,
             shared: false,
             critic_warmup: None,
+            critic_neighbour_actions: false,
         }
     }
 }
@@ -188,6 +199,12 @@ impl MaddpgConfig {
         }
         if self.update_every == 0 {
             return Err(bad("update_every", "must be at least 1"));
+        }
+        if self.critic_neighbour_actions && !self.shared {
+            return Err(bad(
+                "critic_neighbour_actions",
+                "needs `shared` (an N-independent critic over agent rows)",
+            ));
         }
         Ok(())
     }

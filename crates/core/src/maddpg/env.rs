@@ -322,6 +322,24 @@ impl<'a> Episode<'a> {
         observe_into(spec, &view, &mut self.scratch, out);
     }
 
+    /// [`Episode::observe`], and the slots of the robots it holds as neighbours, in the order
+    /// of its neighbour entries, pushed to `neighbours` as f32 (−1 for an absent entry;
+    /// `spec.neighbours` values). The observation is the same, float for float.
+    pub fn observe_with_neighbours(
+        &mut self,
+        spec: &ObservationSpec,
+        i: usize,
+        out: &mut Vec<f32>,
+        neighbours: &mut Vec<f32>,
+    ) {
+        self.observe(spec, i, out);
+        neighbours.extend(
+            self.scratch
+                .neighbour_slots(spec)
+                .map(|j| j.map_or(-1.0, |j| j as f32)),
+        );
+    }
+
     /// What a [`crate::planner::Planner`] of robot `i` is given now.
     pub fn planner_input(&self, i: usize) -> PlannerInput<'_> {
         PlannerInput {

@@ -325,6 +325,20 @@ pub struct ObsScratch {
     directions: Vec<Vec2>,
 }
 
+impl ObsScratch {
+    /// The slots of the robots the last [`observe_into`] with `spec` wrote as neighbours, in
+    /// the order of the observation's neighbour entries: `spec.neighbours` entries, `None`
+    /// where the entry is absent (its "present" flag 0). Reads what `observe_into` chose; it
+    /// computes nothing of the observation.
+    pub fn neighbour_slots(&self, spec: &ObservationSpec) -> impl Iterator<Item = Option<usize>> {
+        let range2 = spec.neighbour_range * spec.neighbour_range;
+        (0..spec.neighbours).map(move |n| match self.order.get(n) {
+            Some(&(d2, j)) if d2 <= range2 => Some(j),
+            _ => None,
+        })
+    }
+}
+
 /// Writes the observation of `view` into `out` (cleared first; `spec.obs_dim()` values).
 pub fn observe_into(
     spec: &ObservationSpec,
