@@ -90,13 +90,32 @@ pub fn bench_update(
     warmup: usize,
     iters: usize,
 ) -> Result<UpdateTiming> {
+    bench_update_neighbours(config, n_agents, obs_dim, 0, warmup, iters)
+}
+
+/// [`bench_update`] of a learner whose critic sees `neighbours` neighbours' actions
+/// (`config.critic_neighbour_actions`, shared), on a buffer with random neighbour slots;
+/// with `neighbours` = 0 it is [`bench_update`].
+pub fn bench_update_neighbours(
+    config: &MaddpgConfig,
+    n_agents: usize,
+    obs_dim: usize,
+    neighbours: usize,
+    warmup: usize,
+    iters: usize,
+) -> Result<UpdateTiming> {
     let layout = AgentLayout::uniform(n_agents, obs_dim)?;
     let mut cfg = config.clone();
     let rows = 4 * cfg.batch_size;
     cfg.buffer_capacity = cfg.buffer_capacity.max(rows);
     cfg.learning_starts = cfg.batch_size;
-    let mut learner = Maddpg::new(cfg, layout.clone(), 1)?;
-    let mut replay = ReplayBuffer::random(&layout, rows, 2)?;
+    let mut learner = Maddpg::with_neighbours(cfg, layout.clone(), 1, neighbours)?;
+    let k = learner.neighbours();
+    let mut replay = if k == 0 {
+        ReplayBuffer::random(&layout, rows, 2)?
+    } else {
+        ReplayBuffer::random_with_neighbours(&layout, rows, 2, k)?
+    };
     for _ in 0..warmup {
         learner.update(&mut replay)?;
     }
@@ -169,6 +188,27 @@ pub fn bench_act_candle(net: &Mlp, obs: &[f32], iters: usize) -> Result<ActLaten
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Prints the shared learner's update time with and without neighbour actions at the
+    /// training recipe's sizes (4 hunters, obs 36, 3 neighbours, batch 1024, 64-64 both);
+    /// run with `cargo test --release -p hfc-bench --lib learner -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_neighbour_critic_update() {
+        let tuned = hfc_learn::tune_allocator_for_training();
+        for nbr in [false, true] {
+            let cfg = MaddpgConfig {
+                shared: true,
+                critic_neighbour_actions: nbr,
+                ..MaddpgConfig::default()
+            };
+            let t = bench_update_neighbours(&cfg, 4, 36, 3, 3, 30).unwrap();
+            println!(
+                "shared update 4 agents obs 36 batch 1024 (4096 rows) actor 64-64 critic 64-64 critic_neighbour_actions {nbr} (malloc tuned: {tuned}): median {:.2} ms min {:.2} max {:.2}; thread CPU median {:.2} ms",
+                t.median_ms, t.min_ms, t.max_ms, t.median_thread_cpu_ms
+            );
+        }
+    }
 
     /// Prints update and inference timings; run with
     /// `RAYON_NUM_THREADS=1 cargo test --release -p hfc-bench --lib learner -- --ignored --nocapture`.
