@@ -299,22 +299,6 @@ pub struct BridgeReport {
 }
 
 const PORT: u16 = 7447;
-
-/// A variant's environment entry that names the Zenoh link of its split run (`tcp`, the
-/// default, or `udp`): the scheme of the bridges' endpoint. The bench reads it; the launchers
-/// and bridges only see it.
-pub const LINK_ENV: &str = "HFC_BENCH_LINK";
-
-/// The bridges' endpoint on host a for `variant`: [`LINK_ENV`]'s scheme, `tcp` if not given.
-fn endpoint_of(variant: &Variant) -> String {
-    let link = variant
-        .env
-        .iter()
-        .rev()
-        .find(|(k, _)| k == LINK_ENV)
-        .map_or("tcp", |(_, v)| v.as_str());
-    format!("{link}/{}:{PORT}", Hosts::ADDR_A)
-}
 const LIMIT: Duration = Duration::from_secs(180);
 
 fn round_trip(v: &serde_json::Value) -> Result<(RoundTrip, String), BenchError> {
@@ -388,7 +372,7 @@ pub fn run(
         let mut splits = Vec::new();
         for variant in &opts.variants {
             let id = super::unique_swarm_id("bridge2");
-            let endpoint = endpoint_of(variant);
+            let endpoint = format!("tcp/{}:{PORT}", Hosts::ADDR_A);
             let args = |role: &str, ids: &str, zenoh: &str| -> Vec<String> {
                 let flags = [
                     "--role",

@@ -34,11 +34,6 @@
 //!   host allows it, so a tick or a state is not left waiting for a core behind robots.
 //! - **Robots first.** On a robots' host an injected tick wakes the robots on the bridge's
 //!   clock before iceoryx2's listeners are notified.
-//! - **A host's states together.** On a robots' host the state export waits until every
-//!   local robot that answered the previous tick has answered this one (at most
-//!   [`STATES_WAIT`] after the first), then puts their states in one message ([`StatesOut`],
-//!   `wire::states_to_bytes`): one write and one wake-up of the receiver per tick, not one
-//!   per robot. The receiver checks every state of it on its own.
 //! - **A spin for the next tick, on request.** On the world's host [`TickSpin`] can have the
 //!   thread that injected a tick's last remote answer ([`follow`]), or the tick export
 //!   thread shortly before the tick is due, spin for it where the wait strategy allows a
@@ -59,7 +54,7 @@ pub mod wire;
 
 pub use run::{
     AHEAD_LEAD, AHEAD_MAX_INTERVAL, BridgeOptions, BridgeStats, FOLLOW_MAX, InjectIn, MAX_MESSAGE,
-    RESEND_AFTER, STATES_WAIT, StatesOut, TickSpin, WakeBy, run_bridge,
+    RESEND_AFTER, TickSpin, WakeBy, run_bridge,
 };
 
 use hfc_runtime::ipc::IpcError;

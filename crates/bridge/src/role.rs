@@ -12,13 +12,12 @@
 //! `transport/unicast/lowlatency=true`), [`INJECT_ENV`] where messages from Zenoh are
 //! injected ([`crate::InjectIn`]), [`WAKE_ENV`] what wakes the bus side
 //! ([`crate::WakeBy`]), [`PRIORITY_ENV`] the bridge's CPU priority
-//! ([`crate::sched::Priority`]), [`TICK_SPIN_ENV`] who spins for the next tick on the
-//! world's host ([`crate::TickSpin`]) and [`STATES_ENV`] how a robots' host sends its robots'
-//! states ([`crate::StatesOut`]), for tuning without a rebuild.
+//! ([`crate::sched::Priority`]) and [`TICK_SPIN_ENV`] who spins for the next tick on the
+//! world's host ([`crate::TickSpin`]), for tuning without a rebuild.
 
 use crate::inbound::LocalParts;
 use crate::sched::Priority;
-use crate::{BridgeError, BridgeOptions, InjectIn, StatesOut, TickSpin, WakeBy, run_bridge};
+use crate::{BridgeError, BridgeOptions, InjectIn, TickSpin, WakeBy, run_bridge};
 use clap::Parser;
 use hfc_runtime::cli::{EXIT_BAD_INPUT, EXIT_FAILURE, SwarmArgs};
 use std::process::ExitCode;
@@ -36,8 +35,6 @@ pub const PRIORITY_ENV: &str = "HFC_BRIDGE_PRIORITY";
 /// Who spins for the next tick on the world's host: `off`, `follow` or `ahead`
 /// ([`crate::TickSpin`]).
 pub const TICK_SPIN_ENV: &str = "HFC_BRIDGE_TICK_SPIN";
-/// How a robots' host sends its robots' states: `together` or `each` ([`crate::StatesOut`]).
-pub const STATES_ENV: &str = "HFC_BRIDGE_STATES";
 
 /// Zenoh's thread pools for a bridge, as Zenoh reads them from `ZENOH_RUNTIME` (RON): one
 /// runtime with one worker thread that every other runtime hands over to, instead of six
@@ -179,16 +176,6 @@ pub fn main() -> ExitCode {
         },
         Err(_) => TickSpin::default(),
     };
-    let states_out = match std::env::var(STATES_ENV) {
-        Ok(text) => match text.parse::<StatesOut>() {
-            Ok(f) => f,
-            Err(e) => {
-                eprintln!("swarm-bridge: {STATES_ENV}: {e}");
-                return ExitCode::from(EXIT_BAD_INPUT as u8);
-            }
-        },
-        Err(_) => StatesOut::default(),
-    };
     let (priority, asked) = match std::env::var(PRIORITY_ENV) {
         Ok(text) => match text.parse::<Priority>() {
             Ok(p) => (p, true),
@@ -220,7 +207,6 @@ pub fn main() -> ExitCode {
         inject_in,
         wake_by,
         tick_spin,
-        states_out,
     };
     match run_bridge(&opts, stop) {
         Ok(stats) => {

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Debug;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, TryLockError};
 use std::time::{Duration, Instant};
 
@@ -44,13 +44,6 @@ pub const RESEND_AFTER: Duration = Duration::from_millis(200);
 /// 64 + 20 bytes per obstacle, so a map of more than ~3,200 obstacles is larger and goes out
 /// in parts ([`crate::parts`]).
 pub const MAX_MESSAGE: usize = 64 * 1024 - 1024;
-
-/// With [`StatesOut::Together`], the longest the state export holds the states of a tick for
-/// the local robots that have not answered it yet, from the first state of the tick taken.
-/// It waits that long only when a robot stopped answering (otherwise the last answer wakes
-/// it), and only for that tick: a robot that missed a tick is not waited for again until it
-/// answers. The world waits far longer for a remote robot (its stall timeout).
-pub const STATES_WAIT: Duration = Duration::from_millis(2);
 
 /// How long a thread waits for traffic before it looks at the stop flag again.
 const POLL: Duration = Duration::from_millis(50);
@@ -90,8 +83,6 @@ pub struct BridgeOptions {
     /// On the world's host: who spins for the next tick, where the wait strategy allows a
     /// spin ([`TickSpin`]).
     pub tick_spin: TickSpin,
-    /// On a robots' host: one message per robot state or one per tick ([`StatesOut`]).
-    pub states_out: StatesOut,
 }
 
 /// What a bridge forwarded, by service name tail, and what it refused, by reason.
@@ -148,11 +139,6 @@ struct Shared {
     /// tick (the bridge's wait strategy, resolved for this host's processes).
     follow_wait: Option<WaitStrategy>,
     tick_spin: TickSpin,
-    states_out: StatesOut,
-    /// On a robots' host with [`StatesOut::Together`]: how many local robots' answers to the
-    /// next tick the state export waits for (those that answered the last one), so that the
-    /// injection has the host's clock wake it at the last of them, not at the first.
-    states_awaited: AtomicUsize,
     follow: Mutex<FollowOn>,
     stats: Mutex<BridgeStats>,
     hops: Mutex<HopLog>,
@@ -260,8 +246,6 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
         ticks_on_clock: AtomicBool::new(false),
         tick_out: Mutex::new(None),
         tick_spin: opts.tick_spin,
-        states_out: opts.states_out,
-        states_awaited: AtomicUsize::new(1),
         follow_wait: (opts.tick_spin != TickSpin::Off && opts.local.world).then(|| {
             // This host's processes: its robots, the world and the bridge.
             opts.wait.resolve(opts.local.robots.len() + 2)
@@ -284,7 +268,6 @@ pub fn run_bridge(opts: &BridgeOptions, stop: Arc<AtomicBool>) -> Result<BridgeS
             .name(name.clone())
             .spawn(move || match service {
                 Service::WorldTick => export_tick(&s),
-                Service::RobotState if s.states_out == StatesOut::Together => export_states(&s),
                 Service::RobotState => export_fixed::<RobotState>(&s, service),
                 Service::OracleTarget => export_fixed::<OracleTarget>(&s, service),
                 _ => export_map(&s),
@@ -442,110 +425,6 @@ where
     drop(sub);
     drop(node);
     Ok(())
-}
-
-/// On a robots' host with [`StatesOut::Together`]: its robots' states for a tick go out in one
-/// message ([`wire::states_to_bytes`]) once every robot the [`Tally`] waits for has answered,
-/// or [`STATES_WAIT`] after the first was taken. With the host's clock the export sleeps on
-/// the answer word, which the injection of the tick has raised only at the last awaited
-/// answer (`Shared::states_awaited`); otherwise on iceoryx2's listener.
-fn export_states(shared: &Shared) -> Result<(), BridgeError> {
-    let service = Service::RobotState;
-    let node = node(shared, &format!("bridge-out-{}", index_of(service)))?;
-    let sub = node.subscriber::<RobotState>(service)?;
-    // The robots' pid by robot id, as their states name them (for `HostClock::all_count`).
-    let mut speakers: BTreeMap<u32, u32> = BTreeMap::new();
-    let mut out = Exporter::new(shared, service)?;
-    let mut tally = Tally::default();
-    let mut sender = None;
-    while !shared.stopped() {
-        let answers = match &shared.host_clock {
-            Some(c) if c.all_count(&shared.local.robots, &speakers) => Some(c.clock.answers()),
-            _ => None,
-        };
-        let deadline = tally
-            .first_at
-            .map_or_else(|| Instant::now() + POLL, |t| t + STATES_WAIT);
-        tolerate_interrupt(sub.receive_until_from_on(
-            deadline,
-            shared.wait,
-            answers,
-            |v, from| {
-                if let Some(pid) = from.pid {
-                    speakers.insert(v.header.robot_id, pid);
-                }
-                let sent = Sent {
-                    ns: v.header.timestamp_ns,
-                    tick: Some(v.tick),
-                };
-                // Each state taken ends the round: the next waits at most until
-                // `STATES_WAIT` after the first, unless this one completed the tick.
-                if out.offer(shared, wire::to_bytes(v), from, sent, &mut sender) == Flow::Stop {
-                    out.gather();
-                    tally.answered(v.header.robot_id, v.tick, Instant::now());
-                    return Flow::Stop;
-                }
-                Flow::Continue
-            },
-        ))?;
-        if (!out.has_gathered() || tally.due(Instant::now())) && out.flush(shared) {
-            shared
-                .states_awaited
-                .store(tally.flushed(), Ordering::SeqCst);
-        }
-    }
-    out.flush(shared);
-    drop(sub);
-    drop(node);
-    Ok(())
-}
-
-/// Which local robots' answers a robots' host's state export waits for before it puts them
-/// ([`export_states`]): for the newest tick gathered, every robot whose newest answer was the
-/// tick before it. A robot that missed a tick (stopped, restarting) is not waited for until
-/// it answers again; a robot that answers for the first time goes out with the next message.
-#[derive(Debug, Default)]
-struct Tally {
-    /// The newest tick each local robot answered.
-    newest: BTreeMap<u32, u64>,
-    /// The newest tick among the states gathered for the next message.
-    tick: Option<u64>,
-    /// When the first state of the next message was taken.
-    first_at: Option<Instant>,
-}
-
-impl Tally {
-    fn answered(&mut self, robot: u32, tick: u64, now: Instant) {
-        self.first_at.get_or_insert(now);
-        let n = self.newest.entry(robot).or_insert(tick);
-        *n = (*n).max(tick);
-        self.tick = Some(self.tick.map_or(tick, |t| t.max(tick)));
-    }
-
-    /// Every robot that answered the tick before the newest gathered has answered it too.
-    fn complete(&self) -> bool {
-        self.tick
-            .is_some_and(|t| !self.newest.values().any(|&n| n.wrapping_add(1) == t))
-    }
-
-    /// Whether the gathered states go out now: complete, or waited for [`STATES_WAIT`].
-    fn due(&self, now: Instant) -> bool {
-        self.complete()
-            || self
-                .first_at
-                .is_some_and(|f| now.saturating_duration_since(f) >= STATES_WAIT)
-    }
-
-    /// After the gathered states went out: how many robots answered their newest tick, the
-    /// answers to wait for on the next (at least one).
-    fn flushed(&mut self) -> usize {
-        self.first_at = None;
-        let n = self
-            .tick
-            .take()
-            .map_or(0, |t| self.newest.values().filter(|&&n| n == t).count());
-        n.max(1)
-    }
 }
 
 fn export_tick(shared: &Shared) -> Result<(), BridgeError> {
@@ -947,8 +826,6 @@ struct Exporter {
     procs: Eligible,
     /// The sample taken in this round, if any.
     fresh: Option<Fresh>,
-    /// Samples gathered to go out together in one message ([`Exporter::gather`]).
-    gathered: Vec<Fresh>,
     /// Samples of this round not exported because this bridge had injected them.
     looped: u64,
 }
@@ -965,7 +842,6 @@ impl Exporter {
             last_put: Instant::now(),
             procs: Eligible::new(),
             fresh: None,
-            gathered: Vec::new(),
             looped: 0,
         })
     }
@@ -1004,18 +880,6 @@ impl Exporter {
         }
     }
 
-    /// Keeps the sample just taken for a message of several ([`Exporter::flush`] puts them
-    /// back to back; only robot states travel so, [`wire::states_to_bytes`]).
-    fn gather(&mut self) {
-        if let Some(f) = self.fresh.take() {
-            self.gathered.push(f);
-        }
-    }
-
-    fn has_gathered(&self) -> bool {
-        !self.gathered.is_empty()
-    }
-
     fn put(&self, shared: &Shared, v: &[u8]) -> u64 {
         let sent_ns = monotonic_ns();
         put_checked(shared, &self.publisher, self.service, v, sent_ns);
@@ -1028,25 +892,6 @@ impl Exporter {
         if self.looped > 0 {
             let looped = std::mem::take(&mut self.looped);
             shared.count(|s| s.loops_prevented += looped);
-        }
-        if !self.gathered.is_empty() {
-            let all = std::mem::take(&mut self.gathered);
-            let bytes: Vec<u8> = all.iter().flat_map(|f| f.bytes.iter().copied()).collect();
-            let last_got = all.iter().map(|f| f.got_ns).max().unwrap_or(0);
-            let put_ns = self.put(shared, &bytes);
-            let done_ns = monotonic_ns();
-            for f in &all {
-                shared.hop(&self.name, Hop::BusToBridge, f.sent.ns, f.got_ns);
-                if let Some(tick) = f.sent.tick {
-                    cross_direction_hops(shared, self.service, tick, f.sent.ns);
-                }
-            }
-            shared.hop(&self.name, Hop::Encode, last_got, put_ns);
-            shared.hop(&self.name, Hop::PutCall, put_ns, done_ns);
-            self.last_put = Instant::now();
-            let n = all.len() as u64;
-            shared.count(|s| *s.exported.entry(self.name.clone()).or_default() += n);
-            return true;
         }
         if let Some(f) = self.fresh.take() {
             let put_ns = self.put(shared, &f.bytes);
@@ -1200,24 +1045,6 @@ where
     Ok(())
 }
 
-/// The robot state's injecting port, made on first use (as [`inject_fixed`] makes its own).
-fn state_port<'a>(
-    shared: &Shared,
-    node: &SwarmNode,
-    slot: &'a mut Option<TopicPublisher<RobotState>>,
-) -> Result<&'a TopicPublisher<RobotState>, BridgeError> {
-    let p = match slot.take() {
-        Some(p) => p,
-        None => {
-            let p = node.publisher::<RobotState>(Service::RobotState)?;
-            // Known to the export thread before the first injected sample can reach it.
-            let _ = shared.injectors[index_of(Service::RobotState)].set(p.origin());
-            p
-        }
-    };
-    Ok(slot.insert(p))
-}
-
 /// `sample` if the injecting port (sized by the first sample) can carry its slice: a tick of
 /// another team size or a map of another obstacle count than the first is refused.
 fn fits<T, H, V>(
@@ -1307,8 +1134,8 @@ impl HostClock {
     /// After a tick was injected (`base`: the answer count read before): wake the robots,
     /// and have every answer from now on wake the state export (each state goes out as it
     /// comes; the world waits for all of them).
-    fn ticked(&self, base: u32, awaited: usize) {
-        self.clock.ticked(base, awaited.max(1));
+    fn ticked(&self, base: u32) {
+        self.clock.ticked(base, 1);
     }
 
     fn remove(&self, scope: &SwarmScope) {
@@ -1369,30 +1196,6 @@ impl std::str::FromStr for TickSpin {
             "follow" => Ok(TickSpin::Follow),
             "ahead" => Ok(TickSpin::Ahead),
             _ => Err(format!("{s:?} is none of off, follow, ahead")),
-        }
-    }
-}
-
-/// On a robots' host, how the robots' states go out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum StatesOut {
-    /// The states of a tick in one message, once every robot waited for answered
-    /// ([`export_states`]): one write to the socket and one wake-up of the receiving bridge
-    /// per tick, not one per robot (BENCHMARKS.md, "Across hosts", the fourth stop).
-    #[default]
-    Together,
-    /// One message per state, as it comes (the wire of earlier builds).
-    Each,
-}
-
-impl std::str::FromStr for StatesOut {
-    type Err = String;
-    /// `together` or `each`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "together" => Ok(StatesOut::Together),
-            "each" => Ok(StatesOut::Each),
-            _ => Err(format!("{s:?} is neither together nor each")),
         }
     }
 }
@@ -1596,7 +1399,7 @@ fn handle(
     arrived_ns: u64,
     got_ns: u64,
 ) -> Result<bool, BridgeError> {
-    let outcomes = inject_one(
+    let outcome = inject_one(
         shared,
         &s.node,
         &mut s.inj,
@@ -1608,47 +1411,47 @@ fn handle(
     let dropped = s.reassembly.dropped;
     shared.count(|s| s.parts_dropped = dropped);
     let mut last = false;
-    let sent_ns = sample
-        .attachment()
-        .and_then(|a| wire::sent_ns_of(&a.to_bytes()));
-    // Empty for a part of a split message, kept until the last; several for a host's states.
-    for outcome in outcomes {
-        match outcome {
-            Ok((service, tick, robot)) => {
-                let done_ns = monotonic_ns();
-                let name = topic_name(service);
-                if let Some(sent_ns) = sent_ns {
-                    shared.hop(&name, Hop::Zenoh, sent_ns, arrived_ns);
-                }
-                shared.hop(&name, Hop::Handoff, arrived_ns, got_ns);
-                shared.hop(&name, Hop::Inject, got_ns, done_ns);
-                match (service, tick) {
-                    (Service::WorldTick, Some(t)) => {
-                        shared.marks(|m| m.tick_injected(t, done_ns));
-                    }
-                    (Service::RobotState, Some(t)) => {
-                        shared.marks(|m| m.state_injected(t, done_ns));
-                        last |= shared.tick_spin == TickSpin::Follow
-                            && shared.follow_wait.is_some()
-                            && shared
-                                .follow(|f| f.state_injected(t, robot))
-                                .unwrap_or(false);
-                    }
-                    _ => {}
-                }
-                shared.count(|s| *s.injected.entry(name).or_default() += 1);
+    match outcome {
+        // A part of a split message, kept until the last.
+        Ok(None) => {}
+        Ok(Some((service, tick, robot))) => {
+            let done_ns = monotonic_ns();
+            let name = topic_name(service);
+            let sent_ns = sample
+                .attachment()
+                .and_then(|a| wire::sent_ns_of(&a.to_bytes()));
+            if let Some(sent_ns) = sent_ns {
+                shared.hop(&name, Hop::Zenoh, sent_ns, arrived_ns);
             }
-            Err(reject) => {
-                *s.drops.entry(reject).or_default() += 1;
-                shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1);
+            shared.hop(&name, Hop::Handoff, arrived_ns, got_ns);
+            shared.hop(&name, Hop::Inject, got_ns, done_ns);
+            match (service, tick) {
+                (Service::WorldTick, Some(t)) => {
+                    shared.marks(|m| m.tick_injected(t, done_ns));
+                }
+                (Service::RobotState, Some(t)) => {
+                    shared.marks(|m| m.state_injected(t, done_ns));
+                    last = shared.tick_spin == TickSpin::Follow
+                        && shared.follow_wait.is_some()
+                        && shared
+                            .follow(|f| f.state_injected(t, robot))
+                            .unwrap_or(false);
+                }
+                _ => {}
             }
+            shared.count(|s| *s.injected.entry(name).or_default() += 1);
+        }
+        Err(reject) => {
+            *s.drops.entry(reject).or_default() += 1;
+            shared.count(|s| *s.rejected.entry(format!("{reject:?}")).or_default() += 1);
         }
     }
     Ok(last)
 }
 
 /// A message injected: its service, the tick it is of or answers, and the robot a state is
-/// of (0 for the world's services).
+/// of (0 for the world's services). `None` in its place: a part of a split message, kept
+/// until the last.
 type Injected = (Service, Option<u64>, u32);
 
 fn inject_one(
@@ -1659,14 +1462,14 @@ fn inject_one(
     reassembly: &mut Reassembly,
     swarm_id: &str,
     sample: &zenoh::sample::Sample,
-) -> Result<Vec<Result<Injected, Reject>>, BridgeError> {
+) -> Result<Result<Option<Injected>, Reject>, BridgeError> {
     let Some(service) = wire::service_of_key(swarm_id, sample.key_expr().as_str()) else {
-        return Ok(vec![Err(Reject::NotForwarded)]);
+        return Ok(Err(Reject::NotForwarded));
     };
     let attachment = sample.attachment().map(|a| a.to_bytes());
     let origin = match wire::accept_origin(attachment.as_deref(), shared.bridge_id) {
         Ok(o) => o,
-        Err(r) => return Ok(vec![Err(r)]),
+        Err(r) => return Ok(Err(r)),
     };
     let payload = sample.payload().to_bytes();
     let whole = match attachment.as_deref().and_then(parts::part_of) {
@@ -1684,7 +1487,7 @@ fn inject_one(
             };
             match reassembly.add(index_of(service), part) {
                 Some(whole) => Some(whole),
-                None => return Ok(Vec::new()),
+                None => return Ok(Ok(None)),
             }
         }
     };
@@ -1697,46 +1500,21 @@ fn inject_one(
             .and_then(|t| admit(0).map(|()| t))
             .map(|(t, slots)| {
                 let base = shared.host_clock.as_ref().map(|c| c.clock.answers().mark());
-                // With the states together, the state export is woken at the last answer
-                // it waits for; else at each.
-                let awaited = match shared.states_out {
-                    StatesOut::Together => shared.states_awaited.load(Ordering::SeqCst),
-                    StatesOut::Each => 1,
-                };
                 // The robots on the clock are woken first, then iceoryx2's listeners.
                 let wake = || {
                     if let (Some(c), Some(base)) = (&shared.host_clock, base) {
-                        c.ticked(base, awaited);
+                        c.ticked(base);
                     }
                 };
                 inject_slice(shared, node, &mut inj.tick, service, &t, &slots, wake)?;
                 Ok((t.tick(), 0))
             }),
-        // One state or a host's states of a tick, each checked and injected on its own.
-        Service::RobotState => {
-            let states = match wire::states_from_bytes(bytes) {
-                Ok(v) => v,
-                Err(r) => return Ok(vec![Err(r)]),
-            };
-            let mut out = Vec::with_capacity(states.len());
-            let mut sent = false;
-            for v in states {
-                out.push(match v.and_then(|v| admit(v.header.robot_id).map(|()| v)) {
-                    Ok(v) => {
-                        let p = state_port(shared, node, &mut inj.state)?;
-                        p.send_quiet(&wire::as_remote(v))?;
-                        sent = true;
-                        Ok((service, v.tick(), v.header.robot_id))
-                    }
-                    Err(r) => Err(r),
-                });
-            }
-            // One wake-up of the world for all the states of the message.
-            if sent && let Some(p) = &inj.state {
-                p.notify()?;
-            }
-            return Ok(out);
-        }
+        Service::RobotState => wire::from_bytes::<RobotState>(bytes)
+            .and_then(|v| admit(v.header.robot_id).map(|()| v))
+            .map(|v| {
+                inject_fixed(shared, node, &mut inj.state, service, &wire::as_remote(v))
+                    .map(|()| (v.tick(), v.header.robot_id))
+            }),
         Service::OracleTarget => wire::from_bytes::<OracleTarget>(bytes)
             .and_then(|v| admit(0).map(|()| v))
             .map(|v| {
@@ -1759,8 +1537,8 @@ fn inject_one(
             }),
     };
     match checked {
-        Ok(sent) => sent.map(|(tick, robot)| vec![Ok((service, tick, robot))]),
-        Err(r) => Ok(vec![Err(r)]),
+        Ok(sent) => sent.map(|(tick, robot)| Ok(Some((service, tick, robot)))),
+        Err(r) => Ok(Err(r)),
     }
 }
 
@@ -1783,7 +1561,6 @@ mod tests {
             inject_in: InjectIn::Callback,
             wake_by,
             tick_spin: TickSpin::default(),
-            states_out: StatesOut::default(),
         }
     }
 
@@ -1793,53 +1570,6 @@ mod tests {
         assert_eq!("follow".parse::<TickSpin>(), Ok(TickSpin::Follow));
         assert_eq!("ahead".parse::<TickSpin>(), Ok(TickSpin::Ahead));
         assert!("on".parse::<TickSpin>().is_err());
-    }
-
-    #[test]
-    fn states_out_reads_together_and_each_only() {
-        assert_eq!("together".parse::<StatesOut>(), Ok(StatesOut::Together));
-        assert_eq!("each".parse::<StatesOut>(), Ok(StatesOut::Each));
-        assert!("batch".parse::<StatesOut>().is_err());
-        assert_eq!(StatesOut::default(), StatesOut::Together);
-    }
-
-    #[test]
-    fn a_tick_goes_out_when_every_robot_of_the_last_one_answered() {
-        let t0 = Instant::now();
-        let mut tally = Tally::default();
-        // The first tick: nobody answered before, so the first answer completes it.
-        tally.answered(2, 0, t0);
-        assert!(tally.complete());
-        assert_eq!(tally.flushed(), 1);
-        tally.answered(3, 0, t0);
-        assert_eq!(tally.flushed(), 2, "both answered tick 0");
-        // Tick 1: robot 2 alone is not enough, robot 3 completes it.
-        tally.answered(2, 1, t0);
-        assert!(!tally.complete());
-        assert!(!tally.due(t0 + STATES_WAIT / 2));
-        tally.answered(3, 1, t0);
-        assert!(tally.complete());
-        assert_eq!(tally.flushed(), 2);
-        // Tick 2: robot 3 is gone; robot 2's state waits STATES_WAIT, then goes alone.
-        tally.answered(2, 2, t0);
-        assert!(!tally.complete());
-        assert!(tally.due(t0 + STATES_WAIT));
-        assert_eq!(tally.flushed(), 1);
-        // Tick 3: robot 3 missed tick 2, so it is not waited for.
-        tally.answered(2, 3, t0);
-        assert!(tally.complete());
-        assert_eq!(tally.flushed(), 1);
-        // Robot 3 back at tick 4: it goes with the next message, and is waited for again.
-        tally.answered(2, 4, t0);
-        assert!(tally.complete());
-        tally.flushed();
-        tally.answered(3, 4, t0);
-        assert_eq!(tally.flushed(), 2);
-        tally.answered(3, 5, t0);
-        assert!(
-            !tally.complete(),
-            "robot 2 answered tick 4 and is waited for"
-        );
     }
 
     #[test]
@@ -1862,7 +1592,7 @@ mod tests {
         let robot = TickClock::open(&swarm.scope).expect("the robots open the bridge's clock");
         assert_eq!(robot.world_pid(), std::process::id());
         let tick = robot.tick().mark();
-        host.ticked(host.clock.answers().mark(), 1);
+        host.ticked(host.clock.answers().mark());
         assert_eq!(robot.tick().mark(), tick.wrapping_add(1));
         host.remove(&swarm.scope);
         assert!(!path.exists());
@@ -1900,7 +1630,7 @@ mod tests {
         let swarm = TestSwarm::new("host-wake");
         let host = HostClock::make(&options(&swarm.scope, false, WakeBy::Clock)).expect("clock");
         let robot = TickClock::open(&swarm.scope).expect("open");
-        host.ticked(host.clock.answers().mark(), 1);
+        host.ticked(host.clock.answers().mark());
         for _ in 0..2 {
             let mark = host.clock.answers().mark();
             let started = Instant::now();

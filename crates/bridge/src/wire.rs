@@ -5,8 +5,7 @@
 //! [`shm_layout`], so the bytes are fully defined). On arrival it is accepted only if its key
 //! is one of this build's keys (`hfc/<swarm-id>/v<LAYOUT_VERSION>/…`, so another layout's
 //! traffic never matches), its length is exactly the payload's size (for a slice message, the
-//! header's size plus as many elements as the header counts; for robot states, a whole number
-//! of states, each checked on its own), its header's
+//! header's size plus as many elements as the header counts), its header's
 //! `layout_version` is this build's, and its origin marker names another bridge. Nothing here
 //! does I/O; which bridge may speak for which sender is [`crate::inbound`]'s job.
 
@@ -164,28 +163,6 @@ pub fn tick_from_bytes(bytes: &[u8]) -> Result<(WorldTick, Vec<RobotSlot>), Reje
     slice_from_bytes(bytes, |t: &WorldTick| t.robot_count)
 }
 
-/// The most robot states one message carries ([`states_from_bytes`]): more than a host's
-/// robots ever are (`shm_layout`'s slot limit is below it).
-pub const MAX_STATES: usize = 4096;
-
-/// Robot states as one message: their bytes back to back. A robots' host's bridge puts the
-/// states its robots sent for a tick together, in one message (one write to the socket, one
-/// wake-up of the receiver), rather than one message each; one state is [`to_bytes`]'s.
-pub fn states_to_bytes(states: &[RobotState]) -> Vec<u8> {
-    bytemuck::cast_slice(states).to_vec()
-}
-
-/// Robot states back from [`states_to_bytes`]'s bytes: a whole number of states, at least
-/// one and at most [`MAX_STATES`]. Each state is checked on its own (layout here, sender in
-/// [`crate::inbound`]): one state of another layout refuses only that state.
-pub fn states_from_bytes(bytes: &[u8]) -> Result<Vec<Result<RobotState, Reject>>, Reject> {
-    let one = size_of::<RobotState>();
-    if bytes.is_empty() || !bytes.len().is_multiple_of(one) || bytes.len() / one > MAX_STATES {
-        return Err(Reject::WrongSize);
-    }
-    Ok(bytes.chunks_exact(one).map(from_bytes).collect())
-}
-
 /// The origin marker a bridge attaches to everything it puts on Zenoh: `HFCB` and its id.
 pub fn origin_marker(bridge_id: u64) -> [u8; 12] {
     let mut m = [0u8; 12];
@@ -301,34 +278,6 @@ mod tests {
             tick_from_bytes(&bytes[..bytes.len() - size_of::<RobotSlot>()]),
             Err(Reject::WrongSize),
             "a slot short of robot_count"
-        );
-    }
-
-    #[test]
-    fn states_travel_together_and_each_is_checked_alone() {
-        let (a, mut b) = (state(), state());
-        b.header.robot_id = 3;
-        let bytes = states_to_bytes(&[a, b]);
-        assert_eq!(bytes.len(), 2 * size_of::<RobotState>());
-        assert_eq!(states_from_bytes(&bytes), Ok(vec![Ok(a), Ok(b)]));
-        // One state alone is the single-state message of earlier builds.
-        assert_eq!(states_to_bytes(&[a]), to_bytes(&a));
-        assert_eq!(states_from_bytes(to_bytes(&a)), Ok(vec![Ok(a)]));
-        b.header.layout_version = LAYOUT_VERSION + 1;
-        assert_eq!(
-            states_from_bytes(&states_to_bytes(&[a, b])),
-            Ok(vec![Ok(a), Err(Reject::WrongLayout)]),
-            "only the state of another layout is refused"
-        );
-        assert_eq!(
-            states_from_bytes(&bytes[..bytes.len() - 1]),
-            Err(Reject::WrongSize)
-        );
-        assert_eq!(states_from_bytes(&[]), Err(Reject::WrongSize));
-        let too_many = vec![a; MAX_STATES + 1];
-        assert_eq!(
-            states_from_bytes(&states_to_bytes(&too_many)),
-            Err(Reject::WrongSize)
         );
     }
 

@@ -362,18 +362,6 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicPublisher<T> {
         Ok(reached)
     }
 
-    /// As [`TopicPublisher::send`] without waking anyone: the sample is queued for every
-    /// subscriber and found at its next poll or after [`TopicPublisher::notify`] (the bridge
-    /// injects a host's robot states so, then wakes the world once).
-    pub fn send_quiet(&self, value: &T) -> Result<usize, IpcError> {
-        self.publisher
-            .send_copy(*value)
-            .map_err(|source| IpcError::Send {
-                service: self.name.clone(),
-                source,
-            })
-    }
-
     /// Lets `fill` write the sample in place in shared memory (no copy of a large message),
     /// starting from `T::default()`, then sends and notifies as [`TopicPublisher::send`].
     pub fn send_with(&self, fill: impl FnOnce(&mut T)) -> Result<usize, IpcError>
@@ -419,9 +407,7 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> TopicPublisher<T> {
         PortOrigin(self.publisher.id())
     }
 
-    /// Wakes every listener of the topic's event service (one iceoryx2 notification per
-    /// listener not already notified).
-    pub fn notify(&self) -> Result<(), IpcError> {
+    fn notify(&self) -> Result<(), IpcError> {
         self.notifier
             .notify()
             .map(|_| ())
