@@ -181,6 +181,10 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`).
     let mut host_load =
         matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(crate::ipc::HostLoad::new);
+    // The round trip's moving mean, µs, from which the clock's spin limit follows
+    // (`ipc::clock::spin_below`): with `SpinWhileIdle`, a waiter spins only while so few robots
+    // are still working that the word it waits on moves within the spin window.
+    let mut round_trip_us: Option<f64> = None;
     loop {
         if term.requested() {
             stopped = true;
@@ -360,8 +364,14 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         match started {
             None => started = Some((Instant::now(), tick.tick + 1)),
             Some(_) => {
-                latencies.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                let round_trip = sent_at.elapsed().as_secs_f64() * 1e6;
+                latencies.push(round_trip);
                 states_in = Some(Instant::now());
+                if let (Some(c), WaitStrategy::SpinWhileIdle { spin }) = (&clock, wait) {
+                    let mean = round_trip_us.map_or(round_trip, |m| m + (round_trip - m) / 8.0);
+                    round_trip_us = Some(mean);
+                    c.set_spin_below(crate::ipc::spin_below(spin, n, mean));
+                }
             }
         }
         let commands = admission.commands();
