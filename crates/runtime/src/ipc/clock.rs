@@ -12,21 +12,16 @@
 //! but never change what a process admits.
 //!
 //! The file (`/dev/shm/hfc_<swarm-id>_v<LAYOUT_VERSION>_<root hash>.clock`, [`CLOCK_BYTES`]
-//! bytes) holds 32-bit words, in three cache lines before the slot table so that the robots'
-//! increments of `answers` and of `tick_sleepers` do not evict the line every waiter reads:
-//! - line 0: `magic`, `version` ([`CLOCK_MAGIC`], [`CLOCK_VERSION`]; a file with others is not
-//!   used); `world_pid`, the process that ticks through this clock (the world writes it at
-//!   start); `tick`, raised by the world after it sent each world tick, robots sleep on it;
-//!   `host_idle`, 1 while the world sees no other load on the host ([`super::HostLoad`]), so
-//!   that a process waiting with [`WaitStrategy::SpinWhileIdle`](super::WaitStrategy) may spin
-//!   before it sleeps, 0 (a fresh file, or a world that does not sample) blocks; `spin_below`,
-//!   0 (no limit) or the count of answers still outstanding below which such a spin pays
-//!   ([`TickClock::set_spin_below`]: the world's estimate from its round trip);
-//! - line 1: `answers`, raised by each robot after it sent each state, the world sleeps on it;
-//!   `expected`, the value of `answers` at which the world wants to be woken;
-//!   `answer_sleepers`, how many processes are in a sleep on `answers`;
-//! - line 2: `tick_sleepers`, how many processes are in a sleep on `tick`;
-//! - then `counting[k]`: the pid of the process that raises `answers` for robot slot k.
+//! bytes) holds 32-bit words:
+//! - `magic`, `version`: [`CLOCK_MAGIC`], [`CLOCK_VERSION`]; a file with others is not used;
+//! - `world_pid`: the process that ticks through this clock (the world writes it at start);
+//! - `tick`: raised by the world after it sent each world tick; robots sleep on it;
+//! - `answers`: raised by each robot after it sent each state; the world sleeps on it;
+//! - `expected`: the value of `answers` at which the world wants to be woken;
+//! - `host_idle`: 1 while the world sees no other load on the host ([`super::HostLoad`]),
+//!   so that a process waiting with [`WaitStrategy::SpinWhileIdle`](super::WaitStrategy)
+//!   may spin before it sleeps; 0 (a fresh file, or a world that does not sample) blocks;
+//! - `counting[k]`: the pid of the process that raises `answers` for robot slot k.
 //!
 //! Invariants: a receiver reads its word *before* it polls its subscriber and sleeps only
 //! while the word still holds what it read ([`ClockWord::mark`], [`ClockWord::sleep`]), and a
@@ -35,10 +30,7 @@
 //! clock only while the ticks it receives come from the clock's `world_pid` (not through a
 //! bridge); the world sleeps on the clock only while every robot it waits for is counted
 //! (`counting[k]` is the registered pid of slot k), else it waits on iceoryx2's listener as
-//! before. A raise wakes (one system call) only if the word's sleeper count is not zero: a
-//! sleeper counts itself before its futex wait, a raiser reads the count after its raise (both
-//! sequentially consistent), so either the raiser sees the sleeper or the sleeper's wait sees
-//! the raised word and does not sleep. The world creates the file and removes it when its hunt ends; the launcher removes
+//! before. The world creates the file and removes it when its hunt ends; the launcher removes
 //! it when the swarm ends (the file is this crate's own; iceoryx2's files are never removed by
 //! hand). A file left behind by a process that was killed (a world run alone, a launcher
 //! killed with SIGKILL) is removed by the next world of any swarm on the host
@@ -58,35 +50,26 @@ use super::{IpcError, SwarmScope};
 /// The first word of a clock file.
 pub const CLOCK_MAGIC: u32 = 0x6866_636b; // "hfck"
 
-/// The clock file's own format version (the file name carries the message layout's). 2: the
-/// words in three cache lines, sleeper counts, `spin_below`.
-pub const CLOCK_VERSION: u32 = 2;
+/// The clock file's own format version (the file name carries the message layout's).
+pub const CLOCK_VERSION: u32 = 1;
 
-/// Words of one cache line.
-const LINE_WORDS: usize = 16;
-
-/// Words before the per-slot table: three cache lines.
-const HEAD_WORDS: usize = 3 * LINE_WORDS;
+/// Words before the per-slot table.
+const HEAD_WORDS: usize = 16;
 
 /// Size of a clock file: the head and one word per robot slot.
 pub const CLOCK_BYTES: usize = 4 * (HEAD_WORDS + MAX_ROBOTS);
 
-/// The words of a clock file, as mapped (see the module docs for what each holds).
+/// The words of a clock file, as mapped.
 #[repr(C)]
 struct Page {
     magic: AtomicU32,
     version: AtomicU32,
     world_pid: AtomicU32,
     tick: AtomicU32,
-    host_idle: AtomicU32,
-    spin_below: AtomicU32,
-    _line0: [AtomicU32; LINE_WORDS - 6],
     answers: AtomicU32,
     expected: AtomicU32,
-    answer_sleepers: AtomicU32,
-    _line1: [AtomicU32; LINE_WORDS - 3],
-    tick_sleepers: AtomicU32,
-    _line2: [AtomicU32; LINE_WORDS - 1],
+    host_idle: AtomicU32,
+    _reserved: [AtomicU32; HEAD_WORDS - 7],
     counting: [AtomicU32; MAX_ROBOTS],
 }
 
@@ -100,19 +83,11 @@ pub struct TickClock {
 }
 
 /// One futex word of a clock: a value that only grows (wrapping), and the sleep on it; with
-/// the clock's `host_idle` and `spin_below` words, which say whether a waiter may spin first.
+/// the clock's `host_idle` word, which says whether a waiter may spin first.
 #[derive(Debug, Clone, Copy)]
 pub struct ClockWord<'a> {
     word: &'a AtomicU32,
-    /// How many processes sleep on `word`.
-    sleepers: &'a AtomicU32,
-    page: &'a Page,
-}
-
-impl std::fmt::Debug for Page {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Page").finish_non_exhaustive()
-    }
+    host_idle: &'a AtomicU32,
 }
 
 impl ClockWord<'_> {
@@ -123,27 +98,16 @@ impl ClockWord<'_> {
 
     /// Whether the world last saw the host free of other load ([`TickClock::set_host_idle`]).
     pub fn host_idle(&self) -> bool {
-        self.page.host_idle.load(Ordering::Relaxed) == 1
-    }
-
-    /// Whether a spin of a waiter on this clock pays now: the world set no limit, or fewer
-    /// answers are outstanding than its limit ([`TickClock::set_spin_below`]). Outstanding
-    /// answers are the robots still working before the tick moves (for a robot waiting on
-    /// the tick word) or before the world is woken (for the world waiting on the answers).
-    pub fn spin_pays(&self) -> bool {
-        let below = self.page.spin_below.load(Ordering::Relaxed);
-        below == 0 || outstanding(self.page) < below
+        self.host_idle.load(Ordering::Relaxed) == 1
     }
 
     /// Sleeps while the word still holds `mark`, at most `timeout` (a wake-up, a signal or a
-    /// changed value ends it at once). Returns `Err` only when a signal interrupted it. The
-    /// sleeper is counted for the duration, so that a raise wakes it.
+    /// changed value ends it at once). Returns `Err` only when a signal interrupted it.
     pub fn sleep(&self, mark: u32, timeout: Duration) -> Result<(), Interrupted> {
         let ts = libc::timespec {
             tv_sec: timeout.as_secs().min(i64::MAX as u64) as libc::time_t,
             tv_nsec: timeout.subsec_nanos() as libc::c_long,
         };
-        self.sleepers.fetch_add(1, Ordering::SeqCst);
         // SAFETY: the word lives in a mapping that outlives `self`; FUTEX_WAIT only reads it.
         // Not FUTEX_PRIVATE: the waker is another process mapping the same file.
         let rc = unsafe {
@@ -157,50 +121,20 @@ impl ClockWord<'_> {
                 0u32,
             )
         };
-        let error = (rc == -1).then(std::io::Error::last_os_error);
-        self.sleepers.fetch_sub(1, Ordering::SeqCst);
-        if error.is_some_and(|e| e.raw_os_error() == Some(libc::EINTR)) {
+        if rc == -1 && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) {
             return Err(Interrupted);
         }
         // 0 (woken), EAGAIN (the value had changed), ETIMEDOUT: the caller polls again.
         Ok(())
     }
 
-    /// Raises the word by one and, if anyone sleeps on it, wakes up to `sleepers` of them;
-    /// returns the new value.
+    /// Raises the word by one and wakes up to `sleepers` processes sleeping on it; returns the
+    /// new value.
     fn raise(&self, sleepers: i32) -> u32 {
         let v = self.word.fetch_add(1, Ordering::SeqCst).wrapping_add(1);
-        self.wake_sleepers(sleepers);
+        wake(self.word, sleepers);
         v
     }
-
-    /// Wakes up to `n` sleepers of the word, with a system call only if there is one.
-    fn wake_sleepers(&self, n: i32) {
-        if self.sleepers.load(Ordering::SeqCst) > 0 {
-            wake(self.word, n);
-        }
-    }
-}
-
-/// The answers the world still waits for in this tick: `expected − answers`, 0 once `answers`
-/// reached `expected` (wrapping comparison).
-fn outstanding(page: &Page) -> u32 {
-    let expected = page.expected.load(Ordering::Relaxed);
-    let answers = page.answers.load(Ordering::Relaxed);
-    let left = expected.wrapping_sub(answers);
-    if left < u32::MAX / 2 { left } else { 0 }
-}
-
-/// The clock's spin limit ([`TickClock::set_spin_below`]) for a swarm of `robots` whose round
-/// trip (tick sent → every state in) takes `round_trip_us` on average, when a waiter may spin
-/// for `spin`: while `k` answers are outstanding, the word a waiter sleeps on moves in about
-/// `k × round_trip_us / robots`, so a spin pays while that is within `spin`. Always at least
-/// 1 (spin once every answer is in: only the world still works); `robots + 1` or more spins
-/// always.
-pub fn spin_below(spin: Duration, robots: usize, round_trip_us: f64) -> u32 {
-    let per_answer = round_trip_us / robots.max(1) as f64;
-    let fits = spin.as_secs_f64() * 1e6 / per_answer.max(1e-3);
-    (1.0 + fits.floor()).clamp(1.0, robots as f64 + 1.0) as u32
 }
 
 /// Where clock files live (shared memory, beside iceoryx2's segments).
@@ -275,10 +209,8 @@ impl TickClock {
         // The pid before the magic: a file with the magic and no live pid is abandoned
         // (`remove_abandoned`).
         page.world_pid.store(std::process::id(), Ordering::SeqCst);
-        // Blocking until this world has sampled the host itself, and no spin limit until it
-        // has measured a round trip.
+        // Blocking until this world has sampled the host itself.
         page.host_idle.store(0, Ordering::Relaxed);
-        page.spin_below.store(0, Ordering::Relaxed);
         page.version.store(CLOCK_VERSION, Ordering::SeqCst);
         page.magic.store(CLOCK_MAGIC, Ordering::SeqCst);
         Ok(clock)
@@ -389,21 +321,18 @@ impl TickClock {
 
     /// The word robots sleep on: raised once per world tick.
     pub fn tick(&self) -> ClockWord<'_> {
-        let page = self.page();
-        ClockWord {
-            word: &page.tick,
-            sleepers: &page.tick_sleepers,
-            page,
-        }
+        self.word(&self.page().tick)
     }
 
     /// The word the world sleeps on: raised once per robot state.
     pub fn answers(&self) -> ClockWord<'_> {
-        let page = self.page();
+        self.word(&self.page().answers)
+    }
+
+    fn word<'a>(&'a self, word: &'a AtomicU32) -> ClockWord<'a> {
         ClockWord {
-            word: &page.answers,
-            sleepers: &page.answer_sleepers,
-            page,
+            word,
+            host_idle: &self.page().host_idle,
         }
     }
 
@@ -415,26 +344,15 @@ impl TickClock {
             .store(u32::from(idle), Ordering::Relaxed);
     }
 
-    /// The world: waiters on this clock spin only while fewer than `below` answers are
-    /// outstanding (0: no limit; [`ClockWord::spin_pays`]). Written only when it changed, so
-    /// that the line every waiter reads stays in their caches.
-    pub fn set_spin_below(&self, below: u32) {
-        let w = &self.page().spin_below;
-        if w.load(Ordering::Relaxed) != below {
-            w.store(below, Ordering::Relaxed);
-        }
-    }
-
     /// The world, after it sent a tick: it wants waking once `awaited` answers past `base`
-    /// are in, and it wakes every robot sleeping on the tick word (one system call for all, none
-    /// if no robot sleeps).
+    /// are in, and it wakes every robot sleeping on the tick word (one system call for all).
     /// `base` is the answer count read *before* the tick was sent: a robot may answer before
     /// this call, and a count read after its answer would wait for one answer too many.
     pub fn ticked(&self, base: u32, awaited: usize) {
         let page = self.page();
         page.expected
             .store(base.wrapping_add(awaited as u32), Ordering::SeqCst);
-        self.tick().raise(i32::MAX);
+        self.word(&page.tick).raise(i32::MAX);
     }
 
     /// The world: `n` of the robots it waited for will not answer this tick (missed); the
@@ -453,7 +371,7 @@ impl TickClock {
         let expected = page.expected.load(Ordering::SeqCst);
         // Wrapping comparison: `v` at or past `expected`.
         if v.wrapping_sub(expected) < u32::MAX / 2 {
-            self.answers().wake_sleepers(1);
+            wake(&page.answers, 1);
         }
     }
 
@@ -578,85 +496,6 @@ mod tests {
         let slept = sleeper.join().unwrap();
         assert!(slept < Duration::from_secs(20), "not woken: {slept:?}");
         TickClock::remove(&swarm.scope);
-    }
-
-    #[test]
-    fn the_words_every_waiter_reads_share_no_line_with_the_counters() {
-        let swarm = TestSwarm::new("clock-lines");
-        let clock = TickClock::create(&swarm.scope).expect("create");
-        let page = clock.page();
-        let line = |w: &AtomicU32| (w.as_ptr() as usize - page as *const Page as usize) / 64;
-        assert_eq!(line(&page.tick), 0);
-        assert_eq!(line(&page.host_idle), 0);
-        assert_eq!(line(&page.spin_below), 0);
-        assert_eq!(line(&page.answers), 1);
-        assert_eq!(line(&page.expected), 1);
-        assert_eq!(line(&page.tick_sleepers), 2);
-        assert_eq!(line(&page.counting[0]), 3);
-        TickClock::remove(&swarm.scope);
-    }
-
-    #[test]
-    fn a_sleep_is_counted_while_it_lasts() {
-        let swarm = TestSwarm::new("clock-sleepers");
-        let world = TickClock::create(&swarm.scope).expect("create");
-        let scope = swarm.scope.clone();
-        let mark = world.tick().mark();
-        let sleeper = std::thread::spawn(move || {
-            let robot = TickClock::open(&scope).expect("open");
-            robot.tick().sleep(mark, Duration::from_secs(30))
-        });
-        let t0 = std::time::Instant::now();
-        while world.page().tick_sleepers.load(Ordering::SeqCst) == 0 {
-            assert!(t0.elapsed() < Duration::from_secs(20), "never counted");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        // Counted before its futex wait: the raise wakes it (a raise with nobody counted
-        // makes no system call).
-        world.ticked(world.answers().mark(), 1);
-        assert_eq!(sleeper.join().unwrap(), Ok(()));
-        assert!(t0.elapsed() < Duration::from_secs(20), "not woken");
-        assert_eq!(world.page().tick_sleepers.load(Ordering::SeqCst), 0);
-        assert_eq!(world.page().answer_sleepers.load(Ordering::SeqCst), 0);
-        TickClock::remove(&swarm.scope);
-    }
-
-    #[test]
-    fn a_spin_pays_only_while_few_answers_are_outstanding() {
-        let swarm = TestSwarm::new("clock-spin-below");
-        let world = TickClock::create(&swarm.scope).expect("create");
-        let robot = TickClock::open(&swarm.scope).expect("open");
-        world.ticked(world.answers().mark(), 4);
-        assert!(robot.tick().spin_pays(), "no limit set: as before");
-        world.set_spin_below(2);
-        assert!(!robot.tick().spin_pays() && !world.answers().spin_pays(), "4 left");
-        robot.answered();
-        robot.answered();
-        assert!(!robot.tick().spin_pays(), "2 left");
-        robot.answered();
-        assert!(robot.tick().spin_pays() && world.answers().spin_pays(), "1 left");
-        robot.answered();
-        robot.answered();
-        assert!(robot.tick().spin_pays(), "all in (and one more): only the world works");
-        world.set_spin_below(1);
-        assert!(robot.tick().spin_pays());
-        world.ticked(world.answers().mark(), 1);
-        assert!(!robot.tick().spin_pays());
-        TickClock::remove(&swarm.scope);
-    }
-
-    #[test]
-    fn the_spin_limit_follows_the_round_trip() {
-        let spin = Duration::from_micros(50);
-        // 4 robots answering within 20 µs: every wait is within the window.
-        assert_eq!(spin_below(spin, 4, 20.0), 5);
-        // 64 robots in 750 µs, 11.7 µs an answer: spin with at most 4 outstanding.
-        assert_eq!(spin_below(spin, 64, 750.0), 5);
-        // A slow round trip: spin only once every answer is in.
-        assert_eq!(spin_below(spin, 64, 50_000.0), 1);
-        assert_eq!(spin_below(Duration::ZERO, 16, 100.0), 1);
-        assert_eq!(spin_below(spin, 16, 0.0), 17);
-        assert_eq!(spin_below(spin, 0, 10.0), 1);
     }
 
     /// A clock file's bytes: this format, world `world`, robot pids `(slot, pid)`.

@@ -40,9 +40,7 @@ pub(crate) mod wait;
 #[cfg(test)]
 mod tests;
 
-pub use clock::{
-    CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock, spin_below,
-};
+pub use clock::{CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock};
 pub use error::IpcError;
 pub use host_load::{CpuTimes, HostLoad, NICE_SHARE_MAX, WINDOW as HOST_LOAD_WINDOW, idle_between};
 pub use node::SwarmNode;

@@ -17,12 +17,9 @@
 //! ([`WaitStrategy::resolve`]) to a short spin while the loop has at most
 //! [`AUTO_SPIN_PROCESSES_PER_CORE`] process per core, and beyond to
 //! [`WaitStrategy::SpinWhileIdle`]: the same spin while the world sees no other work on the
-//! host (the clock's `host_idle` word, [`super::HostLoad`]) and only while few robots are
-//! still working before the word moves (the clock's `spin_below`, which the world sets from
-//! its round trip: at N = 64 a robot that answers early would spin, and yield to the robots
-//! still working, for a wait of most of a tick), [`WaitStrategy::Block`] otherwise and
-//! whenever the wait is not on the clock (BENCHMARKS.md, "A tick's cost: the floor of one
-//! process per robot", "A tick's cost: the messages" and "A tick's cost: the robots' spin").
+//! host (the clock's `host_idle` word, [`super::HostLoad`]), [`WaitStrategy::Block`] otherwise
+//! and whenever the wait is not on the clock (BENCHMARKS.md, "A tick's cost: the floor of one
+//! process per robot" and "A tick's cost: the messages").
 //!
 //! While it waits on a clock word, a receiver polls its subscriber only when the word moved
 //! since its last poll: a spin costs one load of the word per round, not a pass of iceoryx2
@@ -53,8 +50,7 @@ pub enum WaitStrategy {
         spin: Duration,
     },
     /// As [`WaitStrategy::SpinThenBlock`] while the tick clock says the host is idle of other
-    /// work ([`ClockWord::host_idle`]) and the word will move soon ([`ClockWord::spin_pays`]:
-    /// few robots are still working), as [`WaitStrategy::Block`] otherwise and in every wait
+    /// work ([`ClockWord::host_idle`]), as [`WaitStrategy::Block`] otherwise and in every wait
     /// that is not on a clock word.
     SpinWhileIdle {
         /// How long to spin before blocking, while spinning is allowed.
@@ -205,7 +201,7 @@ pub fn wait_loop_on(
             WaitStrategy::Block | WaitStrategy::Auto => true,
             WaitStrategy::SpinThenBlock { spin } => spin_for(spin),
             WaitStrategy::SpinWhileIdle { spin } => match wake {
-                Wake::Clock(word) if word.host_idle() && word.spin_pays() => spin_for(spin),
+                Wake::Clock(word) if word.host_idle() => spin_for(spin),
                 _ => true,
             },
         };
