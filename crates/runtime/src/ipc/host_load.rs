@@ -12,18 +12,10 @@
 //! swarm's own processes: [`HostLoad::poll`] reports the host idle while niced processes
 //! took less than [`NICE_SHARE_MAX`] of the CPU time of the last [`WINDOW`].
 //!
-//! The sampling process's own niced threads (the world's snapshot writer, at nice 19 so that
-//! it never takes a core from the hunt) are not other work: their user time is taken out of
-//! the `nice` column ([`HostLoad::exclude_thread`]). With a clock tick of 10 ms a window of
-//! 100 ms on 2 cores holds 20 ticks, so one tick of the writer in a window (5 %) made the host
-//! look loaded, and the swarm blocked for that window (BENCHMARKS.md, "A tick's cost: the
-//! fourth stop").
-//!
 //! Invariants: the verdict starts as "not idle" and becomes idle only after a whole window
-//! with no niced work (other than the excluded threads'), so a process that cannot read
-//! `/proc/stat` never spins; a swarm that itself runs niced counts as loaded and blocks. Work
-//! at normal priority is not seen (it cannot be told from the swarm's own): such a host must
-//! choose `--wait block`.
+//! with no niced work, so a process that cannot read `/proc/stat` never spins; a swarm that
+//! itself runs niced counts as loaded and blocks. Work at normal priority is not seen (it
+//! cannot be told from the swarm's own): such a host must choose `--wait block`.
 
 use std::time::{Duration, Instant};
 
@@ -76,22 +68,11 @@ pub fn idle_between(before: CpuTimes, after: CpuTimes) -> bool {
     total > 0 && (nice as f64) < NICE_SHARE_MAX * total as f64
 }
 
-/// The user time of thread `tid` of this process, in clock ticks (the unit of `/proc/stat`):
-/// field 14 of `/proc/self/task/<tid>/stat`. None if there is no such thread.
-pub fn thread_user_ticks(tid: i32) -> Option<u64> {
-    let stat = std::fs::read_to_string(format!("/proc/self/task/{tid}/stat")).ok()?;
-    // The fields after the parenthesised command name start with field 3 (the state).
-    let rest = &stat[stat.rfind(')')? + 1..];
-    rest.split_whitespace().nth(14 - 3)?.parse().ok()
-}
-
 /// Samples the host's CPU times once per [`WINDOW`] and keeps the verdict.
 #[derive(Debug)]
 pub struct HostLoad {
     last: Option<(Instant, CpuTimes)>,
     idle: bool,
-    /// Threads of this process whose (niced) user time is not other work.
-    excluded: Vec<i32>,
 }
 
 impl Default for HostLoad {
@@ -106,17 +87,6 @@ impl HostLoad {
         HostLoad {
             last: None,
             idle: false,
-            excluded: Vec::new(),
-        }
-    }
-
-    /// Thread `tid` of this process is part of the swarm: its user time, niced or not, is not
-    /// counted as other work from the next reading on.
-    pub fn exclude_thread(&mut self, tid: i32) {
-        if !self.excluded.contains(&tid) {
-            self.excluded.push(tid);
-            // Its time so far is in the reading the next window starts from: start over.
-            self.last = None;
         }
     }
 
@@ -129,15 +99,7 @@ impl HostLoad {
         {
             return self.idle;
         }
-        let own: u64 = self
-            .excluded
-            .iter()
-            .filter_map(|&t| thread_user_ticks(t))
-            .sum();
-        let times = CpuTimes::read().map(|t| CpuTimes {
-            nice: t.nice.saturating_sub(own),
-            ..t
-        });
+        let times = CpuTimes::read();
         self.observe(now, times);
         self.idle
     }
@@ -199,28 +161,6 @@ mod tests {
         assert!(idle_between(t0, quiet));
         assert!(!idle_between(t0, build));
         assert!(!idle_between(t0, t0), "no time passed");
-    }
-
-    #[test]
-    fn a_threads_user_time_is_read_and_an_excluded_thread_restarts_the_window() {
-        // SAFETY: gettid takes no arguments.
-        let me = unsafe { libc::gettid() };
-        let before = thread_user_ticks(me).expect("this thread's stat");
-        let t0 = Instant::now();
-        let mut x = 0u64;
-        while t0.elapsed() < Duration::from_millis(100) {
-            x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(7));
-        }
-        assert!(thread_user_ticks(me).expect("again") > before, "100 ms of user time");
-        assert_eq!(thread_user_ticks(i32::MAX), None);
-        let mut load = HostLoad::new();
-        load.poll(t0);
-        assert!(load.last.is_some());
-        load.exclude_thread(me);
-        assert!(load.last.is_none(), "a new window starts");
-        load.poll(t0);
-        load.exclude_thread(me);
-        assert!(load.last.is_some(), "excluding it again changes nothing");
     }
 
     #[test]

@@ -42,7 +42,6 @@ use serde::Serialize;
 use std::fs::{File, OpenOptions};
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -239,14 +238,12 @@ pub const WRITER_NICE: libc::c_int = 19;
 
 /// Set the calling thread's nice value to [`WRITER_NICE`] (Linux: nice is per thread). Best
 /// effort: a thread that cannot lower its priority writes at the process's own.
-/// Returns the thread's id.
-fn lower_this_threads_priority() -> i32 {
+fn lower_this_threads_priority() {
     // SAFETY: gettid and setpriority take no pointers; setpriority on our own thread id only
     // changes this thread's scheduling weight.
     unsafe {
         let tid = libc::gettid();
         let _ = libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, WRITER_NICE);
-        tid
     }
 }
 
@@ -267,8 +264,6 @@ pub struct SnapshotWriter<T: Serialize + Send + 'static> {
     /// The writer's disk when no thread could be started (snapshots are written in line).
     inline: Option<Disk>,
     kind: &'static str,
-    /// The writer thread's id once it lowered its priority (0 before).
-    niced_tid: Arc<AtomicI32>,
 }
 
 impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
@@ -286,12 +281,10 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
         ));
         let worker = shared.clone();
         let mut disk = Disk::new(files.clone());
-        let niced_tid = Arc::new(AtomicI32::new(0));
-        let tid_of_worker = niced_tid.clone();
         let thread = std::thread::Builder::new()
             .name("snapshot-writer".into())
             .spawn(move || {
-                tid_of_worker.store(lower_this_threads_priority(), Ordering::Relaxed);
+                lower_this_threads_priority();
                 let (lock, cv) = &*worker;
                 loop {
                     let next = {
@@ -333,15 +326,7 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
             thread,
             inline,
             kind,
-            niced_tid,
         }
-    }
-
-    /// The id of the writer thread, which runs niced ([`WRITER_NICE`]), once it started: its
-    /// CPU time is in the host's `nice` column, and the world's host-load sampling must not
-    /// take the world's own writer for other work ([`crate::ipc::HostLoad::exclude_thread`]).
-    pub fn niced_thread(&self) -> Option<i32> {
-        Some(self.niced_tid.load(Ordering::Relaxed)).filter(|&t| t > 0)
     }
 
     /// Hand a snapshot over (replacing one not yet written). Returns an earlier write error.

@@ -73,18 +73,6 @@ pub(crate) struct SnapshotFile {
 /// written to `opts.result`).
 pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let cfg = &opts.cfg;
-    // The world and its robots share the host's cores (`WaitStrategy::Auto`). Resolved once:
-    // it reads the host's CPU quota from cgroup files.
-    let wait = opts.wait.resolve(opts.cfg.hunters + 1);
-    // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`). The
-    // first reading now, so that the first window ends during the start-up (the map, the
-    // robots' start), not 100 ms into the hunt: a hunt of a thousand ticks at N = 4 lasts
-    // less than that.
-    let mut host_load = matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(|| {
-        let mut load = crate::ipc::HostLoad::new();
-        load.poll(Instant::now());
-        load
-    });
     let mut world = match (&opts.snapshot, opts.resume) {
         (Some(path), true)
             if SnapshotFiles::of(path)
@@ -187,6 +175,12 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     let (mut busy_s, mut snapshot_s, mut states_in) = (0.0f64, 0.0f64, None::<Instant>);
     let mut next_due = Instant::now();
     let mut stopped = false;
+    // The world and its robots share the host's cores (`WaitStrategy::Auto`). Resolved once:
+    // it reads the host's CPU quota from cgroup files.
+    let wait = opts.wait.resolve(opts.cfg.hunters + 1);
+    // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`).
+    let mut host_load =
+        matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(crate::ipc::HostLoad::new);
     loop {
         if term.requested() {
             stopped = true;
@@ -297,10 +291,6 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         tick_info.header = header;
         if let (Some(load), Some(c)) = (&mut host_load, &clock) {
-            // The world's own niced writer is not other work.
-            if let Some(tid) = snapshots.as_ref().and_then(SnapshotWriter::niced_thread) {
-                load.exclude_thread(tid);
-            }
             c.set_host_idle(load.poll(sent_at));
         }
         tick_to_shm(&tick, &mut tick_info, &mut tick_slots);
