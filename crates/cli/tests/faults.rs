@@ -253,8 +253,9 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
     use hfc_runtime::ipc::{SwarmNode, SwarmScope};
     use shm_layout::{Header, RobotState, Service};
     let id = unique_id("frogue");
-    // 20 ticks/s (about 12.5 s for seed 0; the pace does not change the trajectory).
-    let child = launch_env(&paced_args(&id, "0", "20"), &[]);
+    // 10 ticks/s (seed 0's 174 ticks take about 17.4 s; the pace does not change the
+    // trajectory).
+    let child = launch_env(&paced_args(&id, "0", "10"), &[]);
     assert!(wait_until(
         LONG,
         || entry(&status(&id), "world", 0)["last_tick"].as_u64() > Some(10)
@@ -297,9 +298,10 @@ fn rogue_messages_are_dropped_as_impostors_and_change_nothing() {
                 // between ticks drains it once per tick: one message per five ticks leaves
                 // room for a world delayed by 20 ticks on a loaded host (one per 15 ms against
                 // 20 ms ticks lost some on a loaded run, and one per 100 ms against 50 ms ticks
-                // lost one beside three full test suites). The 21 messages take about 5 s of
-                // seed 0's 12.5 s hunt.
-                std::thread::sleep(Duration::from_millis(250));
+                // lost one beside three full test suites). The 21 messages take about 10.5 s
+                // of seed 0's 17.4 s hunt (at 20 ticks/s its 8.7 s hunt ended before the last
+                // three in a fresh-clone CI run).
+                std::thread::sleep(Duration::from_millis(500));
             }
         }
     }
