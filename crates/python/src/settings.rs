@@ -15,6 +15,7 @@ use crate::error::{EnvError, Result};
 use hfc_core::config::{Config, DEFAULT_CONFIG_TOML};
 use serde_json::{Map, Value};
 use std::path::Path;
+use std::sync::OnceLock;
 
 /// The validated config of `file` (or the defaults) with `overrides` (a JSON object of
 /// keyword → value, in the caller's order) applied.
@@ -26,10 +27,14 @@ pub fn build_config(file: Option<&Path>, overrides: &str) -> Result<Config> {
     let mut tree = serde_json::to_value(&base)
         .map_err(|e| EnvError::Internal(format!("config does not serialize: {e}")))?;
     // Keys serde leaves out at their defaults (the policy spec's newer action bounds, …) are
-    // still keys: take them from the commented default file, which lists every key.
-    let every_key: Value = toml::from_str(DEFAULT_CONFIG_TOML)
+    // still keys: take them from the commented default file, which lists every key (parsed
+    // once per process).
+    static EVERY_KEY: OnceLock<std::result::Result<Value, String>> = OnceLock::new();
+    let every_key = EVERY_KEY
+        .get_or_init(|| toml::from_str(DEFAULT_CONFIG_TOML).map_err(|e| e.to_string()))
+        .as_ref()
         .map_err(|e| EnvError::Internal(format!("the default config does not parse: {e}")))?;
-    add_missing(&mut tree, &every_key);
+    add_missing(&mut tree, every_key);
     let overrides: Map<String, Value> = serde_json::from_str(overrides)
         .map_err(|e| EnvError::Argument(format!("config overrides are not a JSON object: {e}")))?;
     for (key, value) in overrides {
