@@ -16,11 +16,24 @@
 //! with no niced work, so a process that cannot read `/proc/stat` never spins; a swarm that
 //! itself runs niced counts as loaded and blocks. Work at normal priority is not seen (it
 //! cannot be told from the swarm's own): such a host must choose `--wait block`.
+//!
+//! Two details keep the verdict about *other* work, from the hunt's first ticks on:
+//! - The first window is short ([`FIRST_WINDOW`]) and starts when the sampler does
+//!   ([`HostLoad::started`]), so a hunt's first 100 ms do not all block while the first
+//!   whole window fills (a 1,000-tick hunt of 4 hunters lasts about 50 ms; BENCHMARKS.md,
+//!   "The host's first window").
+//! - The process's own niced thread (the world's snapshot writer, nice 19) is taken out of
+//!   the `nice` column ([`HostLoad::excluding_thread`]); counted, its occasional clock tick
+//!   made about one window in ten of a long hunt block.
 
 use std::time::{Duration, Instant};
 
 /// How long one sample of the host's CPU times covers.
 pub const WINDOW: Duration = Duration::from_millis(100);
+
+/// How long the first sample covers: long enough for the kernel's counters (10 ms ticks) to
+/// have moved on both cores, short enough to end before a hunt's first ticks are done.
+pub const FIRST_WINDOW: Duration = Duration::from_millis(20);
 
 /// The share of CPU time niced processes may take in a window for the host to count as idle.
 pub const NICE_SHARE_MAX: f64 = 0.02;
@@ -59,6 +72,22 @@ impl CpuTimes {
     }
 }
 
+/// The CPU time (user + system, clock ticks) of thread `tid` of this process, from
+/// `/proc/self/task/<tid>/stat`'s text; None if it cannot be read.
+pub fn thread_ticks(tid: i32) -> Option<u64> {
+    parse_thread_ticks(&std::fs::read_to_string(format!("/proc/self/task/{tid}/stat")).ok()?)
+}
+
+/// `utime + stime` from a `/proc/<pid>/stat` line (fields 14 and 15; the command name in
+/// parentheses may hold spaces, so fields are counted after its closing parenthesis).
+fn parse_thread_ticks(stat: &str) -> Option<u64> {
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let mut fields = rest.split_whitespace().skip(11);
+    let utime: u64 = fields.next()?.parse().ok()?;
+    let stime: u64 = fields.next()?.parse().ok()?;
+    Some(utime + stime)
+}
+
 /// Whether the host was idle of niced work between two readings: niced processes took less
 /// than [`NICE_SHARE_MAX`] of the time that passed. No time passed (the kernel's counters move
 /// in ticks of 10 ms or so): not idle.
@@ -68,11 +97,16 @@ pub fn idle_between(before: CpuTimes, after: CpuTimes) -> bool {
     total > 0 && (nice as f64) < NICE_SHARE_MAX * total as f64
 }
 
-/// Samples the host's CPU times once per [`WINDOW`] and keeps the verdict.
+/// Samples the host's CPU times once per [`WINDOW`] (the first time after [`FIRST_WINDOW`])
+/// and keeps the verdict.
 #[derive(Debug)]
 pub struct HostLoad {
     last: Option<(Instant, CpuTimes)>,
     idle: bool,
+    /// A verdict has been reached (later windows are [`WINDOW`] long).
+    judged: bool,
+    /// A niced thread of this process whose time is not other work.
+    own_thread: Option<i32>,
 }
 
 impl Default for HostLoad {
@@ -82,24 +116,48 @@ impl Default for HostLoad {
 }
 
 impl HostLoad {
-    /// Not idle until a whole window was seen.
+    /// Not idle until a whole window was seen; the first reading is the first [`poll`].
+    ///
+    /// [`poll`]: HostLoad::poll
     pub fn new() -> HostLoad {
         HostLoad {
             last: None,
             idle: false,
+            judged: false,
+            own_thread: None,
         }
+    }
+
+    /// Not idle yet, with the first reading taken now: the first verdict comes
+    /// [`FIRST_WINDOW`] from here.
+    pub fn started() -> HostLoad {
+        let mut load = HostLoad::new();
+        load.observe(Instant::now(), CpuTimes::read());
+        load
+    }
+
+    /// Takes thread `tid` of this process (a niced helper thread) out of the `nice` column
+    /// from the next reading on.
+    pub fn excluding_thread(&mut self, tid: i32) {
+        self.own_thread = Some(tid);
     }
 
     /// The verdict, reading `/proc/stat` if a window has passed since the last reading (one
     /// read of a small file every 100 ms; otherwise only a clock read).
     pub fn poll(&mut self, now: Instant) -> bool {
+        let window = if self.judged { WINDOW } else { FIRST_WINDOW };
         if self
             .last
-            .is_some_and(|(at, _)| now.duration_since(at) < WINDOW)
+            .is_some_and(|(at, _)| now.duration_since(at) < window)
         {
             return self.idle;
         }
-        let times = CpuTimes::read();
+        let mut times = CpuTimes::read();
+        if let (Some(t), Some(tid)) = (&mut times, self.own_thread) {
+            // Both counters are cumulative, so the difference is a cumulative count of the
+            // other niced work (an unreadable thread, e.g. one that ended, takes nothing off).
+            t.nice = t.nice.saturating_sub(thread_ticks(tid).unwrap_or(0));
+        }
         self.observe(now, times);
         self.idle
     }
@@ -109,6 +167,7 @@ impl HostLoad {
         match times {
             Some(t) => {
                 self.idle = self.last.is_some_and(|(_, before)| idle_between(before, t));
+                self.judged |= self.last.is_some();
                 self.last = Some((now, t));
             }
             None => {
@@ -181,6 +240,43 @@ mod tests {
         let mut polled = HostLoad::new();
         polled.observe(t0, at(0, 100));
         polled.idle = true;
-        assert!(polled.poll(t0 + WINDOW / 2));
+        assert!(polled.poll(t0 + FIRST_WINDOW / 2));
+    }
+
+    #[test]
+    fn the_first_window_is_short_and_later_ones_whole() {
+        let t0 = Instant::now();
+        let mut load = HostLoad::new();
+        load.observe(t0, Some(CpuTimes::default()));
+        load.poll(t0 + FIRST_WINDOW / 2);
+        assert_eq!(load.last.map(|(at, _)| at), Some(t0), "inside the first window");
+        let t1 = t0 + FIRST_WINDOW;
+        load.poll(t1);
+        assert_eq!(load.last.map(|(at, _)| at), Some(t1), "the first window ended");
+        assert!(load.judged);
+        load.poll(t1 + FIRST_WINDOW);
+        assert_eq!(load.last.map(|(at, _)| at), Some(t1), "now a whole window");
+        load.poll(t1 + WINDOW);
+        assert_eq!(load.last.map(|(at, _)| at), Some(t1 + WINDOW));
+        let started = HostLoad::started();
+        assert!(started.last.is_some() && !started.idle() && !started.judged);
+    }
+
+    #[test]
+    fn a_threads_ticks_are_read_after_its_name() {
+        let line = "4242 (snapshot (w) x) S 1 2 3 4 5 6 7 8 9 10 31 7 0 0 39 19 1 0";
+        assert_eq!(parse_thread_ticks(line), Some(38));
+        assert_eq!(parse_thread_ticks("4242 (x) S 1 2"), None);
+        // SAFETY: gettid takes no arguments.
+        let tid = unsafe { libc::gettid() };
+        let before = thread_ticks(tid).expect("this thread's stat");
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let mut x = 0u64;
+        while thread_ticks(tid).unwrap() == before {
+            assert!(Instant::now() < deadline, "10 s of work and no tick counted");
+            for _ in 0..100_000 {
+                x = std::hint::black_box(x.wrapping_add(1));
+            }
+        }
     }
 }

@@ -42,6 +42,7 @@ use serde::Serialize;
 use std::fs::{File, OpenOptions};
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -236,14 +237,16 @@ impl Disk {
 /// share of a busy one, and falls behind (coalescing) rather than delay the hunt.
 pub const WRITER_NICE: libc::c_int = 19;
 
-/// Set the calling thread's nice value to [`WRITER_NICE`] (Linux: nice is per thread). Best
-/// effort: a thread that cannot lower its priority writes at the process's own.
-fn lower_this_threads_priority() {
+/// Set the calling thread's nice value to [`WRITER_NICE`] (Linux: nice is per thread) and
+/// return its thread id. Best effort: a thread that cannot lower its priority writes at the
+/// process's own.
+fn lower_this_threads_priority() -> i32 {
     // SAFETY: gettid and setpriority take no pointers; setpriority on our own thread id only
     // changes this thread's scheduling weight.
     unsafe {
         let tid = libc::gettid();
         let _ = libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, WRITER_NICE);
+        tid
     }
 }
 
@@ -260,6 +263,8 @@ struct Slot<T> {
 /// Writes snapshots of type `T` to one path from a background thread.
 pub struct SnapshotWriter<T: Serialize + Send + 'static> {
     shared: Arc<(Mutex<Slot<T>>, Condvar)>,
+    /// The writer thread's id once it runs (0 before), for [`SnapshotWriter::thread_id`].
+    tid: Arc<AtomicI32>,
     thread: Option<JoinHandle<()>>,
     /// The writer's disk when no thread could be started (snapshots are written in line).
     inline: Option<Disk>,
@@ -280,11 +285,13 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
             Condvar::new(),
         ));
         let worker = shared.clone();
+        let tid = Arc::new(AtomicI32::new(0));
+        let worker_tid = tid.clone();
         let mut disk = Disk::new(files.clone());
         let thread = std::thread::Builder::new()
             .name("snapshot-writer".into())
             .spawn(move || {
-                lower_this_threads_priority();
+                worker_tid.store(lower_this_threads_priority(), Ordering::Release);
                 let (lock, cv) = &*worker;
                 loop {
                     let next = {
@@ -323,10 +330,18 @@ impl<T: Serialize + Send + 'static> SnapshotWriter<T> {
         let inline = thread.is_none().then(|| Disk::new(files));
         SnapshotWriter {
             shared,
+            tid,
             thread,
             inline,
             kind,
         }
+    }
+
+    /// The writer thread's id (Linux), once the thread has started; None before that and
+    /// when snapshots are written in line. Its niced time is the process's own, not other
+    /// work on the host ([`crate::ipc::HostLoad::excluding_thread`]).
+    pub fn thread_id(&self) -> Option<i32> {
+        Some(self.tid.load(Ordering::Acquire)).filter(|&t| t > 0)
     }
 
     /// Hand a snapshot over (replacing one not yet written). Returns an earlier write error.

@@ -178,9 +178,12 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
     // The world and its robots share the host's cores (`WaitStrategy::Auto`). Resolved once:
     // it reads the host's CPU quota from cgroup files.
     let wait = opts.wait.resolve(opts.cfg.hunters + 1);
-    // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`).
+    // Whether the host has other work, for every waiter on the clock (`SpinWhileIdle`),
+    // sampled from now so that the first verdict is ready by the first ticks.
     let mut host_load =
-        matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(crate::ipc::HostLoad::new);
+        matches!(wait, WaitStrategy::SpinWhileIdle { .. }).then(crate::ipc::HostLoad::started);
+    // The snapshot writer's niced time is the world's own (taken out once its thread runs).
+    let mut writer_excluded = false;
     loop {
         if term.requested() {
             stopped = true;
@@ -291,6 +294,12 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         tick_info.header = header;
         if let (Some(load), Some(c)) = (&mut host_load, &clock) {
+            if !writer_excluded
+                && let Some(tid) = snapshots.as_ref().and_then(|w| w.thread_id())
+            {
+                load.excluding_thread(tid);
+                writer_excluded = true;
+            }
             c.set_host_idle(load.poll(sent_at));
         }
         tick_to_shm(&tick, &mut tick_info, &mut tick_slots);
