@@ -249,10 +249,18 @@ mod tests {
         let mut load = HostLoad::new();
         load.observe(t0, Some(CpuTimes::default()));
         load.poll(t0 + FIRST_WINDOW / 2);
-        assert_eq!(load.last.map(|(at, _)| at), Some(t0), "inside the first window");
+        assert_eq!(
+            load.last.map(|(at, _)| at),
+            Some(t0),
+            "inside the first window"
+        );
         let t1 = t0 + FIRST_WINDOW;
         load.poll(t1);
-        assert_eq!(load.last.map(|(at, _)| at), Some(t1), "the first window ended");
+        assert_eq!(
+            load.last.map(|(at, _)| at),
+            Some(t1),
+            "the first window ended"
+        );
         assert!(load.judged);
         load.poll(t1 + FIRST_WINDOW);
         assert_eq!(load.last.map(|(at, _)| at), Some(t1), "now a whole window");
@@ -273,7 +281,10 @@ mod tests {
         let deadline = Instant::now() + Duration::from_secs(10);
         let mut x = 0u64;
         while thread_ticks(tid).unwrap() == before {
-            assert!(Instant::now() < deadline, "10 s of work and no tick counted");
+            assert!(
+                Instant::now() < deadline,
+                "10 s of work and no tick counted"
+            );
             for _ in 0..100_000 {
                 x = std::hint::black_box(x.wrapping_add(1));
             }

@@ -294,9 +294,7 @@ pub fn run_world(opts: &WorldOptions) -> Result<WorldResult, SwarmError> {
         }
         tick_info.header = header;
         if let (Some(load), Some(c)) = (&mut host_load, &clock) {
-            if !writer_excluded
-                && let Some(tid) = snapshots.as_ref().and_then(|w| w.thread_id())
-            {
+            if !writer_excluded && let Some(tid) = snapshots.as_ref().and_then(|w| w.thread_id()) {
                 load.excluding_thread(tid);
                 writer_excluded = true;
             }
