@@ -951,7 +951,10 @@ impl Config {
                 "hunters",
                 self.hunters,
                 format!(
-                    "{} robots of radius {} do not fit a {}x{} world",
+                    "{} robots of radius {} do not fit a {}x{} world; give the world more room \
+                     (in a --config file: `[world] area_per_hunter = 100.0`, which grows the \
+                     world and its obstacles with N at the default density, or a larger \
+                     `width` and `height`)",
                     self.hunters, w.robot_radius, w.width, w.height
                 ),
             ));
