@@ -38,6 +38,10 @@ pub enum ChildSpec {
         rounds: u64,
         /// Busy wait per tick before answering, ns.
         work_ns: u64,
+        /// Instead of the busy wait, this robot's real decisions on the bench hunt's ticks
+        /// ([`super::floor::Replay`]).
+        #[serde(default)]
+        replay: Option<super::floor::Replay>,
     },
     /// The receiver of the payload sweep: take each payload, touch it in place, acknowledge
     /// with its receive time ([`super::payload`]).
@@ -102,12 +106,14 @@ pub fn run_child(spec_json: &str) -> Result<(), BenchError> {
             wait,
             rounds,
             work_ns,
+            replay,
         } => super::floor::run_robot(
             &swarm_id,
             robot_id,
             wait.parse::<hfc_runtime::ipc::WaitStrategy>()?,
             rounds,
             work_ns,
+            replay.as_ref(),
         ),
         ChildSpec::PayloadReceiver {
             transport,

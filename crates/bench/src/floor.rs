@@ -12,7 +12,11 @@
 //! `world_step`, both timed in-process on the identical hunt in the same invocation). The
 //! second is the best tick a swarm doing exactly the in-process loop's computation could
 //! reach here, so its ratio to the in-process tick says whether a target ratio is reachable
-//! at all.
+//! at all. With [`FloorOptions::with_decisions`] a third row replaces the busy wait by each
+//! robot's real decisions ([`Replay`]): the child records the first ticks of the identical
+//! hunt in-process and, every round, runs its own `Robot::act` on the next of them, so the
+//! work is the swarm's robot code with the caches a process of its own gives it, but no
+//! message, check or conversion.
 //!
 //! Invariants: the children are reaped before [`run`] returns, also on error, and each exits
 //! by itself after its rounds or when a tick does not come within [`CHILD_IDLE`]; the
@@ -20,7 +24,9 @@
 
 use super::child::{Children, Spawner};
 use super::{BenchError, ChildSpec, MachineInfo, Percentiles};
+use hfc_core::robot::Robot;
 use hfc_core::sim::Hunt;
+use hfc_core::world::{OracleTarget, World, WorldTick};
 use hfc_runtime::ipc::{SwarmScope, TickClock, WaitOutcome, WaitStrategy, Wake, wait_loop_on};
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -47,6 +53,9 @@ pub struct FloorOptions {
     pub waits: Vec<WaitStrategy>,
     /// Also measure with the in-process loop's work as a busy wait.
     pub with_work: bool,
+    /// Also measure with each robot's real decisions ([`Replay`]; every child first runs
+    /// up to [`REPLAY_TICKS`] ticks of the hunt in-process, which at large N takes long).
+    pub with_decisions: bool,
     /// The in-process hunt: iterations (10 ticks each), seed, area per hunter, runs.
     pub iterations: u32,
     pub seed: u64,
@@ -71,6 +80,7 @@ impl FloorOptions {
                 WaitStrategy::Spin,
             ],
             with_work: true,
+            with_decisions: false,
             iterations: 100,
             seed: 0,
             area_per_hunter: Some(100.0),
@@ -80,11 +90,29 @@ impl FloorOptions {
     }
 }
 
+/// Most ticks a replaying child records; its robot starts again from the hunt's first tick
+/// after them.
+pub const REPLAY_TICKS: usize = 256;
+
+/// The hunt a child replays its robot's decisions on: the in-process hunt of the
+/// measurement (`swarm bench swarm`'s bench config at this size).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Replay {
+    pub hunters: usize,
+    pub iterations: u32,
+    pub seed: u64,
+    pub area_per_hunter: Option<f32>,
+}
+
 /// One strategy at one size.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FloorRow {
     /// The strategy as given and as resolved for N + 1 processes.
     pub wait: String,
+    /// What each robot did per round: `none`, `busy` (a busy wait of its in-process share)
+    /// or `decisions` (its real decisions, [`Replay`]).
+    #[serde(default)]
+    pub work: String,
     /// Each robot's busy wait per round, µs (0: the bare round trip).
     pub robot_work_us: f64,
     /// The world's busy wait between rounds, µs.
@@ -183,14 +211,31 @@ fn measure_size(
     }
     let (robots_us, world_us) = (super::sim::median(&robots), super::sim::median(&worlds));
     let mut rows = Vec::new();
+    let replay = Replay {
+        hunters: n,
+        iterations: opts.iterations,
+        seed: opts.seed,
+        area_per_hunter: opts.area_per_hunter,
+    };
     for &wait in &opts.waits {
-        let works = if opts.with_work {
-            vec![(0.0, 0.0), (robots_us / n as f64, world_us)]
-        } else {
-            vec![(0.0, 0.0)]
-        };
-        for (robot_work_us, world_work_us) in works {
-            let mut row = rounds(opts, scope, spawner, n, wait, robot_work_us, world_work_us)?;
+        let mut works = vec![(Work::None, 0.0, 0.0)];
+        if opts.with_work {
+            works.push((Work::Busy, robots_us / n as f64, world_us));
+        }
+        if opts.with_decisions {
+            works.push((Work::Decisions(&replay), 0.0, world_us));
+        }
+        for (work, robot_work_us, world_work_us) in works {
+            let mut row = rounds(
+                opts,
+                scope,
+                spawner,
+                n,
+                wait,
+                work,
+                robot_work_us,
+                world_work_us,
+            )?;
             row.vs_in_process = row.round_mean_us / in_process_tick_us.max(1e-9);
             row.p50_vs_in_process =
                 (row.round_trip.p50_us + world_work_us) / in_process_tick_us.max(1e-9);
@@ -204,6 +249,24 @@ fn measure_size(
         in_process_world_us: world_us,
         rows,
     })
+}
+
+/// What a robot does between a tick and its answer.
+#[derive(Debug, Clone, Copy)]
+enum Work<'a> {
+    None,
+    Busy,
+    Decisions(&'a Replay),
+}
+
+impl Work<'_> {
+    fn name(self) -> &'static str {
+        match self {
+            Work::None => "none",
+            Work::Busy => "busy",
+            Work::Decisions(_) => "decisions",
+        }
+    }
 }
 
 /// Busy-waits `d` (stands in for computation; a preemption inside it counts as work).
@@ -224,6 +287,7 @@ fn rounds(
     spawner: Spawner<'_>,
     n: usize,
     wait: WaitStrategy,
+    work: Work<'_>,
     robot_work_us: f64,
     world_work_us: f64,
 ) -> Result<FloorRow, BenchError> {
@@ -241,6 +305,10 @@ fn rounds(
                 wait: resolved.to_string(),
                 rounds: total as u64,
                 work_ns: (robot_work_us * 1e3) as u64,
+                replay: match work {
+                    Work::Decisions(r) => Some(r.clone()),
+                    _ => None,
+                },
             },
         )?;
     }
@@ -302,6 +370,7 @@ fn rounds(
         } else {
             format!("{wait}: {resolved}")
         },
+        work: work.name().to_string(),
         robot_work_us,
         world_work_us,
         round_trip: Percentiles::of_ns(&mut samples),
@@ -312,15 +381,86 @@ fn rounds(
     })
 }
 
+/// A robot's decisions on recorded ticks: its own `Robot`, fed the in-process hunt's ticks
+/// in order (the commands it computes are the in-process robot's, up to [`REPLAY_TICKS`]).
+struct Replayer {
+    cfg: hfc_core::config::Config,
+    seed: u64,
+    id: usize,
+    world: World,
+    /// The recorded ticks and the target as an oracle saw it at each.
+    ticks: Vec<(WorldTick, OracleTarget)>,
+    robot: Robot,
+    next: usize,
+}
+
+impl Replayer {
+    fn new(replay: &Replay, id: usize) -> Result<Replayer, BenchError> {
+        let cfg =
+            super::swarm::bench_config(replay.hunters, replay.iterations, replay.area_per_hunter)?;
+        let sim_err = |e| BenchError::Sim(hfc_core::sim::SimError::World(e));
+        let mut world = World::new(&cfg, replay.seed).map_err(sim_err)?;
+        let mut robots: Vec<Robot> = (0..cfg.hunters)
+            .map(|i| Robot::new(&cfg, replay.seed, i, 0))
+            .collect();
+        let mut ticks = Vec::new();
+        let mut commands = Vec::with_capacity(cfg.hunters);
+        while !world.is_done() && ticks.len() < REPLAY_TICKS {
+            let tick = world.observe();
+            let oracle = world.oracle_target();
+            commands.clear();
+            for r in robots.iter_mut() {
+                let o = r.wants_oracle().then_some(oracle);
+                commands.push(Some(r.act(&tick, world.map(), o).velocity));
+            }
+            world.step(&commands);
+            ticks.push((tick, oracle));
+        }
+        if ticks.is_empty() {
+            return Err(BenchError::Child("the replayed hunt has no tick".into()));
+        }
+        // The map is the world's (obstacles do not move), so the finished world serves.
+        let robot = Robot::new(&cfg, replay.seed, id, 0);
+        Ok(Replayer {
+            seed: replay.seed,
+            id,
+            world,
+            ticks,
+            robot,
+            next: 0,
+            cfg,
+        })
+    }
+
+    /// The robot's decision on the next recorded tick (from the first again after the last):
+    /// the velocity it commands.
+    fn decide(&mut self) -> glam::Vec2 {
+        if self.next == self.ticks.len() {
+            self.next = 0;
+            self.robot = Robot::new(&self.cfg, self.seed, self.id, 0);
+        }
+        let (tick, oracle) = &self.ticks[self.next];
+        let oracle = self.robot.wants_oracle().then_some(*oracle);
+        let cmd = self.robot.act(tick, self.world.map(), oracle);
+        self.next += 1;
+        cmd.velocity
+    }
+}
+
 /// A child: robot `robot_id` of the floor round trip. Answers once when ready, then once per
-/// tick for `rounds` ticks, each after `work_ns` of busy waiting.
+/// tick for `rounds` ticks, each after `work_ns` of busy waiting or, with `replay`, after its
+/// real decision on the next recorded tick.
 pub(crate) fn run_robot(
     swarm_id: &str,
     robot_id: u32,
     wait: WaitStrategy,
     rounds: u64,
     work_ns: u64,
+    replay: Option<&Replay>,
 ) -> Result<(), BenchError> {
+    let mut replayer = replay
+        .map(|r| Replayer::new(r, robot_id as usize))
+        .transpose()?;
     let scope = SwarmScope::new(swarm_id)?;
     let start = Instant::now();
     let clock = loop {
@@ -355,7 +495,12 @@ pub(crate) fn run_robot(
         }
         // The world raises the word once per round and not again before every answer is in.
         seen = tick.mark();
-        busy(work);
+        match &mut replayer {
+            Some(r) => {
+                std::hint::black_box(r.decide());
+            }
+            None => busy(work),
+        }
         clock.answered();
     }
     Ok(())
@@ -364,12 +509,13 @@ pub(crate) fn run_robot(
 /// The results as an aligned text table.
 pub fn table(results: &[FloorResult]) -> String {
     let mut out = format!(
-        "{:>4} {:>11} {:>10} {:>9}  {:<28} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>7}\n",
+        "{:>4} {:>11} {:>10} {:>9}  {:<28} {:<9} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>7}\n",
         "N",
         "in-proc µs",
         "robots µs",
         "world µs",
         "wait",
+        "work",
         "robot wk",
         "world wk",
         "rt p50",
@@ -382,12 +528,13 @@ pub fn table(results: &[FloorResult]) -> String {
     for r in results {
         for row in &r.rows {
             out.push_str(&format!(
-                "{:>4} {:>11.1} {:>10.1} {:>9.1}  {:<28} {:>9.2} {:>9.1}  {:>9.1} {:>9.1} {:>9.1}  {:>8.2}× {:>8.2}× {:>7.2}\n",
+                "{:>4} {:>11.1} {:>10.1} {:>9.1}  {:<28} {:<9} {:>9.2} {:>9.1}  {:>9.1} {:>9.1} {:>9.1}  {:>8.2}× {:>8.2}× {:>7.2}\n",
                 r.hunters,
                 r.in_process_tick_us,
                 r.in_process_robots_us,
                 r.in_process_world_us,
                 row.wait,
+                row.work,
                 row.robot_work_us,
                 row.world_work_us,
                 row.round_trip.p50_us,
@@ -442,13 +589,16 @@ mod tests {
         opts.iterations = 1;
         opts.sim_repeats = 1;
         opts.waits = vec![WaitStrategy::Block, WaitStrategy::Spin];
+        opts.with_decisions = true;
         let scope = SwarmScope::new(&opts.swarm_id).unwrap();
         let report = run(&opts, &test_spawner, &mut |_| {}).expect("floor");
         assert_eq!(report.results.len(), 2);
         for r in &report.results {
             assert!(r.in_process_tick_us > 0.0 && r.in_process_robots_us > 0.0);
-            // Two strategies, each bare and with the work.
-            assert_eq!(r.rows.len(), 4, "{r:?}");
+            // Two strategies, each bare, with the work as a busy wait and with decisions.
+            assert_eq!(r.rows.len(), 6, "{r:?}");
+            let works: Vec<&str> = r.rows.iter().map(|w| w.work.as_str()).collect();
+            assert_eq!(works, ["none", "busy", "decisions"].repeat(2));
             for row in &r.rows {
                 assert!(row.round_trip.p50_us > 0.0, "{row:?}");
                 assert!(row.round_mean_us > 0.0, "{row:?}");
@@ -461,6 +611,34 @@ mod tests {
             !TickClock::path_of(&scope).exists(),
             "the clock file is left"
         );
+    }
+
+    #[test]
+    fn a_replayed_robot_decides_as_in_process_and_starts_again_after_the_last_tick() {
+        let replay = Replay {
+            hunters: 3,
+            iterations: 1,
+            seed: 5,
+            area_per_hunter: Some(100.0),
+        };
+        let mut a = Replayer::new(&replay, 1).unwrap();
+        let cfg = super::super::swarm::bench_config(3, 1, Some(100.0)).unwrap();
+        let mut world = World::new(&cfg, 5).unwrap();
+        let mut robots: Vec<Robot> = (0..3).map(|i| Robot::new(&cfg, 5, i, 0)).collect();
+        let mut in_process = Vec::new();
+        while !world.is_done() {
+            let tick = world.observe();
+            let cmds: Vec<_> = robots
+                .iter_mut()
+                .map(|r| Some(r.act(&tick, world.map(), None).velocity))
+                .collect();
+            in_process.push(cmds[1].unwrap());
+            world.step(&cmds);
+        }
+        assert_eq!(a.ticks.len(), in_process.len().min(REPLAY_TICKS));
+        let replayed: Vec<_> = (0..a.ticks.len()).map(|_| a.decide()).collect();
+        assert_eq!(replayed, in_process[..replayed.len()]);
+        assert_eq!(a.decide(), replayed[0], "from the first tick again");
     }
 
     #[test]

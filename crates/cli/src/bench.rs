@@ -160,6 +160,11 @@ struct FloorArgs {
     /// Only the bare round trip, not also with the in-process work as a busy wait.
     #[arg(long)]
     no_work: bool,
+    /// Also a row with each robot's real decisions on the hunt's first ticks instead of the
+    /// busy wait (every child first runs up to 256 ticks of the hunt in-process: slow at
+    /// large N).
+    #[arg(long)]
+    decisions: bool,
     /// HFC iterations of the in-process hunt (10 ticks each; capture off).
     #[arg(long, default_value_t = 100)]
     iterations: u32,
@@ -492,6 +497,7 @@ fn floor(a: FloorArgs) -> Result<(), CliError> {
     opts.warmup = a.warmup;
     opts.waits = bench::parse_list("--waits", &a.waits)?;
     opts.with_work = !a.no_work;
+    opts.with_decisions = a.decisions;
     opts.iterations = a.iterations;
     opts.sim_repeats = a.sim_repeats;
     if !a.json {
