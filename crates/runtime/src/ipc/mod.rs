@@ -42,7 +42,10 @@ mod tests;
 
 pub use clock::{CLOCK_BYTES, CLOCK_MAGIC, CLOCK_VERSION, ClockWord, Interrupted, TickClock};
 pub use error::IpcError;
-pub use host_load::{CpuTimes, HostLoad, NICE_SHARE_MAX, WINDOW as HOST_LOAD_WINDOW, idle_between};
+pub use host_load::{
+    CpuTimes, FIRST_WINDOW as HOST_LOAD_FIRST_WINDOW, HostLoad, NICE_SHARE_MAX,
+    WINDOW as HOST_LOAD_WINDOW, idle_between,
+};
 pub use node::SwarmNode;
 pub use scope::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceInfo, Survey, SwarmScope, node_name_prefix,
