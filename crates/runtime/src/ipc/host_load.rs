@@ -137,9 +137,13 @@ impl HostLoad {
     }
 
     /// Takes thread `tid` of this process (a niced helper thread) out of the `nice` column
-    /// from the next reading on.
+    /// from the next reading on. The last reading is corrected by the thread's time so far,
+    /// so that the window in progress counts only the thread's time within it.
     pub fn excluding_thread(&mut self, tid: i32) {
         self.own_thread = Some(tid);
+        if let Some((_, t)) = &mut self.last {
+            t.nice = t.nice.saturating_sub(thread_ticks(tid).unwrap_or(0));
+        }
     }
 
     /// The verdict, reading `/proc/stat` if a window has passed since the last reading (one
@@ -289,5 +293,30 @@ mod tests {
                 x = std::hint::black_box(x.wrapping_add(1));
             }
         }
+    }
+
+    #[test]
+    fn an_excluded_threads_time_so_far_comes_off_the_window_in_progress() {
+        // SAFETY: gettid takes no arguments.
+        let tid = unsafe { libc::gettid() };
+        let mut x = 0u64;
+        while thread_ticks(tid).unwrap() == 0 {
+            for _ in 0..100_000 {
+                x = std::hint::black_box(x.wrapping_add(1));
+            }
+        }
+        let so_far = thread_ticks(tid).unwrap();
+        let mut load = HostLoad::new();
+        load.observe(
+            Instant::now(),
+            Some(CpuTimes {
+                nice: 1_000_000,
+                total: 2_000_000,
+            }),
+        );
+        load.excluding_thread(tid);
+        let nice = load.last.unwrap().1.nice;
+        assert!(nice <= 1_000_000 - so_far, "{nice}");
+        assert_eq!(load.own_thread, Some(tid));
     }
 }
