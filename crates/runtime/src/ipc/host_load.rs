@@ -279,12 +279,27 @@ mod tests {
         let line = "4242 (snapshot (w) x) S 1 2 3 4 5 6 7 8 9 10 31 7 0 0 39 19 1 0";
         assert_eq!(parse_thread_ticks(line), Some(38));
         assert_eq!(parse_thread_ticks("4242 (x) S 1 2"), None);
+        let tid = this_thread();
+        let before = thread_ticks(tid).expect("this thread's stat");
+        assert!(work_until_counted(tid) > before);
+    }
+
+    fn this_thread() -> i32 {
         // SAFETY: gettid takes no arguments.
-        let tid = unsafe { libc::gettid() };
+        unsafe { libc::gettid() }
+    }
+
+    /// Works on this thread until the kernel counts it a clock tick more than at the start
+    /// (at most 10 s); the thread's ticks then.
+    fn work_until_counted(tid: i32) -> u64 {
         let before = thread_ticks(tid).expect("this thread's stat");
         let deadline = Instant::now() + Duration::from_secs(10);
         let mut x = 0u64;
-        while thread_ticks(tid).unwrap() == before {
+        loop {
+            let now = thread_ticks(tid).unwrap();
+            if now != before {
+                return now;
+            }
             assert!(
                 Instant::now() < deadline,
                 "10 s of work and no tick counted"
@@ -297,15 +312,8 @@ mod tests {
 
     #[test]
     fn an_excluded_threads_time_so_far_comes_off_the_window_in_progress() {
-        // SAFETY: gettid takes no arguments.
-        let tid = unsafe { libc::gettid() };
-        let mut x = 0u64;
-        while thread_ticks(tid).unwrap() == 0 {
-            for _ in 0..100_000 {
-                x = std::hint::black_box(x.wrapping_add(1));
-            }
-        }
-        let so_far = thread_ticks(tid).unwrap();
+        let tid = this_thread();
+        let so_far = work_until_counted(tid);
         let mut load = HostLoad::new();
         load.observe(
             Instant::now(),
